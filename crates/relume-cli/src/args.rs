@@ -1,0 +1,209 @@
+//! Command-line arguments.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use relume_probe::Mapping;
+
+/// relume: turn a photographed object into a relightable asset.
+#[derive(Parser, Debug)]
+#[command(name = "relume", version, about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Top-level commands.
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Inspect and convert light probes.
+    #[command(subcommand)]
+    Probe(ProbeCommand),
+    /// Run the pipeline on generated inputs; needs no files.
+    Demo(DemoArgs),
+}
+
+/// `relume probe ...`
+#[derive(Subcommand, Debug)]
+pub enum ProbeCommand {
+    /// Report a probe's format, mapping, radiance statistics and power.
+    Info(InfoArgs),
+    /// Resample a probe into another mapping or size.
+    Convert(ConvertArgs),
+}
+
+/// Mapping names on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum MappingArg {
+    /// Equirectangular (OpenEXR convention unless --convention says otherwise).
+    Latlong,
+    /// Mirror ball (the paper's sphere map), orthographic camera on +Z.
+    Mirrorball,
+    /// Debevec's angular map.
+    Angular,
+    /// OpenEXR's 1:6 strip, +X −X +Y −Y +Z −Z, top to bottom.
+    CubeStrip,
+    /// 4:3 horizontal cross, OpenGL face orientation.
+    CubeCrossH,
+    /// 3:4 vertical cross, OpenGL face orientation.
+    CubeCrossV,
+    /// Six files; the path holds `{face}`, replaced by px nx py ny pz nz.
+    CubeFaces,
+}
+
+impl From<MappingArg> for Mapping {
+    fn from(m: MappingArg) -> Mapping {
+        match m {
+            MappingArg::Latlong => Mapping::LatLong,
+            MappingArg::Mirrorball => Mapping::MirrorBall,
+            MappingArg::Angular => Mapping::Angular,
+            MappingArg::CubeStrip => Mapping::CubeStrip,
+            MappingArg::CubeCrossH => Mapping::CubeCrossH,
+            MappingArg::CubeCrossV => Mapping::CubeCrossV,
+            MappingArg::CubeFaces => Mapping::CubeFaces,
+        }
+    }
+}
+
+/// Lat-long orientation presets.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum ConventionArg {
+    /// OpenEXR/Mitsuba: centre +Z, u = 0.25 toward +X.
+    #[default]
+    Openexr,
+    /// Blender (Z-up), centre toward +X.
+    Blender,
+    /// three.js (Y-up), centre toward +X.
+    Threejs,
+}
+
+impl From<ConventionArg> for relume_probe::LatLongConvention {
+    fn from(c: ConventionArg) -> Self {
+        match c {
+            ConventionArg::Openexr => relume_probe::LatLongConvention::OpenExr,
+            ConventionArg::Blender => relume_probe::LatLongConvention::Blender,
+            ConventionArg::Threejs => relume_probe::LatLongConvention::ThreeJs,
+        }
+    }
+}
+
+/// What to do with non-Rec.709 EXR primaries.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum ChromaticitiesArg {
+    /// Keep the stored RGB (Blender's behaviour).
+    #[default]
+    Keep,
+    /// Convert to linear Rec.709 / D65 with Bradford adaptation.
+    Convert,
+}
+
+/// Preview tone curves.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum TonemapArg {
+    /// Narkowicz's ACES fit.
+    #[default]
+    Aces,
+    /// x / (1 + x).
+    Reinhard,
+    /// Clip at 1.
+    Clamp,
+}
+
+impl From<TonemapArg> for relume_probe::color::Tonemap {
+    fn from(t: TonemapArg) -> Self {
+        match t {
+            TonemapArg::Aces => relume_probe::color::Tonemap::Aces,
+            TonemapArg::Reinhard => relume_probe::color::Tonemap::Reinhard,
+            TonemapArg::Clamp => relume_probe::color::Tonemap::Clamp,
+        }
+    }
+}
+
+/// EXR sample types.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum PixelTypeArg {
+    /// 32-bit float.
+    #[default]
+    Float,
+    /// 16-bit half.
+    Half,
+}
+
+/// How a probe file is read and placed in the world.
+#[derive(Args, Debug, Clone)]
+pub struct ProbeInput {
+    /// The input mapping; detected from EXR metadata or the aspect ratio when absent.
+    #[arg(long = "mapping", alias = "from", value_enum)]
+    pub mapping: Option<MappingArg>,
+    /// Lat-long orientation preset of the input.
+    #[arg(long, value_enum, default_value_t)]
+    pub convention: ConventionArg,
+    /// Rotate the probe about +Y by this many degrees (right-hand rule: 90 takes +Z to +X).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub yaw: f32,
+    /// Cut the ball out of a larger photo first: X,Y,W,H in pixels.
+    #[arg(long, value_name = "X,Y,W,H")]
+    pub ball_crop: Option<String>,
+    /// Set NaN, Inf and negative pixels to 0 instead of failing.
+    #[arg(long)]
+    pub sanitize: bool,
+    /// Refuse images with more pixels than this, before allocating them.
+    #[arg(long, default_value_t = relume_probe::io::DEFAULT_MAX_PIXELS)]
+    pub max_pixels: u64,
+    /// EXR chromaticities: keep the stored RGB or convert to Rec.709.
+    #[arg(long, value_enum, default_value_t)]
+    pub chromaticities: ChromaticitiesArg,
+}
+
+/// `relume probe info`
+#[derive(Args, Debug)]
+pub struct InfoArgs {
+    /// The probe file (for cube-faces, a path holding `{face}`).
+    pub file: PathBuf,
+    /// How to read it.
+    #[command(flatten)]
+    pub input: ProbeInput,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `relume probe convert`
+#[derive(Args, Debug)]
+pub struct ConvertArgs {
+    /// The input probe.
+    pub input_file: PathBuf,
+    /// How to read it.
+    #[command(flatten)]
+    pub input: ProbeInput,
+    /// The output file: .exr, .hdr, .pfm, or .png for a tone-mapped preview.
+    #[arg(short = 'o', long = "output")]
+    pub output: PathBuf,
+    /// The output mapping.
+    #[arg(long, value_enum)]
+    pub to: MappingArg,
+    /// Output size: N (lat-long width, ball side, or cube face) or WxH.
+    #[arg(long)]
+    pub size: Option<String>,
+    /// Lat-long orientation preset of the output.
+    #[arg(long, value_enum, default_value_t)]
+    pub to_convention: ConventionArg,
+    /// EXR sample type of the output.
+    #[arg(long, value_enum, default_value_t)]
+    pub pixel_type: PixelTypeArg,
+    /// Preview exposure in stops (PNG output only).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub exposure: f32,
+    /// Preview tone curve (PNG output only).
+    #[arg(long, value_enum, default_value_t)]
+    pub tonemap: TonemapArg,
+}
+
+/// `relume demo`
+#[derive(Args, Debug)]
+pub struct DemoArgs {
+    /// Where to write the demo's outputs.
+    #[arg(short = 'o', long = "output", default_value = "relume-demo")]
+    pub output: PathBuf,
+}

@@ -1,0 +1,21 @@
+//! `relume`: the command-line front end. Parses arguments, shows progress, and turns library
+//! errors into one clear message and a non-zero exit.
+
+mod args;
+mod demo;
+mod probe_cmd;
+
+use clap::Parser;
+
+fn main() {
+    let cli = args::Cli::parse();
+    let result = match cli.command {
+        args::Command::Probe(args::ProbeCommand::Info(a)) => probe_cmd::info(&a),
+        args::Command::Probe(args::ProbeCommand::Convert(a)) => probe_cmd::convert(&a),
+        args::Command::Demo(a) => demo::run(&a),
+    };
+    if let Err(e) = result {
+        eprintln!("relume: error: {e:#}");
+        std::process::exit(1);
+    }
+}

@@ -1,0 +1,200 @@
+//! A linear RGB float image, the one pixel store every probe and texture uses.
+
+use crate::error::{Error, Result};
+
+/// Linear RGB, row-major, top row first. Alpha is dropped on read: probes have none.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HdrImage {
+    width: usize,
+    height: usize,
+    pixels: Vec<[f32; 3]>,
+}
+
+/// Counts of pixels that cannot be radiance.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct BadPixels {
+    /// Pixels with a NaN channel.
+    pub nan: usize,
+    /// Pixels with an infinite channel (and no NaN).
+    pub inf: usize,
+    /// Finite pixels with a negative channel.
+    pub negative: usize,
+    /// The first bad pixel in reading order, as `(x, y)`.
+    pub first: Option<(usize, usize)>,
+}
+
+impl BadPixels {
+    /// Total number of bad pixels.
+    pub fn total(&self) -> usize {
+        self.nan + self.inf + self.negative
+    }
+}
+
+impl HdrImage {
+    /// Wraps `pixels`; fails when their count is not `width × height` or a side is zero.
+    pub fn new(width: usize, height: usize, pixels: Vec<[f32; 3]>) -> Result<HdrImage> {
+        if width == 0 || height == 0 {
+            return Err(Error::invalid(
+                "image",
+                format!("empty size {width}x{height}"),
+            ));
+        }
+        if width.checked_mul(height) != Some(pixels.len()) {
+            return Err(Error::invalid(
+                "image",
+                format!(
+                    "{}x{} needs {} pixels, got {}",
+                    width,
+                    height,
+                    width * height,
+                    pixels.len()
+                ),
+            ));
+        }
+        Ok(HdrImage {
+            width,
+            height,
+            pixels,
+        })
+    }
+
+    /// An image of one colour.
+    pub fn filled(width: usize, height: usize, value: [f32; 3]) -> HdrImage {
+        HdrImage {
+            width: width.max(1),
+            height: height.max(1),
+            pixels: vec![value; width.max(1) * height.max(1)],
+        }
+    }
+
+    /// An image whose pixel `(x, y)` is `f(x, y)`.
+    pub fn from_fn(width: usize, height: usize, f: impl Fn(usize, usize) -> [f32; 3]) -> HdrImage {
+        let (width, height) = (width.max(1), height.max(1));
+        let pixels = (0..width * height)
+            .map(|i| f(i % width, i / width))
+            .collect();
+        HdrImage {
+            width,
+            height,
+            pixels,
+        }
+    }
+
+    /// Width in pixels.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+    /// Height in pixels.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+    /// All pixels, row-major, top row first.
+    pub fn pixels(&self) -> &[[f32; 3]] {
+        &self.pixels
+    }
+    /// All pixels, mutable.
+    pub fn pixels_mut(&mut self) -> &mut [[f32; 3]] {
+        &mut self.pixels
+    }
+    /// Takes the pixel vector out.
+    pub fn into_pixels(self) -> Vec<[f32; 3]> {
+        self.pixels
+    }
+    /// The pixel at `(x, y)`; both must be in range.
+    pub fn get(&self, x: usize, y: usize) -> [f32; 3] {
+        self.pixels[y * self.width + x]
+    }
+    /// Sets the pixel at `(x, y)`; both must be in range.
+    pub fn set(&mut self, x: usize, y: usize, value: [f32; 3]) {
+        self.pixels[y * self.width + x] = value;
+    }
+
+    /// The rectangle `(x, y, w, h)` as a new image; fails when it leaves the image or is empty.
+    pub fn crop(&self, x: usize, y: usize, w: usize, h: usize) -> Result<HdrImage> {
+        if w == 0 || h == 0 || x.saturating_add(w) > self.width || y.saturating_add(h) > self.height
+        {
+            return Err(Error::invalid(
+                "crop",
+                format!(
+                    "{w}x{h}+{x}+{y} does not fit inside the {}x{} image",
+                    self.width, self.height
+                ),
+            ));
+        }
+        let pixels = (y..y + h)
+            .flat_map(|row| {
+                self.pixels[row * self.width + x..row * self.width + x + w]
+                    .iter()
+                    .copied()
+            })
+            .collect();
+        Ok(HdrImage {
+            width: w,
+            height: h,
+            pixels,
+        })
+    }
+
+    /// Counts NaN, infinite and negative pixels.
+    pub fn bad_pixels(&self) -> BadPixels {
+        let mut report = BadPixels::default();
+        for (i, p) in self.pixels.iter().enumerate() {
+            let bad = if p.iter().any(|c| c.is_nan()) {
+                report.nan += 1;
+                true
+            } else if p.iter().any(|c| c.is_infinite()) {
+                report.inf += 1;
+                true
+            } else if p.iter().any(|&c| c < 0.0) {
+                report.negative += 1;
+                true
+            } else {
+                false
+            };
+            if bad && report.first.is_none() {
+                report.first = Some((i % self.width, i / self.width));
+            }
+        }
+        report
+    }
+
+    /// Fails with the counts and the first position when any pixel is NaN, infinite or negative.
+    pub fn check_radiance(&self, what: &str) -> Result<()> {
+        let bad = self.bad_pixels();
+        match bad.first {
+            None => Ok(()),
+            Some((x, y)) => Err(Error::invalid(
+                what,
+                format!(
+                    "{} bad pixels ({} NaN, {} Inf, {} negative), the first at x={x}, y={y}; \
+                     --sanitize sets them to 0",
+                    bad.total(),
+                    bad.nan,
+                    bad.inf,
+                    bad.negative
+                ),
+            )),
+        }
+    }
+
+    /// Sets every NaN, infinite or negative pixel to black; returns how many changed.
+    pub fn sanitize(&mut self) -> usize {
+        let mut changed = 0;
+        for p in &mut self.pixels {
+            if p.iter().any(|c| !c.is_finite() || *c < 0.0) {
+                *p = [0.0; 3];
+                changed += 1;
+            }
+        }
+        changed
+    }
+
+    /// Multiplies every channel by `s`.
+    pub fn scale(&mut self, s: [f32; 3]) {
+        for p in &mut self.pixels {
+            for c in 0..3 {
+                p[c] *= s[c];
+            }
+        }
+    }
+}

@@ -1,0 +1,81 @@
+//! 8- and 16-bit PNG and JPEG through `image`, sRGB-decoded to linear.
+
+use std::io::Cursor;
+
+use crate::color::{linear_to_srgb, srgb_to_linear};
+use crate::error::{Error, Result};
+use crate::image::HdrImage;
+
+/// A decoded LDR image and how many of its pixels had a channel at the format's maximum.
+pub struct Ldr {
+    /// Linear RGB.
+    pub image: HdrImage,
+    /// Pixels with at least one channel at full scale: their true radiance is unknown.
+    pub clipped: usize,
+}
+
+/// Decodes PNG or JPEG bytes, refusing sizes above `max_pixels` before decoding.
+pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<Ldr> {
+    let reader = image::ImageReader::new(Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| Error::invalid(what, e.to_string()))?;
+    let (w, h) = reader
+        .into_dimensions()
+        .map_err(|e| Error::invalid(what, format!("unreadable image: {e}")))?;
+    if (w as u64) * (h as u64) > max_pixels {
+        return Err(Error::invalid(
+            what,
+            format!("{w}x{h} is more than the limit of {max_pixels} pixels (--max-pixels)"),
+        ));
+    }
+    let reader = image::ImageReader::new(Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| Error::invalid(what, e.to_string()))?;
+    let decoded = reader
+        .decode()
+        .map_err(|e| Error::invalid(what, format!("corrupt image: {e}")))?;
+    let sixteen = matches!(
+        decoded.color().bytes_per_pixel() / decoded.color().channel_count().max(1),
+        2..
+    );
+    let (w, h) = (decoded.width() as usize, decoded.height() as usize);
+    let mut clipped = 0;
+    let pixels: Vec<[f32; 3]> = if sixteen {
+        let rgb = decoded.into_rgb16();
+        rgb.pixels()
+            .map(|p| {
+                clipped += usize::from(p.0.contains(&u16::MAX));
+                p.0.map(|c| srgb_to_linear(c as f32 / 65535.0))
+            })
+            .collect()
+    } else {
+        let lut: Vec<f32> = (0..256).map(|i| srgb_to_linear(i as f32 / 255.0)).collect();
+        let rgb = decoded.into_rgb8();
+        rgb.pixels()
+            .map(|p| {
+                clipped += usize::from(p.0.contains(&u8::MAX));
+                p.0.map(|c| lut[c as usize])
+            })
+            .collect()
+    };
+    Ok(Ldr {
+        image: HdrImage::new(w, h, pixels)?,
+        clipped,
+    })
+}
+
+/// Encodes already tone-mapped linear values in [0, 1] as an sRGB 8-bit PNG.
+pub fn encode_png(
+    image: &HdrImage,
+    out: &mut (impl std::io::Write + std::io::Seek),
+) -> Result<(), String> {
+    let bytes: Vec<u8> = image
+        .pixels()
+        .iter()
+        .flat_map(|p| p.map(|c| (linear_to_srgb(c) * 255.0 + 0.5) as u8))
+        .collect();
+    let buf = image::RgbImage::from_raw(image.width() as u32, image.height() as u32, bytes)
+        .ok_or("bad PNG buffer")?;
+    buf.write_to(out, image::ImageFormat::Png)
+        .map_err(|e| e.to_string())
+}

@@ -1,0 +1,297 @@
+//! Reading and writing probe images: Radiance .hdr, OpenEXR, PFM, and PNG/JPEG.
+//!
+//! Readers take the whole file into memory once and decode from the bytes, so every format
+//! reports truncation the same way. Writers go through [`write_atomically`], so a failed write
+//! never leaves a partial file behind.
+
+pub mod exr;
+pub mod hdr;
+pub mod ldr;
+pub mod pfm;
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use crate::color::{Chromaticities, Tonemap};
+use crate::error::{Error, Result};
+use crate::image::HdrImage;
+use crate::mapping::Mapping;
+
+pub use self::exr::PixelType;
+
+/// A file format relume reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// Radiance RGBE.
+    Hdr,
+    /// OpenEXR.
+    Exr,
+    /// Portable float map.
+    Pfm,
+    /// PNG, sRGB-decoded.
+    Png,
+    /// JPEG, sRGB-decoded.
+    Jpeg,
+}
+
+impl Format {
+    /// The lower-case name used in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Hdr => "hdr",
+            Format::Exr => "exr",
+            Format::Pfm => "pfm",
+            Format::Png => "png",
+            Format::Jpeg => "jpeg",
+        }
+    }
+
+    /// Whether the format stores linear radiance.
+    pub fn is_hdr(self) -> bool {
+        matches!(self, Format::Hdr | Format::Exr | Format::Pfm)
+    }
+
+    /// The format a file's first bytes announce.
+    pub fn sniff(bytes: &[u8]) -> Option<Format> {
+        if bytes.starts_with(b"#?") {
+            Some(Format::Hdr)
+        } else if bytes.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
+            Some(Format::Exr)
+        } else if bytes.starts_with(b"PF") || bytes.starts_with(b"Pf") {
+            Some(Format::Pfm)
+        } else if bytes.starts_with(&[0x89, b'P', b'N', b'G']) {
+            Some(Format::Png)
+        } else if bytes.starts_with(&[0xff, 0xd8]) {
+            Some(Format::Jpeg)
+        } else {
+            None
+        }
+    }
+
+    /// The format an output path's extension asks for.
+    pub fn from_extension(path: &Path) -> Option<Format> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        match ext.as_str() {
+            "hdr" | "rgbe" | "pic" => Some(Format::Hdr),
+            "exr" => Some(Format::Exr),
+            "pfm" => Some(Format::Pfm),
+            "png" => Some(Format::Png),
+            "jpg" | "jpeg" => Some(Format::Jpeg),
+            _ => None,
+        }
+    }
+}
+
+/// What to do with an EXR whose primaries are not Rec.709.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ChromaticityPolicy {
+    /// Keep the stored RGB, as Blender does.
+    #[default]
+    Keep,
+    /// Convert to linear Rec.709 primaries with a D65 white (Bradford adaptation).
+    ConvertToRec709,
+}
+
+/// Options for [`read_image`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ReadOptions {
+    /// Refuse images with more pixels than this, before allocating them.
+    pub max_pixels: u64,
+    /// Handling of EXR chromaticities.
+    pub chromaticities: ChromaticityPolicy,
+}
+
+/// The default pixel limit: 16384 × 8192.
+pub const DEFAULT_MAX_PIXELS: u64 = 16384 * 8192;
+
+impl Default for ReadOptions {
+    fn default() -> Self {
+        ReadOptions {
+            max_pixels: DEFAULT_MAX_PIXELS,
+            chromaticities: ChromaticityPolicy::Keep,
+        }
+    }
+}
+
+/// A decoded image with what its file said about it.
+#[derive(Clone, Debug)]
+pub struct Loaded {
+    /// Linear RGB pixels.
+    pub image: HdrImage,
+    /// The file's format.
+    pub format: Format,
+    /// The mapping the file's metadata names (the EXR `envmap` attribute).
+    pub envmap: Option<Mapping>,
+    /// The primaries the file declares, if any.
+    pub chromaticities: Option<Chromaticities>,
+    /// Things a user should know, such as clipped LDR pixels; the caller decides how to show them.
+    pub warnings: Vec<String>,
+}
+
+/// Reads an image of any supported format, recognised by its first bytes.
+pub fn read_image(path: &Path, options: &ReadOptions) -> Result<Loaded> {
+    let what = path.display().to_string();
+    if path.is_dir() {
+        return Err(Error::invalid(&what, "is a directory, not an image file"));
+    }
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    decode_image(&bytes, &what, options)
+}
+
+/// Decodes an image held in memory; `what` names it in errors.
+pub fn decode_image(bytes: &[u8], what: &str, options: &ReadOptions) -> Result<Loaded> {
+    if bytes.is_empty() {
+        return Err(Error::invalid(what, "empty file"));
+    }
+    let format = Format::sniff(bytes).ok_or_else(|| {
+        Error::invalid(
+            what,
+            "unknown image format (not .hdr, .exr, .pfm, PNG or JPEG)",
+        )
+    })?;
+    let mut warnings = Vec::new();
+    let mut envmap = None;
+    let mut chromaticities = None;
+    let image = match format {
+        Format::Hdr => hdr::decode(bytes, what, options.max_pixels)?.0,
+        Format::Pfm => pfm::decode(bytes, what, options.max_pixels)?,
+        Format::Exr => {
+            let (mut image, info) = exr::decode(bytes, what, options.max_pixels)?;
+            envmap = info.envmap;
+            chromaticities = info.chromaticities;
+            if let Some(c) = info.chromaticities.filter(|c| !c.is_rec709()) {
+                match options.chromaticities {
+                    ChromaticityPolicy::Keep => warnings.push(format!(
+                        "primaries are not Rec.709 (red {:?}, green {:?}, blue {:?}, white {:?}); the stored RGB is kept \
+                         (--chromaticities convert converts to Rec.709)",
+                        c.red, c.green, c.blue, c.white
+                    )),
+                    ChromaticityPolicy::ConvertToRec709 => {
+                        let m = c.to_rec709_matrix().ok_or_else(|| Error::invalid(what, "degenerate chromaticities"))?;
+                        for p in image.pixels_mut() {
+                            let v = m * glam::DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+                            *p = [v.x as f32, v.y as f32, v.z as f32];
+                        }
+                    }
+                }
+            }
+            image
+        }
+        Format::Png | Format::Jpeg => {
+            let ldr = ldr::decode(bytes, what, options.max_pixels)?;
+            if ldr.clipped > 0 {
+                warnings.push(format!(
+                    "{} pixels are clipped at the LDR maximum: their radiance, and so the probe's energy, is lost",
+                    ldr.clipped
+                ));
+            }
+            ldr.image
+        }
+    };
+    Ok(Loaded {
+        image,
+        format,
+        envmap,
+        chromaticities,
+        warnings,
+    })
+}
+
+/// How an image is written.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WriteOptions {
+    /// EXR sample type.
+    pub pixel_type: PixelType,
+    /// Mapping recorded in EXR metadata.
+    pub mapping: Option<Mapping>,
+    /// Exposure in stops, for PNG/JPEG previews only.
+    pub exposure: f32,
+    /// Tone curve, for PNG/JPEG previews only.
+    pub tonemap: Tonemap,
+}
+
+impl Default for WriteOptions {
+    fn default() -> Self {
+        WriteOptions {
+            pixel_type: PixelType::F32,
+            mapping: None,
+            exposure: 0.0,
+            tonemap: Tonemap::Aces,
+        }
+    }
+}
+
+/// Writes `image` in the format its extension names. HDR formats store linear values and
+/// refuse non-finite pixels; PNG/JPEG store a preview: exposure, then tone map, then sRGB.
+pub fn write_image(path: &Path, image: &HdrImage, options: &WriteOptions) -> Result<()> {
+    let what = path.display().to_string();
+    let format = Format::from_extension(path).ok_or_else(|| {
+        Error::invalid(&what, "unknown output format: use .exr, .hdr, .pfm or .png")
+    })?;
+    if format.is_hdr() {
+        let bad = image.bad_pixels();
+        if bad.nan + bad.inf > 0 {
+            return Err(Error::invalid(
+                &what,
+                format!("refusing to write {} non-finite pixels", bad.nan + bad.inf),
+            ));
+        }
+    }
+    write_atomically(path, |out| match format {
+        Format::Hdr => hdr::encode(image, out).map_err(|e| e.to_string()),
+        Format::Pfm => pfm::encode(image, out).map_err(|e| e.to_string()),
+        Format::Exr => exr::encode(image, options.mapping, options.pixel_type, out),
+        Format::Png => ldr::encode_png(&preview(image, options.exposure, options.tonemap), out),
+        Format::Jpeg => Err("JPEG output is not offered; write a .png preview".into()),
+    })
+}
+
+/// Exposure, then the tone curve, per channel: a display-referred linear image in [0, 1].
+pub fn preview(image: &HdrImage, exposure: f32, tonemap: Tonemap) -> HdrImage {
+    let gain = exposure.exp2();
+    let mut out = image.clone();
+    for p in out.pixels_mut() {
+        *p = p.map(|c| tonemap.apply(c * gain));
+    }
+    out
+}
+
+static TEMP_COUNTER: AtomicUsize = AtomicUsize::new(0);
+
+/// Runs `write` on a temporary file beside `path`, then renames it into place. On any failure
+/// the temporary file is removed and `path` is left as it was.
+pub fn write_atomically(
+    path: &Path,
+    write: impl FnOnce(&mut BufWriter<File>) -> Result<(), String>,
+) -> Result<()> {
+    let what = path.display().to_string();
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .ok_or_else(|| Error::invalid(&what, "output path has no file name"))?;
+    let temp = dir.join(format!(
+        ".{}.tmp-{}-{}",
+        name.to_string_lossy(),
+        std::process::id(),
+        TEMP_COUNTER.fetch_add(1, Ordering::Relaxed)
+    ));
+    let file = File::create(&temp).map_err(|e| Error::io(&temp, e))?;
+    let mut out = BufWriter::new(file);
+    let result = write(&mut out)
+        .map_err(|reason| Error::invalid(&what, format!("write failed: {reason}")))
+        .and_then(|()| out.flush().map_err(|e| Error::io(path, e)))
+        .and_then(|()| out.get_ref().sync_all().map_err(|e| Error::io(path, e)));
+    drop(out);
+    match result.and_then(|()| std::fs::rename(&temp, path).map_err(|e| Error::io(path, e))) {
+        Ok(()) => Ok(()),
+        Err(e) => {
+            let _ = std::fs::remove_file(&temp);
+            Err(e)
+        }
+    }
+}

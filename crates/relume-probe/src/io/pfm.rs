@@ -1,0 +1,117 @@
+//! Portable float map (.pfm): colour or grey, either byte order, rows bottom to top.
+
+use std::io::Write;
+
+use crate::error::{Error, Result};
+use crate::image::HdrImage;
+
+/// Decodes a .pfm held in memory.
+pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<HdrImage> {
+    let mut pos = 0;
+    let mut token = || -> Result<String> {
+        while pos < bytes.len() && bytes[pos].is_ascii_whitespace() {
+            pos += 1;
+        }
+        let start = pos;
+        while pos < bytes.len() && !bytes[pos].is_ascii_whitespace() {
+            pos += 1;
+        }
+        if start == pos || pos - start > 64 {
+            return Err(Error::invalid(what, "truncated or malformed PFM header"));
+        }
+        Ok(String::from_utf8_lossy(&bytes[start..pos]).into_owned())
+    };
+    let channels = match token()?.as_str() {
+        "PF" => 3,
+        "Pf" => 1,
+        other => {
+            return Err(Error::invalid(
+                what,
+                format!("not a PFM file (signature {other:?})"),
+            ));
+        }
+    };
+    let size = |t: String| -> Result<u64> {
+        match t.parse::<i64>() {
+            Ok(v) if v > 0 => Ok(v as u64),
+            _ => Err(Error::invalid(what, format!("bad PFM size {t:?}"))),
+        }
+    };
+    let w = size(token()?)?;
+    let h = size(token()?)?;
+    let scale_text = token()?;
+    let scale: f32 = scale_text
+        .parse()
+        .map_err(|_| Error::invalid(what, format!("bad PFM scale {scale_text:?}")))?;
+    if !scale.is_finite() || scale == 0.0 {
+        return Err(Error::invalid(
+            what,
+            format!("PFM scale must be finite and non-zero, got {scale_text}"),
+        ));
+    }
+    // Exactly one whitespace byte separates the header from the data.
+    pos += 1;
+    if w.saturating_mul(h) > max_pixels {
+        return Err(Error::invalid(
+            what,
+            format!("{w}x{h} is more than the limit of {max_pixels} pixels (--max-pixels)"),
+        ));
+    }
+    let (w, h) = (w as usize, h as usize);
+    let need = w * h * channels * 4;
+    let data = bytes.get(pos..).unwrap_or(&[]);
+    if data.len() < need {
+        return Err(Error::invalid(
+            what,
+            format!(
+                "truncated: {w}x{h}x{channels} floats need {need} bytes, found {}",
+                data.len()
+            ),
+        ));
+    }
+    let little = scale < 0.0;
+    let read = |i: usize| {
+        let b = [
+            data[4 * i],
+            data[4 * i + 1],
+            data[4 * i + 2],
+            data[4 * i + 3],
+        ];
+        if little {
+            f32::from_le_bytes(b)
+        } else {
+            f32::from_be_bytes(b)
+        }
+    };
+    let mut pixels = vec![[0.0f32; 3]; w * h];
+    for row in 0..h {
+        // The first stored row is the bottom of the image.
+        let y = h - 1 - row;
+        for x in 0..w {
+            let i = (row * w + x) * channels;
+            pixels[y * w + x] = if channels == 3 {
+                [read(i), read(i + 1), read(i + 2)]
+            } else {
+                [read(i); 3]
+            };
+        }
+    }
+    HdrImage::new(w, h, pixels)
+}
+
+/// Writes a little-endian colour PFM.
+pub fn encode(image: &HdrImage, out: &mut impl Write) -> std::io::Result<()> {
+    let (w, h) = (image.width(), image.height());
+    write!(out, "PF\n{w} {h}\n-1.0\n")?;
+    let mut row_bytes = Vec::with_capacity(12 * w);
+    for y in (0..h).rev() {
+        row_bytes.clear();
+        for x in 0..w {
+            for c in image.get(x, y) {
+                row_bytes.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        out.write_all(&row_bytes)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,759 @@
+//! How an image's pixels map to directions: lat-long, mirror ball, angular and cube layouts.
+//!
+//! Every formula here is written once in `docs/conventions.md`. Image coordinates are continuous:
+//! `px` runs from 0 at the left edge to `width` at the right edge, `py` from 0 at the top to
+//! `height` at the bottom, so pixel `(x, y)` has its centre at `(x + ½, y + ½)`.
+
+use std::f64::consts::PI;
+
+use glam::Vec3;
+
+use crate::direction::Direction;
+use crate::error::{Error, Result};
+use crate::image::HdrImage;
+
+/// A probe mapping. Cube variants differ in layout and in each face's orientation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Mapping {
+    /// Equirectangular, OpenEXR convention: centre toward +Z, u = 0 toward −Z, top row +Y.
+    LatLong,
+    /// The paper's sphere map: a mirror ball seen by an orthographic camera on +Z.
+    MirrorBall,
+    /// Debevec's angular map: radius r maps linearly to the angle π·r from +Z.
+    Angular,
+    /// OpenEXR's cube: six square faces stacked top to bottom, +X, −X, +Y, −Y, +Z, −Z.
+    CubeStrip,
+    /// Horizontal cross (4×3 faces), OpenGL face orientation.
+    CubeCrossH,
+    /// Vertical cross (3×4 faces), OpenGL face orientation, −Z turned 180° under −Y.
+    CubeCrossV,
+    /// Six faces in OpenGL orientation, held as a 1×6 strip; read and written as six files.
+    CubeFaces,
+}
+
+/// The face order of every cube layout: +X, −X, +Y, −Y, +Z, −Z.
+pub const FACE_NAMES: [&str; 6] = ["px", "nx", "py", "ny", "pz", "nz"];
+
+impl Mapping {
+    /// Every mapping, for tests and help texts.
+    pub const ALL: [Mapping; 7] = [
+        Mapping::LatLong,
+        Mapping::MirrorBall,
+        Mapping::Angular,
+        Mapping::CubeStrip,
+        Mapping::CubeCrossH,
+        Mapping::CubeCrossV,
+        Mapping::CubeFaces,
+    ];
+
+    /// The name used on the command line and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mapping::LatLong => "latlong",
+            Mapping::MirrorBall => "mirrorball",
+            Mapping::Angular => "angular",
+            Mapping::CubeStrip => "cube-strip",
+            Mapping::CubeCrossH => "cube-cross-h",
+            Mapping::CubeCrossV => "cube-cross-v",
+            Mapping::CubeFaces => "cube-faces",
+        }
+    }
+
+    /// The image size for the natural size `n`: the lat-long width, the ball's side, or the
+    /// cube's face size.
+    pub fn size_for(self, n: usize) -> (usize, usize) {
+        let n = n.max(1);
+        match self {
+            Mapping::LatLong => (2 * n.div_ceil(2), n.div_ceil(2)),
+            Mapping::MirrorBall | Mapping::Angular => (n, n),
+            Mapping::CubeStrip | Mapping::CubeFaces => (n, 6 * n),
+            Mapping::CubeCrossH => (4 * n, 3 * n),
+            Mapping::CubeCrossV => (3 * n, 4 * n),
+        }
+    }
+
+    /// Why `width × height` cannot hold this mapping, if it cannot.
+    pub fn check_size(self, width: usize, height: usize) -> Result<(), String> {
+        let ok = width > 0
+            && height > 0
+            && match self {
+                Mapping::LatLong => width == 2 * height,
+                Mapping::MirrorBall | Mapping::Angular => width == height,
+                Mapping::CubeStrip | Mapping::CubeFaces => height == 6 * width,
+                Mapping::CubeCrossH => 3 * width == 4 * height,
+                Mapping::CubeCrossV => 4 * width == 3 * height,
+            };
+        if ok {
+            return Ok(());
+        }
+        let need = match self {
+            Mapping::LatLong => "2:1 (width = 2 × height)",
+            Mapping::MirrorBall | Mapping::Angular => "1:1 (a square crop around the ball)",
+            Mapping::CubeStrip | Mapping::CubeFaces => "1:6 (six square faces stacked)",
+            Mapping::CubeCrossH => "4:3 (a horizontal cross of square faces)",
+            Mapping::CubeCrossV => "3:4 (a vertical cross of square faces)",
+        };
+        Err(format!(
+            "a {width}x{height} image cannot be {}: it must be {need}",
+            self.name()
+        ))
+    }
+
+    /// Guesses the mapping from an image's shape. Square images are ambiguous and fail.
+    pub fn detect(width: usize, height: usize) -> Result<Mapping, String> {
+        if width == 2 * height {
+            Ok(Mapping::LatLong)
+        } else if height == 6 * width || width == 6 * height {
+            if width == 6 * height {
+                Err(format!(
+                    "{width}x{height} looks like a horizontal 6:1 cube strip; relume reads the vertical 1:6 strip (OpenEXR layout)"
+                ))
+            } else {
+                Ok(Mapping::CubeStrip)
+            }
+        } else if 3 * width == 4 * height {
+            Ok(Mapping::CubeCrossH)
+        } else if 4 * width == 3 * height {
+            Ok(Mapping::CubeCrossV)
+        } else if width == height {
+            Err(format!(
+                "a square {width}x{height} image is either a mirror ball or an angular map: give --mapping mirrorball or --mapping angular"
+            ))
+        } else {
+            Err(format!(
+                "cannot tell the mapping of a {width}x{height} image: give --mapping"
+            ))
+        }
+    }
+
+    fn is_cube(self) -> bool {
+        matches!(
+            self,
+            Mapping::CubeStrip | Mapping::CubeCrossH | Mapping::CubeCrossV | Mapping::CubeFaces
+        )
+    }
+}
+
+/// One cube face in a layout: its axis, the directions of increasing column (`s`) and row (`t`),
+/// and which tile of the layout grid holds it.
+#[derive(Clone, Copy)]
+struct Face {
+    axis: Vec3,
+    s: Vec3,
+    t: Vec3,
+    col: usize,
+    row: usize,
+}
+
+const fn face(axis: [f32; 3], s: [f32; 3], t: [f32; 3], col: usize, row: usize) -> Face {
+    Face {
+        axis: Vec3::from_array(axis),
+        s: Vec3::from_array(s),
+        t: Vec3::from_array(t),
+        col,
+        row,
+    }
+}
+
+// OpenEXR, ImfEnvmap.cpp, rewritten for pixel centres: s grows to the right, t downward.
+const EXR_STRIP: [Face; 6] = [
+    face([1., 0., 0.], [0., 0., 1.], [0., -1., 0.], 0, 0),
+    face([-1., 0., 0.], [0., 0., -1.], [0., -1., 0.], 0, 1),
+    face([0., 1., 0.], [1., 0., 0.], [0., 0., -1.], 0, 2),
+    face([0., -1., 0.], [1., 0., 0.], [0., 0., 1.], 0, 3),
+    face([0., 0., 1.], [-1., 0., 0.], [0., -1., 0.], 0, 4),
+    face([0., 0., -1.], [1., 0., 0.], [0., -1., 0.], 0, 5),
+];
+
+// The OpenGL cube-map table (sc, tc per major axis), placed in the given tiles.
+const fn gl_faces(tiles: [(usize, usize); 6], neg_z_turned: bool) -> [Face; 6] {
+    let nz = if neg_z_turned {
+        face(
+            [0., 0., -1.],
+            [1., 0., 0.],
+            [0., 1., 0.],
+            tiles[5].0,
+            tiles[5].1,
+        )
+    } else {
+        face(
+            [0., 0., -1.],
+            [-1., 0., 0.],
+            [0., -1., 0.],
+            tiles[5].0,
+            tiles[5].1,
+        )
+    };
+    [
+        face(
+            [1., 0., 0.],
+            [0., 0., -1.],
+            [0., -1., 0.],
+            tiles[0].0,
+            tiles[0].1,
+        ),
+        face(
+            [-1., 0., 0.],
+            [0., 0., 1.],
+            [0., -1., 0.],
+            tiles[1].0,
+            tiles[1].1,
+        ),
+        face(
+            [0., 1., 0.],
+            [1., 0., 0.],
+            [0., 0., 1.],
+            tiles[2].0,
+            tiles[2].1,
+        ),
+        face(
+            [0., -1., 0.],
+            [1., 0., 0.],
+            [0., 0., -1.],
+            tiles[3].0,
+            tiles[3].1,
+        ),
+        face(
+            [0., 0., 1.],
+            [1., 0., 0.],
+            [0., -1., 0.],
+            tiles[4].0,
+            tiles[4].1,
+        ),
+        nz,
+    ]
+}
+
+const GL_STRIP: [Face; 6] = gl_faces([(0, 0), (0, 1), (0, 2), (0, 3), (0, 4), (0, 5)], false);
+const GL_CROSS_H: [Face; 6] = gl_faces([(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (3, 1)], false);
+const GL_CROSS_V: [Face; 6] = gl_faces([(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (1, 3)], true);
+
+/// A mapping at a fixed image size: every geometric question about its pixels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Geometry {
+    mapping: Mapping,
+    width: usize,
+    height: usize,
+    face_size: usize,
+}
+
+impl Geometry {
+    /// The geometry of `mapping` on a `width × height` image; fails on a wrong aspect ratio.
+    pub fn new(mapping: Mapping, width: usize, height: usize) -> Result<Geometry> {
+        mapping
+            .check_size(width, height)
+            .map_err(|reason| Error::invalid(mapping.name(), reason))?;
+        let face_size = match mapping {
+            Mapping::CubeStrip | Mapping::CubeFaces => width,
+            Mapping::CubeCrossH => width / 4,
+            Mapping::CubeCrossV => width / 3,
+            _ => 0,
+        };
+        Ok(Geometry {
+            mapping,
+            width,
+            height,
+            face_size,
+        })
+    }
+
+    /// The mapping.
+    pub fn mapping(&self) -> Mapping {
+        self.mapping
+    }
+    /// Image width.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+    /// Image height.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+    /// Pixel count.
+    pub fn len(&self) -> usize {
+        self.width * self.height
+    }
+    /// Never true: a geometry has at least one pixel.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    fn faces(&self) -> &'static [Face; 6] {
+        match self.mapping {
+            Mapping::CubeStrip => &EXR_STRIP,
+            Mapping::CubeFaces => &GL_STRIP,
+            Mapping::CubeCrossH => &GL_CROSS_H,
+            _ => &GL_CROSS_V,
+        }
+    }
+
+    /// Disc coordinates `(a, b)` of an image point, for the radial mappings.
+    fn disc(&self, px: f32, py: f32) -> (f32, f32) {
+        (
+            2.0 * px / self.width as f32 - 1.0,
+            1.0 - 2.0 * py / self.height as f32,
+        )
+    }
+
+    /// The direction at a continuous image point, or `None` where no direction is stored
+    /// (outside a ball's disc, or in a cross's empty tiles).
+    pub fn direction_at(&self, px: f32, py: f32) -> Option<Direction> {
+        match self.mapping {
+            Mapping::LatLong => {
+                let u = px / self.width as f32;
+                let v = py / self.height as f32;
+                Some(Direction::from_polar(
+                    std::f32::consts::PI * v,
+                    std::f32::consts::TAU * u,
+                ))
+            }
+            Mapping::MirrorBall => {
+                let (a, b) = self.disc(px, py);
+                let r2 = a * a + b * b;
+                if r2 > 1.0 {
+                    return None;
+                }
+                let c = (1.0 - r2).sqrt();
+                // r = 2(n·v)n − v with v = +Z.
+                Direction::new(Vec3::new(2.0 * c * a, 2.0 * c * b, 2.0 * c * c - 1.0))
+            }
+            Mapping::Angular => {
+                let (a, b) = self.disc(px, py);
+                let r = (a * a + b * b).sqrt();
+                if r > 1.0 {
+                    return None;
+                }
+                let theta = std::f32::consts::PI * r;
+                let (st, ct) = theta.sin_cos();
+                // sin(πr)/r stays finite at the centre.
+                let k = if r > 1e-6 {
+                    st / r
+                } else {
+                    std::f32::consts::PI
+                };
+                Direction::new(Vec3::new(k * a, k * b, ct))
+            }
+            _ => {
+                let n = self.face_size as f32;
+                let col = (px / n).floor();
+                let row = (py / n).floor();
+                if col < 0.0 || row < 0.0 {
+                    return None;
+                }
+                let (col, row) = (col as usize, row as usize);
+                let f = self.faces().iter().find(|f| f.col == col && f.row == row)?;
+                let s = (px - col as f32 * n) / n * 2.0 - 1.0;
+                let t = (py - row as f32 * n) / n * 2.0 - 1.0;
+                Direction::new(f.axis + s * f.s + t * f.t)
+            }
+        }
+    }
+
+    /// The direction through the centre of pixel `(x, y)`, or `None` for an invalid pixel.
+    pub fn pixel_direction(&self, x: usize, y: usize) -> Option<Direction> {
+        self.direction_at(x as f32 + 0.5, y as f32 + 0.5)
+    }
+
+    /// Whether pixel `(x, y)` stores a direction.
+    pub fn is_valid(&self, x: usize, y: usize) -> bool {
+        match self.mapping {
+            Mapping::LatLong | Mapping::CubeStrip | Mapping::CubeFaces => true,
+            Mapping::MirrorBall | Mapping::Angular => {
+                let (a, b) = self.disc(x as f32 + 0.5, y as f32 + 0.5);
+                a * a + b * b <= 1.0
+            }
+            _ => {
+                let n = self.face_size;
+                self.faces()
+                    .iter()
+                    .any(|f| f.col == x / n && f.row == y / n)
+            }
+        }
+    }
+
+    /// The per-pixel validity mask, row-major.
+    pub fn validity_mask(&self) -> Vec<bool> {
+        (0..self.len())
+            .map(|i| self.is_valid(i % self.width, i / self.width))
+            .collect()
+    }
+
+    /// The cube face a direction falls on, and its face coordinates `s, t` in [−1, 1].
+    fn cube_face_of(&self, d: Vec3) -> (usize, f32, f32) {
+        let a = d.abs();
+        let index = if a.x >= a.y && a.x >= a.z {
+            if d.x >= 0.0 { 0 } else { 1 }
+        } else if a.y >= a.z {
+            if d.y >= 0.0 { 2 } else { 3 }
+        } else if d.z >= 0.0 {
+            4
+        } else {
+            5
+        };
+        let f = &self.faces()[index];
+        let major = d.dot(f.axis);
+        (index, d.dot(f.s) / major, d.dot(f.t) / major)
+    }
+
+    /// The continuous image point that shows direction `d`.
+    pub fn point_of(&self, d: Direction) -> (f32, f32) {
+        let v = d.vec();
+        match self.mapping {
+            Mapping::LatLong => {
+                let theta = v.y.clamp(-1.0, 1.0).acos();
+                let mut u = v.x.atan2(-v.z) / std::f32::consts::TAU;
+                if u < 0.0 {
+                    u += 1.0;
+                }
+                (
+                    u * self.width as f32,
+                    theta / std::f32::consts::PI * self.height as f32,
+                )
+            }
+            Mapping::MirrorBall | Mapping::Angular => {
+                let (a, b) = if self.mapping == Mapping::MirrorBall {
+                    // The ball normal halves the angle between the view (+Z) and d.
+                    match Direction::new(v + Vec3::Z) {
+                        Some(n) => (n.x(), n.y()),
+                        None => (1.0, 0.0),
+                    }
+                } else {
+                    let r = v.z.clamp(-1.0, 1.0).acos() / std::f32::consts::PI;
+                    let q = (v.x * v.x + v.y * v.y).sqrt();
+                    if q > 1e-12 {
+                        (r * v.x / q, r * v.y / q)
+                    } else {
+                        (0.0, 0.0)
+                    }
+                };
+                (
+                    (a + 1.0) * 0.5 * self.width as f32,
+                    (1.0 - b) * 0.5 * self.height as f32,
+                )
+            }
+            _ => {
+                let (index, s, t) = self.cube_face_of(v);
+                let f = &self.faces()[index];
+                let n = self.face_size as f32;
+                (
+                    f.col as f32 * n + (s + 1.0) * 0.5 * n,
+                    f.row as f32 * n + (t + 1.0) * 0.5 * n,
+                )
+            }
+        }
+    }
+
+    /// The pixel that holds direction `d` (clamped into the image).
+    pub fn pixel_of(&self, d: Direction) -> (usize, usize) {
+        let (px, py) = self.point_of(d);
+        let (x, y) = (px.floor().max(0.0) as usize, py.floor().max(0.0) as usize);
+        if self.mapping.is_cube() {
+            // Keep a direction on a face edge inside its own face tile.
+            let (index, _, _) = self.cube_face_of(d.vec());
+            let f = &self.faces()[index];
+            let n = self.face_size;
+            return (
+                x.clamp(f.col * n, f.col * n + n - 1),
+                y.clamp(f.row * n, f.row * n + n - 1),
+            );
+        }
+        (x.min(self.width - 1), y.min(self.height - 1))
+    }
+
+    /// dΩ per unit of image area (one pixel = area 1) at a continuous point; 0 where invalid.
+    pub fn density(&self, px: f32, py: f32) -> f32 {
+        let (w, h) = (self.width as f32, self.height as f32);
+        match self.mapping {
+            Mapping::LatLong => {
+                let theta = std::f32::consts::PI * py / h;
+                std::f32::consts::TAU / w * std::f32::consts::PI / h * theta.sin()
+            }
+            Mapping::MirrorBall => {
+                let (a, b) = self.disc(px, py);
+                // The mirror ball is equal-area: dΩ = 4 da db.
+                if a * a + b * b <= 1.0 {
+                    16.0 / (w * h)
+                } else {
+                    0.0
+                }
+            }
+            Mapping::Angular => {
+                let (a, b) = self.disc(px, py);
+                let r = (a * a + b * b).sqrt();
+                if r > 1.0 {
+                    return 0.0;
+                }
+                let k = if r > 1e-6 {
+                    (std::f32::consts::PI * r).sin() / r
+                } else {
+                    std::f32::consts::PI
+                };
+                std::f32::consts::PI * k * 4.0 / (w * h)
+            }
+            _ => {
+                if self.direction_at(px, py).is_none() {
+                    return 0.0;
+                }
+                let n = self.face_size as f32;
+                let s = (px % n) / n * 2.0 - 1.0;
+                let t = (py % n) / n * 2.0 - 1.0;
+                let q = 1.0 + s * s + t * t;
+                4.0 / (n * n) / (q * q.sqrt())
+            }
+        }
+    }
+
+    /// The exact solid angle of pixel `(x, y)`'s footprint on the sphere, in steradians.
+    ///
+    /// For the radial mappings this is the footprint of the whole pixel square inside the disc,
+    /// also for rim pixels whose centre lies outside it, so that all pixels sum to 4π.
+    pub fn solid_angle(&self, x: usize, y: usize) -> f64 {
+        let (w, h) = (self.width as f64, self.height as f64);
+        match self.mapping {
+            Mapping::LatLong => {
+                let t0 = PI * y as f64 / h;
+                let t1 = PI * (y + 1) as f64 / h;
+                2.0 * PI / w * (t0.cos() - t1.cos())
+            }
+            Mapping::MirrorBall | Mapping::Angular => {
+                let a0 = 2.0 * x as f64 / w - 1.0;
+                let a1 = 2.0 * (x + 1) as f64 / w - 1.0;
+                let b0 = 1.0 - 2.0 * (y + 1) as f64 / h;
+                let b1 = 1.0 - 2.0 * y as f64 / h;
+                let ball = self.mapping == Mapping::MirrorBall;
+                // Corners inside the disc: the mirror ball is exactly equal-area there.
+                let inside = [(a0, b0), (a1, b0), (a0, b1), (a1, b1)]
+                    .iter()
+                    .all(|(a, b)| a * a + b * b <= 1.0);
+                if ball && inside {
+                    return 4.0 * (a1 - a0) * (b1 - b0);
+                }
+                let corners = [(a0, b0), (a1, b0), (a1, b1), (a0, b1)];
+                let mut total = 0.0;
+                for i in 0..4 {
+                    total += radial_edge(ball, corners[i], corners[(i + 1) % 4]);
+                }
+                total.max(0.0)
+            }
+            _ => {
+                let n = self.face_size;
+                if !self
+                    .faces()
+                    .iter()
+                    .any(|f| f.col == x / n && f.row == y / n)
+                {
+                    return 0.0;
+                }
+                let (i, j) = ((x % n) as f64, (y % n) as f64);
+                let nf = n as f64;
+                let (s0, s1) = (2.0 * i / nf - 1.0, 2.0 * (i + 1.0) / nf - 1.0);
+                let (t0, t1) = (2.0 * j / nf - 1.0, 2.0 * (j + 1.0) / nf - 1.0);
+                let area = |s: f64, t: f64| (s * t).atan2((s * s + t * t + 1.0).sqrt());
+                (area(s1, t1) - area(s0, t1) - area(s1, t0) + area(s0, t0)).abs()
+            }
+        }
+    }
+
+    /// The exact solid angle of every pixel, row-major.
+    pub fn solid_angles(&self) -> Vec<f64> {
+        use rayon::prelude::*;
+        (0..self.len())
+            .into_par_iter()
+            .map(|i| self.solid_angle(i % self.width, i / self.width))
+            .collect()
+    }
+
+    /// How far a stored direction can be trusted, in [0, 1].
+    ///
+    /// A mirror ball compresses the directions near −Z into its rim, where the radial stretch
+    /// dθ/dr grows without bound; the reliability is the ball's n·v = √((1 + z)/2), the ratio of
+    /// its radial to tangential resolution. Every other mapping samples all directions evenly
+    /// enough to return 1.
+    pub fn reliability(&self, d: Direction) -> f32 {
+        match self.mapping {
+            Mapping::MirrorBall => ((1.0 + d.z()) * 0.5).max(0.0).sqrt(),
+            _ => 1.0,
+        }
+    }
+
+    /// Bilinear radiance for direction `d`. Lat-long wraps in u, cube maps read across face
+    /// edges, and the radial maps weight only taps inside the disc.
+    pub fn sample(&self, image: &HdrImage, d: Direction) -> [f32; 3] {
+        let (px, py) = self.point_of(d);
+        match self.mapping {
+            Mapping::LatLong => {
+                let (w, h) = (self.width as i64, self.height as i64);
+                let (fx, fy) = (px - 0.5, py - 0.5);
+                let (x0, y0) = (fx.floor(), fy.floor());
+                let (wx, wy) = (fx - x0, fy - y0);
+                let (x0, y0) = (x0 as i64, y0 as i64);
+                let xa = x0.rem_euclid(w) as usize;
+                let xb = (x0 + 1).rem_euclid(w) as usize;
+                let ya = y0.clamp(0, h - 1) as usize;
+                let yb = (y0 + 1).clamp(0, h - 1) as usize;
+                let p = image.pixels();
+                let wd = self.width;
+                lerp4(
+                    [
+                        p[ya * wd + xa],
+                        p[ya * wd + xb],
+                        p[yb * wd + xa],
+                        p[yb * wd + xb],
+                    ],
+                    wx,
+                    wy,
+                )
+            }
+            Mapping::MirrorBall | Mapping::Angular => {
+                let (fx, fy) = (px - 0.5, py - 0.5);
+                let (x0, y0) = (fx.floor(), fy.floor());
+                let (wx, wy) = (fx - x0, fy - y0);
+                let mut acc = [0.0f32; 3];
+                let mut wsum = 0.0;
+                for (dx, dy, wt) in [
+                    (0, 0, (1.0 - wx) * (1.0 - wy)),
+                    (1, 0, wx * (1.0 - wy)),
+                    (0, 1, (1.0 - wx) * wy),
+                    (1, 1, wx * wy),
+                ] {
+                    let (x, y) = (x0 as i64 + dx, y0 as i64 + dy);
+                    if x < 0 || y < 0 || x >= self.width as i64 || y >= self.height as i64 {
+                        continue;
+                    }
+                    let (x, y) = (x as usize, y as usize);
+                    if !self.is_valid(x, y) || wt <= 0.0 {
+                        continue;
+                    }
+                    let v = image.get(x, y);
+                    for c in 0..3 {
+                        acc[c] += wt * v[c];
+                    }
+                    wsum += wt;
+                }
+                if wsum > 0.0 {
+                    acc.map(|c| c / wsum)
+                } else {
+                    let (x, y) = self.pixel_of(d);
+                    image.get(x, y)
+                }
+            }
+            _ => self.sample_cube(image, d),
+        }
+    }
+
+    fn sample_cube(&self, image: &HdrImage, d: Direction) -> [f32; 3] {
+        let (index, s, t) = self.cube_face_of(d.vec());
+        let f = &self.faces()[index];
+        let n = self.face_size;
+        let nf = n as f32;
+        let (fx, fy) = ((s + 1.0) * 0.5 * nf - 0.5, (t + 1.0) * 0.5 * nf - 0.5);
+        let (x0, y0) = (fx.floor(), fy.floor());
+        let (wx, wy) = (fx - x0, fy - y0);
+        let tap = |i: i64, j: i64| -> [f32; 3] {
+            if i >= 0 && j >= 0 && i < n as i64 && j < n as i64 {
+                return image.get(f.col * n + i as usize, f.row * n + j as usize);
+            }
+            // Off the face: extend its plane and read the neighbouring face's nearest texel.
+            let s = (i as f32 + 0.5) / nf * 2.0 - 1.0;
+            let t = (j as f32 + 0.5) / nf * 2.0 - 1.0;
+            let dir = Direction::new(f.axis + s * f.s + t * f.t).unwrap_or(d);
+            let (x, y) = self.pixel_of(dir);
+            image.get(x, y)
+        };
+        let (x0, y0) = (x0 as i64, y0 as i64);
+        lerp4(
+            [
+                tap(x0, y0),
+                tap(x0 + 1, y0),
+                tap(x0, y0 + 1),
+                tap(x0 + 1, y0 + 1),
+            ],
+            wx,
+            wy,
+        )
+    }
+}
+
+fn lerp4(p: [[f32; 3]; 4], wx: f32, wy: f32) -> [f32; 3] {
+    let mut out = [0.0; 3];
+    for c in 0..3 {
+        let top = p[0][c] + (p[1][c] - p[0][c]) * wx;
+        let bottom = p[2][c] + (p[3][c] - p[2][c]) * wx;
+        out[c] = top + (bottom - top) * wy;
+    }
+    out
+}
+
+/// P(r)/r² for a radial mapping, where P(r) = 1 − cos θ(r) is the solid angle per radian of
+/// azimuth inside radius r (mirror ball: θ = 2 asin r, so P = 2r²; angular: θ = πr).
+fn radial_p_over_r2(ball: bool, r: f64) -> f64 {
+    if ball {
+        return 2.0;
+    }
+    if r < 1e-4 {
+        return PI * PI / 2.0 * (1.0 - PI * PI * r * r / 12.0);
+    }
+    let h = (PI * r / 2.0).sin();
+    2.0 * h * h / (r * r)
+}
+
+/// ∮ P(min(r, 1)) dφ along the segment `p0 → p1` of a pixel's boundary.
+///
+/// By Green's theorem the solid angle of a region of the disc is the integral of P(r) dφ around
+/// its boundary; capping P at P(1) = 2 makes the same integral cover squares that cross the rim.
+fn radial_edge(ball: bool, p0: (f64, f64), p1: (f64, f64)) -> f64 {
+    let (dx, dy) = (p1.0 - p0.0, p1.1 - p0.1);
+    // Split where the segment crosses the unit circle: |p0 + t d|² = 1.
+    let qa = dx * dx + dy * dy;
+    let qb = 2.0 * (p0.0 * dx + p0.1 * dy);
+    let qc = p0.0 * p0.0 + p0.1 * p0.1 - 1.0;
+    let mut cuts = vec![0.0, 1.0];
+    let disc = qb * qb - 4.0 * qa * qc;
+    if qa > 0.0 && disc > 0.0 {
+        for t in [
+            (-qb - disc.sqrt()) / (2.0 * qa),
+            (-qb + disc.sqrt()) / (2.0 * qa),
+        ] {
+            if t > 0.0 && t < 1.0 {
+                cuts.push(t);
+            }
+        }
+    }
+    cuts.sort_by(f64::total_cmp);
+    let cross = p0.0 * dy - p0.1 * dx;
+    let mut total = 0.0;
+    for piece in cuts.windows(2) {
+        let (ta, tb) = (piece[0], piece[1]);
+        let tm = 0.5 * (ta + tb);
+        let (mx, my) = (p0.0 + tm * dx, p0.1 + tm * dy);
+        if mx * mx + my * my >= 1.0 {
+            // Outside the disc P = 2, and ∫ dφ is the swept angle.
+            let (ax, ay) = (p0.0 + ta * dx, p0.1 + ta * dy);
+            let (bx, by) = (p0.0 + tb * dx, p0.1 + tb * dy);
+            total += 2.0 * (ax * by - ay * bx).atan2(ax * bx + ay * by);
+        } else {
+            // dφ = (x dy − y dx)/r², and x dy − y dx = cross · dt along a line.
+            let half = 0.5 * (tb - ta);
+            let mut sum = 0.0;
+            for (node, weight) in GAUSS_8 {
+                let t = tm + half * node;
+                let (x, y) = (p0.0 + t * dx, p0.1 + t * dy);
+                sum += weight * radial_p_over_r2(ball, (x * x + y * y).sqrt());
+            }
+            total += sum * half * cross;
+        }
+    }
+    total
+}
+
+/// Gauss–Legendre nodes and weights on [−1, 1], 8 points: exact for polynomials of degree 15.
+const GAUSS_8: [(f64, f64); 8] = [
+    (-0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
+    (-0.796_666_477_413_626_7, 0.222_381_034_453_374_47),
+    (-0.525_532_409_916_329, 0.313_706_645_877_887_3),
+    (-0.183_434_642_495_649_8, 0.362_683_783_378_362),
+    (0.183_434_642_495_649_8, 0.362_683_783_378_362),
+    (0.525_532_409_916_329, 0.313_706_645_877_887_3),
+    (0.796_666_477_413_626_7, 0.222_381_034_453_374_47),
+    (0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
+];

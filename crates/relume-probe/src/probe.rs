@@ -1,0 +1,245 @@
+//! A probe: an image, its mapping, and where it sits in the world.
+
+use rayon::prelude::*;
+
+use crate::direction::{Direction, Rotation};
+use crate::error::Result;
+use crate::image::HdrImage;
+use crate::mapping::{Geometry, Mapping};
+
+/// The lat-long orientation presets, each a fixed rotation of the OpenEXR convention.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LatLongConvention {
+    /// OpenEXR and Mitsuba: centre +Z, u = 0.25 toward +X, top +Y.
+    #[default]
+    OpenExr,
+    /// Blender, Z-up, centre toward Blender's +X, read into relume's Y-up world
+    /// (Blender (x, y, z) = relume (x, −z, y)): centre +X, u = 0.25 toward −Z.
+    Blender,
+    /// three.js, Y-up, centre toward +X, u = 0.25 toward −Z.
+    ThreeJs,
+}
+
+impl LatLongConvention {
+    /// The rotation from this convention's map frame to relume's world frame.
+    pub fn rotation(self) -> Rotation {
+        match self {
+            LatLongConvention::OpenExr => Rotation::IDENTITY,
+            // Both move the centre from +Z to +X: a quarter turn about +Y.
+            LatLongConvention::Blender | LatLongConvention::ThreeJs => Rotation::yaw_degrees(90.0),
+        }
+    }
+}
+
+/// A light probe: radiance for every world direction.
+#[derive(Clone, Debug)]
+pub struct Probe {
+    image: HdrImage,
+    geometry: Geometry,
+    world_from_probe: Rotation,
+}
+
+/// What `relume probe info` reports, over the valid pixels.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ProbeStats {
+    /// Valid pixels.
+    pub valid_pixels: usize,
+    /// Per-channel minimum over finite pixels.
+    pub min: [f64; 3],
+    /// Per-channel maximum over finite pixels.
+    pub max: [f64; 3],
+    /// Plain per-channel mean over finite pixels.
+    pub mean: [f64; 3],
+    /// ∫ L dΩ per channel, with exact pixel solid angles.
+    pub power: [f64; 3],
+    /// The world direction of the pixel with the largest luminance.
+    pub brightest_direction: Direction,
+    /// Pixels with a NaN channel.
+    pub nan: usize,
+    /// Pixels with an infinite channel.
+    pub inf: usize,
+    /// Pixels with a negative channel.
+    pub negative: usize,
+}
+
+/// Rec.709 luminance.
+pub fn luminance(p: [f32; 3]) -> f32 {
+    0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]
+}
+
+impl Probe {
+    /// A probe from an image in `mapping`, rotated into the world by `world_from_probe`.
+    pub fn new(image: HdrImage, mapping: Mapping, world_from_probe: Rotation) -> Result<Probe> {
+        let geometry = Geometry::new(mapping, image.width(), image.height())?;
+        Ok(Probe {
+            image,
+            geometry,
+            world_from_probe,
+        })
+    }
+
+    /// The pixels.
+    pub fn image(&self) -> &HdrImage {
+        &self.image
+    }
+    /// Takes the image out.
+    pub fn into_image(self) -> HdrImage {
+        self.image
+    }
+    /// The mapping at this size.
+    pub fn geometry(&self) -> &Geometry {
+        &self.geometry
+    }
+    /// The mapping.
+    pub fn mapping(&self) -> Mapping {
+        self.geometry.mapping()
+    }
+    /// The rotation from the image's frame to the world.
+    pub fn world_from_probe(&self) -> Rotation {
+        self.world_from_probe
+    }
+
+    /// The world direction through pixel `(x, y)`'s centre, or `None` if it is invalid.
+    pub fn pixel_direction(&self, x: usize, y: usize) -> Option<Direction> {
+        self.geometry
+            .pixel_direction(x, y)
+            .map(|d| d.rotated(&self.world_from_probe))
+    }
+
+    /// Bilinear, seam-aware radiance arriving from world direction `wi`.
+    pub fn radiance(&self, wi: Direction) -> [f32; 3] {
+        self.geometry
+            .sample(&self.image, wi.rotated(&self.world_from_probe.inverse()))
+    }
+
+    /// How far the probe's radiance from world direction `wi` can be trusted, in [0, 1].
+    pub fn reliability(&self, wi: Direction) -> f32 {
+        self.geometry
+            .reliability(wi.rotated(&self.world_from_probe.inverse()))
+    }
+
+    /// Statistics over the valid pixels.
+    pub fn stats(&self) -> ProbeStats {
+        let g = &self.geometry;
+        let w = g.width();
+        let mut s = ProbeStats {
+            valid_pixels: 0,
+            min: [f64::INFINITY; 3],
+            max: [f64::NEG_INFINITY; 3],
+            mean: [0.0; 3],
+            power: [0.0; 3],
+            brightest_direction: Direction::Y,
+            nan: 0,
+            inf: 0,
+            negative: 0,
+        };
+        let mut finite = 0usize;
+        let mut brightest = (f32::NEG_INFINITY, 0usize);
+        for (i, p) in self.image.pixels().iter().enumerate() {
+            let (x, y) = (i % w, i / w);
+            if !g.is_valid(x, y) {
+                continue;
+            }
+            s.valid_pixels += 1;
+            if p.iter().any(|c| c.is_nan()) {
+                s.nan += 1;
+                continue;
+            }
+            if p.iter().any(|c| c.is_infinite()) {
+                s.inf += 1;
+                continue;
+            }
+            if p.iter().any(|&c| c < 0.0) {
+                s.negative += 1;
+            }
+            finite += 1;
+            let omega = g.solid_angle(x, y);
+            for c in 0..3 {
+                let v = p[c] as f64;
+                s.min[c] = s.min[c].min(v);
+                s.max[c] = s.max[c].max(v);
+                s.mean[c] += v;
+                s.power[c] += v * omega;
+            }
+            let lum = luminance(*p);
+            if lum > brightest.0 {
+                brightest = (lum, i);
+            }
+        }
+        if finite == 0 {
+            s.min = [0.0; 3];
+            s.max = [0.0; 3];
+        } else {
+            s.mean = s.mean.map(|m| m / finite as f64);
+        }
+        if let Some(d) = self.pixel_direction(brightest.1 % w, brightest.1 / w) {
+            s.brightest_direction = d;
+        }
+        s
+    }
+
+    /// This probe resampled into `mapping` at `width × height`, placed in the world by
+    /// `world_from_out`.
+    ///
+    /// Area-correct: each output texel averages n × n stratified sub-samples of its footprint,
+    /// weighted by their solid angle, with n chosen so the sub-samples are no coarser than the
+    /// source texels there. Shrinking thus integrates every source texel under the footprint;
+    /// growing is plain bilinear.
+    pub fn resample(
+        &self,
+        mapping: Mapping,
+        width: usize,
+        height: usize,
+        world_from_out: Rotation,
+    ) -> Result<Probe> {
+        let out = Geometry::new(mapping, width, height)?;
+        let src = &self.geometry;
+        // A rotation from the output frame straight to the source image frame.
+        let src_from_out = self.world_from_probe.inverse().after(world_from_out);
+        let mut pixels = vec![[0.0f32; 3]; width * height];
+        pixels
+            .par_chunks_mut(width)
+            .enumerate()
+            .for_each(|(y, row)| {
+                for (x, px) in row.iter_mut().enumerate() {
+                    let Some(centre) = out.pixel_direction(x, y) else {
+                        continue;
+                    };
+                    let centre = centre.rotated(&src_from_out);
+                    let (sx, sy) = src.pixel_of(centre);
+                    let ratio = out.density(x as f32 + 0.5, y as f32 + 0.5)
+                        / src.density(sx as f32 + 0.5, sy as f32 + 0.5).max(1e-30);
+                    let n = (ratio.sqrt().ceil() as usize).clamp(1, 8);
+                    if n == 1 {
+                        *px = src.sample(&self.image, centre);
+                        continue;
+                    }
+                    let mut acc = [0.0f64; 3];
+                    let mut wsum = 0.0f64;
+                    for j in 0..n {
+                        for i in 0..n {
+                            let qx = x as f32 + (i as f32 + 0.5) / n as f32;
+                            let qy = y as f32 + (j as f32 + 0.5) / n as f32;
+                            let Some(d) = out.direction_at(qx, qy) else {
+                                continue;
+                            };
+                            let wt = out.density(qx, qy) as f64;
+                            let v = src.sample(&self.image, d.rotated(&src_from_out));
+                            for c in 0..3 {
+                                acc[c] += wt * v[c] as f64;
+                            }
+                            wsum += wt;
+                        }
+                    }
+                    if wsum > 0.0 {
+                        *px = acc.map(|a| (a / wsum) as f32);
+                    }
+                }
+            });
+        Probe::new(
+            crate::image::HdrImage::new(width, height, pixels)?,
+            mapping,
+            world_from_out,
+        )
+    }
+}
