@@ -1,0 +1,298 @@
+//! File formats: round trips, hand-built files with known contents, and malformed input.
+
+use std::io::Cursor;
+use std::path::PathBuf;
+
+use proptest::prelude::*;
+use relume_probe::color::Chromaticities;
+use relume_probe::io::{self, ChromaticityPolicy, PixelType, ReadOptions, WriteOptions};
+use relume_probe::{Error, HdrImage, Mapping};
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("relume-formats-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn decode(bytes: &[u8]) -> relume_probe::Result<HdrImage> {
+    io::decode_image(bytes, "test", &ReadOptions::default()).map(|l| l.image)
+}
+
+fn gradient(w: usize, h: usize) -> HdrImage {
+    HdrImage::from_fn(w, h, |x, y| [0.01 + x as f32 * 0.37, 5.0 * (y as f32 + 1.0), 1e-3 * (x * y) as f32 + 100.0])
+}
+
+fn rgbe_header(extra: &str, w: usize, h: usize) -> Vec<u8> {
+    format!("#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n{extra}\n-Y {h} +X {w}\n").into_bytes()
+}
+
+#[test]
+fn hdr_round_trip_keeps_rgbe_precision() {
+    let img = gradient(300, 7);
+    let mut bytes = Vec::new();
+    io::hdr::encode(&img, &mut bytes).unwrap();
+    let back = decode(&bytes).unwrap();
+    for (a, b) in img.pixels().iter().zip(back.pixels()) {
+        let m = a[0].max(a[1]).max(a[2]);
+        for c in 0..3 {
+            // One RGBE step is max/128 at worst; decoding at the step's centre halves that.
+            assert!((a[c] - b[c]).abs() <= m / 256.0 + 1e-6, "{a:?} vs {b:?}");
+        }
+    }
+}
+
+#[test]
+fn hdr_known_bytes_decode_like_radiance() {
+    // (128, 64, 32, 129): 2^(129−136) = 1/128, and Radiance decodes at the step centre (+½).
+    let mut flat = rgbe_header("", 2, 1);
+    flat.extend_from_slice(&[128, 64, 32, 129, 0, 0, 0, 0]);
+    let img = decode(&flat).unwrap();
+    assert_eq!(img.get(0, 0), [128.5 / 128.0, 64.5 / 128.0, 32.5 / 128.0]);
+    assert_eq!(img.get(1, 0), [0.0; 3]);
+}
+
+#[test]
+fn hdr_exposure_divides_pixel_values() {
+    let mut bytes = rgbe_header("EXPOSURE=2\nEXPOSURE=4\n", 1, 1);
+    bytes.extend_from_slice(&[128, 128, 128, 129]);
+    let img = decode(&bytes).unwrap();
+    assert!((img.get(0, 0)[0] - 128.5 / 128.0 / 8.0).abs() < 1e-7);
+}
+
+#[test]
+fn hdr_flat_and_rle_scanlines_agree_with_the_image_crate() {
+    // Our RLE writer's output, and a flat copy, both decode as `image` decodes them.
+    let img = gradient(64, 5);
+    let mut rle = Vec::new();
+    io::hdr::encode(&img, &mut rle).unwrap();
+    let mut flat = rgbe_header("", 64, 5);
+    for y in 0..5 {
+        for x in 0..64 {
+            flat.extend_from_slice(&io::hdr::to_rgbe(img.get(x, y)));
+        }
+    }
+    let a = decode(&rle).unwrap();
+    let b = decode(&flat).unwrap();
+    assert_eq!(a, b);
+    let theirs = image::load_from_memory_with_format(&rle, image::ImageFormat::Hdr).unwrap().into_rgb32f();
+    for (ours, t) in a.pixels().iter().zip(theirs.pixels()) {
+        let m = t.0[0].max(t.0[1]).max(t.0[2]);
+        for c in 0..3 {
+            // `image` decodes at the step's bottom, Radiance at its centre: at most half a step apart.
+            assert!(ours[c] >= t.0[c] && ours[c] - t.0[c] <= m / 128.0 * 0.5 + 1e-6);
+        }
+    }
+}
+
+#[test]
+fn hdr_old_style_runs_repeat_the_previous_pixel() {
+    let mut bytes = rgbe_header("", 5, 1);
+    bytes.extend_from_slice(&[100, 50, 25, 130, 1, 1, 1, 4]);
+    let img = decode(&bytes).unwrap();
+    assert_eq!(img.get(4, 0), img.get(0, 0));
+}
+
+#[test]
+fn hdr_truncated_files_are_errors() {
+    let img = gradient(64, 16);
+    let mut rle = Vec::new();
+    io::hdr::encode(&img, &mut rle).unwrap();
+    for cut in [rle.len() - 1, rle.len() - 100, rle.len() / 2, 40] {
+        let err = decode(&rle[..cut]).unwrap_err();
+        assert!(matches!(err, Error::Invalid { .. }), "{err}");
+        assert!(err.to_string().contains("truncated") || err.to_string().contains("run-length"), "{err}");
+    }
+    let mut flat = rgbe_header("", 4, 2);
+    flat.extend_from_slice(&[1, 2, 3, 128].repeat(7));
+    assert!(decode(&flat).unwrap_err().to_string().contains("truncated"));
+}
+
+#[test]
+fn hdr_absurd_and_bad_headers_are_refused() {
+    let mut huge = rgbe_header("", 1_000_000, 1_000_000);
+    huge.extend_from_slice(&[0; 64]);
+    assert!(decode(&huge).unwrap_err().to_string().contains("--max-pixels"));
+    let neg = b"#?RADIANCE\n\n-Y -5 +X 4\n".to_vec();
+    assert!(decode(&neg).is_err());
+    let garbage = b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\nhello\n".to_vec();
+    assert!(decode(&garbage).unwrap_err().to_string().contains("resolution"));
+    let xyze = b"#?RADIANCE\nFORMAT=32-bit_rle_xyze\n\n-Y 1 +X 1\n\0\0\0\0".to_vec();
+    assert!(matches!(decode(&xyze).unwrap_err(), Error::NotSupported { .. }));
+}
+
+#[test]
+fn hdr_bottom_up_files_are_flipped() {
+    let mut bytes = b"#?RADIANCE\n\n+Y 2 +X 1\n".to_vec();
+    bytes.extend_from_slice(&[128, 0, 0, 129, 0, 128, 0, 129]);
+    let img = decode(&bytes).unwrap();
+    // The first stored row is the bottom one.
+    assert!(img.get(0, 1)[0] > 0.5 && img.get(0, 0)[1] > 0.5);
+}
+
+#[test]
+fn pfm_reads_either_byte_order_bottom_up() {
+    // 1×2 colour, big-endian (positive scale): bottom row first.
+    let mut be = b"PF\n1 2\n1.0\n".to_vec();
+    for v in [1.0f32, 2.0, 3.0, 4.0, 5.0, 6.0] {
+        be.extend_from_slice(&v.to_be_bytes());
+    }
+    let img = decode(&be).unwrap();
+    assert_eq!(img.get(0, 1), [1.0, 2.0, 3.0]);
+    assert_eq!(img.get(0, 0), [4.0, 5.0, 6.0]);
+    // Greyscale, little-endian.
+    let mut le = b"Pf\n2 1\n-1.0\n".to_vec();
+    for v in [0.25f32, 8.0] {
+        le.extend_from_slice(&v.to_le_bytes());
+    }
+    let img = decode(&le).unwrap();
+    assert_eq!(img.get(1, 0), [8.0; 3]);
+}
+
+#[test]
+fn pfm_bad_headers_and_truncation_are_errors() {
+    let short = b"PF\n4 4\n-1.0\n\0\0\0\0".to_vec();
+    assert!(decode(&short).unwrap_err().to_string().contains("truncated"));
+    assert!(decode(b"PF\n4 -4\n-1.0\n").is_err());
+    assert!(decode(b"PF\n4 4\n0\n").unwrap_err().to_string().contains("scale"));
+    assert!(decode(b"PF\n99999999 99999999\n-1.0\n").unwrap_err().to_string().contains("--max-pixels"));
+}
+
+#[test]
+fn exr_round_trip_in_float_and_half_with_envmap() {
+    let dir = temp_dir("exr");
+    let img = gradient(64, 32);
+    for (pixel_type, tol) in [(PixelType::F32, 0.0), (PixelType::F16, 1e-3)] {
+        let path = dir.join(format!("{pixel_type:?}.exr"));
+        io::write_image(&path, &img, &WriteOptions { pixel_type, mapping: Some(Mapping::LatLong), ..WriteOptions::default() }).unwrap();
+        let loaded = io::read_image(&path, &ReadOptions::default()).unwrap();
+        assert_eq!(loaded.envmap, Some(Mapping::LatLong));
+        for (a, b) in img.pixels().iter().zip(loaded.image.pixels()) {
+            for c in 0..3 {
+                assert!((a[c] - b[c]).abs() <= tol * a[c].abs(), "{a:?} {b:?}");
+            }
+        }
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn exr_chromaticities_are_reported_and_converted() {
+    use exr::prelude::*;
+    let dir = temp_dir("chroma");
+    let path = dir.join("p3.exr");
+    // Display P3 (D65) primaries.
+    let layer = Layer::new((2, 1), LayerAttributes::default(), Encoding::UNCOMPRESSED, SpecificChannels::rgb(|p: Vec2<usize>| if p.x() == 0 { (1.0f32, 0.0f32, 0.0f32) } else { (0.0, 1.0, 0.0) }));
+    let mut image = Image::from_layer(layer);
+    image.attributes.chromaticities = Some(exr::meta::attribute::Chromaticities {
+        red: Vec2(0.680, 0.320),
+        green: Vec2(0.265, 0.690),
+        blue: Vec2(0.150, 0.060),
+        white: Vec2(0.3127, 0.3290),
+    });
+    image.write().to_file(&path).unwrap();
+    let kept = io::read_image(&path, &ReadOptions::default()).unwrap();
+    assert!(!kept.chromaticities.unwrap().is_rec709());
+    assert!(kept.warnings.iter().any(|w| w.contains("not Rec.709")));
+    assert_eq!(kept.image.get(0, 0), [1.0, 0.0, 0.0]);
+    let converted = io::read_image(&path, &ReadOptions { chromaticities: ChromaticityPolicy::ConvertToRec709, ..ReadOptions::default() }).unwrap();
+    // Published P3-D65 → sRGB matrix: first column (1.2249, −0.0420, −0.0197), second (−0.2247, 1.0419, −0.0786).
+    let red = converted.image.get(0, 0);
+    let green = converted.image.get(1, 0);
+    for (got, want) in red.iter().zip([1.2249, -0.0420, -0.0197]).chain(green.iter().zip([-0.2247, 1.0419, -0.0786])) {
+        assert!((got - want).abs() < 2e-3, "{red:?} {green:?}");
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn bradford_adapts_d50_to_d65_as_published() {
+    // Rec.709 primaries with a D50 white: the matrix is then exactly the Bradford adaptation
+    // D50 → D65 conjugated into Rec.709 RGB. Its action on white must give D65 white (1, 1, 1).
+    let d50 = Chromaticities { white: [0.3457, 0.3585], ..Chromaticities::REC709 };
+    let m = d50.to_rec709_matrix().unwrap();
+    let white = m * glam::DVec3::ONE;
+    assert!((white - glam::DVec3::ONE).abs().max_element() < 1e-9, "{white}");
+    assert!(Chromaticities::REC709.to_rec709_matrix().unwrap().abs_diff_eq(glam::DMat3::IDENTITY, 1e-12));
+}
+
+#[test]
+fn ldr_is_srgb_decoded_and_clipping_is_reported() {
+    let mut png = Vec::new();
+    image::RgbImage::from_raw(2, 1, vec![128, 128, 128, 255, 0, 10]).unwrap().write_to(&mut Cursor::new(&mut png), image::ImageFormat::Png).unwrap();
+    let loaded = io::decode_image(&png, "t.png", &ReadOptions::default()).unwrap();
+    // sRGB 128/255 is 0.2158 linear.
+    assert!((loaded.image.get(0, 0)[0] - 0.21586).abs() < 1e-4);
+    assert!(loaded.warnings.iter().any(|w| w.contains("1 pixels are clipped")));
+}
+
+#[test]
+fn garbage_empty_and_directories_are_errors_naming_the_file() {
+    let dir = temp_dir("bad");
+    let empty = dir.join("empty.exr");
+    std::fs::write(&empty, b"").unwrap();
+    let err = io::read_image(&empty, &ReadOptions::default()).unwrap_err().to_string();
+    assert!(err.contains("empty.exr") && err.contains("empty file"), "{err}");
+    let random = dir.join("random.exr");
+    std::fs::write(&random, [0x76, 0x2f, 0x31, 0x01, 9, 9, 9, 9, 1, 2, 3]).unwrap();
+    let err = io::read_image(&random, &ReadOptions::default()).unwrap_err().to_string();
+    assert!(err.contains("random.exr"), "{err}");
+    let err = io::read_image(&dir, &ReadOptions::default()).unwrap_err().to_string();
+    assert!(err.contains("directory"), "{err}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn failed_writes_leave_nothing_behind() {
+    let dir = temp_dir("atomic");
+    let path = dir.join("out.exr");
+    std::fs::write(&path, b"keep me").unwrap();
+    let r = io::write_atomically(&path, |_| Err("boom".into()));
+    assert!(r.is_err());
+    assert_eq!(std::fs::read(&path).unwrap(), b"keep me");
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1, "no temporary file left");
+    let mut nan = HdrImage::filled(2, 2, [1.0; 3]);
+    nan.set(1, 1, [f32::NAN, 0.0, 0.0]);
+    assert!(io::write_image(&dir.join("nan.hdr"), &nan, &WriteOptions::default()).is_err());
+    assert!(!dir.join("nan.hdr").exists());
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn bad_pixels_are_counted_with_the_first_position() {
+    let mut img = HdrImage::filled(4, 3, [1.0; 3]);
+    img.set(2, 1, [f32::NAN, 0.0, 0.0]);
+    img.set(0, 2, [f32::INFINITY, 0.0, 0.0]);
+    img.set(3, 2, [-1.0, 0.0, 0.0]);
+    let err = img.check_radiance("p.hdr").unwrap_err().to_string();
+    assert!(err.contains("3 bad pixels") && err.contains("x=2, y=1"), "{err}");
+    assert_eq!(img.sanitize(), 3);
+    assert!(img.check_radiance("p.hdr").is_ok());
+}
+
+proptest! {
+    #[test]
+    fn pfm_round_trips_exactly(w in 1usize..20, h in 1usize..20, seed in 0u32..1000) {
+        let img = HdrImage::from_fn(w, h, |x, y| [seed as f32 * 0.5 + x as f32, -(y as f32), 1e-30 * (x + 1) as f32]);
+        let mut bytes = Vec::new();
+        io::pfm::encode(&img, &mut bytes).unwrap();
+        prop_assert_eq!(decode(&bytes).unwrap(), img);
+    }
+
+    #[test]
+    fn hdr_decoder_never_panics_on_random_bytes(tail in proptest::collection::vec(any::<u8>(), 0..300), w in 1usize..40, h in 1usize..6) {
+        let mut bytes = rgbe_header("", w, h);
+        bytes.extend_from_slice(&tail);
+        let _ = decode(&bytes);
+    }
+
+    #[test]
+    fn rgbe_round_trip_is_within_one_step(r in 0.0f32..1e6, g in 0.0f32..1e6, b in 0.0f32..1e6) {
+        let mut bytes = rgbe_header("", 1, 1);
+        bytes.extend_from_slice(&io::hdr::to_rgbe([r, g, b]));
+        let back = decode(&bytes).unwrap().get(0, 0);
+        let m = r.max(g).max(b);
+        for (a, x) in [r, g, b].iter().zip(back) {
+            prop_assert!((a - x).abs() <= m / 128.0 + 1e-30, "{} vs {}", a, x);
+        }
+    }
+}
