@@ -68,7 +68,8 @@ impl Direction {
 
     /// This direction rotated by `rotation`, which must be a rotation matrix.
     pub fn rotated(self, rotation: &Rotation) -> Direction {
-        Direction::new(rotation.0 * self.0).unwrap_or(self)
+        // A rotation keeps unit length (to rounding), so no renormalisation is needed.
+        Direction(rotation.0 * self.0)
     }
 }
 
@@ -104,6 +105,11 @@ impl Rotation {
     /// `self` after `first`: applying the result equals applying `first`, then `self`.
     pub fn after(self, first: Rotation) -> Rotation {
         Rotation(self.0 * first.0)
+    }
+
+    /// Whether this is the identity, so that callers can skip it in hot loops.
+    pub fn is_identity(self) -> bool {
+        self.0 == Mat3::IDENTITY
     }
 
     /// The inverse rotation.

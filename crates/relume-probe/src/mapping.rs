@@ -235,6 +235,18 @@ pub struct Geometry {
     width: usize,
     height: usize,
     face_size: usize,
+    /// For cube layouts: the face index in each tile of the layout grid, row-major, or `NO_FACE`.
+    tiles: [u8; 24],
+    tile_cols: usize,
+}
+
+const NO_FACE: u8 = u8::MAX;
+
+/// `floor` for the values image coordinates take; baseline x86-64 has no floor instruction and
+/// libm's showed up in profiles.
+fn floor(v: f32) -> f32 {
+    let t = v as i32 as f32;
+    if t > v { t - 1.0 } else { t }
 }
 
 impl Geometry {
@@ -249,11 +261,26 @@ impl Geometry {
             Mapping::CubeCrossV => width / 3,
             _ => 0,
         };
+        let mut tiles = [NO_FACE; 24];
+        let tile_cols = if face_size > 0 { width / face_size } else { 0 };
+        if face_size > 0 {
+            let faces = match mapping {
+                Mapping::CubeStrip => &EXR_STRIP,
+                Mapping::CubeFaces => &GL_STRIP,
+                Mapping::CubeCrossH => &GL_CROSS_H,
+                _ => &GL_CROSS_V,
+            };
+            for (i, f) in faces.iter().enumerate() {
+                tiles[f.row * tile_cols + f.col] = i as u8;
+            }
+        }
         Ok(Geometry {
             mapping,
             width,
             height,
             face_size,
+            tiles,
+            tile_cols,
         })
     }
 
@@ -276,6 +303,21 @@ impl Geometry {
     /// Never true: a geometry has at least one pixel.
     pub fn is_empty(&self) -> bool {
         false
+    }
+
+    /// The face in the tile holding image point `(px, py)`, with the tile's origin.
+    fn tile_at(&self, px: f32, py: f32) -> Option<(&'static Face, f32, f32)> {
+        let n = self.face_size as f32;
+        if !(px >= 0.0 && py >= 0.0) {
+            return None;
+        }
+        let (col, row) = (floor(px / n), floor(py / n));
+        let (c, r) = (col as usize, row as usize);
+        if c >= self.tile_cols || r * self.tile_cols + c >= 24 {
+            return None;
+        }
+        let index = self.tiles[r * self.tile_cols + c];
+        (index != NO_FACE).then(|| (&self.faces()[index as usize], col * n, row * n))
     }
 
     fn faces(&self) -> &'static [Face; 6] {
@@ -335,15 +377,9 @@ impl Geometry {
             }
             _ => {
                 let n = self.face_size as f32;
-                let col = (px / n).floor();
-                let row = (py / n).floor();
-                if col < 0.0 || row < 0.0 {
-                    return None;
-                }
-                let (col, row) = (col as usize, row as usize);
-                let f = self.faces().iter().find(|f| f.col == col && f.row == row)?;
-                let s = (px - col as f32 * n) / n * 2.0 - 1.0;
-                let t = (py - row as f32 * n) / n * 2.0 - 1.0;
+                let (f, x0, y0) = self.tile_at(px, py)?;
+                let s = (px - x0) / n * 2.0 - 1.0;
+                let t = (py - y0) / n * 2.0 - 1.0;
                 Direction::new(f.axis + s * f.s + t * f.t)
             }
         }
@@ -362,12 +398,7 @@ impl Geometry {
                 let (a, b) = self.disc(x as f32 + 0.5, y as f32 + 0.5);
                 a * a + b * b <= 1.0
             }
-            _ => {
-                let n = self.face_size;
-                self.faces()
-                    .iter()
-                    .any(|f| f.col == x / n && f.row == y / n)
-            }
+            _ => self.tile_at(x as f32 + 0.5, y as f32 + 0.5).is_some(),
         }
     }
 
@@ -400,8 +431,8 @@ impl Geometry {
         let v = d.vec();
         match self.mapping {
             Mapping::LatLong => {
-                let theta = v.y.clamp(-1.0, 1.0).acos();
-                let mut u = v.x.atan2(-v.z) / std::f32::consts::TAU;
+                let theta = atan2((1.0 - v.y * v.y).max(0.0).sqrt(), v.y);
+                let mut u = atan2(v.x, -v.z) / std::f32::consts::TAU;
                 if u < 0.0 {
                     u += 1.0;
                 }
@@ -418,8 +449,8 @@ impl Geometry {
                         None => (1.0, 0.0),
                     }
                 } else {
-                    let r = v.z.clamp(-1.0, 1.0).acos() / std::f32::consts::PI;
                     let q = (v.x * v.x + v.y * v.y).sqrt();
+                    let r = atan2(q, v.z) / std::f32::consts::PI;
                     if q > 1e-12 {
                         (r * v.x / q, r * v.y / q)
                     } else {
@@ -446,7 +477,7 @@ impl Geometry {
     /// The pixel that holds direction `d` (clamped into the image).
     pub fn pixel_of(&self, d: Direction) -> (usize, usize) {
         let (px, py) = self.point_of(d);
-        let (x, y) = (px.floor().max(0.0) as usize, py.floor().max(0.0) as usize);
+        let (x, y) = (floor(px).max(0.0) as usize, floor(py).max(0.0) as usize);
         if self.mapping.is_cube() {
             // Keep a direction on a face edge inside its own face tile.
             let (index, _, _) = self.cube_face_of(d.vec());
@@ -491,14 +522,44 @@ impl Geometry {
                 std::f32::consts::PI * k * 4.0 / (w * h)
             }
             _ => {
-                if self.direction_at(px, py).is_none() {
+                let Some((_, x0, y0)) = self.tile_at(px, py) else {
                     return 0.0;
-                }
+                };
                 let n = self.face_size as f32;
-                let s = (px % n) / n * 2.0 - 1.0;
-                let t = (py % n) / n * 2.0 - 1.0;
+                let s = (px - x0) / n * 2.0 - 1.0;
+                let t = (py - y0) / n * 2.0 - 1.0;
                 let q = 1.0 + s * s + t * t;
                 4.0 / (n * n) / (q * q.sqrt())
+            }
+        }
+    }
+
+    /// dΩ per unit of image area at the point that shows direction `d`: [`Geometry::density`]
+    /// without the trip through image coordinates.
+    pub fn density_toward(&self, d: Direction) -> f32 {
+        let (w, h) = (self.width as f32, self.height as f32);
+        let v = d.vec();
+        match self.mapping {
+            Mapping::LatLong => {
+                std::f32::consts::TAU / w * std::f32::consts::PI / h
+                    * (1.0 - v.y * v.y).max(0.0).sqrt()
+            }
+            Mapping::MirrorBall => 16.0 / (w * h),
+            Mapping::Angular => {
+                // sin(πr) = sin θ = √(1 − z²), with r = θ/π.
+                let r = v.z.clamp(-1.0, 1.0).acos() / std::f32::consts::PI;
+                let k = if r > 1e-6 {
+                    (1.0 - v.z * v.z).max(0.0).sqrt() / r
+                } else {
+                    std::f32::consts::PI
+                };
+                std::f32::consts::PI * k * 4.0 / (w * h)
+            }
+            _ => {
+                // 1 + s² + t² = 1/major², so the cube's dΩ/dA = (2/N)² · |major|³.
+                let m = v.abs().max_element();
+                let n = self.face_size as f32;
+                4.0 / (n * n) * m * m * m
             }
         }
     }
@@ -537,11 +598,7 @@ impl Geometry {
             }
             _ => {
                 let n = self.face_size;
-                if !self
-                    .faces()
-                    .iter()
-                    .any(|f| f.col == x / n && f.row == y / n)
-                {
+                if !self.is_valid(x, y) {
                     return 0.0;
                 }
                 let (i, j) = ((x % n) as f64, (y % n) as f64);
@@ -584,11 +641,12 @@ impl Geometry {
             Mapping::LatLong => {
                 let (w, h) = (self.width as i64, self.height as i64);
                 let (fx, fy) = (px - 0.5, py - 0.5);
-                let (x0, y0) = (fx.floor(), fy.floor());
+                let (x0, y0) = (floor(fx), floor(fy));
                 let (wx, wy) = (fx - x0, fy - y0);
                 let (x0, y0) = (x0 as i64, y0 as i64);
-                let xa = x0.rem_euclid(w) as usize;
-                let xb = (x0 + 1).rem_euclid(w) as usize;
+                // x0 lies in [−1, W − 1]: wrap with a compare, not a division.
+                let xa = if x0 < 0 { x0 + w } else { x0.min(w - 1) } as usize;
+                let xb = if x0 + 1 >= w { 0 } else { (x0 + 1).max(0) } as usize;
                 let ya = y0.clamp(0, h - 1) as usize;
                 let yb = (y0 + 1).clamp(0, h - 1) as usize;
                 let p = image.pixels();
@@ -606,7 +664,7 @@ impl Geometry {
             }
             Mapping::MirrorBall | Mapping::Angular => {
                 let (fx, fy) = (px - 0.5, py - 0.5);
-                let (x0, y0) = (fx.floor(), fy.floor());
+                let (x0, y0) = (floor(fx), floor(fy));
                 let (wx, wy) = (fx - x0, fy - y0);
                 let mut acc = [0.0f32; 3];
                 let mut wsum = 0.0;
@@ -647,7 +705,7 @@ impl Geometry {
         let n = self.face_size;
         let nf = n as f32;
         let (fx, fy) = ((s + 1.0) * 0.5 * nf - 0.5, (t + 1.0) * 0.5 * nf - 0.5);
-        let (x0, y0) = (fx.floor(), fy.floor());
+        let (x0, y0) = (floor(fx), floor(fy));
         let (wx, wy) = (fx - x0, fy - y0);
         let tap = |i: i64, j: i64| -> [f32; 3] {
             if i >= 0 && j >= 0 && i < n as i64 && j < n as i64 {
@@ -671,6 +729,44 @@ impl Geometry {
             wx,
             wy,
         )
+    }
+}
+
+/// atan2 in f32 with a peak error of about 2e-7 rad, several times faster than libm's.
+///
+/// Cephes' atanf: reduce |x| to [0, tan π/8] with the identities for π/4 and π/2, then a degree-9
+/// odd polynomial. Resampling calls it twice per sub-sample, which made it the hot spot.
+pub fn atan2(y: f32, x: f32) -> f32 {
+    use std::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+    if x == 0.0 {
+        return if y > 0.0 {
+            FRAC_PI_2
+        } else if y < 0.0 {
+            -FRAC_PI_2
+        } else {
+            0.0
+        };
+    }
+    let t = (y / x).abs();
+    let (base, t) = if t > 2.414_213_6 {
+        (FRAC_PI_2, -1.0 / t)
+    } else if t > 0.414_213_57 {
+        (FRAC_PI_4, (t - 1.0) / (t + 1.0))
+    } else {
+        (0.0, t)
+    };
+    let z = t * t;
+    let a = base
+        + ((((8.053_744_5e-2 * z - 1.387_768_6e-1) * z + 1.997_771_1e-1) * z - 3.333_295e-1)
+            * z
+            * t
+            + t);
+    // Back from the first-quadrant angle to the full circle.
+    match (x > 0.0, y >= 0.0) {
+        (true, true) => a,
+        (true, false) => -a,
+        (false, true) => PI - a,
+        (false, false) => a - PI,
     }
 }
 

@@ -62,6 +62,10 @@ pub struct ProbeStats {
     pub negative: usize,
 }
 
+/// The most sub-samples per axis of one output texel: reached only where the source's texels
+/// shrink to nothing, as at a lat-long pole.
+const MAX_SUBSAMPLES: usize = 64;
+
 /// Rec.709 luminance.
 pub fn luminance(p: [f32; 3]) -> f32 {
     0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]
@@ -196,6 +200,7 @@ impl Probe {
         let src = &self.geometry;
         // A rotation from the output frame straight to the source image frame.
         let src_from_out = self.world_from_probe.inverse().after(world_from_out);
+        let same_frame = src_from_out.is_identity();
         let mut pixels = vec![[0.0f32; 3]; width * height];
         pixels
             .par_chunks_mut(width)
@@ -205,11 +210,16 @@ impl Probe {
                     let Some(centre) = out.pixel_direction(x, y) else {
                         continue;
                     };
-                    let centre = centre.rotated(&src_from_out);
-                    let (sx, sy) = src.pixel_of(centre);
+                    let centre = if same_frame {
+                        centre
+                    } else {
+                        centre.rotated(&src_from_out)
+                    };
+                    // n sub-samples per axis, spaced no wider than the source texels there; the
+                    // slack keeps a same-size conversion at exactly one sample per texel.
                     let ratio = out.density(x as f32 + 0.5, y as f32 + 0.5)
-                        / src.density(sx as f32 + 0.5, sy as f32 + 0.5).max(1e-30);
-                    let n = (ratio.sqrt().ceil() as usize).clamp(1, 8);
+                        / src.density_toward(centre).max(1e-30);
+                    let n = ((ratio.sqrt() - 1e-3).ceil() as usize).clamp(1, MAX_SUBSAMPLES);
                     if n == 1 {
                         *px = src.sample(&self.image, centre);
                         continue;
@@ -224,7 +234,14 @@ impl Probe {
                                 continue;
                             };
                             let wt = out.density(qx, qy) as f64;
-                            let v = src.sample(&self.image, d.rotated(&src_from_out));
+                            let v = src.sample(
+                                &self.image,
+                                if same_frame {
+                                    d
+                                } else {
+                                    d.rotated(&src_from_out)
+                                },
+                            );
                             for c in 0..3 {
                                 acc[c] += wt * v[c] as f64;
                             }

@@ -1,0 +1,506 @@
+//! The `relume` binary as a black box: reports, conversions and bad input.
+
+#[path = "support/shared_data.rs"]
+mod shared_data;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use relume_probe::io::{self, WriteOptions};
+use relume_probe::{Direction, Geometry, HdrImage, Mapping};
+use serde_json::Value;
+
+fn relume(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_relume"))
+        .args(args)
+        .output()
+        .expect("run relume")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("relume-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A failed run: non-zero exit, a message naming `file` and `problem`, and no panic.
+fn assert_fails(o: &Output, file: &str, problem: &str) {
+    let err = stderr(o);
+    assert!(!o.status.success(), "expected failure, got success: {err}");
+    assert!(!err.contains("panicked"), "panic: {err}");
+    assert!(
+        err.contains(file) && err.contains(problem),
+        "message should name {file:?} and {problem:?}: {err}"
+    );
+}
+
+fn info_json(path: &Path, extra: &[&str]) -> Value {
+    let mut args = vec!["probe", "info", s(path), "--json"];
+    args.extend_from_slice(extra);
+    let o = relume(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+fn vec3(v: &Value) -> [f64; 3] {
+    let a = v.as_array().unwrap();
+    [
+        a[0].as_f64().unwrap(),
+        a[1].as_f64().unwrap(),
+        a[2].as_f64().unwrap(),
+    ]
+}
+
+fn write(path: &Path, img: &HdrImage) {
+    io::write_image(path, img, &WriteOptions::default()).unwrap();
+}
+
+#[test]
+fn info_reports_the_documented_keys() {
+    let dir = scratch("keys");
+    let path = dir.join("sky.pfm");
+    write(&path, &HdrImage::filled(64, 32, [1.0, 2.0, 3.0]));
+    let v = info_json(&path, &[]);
+    for key in [
+        "format",
+        "mapping",
+        "width",
+        "height",
+        "channels",
+        "min",
+        "max",
+        "mean",
+        "power",
+        "brightest_direction",
+        "nan",
+        "inf",
+        "negative",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(v["format"], "pfm");
+    assert_eq!(v["mapping"], "latlong");
+    // A constant probe L has power 4πL.
+    let power = vec3(&v["power"]);
+    assert!((power[2] - 12.0 * std::f64::consts::PI).abs() < 1e-4);
+}
+
+#[test]
+fn info_finds_a_bright_texel_in_every_mapping() {
+    let dir = scratch("bright");
+    let target = Direction::new(glam::Vec3::new(-0.4, 0.3, 0.87)).unwrap();
+    for mapping in Mapping::ALL {
+        let (w, h) = mapping.size_for(48);
+        let g = Geometry::new(mapping, w, h).unwrap();
+        let (x, y) = g.pixel_of(target);
+        let mut img = HdrImage::filled(w, h, [0.1; 3]);
+        img.set(x, y, [500.0; 3]);
+        let name = mapping.name();
+        let (file, arg) = if mapping == Mapping::CubeFaces {
+            for (i, f) in relume_probe::mapping::FACE_NAMES.iter().enumerate() {
+                let face =
+                    HdrImage::new(w, w, img.pixels()[i * w * w..(i + 1) * w * w].to_vec()).unwrap();
+                write(&dir.join(format!("faces_{f}.exr")), &face);
+            }
+            (dir.join("faces_{face}.exr"), name)
+        } else {
+            let file = dir.join(format!("{name}.exr"));
+            write(&file, &img);
+            (file, name)
+        };
+        let v = info_json(&file, &["--mapping", arg]);
+        let d = vec3(&v["brightest_direction"]);
+        let cos = d[0] * target.x() as f64 + d[1] * target.y() as f64 + d[2] * target.z() as f64;
+        assert!(cos > 0.995, "{name}: {d:?}");
+    }
+}
+
+#[test]
+fn convert_conserves_power_and_constants() {
+    let dir = scratch("convert");
+    let src = dir.join("const.hdr");
+    // A value RGBE stores exactly.
+    write(&src, &HdrImage::filled(128, 64, [0.5, 0.25, 1.0]));
+    let mut prev = src.clone();
+    let mut prev_mapping = "latlong";
+    for (to, size, ext) in [
+        ("mirrorball", "64", "exr"),
+        ("cube-cross-h", "24", "pfm"),
+        ("angular", "80", "exr"),
+        ("cube-strip", "16", "hdr"),
+        ("latlong", "64x32", "exr"),
+    ] {
+        let out = dir.join(format!("{to}.{ext}"));
+        let o = relume(&[
+            "probe",
+            "convert",
+            s(&prev),
+            "--mapping",
+            prev_mapping,
+            "-o",
+            s(&out),
+            "--to",
+            to,
+            "--size",
+            size,
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v = info_json(&out, &["--mapping", to]);
+        let (min, max) = (vec3(&v["min"]), vec3(&v["max"]));
+        for (c, want) in [0.5, 0.25, 1.0].iter().enumerate() {
+            // RGBE steps are max/128 and decode at the step centre: here at most 1/256 off.
+            assert!(
+                (min[c] - want).abs() < 5e-3 && (max[c] - want).abs() < 5e-3,
+                "{to}: {min:?} {max:?}"
+            );
+        }
+        prev = out;
+        prev_mapping = to;
+    }
+}
+
+fn assert_power_kept(src: &Path, dir: &Path, cases: &[(&str, &str)], tol: f64) {
+    let before = vec3(&info_json(src, &[])["power"]);
+    for (to, size) in cases {
+        let out = dir.join(format!("{to}-{size}.exr"));
+        let o = relume(&[
+            "probe",
+            "convert",
+            s(src),
+            "-o",
+            s(&out),
+            "--to",
+            to,
+            "--size",
+            size,
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let after = vec3(&info_json(&out, &["--mapping", to])["power"]);
+        for c in 0..3 {
+            assert!(
+                (after[c] - before[c]).abs() < tol * before[c],
+                "{to} {size}: {after:?} vs {before:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn convert_to_a_smaller_size_conserves_power() {
+    let dir = scratch("power");
+    let src = dir.join("sky.exr");
+    let g = Geometry::new(Mapping::LatLong, 256, 128).unwrap();
+    let img = HdrImage::from_fn(256, 128, |x, y| {
+        let d = g.pixel_direction(x, y).unwrap();
+        [
+            0.2 + 3.0 * d.y().max(0.0).powi(8),
+            0.3 + (d.x() * 5.0).sin().abs(),
+            (x % 7) as f32 * 0.1,
+        ]
+    });
+    write(&src, &img);
+    let cases = [
+        ("latlong", "256"),
+        ("latlong", "64"),
+        ("cube-strip", "32"),
+        ("mirrorball", "128"),
+        ("angular", "128"),
+        ("cube-cross-v", "16"),
+    ];
+    assert_power_kept(&src, &dir, &cases, 0.005);
+    // The real sun: a few texels carrying most of the energy.
+    let Some(venice) = shared_data::shared("probes/polyhaven_1k/venice_sunset_1k.hdr") else {
+        return;
+    };
+    let cases = [
+        ("latlong", "1024"),
+        ("latlong", "256"),
+        ("cube-strip", "256"),
+        ("cube-cross-h", "64"),
+        ("mirrorball", "512"),
+        ("mirrorball", "128"),
+        ("angular", "256"),
+    ];
+    assert_power_kept(&venice, &dir, &cases, 0.005);
+}
+
+#[test]
+fn yaw_and_conventions_rotate_the_probe() {
+    let dir = scratch("yaw");
+    let src = dir.join("one.exr");
+    let g = Geometry::new(Mapping::LatLong, 64, 32).unwrap();
+    let (x, y) = g.pixel_of(Direction::Z);
+    let mut img = HdrImage::filled(64, 32, [0.0; 3]);
+    img.set(x, y, [1.0; 3]);
+    write(&src, &img);
+    let d = vec3(&info_json(&src, &["--yaw", "90"])["brightest_direction"]);
+    assert!(d[0] > 0.99, "yaw 90 takes +Z to +X: {d:?}");
+    let d = vec3(&info_json(&src, &["--convention", "blender"])["brightest_direction"]);
+    assert!(d[0] > 0.99, "Blender's centre is +X: {d:?}");
+    // Written back in the Blender convention, the bright texel sits in the image centre again.
+    let out = dir.join("blender.exr");
+    let o = relume(&[
+        "probe",
+        "convert",
+        s(&src),
+        "--convention",
+        "blender",
+        "-o",
+        s(&out),
+        "--to",
+        "latlong",
+        "--to-convention",
+        "blender",
+        "--size",
+        "64",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let back = io::read_image(&out, &Default::default()).unwrap().image;
+    let (bx, by) = (0..64 * 32)
+        .map(|i| (i % 64, i / 64))
+        .max_by(|a, b| back.get(a.0, a.1)[0].total_cmp(&back.get(b.0, b.1)[0]))
+        .unwrap();
+    assert!(
+        (bx as i64 - x as i64).abs() <= 1 && (by as i64 - y as i64).abs() <= 1,
+        "({bx},{by}) vs ({x},{y})"
+    );
+}
+
+#[test]
+fn bad_pixels_fail_unless_sanitized() {
+    let dir = scratch("nan");
+    let path = dir.join("nan.pfm");
+    let mut img = HdrImage::filled(16, 8, [1.0; 3]);
+    img.set(3, 2, [f32::NAN, 1.0, 1.0]);
+    img.set(5, 5, [f32::INFINITY, 1.0, 1.0]);
+    img.set(6, 6, [-2.0, 1.0, 1.0]);
+    // PFM keeps NaN and Inf as written.
+    std::fs::write(&path, {
+        let mut b = Vec::new();
+        io::pfm::encode(&img, &mut b).unwrap();
+        b
+    })
+    .unwrap();
+    let out = dir.join("out.exr");
+    let o = relume(&[
+        "probe",
+        "convert",
+        s(&path),
+        "-o",
+        s(&out),
+        "--to",
+        "latlong",
+    ]);
+    assert_fails(&o, "nan.pfm", "3 bad pixels");
+    assert!(
+        stderr(&o).contains("x=3, y=2"),
+        "first position: {}",
+        stderr(&o)
+    );
+    assert!(!out.exists(), "no output after a failure");
+    let o = relume(&[
+        "probe",
+        "convert",
+        s(&path),
+        "-o",
+        s(&out),
+        "--to",
+        "latlong",
+        "--sanitize",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("set 3"), "{}", stderr(&o));
+    let v = info_json(&path, &[]);
+    assert_eq!(
+        (v["nan"].as_u64(), v["inf"].as_u64(), v["negative"].as_u64()),
+        (Some(1), Some(1), Some(1))
+    );
+}
+
+#[test]
+fn malformed_files_are_clear_errors() {
+    let dir = scratch("malformed");
+    let good = dir.join("good.hdr");
+    write(
+        &good,
+        &HdrImage::from_fn(64, 32, |x, y| [x as f32 * 0.1 + 0.05, y as f32, 1.0]),
+    );
+    let bytes = std::fs::read(&good).unwrap();
+    let truncated = dir.join("truncated.hdr");
+    std::fs::write(&truncated, &bytes[..bytes.len() - 50]).unwrap();
+    assert_fails(
+        &relume(&["probe", "info", s(&truncated)]),
+        "truncated.hdr",
+        "truncated",
+    );
+    let huge = dir.join("huge.hdr");
+    std::fs::write(
+        &huge,
+        b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 2000000 +X 4000000\n\x02\x02",
+    )
+    .unwrap();
+    assert_fails(
+        &relume(&["probe", "info", s(&huge)]),
+        "huge.hdr",
+        "--max-pixels",
+    );
+    let random = dir.join("random.exr");
+    std::fs::write(&random, b"this is not an exr file at all").unwrap();
+    assert_fails(
+        &relume(&["probe", "info", s(&random)]),
+        "random.exr",
+        "unknown image format",
+    );
+    let empty = dir.join("empty.hdr");
+    std::fs::write(&empty, b"").unwrap();
+    assert_fails(&relume(&["probe", "info", s(&empty)]), "empty.hdr", "empty");
+    assert_fails(&relume(&["probe", "info", s(&dir)]), s(&dir), "directory");
+    assert_fails(
+        &relume(&["probe", "info", s(&dir.join("missing.exr"))]),
+        "missing.exr",
+        "No such file",
+    );
+}
+
+#[test]
+fn shapes_that_do_not_fit_the_mapping_are_refused() {
+    let dir = scratch("aspect");
+    let square = dir.join("square.exr");
+    write(&square, &HdrImage::filled(32, 32, [1.0; 3]));
+    assert_fails(
+        &relume(&["probe", "info", s(&square)]),
+        "square.exr",
+        "--mapping",
+    );
+    assert!(
+        relume(&["probe", "info", s(&square), "--mapping", "angular"])
+            .status
+            .success()
+    );
+    assert_fails(
+        &relume(&["probe", "info", s(&square), "--mapping", "latlong"]),
+        "square.exr",
+        "2:1",
+    );
+    let odd = dir.join("odd.exr");
+    write(&odd, &HdrImage::filled(30, 7, [1.0; 3]));
+    assert_fails(
+        &relume(&["probe", "info", s(&odd)]),
+        "odd.exr",
+        "cannot tell the mapping",
+    );
+    let o = relume(&[
+        "probe",
+        "convert",
+        s(&square),
+        "--mapping",
+        "mirrorball",
+        "-o",
+        s(&dir.join("x.exr")),
+        "--to",
+        "latlong",
+        "--size",
+        "30x20",
+    ]);
+    assert!(
+        !o.status.success() && stderr(&o).contains("2:1"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn the_output_never_overwrites_the_input() {
+    let dir = scratch("overwrite");
+    let path = dir.join("probe.exr");
+    write(&path, &HdrImage::filled(32, 16, [1.0; 3]));
+    let before = std::fs::read(&path).unwrap();
+    let sneaky = dir.join(".").join("probe.exr");
+    let o = relume(&[
+        "probe",
+        "convert",
+        s(&path),
+        "-o",
+        s(&sneaky),
+        "--to",
+        "latlong",
+    ]);
+    assert_fails(&o, "probe.exr", "overwrite");
+    assert_eq!(std::fs::read(&path).unwrap(), before);
+}
+
+#[test]
+fn ball_crop_cuts_the_ball_out_of_a_photo() {
+    let dir = scratch("crop");
+    let (w, h) = (40, 30);
+    // A 20×20 ball at (12, 5) inside a larger photo, bright at its centre (+Z).
+    let mut photo = HdrImage::filled(w, h, [9.0; 3]);
+    let g = Geometry::new(Mapping::MirrorBall, 20, 20).unwrap();
+    for y in 0..20 {
+        for x in 0..20 {
+            let v = g.pixel_direction(x, y).map_or(0.0, |d| d.z().max(0.0));
+            photo.set(12 + x, 5 + y, [v; 3]);
+        }
+    }
+    let path = dir.join("photo.exr");
+    write(&path, &photo);
+    let v = info_json(
+        &path,
+        &["--mapping", "mirrorball", "--ball-crop", "12,5,20,20"],
+    );
+    let d = vec3(&v["brightest_direction"]);
+    assert!(d[2] > 0.9, "{d:?}");
+    assert_fails(
+        &relume(&[
+            "probe",
+            "info",
+            s(&path),
+            "--mapping",
+            "mirrorball",
+            "--ball-crop",
+            "30,5,20,20",
+        ]),
+        "photo.exr",
+        "does not fit",
+    );
+}
+
+#[test]
+fn kerner_cube_converts_through_the_cli() {
+    let Some(cube) = shared_data::shared("probes/openexr_kerner/KernerEnvCube.exr") else {
+        return;
+    };
+    let Some(ll) = shared_data::shared("probes/openexr_kerner/KernerEnvLatLong.exr") else {
+        return;
+    };
+    let dir = scratch("kerner");
+    let out = dir.join("ll.exr");
+    let o = relume(&[
+        "probe",
+        "convert",
+        s(&cube),
+        "-o",
+        s(&out),
+        "--to",
+        "latlong",
+        "--size",
+        "1024",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (a, b) = (
+        vec3(&info_json(&out, &[])["power"]),
+        vec3(&info_json(&ll, &[])["power"]),
+    );
+    for c in 0..3 {
+        assert!((a[c] - b[c]).abs() < 0.01 * b[c], "{a:?} vs {b:?}");
+    }
+}
