@@ -50,6 +50,8 @@ pub enum MappingArg {
     CubeCrossV,
     /// Six files; the path holds `{face}`, replaced by px nx py ny pz nz.
     CubeFaces,
+    /// 6:1 row, +X −X +Y −Y +Z −Z left to right, OpenGL face orientation.
+    CubeRow,
 }
 
 impl From<MappingArg> for Mapping {
@@ -62,6 +64,7 @@ impl From<MappingArg> for Mapping {
             MappingArg::CubeCrossH => Mapping::CubeCrossH,
             MappingArg::CubeCrossV => Mapping::CubeCrossV,
             MappingArg::CubeFaces => Mapping::CubeFaces,
+            MappingArg::CubeRow => Mapping::CubeRow,
         }
     }
 }

@@ -88,7 +88,7 @@ impl Chromaticities {
         let xyz = |c: [f64; 2]| DVec3::new(c[0] / c[1], 1.0, (1.0 - c[0] - c[1]) / c[1]);
         if [self.red, self.green, self.blue, self.white]
             .iter()
-            .any(|c| !(c[1].abs() > 1e-9))
+            .any(|c| c[1].is_nan() || c[1].abs() <= 1e-9)
         {
             return None;
         }

@@ -29,6 +29,9 @@ pub enum Mapping {
     CubeCrossV,
     /// Six faces in OpenGL orientation, held as a 1×6 strip; read and written as six files.
     CubeFaces,
+    /// Six faces left to right, +X −X +Y −Y +Z −Z, OpenGL face orientation (a 6:1 row, as game
+    /// engines lay out cube maps).
+    CubeRow,
 }
 
 /// The face order of every cube layout: +X, −X, +Y, −Y, +Z, −Z.
@@ -36,7 +39,7 @@ pub const FACE_NAMES: [&str; 6] = ["px", "nx", "py", "ny", "pz", "nz"];
 
 impl Mapping {
     /// Every mapping, for tests and help texts.
-    pub const ALL: [Mapping; 7] = [
+    pub const ALL: [Mapping; 8] = [
         Mapping::LatLong,
         Mapping::MirrorBall,
         Mapping::Angular,
@@ -44,6 +47,7 @@ impl Mapping {
         Mapping::CubeCrossH,
         Mapping::CubeCrossV,
         Mapping::CubeFaces,
+        Mapping::CubeRow,
     ];
 
     /// The name used on the command line and in reports.
@@ -56,6 +60,7 @@ impl Mapping {
             Mapping::CubeCrossH => "cube-cross-h",
             Mapping::CubeCrossV => "cube-cross-v",
             Mapping::CubeFaces => "cube-faces",
+            Mapping::CubeRow => "cube-row",
         }
     }
 
@@ -67,6 +72,7 @@ impl Mapping {
             Mapping::LatLong => (2 * n.div_ceil(2), n.div_ceil(2)),
             Mapping::MirrorBall | Mapping::Angular => (n, n),
             Mapping::CubeStrip | Mapping::CubeFaces => (n, 6 * n),
+            Mapping::CubeRow => (6 * n, n),
             Mapping::CubeCrossH => (4 * n, 3 * n),
             Mapping::CubeCrossV => (3 * n, 4 * n),
         }
@@ -80,6 +86,7 @@ impl Mapping {
                 Mapping::LatLong => width == 2 * height,
                 Mapping::MirrorBall | Mapping::Angular => width == height,
                 Mapping::CubeStrip | Mapping::CubeFaces => height == 6 * width,
+                Mapping::CubeRow => width == 6 * height,
                 Mapping::CubeCrossH => 3 * width == 4 * height,
                 Mapping::CubeCrossV => 4 * width == 3 * height,
             };
@@ -90,6 +97,7 @@ impl Mapping {
             Mapping::LatLong => "2:1 (width = 2 × height)",
             Mapping::MirrorBall | Mapping::Angular => "1:1 (a square crop around the ball)",
             Mapping::CubeStrip | Mapping::CubeFaces => "1:6 (six square faces stacked)",
+            Mapping::CubeRow => "6:1 (six square faces in a row)",
             Mapping::CubeCrossH => "4:3 (a horizontal cross of square faces)",
             Mapping::CubeCrossV => "3:4 (a vertical cross of square faces)",
         };
@@ -103,14 +111,10 @@ impl Mapping {
     pub fn detect(width: usize, height: usize) -> Result<Mapping, String> {
         if width == 2 * height {
             Ok(Mapping::LatLong)
-        } else if height == 6 * width || width == 6 * height {
-            if width == 6 * height {
-                Err(format!(
-                    "{width}x{height} looks like a horizontal 6:1 cube strip; relume reads the vertical 1:6 strip (OpenEXR layout)"
-                ))
-            } else {
-                Ok(Mapping::CubeStrip)
-            }
+        } else if height == 6 * width {
+            Ok(Mapping::CubeStrip)
+        } else if width == 6 * height {
+            Ok(Mapping::CubeRow)
         } else if 3 * width == 4 * height {
             Ok(Mapping::CubeCrossH)
         } else if 4 * width == 3 * height {
@@ -129,7 +133,11 @@ impl Mapping {
     fn is_cube(self) -> bool {
         matches!(
             self,
-            Mapping::CubeStrip | Mapping::CubeCrossH | Mapping::CubeCrossV | Mapping::CubeFaces
+            Mapping::CubeStrip
+                | Mapping::CubeCrossH
+                | Mapping::CubeCrossV
+                | Mapping::CubeFaces
+                | Mapping::CubeRow
         )
     }
 }
@@ -226,7 +234,19 @@ const fn gl_faces(tiles: [(usize, usize); 6], neg_z_turned: bool) -> [Face; 6] {
 
 const GL_STRIP: [Face; 6] = gl_faces([(0, 0), (0, 1), (0, 2), (0, 3), (0, 4), (0, 5)], false);
 const GL_CROSS_H: [Face; 6] = gl_faces([(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (3, 1)], false);
+const GL_ROW: [Face; 6] = gl_faces([(0, 0), (1, 0), (2, 0), (3, 0), (4, 0), (5, 0)], false);
 const GL_CROSS_V: [Face; 6] = gl_faces([(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (1, 3)], true);
+
+/// The faces of a cube layout; the radial and lat-long mappings have none and never ask.
+fn layout_faces(mapping: Mapping) -> &'static [Face; 6] {
+    match mapping {
+        Mapping::CubeStrip => &EXR_STRIP,
+        Mapping::CubeFaces => &GL_STRIP,
+        Mapping::CubeRow => &GL_ROW,
+        Mapping::CubeCrossH => &GL_CROSS_H,
+        _ => &GL_CROSS_V,
+    }
+}
 
 /// A mapping at a fixed image size: every geometric question about its pixels.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -257,20 +277,15 @@ impl Geometry {
             .map_err(|reason| Error::invalid(mapping.name(), reason))?;
         let face_size = match mapping {
             Mapping::CubeStrip | Mapping::CubeFaces => width,
+            Mapping::CubeRow => height,
             Mapping::CubeCrossH => width / 4,
             Mapping::CubeCrossV => width / 3,
             _ => 0,
         };
         let mut tiles = [NO_FACE; 24];
-        let tile_cols = if face_size > 0 { width / face_size } else { 0 };
+        let tile_cols = width.checked_div(face_size).unwrap_or(0);
         if face_size > 0 {
-            let faces = match mapping {
-                Mapping::CubeStrip => &EXR_STRIP,
-                Mapping::CubeFaces => &GL_STRIP,
-                Mapping::CubeCrossH => &GL_CROSS_H,
-                _ => &GL_CROSS_V,
-            };
-            for (i, f) in faces.iter().enumerate() {
+            for (i, f) in layout_faces(mapping).iter().enumerate() {
                 tiles[f.row * tile_cols + f.col] = i as u8;
             }
         }
@@ -321,12 +336,7 @@ impl Geometry {
     }
 
     fn faces(&self) -> &'static [Face; 6] {
-        match self.mapping {
-            Mapping::CubeStrip => &EXR_STRIP,
-            Mapping::CubeFaces => &GL_STRIP,
-            Mapping::CubeCrossH => &GL_CROSS_H,
-            _ => &GL_CROSS_V,
-        }
+        layout_faces(self.mapping)
     }
 
     /// Disc coordinates `(a, b)` of an image point, for the radial mappings.
@@ -393,7 +403,7 @@ impl Geometry {
     /// Whether pixel `(x, y)` stores a direction.
     pub fn is_valid(&self, x: usize, y: usize) -> bool {
         match self.mapping {
-            Mapping::LatLong | Mapping::CubeStrip | Mapping::CubeFaces => true,
+            Mapping::LatLong | Mapping::CubeStrip | Mapping::CubeFaces | Mapping::CubeRow => true,
             Mapping::MirrorBall | Mapping::Angular => {
                 let (a, b) = self.disc(x as f32 + 0.5, y as f32 + 0.5);
                 a * a + b * b <= 1.0

@@ -212,12 +212,9 @@ fn tessellated_solid_angle(g: &Geometry, x: usize, y: usize) -> f64 {
     let k = 48;
     let mut total = 0.0;
     let d = |i: usize, j: usize| -> Option<DVec3> {
-        let v = g
-            .direction_at(
-                x as f32 + i as f32 / k as f32,
-                y as f32 + j as f32 / k as f32,
-            )?
-            .vec();
+        // Stay a hair inside the pixel, so that a tile edge does not jump to the next face.
+        let f = |i: usize| (i as f32 / k as f32).min(1.0 - 2e-5);
+        let v = g.direction_at(x as f32 + f(i), y as f32 + f(j))?.vec();
         Some(DVec3::new(v.x as f64, v.y as f64, v.z as f64).normalize())
     };
     for j in 0..k {
@@ -255,10 +252,10 @@ fn solid_angles_match_tessellation() {
             );
             // Interior pixels only: at a rim the tessellation drops partial cells.
             let corners = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)];
-            if corners
-                .iter()
-                .any(|(dx, dy)| g.direction_at(x as f32 + dx, y as f32 + dy).is_none())
-            {
+            if corners.iter().any(|(dx, dy): &(f32, f32)| {
+                let (dx, dy) = (dx.min(1.0 - 2e-5), dy.min(1.0 - 2e-5));
+                g.direction_at(x as f32 + dx, y as f32 + dy).is_none()
+            }) {
                 continue;
             }
             let exact = g.solid_angle(x, y);
@@ -450,4 +447,44 @@ proptest! {
         let exact = (y as f64).atan2(x as f64);
         prop_assert!((ours - exact).abs() < 5e-7, "atan2({}, {}) = {} vs {}", y, x, ours, exact);
     }
+}
+
+#[test]
+fn cube_row_lays_faces_left_to_right() {
+    let g = geometry(Mapping::CubeRow, 8);
+    let axes = [
+        Direction::X,
+        Direction::NEG_X,
+        Direction::Y,
+        Direction::NEG_Y,
+        Direction::Z,
+        Direction::NEG_Z,
+    ];
+    for (f, axis) in axes.into_iter().enumerate() {
+        assert!(
+            close(
+                g.direction_at((f as f32 + 0.5) * 8.0, 4.0).unwrap(),
+                axis,
+                1e-5
+            ),
+            "face {f}"
+        );
+    }
+    // OpenGL +Z: sc = +rx.
+    assert!(close(
+        g.direction_at(4.0 * 8.0 + 8.0, 4.0).unwrap(),
+        dir(1.0, 0.0, 1.0),
+        1e-5
+    ));
+}
+
+#[test]
+fn mapping_detection_follows_the_aspect_ratio() {
+    assert_eq!(Mapping::detect(1024, 512), Ok(Mapping::LatLong));
+    assert_eq!(Mapping::detect(256, 1536), Ok(Mapping::CubeStrip));
+    assert_eq!(Mapping::detect(1536, 256), Ok(Mapping::CubeRow));
+    assert_eq!(Mapping::detect(1024, 768), Ok(Mapping::CubeCrossH));
+    assert_eq!(Mapping::detect(768, 1024), Ok(Mapping::CubeCrossV));
+    assert!(Mapping::detect(512, 512).unwrap_err().contains("--mapping"));
+    assert!(Mapping::detect(500, 300).is_err());
 }

@@ -140,13 +140,15 @@ pub fn encode(
     pixel_type: PixelType,
     out: impl Write + Seek,
 ) -> Result<(), String> {
-    let mut attributes = LayerAttributes::default();
-    attributes.environment_map = match mapping {
-        Some(Mapping::LatLong) => Some(exr::meta::attribute::EnvironmentMap::LatitudeLongitude),
-        Some(Mapping::CubeStrip) => Some(exr::meta::attribute::EnvironmentMap::Cube),
-        _ => None,
+    let attributes = LayerAttributes {
+        environment_map: match mapping {
+            Some(Mapping::LatLong) => Some(exr::meta::attribute::EnvironmentMap::LatitudeLongitude),
+            Some(Mapping::CubeStrip) => Some(exr::meta::attribute::EnvironmentMap::Cube),
+            _ => None,
+        },
+        software_name: Some(Text::from("relume")),
+        ..LayerAttributes::default()
     };
-    attributes.software_name = Some(Text::from("relume"));
     let encoding = Encoding {
         compression: Compression::ZIP16,
         blocks: Blocks::ScanLines,

@@ -240,7 +240,7 @@ fn read_scanline(bytes: &[u8], mut pos: usize, rgbe: &mut [u8], w: usize) -> Res
 /// One float pixel as RGBE, truncating like Radiance's setcolr.
 pub fn to_rgbe(p: [f32; 3]) -> [u8; 4] {
     let v = p[0].max(p[1]).max(p[2]);
-    if !(v > 1e-32) || !v.is_finite() {
+    if v.is_nan() || v <= 1e-32 || !v.is_finite() {
         return [0; 4];
     }
     // v = m · 2^e with m in [0.5, 1).
