@@ -470,11 +470,11 @@ fn cube_row_lays_faces_left_to_right() {
             "face {f}"
         );
     }
-    // OpenGL +Z: sc = +rx.
+    // OpenGL +Z: sc = +rx, so the +Z tile's right edge meets x = +1.
     assert!(close(
-        g.direction_at(4.0 * 8.0 + 8.0, 4.0).unwrap(),
+        g.direction_at(5.0 * 8.0 - 1e-3, 4.0).unwrap(),
         dir(1.0, 0.0, 1.0),
-        1e-5
+        1e-3
     ));
 }
 
