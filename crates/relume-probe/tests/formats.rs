@@ -401,3 +401,81 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn exr_reads_every_compression_and_tiling() {
+    use exr::prelude::*;
+    let dir = temp_dir("compressions");
+    let (w, h) = (37, 21);
+    let value = |x: usize, y: usize| {
+        (
+            0.5 + x as f32 * 0.25,
+            1.0 + y as f32,
+            0.125 * (x + y) as f32,
+        )
+    };
+    let compressions = [
+        (Compression::Uncompressed, 0.0),
+        (Compression::RLE, 0.0),
+        (Compression::ZIP1, 0.0),
+        (Compression::ZIP16, 0.0),
+        (Compression::PIZ, 0.0),
+        // PXR24 keeps 24 bits of a float; B44 and DWA are lossy.
+        (Compression::PXR24, 1e-4),
+        (Compression::B44, 0.2),
+        (Compression::DWAB(None), 0.1),
+    ];
+    for (compression, tol) in compressions {
+        for blocks in [Blocks::ScanLines, Blocks::Tiles(Vec2(16, 16))] {
+            let path = dir.join(format!(
+                "{compression}-{}.exr",
+                matches!(blocks, Blocks::Tiles(_))
+            ));
+            let encoding = Encoding {
+                compression,
+                blocks,
+                line_order: LineOrder::Increasing,
+            };
+            // B44 compresses only half floats; write halves throughout.
+            let channels = SpecificChannels::rgb(|p: Vec2<usize>| {
+                let (r, g, b) = value(p.x(), p.y());
+                (f16::from_f32(b), f16::from_f32(g), f16::from_f32(r))
+            });
+            // Stored as B, G, R to check that channels are found by name, not position.
+            let channels = SpecificChannels {
+                channels: (
+                    ChannelDescription::named("B", SampleType::F16),
+                    ChannelDescription::named("G", SampleType::F16),
+                    ChannelDescription::named("R", SampleType::F16),
+                ),
+                pixels: channels.pixels,
+            };
+            Image::from_layer(Layer::new(
+                (w, h),
+                LayerAttributes::default(),
+                encoding,
+                channels,
+            ))
+            .write()
+            .to_file(&path)
+            .unwrap();
+            let img = io::read_image(&path, &ReadOptions::default())
+                .unwrap_or_else(|e| panic!("{compression}: {e}"))
+                .image;
+            for y in 0..h {
+                for x in 0..w {
+                    let (r, g, b) = value(x, y);
+                    let p = img.get(x, y);
+                    for (got, want) in p.iter().zip([r, g, b]) {
+                        assert!(
+                            (got - want).abs() <= tol * want.max(1.0) + 1e-3 * want,
+                            "{compression} {blocks:?} ({x},{y}): {p:?} vs {:?}",
+                            (r, g, b)
+                        );
+                    }
+                }
+            }
+        }
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}

@@ -488,3 +488,33 @@ fn mapping_detection_follows_the_aspect_ratio() {
     assert!(Mapping::detect(512, 512).unwrap_err().contains("--mapping"));
     assert!(Mapping::detect(500, 300).is_err());
 }
+
+#[test]
+fn mirror_ball_reliability_falls_to_zero_at_the_blind_spot() {
+    let g = geometry(Mapping::MirrorBall, 64);
+    assert!((g.reliability(Direction::Z) - 1.0).abs() < 1e-6);
+    assert!(g.reliability(Direction::NEG_Z).abs() < 1e-6);
+    // +X is reflected where the ball normal is 45° off the view: n·v = cos 45°.
+    assert!((g.reliability(Direction::X) - std::f32::consts::FRAC_1_SQRT_2).abs() < 1e-6);
+    assert_eq!(
+        geometry(Mapping::LatLong, 64).reliability(Direction::NEG_Z),
+        1.0
+    );
+}
+
+#[test]
+fn latlong_sampling_wraps_across_the_seam() {
+    let g = geometry(Mapping::LatLong, 16);
+    let img = HdrImage::from_fn(16, 8, |x, _| {
+        [if x == 0 {
+            1.0
+        } else if x == 15 {
+            3.0
+        } else {
+            0.0
+        }; 3]
+    });
+    // u = 0 lies halfway between the last and the first column's centres.
+    let d = g.direction_at(0.0, 4.0).unwrap();
+    assert!((g.sample(&img, d)[0] - 2.0).abs() < 1e-4);
+}
