@@ -11,10 +11,7 @@ use relume_probe::{Direction, Geometry, HdrImage, Mapping};
 use serde_json::Value;
 
 fn relume(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_relume"))
-        .args(args)
-        .output()
-        .expect("run relume")
+    Command::new(env!("CARGO_BIN_EXE_relume")).args(args).output().expect("run relume")
 }
 
 fn scratch(name: &str) -> PathBuf {
@@ -53,11 +50,7 @@ fn info_json(path: &Path, extra: &[&str]) -> Value {
 
 fn vec3(v: &Value) -> [f64; 3] {
     let a = v.as_array().unwrap();
-    [
-        a[0].as_f64().unwrap(),
-        a[1].as_f64().unwrap(),
-        a[2].as_f64().unwrap(),
-    ]
+    [a[0].as_f64().unwrap(), a[1].as_f64().unwrap(), a[2].as_f64().unwrap()]
 }
 
 fn write(path: &Path, img: &HdrImage) {
@@ -107,8 +100,7 @@ fn info_finds_a_bright_texel_in_every_mapping() {
         let name = mapping.name();
         let (file, arg) = if mapping == Mapping::CubeFaces {
             for (i, f) in relume_probe::mapping::FACE_NAMES.iter().enumerate() {
-                let face =
-                    HdrImage::new(w, w, img.pixels()[i * w * w..(i + 1) * w * w].to_vec()).unwrap();
+                let face = HdrImage::new(w, w, img.pixels()[i * w * w..(i + 1) * w * w].to_vec()).unwrap();
                 write(&dir.join(format!("faces_{f}.exr")), &face);
             }
             (dir.join("faces_{face}.exr"), name)
@@ -158,10 +150,7 @@ fn convert_conserves_power_and_constants() {
         let (min, max) = (vec3(&v["min"]), vec3(&v["max"]));
         for (c, want) in [0.5, 0.25, 1.0].iter().enumerate() {
             // RGBE steps are max/128 and decode at the step centre: here at most 1/256 off.
-            assert!(
-                (min[c] - want).abs() < 5e-3 && (max[c] - want).abs() < 5e-3,
-                "{to}: {min:?} {max:?}"
-            );
+            assert!((min[c] - want).abs() < 5e-3 && (max[c] - want).abs() < 5e-3, "{to}: {min:?} {max:?}");
         }
         prev = out;
         prev_mapping = to;
@@ -172,24 +161,11 @@ fn assert_power_kept(src: &Path, dir: &Path, cases: &[(&str, &str)], tol: f64) {
     let before = vec3(&info_json(src, &[])["power"]);
     for (to, size) in cases {
         let out = dir.join(format!("{to}-{size}.exr"));
-        let o = relume(&[
-            "probe",
-            "convert",
-            s(src),
-            "-o",
-            s(&out),
-            "--to",
-            to,
-            "--size",
-            size,
-        ]);
+        let o = relume(&["probe", "convert", s(src), "-o", s(&out), "--to", to, "--size", size]);
         assert!(o.status.success(), "{}", stderr(&o));
         let after = vec3(&info_json(&out, &["--mapping", to])["power"]);
         for c in 0..3 {
-            assert!(
-                (after[c] - before[c]).abs() < tol * before[c],
-                "{to} {size}: {after:?} vs {before:?}"
-            );
+            assert!((after[c] - before[c]).abs() < tol * before[c], "{to} {size}: {after:?} vs {before:?}");
         }
     }
 }
@@ -201,11 +177,7 @@ fn convert_to_a_smaller_size_conserves_power() {
     let g = Geometry::new(Mapping::LatLong, 256, 128).unwrap();
     let img = HdrImage::from_fn(256, 128, |x, y| {
         let d = g.pixel_direction(x, y).unwrap();
-        [
-            0.2 + 3.0 * d.y().max(0.0).powi(8),
-            0.3 + (d.x() * 5.0).sin().abs(),
-            (x % 7) as f32 * 0.1,
-        ]
+        [0.2 + 3.0 * d.y().max(0.0).powi(8), 0.3 + (d.x() * 5.0).sin().abs(), (x % 7) as f32 * 0.1]
     });
     write(&src, &img);
     let cases = [
@@ -291,84 +263,37 @@ fn bad_pixels_fail_unless_sanitized() {
     })
     .unwrap();
     let out = dir.join("out.exr");
-    let o = relume(&[
-        "probe",
-        "convert",
-        s(&path),
-        "-o",
-        s(&out),
-        "--to",
-        "latlong",
-    ]);
+    let o = relume(&["probe", "convert", s(&path), "-o", s(&out), "--to", "latlong"]);
     assert_fails(&o, "nan.pfm", "3 bad pixels");
-    assert!(
-        stderr(&o).contains("x=3, y=2"),
-        "first position: {}",
-        stderr(&o)
-    );
+    assert!(stderr(&o).contains("x=3, y=2"), "first position: {}", stderr(&o));
     assert!(!out.exists(), "no output after a failure");
-    let o = relume(&[
-        "probe",
-        "convert",
-        s(&path),
-        "-o",
-        s(&out),
-        "--to",
-        "latlong",
-        "--sanitize",
-    ]);
+    let o = relume(&["probe", "convert", s(&path), "-o", s(&out), "--to", "latlong", "--sanitize"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("set 3"), "{}", stderr(&o));
     let v = info_json(&path, &[]);
-    assert_eq!(
-        (v["nan"].as_u64(), v["inf"].as_u64(), v["negative"].as_u64()),
-        (Some(1), Some(1), Some(1))
-    );
+    assert_eq!((v["nan"].as_u64(), v["inf"].as_u64(), v["negative"].as_u64()), (Some(1), Some(1), Some(1)));
 }
 
 #[test]
 fn malformed_files_are_clear_errors() {
     let dir = scratch("malformed");
     let good = dir.join("good.hdr");
-    write(
-        &good,
-        &HdrImage::from_fn(64, 32, |x, y| [x as f32 * 0.1 + 0.05, y as f32, 1.0]),
-    );
+    write(&good, &HdrImage::from_fn(64, 32, |x, y| [x as f32 * 0.1 + 0.05, y as f32, 1.0]));
     let bytes = std::fs::read(&good).unwrap();
     let truncated = dir.join("truncated.hdr");
     std::fs::write(&truncated, &bytes[..bytes.len() - 50]).unwrap();
-    assert_fails(
-        &relume(&["probe", "info", s(&truncated)]),
-        "truncated.hdr",
-        "truncated",
-    );
+    assert_fails(&relume(&["probe", "info", s(&truncated)]), "truncated.hdr", "truncated");
     let huge = dir.join("huge.hdr");
-    std::fs::write(
-        &huge,
-        b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 2000000 +X 4000000\n\x02\x02",
-    )
-    .unwrap();
-    assert_fails(
-        &relume(&["probe", "info", s(&huge)]),
-        "huge.hdr",
-        "--max-pixels",
-    );
+    std::fs::write(&huge, b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 2000000 +X 4000000\n\x02\x02").unwrap();
+    assert_fails(&relume(&["probe", "info", s(&huge)]), "huge.hdr", "--max-pixels");
     let random = dir.join("random.exr");
     std::fs::write(&random, b"this is not an exr file at all").unwrap();
-    assert_fails(
-        &relume(&["probe", "info", s(&random)]),
-        "random.exr",
-        "unknown image format",
-    );
+    assert_fails(&relume(&["probe", "info", s(&random)]), "random.exr", "unknown image format");
     let empty = dir.join("empty.hdr");
     std::fs::write(&empty, b"").unwrap();
     assert_fails(&relume(&["probe", "info", s(&empty)]), "empty.hdr", "empty");
     assert_fails(&relume(&["probe", "info", s(&dir)]), s(&dir), "directory");
-    assert_fails(
-        &relume(&["probe", "info", s(&dir.join("missing.exr"))]),
-        "missing.exr",
-        "No such file",
-    );
+    assert_fails(&relume(&["probe", "info", s(&dir.join("missing.exr"))]), "missing.exr", "No such file");
 }
 
 #[test]
@@ -376,28 +301,12 @@ fn shapes_that_do_not_fit_the_mapping_are_refused() {
     let dir = scratch("aspect");
     let square = dir.join("square.exr");
     write(&square, &HdrImage::filled(32, 32, [1.0; 3]));
-    assert_fails(
-        &relume(&["probe", "info", s(&square)]),
-        "square.exr",
-        "--mapping",
-    );
-    assert!(
-        relume(&["probe", "info", s(&square), "--mapping", "angular"])
-            .status
-            .success()
-    );
-    assert_fails(
-        &relume(&["probe", "info", s(&square), "--mapping", "latlong"]),
-        "square.exr",
-        "2:1",
-    );
+    assert_fails(&relume(&["probe", "info", s(&square)]), "square.exr", "--mapping");
+    assert!(relume(&["probe", "info", s(&square), "--mapping", "angular"]).status.success());
+    assert_fails(&relume(&["probe", "info", s(&square), "--mapping", "latlong"]), "square.exr", "2:1");
     let odd = dir.join("odd.exr");
     write(&odd, &HdrImage::filled(30, 7, [1.0; 3]));
-    assert_fails(
-        &relume(&["probe", "info", s(&odd)]),
-        "odd.exr",
-        "cannot tell the mapping",
-    );
+    assert_fails(&relume(&["probe", "info", s(&odd)]), "odd.exr", "cannot tell the mapping");
     let o = relume(&[
         "probe",
         "convert",
@@ -411,11 +320,7 @@ fn shapes_that_do_not_fit_the_mapping_are_refused() {
         "--size",
         "30x20",
     ]);
-    assert!(
-        !o.status.success() && stderr(&o).contains("2:1"),
-        "{}",
-        stderr(&o)
-    );
+    assert!(!o.status.success() && stderr(&o).contains("2:1"), "{}", stderr(&o));
 }
 
 #[test]
@@ -425,15 +330,7 @@ fn the_output_never_overwrites_the_input() {
     write(&path, &HdrImage::filled(32, 16, [1.0; 3]));
     let before = std::fs::read(&path).unwrap();
     let sneaky = dir.join(".").join("probe.exr");
-    let o = relume(&[
-        "probe",
-        "convert",
-        s(&path),
-        "-o",
-        s(&sneaky),
-        "--to",
-        "latlong",
-    ]);
+    let o = relume(&["probe", "convert", s(&path), "-o", s(&sneaky), "--to", "latlong"]);
     assert_fails(&o, "probe.exr", "overwrite");
     assert_eq!(std::fs::read(&path).unwrap(), before);
 }
@@ -453,22 +350,11 @@ fn ball_crop_cuts_the_ball_out_of_a_photo() {
     }
     let path = dir.join("photo.exr");
     write(&path, &photo);
-    let v = info_json(
-        &path,
-        &["--mapping", "mirrorball", "--ball-crop", "12,5,20,20"],
-    );
+    let v = info_json(&path, &["--mapping", "mirrorball", "--ball-crop", "12,5,20,20"]);
     let d = vec3(&v["brightest_direction"]);
     assert!(d[2] > 0.9, "{d:?}");
     assert_fails(
-        &relume(&[
-            "probe",
-            "info",
-            s(&path),
-            "--mapping",
-            "mirrorball",
-            "--ball-crop",
-            "30,5,20,20",
-        ]),
+        &relume(&["probe", "info", s(&path), "--mapping", "mirrorball", "--ball-crop", "30,5,20,20"]),
         "photo.exr",
         "does not fit",
     );
@@ -484,22 +370,9 @@ fn kerner_cube_converts_through_the_cli() {
     };
     let dir = scratch("kerner");
     let out = dir.join("ll.exr");
-    let o = relume(&[
-        "probe",
-        "convert",
-        s(&cube),
-        "-o",
-        s(&out),
-        "--to",
-        "latlong",
-        "--size",
-        "1024",
-    ]);
+    let o = relume(&["probe", "convert", s(&cube), "-o", s(&out), "--to", "latlong", "--size", "1024"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let (a, b) = (
-        vec3(&info_json(&out, &[])["power"]),
-        vec3(&info_json(&ll, &[])["power"]),
-    );
+    let (a, b) = (vec3(&info_json(&out, &[])["power"]), vec3(&info_json(&ll, &[])["power"]));
     for c in 0..3 {
         assert!((a[c] - b[c]).abs() < 0.01 * b[c], "{a:?} vs {b:?}");
     }

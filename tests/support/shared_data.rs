@@ -16,11 +16,7 @@ pub fn shared(rel: &str) -> Option<PathBuf> {
         return Some(path);
     }
     let required = std::env::var("RELUME_REQUIRE_DATA").is_ok_and(|v| v == "1");
-    assert!(
-        !required,
-        "RELUME_REQUIRE_DATA=1 but {} is missing",
-        path.display()
-    );
+    assert!(!required, "RELUME_REQUIRE_DATA=1 but {} is missing", path.display());
     eprintln!(
         "notice: skipping, {} is not here (set RELUME_REQUIRE_DATA=1 to make this an error)",
         path.display()

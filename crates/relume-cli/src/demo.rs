@@ -18,9 +18,7 @@ pub fn sky(width: usize) -> HdrImage {
     let sun = Direction::new(glam::Vec3::new(0.5, 0.6, 0.62)).unwrap_or(Direction::Y);
     let geometry = relume_probe::Geometry::new(Mapping::LatLong, width, height).ok();
     HdrImage::from_fn(width, height, |x, y| {
-        let d = geometry
-            .and_then(|g| g.pixel_direction(x, y))
-            .unwrap_or(Direction::Y);
+        let d = geometry.and_then(|g| g.pixel_direction(x, y)).unwrap_or(Direction::Y);
         let up = d.y();
         let base = if up > 0.0 {
             let t = up.powf(0.4);
@@ -28,11 +26,7 @@ pub fn sky(width: usize) -> HdrImage {
         } else {
             [0.25, 0.22, 0.2]
         };
-        let sun_gain = if d.angle_to(sun) < 2.0 * PI / 180.0 {
-            2000.0
-        } else {
-            0.0
-        };
+        let sun_gain = if d.angle_to(sun) < 2.0 * PI / 180.0 { 2000.0 } else { 0.0 };
         base.map(|c| c + sun_gain)
     })
 }
@@ -50,18 +44,12 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     let back = ball.resample(Mapping::LatLong, 512, 256, Rotation::IDENTITY)?;
     bar.inc(1);
     bar.finish_and_clear();
-    let options = WriteOptions {
-        exposure: -1.0,
-        ..WriteOptions::default()
-    };
+    let options = WriteOptions { exposure: -1.0, ..WriteOptions::default() };
     let out = &args.output;
     io::write_image(
         &out.join("sky_latlong.exr"),
         probe.image(),
-        &WriteOptions {
-            mapping: Some(Mapping::LatLong),
-            ..options
-        },
+        &WriteOptions { mapping: Some(Mapping::LatLong), ..options },
     )?;
     io::write_image(&out.join("sky_latlong.png"), probe.image(), &options)?;
     io::write_image(&out.join("sky_mirrorball.png"), ball.image(), &options)?;
@@ -76,10 +64,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     io::write_atomically(&out.join("report.json"), |f| {
         std::io::Write::write_all(f, text.as_bytes()).map_err(|e| e.to_string())
     })?;
-    println!(
-        "relume demo: wrote {}/ (sky_latlong.exr, previews, report.json)",
-        out.display()
-    );
+    println!("relume demo: wrote {}/ (sky_latlong.exr, previews, report.json)", out.display());
     println!("{text}");
     Ok(())
 }

@@ -21,15 +21,9 @@ pub struct Input {
 fn face_paths(pattern: &Path) -> Result<Vec<PathBuf>> {
     let text = pattern.to_string_lossy();
     if !text.contains("{face}") {
-        bail!(
-            "{}: cube-faces needs a path containing {{face}}, such as sky_{{face}}.exr",
-            pattern.display()
-        );
+        bail!("{}: cube-faces needs a path containing {{face}}, such as sky_{{face}}.exr", pattern.display());
     }
-    Ok(FACE_NAMES
-        .iter()
-        .map(|f| PathBuf::from(text.replace("{face}", f)))
-        .collect())
+    Ok(FACE_NAMES.iter().map(|f| PathBuf::from(text.replace("{face}", f))).collect())
 }
 
 /// Parses `X,Y,W,H`.
@@ -79,23 +73,14 @@ pub fn load(file: &Path, args: &ProbeInput) -> Result<Input> {
             warnings.extend(f.warnings.iter().cloned());
         }
         let first = faces.swap_remove(0);
-        (
-            Loaded {
-                image: HdrImage::new(n, 6 * n, pixels)?,
-                warnings,
-                ..first
-            },
-            paths,
-        )
+        (Loaded { image: HdrImage::new(n, 6 * n, pixels)?, warnings, ..first }, paths)
     } else {
         (io::read_image(file, &options)?, vec![file.to_path_buf()])
     };
     if let Some(text) = &args.ball_crop {
         let [x, y, w, h] = parse_crop(text)?;
-        loaded.image = loaded
-            .image
-            .crop(x, y, w, h)
-            .with_context(|| format!("{}: --ball-crop", file.display()))?;
+        loaded.image =
+            loaded.image.crop(x, y, w, h).with_context(|| format!("{}: --ball-crop", file.display()))?;
     }
     let mapping = match asked {
         Some(m) => m,
@@ -111,16 +96,10 @@ pub fn load(file: &Path, args: &ProbeInput) -> Result<Input> {
         loaded.image.check_radiance(&file.display().to_string())?;
         0
     };
-    let rotation =
-        Rotation::yaw_degrees(args.yaw).after(LatLongConvention::from(args.convention).rotation());
+    let rotation = Rotation::yaw_degrees(args.yaw).after(LatLongConvention::from(args.convention).rotation());
     let probe = Probe::new(loaded.image.clone(), mapping, rotation)
         .with_context(|| format!("{}: wrong size for the mapping", file.display()))?;
-    Ok(Input {
-        probe,
-        loaded,
-        sanitized,
-        files,
-    })
+    Ok(Input { probe, loaded, sanitized, files })
 }
 
 fn report_warnings(input: &Input) {
@@ -128,10 +107,7 @@ fn report_warnings(input: &Input) {
         eprintln!("relume: warning: {}: {w}", input.files[0].display());
     }
     if input.sanitized > 0 {
-        eprintln!(
-            "relume: note: --sanitize set {} NaN, Inf or negative pixels to 0",
-            input.sanitized
-        );
+        eprintln!("relume: note: --sanitize set {} NaN, Inf or negative pixels to 0", input.sanitized);
     }
 }
 
@@ -140,10 +116,7 @@ pub fn info(args: &InfoArgs) -> Result<()> {
     // Counting bad pixels is part of the report, so read them without failing.
     let mut input_args = args.input.clone();
     let bad = {
-        let options = ReadOptions {
-            max_pixels: args.input.max_pixels,
-            ..ReadOptions::default()
-        };
+        let options = ReadOptions { max_pixels: args.input.max_pixels, ..ReadOptions::default() };
         if args.input.mapping.map(Mapping::from) == Some(Mapping::CubeFaces) {
             None
         } else {
@@ -200,15 +173,9 @@ pub fn info(args: &InfoArgs) -> Result<()> {
     println!("min:         {}", f(stats.min));
     println!("max:         {}", f(stats.max));
     println!("mean:        {}", f(stats.mean));
-    println!(
-        "power:       {}  (∫L dΩ, W/m² per channel unit)",
-        f(stats.power)
-    );
+    println!("power:       {}  (∫L dΩ, W/m² per channel unit)", f(stats.power));
     println!("brightest:   ({:.4}, {:.4}, {:.4})", d.x(), d.y(), d.z());
-    println!(
-        "bad pixels:  {} NaN, {} Inf, {} negative",
-        stats.nan, stats.inf, stats.negative
-    );
+    println!("bad pixels:  {} NaN, {} Inf, {} negative", stats.nan, stats.inf, stats.negative);
     if let Some(c) = input.loaded.chromaticities {
         println!(
             "primaries:   red {:?} green {:?} blue {:?} white {:?}{}",
@@ -216,11 +183,7 @@ pub fn info(args: &InfoArgs) -> Result<()> {
             c.green,
             c.blue,
             c.white,
-            if c.is_rec709() {
-                " (Rec.709)"
-            } else {
-                " (not Rec.709)"
-            }
+            if c.is_rec709() { " (Rec.709)" } else { " (not Rec.709)" }
         );
     }
     Ok(())
@@ -228,12 +191,7 @@ pub fn info(args: &InfoArgs) -> Result<()> {
 
 /// Parses `N` or `WxH` for the given mapping.
 fn parse_size(text: &str, mapping: Mapping) -> Result<(usize, usize)> {
-    let parse = |t: &str| {
-        t.trim()
-            .parse::<usize>()
-            .ok()
-            .filter(|&v| v > 0 && v <= 1 << 16)
-    };
+    let parse = |t: &str| t.trim().parse::<usize>().ok().filter(|&v| v > 0 && v <= 1 << 16);
     let (w, h) = match text.split_once(['x', 'X']) {
         Some((w, h)) => match (parse(w), parse(h)) {
             (Some(w), Some(h)) => (w, h),
@@ -244,20 +202,13 @@ fn parse_size(text: &str, mapping: Mapping) -> Result<(usize, usize)> {
             None => bail!("--size {text:?}: expected N or WxH with sides from 1 to 65536"),
         },
     };
-    mapping
-        .check_size(w, h)
-        .map_err(|e| anyhow::anyhow!("--size {text}: {e}"))?;
+    mapping.check_size(w, h).map_err(|e| anyhow::anyhow!("--size {text}: {e}"))?;
     Ok((w, h))
 }
 
 /// The output size that keeps about the source's angular resolution.
 fn default_size(src: &Probe, mapping: Mapping) -> (usize, usize) {
-    let valid = src
-        .geometry()
-        .validity_mask()
-        .iter()
-        .filter(|v| **v)
-        .count() as f64;
+    let valid = src.geometry().validity_mask().iter().filter(|v| **v).count() as f64;
     let n = match mapping {
         Mapping::LatLong => (2.0 * valid).sqrt(),
         Mapping::MirrorBall | Mapping::Angular => (valid * 4.0 / std::f64::consts::PI).sqrt(),
@@ -278,10 +229,7 @@ fn refuse_overwrite(output: &Path, inputs: &[PathBuf]) -> Result<()> {
     let out = canon(output);
     for input in inputs {
         if out.is_some() && canon(input) == out {
-            bail!(
-                "{}: the output would overwrite the input; choose another -o path",
-                output.display()
-            );
+            bail!("{}: the output would overwrite the input; choose another -o path", output.display());
         }
     }
     Ok(())
@@ -296,11 +244,8 @@ pub fn convert(args: &ConvertArgs) -> Result<()> {
         Some(s) => parse_size(s, to)?,
         None => default_size(&input.probe, to),
     };
-    let outputs = if to == Mapping::CubeFaces {
-        face_paths(&args.output)?
-    } else {
-        vec![args.output.clone()]
-    };
+    let outputs =
+        if to == Mapping::CubeFaces { face_paths(&args.output)? } else { vec![args.output.clone()] };
     for out in &outputs {
         refuse_overwrite(out, &input.files)?;
     }
@@ -322,19 +267,8 @@ pub fn convert(args: &ConvertArgs) -> Result<()> {
     if to == Mapping::CubeFaces {
         let n = w;
         for (i, out) in outputs.iter().enumerate() {
-            let face = HdrImage::new(
-                n,
-                n,
-                converted.image().pixels()[i * n * n..(i + 1) * n * n].to_vec(),
-            )?;
-            io::write_image(
-                out,
-                &face,
-                &WriteOptions {
-                    mapping: None,
-                    ..options
-                },
-            )?;
+            let face = HdrImage::new(n, n, converted.image().pixels()[i * n * n..(i + 1) * n * n].to_vec())?;
+            io::write_image(out, &face, &WriteOptions { mapping: None, ..options })?;
         }
     } else {
         io::write_image(&args.output, converted.image(), &options)?;

@@ -13,9 +13,7 @@ fn main() {
 }
 
 fn shared(rel: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data")
-        .join(rel);
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data").join(rel);
     if p.exists() {
         Some(p)
     } else {
@@ -31,9 +29,7 @@ const EXR: &str = "probes/openexr_kerner/KernerEnvLatLong.exr";
 fn decode_hdr_relume(b: divan::Bencher) {
     let Some(path) = shared(HDR) else { return };
     let bytes = std::fs::read(&path).unwrap();
-    b.bench(|| {
-        io::decode_image(divan::black_box(&bytes), "bench", &ReadOptions::default()).unwrap()
-    });
+    b.bench(|| io::decode_image(divan::black_box(&bytes), "bench", &ReadOptions::default()).unwrap());
 }
 
 #[divan::bench]
@@ -51,9 +47,7 @@ fn decode_hdr_image_crate(b: divan::Bencher) {
 fn decode_exr_relume(b: divan::Bencher) {
     let Some(path) = shared(EXR) else { return };
     let bytes = std::fs::read(&path).unwrap();
-    b.bench(|| {
-        io::decode_image(divan::black_box(&bytes), "bench", &ReadOptions::default()).unwrap()
-    });
+    b.bench(|| io::decode_image(divan::black_box(&bytes), "bench", &ReadOptions::default()).unwrap());
 }
 
 #[divan::bench]
@@ -67,9 +61,7 @@ fn decode_exr_raw(b: divan::Bencher) {
             .largest_resolution_level()
             .rgb_channels(
                 |res, _| vec![[0f32; 3]; res.width() * res.height()],
-                |v: &mut Vec<[f32; 3]>, p, (r, g, bl): (f32, f32, f32)| {
-                    v[p.y() * 1024 + p.x()] = [r, g, bl]
-                },
+                |v: &mut Vec<[f32; 3]>, p, (r, g, bl): (f32, f32, f32)| v[p.y() * 1024 + p.x()] = [r, g, bl],
             )
             .first_valid_layer()
             .all_attributes()
@@ -86,17 +78,11 @@ fn sky() -> Probe {
 #[divan::bench]
 fn latlong_1024_to_cube_256(b: divan::Bencher) {
     let p = sky();
-    b.bench(|| {
-        p.resample(Mapping::CubeStrip, 256, 1536, Rotation::IDENTITY)
-            .unwrap()
-    });
+    b.bench(|| p.resample(Mapping::CubeStrip, 256, 1536, Rotation::IDENTITY).unwrap());
 }
 
 #[divan::bench]
 fn latlong_1024_to_mirrorball_512(b: divan::Bencher) {
     let p = sky();
-    b.bench(|| {
-        p.resample(Mapping::MirrorBall, 512, 512, Rotation::IDENTITY)
-            .unwrap()
-    });
+    b.bench(|| p.resample(Mapping::MirrorBall, 512, 512, Rotation::IDENTITY).unwrap());
 }

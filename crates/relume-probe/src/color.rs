@@ -4,21 +4,13 @@ use glam::{DMat3, DVec3};
 
 /// sRGB-encoded value in [0, 1] to linear.
 pub fn srgb_to_linear(v: f32) -> f32 {
-    if v <= 0.040_45 {
-        v / 12.92
-    } else {
-        ((v + 0.055) / 1.055).powf(2.4)
-    }
+    if v <= 0.040_45 { v / 12.92 } else { ((v + 0.055) / 1.055).powf(2.4) }
 }
 
 /// Linear value to sRGB encoding, clamped to [0, 1].
 pub fn linear_to_srgb(v: f32) -> f32 {
     let v = if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) };
-    if v <= 0.003_130_8 {
-        v * 12.92
-    } else {
-        1.055 * v.powf(1.0 / 2.4) - 0.055
-    }
+    if v <= 0.003_130_8 { v * 12.92 } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 }
 }
 
 /// How a preview squeezes linear radiance into [0, 1].
@@ -40,9 +32,7 @@ impl Tonemap {
         match self {
             Tonemap::Clamp => x.min(1.0),
             Tonemap::Reinhard => x / (1.0 + x),
-            Tonemap::Aces => {
-                ((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14)).clamp(0.0, 1.0)
-            }
+            Tonemap::Aces => ((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14)).clamp(0.0, 1.0),
         }
     }
 }
@@ -72,24 +62,14 @@ impl Chromaticities {
     /// Whether these match Rec.709 within 1e-3 in every coordinate.
     pub fn is_rec709(&self) -> bool {
         let a = [self.red, self.green, self.blue, self.white];
-        let b = [
-            Self::REC709.red,
-            Self::REC709.green,
-            Self::REC709.blue,
-            Self::REC709.white,
-        ];
-        a.iter()
-            .zip(b.iter())
-            .all(|(p, q)| (p[0] - q[0]).abs() < 1e-3 && (p[1] - q[1]).abs() < 1e-3)
+        let b = [Self::REC709.red, Self::REC709.green, Self::REC709.blue, Self::REC709.white];
+        a.iter().zip(b.iter()).all(|(p, q)| (p[0] - q[0]).abs() < 1e-3 && (p[1] - q[1]).abs() < 1e-3)
     }
 
     /// The RGB → XYZ matrix of this space (white maps to Y = 1).
     pub fn rgb_to_xyz(&self) -> Option<DMat3> {
         let xyz = |c: [f64; 2]| DVec3::new(c[0] / c[1], 1.0, (1.0 - c[0] - c[1]) / c[1]);
-        if [self.red, self.green, self.blue, self.white]
-            .iter()
-            .any(|c| c[1].is_nan() || c[1].abs() <= 1e-9)
-        {
+        if [self.red, self.green, self.blue, self.white].iter().any(|c| c[1].is_nan() || c[1].abs() <= 1e-9) {
             return None;
         }
         let m = DMat3::from_cols(xyz(self.red), xyz(self.green), xyz(self.blue));
@@ -97,11 +77,7 @@ impl Chromaticities {
             return None;
         }
         let s = m.inverse() * xyz(self.white);
-        Some(DMat3::from_cols(
-            m.x_axis * s.x,
-            m.y_axis * s.y,
-            m.z_axis * s.z,
-        ))
+        Some(DMat3::from_cols(m.x_axis * s.x, m.y_axis * s.y, m.z_axis * s.z))
     }
 
     /// The matrix from this space's linear RGB to linear Rec.709, adapting the white point to D65

@@ -28,6 +28,13 @@ impl Direction {
         (len.is_finite() && len > 0.0).then(|| Direction(v / len))
     }
 
+    /// Wraps a vector the caller has built to be unit length analytically (a formula like
+    /// (sin φ sin θ, cos θ, −cos φ sin θ)), so hot loops skip a square root and a division.
+    pub(crate) fn from_unit(v: Vec3) -> Direction {
+        debug_assert!((v.length() - 1.0).abs() < 1e-4, "not unit: {v}");
+        Direction(v)
+    }
+
     /// The direction with spherical angles `theta` from +Y and `phi` measured like the
     /// OpenEXR lat-long longitude (0 toward −Z, π/2 toward +X).
     pub fn from_polar(theta: f32, phi: f32) -> Direction {

@@ -37,25 +37,16 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 impl Error {
     /// An [`Error::Invalid`] about `what`.
     pub fn invalid(what: impl std::fmt::Display, reason: impl Into<String>) -> Self {
-        Error::Invalid {
-            what: what.to_string(),
-            reason: reason.into(),
-        }
+        Error::Invalid { what: what.to_string(), reason: reason.into() }
     }
 
     /// An [`Error::NotSupported`] about `what`.
     pub fn not_supported(what: impl std::fmt::Display, reason: impl Into<String>) -> Self {
-        Error::NotSupported {
-            what: what.to_string(),
-            reason: reason.into(),
-        }
+        Error::NotSupported { what: what.to_string(), reason: reason.into() }
     }
 
     /// An [`Error::Io`] on `path`.
     pub fn io(path: &Path, source: std::io::Error) -> Self {
-        Error::Io {
-            path: path.to_path_buf(),
-            source,
-        }
+        Error::Io { path: path.to_path_buf(), source }
     }
 }

@@ -34,28 +34,15 @@ impl HdrImage {
     /// Wraps `pixels`; fails when their count is not `width × height` or a side is zero.
     pub fn new(width: usize, height: usize, pixels: Vec<[f32; 3]>) -> Result<HdrImage> {
         if width == 0 || height == 0 {
-            return Err(Error::invalid(
-                "image",
-                format!("empty size {width}x{height}"),
-            ));
+            return Err(Error::invalid("image", format!("empty size {width}x{height}")));
         }
         if width.checked_mul(height) != Some(pixels.len()) {
             return Err(Error::invalid(
                 "image",
-                format!(
-                    "{}x{} needs {} pixels, got {}",
-                    width,
-                    height,
-                    width * height,
-                    pixels.len()
-                ),
+                format!("{}x{} needs {} pixels, got {}", width, height, width * height, pixels.len()),
             ));
         }
-        Ok(HdrImage {
-            width,
-            height,
-            pixels,
-        })
+        Ok(HdrImage { width, height, pixels })
     }
 
     /// An image of one colour.
@@ -70,14 +57,8 @@ impl HdrImage {
     /// An image whose pixel `(x, y)` is `f(x, y)`.
     pub fn from_fn(width: usize, height: usize, f: impl Fn(usize, usize) -> [f32; 3]) -> HdrImage {
         let (width, height) = (width.max(1), height.max(1));
-        let pixels = (0..width * height)
-            .map(|i| f(i % width, i / width))
-            .collect();
-        HdrImage {
-            width,
-            height,
-            pixels,
-        }
+        let pixels = (0..width * height).map(|i| f(i % width, i / width)).collect();
+        HdrImage { width, height, pixels }
     }
 
     /// Width in pixels.
@@ -111,28 +92,16 @@ impl HdrImage {
 
     /// The rectangle `(x, y, w, h)` as a new image; fails when it leaves the image or is empty.
     pub fn crop(&self, x: usize, y: usize, w: usize, h: usize) -> Result<HdrImage> {
-        if w == 0 || h == 0 || x.saturating_add(w) > self.width || y.saturating_add(h) > self.height
-        {
+        if w == 0 || h == 0 || x.saturating_add(w) > self.width || y.saturating_add(h) > self.height {
             return Err(Error::invalid(
                 "crop",
-                format!(
-                    "{w}x{h}+{x}+{y} does not fit inside the {}x{} image",
-                    self.width, self.height
-                ),
+                format!("{w}x{h}+{x}+{y} does not fit inside the {}x{} image", self.width, self.height),
             ));
         }
         let pixels = (y..y + h)
-            .flat_map(|row| {
-                self.pixels[row * self.width + x..row * self.width + x + w]
-                    .iter()
-                    .copied()
-            })
+            .flat_map(|row| self.pixels[row * self.width + x..row * self.width + x + w].iter().copied())
             .collect();
-        Ok(HdrImage {
-            width: w,
-            height: h,
-            pixels,
-        })
+        Ok(HdrImage { width: w, height: h, pixels })
     }
 
     /// Counts NaN, infinite and negative pixels.

@@ -101,10 +101,7 @@ impl Mapping {
             Mapping::CubeCrossH => "4:3 (a horizontal cross of square faces)",
             Mapping::CubeCrossV => "3:4 (a vertical cross of square faces)",
         };
-        Err(format!(
-            "a {width}x{height} image cannot be {}: it must be {need}",
-            self.name()
-        ))
+        Err(format!("a {width}x{height} image cannot be {}: it must be {need}", self.name()))
     }
 
     /// Guesses the mapping from an image's shape. Square images are ambiguous and fail.
@@ -124,9 +121,7 @@ impl Mapping {
                 "a square {width}x{height} image is either a mirror ball or an angular map: give --mapping mirrorball or --mapping angular"
             ))
         } else {
-            Err(format!(
-                "cannot tell the mapping of a {width}x{height} image: give --mapping"
-            ))
+            Err(format!("cannot tell the mapping of a {width}x{height} image: give --mapping"))
         }
     }
 
@@ -154,13 +149,7 @@ struct Face {
 }
 
 const fn face(axis: [f32; 3], s: [f32; 3], t: [f32; 3], col: usize, row: usize) -> Face {
-    Face {
-        axis: Vec3::from_array(axis),
-        s: Vec3::from_array(s),
-        t: Vec3::from_array(t),
-        col,
-        row,
-    }
+    Face { axis: Vec3::from_array(axis), s: Vec3::from_array(s), t: Vec3::from_array(t), col, row }
 }
 
 // OpenEXR, ImfEnvmap.cpp, rewritten for pixel centres: s grows to the right, t downward.
@@ -176,58 +165,16 @@ const EXR_STRIP: [Face; 6] = [
 // The OpenGL cube-map table (sc, tc per major axis), placed in the given tiles.
 const fn gl_faces(tiles: [(usize, usize); 6], neg_z_turned: bool) -> [Face; 6] {
     let nz = if neg_z_turned {
-        face(
-            [0., 0., -1.],
-            [1., 0., 0.],
-            [0., 1., 0.],
-            tiles[5].0,
-            tiles[5].1,
-        )
+        face([0., 0., -1.], [1., 0., 0.], [0., 1., 0.], tiles[5].0, tiles[5].1)
     } else {
-        face(
-            [0., 0., -1.],
-            [-1., 0., 0.],
-            [0., -1., 0.],
-            tiles[5].0,
-            tiles[5].1,
-        )
+        face([0., 0., -1.], [-1., 0., 0.], [0., -1., 0.], tiles[5].0, tiles[5].1)
     };
     [
-        face(
-            [1., 0., 0.],
-            [0., 0., -1.],
-            [0., -1., 0.],
-            tiles[0].0,
-            tiles[0].1,
-        ),
-        face(
-            [-1., 0., 0.],
-            [0., 0., 1.],
-            [0., -1., 0.],
-            tiles[1].0,
-            tiles[1].1,
-        ),
-        face(
-            [0., 1., 0.],
-            [1., 0., 0.],
-            [0., 0., 1.],
-            tiles[2].0,
-            tiles[2].1,
-        ),
-        face(
-            [0., -1., 0.],
-            [1., 0., 0.],
-            [0., 0., -1.],
-            tiles[3].0,
-            tiles[3].1,
-        ),
-        face(
-            [0., 0., 1.],
-            [1., 0., 0.],
-            [0., -1., 0.],
-            tiles[4].0,
-            tiles[4].1,
-        ),
+        face([1., 0., 0.], [0., 0., -1.], [0., -1., 0.], tiles[0].0, tiles[0].1),
+        face([-1., 0., 0.], [0., 0., 1.], [0., -1., 0.], tiles[1].0, tiles[1].1),
+        face([0., 1., 0.], [1., 0., 0.], [0., 0., 1.], tiles[2].0, tiles[2].1),
+        face([0., -1., 0.], [1., 0., 0.], [0., 0., -1.], tiles[3].0, tiles[3].1),
+        face([0., 0., 1.], [1., 0., 0.], [0., -1., 0.], tiles[4].0, tiles[4].1),
         nz,
     ]
 }
@@ -258,6 +205,8 @@ pub struct Geometry {
     /// For cube layouts: the face index in each tile of the layout grid, row-major, or `NO_FACE`.
     tiles: [u8; 24],
     tile_cols: usize,
+    /// 2/W and 2/H, for the disc coordinates of the radial mappings.
+    two_over: (f32, f32),
 }
 
 const NO_FACE: u8 = u8::MAX;
@@ -272,9 +221,7 @@ fn floor(v: f32) -> f32 {
 impl Geometry {
     /// The geometry of `mapping` on a `width × height` image; fails on a wrong aspect ratio.
     pub fn new(mapping: Mapping, width: usize, height: usize) -> Result<Geometry> {
-        mapping
-            .check_size(width, height)
-            .map_err(|reason| Error::invalid(mapping.name(), reason))?;
+        mapping.check_size(width, height).map_err(|reason| Error::invalid(mapping.name(), reason))?;
         let face_size = match mapping {
             Mapping::CubeStrip | Mapping::CubeFaces => width,
             Mapping::CubeRow => height,
@@ -289,14 +236,8 @@ impl Geometry {
                 tiles[f.row * tile_cols + f.col] = i as u8;
             }
         }
-        Ok(Geometry {
-            mapping,
-            width,
-            height,
-            face_size,
-            tiles,
-            tile_cols,
-        })
+        let two_over = (2.0 / width as f32, 2.0 / height as f32);
+        Ok(Geometry { mapping, width, height, face_size, tiles, tile_cols, two_over })
     }
 
     /// The mapping.
@@ -341,23 +282,27 @@ impl Geometry {
 
     /// Disc coordinates `(a, b)` of an image point, for the radial mappings.
     fn disc(&self, px: f32, py: f32) -> (f32, f32) {
-        (
-            2.0 * px / self.width as f32 - 1.0,
-            1.0 - 2.0 * py / self.height as f32,
-        )
+        (px * self.two_over.0 - 1.0, 1.0 - py * self.two_over.1)
     }
 
     /// The direction at a continuous image point, or `None` where no direction is stored
     /// (outside a ball's disc, or in a cross's empty tiles).
     pub fn direction_at(&self, px: f32, py: f32) -> Option<Direction> {
+        self.direction_and_density(px, py).map(|(d, _)| d)
+    }
+
+    /// The direction at an image point together with dΩ per unit image area there (one pixel
+    /// has area 1): both come from the same intermediate values, which the resampler needs for
+    /// every sub-sample.
+    pub fn direction_and_density(&self, px: f32, py: f32) -> Option<(Direction, f32)> {
+        use std::f32::consts::{PI, TAU};
+        let (w, h) = (self.width as f32, self.height as f32);
         match self.mapping {
             Mapping::LatLong => {
-                let u = px / self.width as f32;
-                let v = py / self.height as f32;
-                Some(Direction::from_polar(
-                    std::f32::consts::PI * v,
-                    std::f32::consts::TAU * u,
-                ))
+                let (st, ct) = (PI * py / h).sin_cos();
+                let (sp, cp) = (TAU * px / w).sin_cos();
+                let d = Direction::from_unit(Vec3::new(sp * st, ct, -cp * st));
+                Some((d, TAU / w * PI / h * st))
             }
             Mapping::MirrorBall => {
                 let (a, b) = self.disc(px, py);
@@ -366,8 +311,9 @@ impl Geometry {
                     return None;
                 }
                 let c = (1.0 - r2).sqrt();
-                // r = 2(n·v)n − v with v = +Z.
-                Direction::new(Vec3::new(2.0 * c * a, 2.0 * c * b, 2.0 * c * c - 1.0))
+                // r = 2(n·v)n − v with v = +Z; the ball is equal-area: dΩ = 4 da db.
+                let d = Direction::from_unit(Vec3::new(2.0 * c * a, 2.0 * c * b, 2.0 * c * c - 1.0));
+                Some((d, 16.0 / (w * h)))
             }
             Mapping::Angular => {
                 let (a, b) = self.disc(px, py);
@@ -375,22 +321,22 @@ impl Geometry {
                 if r > 1.0 {
                     return None;
                 }
-                let theta = std::f32::consts::PI * r;
-                let (st, ct) = theta.sin_cos();
+                let (st, ct) = (PI * r).sin_cos();
                 // sin(πr)/r stays finite at the centre.
-                let k = if r > 1e-6 {
-                    st / r
-                } else {
-                    std::f32::consts::PI
-                };
-                Direction::new(Vec3::new(k * a, k * b, ct))
+                let k = if r > 1e-6 { st / r } else { PI };
+                let d = Direction::new(Vec3::new(k * a, k * b, ct))?;
+                Some((d, PI * k * 4.0 / (w * h)))
             }
             _ => {
                 let n = self.face_size as f32;
                 let (f, x0, y0) = self.tile_at(px, py)?;
                 let s = (px - x0) / n * 2.0 - 1.0;
                 let t = (py - y0) / n * 2.0 - 1.0;
-                Direction::new(f.axis + s * f.s + t * f.t)
+                let v = f.axis + s * f.s + t * f.t;
+                // |v|² = 1 + s² + t², and the face's dΩ/dA = (2/N)² / |v|³.
+                let inv_len = 1.0 / v.length();
+                let d = Direction::from_unit(v * inv_len);
+                Some((d, 4.0 / (n * n) * inv_len * inv_len * inv_len))
             }
         }
     }
@@ -414,9 +360,7 @@ impl Geometry {
 
     /// The per-pixel validity mask, row-major.
     pub fn validity_mask(&self) -> Vec<bool> {
-        (0..self.len())
-            .map(|i| self.is_valid(i % self.width, i / self.width))
-            .collect()
+        (0..self.len()).map(|i| self.is_valid(i % self.width, i / self.width)).collect()
     }
 
     /// The cube face a direction falls on, and its face coordinates `s, t` in [−1, 1].
@@ -446,10 +390,7 @@ impl Geometry {
                 if u < 0.0 {
                     u += 1.0;
                 }
-                (
-                    u * self.width as f32,
-                    theta / std::f32::consts::PI * self.height as f32,
-                )
+                (u * self.width as f32, theta / std::f32::consts::PI * self.height as f32)
             }
             Mapping::MirrorBall | Mapping::Angular => {
                 let (a, b) = if self.mapping == Mapping::MirrorBall {
@@ -461,25 +402,15 @@ impl Geometry {
                 } else {
                     let q = (v.x * v.x + v.y * v.y).sqrt();
                     let r = atan2(q, v.z) / std::f32::consts::PI;
-                    if q > 1e-12 {
-                        (r * v.x / q, r * v.y / q)
-                    } else {
-                        (0.0, 0.0)
-                    }
+                    if q > 1e-12 { (r * v.x / q, r * v.y / q) } else { (0.0, 0.0) }
                 };
-                (
-                    (a + 1.0) * 0.5 * self.width as f32,
-                    (1.0 - b) * 0.5 * self.height as f32,
-                )
+                ((a + 1.0) * 0.5 * self.width as f32, (1.0 - b) * 0.5 * self.height as f32)
             }
             _ => {
                 let (index, s, t) = self.cube_face_of(v);
                 let f = &self.faces()[index];
                 let n = self.face_size as f32;
-                (
-                    f.col as f32 * n + (s + 1.0) * 0.5 * n,
-                    f.row as f32 * n + (t + 1.0) * 0.5 * n,
-                )
+                (f.col as f32 * n + (s + 1.0) * 0.5 * n, f.row as f32 * n + (t + 1.0) * 0.5 * n)
             }
         }
     }
@@ -493,55 +424,14 @@ impl Geometry {
             let (index, _, _) = self.cube_face_of(d.vec());
             let f = &self.faces()[index];
             let n = self.face_size;
-            return (
-                x.clamp(f.col * n, f.col * n + n - 1),
-                y.clamp(f.row * n, f.row * n + n - 1),
-            );
+            return (x.clamp(f.col * n, f.col * n + n - 1), y.clamp(f.row * n, f.row * n + n - 1));
         }
         (x.min(self.width - 1), y.min(self.height - 1))
     }
 
     /// dΩ per unit of image area (one pixel = area 1) at a continuous point; 0 where invalid.
     pub fn density(&self, px: f32, py: f32) -> f32 {
-        let (w, h) = (self.width as f32, self.height as f32);
-        match self.mapping {
-            Mapping::LatLong => {
-                let theta = std::f32::consts::PI * py / h;
-                std::f32::consts::TAU / w * std::f32::consts::PI / h * theta.sin()
-            }
-            Mapping::MirrorBall => {
-                let (a, b) = self.disc(px, py);
-                // The mirror ball is equal-area: dΩ = 4 da db.
-                if a * a + b * b <= 1.0 {
-                    16.0 / (w * h)
-                } else {
-                    0.0
-                }
-            }
-            Mapping::Angular => {
-                let (a, b) = self.disc(px, py);
-                let r = (a * a + b * b).sqrt();
-                if r > 1.0 {
-                    return 0.0;
-                }
-                let k = if r > 1e-6 {
-                    (std::f32::consts::PI * r).sin() / r
-                } else {
-                    std::f32::consts::PI
-                };
-                std::f32::consts::PI * k * 4.0 / (w * h)
-            }
-            _ => {
-                let Some((_, x0, y0)) = self.tile_at(px, py) else {
-                    return 0.0;
-                };
-                let n = self.face_size as f32;
-                let s = (px - x0) / n * 2.0 - 1.0;
-                let t = (py - y0) / n * 2.0 - 1.0;
-                let q = 1.0 + s * s + t * t;
-                4.0 / (n * n) / (q * q.sqrt())
-            }
-        }
+        self.direction_and_density(px, py).map_or(0.0, |(_, density)| density)
     }
 
     /// dΩ per unit of image area at the point that shows direction `d`: [`Geometry::density`]
@@ -551,18 +441,13 @@ impl Geometry {
         let v = d.vec();
         match self.mapping {
             Mapping::LatLong => {
-                std::f32::consts::TAU / w * std::f32::consts::PI / h
-                    * (1.0 - v.y * v.y).max(0.0).sqrt()
+                std::f32::consts::TAU / w * std::f32::consts::PI / h * (1.0 - v.y * v.y).max(0.0).sqrt()
             }
             Mapping::MirrorBall => 16.0 / (w * h),
             Mapping::Angular => {
                 // sin(πr) = sin θ = √(1 − z²), with r = θ/π.
                 let r = v.z.clamp(-1.0, 1.0).acos() / std::f32::consts::PI;
-                let k = if r > 1e-6 {
-                    (1.0 - v.z * v.z).max(0.0).sqrt() / r
-                } else {
-                    std::f32::consts::PI
-                };
+                let k = if r > 1e-6 { (1.0 - v.z * v.z).max(0.0).sqrt() / r } else { std::f32::consts::PI };
                 std::f32::consts::PI * k * 4.0 / (w * h)
             }
             _ => {
@@ -593,9 +478,8 @@ impl Geometry {
                 let b1 = 1.0 - 2.0 * y as f64 / h;
                 let ball = self.mapping == Mapping::MirrorBall;
                 // Corners inside the disc: the mirror ball is exactly equal-area there.
-                let inside = [(a0, b0), (a1, b0), (a0, b1), (a1, b1)]
-                    .iter()
-                    .all(|(a, b)| a * a + b * b <= 1.0);
+                let inside =
+                    [(a0, b0), (a1, b0), (a0, b1), (a1, b1)].iter().all(|(a, b)| a * a + b * b <= 1.0);
                 if ball && inside {
                     return 4.0 * (a1 - a0) * (b1 - b0);
                 }
@@ -624,10 +508,7 @@ impl Geometry {
     /// The exact solid angle of every pixel, row-major.
     pub fn solid_angles(&self) -> Vec<f64> {
         use rayon::prelude::*;
-        (0..self.len())
-            .into_par_iter()
-            .map(|i| self.solid_angle(i % self.width, i / self.width))
-            .collect()
+        (0..self.len()).into_par_iter().map(|i| self.solid_angle(i % self.width, i / self.width)).collect()
     }
 
     /// How far a stored direction can be trusted, in [0, 1].
@@ -661,16 +542,7 @@ impl Geometry {
                 let yb = (y0 + 1).clamp(0, h - 1) as usize;
                 let p = image.pixels();
                 let wd = self.width;
-                lerp4(
-                    [
-                        p[ya * wd + xa],
-                        p[ya * wd + xb],
-                        p[yb * wd + xa],
-                        p[yb * wd + xb],
-                    ],
-                    wx,
-                    wy,
-                )
+                lerp4([p[ya * wd + xa], p[ya * wd + xb], p[yb * wd + xa], p[yb * wd + xb]], wx, wy)
             }
             Mapping::MirrorBall | Mapping::Angular => {
                 let (fx, fy) = (px - 0.5, py - 0.5);
@@ -729,16 +601,7 @@ impl Geometry {
             image.get(x, y)
         };
         let (x0, y0) = (x0 as i64, y0 as i64);
-        lerp4(
-            [
-                tap(x0, y0),
-                tap(x0 + 1, y0),
-                tap(x0, y0 + 1),
-                tap(x0 + 1, y0 + 1),
-            ],
-            wx,
-            wy,
-        )
+        lerp4([tap(x0, y0), tap(x0 + 1, y0), tap(x0, y0 + 1), tap(x0 + 1, y0 + 1)], wx, wy)
     }
 }
 
@@ -767,10 +630,7 @@ pub fn atan2(y: f32, x: f32) -> f32 {
     };
     let z = t * t;
     let a = base
-        + ((((8.053_744_5e-2 * z - 1.387_768_6e-1) * z + 1.997_771_1e-1) * z - 3.333_295e-1)
-            * z
-            * t
-            + t);
+        + ((((8.053_744_5e-2 * z - 1.387_768_6e-1) * z + 1.997_771_1e-1) * z - 3.333_295e-1) * z * t + t);
     // Back from the first-quadrant angle to the full circle.
     match (x > 0.0, y >= 0.0) {
         (true, true) => a,
@@ -816,10 +676,7 @@ fn radial_edge(ball: bool, p0: (f64, f64), p1: (f64, f64)) -> f64 {
     let mut cuts = vec![0.0, 1.0];
     let disc = qb * qb - 4.0 * qa * qc;
     if qa > 0.0 && disc > 0.0 {
-        for t in [
-            (-qb - disc.sqrt()) / (2.0 * qa),
-            (-qb + disc.sqrt()) / (2.0 * qa),
-        ] {
+        for t in [(-qb - disc.sqrt()) / (2.0 * qa), (-qb + disc.sqrt()) / (2.0 * qa)] {
             if t > 0.0 && t < 1.0 {
                 cuts.push(t);
             }

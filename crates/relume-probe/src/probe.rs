@@ -75,11 +75,7 @@ impl Probe {
     /// A probe from an image in `mapping`, rotated into the world by `world_from_probe`.
     pub fn new(image: HdrImage, mapping: Mapping, world_from_probe: Rotation) -> Result<Probe> {
         let geometry = Geometry::new(mapping, image.width(), image.height())?;
-        Ok(Probe {
-            image,
-            geometry,
-            world_from_probe,
-        })
+        Ok(Probe { image, geometry, world_from_probe })
     }
 
     /// The pixels.
@@ -105,21 +101,17 @@ impl Probe {
 
     /// The world direction through pixel `(x, y)`'s centre, or `None` if it is invalid.
     pub fn pixel_direction(&self, x: usize, y: usize) -> Option<Direction> {
-        self.geometry
-            .pixel_direction(x, y)
-            .map(|d| d.rotated(&self.world_from_probe))
+        self.geometry.pixel_direction(x, y).map(|d| d.rotated(&self.world_from_probe))
     }
 
     /// Bilinear, seam-aware radiance arriving from world direction `wi`.
     pub fn radiance(&self, wi: Direction) -> [f32; 3] {
-        self.geometry
-            .sample(&self.image, wi.rotated(&self.world_from_probe.inverse()))
+        self.geometry.sample(&self.image, wi.rotated(&self.world_from_probe.inverse()))
     }
 
     /// How far the probe's radiance from world direction `wi` can be trusted, in [0, 1].
     pub fn reliability(&self, wi: Direction) -> f32 {
-        self.geometry
-            .reliability(wi.rotated(&self.world_from_probe.inverse()))
+        self.geometry.reliability(wi.rotated(&self.world_from_probe.inverse()))
     }
 
     /// Statistics over the valid pixels.
@@ -202,61 +194,43 @@ impl Probe {
         let src_from_out = self.world_from_probe.inverse().after(world_from_out);
         let same_frame = src_from_out.is_identity();
         let mut pixels = vec![[0.0f32; 3]; width * height];
-        pixels
-            .par_chunks_mut(width)
-            .enumerate()
-            .for_each(|(y, row)| {
-                for (x, px) in row.iter_mut().enumerate() {
-                    let Some(centre) = out.pixel_direction(x, y) else {
-                        continue;
-                    };
-                    let centre = if same_frame {
-                        centre
-                    } else {
-                        centre.rotated(&src_from_out)
-                    };
-                    // n sub-samples per axis, spaced no wider than the source texels there; the
-                    // slack keeps a same-size conversion at exactly one sample per texel.
-                    let ratio = out.density(x as f32 + 0.5, y as f32 + 0.5)
-                        / src.density_toward(centre).max(1e-30);
-                    let n = ((ratio.sqrt() - 1e-3).ceil() as usize).clamp(1, MAX_SUBSAMPLES);
-                    if n == 1 {
-                        *px = src.sample(&self.image, centre);
-                        continue;
-                    }
-                    let mut acc = [0.0f64; 3];
-                    let mut wsum = 0.0f64;
-                    for j in 0..n {
-                        for i in 0..n {
-                            let qx = x as f32 + (i as f32 + 0.5) / n as f32;
-                            let qy = y as f32 + (j as f32 + 0.5) / n as f32;
-                            let Some(d) = out.direction_at(qx, qy) else {
-                                continue;
-                            };
-                            let wt = out.density(qx, qy) as f64;
-                            let v = src.sample(
-                                &self.image,
-                                if same_frame {
-                                    d
-                                } else {
-                                    d.rotated(&src_from_out)
-                                },
-                            );
-                            for c in 0..3 {
-                                acc[c] += wt * v[c] as f64;
-                            }
-                            wsum += wt;
+        pixels.par_chunks_mut(width).enumerate().for_each(|(y, row)| {
+            for (x, px) in row.iter_mut().enumerate() {
+                let Some((centre, out_density)) = out.direction_and_density(x as f32 + 0.5, y as f32 + 0.5)
+                else {
+                    continue;
+                };
+                let centre = if same_frame { centre } else { centre.rotated(&src_from_out) };
+                // n sub-samples per axis, spaced no wider than the source texels there; the
+                // slack keeps a same-size conversion at exactly one sample per texel.
+                let ratio = out_density / src.density_toward(centre).max(1e-30);
+                let n = ((ratio.sqrt() - 1e-3).ceil() as usize).clamp(1, MAX_SUBSAMPLES);
+                if n == 1 {
+                    *px = src.sample(&self.image, centre);
+                    continue;
+                }
+                let mut acc = [0.0f64; 3];
+                let mut wsum = 0.0f64;
+                for j in 0..n {
+                    for i in 0..n {
+                        let qx = x as f32 + (i as f32 + 0.5) / n as f32;
+                        let qy = y as f32 + (j as f32 + 0.5) / n as f32;
+                        let Some((d, wt)) = out.direction_and_density(qx, qy) else {
+                            continue;
+                        };
+                        let d = if same_frame { d } else { d.rotated(&src_from_out) };
+                        let v = src.sample(&self.image, d);
+                        for c in 0..3 {
+                            acc[c] += wt as f64 * v[c] as f64;
                         }
-                    }
-                    if wsum > 0.0 {
-                        *px = acc.map(|a| (a / wsum) as f32);
+                        wsum += wt as f64;
                     }
                 }
-            });
-        Probe::new(
-            crate::image::HdrImage::new(width, height, pixels)?,
-            mapping,
-            world_from_out,
-        )
+                if wsum > 0.0 {
+                    *px = acc.map(|a| (a / wsum) as f32);
+                }
+            }
+        });
+        Probe::new(crate::image::HdrImage::new(width, height, pixels)?, mapping, world_from_out)
     }
 }

@@ -20,11 +20,7 @@ fn decode(bytes: &[u8]) -> relume_probe::Result<HdrImage> {
 
 fn gradient(w: usize, h: usize) -> HdrImage {
     HdrImage::from_fn(w, h, |x, y| {
-        [
-            0.01 + x as f32 * 0.37,
-            5.0 * (y as f32 + 1.0),
-            1e-3 * (x * y) as f32 + 100.0,
-        ]
+        [0.01 + x as f32 * 0.37, 5.0 * (y as f32 + 1.0), 1e-3 * (x * y) as f32 + 100.0]
     })
 }
 
@@ -80,9 +76,7 @@ fn hdr_flat_and_rle_scanlines_agree_with_the_image_crate() {
     let a = decode(&rle).unwrap();
     let b = decode(&flat).unwrap();
     assert_eq!(a, b);
-    let theirs = image::load_from_memory_with_format(&rle, image::ImageFormat::Hdr)
-        .unwrap()
-        .into_rgb32f();
+    let theirs = image::load_from_memory_with_format(&rle, image::ImageFormat::Hdr).unwrap().into_rgb32f();
     for (ours, t) in a.pixels().iter().zip(theirs.pixels()) {
         let m = t.0[0].max(t.0[1]).max(t.0[2]);
         for c in 0..3 {
@@ -108,10 +102,7 @@ fn hdr_truncated_files_are_errors() {
     for cut in [rle.len() - 1, rle.len() - 100, rle.len() / 2, 40] {
         let err = decode(&rle[..cut]).unwrap_err();
         assert!(matches!(err, Error::Invalid { .. }), "{err}");
-        assert!(
-            err.to_string().contains("truncated") || err.to_string().contains("run-length"),
-            "{err}"
-        );
+        assert!(err.to_string().contains("truncated") || err.to_string().contains("run-length"), "{err}");
     }
     let mut flat = rgbe_header("", 4, 2);
     flat.extend_from_slice(&[1, 2, 3, 128].repeat(7));
@@ -122,26 +113,13 @@ fn hdr_truncated_files_are_errors() {
 fn hdr_absurd_and_bad_headers_are_refused() {
     let mut huge = rgbe_header("", 1_000_000, 1_000_000);
     huge.extend_from_slice(&[0; 64]);
-    assert!(
-        decode(&huge)
-            .unwrap_err()
-            .to_string()
-            .contains("--max-pixels")
-    );
+    assert!(decode(&huge).unwrap_err().to_string().contains("--max-pixels"));
     let neg = b"#?RADIANCE\n\n-Y -5 +X 4\n".to_vec();
     assert!(decode(&neg).is_err());
     let garbage = b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\nhello\n".to_vec();
-    assert!(
-        decode(&garbage)
-            .unwrap_err()
-            .to_string()
-            .contains("resolution")
-    );
+    assert!(decode(&garbage).unwrap_err().to_string().contains("resolution"));
     let xyze = b"#?RADIANCE\nFORMAT=32-bit_rle_xyze\n\n-Y 1 +X 1\n\0\0\0\0".to_vec();
-    assert!(matches!(
-        decode(&xyze).unwrap_err(),
-        Error::NotSupported { .. }
-    ));
+    assert!(matches!(decode(&xyze).unwrap_err(), Error::NotSupported { .. }));
 }
 
 #[test]
@@ -175,25 +153,10 @@ fn pfm_reads_either_byte_order_bottom_up() {
 #[test]
 fn pfm_bad_headers_and_truncation_are_errors() {
     let short = b"PF\n4 4\n-1.0\n\0\0\0\0".to_vec();
-    assert!(
-        decode(&short)
-            .unwrap_err()
-            .to_string()
-            .contains("truncated")
-    );
+    assert!(decode(&short).unwrap_err().to_string().contains("truncated"));
     assert!(decode(b"PF\n4 -4\n-1.0\n").is_err());
-    assert!(
-        decode(b"PF\n4 4\n0\n")
-            .unwrap_err()
-            .to_string()
-            .contains("scale")
-    );
-    assert!(
-        decode(b"PF\n99999999 99999999\n-1.0\n")
-            .unwrap_err()
-            .to_string()
-            .contains("--max-pixels")
-    );
+    assert!(decode(b"PF\n4 4\n0\n").unwrap_err().to_string().contains("scale"));
+    assert!(decode(b"PF\n99999999 99999999\n-1.0\n").unwrap_err().to_string().contains("--max-pixels"));
 }
 
 #[test]
@@ -205,11 +168,7 @@ fn exr_round_trip_in_float_and_half_with_envmap() {
         io::write_image(
             &path,
             &img,
-            &WriteOptions {
-                pixel_type,
-                mapping: Some(Mapping::LatLong),
-                ..WriteOptions::default()
-            },
+            &WriteOptions { pixel_type, mapping: Some(Mapping::LatLong), ..WriteOptions::default() },
         )
         .unwrap();
         let loaded = io::read_image(&path, &ReadOptions::default()).unwrap();
@@ -233,13 +192,11 @@ fn exr_chromaticities_are_reported_and_converted() {
         (2, 1),
         LayerAttributes::default(),
         Encoding::UNCOMPRESSED,
-        SpecificChannels::rgb(|p: Vec2<usize>| {
-            if p.x() == 0 {
-                (1.0f32, 0.0f32, 0.0f32)
-            } else {
-                (0.0, 1.0, 0.0)
-            }
-        }),
+        SpecificChannels::rgb(
+            |p: Vec2<usize>| {
+                if p.x() == 0 { (1.0f32, 0.0f32, 0.0f32) } else { (0.0, 1.0, 0.0) }
+            },
+        ),
     );
     let mut image = Image::from_layer(layer);
     image.attributes.chromaticities = Some(exr::meta::attribute::Chromaticities {
@@ -255,19 +212,14 @@ fn exr_chromaticities_are_reported_and_converted() {
     assert_eq!(kept.image.get(0, 0), [1.0, 0.0, 0.0]);
     let converted = io::read_image(
         &path,
-        &ReadOptions {
-            chromaticities: ChromaticityPolicy::ConvertToRec709,
-            ..ReadOptions::default()
-        },
+        &ReadOptions { chromaticities: ChromaticityPolicy::ConvertToRec709, ..ReadOptions::default() },
     )
     .unwrap();
     // Published P3-D65 → sRGB matrix: first column (1.2249, −0.0420, −0.0197), second (−0.2247, 1.0419, −0.0786).
     let red = converted.image.get(0, 0);
     let green = converted.image.get(1, 0);
-    for (got, want) in red
-        .iter()
-        .zip([1.2249, -0.0420, -0.0197])
-        .chain(green.iter().zip([-0.2247, 1.0419, -0.0786]))
+    for (got, want) in
+        red.iter().zip([1.2249, -0.0420, -0.0197]).chain(green.iter().zip([-0.2247, 1.0419, -0.0786]))
     {
         assert!((got - want).abs() < 2e-3, "{red:?} {green:?}");
     }
@@ -278,22 +230,11 @@ fn exr_chromaticities_are_reported_and_converted() {
 fn bradford_adapts_d50_to_d65_as_published() {
     // Rec.709 primaries with a D50 white: the matrix is then exactly the Bradford adaptation
     // D50 → D65 conjugated into Rec.709 RGB. Its action on white must give D65 white (1, 1, 1).
-    let d50 = Chromaticities {
-        white: [0.3457, 0.3585],
-        ..Chromaticities::REC709
-    };
+    let d50 = Chromaticities { white: [0.3457, 0.3585], ..Chromaticities::REC709 };
     let m = d50.to_rec709_matrix().unwrap();
     let white = m * glam::DVec3::ONE;
-    assert!(
-        (white - glam::DVec3::ONE).abs().max_element() < 1e-9,
-        "{white}"
-    );
-    assert!(
-        Chromaticities::REC709
-            .to_rec709_matrix()
-            .unwrap()
-            .abs_diff_eq(glam::DMat3::IDENTITY, 1e-12)
-    );
+    assert!((white - glam::DVec3::ONE).abs().max_element() < 1e-9, "{white}");
+    assert!(Chromaticities::REC709.to_rec709_matrix().unwrap().abs_diff_eq(glam::DMat3::IDENTITY, 1e-12));
 }
 
 #[test]
@@ -306,12 +247,7 @@ fn ldr_is_srgb_decoded_and_clipping_is_reported() {
     let loaded = io::decode_image(&png, "t.png", &ReadOptions::default()).unwrap();
     // sRGB 128/255 is 0.2158 linear.
     assert!((loaded.image.get(0, 0)[0] - 0.21586).abs() < 1e-4);
-    assert!(
-        loaded
-            .warnings
-            .iter()
-            .any(|w| w.contains("1 pixels are clipped"))
-    );
+    assert!(loaded.warnings.iter().any(|w| w.contains("1 pixels are clipped")));
 }
 
 #[test]
@@ -319,22 +255,13 @@ fn garbage_empty_and_directories_are_errors_naming_the_file() {
     let dir = temp_dir("bad");
     let empty = dir.join("empty.exr");
     std::fs::write(&empty, b"").unwrap();
-    let err = io::read_image(&empty, &ReadOptions::default())
-        .unwrap_err()
-        .to_string();
-    assert!(
-        err.contains("empty.exr") && err.contains("empty file"),
-        "{err}"
-    );
+    let err = io::read_image(&empty, &ReadOptions::default()).unwrap_err().to_string();
+    assert!(err.contains("empty.exr") && err.contains("empty file"), "{err}");
     let random = dir.join("random.exr");
     std::fs::write(&random, [0x76, 0x2f, 0x31, 0x01, 9, 9, 9, 9, 1, 2, 3]).unwrap();
-    let err = io::read_image(&random, &ReadOptions::default())
-        .unwrap_err()
-        .to_string();
+    let err = io::read_image(&random, &ReadOptions::default()).unwrap_err().to_string();
     assert!(err.contains("random.exr"), "{err}");
-    let err = io::read_image(&dir, &ReadOptions::default())
-        .unwrap_err()
-        .to_string();
+    let err = io::read_image(&dir, &ReadOptions::default()).unwrap_err().to_string();
     assert!(err.contains("directory"), "{err}");
     std::fs::remove_dir_all(dir).unwrap();
 }
@@ -347,11 +274,7 @@ fn failed_writes_leave_nothing_behind() {
     let r = io::write_atomically(&path, |_| Err("boom".into()));
     assert!(r.is_err());
     assert_eq!(std::fs::read(&path).unwrap(), b"keep me");
-    assert_eq!(
-        std::fs::read_dir(&dir).unwrap().count(),
-        1,
-        "no temporary file left"
-    );
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1, "no temporary file left");
     let mut nan = HdrImage::filled(2, 2, [1.0; 3]);
     nan.set(1, 1, [f32::NAN, 0.0, 0.0]);
     assert!(io::write_image(&dir.join("nan.hdr"), &nan, &WriteOptions::default()).is_err());
@@ -366,10 +289,7 @@ fn bad_pixels_are_counted_with_the_first_position() {
     img.set(0, 2, [f32::INFINITY, 0.0, 0.0]);
     img.set(3, 2, [-1.0, 0.0, 0.0]);
     let err = img.check_radiance("p.hdr").unwrap_err().to_string();
-    assert!(
-        err.contains("3 bad pixels") && err.contains("x=2, y=1"),
-        "{err}"
-    );
+    assert!(err.contains("3 bad pixels") && err.contains("x=2, y=1"), "{err}");
     assert_eq!(img.sanitize(), 3);
     assert!(img.check_radiance("p.hdr").is_ok());
 }
@@ -407,13 +327,7 @@ fn exr_reads_every_compression_and_tiling() {
     use exr::prelude::*;
     let dir = temp_dir("compressions");
     let (w, h) = (37, 21);
-    let value = |x: usize, y: usize| {
-        (
-            0.5 + x as f32 * 0.25,
-            1.0 + y as f32,
-            0.125 * (x + y) as f32,
-        )
-    };
+    let value = |x: usize, y: usize| (0.5 + x as f32 * 0.25, 1.0 + y as f32, 0.125 * (x + y) as f32);
     let compressions = [
         (Compression::Uncompressed, 0.0),
         (Compression::RLE, 0.0),
@@ -427,15 +341,8 @@ fn exr_reads_every_compression_and_tiling() {
     ];
     for (compression, tol) in compressions {
         for blocks in [Blocks::ScanLines, Blocks::Tiles(Vec2(16, 16))] {
-            let path = dir.join(format!(
-                "{compression}-{}.exr",
-                matches!(blocks, Blocks::Tiles(_))
-            ));
-            let encoding = Encoding {
-                compression,
-                blocks,
-                line_order: LineOrder::Increasing,
-            };
+            let path = dir.join(format!("{compression}-{}.exr", matches!(blocks, Blocks::Tiles(_))));
+            let encoding = Encoding { compression, blocks, line_order: LineOrder::Increasing };
             // B44 compresses only half floats; write halves throughout.
             let channels = SpecificChannels::rgb(|p: Vec2<usize>| {
                 let (r, g, b) = value(p.x(), p.y());
@@ -450,15 +357,10 @@ fn exr_reads_every_compression_and_tiling() {
                 ),
                 pixels: channels.pixels,
             };
-            Image::from_layer(Layer::new(
-                (w, h),
-                LayerAttributes::default(),
-                encoding,
-                channels,
-            ))
-            .write()
-            .to_file(&path)
-            .unwrap();
+            Image::from_layer(Layer::new((w, h), LayerAttributes::default(), encoding, channels))
+                .write()
+                .to_file(&path)
+                .unwrap();
             let img = io::read_image(&path, &ReadOptions::default())
                 .unwrap_or_else(|e| panic!("{compression}: {e}"))
                 .image;

@@ -33,11 +33,7 @@ fn latlong_follows_the_openexr_convention() {
     // Pixel centres sit at ((x+½)/W, (y+½)/H).
     let d = g.pixel_direction(0, 0).unwrap();
     let (theta, phi) = (PI / 512.0, 2.0 * PI * 0.5 / 512.0);
-    let expect = dir(
-        (phi.sin() * theta.sin()) as f32,
-        theta.cos() as f32,
-        (-phi.cos() * theta.sin()) as f32,
-    );
+    let expect = dir((phi.sin() * theta.sin()) as f32, theta.cos() as f32, (-phi.cos() * theta.sin()) as f32);
     assert!(close(d, expect, 1e-6));
 }
 
@@ -45,71 +41,30 @@ fn latlong_follows_the_openexr_convention() {
 fn mirror_ball_follows_the_paper_and_mitsuba() {
     let g = geometry(Mapping::MirrorBall, 512);
     // Centre toward the camera (+Z), the rim behind the ball (−Z).
-    assert!(close(
-        g.direction_at(256.0, 256.0).unwrap(),
-        Direction::Z,
-        1e-5
-    ));
-    assert!(close(
-        g.direction_at(512.0, 256.0).unwrap(),
-        Direction::NEG_Z,
-        1e-3
-    ));
+    assert!(close(g.direction_at(256.0, 256.0).unwrap(), Direction::Z, 1e-5));
+    assert!(close(g.direction_at(512.0, 256.0).unwrap(), Direction::NEG_Z, 1e-3));
     // Halfway to the right edge the normal is 30° off the view: the reflection is 60° toward +X.
     let d = g.direction_at(384.0, 256.0).unwrap();
-    assert!(close(
-        d,
-        dir(60f32.to_radians().sin(), 0.0, 60f32.to_radians().cos()),
-        1e-5
-    ));
+    assert!(close(d, dir(60f32.to_radians().sin(), 0.0, 60f32.to_radians().cos()), 1e-5));
     // At a = 1/√2 the normal is 45° off, so the reflection points along +X; image up is +Y.
     let r = std::f32::consts::FRAC_1_SQRT_2;
-    assert!(close(
-        g.direction_at((1.0 + r) * 256.0, 256.0).unwrap(),
-        Direction::X,
-        1e-4
-    ));
-    assert!(close(
-        g.direction_at(256.0, (1.0 - r) * 256.0).unwrap(),
-        Direction::Y,
-        1e-4
-    ));
+    assert!(close(g.direction_at((1.0 + r) * 256.0, 256.0).unwrap(), Direction::X, 1e-4));
+    assert!(close(g.direction_at(256.0, (1.0 - r) * 256.0).unwrap(), Direction::Y, 1e-4));
     // The sidecar's formula: n = (x, y, √(1−x²−y²)), d = (2zx, 2zy, 2z²−1).
     let (x, y) = (0.3f32, -0.45f32);
     let z = (1.0 - x * x - y * y).sqrt();
-    let d = g
-        .direction_at((x + 1.0) * 256.0, (1.0 - y) * 256.0)
-        .unwrap();
-    assert!(close(
-        d,
-        dir(2.0 * z * x, 2.0 * z * y, 2.0 * z * z - 1.0),
-        1e-5
-    ));
-    assert!(
-        g.pixel_direction(0, 0).is_none(),
-        "corners lie outside the ball"
-    );
+    let d = g.direction_at((x + 1.0) * 256.0, (1.0 - y) * 256.0).unwrap();
+    assert!(close(d, dir(2.0 * z * x, 2.0 * z * y, 2.0 * z * z - 1.0), 1e-5));
+    assert!(g.pixel_direction(0, 0).is_none(), "corners lie outside the ball");
 }
 
 #[test]
 fn angular_map_is_linear_in_angle() {
     let g = geometry(Mapping::Angular, 200);
-    assert!(close(
-        g.direction_at(100.0, 100.0).unwrap(),
-        Direction::Z,
-        1e-5
-    ));
+    assert!(close(g.direction_at(100.0, 100.0).unwrap(), Direction::Z, 1e-5));
     // r = ½ is 90° from +Z: right is +X, up is +Y.
-    assert!(close(
-        g.direction_at(150.0, 100.0).unwrap(),
-        Direction::X,
-        1e-5
-    ));
-    assert!(close(
-        g.direction_at(100.0, 50.0).unwrap(),
-        Direction::Y,
-        1e-5
-    ));
+    assert!(close(g.direction_at(150.0, 100.0).unwrap(), Direction::X, 1e-5));
+    assert!(close(g.direction_at(100.0, 50.0).unwrap(), Direction::Y, 1e-5));
     let d = g.direction_at(100.0 + 25.0, 100.0).unwrap();
     assert!((d.z() - (PI as f32 / 4.0).cos()).abs() < 1e-5);
 }
@@ -119,20 +74,11 @@ fn cube_strip_matches_openexr_face_table() {
     // ImfEnvmap.cpp, with positionInFace at pixel centres: face f occupies rows f·N..(f+1)·N.
     let n = 16;
     let g = geometry(Mapping::CubeStrip, n);
-    let centre = |f: usize| {
-        g.direction_at(n as f32 * 0.5, (f as f32 + 0.5) * n as f32)
-            .unwrap()
-    };
-    for (f, axis) in [
-        Direction::X,
-        Direction::NEG_X,
-        Direction::Y,
-        Direction::NEG_Y,
-        Direction::Z,
-        Direction::NEG_Z,
-    ]
-    .into_iter()
-    .enumerate()
+    let centre = |f: usize| g.direction_at(n as f32 * 0.5, (f as f32 + 0.5) * n as f32).unwrap();
+    for (f, axis) in
+        [Direction::X, Direction::NEG_X, Direction::Y, Direction::NEG_Y, Direction::Z, Direction::NEG_Z]
+            .into_iter()
+            .enumerate()
     {
         assert!(close(centre(f), axis, 1e-5), "face {f}");
     }
@@ -143,16 +89,8 @@ fn cube_strip_matches_openexr_face_table() {
     let z_left = g.direction_at(0.0, 4.5 * n as f32).unwrap();
     assert!(close(z_left, dir(1.0, 0.0, 1.0), 1e-5));
     // +Y face: top row is z = +1; −Y face: top row is z = −1.
-    assert!(close(
-        g.direction_at(0.5 * n as f32, 2.0 * n as f32).unwrap(),
-        dir(0.0, 1.0, 1.0),
-        1e-5
-    ));
-    assert!(close(
-        g.direction_at(0.5 * n as f32, 3.0 * n as f32).unwrap(),
-        dir(0.0, -1.0, -1.0),
-        1e-5
-    ));
+    assert!(close(g.direction_at(0.5 * n as f32, 2.0 * n as f32).unwrap(), dir(0.0, 1.0, 1.0), 1e-5));
+    assert!(close(g.direction_at(0.5 * n as f32, 3.0 * n as f32).unwrap(), dir(0.0, -1.0, -1.0), 1e-5));
 }
 
 #[test]
@@ -160,44 +98,16 @@ fn crosses_follow_the_opengl_table() {
     let n = 8.0f32;
     let h = geometry(Mapping::CubeCrossH, 8);
     // +Z in the middle tile; OpenGL: sc = +rx, tc = −ry.
-    assert!(close(
-        h.direction_at(1.5 * n, 1.5 * n).unwrap(),
-        Direction::Z,
-        1e-5
-    ));
-    assert!(close(
-        h.direction_at(2.0 * n, 1.5 * n).unwrap(),
-        dir(1.0, 0.0, 1.0),
-        1e-5
-    ));
-    assert!(close(
-        h.direction_at(1.5 * n, 0.5 * n).unwrap(),
-        Direction::Y,
-        1e-5
-    ));
-    assert!(close(
-        h.direction_at(3.5 * n, 1.5 * n).unwrap(),
-        Direction::NEG_Z,
-        1e-5
-    ));
+    assert!(close(h.direction_at(1.5 * n, 1.5 * n).unwrap(), Direction::Z, 1e-5));
+    assert!(close(h.direction_at(2.0 * n, 1.5 * n).unwrap(), dir(1.0, 0.0, 1.0), 1e-5));
+    assert!(close(h.direction_at(1.5 * n, 0.5 * n).unwrap(), Direction::Y, 1e-5));
+    assert!(close(h.direction_at(3.5 * n, 1.5 * n).unwrap(), Direction::NEG_Z, 1e-5));
     assert!(h.direction_at(0.5 * n, 0.5 * n).is_none(), "empty tile");
     let v = geometry(Mapping::CubeCrossV, 8);
     // −Z hangs under −Y, turned so that its top edge meets −Y's bottom edge (z = −1, y = −1).
-    assert!(close(
-        v.direction_at(1.5 * n, 3.5 * n).unwrap(),
-        Direction::NEG_Z,
-        1e-5
-    ));
-    assert!(close(
-        v.direction_at(1.5 * n, 3.0 * n).unwrap(),
-        dir(0.0, -1.0, -1.0),
-        1e-5
-    ));
-    assert!(close(
-        v.direction_at(1.5 * n, 3.0 * n - 0.01).unwrap(),
-        dir(0.0, -1.0, -1.0),
-        1e-2
-    ));
+    assert!(close(v.direction_at(1.5 * n, 3.5 * n).unwrap(), Direction::NEG_Z, 1e-5));
+    assert!(close(v.direction_at(1.5 * n, 3.0 * n).unwrap(), dir(0.0, -1.0, -1.0), 1e-5));
+    assert!(close(v.direction_at(1.5 * n, 3.0 * n - 0.01).unwrap(), dir(0.0, -1.0, -1.0), 1e-2));
 }
 
 /// The solid angle of a spherical triangle (Van Oosterom & Strackee), for an independent check.
@@ -219,8 +129,7 @@ fn tessellated_solid_angle(g: &Geometry, x: usize, y: usize) -> f64 {
     };
     for j in 0..k {
         for i in 0..k {
-            if let (Some(a), Some(b), Some(c), Some(e)) =
-                (d(i, j), d(i + 1, j), d(i + 1, j + 1), d(i, j + 1))
+            if let (Some(a), Some(b), Some(c), Some(e)) = (d(i, j), d(i + 1, j), d(i + 1, j + 1), d(i, j + 1))
             {
                 total += triangle_solid_angle(a, b, c) + triangle_solid_angle(a, c, e);
             }
@@ -246,10 +155,7 @@ fn solid_angles_match_tessellation() {
             (0.6, 0.5),
         ];
         for (fx, fy) in spots {
-            let (x, y) = (
-                (fx * g.width() as f64) as usize,
-                (fy * g.height() as f64) as usize,
-            );
+            let (x, y) = ((fx * g.width() as f64) as usize, (fy * g.height() as f64) as usize);
             // Interior pixels only: at a rim the tessellation drops partial cells.
             let corners = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)];
             if corners.iter().any(|(dx, dy): &(f32, f32)| {
@@ -277,10 +183,7 @@ fn solid_angles_sum_to_the_sphere() {
             let (w, h) = mapping.size_for(n);
             let g = Geometry::new(mapping, w, h).unwrap();
             let sum: f64 = g.solid_angles().iter().sum();
-            assert!(
-                (sum - 4.0 * PI).abs() < 1e-6 * 4.0 * PI,
-                "{mapping:?} {w}x{h}: {sum}"
-            );
+            assert!((sum - 4.0 * PI).abs() < 1e-6 * 4.0 * PI, "{mapping:?} {w}x{h}: {sum}");
         }
     }
 }
@@ -298,26 +201,16 @@ fn mirror_ball_pixels_are_equal_area_inside_the_disc() {
 fn constant_probe_stays_constant_under_every_conversion() {
     for from in Mapping::ALL {
         let (w, h) = from.size_for(24);
-        let probe = Probe::new(
-            HdrImage::filled(w, h, [0.5, 1.0, 2.0]),
-            from,
-            Rotation::IDENTITY,
-        )
-        .unwrap();
+        let probe = Probe::new(HdrImage::filled(w, h, [0.5, 1.0, 2.0]), from, Rotation::IDENTITY).unwrap();
         for to in Mapping::ALL {
             for n in [8, 40] {
                 let (w2, h2) = to.size_for(n);
-                let out = probe
-                    .resample(to, w2, h2, Rotation::yaw_degrees(33.0))
-                    .unwrap();
+                let out = probe.resample(to, w2, h2, Rotation::yaw_degrees(33.0)).unwrap();
                 let g = out.geometry();
                 for (i, p) in out.image().pixels().iter().enumerate() {
                     if g.is_valid(i % w2, i / w2) {
                         for (c, expect) in [0.5, 1.0, 2.0].iter().enumerate() {
-                            assert!(
-                                (p[c] - expect).abs() < 1e-5 * expect,
-                                "{from:?} -> {to:?}: {p:?}"
-                            );
+                            assert!((p[c] - expect).abs() < 1e-5 * expect, "{from:?} -> {to:?}: {p:?}");
                         }
                     }
                 }
@@ -377,17 +270,10 @@ fn presets_put_the_centre_where_their_documents_say() {
 fn cube_sampling_is_continuous_across_face_edges() {
     // A smooth field sampled from a cube stays smooth where faces meet.
     let field = |d: Direction| 1.0 + 0.5 * d.x() + 0.25 * d.y() - 0.3 * d.z();
-    for mapping in [
-        Mapping::CubeStrip,
-        Mapping::CubeCrossH,
-        Mapping::CubeCrossV,
-        Mapping::CubeFaces,
-    ] {
+    for mapping in [Mapping::CubeStrip, Mapping::CubeCrossH, Mapping::CubeCrossV, Mapping::CubeFaces] {
         let (w, h) = mapping.size_for(32);
         let g = Geometry::new(mapping, w, h).unwrap();
-        let img = HdrImage::from_fn(w, h, |x, y| {
-            [g.pixel_direction(x, y).map(field).unwrap_or(0.0); 3]
-        });
+        let img = HdrImage::from_fn(w, h, |x, y| [g.pixel_direction(x, y).map(field).unwrap_or(0.0); 3]);
         for d in [
             dir(1.0, 1.0, 0.3),
             dir(-1.0, 0.2, 1.0),
@@ -396,11 +282,7 @@ fn cube_sampling_is_continuous_across_face_edges() {
             dir(-1.0, -1.0, -1.0),
         ] {
             let got = g.sample(&img, d)[0];
-            assert!(
-                (got - field(d)).abs() < 0.02,
-                "{mapping:?} {d:?}: {got} vs {}",
-                field(d)
-            );
+            assert!((got - field(d)).abs() < 0.02, "{mapping:?} {d:?}: {got} vs {}", field(d));
         }
     }
 }
@@ -452,30 +334,13 @@ proptest! {
 #[test]
 fn cube_row_lays_faces_left_to_right() {
     let g = geometry(Mapping::CubeRow, 8);
-    let axes = [
-        Direction::X,
-        Direction::NEG_X,
-        Direction::Y,
-        Direction::NEG_Y,
-        Direction::Z,
-        Direction::NEG_Z,
-    ];
+    let axes =
+        [Direction::X, Direction::NEG_X, Direction::Y, Direction::NEG_Y, Direction::Z, Direction::NEG_Z];
     for (f, axis) in axes.into_iter().enumerate() {
-        assert!(
-            close(
-                g.direction_at((f as f32 + 0.5) * 8.0, 4.0).unwrap(),
-                axis,
-                1e-5
-            ),
-            "face {f}"
-        );
+        assert!(close(g.direction_at((f as f32 + 0.5) * 8.0, 4.0).unwrap(), axis, 1e-5), "face {f}");
     }
     // OpenGL +Z: sc = +rx, so the +Z tile's right edge meets x = +1.
-    assert!(close(
-        g.direction_at(5.0 * 8.0 - 1e-3, 4.0).unwrap(),
-        dir(1.0, 0.0, 1.0),
-        1e-3
-    ));
+    assert!(close(g.direction_at(5.0 * 8.0 - 1e-3, 4.0).unwrap(), dir(1.0, 0.0, 1.0), 1e-3));
 }
 
 #[test]
@@ -496,10 +361,7 @@ fn mirror_ball_reliability_falls_to_zero_at_the_blind_spot() {
     assert!(g.reliability(Direction::NEG_Z).abs() < 1e-6);
     // +X is reflected where the ball normal is 45° off the view: n·v = cos 45°.
     assert!((g.reliability(Direction::X) - std::f32::consts::FRAC_1_SQRT_2).abs() < 1e-6);
-    assert_eq!(
-        geometry(Mapping::LatLong, 64).reliability(Direction::NEG_Z),
-        1.0
-    );
+    assert_eq!(geometry(Mapping::LatLong, 64).reliability(Direction::NEG_Z), 1.0);
 }
 
 #[test]

@@ -9,8 +9,7 @@ use shared_data::shared;
 
 fn load(rel: &str, mapping: Option<Mapping>) -> Option<Probe> {
     let path = shared(rel)?;
-    let mut loaded =
-        io::read_image(&path, &ReadOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+    let mut loaded = io::read_image(&path, &ReadOptions::default()).unwrap_or_else(|e| panic!("{e}"));
     // DWAB's lossy coding leaves tiny negative values; they are not radiance.
     loaded.image.sanitize();
     let mapping = mapping
@@ -46,49 +45,33 @@ fn normalised_error(a: &HdrImage, b: &HdrImage, keep: impl Fn(usize, usize) -> b
 
 /// A lat-long at 256×128: the area-correct downsample is the "slight blur" of both sides.
 fn blurred(p: &Probe) -> Probe {
-    p.resample(Mapping::LatLong, 256, 128, Rotation::IDENTITY)
-        .unwrap()
+    p.resample(Mapping::LatLong, 256, 128, Rotation::IDENTITY).unwrap()
 }
 
 #[test]
 fn kerner_cube_converts_to_kerner_latlong() {
-    for (cube, latlong) in [
-        ("KernerEnvCube.exr", "KernerEnvLatLong.exr"),
-        ("OrientationCube.exr", "OrientationLatLong.exr"),
-    ] {
+    for (cube, latlong) in
+        [("KernerEnvCube.exr", "KernerEnvLatLong.exr"), ("OrientationCube.exr", "OrientationLatLong.exr")]
+    {
         let Some(cube) = load(&format!("probes/openexr_kerner/{cube}"), None) else {
             return;
         };
         let Some(ll) = load(&format!("probes/openexr_kerner/{latlong}"), None) else {
             return;
         };
-        assert_eq!(
-            cube.mapping(),
-            Mapping::CubeStrip,
-            "the envmap attribute says CUBE"
-        );
+        assert_eq!(cube.mapping(), Mapping::CubeStrip, "the envmap attribute says CUBE");
         assert_eq!(ll.mapping(), Mapping::LatLong);
-        let converted = cube
-            .resample(Mapping::LatLong, 1024, 512, Rotation::IDENTITY)
-            .unwrap();
+        let converted = cube.resample(Mapping::LatLong, 1024, 512, Rotation::IDENTITY).unwrap();
         for c in 0..3 {
             let (a, b) = (converted.stats().power[c], ll.stats().power[c]);
             assert!(rel_diff(a, b) < 0.01, "{latlong}: power {a} vs {b}");
         }
-        let err = normalised_error(blurred(&converted).image(), blurred(&ll).image(), |_, _| {
-            true
-        });
-        eprintln!(
-            "{latlong}: mean normalised pixel error after blur {:.4}",
-            err
-        );
+        let err = normalised_error(blurred(&converted).image(), blurred(&ll).image(), |_, _| true);
+        eprintln!("{latlong}: mean normalised pixel error after blur {:.4}", err);
         // Measured 0.026 for Kerner (a sun of 1657 and half a texel of convention offset), 0.011 for Orientation.
         assert!(err < 0.04, "{latlong}: {err}");
         // A mirrored or turned cube would put the brightest texel elsewhere.
-        let (d1, d2) = (
-            converted.stats().brightest_direction,
-            ll.stats().brightest_direction,
-        );
+        let (d1, d2) = (converted.stats().brightest_direction, ll.stats().brightest_direction);
         assert!(d1.angle_to(d2) < 0.02, "{d1:?} vs {d2:?}");
     }
 }
@@ -98,60 +81,39 @@ fn kerner_power_matches_the_readme_sh_facts() {
     // ../shared/data/README.md: L00 = 0.5204/0.6737/0.9339 (lat-long), 0.5197/0.6731/0.9334 (cube),
     // and L00 = Y00 ∫L dΩ with Y00 = 1/(2√π).
     let y00 = 0.5 / std::f64::consts::PI.sqrt();
-    for (file, l00) in [
-        ("KernerEnvLatLong.exr", [0.5204, 0.6737, 0.9339]),
-        ("KernerEnvCube.exr", [0.5197, 0.6731, 0.9334]),
-    ] {
+    for (file, l00) in
+        [("KernerEnvLatLong.exr", [0.5204, 0.6737, 0.9339]), ("KernerEnvCube.exr", [0.5197, 0.6731, 0.9334])]
+    {
         let Some(p) = load(&format!("probes/openexr_kerner/{file}"), None) else {
             return;
         };
         let power = p.stats().power;
         for c in 0..3 {
-            assert!(
-                rel_diff(power[c] * y00, l00[c]) < 0.002,
-                "{file}: L00 {} vs {}",
-                power[c] * y00,
-                l00[c]
-            );
+            assert!(rel_diff(power[c] * y00, l00[c]) < 0.002, "{file}: L00 {} vs {}", power[c] * y00, l00[c]);
         }
     }
 }
 
 #[test]
 fn mitsuba_mirror_ball_matches_its_source_probe() {
-    let Some(ball) = load(
-        "probes/mirrorball/venice_sunset_mirrorball.exr",
-        Some(Mapping::MirrorBall),
-    ) else {
+    let Some(ball) = load("probes/mirrorball/venice_sunset_mirrorball.exr", Some(Mapping::MirrorBall)) else {
         return;
     };
     let Some(source) = load("probes/polyhaven_1k/venice_sunset_1k.hdr", None) else {
         return;
     };
     // Ball → lat-long against the source, away from the blind spot around −Z.
-    let back = blurred(
-        &ball
-            .resample(Mapping::LatLong, 1024, 512, Rotation::IDENTITY)
-            .unwrap(),
-    );
+    let back = blurred(&ball.resample(Mapping::LatLong, 1024, 512, Rotation::IDENTITY).unwrap());
     let src = blurred(&source);
     let g = *src.geometry();
-    let away = |x: usize, y: usize| {
-        g.pixel_direction(x, y)
-            .is_some_and(|d: Direction| d.z() > -0.5)
-    };
+    let away = |x: usize, y: usize| g.pixel_direction(x, y).is_some_and(|d: Direction| d.z() > -0.5);
     let err = normalised_error(back.image(), src.image(), away);
     eprintln!("mirror ball -> lat-long: normalised error {err:.4} away from -Z");
     assert!(err < 0.03, "{err}");
     // Lat-long → ball against Mitsuba's ball, inside r < 0.95 (the rim is the blind spot).
-    let ours = source
-        .resample(Mapping::MirrorBall, 512, 512, Rotation::IDENTITY)
-        .unwrap();
+    let ours = source.resample(Mapping::MirrorBall, 512, 512, Rotation::IDENTITY).unwrap();
     let inside = |x: usize, y: usize| {
-        let (a, b) = (
-            (x as f64 + 0.5) / 256.0 - 1.0,
-            1.0 - (y as f64 + 0.5) / 256.0,
-        );
+        let (a, b) = ((x as f64 + 0.5) / 256.0 - 1.0, 1.0 - (y as f64 + 0.5) / 256.0);
         a * a + b * b < 0.95 * 0.95
     };
     let err = normalised_error(ours.image(), ball.image(), inside);
@@ -173,8 +135,7 @@ fn every_shared_probe_reads_and_matches_an_independent_decode() {
             if !matches!(ext, "hdr" | "exr") {
                 continue;
             }
-            let loaded =
-                io::read_image(&path, &ReadOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+            let loaded = io::read_image(&path, &ReadOptions::default()).unwrap_or_else(|e| panic!("{e}"));
             assert!(loaded.image.width() >= 256, "{}", path.display());
             count += 1;
             if ext == "hdr" {
@@ -184,13 +145,7 @@ fn every_shared_probe_reads_and_matches_an_independent_decode() {
                 let n = theirs.pixels().len() as f64;
                 for c in 0..3 {
                     let m_theirs: f64 = theirs.pixels().map(|p| p.0[c] as f64).sum::<f64>() / n;
-                    let m_ours: f64 = loaded
-                        .image
-                        .pixels()
-                        .iter()
-                        .map(|p| p[c] as f64)
-                        .sum::<f64>()
-                        / n;
+                    let m_ours: f64 = loaded.image.pixels().iter().map(|p| p[c] as f64).sum::<f64>() / n;
                     assert!(
                         m_ours >= m_theirs && rel_diff(m_ours, m_theirs) < 0.01,
                         "{}: {m_ours} vs {m_theirs}",

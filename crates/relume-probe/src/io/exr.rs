@@ -33,12 +33,9 @@ fn exr_error(what: &str, e: exr::error::Error) -> Error {
 /// Decodes the first RGB (or luminance `Y`) layer of an EXR held in memory, at its largest
 /// resolution level. The size is checked against `max_pixels` before any pixel is allocated.
 pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<(HdrImage, ExrInfo)> {
-    let meta = exr::meta::MetaData::read_from_buffered(Cursor::new(bytes), false)
-        .map_err(|e| exr_error(what, e))?;
-    let header = meta
-        .headers
-        .first()
-        .ok_or_else(|| Error::invalid(what, "EXR has no layers"))?;
+    let meta =
+        exr::meta::MetaData::read_from_buffered(Cursor::new(bytes), false).map_err(|e| exr_error(what, e))?;
+    let header = meta.headers.first().ok_or_else(|| Error::invalid(what, "EXR has no layers"))?;
     let size = header.layer_size;
     if (size.width() as u64).saturating_mul(size.height() as u64) > max_pixels {
         return Err(Error::invalid(
@@ -53,12 +50,7 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<(HdrImage, Ex
     if header.deep {
         return Err(Error::not_supported(what, "deep EXR data"));
     }
-    let names: Vec<String> = header
-        .channels
-        .list
-        .iter()
-        .map(|c| c.name.to_string())
-        .collect();
+    let names: Vec<String> = header.channels.list.iter().map(|c| c.name.to_string()).collect();
     let has = |n: &str| names.iter().any(|c| c == n);
     let reader = Cursor::new(bytes);
     let (image, info) = if has("R") && has("G") && has("B") {
@@ -67,9 +59,7 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<(HdrImage, Ex
             .largest_resolution_level()
             .rgb_channels(
                 |res, _| HdrImage::filled(res.width(), res.height(), [0.0; 3]),
-                |img: &mut HdrImage, pos, (r, g, b): (f32, f32, f32)| {
-                    img.set(pos.x(), pos.y(), [r, g, b])
-                },
+                |img: &mut HdrImage, pos, (r, g, b): (f32, f32, f32)| img.set(pos.x(), pos.y(), [r, g, b]),
             )
             .first_valid_layer()
             .all_attributes()
@@ -94,10 +84,7 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<(HdrImage, Ex
         let info = info_of(&img.attributes, &img.layer_data.attributes);
         (img.layer_data.channel_data.pixels, info)
     } else {
-        return Err(Error::not_supported(
-            what,
-            format!("EXR channels {names:?}: relume needs R, G, B or Y"),
-        ));
+        return Err(Error::not_supported(what, format!("EXR channels {names:?}: relume needs R, G, B or Y")));
     };
     Ok((image, info))
 }
@@ -109,17 +96,9 @@ fn info_of(image: &ImageAttributes, layer: &LayerAttributes) -> ExrInfo {
     });
     let chromaticities = image.chromaticities.map(|c| {
         let p = |v: Vec2<f32>| [v.x() as f64, v.y() as f64];
-        Chromaticities {
-            red: p(c.red),
-            green: p(c.green),
-            blue: p(c.blue),
-            white: p(c.white),
-        }
+        Chromaticities { red: p(c.red), green: p(c.green), blue: p(c.blue), white: p(c.white) }
     });
-    ExrInfo {
-        envmap,
-        chromaticities,
-    }
+    ExrInfo { envmap, chromaticities }
 }
 
 /// The sample type an EXR is written with.
@@ -161,22 +140,14 @@ pub fn encode(
                 let p = image.get(pos.x(), pos.y());
                 (p[0], p[1], p[2])
             });
-            Image::from_layer(Layer::new(size, attributes, encoding, channels))
-                .write()
-                .to_buffered(out)
+            Image::from_layer(Layer::new(size, attributes, encoding, channels)).write().to_buffered(out)
         }
         PixelType::F16 => {
             let channels = SpecificChannels::rgb(|pos: Vec2<usize>| {
                 let p = image.get(pos.x(), pos.y());
-                (
-                    f16::from_f32(p[0]),
-                    f16::from_f32(p[1]),
-                    f16::from_f32(p[2]),
-                )
+                (f16::from_f32(p[0]), f16::from_f32(p[1]), f16::from_f32(p[2]))
             });
-            Image::from_layer(Layer::new(size, attributes, encoding, channels))
-                .write()
-                .to_buffered(out)
+            Image::from_layer(Layer::new(size, attributes, encoding, channels)).write().to_buffered(out)
         }
     };
     result.map_err(|e| e.to_string())
@@ -188,10 +159,7 @@ pub fn read_header(path: &std::path::Path) -> Result<((usize, usize), ExrInfo)> 
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let meta = exr::meta::MetaData::read_from_buffered(BufReader::new(file), false)
         .map_err(|e| exr_error(&what, e))?;
-    let header = meta
-        .headers
-        .first()
-        .ok_or_else(|| Error::invalid(&what, "EXR has no layers"))?;
+    let header = meta.headers.first().ok_or_else(|| Error::invalid(&what, "EXR has no layers"))?;
     Ok((
         (header.layer_size.width(), header.layer_size.height()),
         info_of(&header.shared_attributes, &header.own_attributes),

@@ -19,19 +19,14 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<(HdrImage, Hd
     let mut pos = 0usize;
     let line = |pos: &mut usize| -> Result<&[u8]> {
         let rest = &bytes[*pos..];
-        let end = rest
-            .iter()
-            .position(|&c| c == b'\n')
-            .ok_or_else(|| Error::invalid(what, "truncated header"))?;
+        let end =
+            rest.iter().position(|&c| c == b'\n').ok_or_else(|| Error::invalid(what, "truncated header"))?;
         *pos += end + 1;
         Ok(&rest[..end])
     };
     let magic = line(&mut pos)?;
     if !(magic.starts_with(b"#?")) {
-        return Err(Error::invalid(
-            what,
-            "not a Radiance file (no #? signature)",
-        ));
+        return Err(Error::invalid(what, "not a Radiance file (no #? signature)"));
     }
     let mut exposure = 1.0f32;
     let mut corr = [1.0f32; 3];
@@ -52,22 +47,14 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<(HdrImage, Hd
                 ));
             }
         } else if let Some(v) = l.strip_prefix("EXPOSURE=") {
-            let e: f32 = v
-                .trim()
-                .parse()
-                .map_err(|_| Error::invalid(what, format!("bad EXPOSURE value {v:?}")))?;
+            let e: f32 =
+                v.trim().parse().map_err(|_| Error::invalid(what, format!("bad EXPOSURE value {v:?}")))?;
             if !(e.is_finite() && e > 0.0) {
-                return Err(Error::invalid(
-                    what,
-                    format!("EXPOSURE must be positive, got {v}"),
-                ));
+                return Err(Error::invalid(what, format!("EXPOSURE must be positive, got {v}")));
             }
             exposure *= e;
         } else if let Some(v) = l.strip_prefix("COLORCORR=") {
-            let vals: Vec<f32> = v
-                .split_whitespace()
-                .filter_map(|t| t.parse().ok())
-                .collect();
+            let vals: Vec<f32> = v.split_whitespace().filter_map(|t| t.parse().ok()).collect();
             if vals.len() != 3 || vals.iter().any(|c| !(c.is_finite() && *c > 0.0)) {
                 return Err(Error::invalid(what, format!("bad COLORCORR value {v:?}")));
             }
@@ -84,14 +71,9 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<(HdrImage, Hd
         return Err(Error::invalid(what, format!("bad resolution line {res:?}")));
     }
     let dim = |t: &str| -> Result<u64> {
-        let v: i64 = t
-            .parse()
-            .map_err(|_| Error::invalid(what, format!("bad size {t:?} in {res:?}")))?;
+        let v: i64 = t.parse().map_err(|_| Error::invalid(what, format!("bad size {t:?} in {res:?}")))?;
         if v <= 0 {
-            return Err(Error::invalid(
-                what,
-                format!("size must be positive, got {v}"),
-            ));
+            return Err(Error::invalid(what, format!("size must be positive, got {v}")));
         }
         Ok(v as u64)
     };
@@ -101,10 +83,7 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<(HdrImage, Hd
         ("-Y", "-X") => (false, true),
         ("+Y", "-X") => (true, true),
         _ => {
-            return Err(Error::not_supported(
-                what,
-                format!("scanline order {res:?} (transposed images)"),
-            ));
+            return Err(Error::not_supported(what, format!("scanline order {res:?} (transposed images)")));
         }
     };
     let (h, w) = (dim(tokens[1])?, dim(tokens[3])?);
@@ -119,10 +98,7 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<(HdrImage, Hd
     if (bytes.len() - pos) * 128 < w * h / 2 {
         return Err(Error::invalid(
             what,
-            format!(
-                "truncated: {} bytes cannot hold {w}x{h} pixels",
-                bytes.len() - pos
-            ),
+            format!("truncated: {} bytes cannot hold {w}x{h} pixels", bytes.len() - pos),
         ));
     }
 
@@ -130,11 +106,7 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<(HdrImage, Hd
     for (e, s) in scale.iter_mut().enumerate().skip(1) {
         *s = (e as f32 - 136.0).exp2();
     }
-    let k = [
-        1.0 / (exposure * corr[0]),
-        1.0 / (exposure * corr[1]),
-        1.0 / (exposure * corr[2]),
-    ];
+    let k = [1.0 / (exposure * corr[0]), 1.0 / (exposure * corr[1]), 1.0 / (exposure * corr[2])];
     let mut pixels = vec![[0.0f32; 3]; w * h];
     let mut rgbe = vec![0u8; 4 * w];
     for row in 0..h {
@@ -154,13 +126,7 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<(HdrImage, Hd
         }
     }
     let image = HdrImage::new(w, h, pixels)?;
-    Ok((
-        image,
-        HdrHeader {
-            exposure,
-            color_correction: corr,
-        },
-    ))
+    Ok((image, HdrHeader { exposure, color_correction: corr }))
 }
 
 /// Reads one scanline into `rgbe` (4 bytes per pixel, interleaved); returns the new offset.
@@ -217,12 +183,7 @@ fn read_scanline(bytes: &[u8], mut pos: usize, rgbe: &mut [u8], w: usize) -> Res
             if x + n > w || shift > 24 {
                 return Err("old-style run overflows the scanline".into());
             }
-            let prev = [
-                rgbe[4 * x - 4],
-                rgbe[4 * x - 3],
-                rgbe[4 * x - 2],
-                rgbe[4 * x - 1],
-            ];
+            let prev = [rgbe[4 * x - 4], rgbe[4 * x - 3], rgbe[4 * x - 2], rgbe[4 * x - 1]];
             for i in x..x + n {
                 rgbe[4 * i..4 * i + 4].copy_from_slice(&prev);
             }
@@ -245,11 +206,7 @@ pub fn to_rgbe(p: [f32; 3]) -> [u8; 4] {
     }
     // v = m · 2^e with m in [0.5, 1).
     let e = v.log2().floor() as i32 + 1;
-    let e = if v / (e as f32).exp2() >= 1.0 {
-        e + 1
-    } else {
-        e
-    };
+    let e = if v / (e as f32).exp2() >= 1.0 { e + 1 } else { e };
     if e + 128 > 255 {
         return [255, 255, 255, 255];
     }
@@ -264,10 +221,7 @@ pub fn to_rgbe(p: [f32; 3]) -> [u8; 4] {
 /// Writes `image` as run-length-encoded RGBE.
 pub fn encode(image: &HdrImage, out: &mut impl Write) -> std::io::Result<()> {
     let (w, h) = (image.width(), image.height());
-    write!(
-        out,
-        "#?RADIANCE\nFORMAT=32-bit_rle_rgbe\nSOFTWARE=relume\n\n-Y {h} +X {w}\n"
-    )?;
+    write!(out, "#?RADIANCE\nFORMAT=32-bit_rle_rgbe\nSOFTWARE=relume\n\n-Y {h} +X {w}\n")?;
     let mut line = vec![0u8; 4 * w];
     let mut packed = Vec::with_capacity(5 * w + 4);
     for y in 0..h {

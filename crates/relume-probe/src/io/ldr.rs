@@ -19,9 +19,8 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<Ldr> {
     let reader = image::ImageReader::new(Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| Error::invalid(what, e.to_string()))?;
-    let (w, h) = reader
-        .into_dimensions()
-        .map_err(|e| Error::invalid(what, format!("unreadable image: {e}")))?;
+    let (w, h) =
+        reader.into_dimensions().map_err(|e| Error::invalid(what, format!("unreadable image: {e}")))?;
     if (w as u64) * (h as u64) > max_pixels {
         return Err(Error::invalid(
             what,
@@ -31,13 +30,8 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<Ldr> {
     let reader = image::ImageReader::new(Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| Error::invalid(what, e.to_string()))?;
-    let decoded = reader
-        .decode()
-        .map_err(|e| Error::invalid(what, format!("corrupt image: {e}")))?;
-    let sixteen = matches!(
-        decoded.color().bytes_per_pixel() / decoded.color().channel_count().max(1),
-        2..
-    );
+    let decoded = reader.decode().map_err(|e| Error::invalid(what, format!("corrupt image: {e}")))?;
+    let sixteen = matches!(decoded.color().bytes_per_pixel() / decoded.color().channel_count().max(1), 2..);
     let (w, h) = (decoded.width() as usize, decoded.height() as usize);
     let mut clipped = 0;
     let pixels: Vec<[f32; 3]> = if sixteen {
@@ -58,24 +52,14 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<Ldr> {
             })
             .collect()
     };
-    Ok(Ldr {
-        image: HdrImage::new(w, h, pixels)?,
-        clipped,
-    })
+    Ok(Ldr { image: HdrImage::new(w, h, pixels)?, clipped })
 }
 
 /// Encodes already tone-mapped linear values in [0, 1] as an sRGB 8-bit PNG.
-pub fn encode_png(
-    image: &HdrImage,
-    out: &mut (impl std::io::Write + std::io::Seek),
-) -> Result<(), String> {
-    let bytes: Vec<u8> = image
-        .pixels()
-        .iter()
-        .flat_map(|p| p.map(|c| (linear_to_srgb(c) * 255.0 + 0.5) as u8))
-        .collect();
+pub fn encode_png(image: &HdrImage, out: &mut (impl std::io::Write + std::io::Seek)) -> Result<(), String> {
+    let bytes: Vec<u8> =
+        image.pixels().iter().flat_map(|p| p.map(|c| (linear_to_srgb(c) * 255.0 + 0.5) as u8)).collect();
     let buf = image::RgbImage::from_raw(image.width() as u32, image.height() as u32, bytes)
         .ok_or("bad PNG buffer")?;
-    buf.write_to(out, image::ImageFormat::Png)
-        .map_err(|e| e.to_string())
+    buf.write_to(out, image::ImageFormat::Png).map_err(|e| e.to_string())
 }

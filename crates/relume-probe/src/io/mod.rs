@@ -108,10 +108,7 @@ pub const DEFAULT_MAX_PIXELS: u64 = 16384 * 8192;
 
 impl Default for ReadOptions {
     fn default() -> Self {
-        ReadOptions {
-            max_pixels: DEFAULT_MAX_PIXELS,
-            chromaticities: ChromaticityPolicy::Keep,
-        }
+        ReadOptions { max_pixels: DEFAULT_MAX_PIXELS, chromaticities: ChromaticityPolicy::Keep }
     }
 }
 
@@ -145,12 +142,8 @@ pub fn decode_image(bytes: &[u8], what: &str, options: &ReadOptions) -> Result<L
     if bytes.is_empty() {
         return Err(Error::invalid(what, "empty file"));
     }
-    let format = Format::sniff(bytes).ok_or_else(|| {
-        Error::invalid(
-            what,
-            "unknown image format (not .hdr, .exr, .pfm, PNG or JPEG)",
-        )
-    })?;
+    let format = Format::sniff(bytes)
+        .ok_or_else(|| Error::invalid(what, "unknown image format (not .hdr, .exr, .pfm, PNG or JPEG)"))?;
     let mut warnings = Vec::new();
     let mut envmap = None;
     let mut chromaticities = None;
@@ -190,13 +183,7 @@ pub fn decode_image(bytes: &[u8], what: &str, options: &ReadOptions) -> Result<L
             ldr.image
         }
     };
-    Ok(Loaded {
-        image,
-        format,
-        envmap,
-        chromaticities,
-        warnings,
-    })
+    Ok(Loaded { image, format, envmap, chromaticities, warnings })
 }
 
 /// How an image is written.
@@ -214,12 +201,7 @@ pub struct WriteOptions {
 
 impl Default for WriteOptions {
     fn default() -> Self {
-        WriteOptions {
-            pixel_type: PixelType::F32,
-            mapping: None,
-            exposure: 0.0,
-            tonemap: Tonemap::Aces,
-        }
+        WriteOptions { pixel_type: PixelType::F32, mapping: None, exposure: 0.0, tonemap: Tonemap::Aces }
     }
 }
 
@@ -227,9 +209,8 @@ impl Default for WriteOptions {
 /// refuse non-finite pixels; PNG/JPEG store a preview: exposure, then tone map, then sRGB.
 pub fn write_image(path: &Path, image: &HdrImage, options: &WriteOptions) -> Result<()> {
     let what = path.display().to_string();
-    let format = Format::from_extension(path).ok_or_else(|| {
-        Error::invalid(&what, "unknown output format: use .exr, .hdr, .pfm or .png")
-    })?;
+    let format = Format::from_extension(path)
+        .ok_or_else(|| Error::invalid(&what, "unknown output format: use .exr, .hdr, .pfm or .png"))?;
     if format.is_hdr() {
         let bad = image.bad_pixels();
         if bad.nan + bad.inf > 0 {
@@ -271,9 +252,7 @@ pub fn write_atomically(
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    let name = path
-        .file_name()
-        .ok_or_else(|| Error::invalid(&what, "output path has no file name"))?;
+    let name = path.file_name().ok_or_else(|| Error::invalid(&what, "output path has no file name"))?;
     let temp = dir.join(format!(
         ".{}.tmp-{}-{}",
         name.to_string_lossy(),

@@ -25,10 +25,7 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<HdrImage> {
         "PF" => 3,
         "Pf" => 1,
         other => {
-            return Err(Error::invalid(
-                what,
-                format!("not a PFM file (signature {other:?})"),
-            ));
+            return Err(Error::invalid(what, format!("not a PFM file (signature {other:?})")));
         }
     };
     let size = |t: String| -> Result<u64> {
@@ -40,14 +37,10 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<HdrImage> {
     let w = size(token()?)?;
     let h = size(token()?)?;
     let scale_text = token()?;
-    let scale: f32 = scale_text
-        .parse()
-        .map_err(|_| Error::invalid(what, format!("bad PFM scale {scale_text:?}")))?;
+    let scale: f32 =
+        scale_text.parse().map_err(|_| Error::invalid(what, format!("bad PFM scale {scale_text:?}")))?;
     if !scale.is_finite() || scale == 0.0 {
-        return Err(Error::invalid(
-            what,
-            format!("PFM scale must be finite and non-zero, got {scale_text}"),
-        ));
+        return Err(Error::invalid(what, format!("PFM scale must be finite and non-zero, got {scale_text}")));
     }
     // Exactly one whitespace byte separates the header from the data.
     pos += 1;
@@ -63,25 +56,13 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<HdrImage> {
     if data.len() < need {
         return Err(Error::invalid(
             what,
-            format!(
-                "truncated: {w}x{h}x{channels} floats need {need} bytes, found {}",
-                data.len()
-            ),
+            format!("truncated: {w}x{h}x{channels} floats need {need} bytes, found {}", data.len()),
         ));
     }
     let little = scale < 0.0;
     let read = |i: usize| {
-        let b = [
-            data[4 * i],
-            data[4 * i + 1],
-            data[4 * i + 2],
-            data[4 * i + 3],
-        ];
-        if little {
-            f32::from_le_bytes(b)
-        } else {
-            f32::from_be_bytes(b)
-        }
+        let b = [data[4 * i], data[4 * i + 1], data[4 * i + 2], data[4 * i + 3]];
+        if little { f32::from_le_bytes(b) } else { f32::from_be_bytes(b) }
     };
     let mut pixels = vec![[0.0f32; 3]; w * h];
     for row in 0..h {
@@ -89,11 +70,8 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<HdrImage> {
         let y = h - 1 - row;
         for x in 0..w {
             let i = (row * w + x) * channels;
-            pixels[y * w + x] = if channels == 3 {
-                [read(i), read(i + 1), read(i + 2)]
-            } else {
-                [read(i); 3]
-            };
+            pixels[y * w + x] =
+                if channels == 3 { [read(i), read(i + 1), read(i + 2)] } else { [read(i); 3] };
         }
     }
     HdrImage::new(w, h, pixels)
