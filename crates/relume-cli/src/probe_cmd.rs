@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use relume_probe::io::{self, ChromaticityPolicy, Loaded, ReadOptions, WriteOptions};
 use relume_probe::mapping::FACE_NAMES;
-use relume_probe::{HdrImage, LatLongConvention, Mapping, Probe, Rotation};
+use relume_probe::{BadPixels, HdrImage, LatLongConvention, Mapping, Probe, Rotation};
 use serde_json::json;
 
 use crate::args::{ChromaticitiesArg, ConvertArgs, InfoArgs, PixelTypeArg, ProbeInput};
@@ -13,9 +13,25 @@ use crate::args::{ChromaticitiesArg, ConvertArgs, InfoArgs, PixelTypeArg, ProbeI
 /// A probe read from the command line, with what the file said about itself.
 pub struct Input {
     pub probe: Probe,
-    pub loaded: Loaded,
+    pub format: io::Format,
+    pub chromaticities: Option<relume_probe::color::Chromaticities>,
+    pub warnings: Vec<String>,
+    /// NaN, Inf and negative pixels as read, before any sanitising.
+    pub bad: BadPixels,
+    /// How many of them `--sanitize` set to 0.
     pub sanitized: usize,
     pub files: Vec<PathBuf>,
+}
+
+/// What to do with pixels that are not radiance.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub enum BadPixelPolicy {
+    /// Fail with their count and first position (the default for commands that use the probe).
+    Reject,
+    /// Set them to 0 (`--sanitize`).
+    Zero,
+    /// Leave them for a report to count.
+    Keep,
 }
 
 fn face_paths(pattern: &Path) -> Result<Vec<PathBuf>> {
@@ -40,7 +56,8 @@ fn parse_crop(text: &str) -> Result<[usize; 4]> {
 }
 
 /// Reads the probe the arguments name, checks its pixels, and places it in the world.
-pub fn load(file: &Path, args: &ProbeInput) -> Result<Input> {
+pub fn load(file: &Path, args: &ProbeInput, policy: BadPixelPolicy) -> Result<Input> {
+    let policy = if args.sanitize { BadPixelPolicy::Zero } else { policy };
     let options = ReadOptions {
         max_pixels: args.max_pixels,
         chromaticities: match args.chromaticities {
@@ -90,20 +107,24 @@ pub fn load(file: &Path, args: &ProbeInput) -> Result<Input> {
                 .map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?,
         },
     };
-    let sanitized = if args.sanitize {
-        loaded.image.sanitize()
-    } else {
-        loaded.image.check_radiance(&file.display().to_string())?;
-        0
+    let bad = loaded.image.bad_pixels();
+    let sanitized = match policy {
+        BadPixelPolicy::Zero => loaded.image.sanitize(),
+        BadPixelPolicy::Reject => {
+            loaded.image.check_radiance(&file.display().to_string())?;
+            0
+        }
+        BadPixelPolicy::Keep => 0,
     };
     let rotation = Rotation::yaw_degrees(args.yaw).after(LatLongConvention::from(args.convention).rotation());
-    let probe = Probe::new(loaded.image.clone(), mapping, rotation)
+    let Loaded { image, format, chromaticities, warnings, .. } = loaded;
+    let probe = Probe::new(image, mapping, rotation)
         .with_context(|| format!("{}: wrong size for the mapping", file.display()))?;
-    Ok(Input { probe, loaded, sanitized, files })
+    Ok(Input { probe, format, chromaticities, warnings, bad, sanitized, files })
 }
 
 fn report_warnings(input: &Input) {
-    for w in &input.loaded.warnings {
+    for w in &input.warnings {
         eprintln!("relume: warning: {}: {w}", input.files[0].display());
     }
     if input.sanitized > 0 {
@@ -113,34 +134,23 @@ fn report_warnings(input: &Input) {
 
 /// `relume probe info`
 pub fn info(args: &InfoArgs) -> Result<()> {
-    // Counting bad pixels is part of the report, so read them without failing.
-    let mut input_args = args.input.clone();
-    let bad = {
-        let options = ReadOptions { max_pixels: args.input.max_pixels, ..ReadOptions::default() };
-        if args.input.mapping.map(Mapping::from) == Some(Mapping::CubeFaces) {
-            None
-        } else {
-            Some(io::read_image(&args.file, &options)?.image.bad_pixels())
-        }
-    };
-    input_args.sanitize = true;
-    let input = load(&args.file, &input_args)?;
+    // Counting bad pixels is part of the report, so keep them rather than fail.
+    let input = load(&args.file, &args.input, BadPixelPolicy::Keep)?;
     report_warnings(&input);
     let probe = &input.probe;
     let mut stats = probe.stats();
-    if let Some(bad) = bad {
-        stats.nan = bad.nan;
-        stats.inf = bad.inf;
-        stats.negative = bad.negative;
-    }
+    // Count over the whole file, as read: a cross's empty tiles and a ball's corners too.
+    stats.nan = input.bad.nan;
+    stats.inf = input.bad.inf;
+    stats.negative = input.bad.negative;
     let d = stats.brightest_direction;
-    let chroma = input.loaded.chromaticities.map(|c| {
+    let chroma = input.chromaticities.map(|c| {
         json!({"red": c.red, "green": c.green, "blue": c.blue, "white": c.white, "rec709": c.is_rec709()})
     });
     if args.json {
         let obj = json!({
             "file": args.file.display().to_string(),
-            "format": input.loaded.format.name(),
+            "format": input.format.name(),
             "mapping": probe.mapping().name(),
             "width": probe.image().width(),
             "height": probe.image().height(),
@@ -155,13 +165,13 @@ pub fn info(args: &InfoArgs) -> Result<()> {
             "inf": stats.inf,
             "negative": stats.negative,
             "chromaticities": chroma,
-            "warnings": input.loaded.warnings,
+            "warnings": input.warnings,
         });
         println!("{}", serde_json::to_string_pretty(&obj)?);
         return Ok(());
     }
     println!("file:        {}", args.file.display());
-    println!("format:      {}", input.loaded.format.name());
+    println!("format:      {}", input.format.name());
     println!("mapping:     {}", probe.mapping().name());
     println!(
         "size:        {}x{}, 3 channels, {} valid pixels",
@@ -176,7 +186,7 @@ pub fn info(args: &InfoArgs) -> Result<()> {
     println!("power:       {}  (∫L dΩ, W/m² per channel unit)", f(stats.power));
     println!("brightest:   ({:.4}, {:.4}, {:.4})", d.x(), d.y(), d.z());
     println!("bad pixels:  {} NaN, {} Inf, {} negative", stats.nan, stats.inf, stats.negative);
-    if let Some(c) = input.loaded.chromaticities {
+    if let Some(c) = input.chromaticities {
         println!(
             "primaries:   red {:?} green {:?} blue {:?} white {:?}{}",
             c.red,
@@ -237,7 +247,7 @@ fn refuse_overwrite(output: &Path, inputs: &[PathBuf]) -> Result<()> {
 
 /// `relume probe convert`
 pub fn convert(args: &ConvertArgs) -> Result<()> {
-    let input = load(&args.input_file, &args.input)?;
+    let input = load(&args.input_file, &args.input, BadPixelPolicy::Reject)?;
     report_warnings(&input);
     let to = Mapping::from(args.to);
     let (w, h) = match &args.size {
