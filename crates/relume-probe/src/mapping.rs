@@ -64,6 +64,11 @@ impl Mapping {
         }
     }
 
+    /// The mapping with this [`Mapping::name`].
+    pub fn from_name(name: &str) -> Option<Mapping> {
+        Mapping::ALL.into_iter().find(|m| m.name() == name)
+    }
+
     /// The image size for the natural size `n`: the lat-long width, the ball's side, or the
     /// cube's face size.
     pub fn size_for(self, n: usize) -> (usize, usize) {

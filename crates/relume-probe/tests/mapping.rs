@@ -380,3 +380,11 @@ fn latlong_sampling_wraps_across_the_seam() {
     let d = g.direction_at(0.0, 4.0).unwrap();
     assert!((g.sample(&img, d)[0] - 2.0).abs() < 1e-4);
 }
+
+#[test]
+fn mapping_names_are_unique_and_round_trip() {
+    for m in Mapping::ALL {
+        assert_eq!(Mapping::from_name(m.name()), Some(m));
+    }
+    assert_eq!(Mapping::from_name("sphere"), None);
+}
