@@ -1,0 +1,126 @@
+//! `auto`: the cheapest method whose measured error meets the asked tolerance, for this probe
+//! and these normals.
+
+use std::time::Instant;
+
+use relume_probe::{Direction, Probe};
+
+use crate::error::{ErrorStats, measure};
+use crate::{
+    Error, ExactIrradiance, HybridParams, Irradiance, McLookup, McParams, McSampling, Method, Window, build,
+};
+
+/// One candidate that `auto` built and measured.
+#[derive(Clone, Debug)]
+pub struct Trial {
+    /// The method.
+    pub method: Method,
+    /// Its error against the reference on the validation normals.
+    pub error: ErrorStats,
+    /// Time to build it, in seconds.
+    pub build_seconds: f64,
+    /// Time per evaluated normal, in seconds.
+    pub eval_seconds_per_normal: f64,
+}
+
+impl Trial {
+    /// Estimated seconds to build it and evaluate `normals` normals.
+    pub fn cost(&self, normals: usize) -> f64 {
+        self.build_seconds + self.eval_seconds_per_normal * normals as f64
+    }
+}
+
+/// What `auto` chose, and everything it tried on the way.
+pub struct Choice {
+    /// The chosen evaluator.
+    pub irradiance: Box<dyn Irradiance>,
+    /// The winning trial.
+    pub chosen: Trial,
+    /// Whether the chosen method meets the tolerance (false only if nothing did and the exact
+    /// method at level 0 was the last resort).
+    pub meets_tolerance: bool,
+    /// Every candidate in the order tried.
+    pub tried: Vec<Trial>,
+    /// Seconds spent on the reference.
+    pub reference_seconds: f64,
+}
+
+/// The candidates, in increasing order of expected cost.
+pub fn candidates() -> Vec<Method> {
+    let mut out = Vec::new();
+    for (order, window) in
+        [(1, Window::None), (2, Window::None), (2, Window::Hann), (3, Window::Hann), (4, Window::Hann)]
+    {
+        out.push(Method::Sh { order, window });
+    }
+    for (order, max_sources) in [(2, 4), (3, 4), (4, 8), (6, 8)] {
+        out.push(Method::Hybrid(HybridParams { order, max_sources, ..HybridParams::default() }));
+    }
+    for (order, window) in [(6, Window::Hann), (8, Window::Hann)] {
+        out.push(Method::Sh { order, window });
+    }
+    for samples in [256, 1024, 4096] {
+        out.push(Method::Mc(McParams {
+            samples,
+            sampling: McSampling::Mis,
+            lookup: McLookup::Filtered,
+            ..McParams::default()
+        }));
+    }
+    for level in [4, 3, 2, 1] {
+        out.push(Method::Exact { level });
+    }
+    out
+}
+
+/// Tries [`candidates`] in order and returns the first whose maximum relative error over
+/// `validation` is at most `tolerance`, judged against exact quadrature at level 1 (level 0 for
+/// probes under 2^16 pixels). If none does, it falls back to exact quadrature at level 0.
+pub fn choose(probe: &Probe, tolerance: f64, validation: &[Direction]) -> Result<Choice, Error> {
+    if tolerance.is_nan() || tolerance <= 0.0 {
+        return Err(Error::Invalid(format!("tolerance must be positive, got {tolerance}")));
+    }
+    if validation.is_empty() {
+        return Err(Error::Invalid("auto needs at least one validation normal".into()));
+    }
+    let t0 = Instant::now();
+    let level = if probe.image().pixels().len() < 1 << 16 { 0 } else { 1 };
+    let reference = ExactIrradiance::new(probe, level)?.eval_batch(validation);
+    let reference_seconds = t0.elapsed().as_secs_f64();
+    let mut tried = Vec::new();
+    let mut best: Option<(Trial, Box<dyn Irradiance>)> = None;
+    // Candidates come cheapest first, so the first that meets the tolerance wins.
+    for method in candidates() {
+        let t = Instant::now();
+        let irradiance = build(probe, &method)?;
+        let build_seconds = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let error = measure(irradiance.as_ref(), validation, &reference);
+        let eval_seconds_per_normal = t.elapsed().as_secs_f64() / validation.len() as f64;
+        let trial = Trial { method, error, build_seconds, eval_seconds_per_normal };
+        tried.push(trial.clone());
+        if error.rel_max <= tolerance {
+            best = Some((trial, irradiance));
+            break;
+        }
+    }
+    let (chosen, irradiance, meets_tolerance) = match best {
+        Some((trial, irradiance)) => (trial, irradiance, true),
+        None => {
+            let t = Instant::now();
+            let irradiance: Box<dyn Irradiance> = Box::new(ExactIrradiance::new(probe, 0)?);
+            let build_seconds = t.elapsed().as_secs_f64();
+            let error = measure(irradiance.as_ref(), validation, &reference);
+            let trial = Trial {
+                method: Method::Exact { level: 0 },
+                error,
+                build_seconds,
+                eval_seconds_per_normal: 0.0,
+            };
+            tried.push(trial.clone());
+            let meets = error.rel_max <= tolerance;
+            (trial, irradiance, meets)
+        }
+    };
+    Ok(Choice { irradiance, chosen, meets_tolerance, tried, reference_seconds })
+}

@@ -1,0 +1,226 @@
+//! The fix for the sun: the few brightest compact sources integrated exactly, per normal, and
+//! the smooth remainder in low-order spherical harmonics.
+
+use relume_probe::{Direction, HdrImage, Probe, luminance};
+
+use crate::exact::sum_clamped_cosine;
+use crate::samples::PixelSource;
+use crate::sh::{ShIrradiance, Window};
+use crate::{Error, Irradiance, Rgb};
+
+/// Hybrid parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HybridParams {
+    /// SH order of the remainder.
+    pub order: usize,
+    /// At most this many sources, the most powerful first.
+    pub max_sources: usize,
+    /// A pixel belongs to a source when its luminance is at least `threshold` × the probe's
+    /// mean luminance (weighted by solid angle).
+    pub threshold: f32,
+}
+
+impl Default for HybridParams {
+    fn default() -> Self {
+        HybridParams { order: 2, max_sources: 4, threshold: 20.0 }
+    }
+}
+
+/// One extracted source, for reports.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SourceInfo {
+    /// Solid-angle-weighted mean direction.
+    pub direction: Direction,
+    /// Total solid angle.
+    pub solid_angle: f64,
+    /// ∫ (L − background) dΩ per channel.
+    pub power: Rgb<f64>,
+    /// Pixels in it.
+    pub pixels: usize,
+}
+
+/// Exact compact sources plus SH for the rest.
+pub struct HybridIrradiance {
+    sources: PixelSource,
+    remainder: ShIrradiance,
+    info: Vec<SourceInfo>,
+    clamped: std::sync::atomic::AtomicU64,
+}
+
+/// Each source pixel is split into this many sub-pixels per axis, so that a source straddling
+/// a normal's horizon is clipped at sub-pixel resolution.
+const SUBDIVISION: usize = 4;
+
+impl HybridIrradiance {
+    /// Extracts the sources of `probe` and projects the remainder.
+    pub fn new(probe: &Probe, params: &HybridParams) -> Result<HybridIrradiance, Error> {
+        if params.order > crate::sh::MAX_ORDER {
+            return Err(Error::Invalid(format!(
+                "SH order {} is more than {}",
+                params.order,
+                crate::sh::MAX_ORDER
+            )));
+        }
+        let g = *probe.geometry();
+        let (w, h) = (g.width(), g.height());
+        let image = probe.image();
+        let omega = g.solid_angles();
+        let mut lum_power = 0.0f64;
+        let mut total_omega = 0.0f64;
+        for i in 0..w * h {
+            if g.is_valid(i % w, i / w) {
+                lum_power += luminance(image.pixels()[i]).max(0.0) as f64 * omega[i];
+                total_omega += omega[i];
+            }
+        }
+        let mean = lum_power / total_omega.max(1e-30);
+        let cut = (params.threshold as f64 * mean).max(f64::MIN_POSITIVE);
+        let candidate: Vec<bool> = (0..w * h)
+            .map(|i| g.is_valid(i % w, i / w) && luminance(image.pixels()[i]) as f64 >= cut)
+            .collect();
+        let wraps = g.mapping() == relume_probe::Mapping::LatLong;
+        let mut clusters = components(&candidate, w, h, wraps);
+        // The most powerful first.
+        let power_of =
+            |c: &Vec<usize>| c.iter().map(|&i| luminance(image.pixels()[i]) as f64 * omega[i]).sum::<f64>();
+        clusters.sort_by(|a, b| power_of(b).total_cmp(&power_of(a)));
+        clusters.truncate(params.max_sources);
+
+        let mut remainder = image.clone();
+        let mut sources = PixelSource::default();
+        let mut info = Vec::new();
+        let rotation = probe.world_from_probe();
+        for cluster in &clusters {
+            let background = ring_mean(cluster, &candidate, image, w, h, wraps);
+            let mut power = [0.0f64; 3];
+            let mut dir = glam::DVec3::ZERO;
+            let mut cluster_omega = 0.0;
+            for &i in cluster {
+                let (x, y) = (i % w, i / w);
+                let l = image.pixels()[i];
+                let excess = [0, 1, 2].map(|c| (l[c] - background[c]).max(0.0));
+                remainder.set(x, y, [0, 1, 2].map(|c| l[c] - excess[c]));
+                let k = SUBDIVISION as f32;
+                for sy in 0..SUBDIVISION {
+                    for sx in 0..SUBDIVISION {
+                        let px = x as f32 + (sx as f32 + 0.5) / k;
+                        let py = y as f32 + (sy as f32 + 0.5) / k;
+                        let Some((d, density)) = g.direction_and_density(px, py) else { continue };
+                        let d = d.rotated(&rotation);
+                        let sub_omega = density / (k * k);
+                        sources.direction.push(d.vec().to_array());
+                        sources.solid_angle.push(sub_omega);
+                        for c in 0..3 {
+                            sources.vector[c].push(d.vec()[c] * sub_omega);
+                        }
+                        sources.radiance.push(excess);
+                    }
+                }
+                for c in 0..3 {
+                    power[c] += excess[c] as f64 * omega[i];
+                }
+                if let Some(d) = g.pixel_direction(x, y) {
+                    let d = d.rotated(&rotation).vec();
+                    dir += glam::DVec3::new(d.x as f64, d.y as f64, d.z as f64) * omega[i];
+                }
+                cluster_omega += omega[i];
+            }
+            let direction = Direction::new(dir.as_vec3()).unwrap_or(Direction::Y);
+            info.push(SourceInfo { direction, solid_angle: cluster_omega, power, pixels: cluster.len() });
+        }
+        let rest = Probe::new(HdrImage::new(w, h, remainder.into_pixels())?, g.mapping(), rotation)?;
+        let remainder = crate::sh_from_probe(&rest, params.order, Window::None)?;
+        Ok(HybridIrradiance { sources, remainder, info, clamped: Default::default() })
+    }
+
+    /// The extracted sources, most powerful first.
+    pub fn sources(&self) -> &[SourceInfo] {
+        &self.info
+    }
+}
+
+/// 8-connected components of the marked pixels; lat-long maps wrap around in x.
+fn components(marked: &[bool], w: usize, h: usize, wraps: bool) -> Vec<Vec<usize>> {
+    let mut label = vec![usize::MAX; marked.len()];
+    let mut out = Vec::new();
+    for start in 0..marked.len() {
+        if !marked[start] || label[start] != usize::MAX {
+            continue;
+        }
+        let id = out.len();
+        let mut members = vec![start];
+        label[start] = id;
+        let mut next = 0;
+        while next < members.len() {
+            let i = members[next];
+            next += 1;
+            for j in neighbours(i, w, h, wraps) {
+                if marked[j] && label[j] == usize::MAX {
+                    label[j] = id;
+                    members.push(j);
+                }
+            }
+        }
+        out.push(members);
+    }
+    out
+}
+
+fn neighbours(i: usize, w: usize, h: usize, wraps: bool) -> impl Iterator<Item = usize> {
+    let (x, y) = ((i % w) as i64, (i / w) as i64);
+    (-1i64..=1).flat_map(move |dy| (-1i64..=1).map(move |dx| (dx, dy))).filter_map(move |(dx, dy)| {
+        if dx == 0 && dy == 0 {
+            return None;
+        }
+        let (mut nx, ny) = (x + dx, y + dy);
+        if wraps {
+            nx = nx.rem_euclid(w as i64);
+        }
+        (nx >= 0 && ny >= 0 && nx < w as i64 && ny < h as i64).then_some(ny as usize * w + nx as usize)
+    })
+}
+
+/// Mean radiance of the unmarked pixels touching the cluster: its local background.
+fn ring_mean(
+    cluster: &[usize],
+    marked: &[bool],
+    image: &HdrImage,
+    w: usize,
+    h: usize,
+    wraps: bool,
+) -> Rgb<f32> {
+    let mut sum = [0.0f64; 3];
+    let mut count = 0usize;
+    let mut seen = std::collections::HashSet::new();
+    for &i in cluster {
+        for j in neighbours(i, w, h, wraps) {
+            if !marked[j] && seen.insert(j) {
+                let p = image.pixels()[j];
+                for c in 0..3 {
+                    sum[c] += p[c].max(0.0) as f64;
+                }
+                count += 1;
+            }
+        }
+    }
+    if count == 0 {
+        return [0.0; 3];
+    }
+    sum.map(|s| (s / count as f64) as f32)
+}
+
+impl Irradiance for HybridIrradiance {
+    fn eval(&self, n: Direction) -> Rgb<f32> {
+        let smooth = self.remainder.eval_unclamped(n);
+        let direct = sum_clamped_cosine(&self.sources, n.vec().to_array());
+        let e = [0, 1, 2].map(|c| smooth[c] + direct[c] / std::f64::consts::PI);
+        if e.iter().any(|c| *c < 0.0) {
+            self.clamped.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        }
+        e.map(|c| c.max(0.0) as f32)
+    }
+
+    fn clamp_count(&self) -> u64 {
+        self.clamped.load(std::sync::atomic::Ordering::Relaxed)
+    }
+}
