@@ -20,6 +20,8 @@ pub enum Command {
     /// Inspect and convert light probes.
     #[command(subcommand)]
     Probe(ProbeCommand),
+    /// Diffuse irradiance E/π of a probe, by any method, with its measured error.
+    Prefilter(PrefilterArgs),
     /// Run the pipeline on generated inputs; needs no files.
     Demo(DemoArgs),
 }
@@ -209,4 +211,121 @@ pub struct DemoArgs {
     /// Where to write the demo's outputs.
     #[arg(short = 'o', long = "output", default_value = "relume-demo")]
     pub output: PathBuf,
+}
+
+/// Prefiltering methods.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum MethodArg {
+    /// Quadrature over every pixel with its exact solid angle (the reference).
+    Exact,
+    /// Spherical harmonics with Ramamoorthi–Hanrahan's convolution.
+    Sh,
+    /// Monte Carlo, stratified and deterministic.
+    Mc,
+    /// Bright compact sources integrated exactly, the rest in SH (or coarse exact).
+    Hybrid,
+    /// The cheapest method that meets --tolerance on this probe.
+    Auto,
+}
+
+/// SH windows.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum WindowArg {
+    /// No taper.
+    #[default]
+    None,
+    /// (1 + cos(π l/(L+1)))/2.
+    Hann,
+    /// sinc(l/(L+1)).
+    Lanczos,
+    /// exp(−2 (l/(L+1))²).
+    Gauss,
+}
+
+/// Monte Carlo direction sampling.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum SamplingArg {
+    /// Cosine-weighted.
+    #[default]
+    Cosine,
+    /// Cosine and luminance, combined by multiple importance sampling.
+    Mis,
+}
+
+/// Monte Carlo radiance lookups.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum LookupArg {
+    /// Bilinear at full resolution.
+    #[default]
+    Point,
+    /// From a pyramid level matched to each sample's footprint.
+    Filtered,
+}
+
+/// How the hybrid method integrates the remainder.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum RemainderArg {
+    /// SH of --order.
+    #[default]
+    Sh,
+    /// Exact quadrature at --level.
+    Exact,
+}
+
+/// `relume prefilter`
+#[derive(Args, Debug)]
+pub struct PrefilterArgs {
+    /// The probe file.
+    pub probe: PathBuf,
+    /// How to read it.
+    #[command(flatten)]
+    pub input: ProbeInput,
+    /// The method.
+    #[arg(long, value_enum, default_value_t = MethodArg::Auto)]
+    pub method: MethodArg,
+    /// SH order (sh; the remainder of hybrid; the --sh-json output).
+    #[arg(long, default_value_t = 2)]
+    pub order: usize,
+    /// SH window against ringing.
+    #[arg(long, value_enum, default_value_t)]
+    pub window: WindowArg,
+    /// Monte Carlo samples per normal.
+    #[arg(long, default_value_t = 256)]
+    pub samples: usize,
+    /// Monte Carlo direction sampling.
+    #[arg(long, value_enum, default_value_t)]
+    pub sampling: SamplingArg,
+    /// Monte Carlo radiance lookups.
+    #[arg(long, value_enum, default_value_t)]
+    pub lookup: LookupArg,
+    /// Exact quadrature after averaging the probe down by 2^K (exact; hybrid's exact remainder).
+    #[arg(long, default_value_t = 0)]
+    pub level: u32,
+    /// Hybrid: how the remainder is integrated.
+    #[arg(long, value_enum, default_value_t)]
+    pub remainder: RemainderArg,
+    /// Hybrid: at most this many sources.
+    #[arg(long, default_value_t = 4)]
+    pub sources: usize,
+    /// Hybrid: a source pixel is at least this many times the mean luminance.
+    #[arg(long, default_value_t = 20.0)]
+    pub threshold: f32,
+    /// Maximum relative error for auto, and the bar the report holds every method to.
+    #[arg(long, default_value_t = 0.01)]
+    pub tolerance: f64,
+    /// Irradiance map (E/π): .exr, .hdr, .pfm, or .png for a preview.
+    #[arg(short = 'o', long = "output")]
+    pub output: Option<PathBuf>,
+    /// Mapping of the irradiance map.
+    #[arg(long, value_enum, default_value_t = MappingArg::Latlong)]
+    pub to: MappingArg,
+    /// Size of the irradiance map: N or WxH (default 128x64 for lat-long).
+    #[arg(long)]
+    pub size: Option<String>,
+    /// Write the radiance SH coefficients of --order as JSON.
+    #[arg(long)]
+    pub sh_json: Option<PathBuf>,
+    /// Write a JSON report: method, parameters, timings, estimated error, negativity.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
 }

@@ -3,6 +3,7 @@
 
 mod args;
 mod demo;
+mod prefilter_cmd;
 mod probe_cmd;
 
 use clap::Parser;
@@ -12,6 +13,7 @@ fn main() {
     let result = match cli.command {
         args::Command::Probe(args::ProbeCommand::Info(a)) => probe_cmd::info(&a),
         args::Command::Probe(args::ProbeCommand::Convert(a)) => probe_cmd::convert(&a),
+        args::Command::Prefilter(a) => prefilter_cmd::run(&a),
         args::Command::Demo(a) => demo::run(&a),
     };
     if let Err(e) = result {

@@ -123,7 +123,7 @@ pub fn load(file: &Path, args: &ProbeInput, policy: BadPixelPolicy) -> Result<In
     Ok(Input { probe, format, chromaticities, warnings, bad, sanitized, files })
 }
 
-fn report_warnings(input: &Input) {
+pub fn report_warnings(input: &Input) {
     for w in &input.warnings {
         eprintln!("relume: warning: {}: {w}", input.files[0].display());
     }
@@ -200,7 +200,7 @@ pub fn info(args: &InfoArgs) -> Result<()> {
 }
 
 /// Parses `N` or `WxH` for the given mapping.
-fn parse_size(text: &str, mapping: Mapping) -> Result<(usize, usize)> {
+pub fn parse_size(text: &str, mapping: Mapping) -> Result<(usize, usize)> {
     let parse = |t: &str| t.trim().parse::<usize>().ok().filter(|&v| v > 0 && v <= 1 << 16);
     let (w, h) = match text.split_once(['x', 'X']) {
         Some((w, h)) => match (parse(w), parse(h)) {
@@ -228,7 +228,7 @@ fn default_size(src: &Probe, mapping: Mapping) -> (usize, usize) {
 }
 
 /// Fails when `output` is one of `inputs`, even through another spelling of the path.
-fn refuse_overwrite(output: &Path, inputs: &[PathBuf]) -> Result<()> {
+pub fn refuse_overwrite(output: &Path, inputs: &[PathBuf]) -> Result<()> {
     let canon = |p: &Path| -> Option<PathBuf> {
         let parent = match p.parent() {
             Some(d) if !d.as_os_str().is_empty() => d.canonicalize().ok()?,

@@ -7,7 +7,8 @@ use relume_probe::{Direction, Probe};
 
 use crate::error::{ErrorStats, measure};
 use crate::{
-    Error, ExactIrradiance, HybridParams, Irradiance, McLookup, McParams, McSampling, Method, Window, build,
+    Error, ExactIrradiance, HybridParams, Irradiance, McLookup, McParams, McSampling, Method, Remainder,
+    Window, build,
 };
 
 /// One candidate that `auto` built and measured.
@@ -43,9 +44,11 @@ pub struct Choice {
     pub tried: Vec<Trial>,
     /// Seconds spent on the reference.
     pub reference_seconds: f64,
+    /// The level of the exact quadrature used as the reference.
+    pub reference_level: u32,
 }
 
-/// The candidates, in increasing order of expected cost.
+/// Every method `auto` considers.
 pub fn candidates() -> Vec<Method> {
     let mut out = Vec::new();
     for (order, window) in
@@ -53,8 +56,8 @@ pub fn candidates() -> Vec<Method> {
     {
         out.push(Method::Sh { order, window });
     }
-    for (order, max_sources) in [(2, 4), (3, 4), (4, 8), (6, 8)] {
-        out.push(Method::Hybrid(HybridParams { order, max_sources, ..HybridParams::default() }));
+    for remainder in [Remainder::Sh(2), Remainder::Sh(4), Remainder::Exact(4), Remainder::Exact(3)] {
+        out.push(Method::Hybrid(HybridParams { remainder, ..HybridParams::default() }));
     }
     for (order, window) in [(6, Window::Hann), (8, Window::Hann)] {
         out.push(Method::Sh { order, window });
@@ -63,7 +66,7 @@ pub fn candidates() -> Vec<Method> {
         out.push(Method::Mc(McParams {
             samples,
             sampling: McSampling::Mis,
-            lookup: McLookup::Filtered,
+            lookup: McLookup::Point,
             ..McParams::default()
         }));
     }
@@ -73,10 +76,41 @@ pub fn candidates() -> Vec<Method> {
     out
 }
 
-/// Tries [`candidates`] in order and returns the first whose maximum relative error over
-/// `validation` is at most `tolerance`, judged against exact quadrature at level 1 (level 0 for
-/// probes under 2^16 pixels). If none does, it falls back to exact quadrature at level 0.
-pub fn choose(probe: &Probe, tolerance: f64, validation: &[Direction]) -> Result<Choice, Error> {
+/// A rough model of the seconds a method takes to build over `pixels` probe pixels and to
+/// evaluate `normals` normals, fitted to this machine's measurements (`docs/methods.md`). It only
+/// orders the candidates; `auto` measures the real cost of what it tries.
+pub fn estimated_seconds(method: &Method, pixels: usize, normals: usize) -> f64 {
+    let (p, n) = (pixels as f64, normals as f64);
+    let sh = |order: usize| {
+        let k = ((order + 1) * (order + 1)) as f64;
+        let build = if order <= 2 { 6.5e-9 * p } else { 1.7e-9 * p * k };
+        build + 4e-7 * n
+    };
+    let exact = |level: u32| 5e-9 * p + 1e-9 * p / 4f64.powi(level as i32) * n;
+    match method {
+        Method::Sh { order, .. } => sh(*order),
+        Method::Exact { level } => exact(*level),
+        Method::Hybrid(h) => {
+            let remainder = match h.remainder {
+                Remainder::Sh(order) => sh(order),
+                Remainder::Exact(level) => exact(level),
+            };
+            2.3e-8 * p + remainder + 1e-6 * n
+        }
+        Method::Mc(m) => 3e-8 * p + 2.2e-7 * m.samples as f64 * n,
+    }
+}
+
+/// Tries [`candidates`] from the cheapest estimate up, for `expected_normals` normals, and
+/// returns the first whose maximum relative error over `validation` is at most `tolerance`. The
+/// reference is exact quadrature at level 2 for probes of 2^18 pixels or more, level 1 from 2^16,
+/// level 0 below. If nothing meets the tolerance it falls back to exact quadrature at level 0.
+pub fn choose(
+    probe: &Probe,
+    tolerance: f64,
+    validation: &[Direction],
+    expected_normals: usize,
+) -> Result<Choice, Error> {
     if tolerance.is_nan() || tolerance <= 0.0 {
         return Err(Error::Invalid(format!("tolerance must be positive, got {tolerance}")));
     }
@@ -84,13 +118,30 @@ pub fn choose(probe: &Probe, tolerance: f64, validation: &[Direction]) -> Result
         return Err(Error::Invalid("auto needs at least one validation normal".into()));
     }
     let t0 = Instant::now();
-    let level = if probe.image().pixels().len() < 1 << 16 { 0 } else { 1 };
+    let pixels = probe.image().pixels().len();
+    let level = match pixels {
+        p if p >= 1 << 18 => 2,
+        p if p >= 1 << 16 => 1,
+        _ => 0,
+    };
     let reference = ExactIrradiance::new(probe, level)?.eval_batch(validation);
     let reference_seconds = t0.elapsed().as_secs_f64();
     let mut tried = Vec::new();
     let mut best: Option<(Trial, Box<dyn Irradiance>)> = None;
     // Candidates come cheapest first, so the first that meets the tolerance wins.
-    for method in candidates() {
+    // An exact candidate no coarser than the reference would be measured against itself.
+    let mut ordered: Vec<Method> = candidates()
+        .into_iter()
+        .filter(|m| !matches!(m, Method::Exact { level: l } if *l <= level))
+        .collect();
+    ordered.sort_by(|a, b| {
+        estimated_seconds(a, pixels, expected_normals).total_cmp(&estimated_seconds(
+            b,
+            pixels,
+            expected_normals,
+        ))
+    });
+    for method in ordered {
         let t = Instant::now();
         let irradiance = build(probe, &method)?;
         let build_seconds = t.elapsed().as_secs_f64();
@@ -122,5 +173,5 @@ pub fn choose(probe: &Probe, tolerance: f64, validation: &[Direction]) -> Result
             (trial, irradiance, meets)
         }
     };
-    Ok(Choice { irradiance, chosen, meets_tolerance, tried, reference_seconds })
+    Ok(Choice { irradiance, chosen, meets_tolerance, tried, reference_seconds, reference_level: level })
 }

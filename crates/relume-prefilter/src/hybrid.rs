@@ -8,11 +8,30 @@ use crate::samples::PixelSource;
 use crate::sh::{ShIrradiance, Window};
 use crate::{Error, Irradiance, Rgb};
 
+/// How the hybrid method integrates what remains once the sources are taken out.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Remainder {
+    /// Spherical harmonics of this order: the paper's low-frequency model.
+    Sh(usize),
+    /// Exact quadrature after averaging down by 2^level: slower per normal, no ringing.
+    Exact(u32),
+}
+
+impl Remainder {
+    /// Report form, such as `sh2` or `exact4`.
+    pub fn label(self) -> String {
+        match self {
+            Remainder::Sh(order) => format!("sh{order}"),
+            Remainder::Exact(level) => format!("exact{level}"),
+        }
+    }
+}
+
 /// Hybrid parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HybridParams {
-    /// SH order of the remainder.
-    pub order: usize,
+    /// How the remainder is integrated.
+    pub remainder: Remainder,
     /// At most this many sources, the most powerful first.
     pub max_sources: usize,
     /// A pixel belongs to a source when its luminance is at least `threshold` × the probe's
@@ -22,7 +41,7 @@ pub struct HybridParams {
 
 impl Default for HybridParams {
     fn default() -> Self {
-        HybridParams { order: 2, max_sources: 4, threshold: 20.0 }
+        HybridParams { remainder: Remainder::Sh(2), max_sources: 4, threshold: 20.0 }
     }
 }
 
@@ -42,9 +61,14 @@ pub struct SourceInfo {
 /// Exact compact sources plus SH for the rest.
 pub struct HybridIrradiance {
     sources: PixelSource,
-    remainder: ShIrradiance,
+    remainder: RemainderIrradiance,
     info: Vec<SourceInfo>,
     clamped: std::sync::atomic::AtomicU64,
+}
+
+enum RemainderIrradiance {
+    Sh(ShIrradiance),
+    Exact(PixelSource),
 }
 
 /// Each source pixel is split into this many sub-pixels per axis, so that a source straddling
@@ -54,13 +78,6 @@ const SUBDIVISION: usize = 4;
 impl HybridIrradiance {
     /// Extracts the sources of `probe` and projects the remainder.
     pub fn new(probe: &Probe, params: &HybridParams) -> Result<HybridIrradiance, Error> {
-        if params.order > crate::sh::MAX_ORDER {
-            return Err(Error::Invalid(format!(
-                "SH order {} is more than {}",
-                params.order,
-                crate::sh::MAX_ORDER
-            )));
-        }
         let g = *probe.geometry();
         let (w, h) = (g.width(), g.height());
         let image = probe.image();
@@ -129,7 +146,12 @@ impl HybridIrradiance {
             info.push(SourceInfo { direction, solid_angle: cluster_omega, power, pixels: cluster.len() });
         }
         let rest = Probe::new(HdrImage::new(w, h, remainder.into_pixels())?, g.mapping(), rotation)?;
-        let remainder = crate::sh_from_probe(&rest, params.order, Window::None)?;
+        let remainder = match params.remainder {
+            Remainder::Sh(order) => {
+                RemainderIrradiance::Sh(crate::sh_from_probe(&rest, order, Window::None)?)
+            }
+            Remainder::Exact(level) => RemainderIrradiance::Exact(PixelSource::from_probe(&rest, level)?),
+        };
         Ok(HybridIrradiance { sources, remainder, info, clamped: Default::default() })
     }
 
@@ -211,7 +233,12 @@ fn ring_mean(
 
 impl Irradiance for HybridIrradiance {
     fn eval(&self, n: Direction) -> Rgb<f32> {
-        let smooth = self.remainder.eval_unclamped(n);
+        let smooth = match &self.remainder {
+            RemainderIrradiance::Sh(sh) => sh.eval_unclamped(n),
+            RemainderIrradiance::Exact(source) => {
+                sum_clamped_cosine(source, n.vec().to_array()).map(|e| e / std::f64::consts::PI)
+            }
+        };
         let direct = sum_clamped_cosine(&self.sources, n.vec().to_array());
         let e = [0, 1, 2].map(|c| smooth[c] + direct[c] / std::f64::consts::PI);
         if e.iter().any(|c| *c < 0.0) {

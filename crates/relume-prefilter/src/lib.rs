@@ -37,7 +37,7 @@ use rayon::prelude::*;
 use relume_probe::{Direction, HdrImage, Mapping, Probe};
 
 pub use crate::exact::ExactIrradiance;
-pub use crate::hybrid::{HybridIrradiance, HybridParams};
+pub use crate::hybrid::{HybridIrradiance, HybridParams, Remainder, SourceInfo};
 pub use crate::mc::{McIrradiance, McLookup, McParams, McSampling};
 pub use crate::sh::{ShIrradiance, Window};
 
@@ -116,7 +116,7 @@ impl Method {
                 ("lookup", p.lookup.name().into()),
             ],
             Method::Hybrid(p) => vec![
-                ("order", p.order.to_string()),
+                ("remainder", p.remainder.label()),
                 ("max_sources", p.max_sources.to_string()),
                 ("threshold", format!("{}", p.threshold)),
             ],

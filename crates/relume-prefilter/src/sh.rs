@@ -32,11 +32,12 @@ pub fn eval_basis(order: usize, x: f64, y: f64, z: f64, out: &mut [f64]) {
         c[m] = x * c[m - 1] - y * s[m - 1];
         s[m] = x * s[m - 1] + y * c[m - 1];
     }
+    let k = normalisations();
+    let mut pmm = 1.0;
     for m in 0..=order {
-        // P̃_m^m = (2m − 1)!!
-        let mut pmm = 1.0;
-        for k in 1..=m {
-            pmm *= (2 * k - 1) as f64;
+        // P̃_m^m = (2m − 1)!!, built up across m.
+        if m > 0 {
+            pmm *= (2 * m - 1) as f64;
         }
         let mut p_prev = 0.0;
         let mut p = pmm;
@@ -49,15 +50,30 @@ pub fn eval_basis(order: usize, x: f64, y: f64, z: f64, out: &mut [f64]) {
                 p_prev = p;
                 p = next;
             }
-            let k = normalisation(l, m);
+            let klm = k[l * (MAX_ORDER + 1) + m];
             if m == 0 {
-                out[l * (l + 1)] = k * p;
+                out[l * (l + 1)] = klm * p;
             } else {
-                out[l * (l + 1) + m] = std::f64::consts::SQRT_2 * k * p * c[m];
-                out[l * (l + 1) - m] = std::f64::consts::SQRT_2 * k * p * s[m];
+                out[l * (l + 1) + m] = klm * p * c[m];
+                out[l * (l + 1) - m] = klm * p * s[m];
             }
         }
     }
+}
+
+/// K_lm for every l, m ≤ [`MAX_ORDER`], with the √2 of the real m ≠ 0 functions folded in.
+fn normalisations() -> &'static [f64] {
+    static TABLE: std::sync::OnceLock<Vec<f64>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut t = vec![0.0; (MAX_ORDER + 1) * (MAX_ORDER + 1)];
+        for l in 0..=MAX_ORDER {
+            for m in 0..=l {
+                let root2 = if m == 0 { 1.0 } else { std::f64::consts::SQRT_2 };
+                t[l * (MAX_ORDER + 1) + m] = root2 * normalisation(l, m);
+            }
+        }
+        t
+    })
 }
 
 /// K_lm = √((2l + 1)/(4π) · (l − m)!/(l + m)!).
@@ -173,7 +189,10 @@ pub fn project(source: &PixelSource, order: usize) -> Vec<Rgb<f64>> {
 pub fn project_probe(probe: &relume_probe::Probe, order: usize) -> Result<Vec<Rgb<f64>>, crate::Error> {
     use rayon::prelude::*;
     let g = probe.geometry();
-    if g.mapping() != relume_probe::Mapping::LatLong || order > 2 {
+    if order > MAX_ORDER {
+        return Err(crate::Error::Invalid(format!("SH order {order} is more than {MAX_ORDER}")));
+    }
+    if g.mapping() != relume_probe::Mapping::LatLong {
         return Ok(project(&PixelSource::from_probe(probe, 0)?, order));
     }
     let (w, h) = (g.width(), g.height());
@@ -196,26 +215,42 @@ pub fn project_probe(probe: &relume_probe::Probe, order: usize) -> Result<Vec<Rg
             (p.sin() as f32, p.cos() as f32)
         })
         .collect();
-    let rows: Vec<[[f64; 3]; 9]> = (0..h)
+    let rows: Vec<Vec<[f64; 3]>> = (0..h)
         .into_par_iter()
         .map(|y| {
-            let mut acc = [[0.0f32; 3]; 9];
             let row = &image.pixels()[y * w..(y + 1) * w];
             let (st, ct, omega) = rows_t[y];
-            for (l, &(sp, cp)) in row.iter().zip(&cols) {
-                let mut d = glam::Vec3::new(sp * st, ct, -cp * st);
-                if !identity {
-                    d = rotation * d;
+            let direction = |sp: f32, cp: f32| {
+                let d = glam::Vec3::new(sp * st, ct, -cp * st);
+                if identity { d } else { rotation * d }
+            };
+            if order <= 2 {
+                let mut acc = [[0.0f32; 3]; 9];
+                for (l, &(sp, cp)) in row.iter().zip(&cols) {
+                    let d = direction(sp, cp);
+                    let basis = basis_order2(d.x, d.y, d.z);
+                    for k in 0..n {
+                        let wgt = basis[k] * omega;
+                        acc[k][0] += wgt * l[0];
+                        acc[k][1] += wgt * l[1];
+                        acc[k][2] += wgt * l[2];
+                    }
                 }
-                let basis = basis_order2(d.x, d.y, d.z);
+                return acc[..n].iter().map(|c| c.map(|v| v as f64)).collect();
+            }
+            let mut acc = vec![[0.0f64; 3]; n];
+            let mut basis = vec![0.0f64; n];
+            for (l, &(sp, cp)) in row.iter().zip(&cols) {
+                let d = direction(sp, cp);
+                eval_basis(order, d.x as f64, d.y as f64, d.z as f64, &mut basis);
                 for k in 0..n {
-                    let wgt = basis[k] * omega;
-                    acc[k][0] += wgt * l[0];
-                    acc[k][1] += wgt * l[1];
-                    acc[k][2] += wgt * l[2];
+                    let wgt = basis[k] * omega as f64;
+                    for c in 0..3 {
+                        acc[k][c] += wgt * l[c] as f64;
+                    }
                 }
             }
-            acc.map(|c| c.map(|v| v as f64))
+            acc
         })
         .collect();
     let mut total = vec![[0.0f64; 3]; n];
@@ -281,6 +316,29 @@ impl ShIrradiance {
     /// The truncation order.
     pub fn order(&self) -> usize {
         self.order
+    }
+}
+
+/// How negative the unclamped series gets over the sphere.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Negativity {
+    /// Minimum luminance of E/π over the test directions (negative where it rings).
+    pub min: f64,
+    /// Fraction of the test directions where any channel of E/π is negative.
+    pub negative_fraction: f64,
+}
+
+impl ShIrradiance {
+    /// Evaluates the unclamped series on `directions` and reports its negative part.
+    pub fn negativity(&self, directions: &[Direction]) -> Negativity {
+        let mut min = f64::INFINITY;
+        let mut negative = 0usize;
+        for d in directions {
+            let e = self.eval_unclamped(*d);
+            min = min.min(0.2126 * e[0] + 0.7152 * e[1] + 0.0722 * e[2]);
+            negative += usize::from(e.iter().any(|c| *c < 0.0));
+        }
+        Negativity { min, negative_fraction: negative as f64 / directions.len().max(1) as f64 }
     }
 }
 

@@ -2,7 +2,7 @@
 
 use relume_prefilter::error::fibonacci;
 use relume_prefilter::sh::{self, Window};
-use relume_prefilter::{Irradiance, McLookup, McParams, McSampling, Method, build};
+use relume_prefilter::{McLookup, McParams, McSampling, Method, build};
 use relume_probe::{Direction, Geometry, HdrImage, Mapping, Probe, Rotation};
 
 fn probe_from(mapping: Mapping, n: usize, f: impl Fn(Direction) -> [f32; 3]) -> Probe {
