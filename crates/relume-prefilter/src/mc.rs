@@ -29,7 +29,7 @@ impl McSampling {
 /// How radiance is looked up for a sample.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum McLookup {
-    /// Bilinear at full resolution.
+    /// The radiance of the pixel the direction falls in.
     #[default]
     Point,
     /// From a power-preserving pyramid, at the level whose texels match the sample's footprint
@@ -104,7 +104,12 @@ impl McIrradiance {
 
     fn lookup(&self, wi: Direction, footprint: f32) -> Rgb<f32> {
         if self.pyramid.is_empty() {
-            return self.probe.radiance(wi);
+            // The pixel's own radiance: the probe as constant patches, as the exact sum and the
+            // light distribution see it. A bilinear lookup would smear a one-texel sun into
+            // neighbours the light distribution does not sample.
+            let local = wi.rotated(&self.probe.world_from_probe().inverse());
+            let (x, y) = self.probe.geometry().pixel_of(local);
+            return self.probe.image().get(x, y);
         }
         // Level λ where a texel's solid angle matches the footprint: texels grow 4× a level.
         let base = self.pyramid[0].geometry().density_toward(wi).max(1e-30);

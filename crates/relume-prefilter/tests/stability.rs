@@ -1,0 +1,264 @@
+//! Where methods fail: a bright sun, too few samples, black and one-sided probes, extreme values.
+//! Each behaviour is measured against exact quadrature and asserted; `docs/stability.md`
+//! reports the same numbers.
+
+#[path = "../../../tests/support/shared_data.rs"]
+mod shared_data;
+
+use relume_prefilter::error::{ErrorStats, compare, fibonacci};
+use relume_prefilter::{
+    ExactIrradiance, HybridParams, Irradiance, McLookup, McParams, McSampling, Method, Remainder, Window,
+    auto, build, sh_from_probe,
+};
+use relume_probe::{Direction, Geometry, HdrImage, Mapping, Probe, Rotation, io};
+
+fn latlong(w: usize, f: impl Fn(Direction) -> [f32; 3]) -> Probe {
+    let g = Geometry::new(Mapping::LatLong, w, w / 2).unwrap();
+    let img = HdrImage::from_fn(w, w / 2, |x, y| f(g.pixel_direction(x, y).unwrap()));
+    Probe::new(img, Mapping::LatLong, Rotation::IDENTITY).unwrap()
+}
+
+fn error_of(probe: &Probe, method: &Method, normals: &[Direction], reference: &[[f32; 3]]) -> ErrorStats {
+    compare(&build(probe, method).unwrap().eval_batch(normals), reference)
+}
+
+fn all_methods() -> Vec<Method> {
+    let mut m = vec![Method::Exact { level: 0 }, Method::Exact { level: 3 }];
+    for order in [1, 2, 8] {
+        for window in Window::ALL {
+            m.push(Method::Sh { order, window });
+        }
+    }
+    for sampling in [McSampling::Cosine, McSampling::Mis] {
+        for lookup in [McLookup::Point, McLookup::Filtered] {
+            m.push(Method::Mc(McParams { samples: 32, sampling, lookup, ..McParams::default() }));
+        }
+    }
+    m.push(Method::Hybrid(HybridParams::default()));
+    m.push(Method::Hybrid(HybridParams { remainder: Remainder::Exact(2), ..HybridParams::default() }));
+    m
+}
+
+/// A smooth sky of exactly SH order 1 and one texel 10⁵ times brighter than it.
+fn single_texel_sun() -> (Probe, Direction) {
+    let sun = Direction::new(glam::Vec3::new(0.4, 0.7, -0.3)).unwrap();
+    let g = Geometry::new(Mapping::LatLong, 256, 128).unwrap();
+    let (sx, sy) = g.pixel_of(sun);
+    let mut img = HdrImage::from_fn(256, 128, |x, y| {
+        let d = g.pixel_direction(x, y).unwrap();
+        [1.0 + 0.5 * d.y(); 3]
+    });
+    img.set(sx, sy, [1e5; 3]);
+    (Probe::new(img, Mapping::LatLong, Rotation::IDENTITY).unwrap(), sun)
+}
+
+#[test]
+fn a_single_texel_sun_rings_sh_and_hybrid_fixes_it() {
+    let (probe, _) = single_texel_sun();
+    // Normals whose horizon cuts the sun's texel are left out: there the reference clips the texel
+    // whole while the hybrid clips it at sub-texel resolution, and neither is exact.
+    let (_, sun) = single_texel_sun();
+    let normals: Vec<Direction> = fibonacci(512).into_iter().filter(|n| n.dot(sun).abs() > 0.03).collect();
+    let reference = ExactIrradiance::new(&probe, 0).unwrap().eval_batch(&normals);
+    let sh2 = error_of(&probe, &Method::Sh { order: 2, window: Window::None }, &normals, &reference);
+    let hybrid = error_of(&probe, &Method::Hybrid(HybridParams::default()), &normals, &reference);
+    eprintln!("single-texel sun: sh2 rel_max {:.4}, hybrid(sh2) rel_max {:.5}", sh2.rel_max, hybrid.rel_max);
+    assert!(sh2.rel_max > 0.2, "order-2 SH cannot follow a point-like sun: {sh2:?}");
+    // The sky is exactly order 1 and the sun is integrated exactly: only f32 rounding is left.
+    assert!(hybrid.rel_max < 1e-3, "{hybrid:?}");
+    // The extracted source is the sun.
+    let h = relume_prefilter::HybridIrradiance::new(&probe, &HybridParams::default()).unwrap();
+    assert_eq!(h.sources().len(), 1);
+}
+
+#[test]
+fn point_sampled_monte_carlo_misses_a_small_sun_and_mis_finds_it() {
+    let (probe, sun) = single_texel_sun();
+    // Normals that see the sun, where missing it matters most.
+    let normals: Vec<Direction> = fibonacci(256).into_iter().filter(|n| n.dot(sun) > 0.3).collect();
+    let reference = ExactIrradiance::new(&probe, 0).unwrap().eval_batch(&normals);
+    let mc = |sampling, lookup| {
+        error_of(
+            &probe,
+            &Method::Mc(McParams { samples: 256, sampling, lookup, ..McParams::default() }),
+            &normals,
+            &reference,
+        )
+    };
+    let cosine = mc(McSampling::Cosine, McLookup::Point);
+    let filtered = mc(McSampling::Cosine, McLookup::Filtered);
+    let mis = mc(McSampling::Mis, McLookup::Point);
+    eprintln!(
+        "sun normals: cosine {:.3}, cosine+filtered {:.3}, mis {:.3}",
+        cosine.rel_rms, filtered.rel_rms, mis.rel_rms
+    );
+    assert!(cosine.rel_rms > 0.3, "{cosine:?}");
+    assert!(mis.rel_rms < 0.05, "{mis:?}");
+    assert!(filtered.rel_rms < cosine.rel_rms, "filtered lookups spread the sun instead of missing it");
+}
+
+/// Least-squares slope of log error against log N.
+fn log_slope(ns: &[usize], errs: &[f64]) -> f64 {
+    let xs: Vec<f64> = ns.iter().map(|&n| (n as f64).ln()).collect();
+    let ys: Vec<f64> = errs.iter().map(|e| e.ln()).collect();
+    let k = xs.len() as f64;
+    let (mx, my) = (xs.iter().sum::<f64>() / k, ys.iter().sum::<f64>() / k);
+    xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum::<f64>()
+        / xs.iter().map(|x| (x - mx) * (x - mx)).sum::<f64>()
+}
+
+fn mc_errors(probe: &Probe, sampling: McSampling, ns: &[usize]) -> Vec<f64> {
+    let normals = fibonacci(200);
+    let reference = ExactIrradiance::new(probe, 0).unwrap().eval_batch(&normals);
+    ns.iter()
+        .map(|&n| {
+            let method = Method::Mc(McParams { samples: n, sampling, ..McParams::default() });
+            error_of(probe, &method, &normals, &reference).rel_rms
+        })
+        .collect()
+}
+
+#[test]
+fn monte_carlo_error_falls_at_least_as_one_over_root_n() {
+    // A smooth probe: stratified samples converge faster than 1/√N, up to 1/N.
+    let probe = latlong(256, |d| [1.0 + (4.0 * d.x()).sin() * 0.5 + d.y().max(0.0).powi(4) * 20.0; 3]);
+    let ns = [16usize, 64, 256, 1024];
+    let errs = mc_errors(&probe, McSampling::Cosine, &ns);
+    let slope = log_slope(&ns, &errs);
+    eprintln!("smooth probe, MC rel_rms {errs:?}: slope {slope:.3}");
+    assert!(errs.windows(2).all(|w| w[1] < w[0]), "{errs:?}");
+    assert!((-1.1..=-0.4).contains(&slope), "slope {slope}");
+}
+
+#[test]
+fn monte_carlo_error_on_the_sun_probe_falls_at_least_as_one_over_root_n() {
+    let Some(path) = shared_data::shared("probes/polyhaven_1k/venice_sunset_1k.hdr") else { return };
+    let loaded = io::read_image(&path, &Default::default()).unwrap();
+    let probe = Probe::new(loaded.image, Mapping::LatLong, Rotation::IDENTITY).unwrap();
+    let probe = probe.resample(Mapping::LatLong, 512, 256, Rotation::IDENTITY).unwrap();
+    let ns = [64usize, 256, 1024, 4096];
+    let errs = mc_errors(&probe, McSampling::Mis, &ns);
+    let slope = log_slope(&ns, &errs);
+    eprintln!("venice, MIS rel_rms {errs:?}: slope {slope:.3}");
+    // Measured −0.94: MIS takes the sun's variance away and stratification does the rest.
+    assert!(errs.windows(2).all(|w| w[1] < w[0]), "{errs:?}");
+    assert!((-1.2..=-0.4).contains(&slope), "slope {slope}");
+}
+
+#[test]
+fn a_black_probe_gives_zero_everywhere_without_nan() {
+    let probe = latlong(64, |_| [0.0; 3]);
+    let normals = fibonacci(64);
+    for method in all_methods() {
+        for v in build(&probe, &method).unwrap().eval_batch(&normals) {
+            assert_eq!(v, [0.0; 3], "{}", method.label());
+        }
+    }
+    let stats = compare(&[[0.0; 3]; 4], &[[0.0; 3]; 4]);
+    assert_eq!((stats.rel_max, stats.norm_max, stats.counted), (0.0, 0.0, 0));
+}
+
+#[test]
+fn light_from_above_leaves_downward_normals_dark_and_excluded_by_definition() {
+    let probe = latlong(512, |d| [if d.y() > 0.0 { 1.0 } else { 0.0 }; 3]);
+    let exact = ExactIrradiance::new(&probe, 0).unwrap();
+    assert!(exact.eval(Direction::NEG_Y)[0].abs() < 1e-6);
+    assert!((exact.eval(Direction::Y)[0] - 1.0).abs() < 1e-4);
+    let normals = fibonacci(400);
+    let reference = exact.eval_batch(&normals);
+    let sh2 = error_of(&probe, &Method::Sh { order: 2, window: Window::None }, &normals, &reference);
+    // E/π = (1 + cos θ)/2 from +Y; under 5% of its mean (½) where cos θ < −0.95: 2.5% of the
+    // sphere, left out of the relative error.
+    assert!(sh2.excluded >= 5 && sh2.excluded <= 15, "{sh2:?}");
+    assert_eq!(sh2.counted + sh2.excluded, 400);
+    // The normalised error still sees them, and stays finite.
+    assert!(sh2.norm_max.is_finite() && sh2.norm_max > 0.0);
+}
+
+#[test]
+fn tiny_and_extreme_probes_give_finite_non_negative_irradiance() {
+    let one = Probe::new(HdrImage::filled(1, 1, [2.0; 3]), Mapping::MirrorBall, Rotation::IDENTITY).unwrap();
+    let two = Probe::new(HdrImage::filled(2, 1, [2.0; 3]), Mapping::LatLong, Rotation::IDENTITY).unwrap();
+    let extreme = latlong(64, |d| {
+        let t = ((d.x() * 7.0).sin() * 0.5 + 0.5) * 60.0 - 30.0;
+        [10f32.powf(t), 1e30, 1e-30]
+    });
+    let mut single = HdrImage::filled(64, 32, [0.0; 3]);
+    single.set(10, 10, [1.0, 0.0, 1e-30]);
+    let single = Probe::new(single, Mapping::LatLong, Rotation::IDENTITY).unwrap();
+    let normals = fibonacci(64);
+    for (name, probe) in
+        [("1x1 ball", &one), ("2x1 lat-long", &two), ("1e-30..1e30", &extreme), ("one texel", &single)]
+    {
+        for method in all_methods() {
+            let Ok(e) = build(probe, &method) else { continue };
+            for v in e.eval_batch(&normals) {
+                assert!(v.iter().all(|c| c.is_finite() && *c >= 0.0), "{name}, {}: {v:?}", method.label());
+            }
+        }
+    }
+    // The 2×1 lat-long is still a constant probe. Its order-2 SH projection is exact; the exact
+    // sum is not, because each of its two texels spans a hemisphere (docs/methods.md).
+    let e = build(&two, &Method::Sh { order: 2, window: Window::None }).unwrap().eval(Direction::Y);
+    assert!((e[0] - 2.0).abs() < 1e-5, "{e:?}");
+}
+
+#[test]
+fn the_sun_probe_rings_order_two_sh_and_hybrid_stays_within_tolerance() {
+    let Some(path) = shared_data::shared("probes/polyhaven_1k/venice_sunset_1k.hdr") else { return };
+    let loaded = io::read_image(&path, &Default::default()).unwrap();
+    let probe = Probe::new(loaded.image, Mapping::LatLong, Rotation::IDENTITY).unwrap();
+    let normals = fibonacci(256);
+    let exact = ExactIrradiance::new(&probe, 1).unwrap();
+    let reference = exact.eval_batch(&normals);
+    let tolerance = 0.01;
+    let sh2 = error_of(&probe, &Method::Sh { order: 2, window: Window::None }, &normals, &reference);
+    assert!(sh2.rel_max > tolerance, "{sh2:?}");
+    // Ringing: the truncated series undershoots the darkest exact irradiance.
+    let dirs = fibonacci(4096);
+    let exact_min = exact
+        .eval_batch(&dirs)
+        .iter()
+        .map(|e| relume_probe::luminance(*e) as f64)
+        .fold(f64::INFINITY, f64::min);
+    let neg = sh_from_probe(&probe, 2, Window::None).unwrap().negativity(&dirs);
+    assert!(neg.min < 0.95 * exact_min, "sh2 min {} vs exact {exact_min}", neg.min);
+    let hybrid = error_of(
+        &probe,
+        &Method::Hybrid(HybridParams { remainder: Remainder::Exact(4), ..HybridParams::default() }),
+        &normals,
+        &reference,
+    );
+    assert!(hybrid.rel_max < tolerance, "{hybrid:?}");
+    let hybrid_sh2 = error_of(&probe, &Method::Hybrid(HybridParams::default()), &normals, &reference);
+    assert!(hybrid_sh2.rel_max < sh2.rel_max, "{hybrid_sh2:?} vs {sh2:?}");
+    let choice = auto::choose(&probe, tolerance, &normals, 64 * 32).unwrap();
+    assert!(choice.meets_tolerance && choice.chosen.error.rel_max <= tolerance);
+    eprintln!(
+        "venice: sh2 {:.4}, hybrid(sh2) {:.4}, hybrid(exact4) {:.4}, auto {}",
+        sh2.rel_max,
+        hybrid_sh2.rel_max,
+        hybrid.rel_max,
+        choice.chosen.method.label()
+    );
+}
+
+#[test]
+fn kerner_latlong_and_cube_give_the_same_irradiance() {
+    let load = |name: &str| -> Option<Probe> {
+        let path = shared_data::shared(&format!("probes/openexr_kerner/{name}"))?;
+        let loaded = io::read_image(&path, &Default::default()).unwrap();
+        let mapping = loaded.envmap.unwrap();
+        Some(Probe::new(loaded.image, mapping, Rotation::IDENTITY).unwrap())
+    };
+    let (Some(ll), Some(cube)) = (load("KernerEnvLatLong.exr"), load("KernerEnvCube.exr")) else { return };
+    let normals = fibonacci(256);
+    let a = ExactIrradiance::new(&ll, 1).unwrap().eval_batch(&normals);
+    let b = ExactIrradiance::new(&cube, 1).unwrap().eval_batch(&normals);
+    let e = compare(&b, &a);
+    eprintln!("Kerner cube vs lat-long irradiance: rel_max {:.4}", e.rel_max);
+    assert!(e.rel_max < 0.01, "{e:?}");
+    let sh_ll = build(&ll, &Method::Sh { order: 2, window: Window::None }).unwrap().eval_batch(&normals);
+    let sh_cube = build(&cube, &Method::Sh { order: 2, window: Window::None }).unwrap().eval_batch(&normals);
+    assert!(compare(&sh_cube, &sh_ll).rel_max < 0.01);
+}
