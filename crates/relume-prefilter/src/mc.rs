@@ -109,7 +109,11 @@ impl McIrradiance {
             // neighbours the light distribution does not sample.
             let local = wi.rotated(&self.probe.world_from_probe().inverse());
             let (x, y) = self.probe.geometry().pixel_of(local);
-            return self.probe.image().get(x, y);
+            if self.probe.geometry().is_valid(x, y) {
+                return self.probe.image().get(x, y);
+            }
+            // A ball's rim sliver holds no radiance: read the valid texels beside it.
+            return self.probe.radiance(wi);
         }
         // Level λ where a texel's solid angle matches the footprint: texels grow 4× a level.
         let base = self.pyramid[0].geometry().density_toward(wi).max(1e-30);
