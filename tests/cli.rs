@@ -377,3 +377,112 @@ fn kerner_cube_converts_through_the_cli() {
         assert!((a[c] - b[c]).abs() < 0.01 * b[c], "{a:?} vs {b:?}");
     }
 }
+
+fn read_json(path: &Path) -> Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
+#[test]
+fn prefilter_of_a_constant_probe_writes_its_radiance() {
+    let dir = scratch("prefilter-const");
+    let src = dir.join("const.exr");
+    write(&src, &HdrImage::filled(256, 128, [0.5, 1.0, 2.0]));
+    for method in ["exact", "sh", "mc", "hybrid", "auto"] {
+        let out = dir.join(format!("{method}.exr"));
+        let report = dir.join(format!("{method}.json"));
+        let o = relume(&["prefilter", s(&src), "--method", method, "-o", s(&out), "--size", "32x16", "--report", s(&report)]);
+        assert!(o.status.success(), "{method}: {}", stderr(&o));
+        let img = io::read_image(&out, &Default::default()).unwrap().image;
+        assert_eq!((img.width(), img.height()), (32, 16));
+        for p in img.pixels() {
+            for (c, want) in [0.5, 1.0, 2.0].iter().enumerate() {
+                // E/π of a constant probe is its radiance; 2e-4 covers the exact sum's horizon
+                // clipping on this small probe.
+                assert!((p[c] - want).abs() < 2e-4 * want, "{method}: {p:?}");
+            }
+        }
+        let r = read_json(&report);
+        for key in ["method", "params", "timings_ms", "estimated_error", "negative_fraction", "warnings"] {
+            assert!(r.get(key).is_some(), "{method}: report lacks {key}");
+        }
+        for key in ["load", "prefilter", "write", "total"] {
+            assert!(r["timings_ms"][key].as_f64().is_some(), "{method}: timings_ms.{key}");
+        }
+        assert!(r["estimated_error"]["rel_max"].as_f64().unwrap() < 1e-3, "{method}: {}", r["estimated_error"]);
+    }
+}
+
+#[test]
+fn prefilter_writes_ramamoorthi_hanrahan_sh_json() {
+    let dir = scratch("prefilter-sh");
+    let src = dir.join("const.exr");
+    write(&src, &HdrImage::filled(64, 32, [1.0, 2.0, 3.0]));
+    let json = dir.join("coeffs.json");
+    let o = relume(&["prefilter", s(&src), "--method", "sh", "--order", "3", "--sh-json", s(&json)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v = read_json(&json);
+    assert_eq!(v["order"], 3);
+    assert_eq!(v["convention"], "ramamoorthi-hanrahan");
+    let c = v["coefficients"].as_array().unwrap();
+    assert_eq!(c.len(), 16);
+    // L00 = L · Y00 · 4π = L · √(4π).
+    let l00 = vec3(&c[0]);
+    let root = (4.0 * std::f64::consts::PI).sqrt();
+    for (got, want) in l00.iter().zip([1.0, 2.0, 3.0]) {
+        assert!((got - want * root).abs() < 1e-3 * want * root, "{l00:?}");
+    }
+    assert!(vec3(&c[2]).iter().all(|v| v.abs() < 1e-3), "L10 of a constant is 0");
+}
+
+#[test]
+fn prefilter_follows_the_probe_rotation() {
+    let dir = scratch("prefilter-yaw");
+    let src = dir.join("one.exr");
+    let g = Geometry::new(Mapping::LatLong, 128, 64).unwrap();
+    let (x, y) = g.pixel_of(Direction::Z);
+    let mut img = HdrImage::filled(128, 64, [0.01; 3]);
+    img.set(x, y, [1000.0; 3]);
+    write(&src, &img);
+    let out = dir.join("irr.exr");
+    let o = relume(&["prefilter", s(&src), "--method", "exact", "--yaw", "90", "-o", s(&out), "--size", "64"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let d = vec3(&info_json(&out, &[])["brightest_direction"]);
+    assert!(d[0] > 0.95, "the light moved from +Z to +X, and so did the irradiance: {d:?}");
+}
+
+#[test]
+fn prefilter_refuses_absurd_parameters() {
+    let dir = scratch("prefilter-bad");
+    let src = dir.join("p.exr");
+    write(&src, &HdrImage::filled(64, 32, [1.0; 3]));
+    for (args, problem) in [
+        (vec!["--method", "sh", "--order", "99"], "order"),
+        (vec!["--method", "mc", "--samples", "0"], "samples"),
+        (vec!["--method", "exact", "--level", "20"], "level"),
+        (vec!["--method", "auto", "--tolerance", "0"], "tolerance"),
+    ] {
+        let mut all = vec!["prefilter", s(&src)];
+        all.extend(args);
+        let o = relume(&all);
+        assert!(!o.status.success() && stderr(&o).contains(problem), "{problem}: {}", stderr(&o));
+        assert!(!stderr(&o).contains("panicked"));
+    }
+}
+
+#[test]
+fn prefilter_reports_ringing_and_auto_meets_the_tolerance_on_the_sun() {
+    let Some(venice) = shared_data::shared("probes/polyhaven_1k/venice_sunset_1k.hdr") else { return };
+    let dir = scratch("prefilter-venice");
+    let sh = dir.join("sh.json");
+    let o = relume(&["prefilter", s(&venice), "--method", "sh", "--order", "2", "--report", s(&sh)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r = read_json(&sh);
+    let warnings: Vec<String> = r["warnings"].as_array().unwrap().iter().map(|w| w.as_str().unwrap().to_owned()).collect();
+    assert!(warnings.iter().any(|w| w.contains("rings")), "{warnings:?}");
+    let auto = dir.join("auto.json");
+    let o = relume(&["prefilter", s(&venice), "--tolerance", "0.01", "--report", s(&auto), "-o", s(&dir.join("irr.exr"))]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r = read_json(&auto);
+    assert!(r["estimated_error"]["rel_max"].as_f64().unwrap() <= 0.01, "{r}");
+    assert!(r["tried"].as_array().unwrap().len() >= 2);
+}
