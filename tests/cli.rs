@@ -390,7 +390,18 @@ fn prefilter_of_a_constant_probe_writes_its_radiance() {
     for method in ["exact", "sh", "mc", "hybrid", "auto"] {
         let out = dir.join(format!("{method}.exr"));
         let report = dir.join(format!("{method}.json"));
-        let o = relume(&["prefilter", s(&src), "--method", method, "-o", s(&out), "--size", "32x16", "--report", s(&report)]);
+        let o = relume(&[
+            "prefilter",
+            s(&src),
+            "--method",
+            method,
+            "-o",
+            s(&out),
+            "--size",
+            "32x16",
+            "--report",
+            s(&report),
+        ]);
         assert!(o.status.success(), "{method}: {}", stderr(&o));
         let img = io::read_image(&out, &Default::default()).unwrap().image;
         assert_eq!((img.width(), img.height()), (32, 16));
@@ -408,7 +419,11 @@ fn prefilter_of_a_constant_probe_writes_its_radiance() {
         for key in ["load", "prefilter", "write", "total"] {
             assert!(r["timings_ms"][key].as_f64().is_some(), "{method}: timings_ms.{key}");
         }
-        assert!(r["estimated_error"]["rel_max"].as_f64().unwrap() < 1e-3, "{method}: {}", r["estimated_error"]);
+        assert!(
+            r["estimated_error"]["rel_max"].as_f64().unwrap() < 1e-3,
+            "{method}: {}",
+            r["estimated_error"]
+        );
     }
 }
 
@@ -444,7 +459,8 @@ fn prefilter_follows_the_probe_rotation() {
     img.set(x, y, [1000.0; 3]);
     write(&src, &img);
     let out = dir.join("irr.exr");
-    let o = relume(&["prefilter", s(&src), "--method", "exact", "--yaw", "90", "-o", s(&out), "--size", "64"]);
+    let o =
+        relume(&["prefilter", s(&src), "--method", "exact", "--yaw", "90", "-o", s(&out), "--size", "64"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let d = vec3(&info_json(&out, &[])["brightest_direction"]);
     assert!(d[0] > 0.95, "the light moved from +Z to +X, and so did the irradiance: {d:?}");
@@ -477,10 +493,20 @@ fn prefilter_reports_ringing_and_auto_meets_the_tolerance_on_the_sun() {
     let o = relume(&["prefilter", s(&venice), "--method", "sh", "--order", "2", "--report", s(&sh)]);
     assert!(o.status.success(), "{}", stderr(&o));
     let r = read_json(&sh);
-    let warnings: Vec<String> = r["warnings"].as_array().unwrap().iter().map(|w| w.as_str().unwrap().to_owned()).collect();
+    let warnings: Vec<String> =
+        r["warnings"].as_array().unwrap().iter().map(|w| w.as_str().unwrap().to_owned()).collect();
     assert!(warnings.iter().any(|w| w.contains("rings")), "{warnings:?}");
     let auto = dir.join("auto.json");
-    let o = relume(&["prefilter", s(&venice), "--tolerance", "0.01", "--report", s(&auto), "-o", s(&dir.join("irr.exr"))]);
+    let o = relume(&[
+        "prefilter",
+        s(&venice),
+        "--tolerance",
+        "0.01",
+        "--report",
+        s(&auto),
+        "-o",
+        s(&dir.join("irr.exr")),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let r = read_json(&auto);
     assert!(r["estimated_error"]["rel_max"].as_f64().unwrap() <= 0.01, "{r}");

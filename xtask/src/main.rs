@@ -1,17 +1,20 @@
 //! Project automation, run as `cargo xtask <task>`.
 //!
 //! - `ci`: the whole check suite that CI runs: format, lints, tests and docs.
-//!
-//! Kept to `anyhow` and the standard library so that it builds in seconds.
+//! - `chart`: the prefilter speed–accuracy chart, `docs/speed-accuracy.{svg,json}`.
 
 use std::process::Command;
 
 use anyhow::{Context, Result, bail};
 
+mod chart;
+
 fn main() -> Result<()> {
     let task = std::env::args().nth(1).unwrap_or_default();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     match task.as_str() {
         "ci" => ci(),
+        "chart" => chart::run(&root),
         _ => {
             eprintln!(
                 "usage: cargo xtask <task>\n\ntasks:\n  ci    fmt --check, clippy -D warnings, test, doc"

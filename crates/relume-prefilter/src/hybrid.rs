@@ -198,7 +198,7 @@ fn neighbours(i: usize, w: usize, h: usize, wraps: bool) -> impl Iterator<Item =
         if wraps {
             nx = nx.rem_euclid(w as i64);
         }
-        (nx >= 0 && ny >= 0 && nx < w as i64 && ny < h as i64).then_some(ny as usize * w + nx as usize)
+        (nx >= 0 && ny >= 0 && nx < w as i64 && ny < h as i64).then(|| ny as usize * w + nx as usize)
     })
 }
 

@@ -262,3 +262,20 @@ fn kerner_latlong_and_cube_give_the_same_irradiance() {
     let sh_cube = build(&cube, &Method::Sh { order: 2, window: Window::None }).unwrap().eval_batch(&normals);
     assert!(compare(&sh_cube, &sh_ll).rel_max < 0.01);
 }
+
+#[test]
+fn sources_on_the_image_border_are_extracted() {
+    // A sun at the zenith sits in the top row; one at u = 0 straddles the lat-long seam.
+    for sun in [Direction::Y, Direction::NEG_Z, Direction::NEG_Y] {
+        let g = Geometry::new(Mapping::LatLong, 128, 64).unwrap();
+        let (sx, sy) = g.pixel_of(sun);
+        let mut img = HdrImage::filled(128, 64, [1.0; 3]);
+        for dx in [0usize, 127] {
+            img.set((sx + dx) % 128, sy, [1e4; 3]);
+        }
+        let probe = Probe::new(img, Mapping::LatLong, Rotation::IDENTITY).unwrap();
+        let h = relume_prefilter::HybridIrradiance::new(&probe, &HybridParams::default()).unwrap();
+        assert_eq!(h.sources().len(), 1, "{sun:?}: one source across the seam");
+        assert!(h.sources()[0].direction.angle_to(sun) < 0.1);
+    }
+}
