@@ -512,3 +512,104 @@ fn prefilter_reports_ringing_and_auto_meets_the_tolerance_on_the_sun() {
     assert!(r["estimated_error"]["rel_max"].as_f64().unwrap() <= 0.01, "{r}");
     assert!(r["tried"].as_array().unwrap().len() >= 2);
 }
+
+/// A glTF with one triangle in an external buffer; `mode` is the primitive mode, and
+/// `offset` the accessor's byte offset into a 36-byte position view.
+fn write_gltf(dir: &Path, name: &str, mode: u32, offset: usize) -> PathBuf {
+    let mut bin = Vec::new();
+    for v in [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0] {
+        bin.extend_from_slice(&v.to_le_bytes());
+    }
+    for v in [0.0f32, 0.0, 1.0, 0.0, 0.0, 1.0] {
+        bin.extend_from_slice(&v.to_le_bytes());
+    }
+    std::fs::write(dir.join(format!("{name}.bin")), &bin).unwrap();
+    let json = format!(
+        r#"{{"asset": {{"version": "2.0"}}, "scene": 0, "scenes": [{{"nodes": [0]}}],
+        "nodes": [{{"mesh": 0, "translation": [0, 0, 2]}}],
+        "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0, "TEXCOORD_0": 1}}, "mode": {mode}}}]}}],
+        "buffers": [{{"uri": "{name}.bin", "byteLength": 60}}],
+        "bufferViews": [{{"buffer": 0, "byteOffset": 0, "byteLength": 36}}, {{"buffer": 0, "byteOffset": 36, "byteLength": 24}}],
+        "accessors": [
+          {{"bufferView": 0, "byteOffset": {offset}, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}},
+          {{"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC2"}}]}}"#
+    );
+    let path = dir.join(format!("{name}.gltf"));
+    std::fs::write(&path, json).unwrap();
+    path
+}
+
+#[test]
+fn raster_writes_its_images_and_report() {
+    let dir = scratch("raster");
+    let obj = dir.join("quad.obj");
+    std::fs::write(
+        &obj,
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let o = relume(&["raster", s(&obj), "--size", "16x8", "-o", s(&out)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in ["position.exr", "normal.exr", "coverage.png", "triangle_id.png", "overlap.png", "report.json"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    let r = read_json(&out.join("report.json"));
+    assert_eq!(
+        (r["vertices"].as_u64(), r["triangles"].as_u64(), r["texels_covered"].as_u64()),
+        (Some(4), Some(2), Some(128))
+    );
+    for key in ["texels_overlapping", "degenerate_triangles", "uv_out_of_range", "timings_ms"] {
+        assert!(r.get(key).is_some(), "{key}");
+    }
+    // OBJ's v = 0 is the bottom row: the bottom-left texel holds the point (0, 0, 0).
+    let pos = io::read_image(&out.join("position.exr"), &Default::default()).unwrap().image;
+    let p = pos.get(0, 7);
+    assert!(p[0] < 0.1 && p[1] < 0.1, "{p:?}");
+    // A glTF, with its node translation applied and UV (0, 0) at the top.
+    let gltf = write_gltf(&dir, "tri", 4, 0);
+    let out = dir.join("gltf");
+    let o = relume(&["raster", s(&gltf), "--size", "8", "-o", s(&out), "--gutter", "0"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let pos = io::read_image(&out.join("position.exr"), &Default::default()).unwrap().image;
+    assert!((pos.get(0, 0)[2] - 2.0).abs() < 1e-5 && pos.get(0, 0)[0] < 0.2);
+}
+
+#[test]
+fn raster_refuses_bad_meshes_clearly() {
+    let dir = scratch("raster-bad");
+    let cases = [
+        ("range.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nf 1/1 2/2 9/3\n", "index out of"),
+        ("nan.obj", "v 0 0 0\nv nan 0 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nf 1/1 2/2 3/3\n", "not finite"),
+        ("nofaces.obj", "v 0 0 0\nv 1 0 0\nvt 0 0\n", "no faces"),
+        ("nouv.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n", "texture coordinates"),
+    ];
+    for (name, text, problem) in cases {
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        let out = dir.join(format!("{name}-out"));
+        let o = relume(&["raster", s(&path), "--size", "8", "-o", s(&out)]);
+        assert_fails(&o, name, problem);
+        assert!(!out.join("report.json").exists());
+    }
+    let points = write_gltf(&dir, "points", 0, 0);
+    assert_fails(
+        &relume(&["raster", s(&points), "--size", "8", "-o", s(&dir.join("p"))]),
+        "points.gltf",
+        "not supported",
+    );
+    let bad = write_gltf(&dir, "offset", 4, 4000);
+    assert_fails(
+        &relume(&["raster", s(&bad), "--size", "8", "-o", s(&dir.join("b"))]),
+        "offset.gltf",
+        "outside its buffer",
+    );
+    let glb = dir.join("junk.glb");
+    std::fs::write(&glb, b"glTF\x02\x00\x00\x00garbage").unwrap();
+    assert_fails(&relume(&["raster", s(&glb), "--size", "8", "-o", s(&dir.join("j"))]), "junk.glb", "glTF");
+    assert_fails(
+        &relume(&["raster", s(&dir.join("missing.obj")), "--size", "8", "-o", s(&dir.join("m"))]),
+        "missing.obj",
+        "No such file",
+    );
+}

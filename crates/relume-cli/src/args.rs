@@ -22,6 +22,8 @@ pub enum Command {
     Probe(ProbeCommand),
     /// Diffuse irradiance E/π of a probe, by any method, with its measured error.
     Prefilter(PrefilterArgs),
+    /// Rasterise a mesh in UV space: per-texel position, normal, coverage, triangle.
+    Raster(RasterArgs),
     /// Run the pipeline on generated inputs; needs no files.
     Demo(DemoArgs),
 }
@@ -328,4 +330,57 @@ pub struct PrefilterArgs {
     /// Write a JSON report: method, parameters, timings, estimated error, negativity.
     #[arg(long)]
     pub report: Option<PathBuf>,
+}
+
+/// Normal sources.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum NormalsArg {
+    /// The file's normals if it has them, else smooth.
+    #[default]
+    Auto,
+    /// The file's normals (an error if it has none).
+    File,
+    /// Angle-weighted vertex normals, welded across UV seams.
+    Smooth,
+    /// Each triangle's own normal.
+    Flat,
+}
+
+/// How a mesh is read.
+#[derive(Args, Debug, Clone)]
+pub struct MeshInput {
+    /// Normal source.
+    #[arg(long, value_enum, default_value_t)]
+    pub normals: NormalsArg,
+    /// glTF: use TEXCOORD_N.
+    #[arg(long, default_value_t = 0)]
+    pub uv_set: u32,
+    /// OBJ: only this object or group.
+    #[arg(long)]
+    pub object: Option<String>,
+    /// Wrap UVs outside [0, 1] instead of failing.
+    #[arg(long)]
+    pub uv_wrap: bool,
+    /// Refuse meshes with more triangles than this.
+    #[arg(long, default_value_t = 50_000_000)]
+    pub max_triangles: usize,
+}
+
+/// `relume raster`
+#[derive(Args, Debug)]
+pub struct RasterArgs {
+    /// The mesh: .obj, .gltf or .glb.
+    pub mesh: PathBuf,
+    /// How to read it.
+    #[command(flatten)]
+    pub input: MeshInput,
+    /// Texture size: N or WxH.
+    #[arg(long)]
+    pub size: String,
+    /// Gutter width in texels.
+    #[arg(long, default_value_t = 8)]
+    pub gutter: usize,
+    /// Output folder.
+    #[arg(short = 'o', long = "output")]
+    pub output: PathBuf,
 }

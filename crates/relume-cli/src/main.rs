@@ -5,6 +5,7 @@ mod args;
 mod demo;
 mod prefilter_cmd;
 mod probe_cmd;
+mod raster_cmd;
 
 use clap::Parser;
 
@@ -14,6 +15,7 @@ fn main() {
         args::Command::Probe(args::ProbeCommand::Info(a)) => probe_cmd::info(&a),
         args::Command::Probe(args::ProbeCommand::Convert(a)) => probe_cmd::convert(&a),
         args::Command::Prefilter(a) => prefilter_cmd::run(&a),
+        args::Command::Raster(a) => raster_cmd::run(&a),
         args::Command::Demo(a) => demo::run(&a),
     };
     if let Err(e) = result {

@@ -1,0 +1,60 @@
+//! UV rasterisation speed. Run with `cargo bench -p relume-raster`.
+//!
+//! Targets (issue 4), on this 2-core machine: Spot at 2048² ≤ 150 ms; a generated 1M-triangle
+//! mesh at 4096² ≤ 2 s.
+
+use std::path::PathBuf;
+
+use glam::{Vec2, Vec3};
+use relume_raster::{LoadOptions, Mesh, RasterOptions, UvRange, load, rasterize};
+
+fn main() {
+    divan::main();
+}
+
+fn spot() -> Option<Mesh> {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/meshes/spot/spot_triangulated.obj");
+    if !p.exists() {
+        eprintln!("notice: {} is not here; benchmark skipped", p.display());
+        return None;
+    }
+    load(&p, &LoadOptions::default()).ok()
+}
+
+/// A 708 × 708 grid of quads (1 002 528 triangles) over the unit square, gently curved.
+fn million() -> Mesh {
+    let n = 708;
+    let mut m = Mesh::default();
+    for j in 0..=n {
+        for i in 0..=n {
+            let (u, v) = (i as f32 / n as f32, j as f32 / n as f32);
+            m.positions.push(Vec3::new(u, v, (u * 6.0).sin() * (v * 5.0).cos() * 0.1));
+            m.uvs.push(Vec2::new(u, v));
+            m.normals.push(Vec3::Z);
+        }
+    }
+    for j in 0..n {
+        for i in 0..n {
+            let a = (j * (n + 1) + i) as u32;
+            let (b, c, d) = (a + 1, a + n as u32 + 2, a + n as u32 + 1);
+            m.triangles.push([a, b, c]);
+            m.triangles.push([a, c, d]);
+        }
+    }
+    m
+}
+
+#[divan::bench(sample_count = 10)]
+fn spot_2048(b: divan::Bencher) {
+    let Some(mesh) = spot() else { return };
+    let options = RasterOptions { uv_range: UvRange::Wrap, ..RasterOptions::new(2048, 2048) };
+    b.bench(|| rasterize(divan::black_box(&mesh), &options).unwrap());
+}
+
+#[divan::bench(sample_count = 3)]
+fn million_triangles_4096(b: divan::Bencher) {
+    let mesh = million();
+    let options = RasterOptions::new(4096, 4096);
+    b.bench(|| rasterize(divan::black_box(&mesh), &options).unwrap());
+}

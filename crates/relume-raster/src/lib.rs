@@ -1,0 +1,49 @@
+//! Geometry for relume: meshes from OBJ and glTF, rasterised in UV space so that every texel of
+//! the object's texture knows its surface point and normal, and rasterised from a camera with a
+//! depth buffer for the renderer.
+//!
+//! **Key design decision:** one triangle setup for both rasterisers — vertices snapped to 1/256
+//! pixel, exact integer edge functions and the top-left fill rule — so a texel on an edge that
+//! two triangles share is written exactly once: no cracks and no double coverage, by
+//! construction rather than by epsilon.
+//!
+//! ```
+//! use glam::{Vec2, Vec3};
+//! use relume_raster::{Mesh, RasterOptions, rasterize};
+//!
+//! // A unit quad covering the whole texture.
+//! let mesh = Mesh {
+//!     positions: vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y],
+//!     normals: vec![Vec3::Z; 4],
+//!     uvs: vec![Vec2::new(0.0, 1.0), Vec2::new(1.0, 1.0), Vec2::new(1.0, 0.0), Vec2::ZERO],
+//!     triangles: vec![[0, 1, 2], [0, 2, 3]],
+//!     ..Mesh::default()
+//! };
+//! let raster = rasterize(&mesh, &RasterOptions::new(8, 8))?;
+//! assert_eq!(raster.stats.texels_covered, 64);
+//! assert_eq!(raster.stats.texels_overlapping, 0);
+//! # Ok::<(), relume_raster::Error>(())
+//! ```
+
+mod camera;
+pub mod mesh;
+mod setup;
+mod uv;
+
+pub use crate::camera::{CameraRaster, rasterize_camera};
+pub use crate::mesh::{LoadOptions, Mesh, NormalSource, load, smooth_normals};
+pub use crate::uv::{NO_TRIANGLE, RasterOptions, RasterStats, UvRange, UvRaster, rasterize};
+
+/// The crate's error; every variant names the file or input.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// Malformed input: bad indices, non-finite vertices, no faces, no UVs, corrupt buffers.
+    #[error("{0}: {1}")]
+    Invalid(String, String),
+    /// A feature relume does not handle, such as a non-triangle primitive.
+    #[error("{0}: not supported: {1}")]
+    NotSupported(String, String),
+    /// The file could not be read.
+    #[error("{0}: {1}")]
+    Io(String, std::io::Error),
+}

@@ -1,0 +1,368 @@
+//! UV-space rasterisation: for every texel of the texture, the surface point and normal.
+
+use glam::{Vec2, Vec3};
+use rayon::prelude::*;
+
+use crate::Error;
+use crate::mesh::Mesh;
+use crate::setup::{CENTRE, Setup, sample_point};
+
+/// No triangle.
+pub const NO_TRIANGLE: u32 = u32::MAX;
+
+/// What to do with UVs outside [0, 1].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum UvRange {
+    /// Fail with their count.
+    #[default]
+    Reject,
+    /// Wrap them around, as a repeating texture does.
+    Wrap,
+}
+
+/// Options for [`rasterize`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RasterOptions {
+    /// Texture width.
+    pub width: usize,
+    /// Texture height.
+    pub height: usize,
+    /// UVs outside [0, 1].
+    pub uv_range: UvRange,
+    /// Texels of gutter grown around the covered ones.
+    pub gutter: usize,
+    /// Coverage sub-samples per axis (4: 16 per texel).
+    pub samples_per_axis: usize,
+}
+
+impl RasterOptions {
+    /// Defaults for a `width × height` texture: reject out-of-range UVs, an 8-texel gutter,
+    /// 4 × 4 coverage samples.
+    pub fn new(width: usize, height: usize) -> RasterOptions {
+        RasterOptions { width, height, uv_range: UvRange::Reject, gutter: 8, samples_per_axis: 4 }
+    }
+}
+
+/// Counts the rasteriser reports; none of them is silent.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RasterStats {
+    /// Vertices in the mesh.
+    pub vertices: usize,
+    /// Triangles in the mesh.
+    pub triangles: usize,
+    /// Texels whose centre a triangle covers.
+    pub texels_covered: usize,
+    /// Texels with some coverage but an uncovered centre (edge texels).
+    pub texels_partial: usize,
+    /// Texels whose centre more than one triangle covers.
+    pub texels_overlapping: usize,
+    /// Triangles skipped for zero UV area or zero 3-D area.
+    pub degenerate_triangles: usize,
+    /// Texture coordinates outside [0, 1].
+    pub uv_out_of_range: usize,
+    /// Texels filled by gutter dilation.
+    pub texels_gutter: usize,
+}
+
+/// The result: one entry per texel, row-major, row 0 at the top of the texture (v = 0).
+#[derive(Clone, Debug)]
+pub struct UvRaster {
+    /// Width.
+    pub width: usize,
+    /// Height.
+    pub height: usize,
+    /// Covered fraction of each texel, from the coverage sub-samples.
+    pub coverage: Vec<f32>,
+    /// The triangle that owns each texel, or [`NO_TRIANGLE`].
+    pub triangle: Vec<u32>,
+    /// World position (zero where nothing covers; gutter texels copy their neighbours).
+    pub position: Vec<Vec3>,
+    /// Interpolated, normalised normal (zero where nothing covers).
+    pub normal: Vec<Vec3>,
+    /// Whether more than one triangle covers the texel centre.
+    pub overlap: Vec<bool>,
+    /// Whether the texel was filled by gutter dilation.
+    pub gutter: Vec<bool>,
+    /// The counts.
+    pub stats: RasterStats,
+}
+
+impl UvRaster {
+    /// Whether texel `i` holds surface data (covered, partly covered, or gutter).
+    pub fn has_data(&self, i: usize) -> bool {
+        self.triangle[i] != NO_TRIANGLE || self.gutter[i]
+    }
+}
+
+/// Rows per parallel band.
+const BAND: usize = 16;
+
+/// Per-texel state while rasterising a band.
+#[derive(Clone, Copy)]
+struct Texel {
+    hits: u16,
+    centre: u32,
+    centre_count: u8,
+    best: u32,
+    best_hits: u16,
+}
+
+const EMPTY: Texel = Texel { hits: 0, centre: NO_TRIANGLE, centre_count: 0, best: NO_TRIANGLE, best_hits: 0 };
+
+/// Rasterises `mesh` in UV space.
+///
+/// A texel belongs to the triangle that covers its centre, by the top-left rule, so a shared
+/// edge is never written twice. Where islands overlap, the lowest triangle index wins and the
+/// texel is flagged. A texel whose centre no triangle covers but whose coverage samples some do
+/// takes the triangle with the most samples, evaluated at the centre with clamped barycentrics.
+pub fn rasterize(mesh: &Mesh, options: &RasterOptions) -> Result<UvRaster, Error> {
+    let (w, h) = (options.width, options.height);
+    if w == 0 || h == 0 || w.saturating_mul(h) > 1 << 28 {
+        return Err(Error::Invalid(
+            "raster".into(),
+            format!("texture size {w}x{h} is empty or more than 2^28 texels"),
+        ));
+    }
+    let s = options.samples_per_axis.clamp(1, 16);
+    let mut stats =
+        RasterStats { vertices: mesh.positions.len(), triangles: mesh.triangles.len(), ..Default::default() };
+    let used: Vec<bool> = {
+        let mut u = vec![false; mesh.uvs.len()];
+        for t in &mesh.triangles {
+            for &i in t {
+                u[i as usize] = true;
+            }
+        }
+        u
+    };
+    stats.uv_out_of_range = mesh
+        .uvs
+        .iter()
+        .zip(&used)
+        .filter(|(uv, u)| **u && (uv.x < 0.0 || uv.x > 1.0 || uv.y < 0.0 || uv.y > 1.0))
+        .count();
+    if stats.uv_out_of_range > 0 && options.uv_range == UvRange::Reject {
+        return Err(Error::Invalid(
+            "mesh".into(),
+            format!("{} texture coordinates lie outside [0, 1]; --uv-wrap wraps them", stats.uv_out_of_range),
+        ));
+    }
+    // Set up every triangle once, with its wrap shifts; bin them into row bands.
+    let mut setups: Vec<(u32, Setup)> = Vec::new();
+    for (id, t) in mesh.triangles.iter().enumerate() {
+        let uv = t.map(|i| mesh.uvs[i as usize]);
+        let p = t.map(|i| mesh.positions[i as usize]);
+        let uv_area = (uv[1] - uv[0]).perp_dot(uv[2] - uv[0]);
+        let area3 = (p[1] - p[0]).cross(p[2] - p[0]).length();
+        if uv_area == 0.0 || area3 == 0.0 || !uv_area.is_finite() {
+            stats.degenerate_triangles += 1;
+            continue;
+        }
+        for shift in shifts(uv, options.uv_range) {
+            let px = uv.map(|q| [(q.x + shift.x) * w as f32, (q.y + shift.y) * h as f32]);
+            if let Some(setup) = Setup::new(px, w, h) {
+                setups.push((id as u32, setup));
+            }
+        }
+    }
+    let bands = h.div_ceil(BAND);
+    let mut bins: Vec<Vec<usize>> = vec![Vec::new(); bands];
+    for (k, (_, st)) in setups.iter().enumerate() {
+        for band in st.bbox[1] / BAND..=st.bbox[3] / BAND {
+            bins[band].push(k);
+        }
+    }
+    let step = 256 / s as i64;
+    let texels: Vec<Vec<Texel>> = bins
+        .par_iter()
+        .enumerate()
+        .map(|(band, list)| {
+            let y0 = band * BAND;
+            let rows = BAND.min(h - y0);
+            let mut out = vec![EMPTY; rows * w];
+            for &k in list {
+                let (id, st) = &setups[k];
+                for y in st.bbox[1].max(y0)..=st.bbox[3].min(y0 + rows - 1) {
+                    // Edge functions at the row's first texel corner, stepped one texel at a time.
+                    let (rx, ry) = sample_point(st.bbox[0], y, 0, 0);
+                    let mut corner = st.edges_at(rx, ry);
+                    for x in st.bbox[0]..=st.bbox[2] {
+                        let t = &mut out[(y - y0) * w + x];
+                        // All four corners strictly inside: the convex triangle holds the texel.
+                        let full = corner.strictly_inside()
+                            && corner.offset(256, 0).strictly_inside()
+                            && corner.offset(0, 256).strictly_inside()
+                            && corner.offset(256, 256).strictly_inside();
+                        let (centre, hits) = if full {
+                            (true, (s * s) as u16)
+                        } else {
+                            let centre = corner.offset(CENTRE, CENTRE).inside();
+                            let mut hits = 0u16;
+                            for j in 0..s as i64 {
+                                for i in 0..s as i64 {
+                                    hits += u16::from(
+                                        corner.offset(step / 2 + i * step, step / 2 + j * step).inside(),
+                                    );
+                                }
+                            }
+                            (centre, hits)
+                        };
+                        corner = corner.offset(256, 0);
+                        if hits == 0 && !centre {
+                            continue;
+                        }
+                        t.hits = t.hits.saturating_add(hits);
+                        if centre {
+                            if t.centre == NO_TRIANGLE {
+                                t.centre = *id;
+                            }
+                            t.centre_count = t.centre_count.saturating_add(1);
+                        } else if hits > t.best_hits {
+                            t.best = *id;
+                            t.best_hits = hits;
+                        }
+                    }
+                }
+            }
+            out
+        })
+        .collect();
+    let texels: Vec<Texel> = texels.into_iter().flatten().collect();
+    let per_texel = (s * s) as f32;
+    let mut raster = UvRaster {
+        width: w,
+        height: h,
+        coverage: texels.iter().map(|t| (t.hits as f32 / per_texel).min(1.0)).collect(),
+        triangle: texels.iter().map(|t| if t.centre != NO_TRIANGLE { t.centre } else { t.best }).collect(),
+        position: vec![Vec3::ZERO; w * h],
+        normal: vec![Vec3::ZERO; w * h],
+        overlap: texels.iter().map(|t| t.centre_count > 1).collect(),
+        gutter: vec![false; w * h],
+        stats,
+    };
+    raster.stats.texels_covered = texels.iter().filter(|t| t.centre != NO_TRIANGLE).count();
+    raster.stats.texels_partial =
+        texels.iter().filter(|t| t.centre == NO_TRIANGLE && t.best != NO_TRIANGLE).count();
+    raster.stats.texels_overlapping = raster.overlap.iter().filter(|o| **o).count();
+    let triangle = &raster.triangle;
+    raster.position.par_iter_mut().zip(raster.normal.par_iter_mut()).enumerate().for_each(
+        |(i, (pos, nrm))| {
+            let id = triangle[i];
+            if id == NO_TRIANGLE {
+                return;
+            }
+            let t = mesh.triangles[id as usize];
+            let uv = t.map(|k| mesh.uvs[k as usize]);
+            let centre = Vec2::new(((i % w) as f32 + 0.5) / w as f32, ((i / w) as f32 + 0.5) / h as f32);
+            let b = clamped_barycentrics(uv, centre, options.uv_range);
+            *pos = b[0] * mesh.positions[t[0] as usize]
+                + b[1] * mesh.positions[t[1] as usize]
+                + b[2] * mesh.positions[t[2] as usize];
+            *nrm = (b[0] * mesh.normals[t[0] as usize]
+                + b[1] * mesh.normals[t[1] as usize]
+                + b[2] * mesh.normals[t[2] as usize])
+                .normalize_or_zero();
+        },
+    );
+    dilate(&mut raster, options.gutter);
+    Ok(raster)
+}
+
+/// Integer offsets to draw a triangle at: its own place, or with wrapping, every copy whose
+/// bounding box touches [0, 1]².
+fn shifts(uv: [Vec2; 3], range: UvRange) -> Vec<Vec2> {
+    if range == UvRange::Reject {
+        return vec![Vec2::ZERO];
+    }
+    let centroid = (uv[0] + uv[1] + uv[2]) / 3.0;
+    let base = -centroid.floor();
+    let (lo, hi) = (
+        uv.iter().fold(Vec2::MAX, |a, b| a.min(*b)) + base,
+        uv.iter().fold(Vec2::MIN, |a, b| a.max(*b)) + base,
+    );
+    let mut out = Vec::new();
+    for dy in -1..=1 {
+        for dx in -1..=1 {
+            let d = Vec2::new(dx as f32, dy as f32);
+            if lo.x + d.x < 1.0 && hi.x + d.x > 0.0 && lo.y + d.y < 1.0 && hi.y + d.y > 0.0 {
+                out.push(base + d);
+            }
+        }
+    }
+    out
+}
+
+/// Barycentrics of `p` in the UV triangle, clamped onto the triangle: a partly covered edge
+/// texel reads the nearest surface point rather than extrapolating past the edge.
+fn clamped_barycentrics(uv: [Vec2; 3], p: Vec2, range: UvRange) -> [f32; 3] {
+    let mut uv = uv;
+    if range == UvRange::Wrap {
+        // Bring the triangle next to p.
+        let centroid = (uv[0] + uv[1] + uv[2]) / 3.0;
+        let shift = (p - centroid).round();
+        uv = uv.map(|q| q + shift);
+    }
+    let area = (uv[1] - uv[0]).perp_dot(uv[2] - uv[0]);
+    let mut b = [
+        (uv[2] - uv[1]).perp_dot(p - uv[1]) / area,
+        (uv[0] - uv[2]).perp_dot(p - uv[2]) / area,
+        (uv[1] - uv[0]).perp_dot(p - uv[0]) / area,
+    ];
+    if b.iter().any(|v| *v < 0.0) {
+        for v in &mut b {
+            *v = v.max(0.0);
+        }
+        let sum: f32 = b.iter().sum();
+        b = if sum > 0.0 { b.map(|v| v / sum) } else { [1.0 / 3.0; 3] };
+    }
+    b
+}
+
+/// Grows data outward by `passes` texels: each pass fills every empty texel that touches a
+/// filled one with the mean of those neighbours, so filtering across UV seams never reads
+/// background. Only the frontier is visited, so the cost follows the gutter, not the texture.
+fn dilate(raster: &mut UvRaster, passes: usize) {
+    let (w, h) = (raster.width, raster.height);
+    let neighbours = |i: usize| {
+        let (x, y) = ((i % w) as i64, (i / w) as i64);
+        (-1i64..=1)
+            .flat_map(move |dy| (-1i64..=1).map(move |dx| (x + dx, y + dy)))
+            .filter(move |&(nx, ny)| {
+                nx >= 0 && ny >= 0 && nx < w as i64 && ny < h as i64 && (nx, ny) != (x, y)
+            })
+            .map(move |(nx, ny)| ny as usize * w + nx as usize)
+    };
+    let mut filled: Vec<bool> = (0..w * h).into_par_iter().map(|i| raster.has_data(i)).collect();
+    // Empty texels beside filled ones, in index order.
+    let mut frontier: Vec<usize> =
+        (0..w * h).into_par_iter().filter(|&i| !filled[i] && neighbours(i).any(|j| filled[j])).collect();
+    for _ in 0..passes {
+        if frontier.is_empty() {
+            break;
+        }
+        let updates: Vec<(usize, Vec3, Vec3)> = frontier
+            .par_iter()
+            .map(|&i| {
+                let (mut pos, mut nrm, mut n) = (Vec3::ZERO, Vec3::ZERO, 0);
+                for j in neighbours(i).filter(|&j| filled[j]) {
+                    pos += raster.position[j];
+                    nrm += raster.normal[j];
+                    n += 1;
+                }
+                (i, pos / n.max(1) as f32, nrm.normalize_or_zero())
+            })
+            .collect();
+        for &(i, pos, nrm) in &updates {
+            raster.position[i] = pos;
+            raster.normal[i] = nrm;
+            raster.gutter[i] = true;
+            filled[i] = true;
+        }
+        let mut next: Vec<usize> =
+            updates.iter().flat_map(|&(i, _, _)| neighbours(i)).filter(|&j| !filled[j]).collect();
+        next.sort_unstable();
+        next.dedup();
+        frontier = next;
+    }
+    raster.stats.texels_gutter = raster.gutter.iter().filter(|g| **g).count();
+}

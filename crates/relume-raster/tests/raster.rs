@@ -1,0 +1,380 @@
+//! UV and camera rasterisation against closed forms, exact tilings and real meshes.
+
+#[path = "../../../tests/support/shared_data.rs"]
+mod shared_data;
+
+use glam::{Mat4, Vec2, Vec3};
+use proptest::prelude::*;
+use relume_raster::{
+    LoadOptions, Mesh, NO_TRIANGLE, NormalSource, RasterOptions, UvRange, load, rasterize, rasterize_camera,
+};
+
+fn quad(z: f32, uv0: Vec2, uv1: Vec2) -> Mesh {
+    Mesh {
+        positions: vec![
+            Vec3::new(0.0, 0.0, z),
+            Vec3::new(1.0, 0.0, z),
+            Vec3::new(1.0, 1.0, z),
+            Vec3::new(0.0, 1.0, z),
+        ],
+        normals: vec![Vec3::Z; 4],
+        uvs: vec![Vec2::new(uv0.x, uv1.y), Vec2::new(uv1.x, uv1.y), Vec2::new(uv1.x, uv0.y), uv0],
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        ..Mesh::default()
+    }
+}
+
+#[test]
+fn a_unit_quad_covers_every_texel_once_with_linear_positions() {
+    let mesh = quad(0.0, Vec2::ZERO, Vec2::ONE);
+    let r = rasterize(&mesh, &RasterOptions { gutter: 0, ..RasterOptions::new(37, 23) }).unwrap();
+    assert_eq!(r.stats.texels_covered, 37 * 23);
+    assert_eq!(r.stats.texels_overlapping, 0);
+    for y in 0..23 {
+        for x in 0..37 {
+            let i = y * 37 + x;
+            assert_eq!(r.coverage[i], 1.0);
+            // u grows with x; v grows downward, and the quad's y = 1 − v.
+            let (u, v) = ((x as f32 + 0.5) / 37.0, (y as f32 + 0.5) / 23.0);
+            assert!(
+                (r.position[i] - Vec3::new(u, 1.0 - v, 0.0)).length() < 1e-5,
+                "{x},{y}: {}",
+                r.position[i]
+            );
+            assert_eq!(r.normal[i], Vec3::Z);
+        }
+    }
+}
+
+/// A UV sphere: u = longitude, v = colatitude, with analytic normals n = position.
+fn uv_sphere(stacks: usize, slices: usize) -> Mesh {
+    let mut m = Mesh::default();
+    for i in 0..=stacks {
+        for j in 0..=slices {
+            let (v, u) = (i as f32 / stacks as f32, j as f32 / slices as f32);
+            // φ = 2π repeats φ = 0 exactly, so the seam's two copies of each vertex weld.
+            let (theta, phi) =
+                (std::f32::consts::PI * v, if j == slices { 0.0 } else { std::f32::consts::TAU * u });
+            // Exact poles: f32's sin(π) is not 0, which would split the south pole apart.
+            let st = if i == 0 || i == stacks { 0.0 } else { theta.sin() };
+            let p = Vec3::new(st * phi.cos(), theta.cos(), st * phi.sin());
+            m.positions.push(p);
+            m.uvs.push(Vec2::new(u, v));
+        }
+    }
+    let row = slices + 1;
+    for i in 0..stacks {
+        for j in 0..slices {
+            let (a, b, c, d) = (i * row + j, i * row + j + 1, (i + 1) * row + j + 1, (i + 1) * row + j);
+            m.triangles.push([a as u32, b as u32, c as u32]);
+            m.triangles.push([a as u32, c as u32, d as u32]);
+        }
+    }
+    m
+}
+
+/// The largest angle, over covered texels with |v − ½| ≤ `band`, between the rasterised normal
+/// and the sphere's analytic normal at the texel's (u, v).
+fn worst_normal_error(mesh: &Mesh, w: usize, h: usize, band: f32) -> f32 {
+    let r = rasterize(mesh, &RasterOptions { gutter: 0, ..RasterOptions::new(w, h) }).unwrap();
+    let mut worst = 0.0f32;
+    for i in 0..r.normal.len() {
+        let (u, v) = (((i % w) as f32 + 0.5) / w as f32, ((i / w) as f32 + 0.5) / h as f32);
+        if r.triangle[i] == NO_TRIANGLE || (v - 0.5).abs() > band {
+            continue;
+        }
+        let (theta, phi) = (std::f32::consts::PI * v, std::f32::consts::TAU * u);
+        let analytic = Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
+        worst = worst.max(r.normal[i].angle_between(analytic));
+    }
+    worst
+}
+
+#[test]
+fn a_uv_sphere_gets_its_analytic_normals() {
+    let mut mesh = uv_sphere(128, 256);
+    // The generator's own normals, interpolated: within 1e-3 of the analytic normal everywhere.
+    mesh.normals = mesh.positions.clone();
+    let file = worst_normal_error(&mesh, 256, 128, 0.5);
+    // Computed angle-weighted normals, welded across the seam: within 1e-3 away from the pole
+    // fans, whose skinny triangles bias the first ring's vertex normals (measured 5.7e-3 there).
+    mesh.normals = relume_raster::smooth_normals(&mesh.positions, &mesh.triangles);
+    let smooth = worst_normal_error(&mesh, 256, 128, 0.45);
+    eprintln!("UV sphere normal error: file {file:.2e}, smooth {smooth:.2e}");
+    assert!(file < 1e-3 && smooth < 1e-3, "file {file}, smooth {smooth}");
+    // The poles are rows of zero-area triangles: counted, not drawn.
+    let r = rasterize(&mesh, &RasterOptions::new(64, 32)).unwrap();
+    assert_eq!(r.stats.degenerate_triangles, 2 * 256);
+}
+
+#[test]
+fn mirrored_uvs_are_reported_as_overlaps_and_the_lowest_triangle_wins() {
+    // Two quads mapped onto the same UV square, as with mirrored halves.
+    let a = quad(0.0, Vec2::ZERO, Vec2::ONE);
+    let mut b = quad(1.0, Vec2::ZERO, Vec2::ONE);
+    for uv in &mut b.uvs {
+        uv.x = 1.0 - uv.x;
+    }
+    let mut mesh = a.clone();
+    let base = mesh.positions.len() as u32;
+    mesh.positions.extend(b.positions);
+    mesh.normals.extend(b.normals);
+    mesh.uvs.extend(b.uvs);
+    mesh.triangles.extend(b.triangles.iter().map(|t| t.map(|i| i + base)));
+    let r = rasterize(&mesh, &RasterOptions { gutter: 0, ..RasterOptions::new(16, 16) }).unwrap();
+    assert_eq!(r.stats.texels_overlapping, 256);
+    assert!(r.triangle.iter().all(|&t| t < 2), "the first quad's triangles own every texel");
+    assert!(r.position.iter().all(|p| p.z == 0.0));
+}
+
+#[test]
+fn degenerate_triangles_are_counted_and_skipped() {
+    let mut mesh = quad(0.0, Vec2::ZERO, Vec2::ONE);
+    mesh.positions.push(Vec3::new(5.0, 5.0, 5.0));
+    mesh.normals.push(Vec3::Z);
+    mesh.uvs.push(Vec2::new(0.5, 0.5));
+    // Zero UV area, and zero 3-D area.
+    mesh.triangles.push([0, 4, 4]);
+    mesh.triangles.push([0, 0, 1]);
+    let r = rasterize(&mesh, &RasterOptions::new(8, 8)).unwrap();
+    assert_eq!(r.stats.degenerate_triangles, 2);
+    assert_eq!(r.stats.texels_covered, 64);
+}
+
+#[test]
+fn uvs_outside_the_unit_square_fail_unless_wrapped() {
+    let mesh = quad(0.0, Vec2::new(0.5, 0.0), Vec2::new(1.5, 1.0));
+    let err = rasterize(&mesh, &RasterOptions::new(8, 8)).unwrap_err().to_string();
+    assert!(err.contains("2 texture coordinates") && err.contains("--uv-wrap"), "{err}");
+    let r =
+        rasterize(&mesh, &RasterOptions { uv_range: UvRange::Wrap, gutter: 0, ..RasterOptions::new(8, 8) })
+            .unwrap();
+    // Wrapped, the shifted quad still covers the whole texture exactly once.
+    assert_eq!(r.stats.texels_covered, 64);
+    assert_eq!(r.stats.texels_overlapping, 0);
+}
+
+#[test]
+fn gutters_grow_outward_by_the_asked_width() {
+    let mesh = quad(0.0, Vec2::new(0.25, 0.25), Vec2::new(0.75, 0.75));
+    let r = rasterize(&mesh, &RasterOptions { gutter: 2, ..RasterOptions::new(16, 16) }).unwrap();
+    assert_eq!(r.stats.texels_covered, 64);
+    // An 8×8 block grown by 2 on every side: 12×12.
+    assert_eq!(r.stats.texels_gutter, 144 - 64);
+    assert!(r.gutter[2 * 16 + 2] && !r.gutter[16 + 1]);
+}
+
+fn jittered_grid(n: usize, jitter: &[f32], diagonals: &[bool]) -> Mesh {
+    let mut m = Mesh::default();
+    for j in 0..=n {
+        for i in 0..=n {
+            let k = j * (n + 1) + i;
+            let (mut u, mut v) = (i as f32 / n as f32, j as f32 / n as f32);
+            // Interior vertices move by up to a fifth of a cell, so every cell stays convex and the
+            // triangles tile the square; boundary vertices stay on its edges.
+            if i > 0 && i < n {
+                u += jitter[2 * k % jitter.len()] * 0.2 / n as f32;
+            }
+            if j > 0 && j < n {
+                v += jitter[(2 * k + 1) % jitter.len()] * 0.2 / n as f32;
+            }
+            m.positions.push(Vec3::new(u, v, 0.0));
+            m.uvs.push(Vec2::new(u, v));
+            m.normals.push(Vec3::Z);
+        }
+    }
+    for j in 0..n {
+        for i in 0..n {
+            let (a, b, c, d) =
+                (j * (n + 1) + i, j * (n + 1) + i + 1, (j + 1) * (n + 1) + i + 1, (j + 1) * (n + 1) + i);
+            let [a, b, c, d] = [a, b, c, d].map(|v| v as u32);
+            if diagonals[(j * n + i) % diagonals.len()] {
+                m.triangles.push([a, b, c]);
+                m.triangles.push([a, c, d]);
+            } else {
+                m.triangles.push([a, b, d]);
+                // Wound the other way on purpose.
+                m.triangles.push([b, d, c]);
+            }
+        }
+    }
+    m
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+    #[test]
+    fn random_triangulations_of_the_square_cover_every_texel_exactly_once(
+        n in 1usize..12,
+        w in 1usize..70,
+        h in 1usize..70,
+        jitter in proptest::collection::vec(-1.0f32..1.0, 64),
+        diagonals in proptest::collection::vec(any::<bool>(), 16),
+    ) {
+        let mesh = jittered_grid(n, &jitter, &diagonals);
+        let r = rasterize(&mesh, &RasterOptions { gutter: 0, ..RasterOptions::new(w, h) }).unwrap();
+        prop_assert_eq!(r.stats.texels_covered, w * h, "cracks");
+        prop_assert_eq!(r.stats.texels_overlapping, 0, "double coverage");
+    }
+}
+
+#[test]
+fn the_camera_keeps_the_nearer_of_two_quads() {
+    let mut mesh = quad(0.0, Vec2::ZERO, Vec2::ONE);
+    let far = quad(-1.0, Vec2::ZERO, Vec2::ONE);
+    let base = mesh.positions.len() as u32;
+    mesh.positions.extend(far.positions);
+    mesh.normals.extend(far.normals);
+    mesh.uvs.extend(far.uvs);
+    // The far quad is drawn second and first: depth, not order, decides.
+    let far_tris: Vec<[u32; 3]> = far.triangles.iter().map(|t| t.map(|i| i + base)).collect();
+    for order in [0, 1] {
+        let mut m = mesh.clone();
+        if order == 0 {
+            m.triangles.extend(&far_tris);
+        } else {
+            m.triangles = far_tris.iter().copied().chain(mesh.triangles.iter().copied()).collect();
+        }
+        let view = Mat4::look_at_rh(Vec3::new(0.5, 0.5, 3.0), Vec3::new(0.5, 0.5, 0.0), Vec3::Y);
+        let proj = Mat4::perspective_rh(40f32.to_radians(), 1.0, 0.1, 100.0);
+        let r = rasterize_camera(&m, proj * view, 64, 64, (0.5, 0.5));
+        let centre = 32 * 64 + 32;
+        let t = r.triangle[centre];
+        assert!(
+            m.positions[m.triangles[t as usize][0] as usize].z == 0.0,
+            "order {order}: the near quad wins"
+        );
+    }
+}
+
+#[test]
+fn camera_interpolation_is_perspective_correct() {
+    // A plane y = 0 seen at a grazing angle: the interpolated position at each pixel must be the
+    // ray-plane intersection through that pixel centre.
+    let s = 20.0;
+    let mesh = Mesh {
+        positions: vec![
+            Vec3::new(-s, 0.0, -s),
+            Vec3::new(s, 0.0, -s),
+            Vec3::new(s, 0.0, s),
+            Vec3::new(-s, 0.0, s),
+        ],
+        normals: vec![Vec3::Y; 4],
+        uvs: vec![Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y],
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        ..Mesh::default()
+    };
+    let eye = Vec3::new(0.0, 0.5, 4.0);
+    let view = Mat4::look_at_rh(eye, Vec3::new(0.0, 0.0, -2.0), Vec3::Y);
+    let proj = Mat4::perspective_rh(60f32.to_radians(), 1.0, 0.05, 100.0);
+    let (w, h) = (96, 96);
+    let r = rasterize_camera(&mesh, proj * view, w, h, (0.5, 0.5));
+    let inverse = (proj * view).inverse();
+    let mut checked = 0;
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            if r.triangle[i] == NO_TRIANGLE {
+                continue;
+            }
+            let t = mesh.triangles[r.triangle[i] as usize];
+            let b = r.barycentrics[i];
+            let p: Vec3 = (0..3).map(|k| b[k] * mesh.positions[t[k] as usize]).sum();
+            let ndc = Vec3::new(
+                (x as f32 + 0.5) / w as f32 * 2.0 - 1.0,
+                1.0 - (y as f32 + 0.5) / h as f32 * 2.0,
+                0.5,
+            );
+            let far = inverse.project_point3(ndc);
+            let dir = (far - eye).normalize();
+            let hit = eye + dir * (-eye.y / dir.y);
+            assert!((p - hit).length() < 2e-3 * (hit - eye).length(), "({x},{y}): {p} vs {hit}");
+            checked += 1;
+        }
+    }
+    assert!(checked > w * h / 3, "{checked}");
+}
+
+#[test]
+fn a_triangle_through_the_near_plane_is_clipped_not_dropped() {
+    let mesh = Mesh {
+        positions: vec![Vec3::new(-1.0, -0.2, 1.0), Vec3::new(1.0, -0.2, 1.0), Vec3::new(0.0, -0.2, -5.0)],
+        normals: vec![Vec3::Y; 3],
+        uvs: vec![Vec2::ZERO, Vec2::X, Vec2::Y],
+        triangles: vec![[0, 1, 2]],
+        ..Mesh::default()
+    };
+    let view = Mat4::look_at_rh(Vec3::ZERO, Vec3::NEG_Z, Vec3::Y);
+    let proj = Mat4::perspective_rh(90f32.to_radians(), 1.0, 0.1, 100.0);
+    let r = rasterize_camera(&mesh, proj * view, 32, 32, (0.5, 0.5));
+    let drawn = r.triangle.iter().filter(|t| **t != NO_TRIANGLE).count();
+    assert!(drawn > 50, "{drawn}");
+    assert!(r.depth.iter().all(|d| (0.0..=1.0).contains(d)));
+}
+
+#[test]
+fn spot_rasterises_with_computed_smooth_normals() {
+    let Some(path) = shared_data::shared("meshes/spot/spot_triangulated.obj") else { return };
+    let mesh = load(&path, &LoadOptions::default()).unwrap();
+    assert_eq!(mesh.triangles.len(), 5856);
+    // Four of Spot's UVs lie just outside [0, 1]; without wrapping that is an error.
+    let err = rasterize(&mesh, &RasterOptions::new(64, 64)).unwrap_err().to_string();
+    assert!(err.contains("4 texture coordinates"), "{err}");
+    assert!(!mesh.normals_from_file, "the file has no normals");
+    let distinct: std::collections::HashSet<[u32; 3]> =
+        mesh.positions.iter().map(|p| p.to_array().map(f32::to_bits)).collect();
+    assert_eq!(distinct.len(), 2930);
+    assert!(mesh.normals.iter().all(|n| (n.length() - 1.0).abs() < 1e-4));
+    let r =
+        rasterize(&mesh, &RasterOptions { uv_range: UvRange::Wrap, ..RasterOptions::new(512, 512) }).unwrap();
+    let covered = r.stats.texels_covered as f64 / (512.0 * 512.0);
+    // Spot's atlas fills a bit over half of its texture.
+    assert!((0.3..0.8).contains(&covered), "coverage {covered}");
+    assert_eq!(r.stats.degenerate_triangles, 0);
+    assert_eq!(r.stats.uv_out_of_range, 4);
+}
+
+#[test]
+fn spot_matches_the_independent_bake_mask() {
+    // ../shared/data/refs/bake/spot/texel_mask.exr: Mitsuba's per-texel coverage at 512².
+    let Some(mask) = shared_data::shared("refs/bake/spot/texel_mask.exr") else { return };
+    let Some(obj) = shared_data::shared("refs/bake/spot/mesh_used.obj") else { return };
+    let mesh = load(&obj, &LoadOptions { normals: NormalSource::File, ..LoadOptions::default() }).unwrap();
+    let r = rasterize(
+        &mesh,
+        &RasterOptions { gutter: 0, uv_range: UvRange::Wrap, ..RasterOptions::new(512, 512) },
+    )
+    .unwrap();
+    let theirs = read_exr_first_channel(&mask);
+    let (mut agree, mut total) = (0usize, 0usize);
+    for i in 0..512 * 512 {
+        let ours = r.triangle[i] != NO_TRIANGLE && r.coverage[i] >= 0.5;
+        let t = theirs[i] >= 0.5;
+        agree += usize::from(ours == t);
+        total += 1;
+    }
+    let fraction = agree as f64 / total as f64;
+    eprintln!("Spot mask agreement with Mitsuba: {fraction:.5}");
+    assert!(fraction > 0.995, "{fraction}");
+}
+
+fn read_exr_first_channel(path: &std::path::Path) -> Vec<f32> {
+    use exr::prelude::*;
+    let image = read_all_flat_layers_from_file(path).unwrap();
+    let layer = &image.layer_data[0];
+    layer.channel_data.list[0].sample_data.values_as_f32().collect()
+}
+
+#[test]
+fn the_gltf_duck_loads_with_its_transforms() {
+    let Some(path) = shared_data::shared("meshes/duck/Duck.glb") else { return };
+    let mesh = load(&path, &LoadOptions::default()).unwrap();
+    assert!(mesh.normals_from_file);
+    assert!(mesh.triangles.len() > 1000);
+    // The Khronos duck's node scales it by 0.01: raw positions reach ~100, world ones ~1.
+    let extent = mesh.positions.iter().fold(0.0f32, |m, p| m.max(p.abs().max_element()));
+    assert!(extent > 0.1 && extent < 10.0, "extent {extent}");
+    let r = rasterize(&mesh, &RasterOptions::new(256, 256)).unwrap();
+    assert!(r.stats.texels_covered > 1000);
+    assert!(mesh.normals.iter().all(|n| (n.length() - 1.0).abs() < 1e-3));
+}
