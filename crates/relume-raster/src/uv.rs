@@ -173,99 +173,121 @@ pub fn rasterize(mesh: &Mesh, options: &RasterOptions) -> Result<UvRaster, Error
         }
     }
     let step = 256 / s as i64;
-    let texels: Vec<Vec<Texel>> = bins
-        .par_iter()
-        .enumerate()
-        .map(|(band, list)| {
-            let y0 = band * BAND;
-            let rows = BAND.min(h - y0);
-            let mut out = vec![EMPTY; rows * w];
-            for &k in list {
-                let (id, st) = &setups[k];
-                for y in st.bbox[1].max(y0)..=st.bbox[3].min(y0 + rows - 1) {
-                    // Edge functions at the row's first texel corner, stepped one texel at a time.
-                    let (rx, ry) = sample_point(st.bbox[0], y, 0, 0);
-                    let mut corner = st.edges_at(rx, ry);
-                    for x in st.bbox[0]..=st.bbox[2] {
-                        let t = &mut out[(y - y0) * w + x];
-                        // All four corners strictly inside: the convex triangle holds the texel.
-                        let full = corner.strictly_inside()
-                            && corner.offset(256, 0).strictly_inside()
-                            && corner.offset(0, 256).strictly_inside()
-                            && corner.offset(256, 256).strictly_inside();
-                        let (centre, hits) = if full {
-                            (true, (s * s) as u16)
-                        } else {
-                            let centre = corner.offset(CENTRE, CENTRE).inside();
-                            let mut hits = 0u16;
-                            for j in 0..s as i64 {
-                                for i in 0..s as i64 {
-                                    hits += u16::from(
-                                        corner.offset(step / 2 + i * step, step / 2 + j * step).inside(),
-                                    );
-                                }
-                            }
-                            (centre, hits)
-                        };
-                        corner = corner.offset(256, 0);
-                        if hits == 0 && !centre {
-                            continue;
-                        }
-                        t.hits = t.hits.saturating_add(hits);
-                        if centre {
-                            if t.centre == NO_TRIANGLE {
-                                t.centre = *id;
-                            }
-                            t.centre_count = t.centre_count.saturating_add(1);
-                        } else if hits > t.best_hits {
-                            t.best = *id;
-                            t.best_hits = hits;
-                        }
-                    }
-                }
-            }
-            out
-        })
-        .collect();
-    let texels: Vec<Texel> = texels.into_iter().flatten().collect();
     let per_texel = (s * s) as f32;
     let mut raster = UvRaster {
         width: w,
         height: h,
-        coverage: texels.iter().map(|t| (t.hits as f32 / per_texel).min(1.0)).collect(),
-        triangle: texels.iter().map(|t| if t.centre != NO_TRIANGLE { t.centre } else { t.best }).collect(),
+        coverage: vec![0.0; w * h],
+        triangle: vec![NO_TRIANGLE; w * h],
         position: vec![Vec3::ZERO; w * h],
         normal: vec![Vec3::ZERO; w * h],
-        overlap: texels.iter().map(|t| t.centre_count > 1).collect(),
+        overlap: vec![false; w * h],
         gutter: vec![false; w * h],
         stats,
     };
-    raster.stats.texels_covered = texels.iter().filter(|t| t.centre != NO_TRIANGLE).count();
-    raster.stats.texels_partial =
-        texels.iter().filter(|t| t.centre == NO_TRIANGLE && t.best != NO_TRIANGLE).count();
-    raster.stats.texels_overlapping = raster.overlap.iter().filter(|o| **o).count();
-    let triangle = &raster.triangle;
-    raster.position.par_iter_mut().zip(raster.normal.par_iter_mut()).enumerate().for_each(
-        |(i, (pos, nrm))| {
-            let id = triangle[i];
-            if id == NO_TRIANGLE {
-                return;
+    // Each band rasterises its triangles into a small local buffer that stays in cache, then
+    // resolves its texels straight into the output rows it owns.
+    let counts: Vec<[usize; 3]> = raster
+        .coverage
+        .par_chunks_mut(BAND * w)
+        .zip(raster.triangle.par_chunks_mut(BAND * w))
+        .zip(raster.position.par_chunks_mut(BAND * w))
+        .zip(raster.normal.par_chunks_mut(BAND * w))
+        .zip(raster.overlap.par_chunks_mut(BAND * w))
+        .enumerate()
+        .map(|(band, ((((coverage, triangle), position), normal), overlap))| {
+            let y0 = band * BAND;
+            let rows = coverage.len() / w;
+            let mut out = vec![EMPTY; rows * w];
+            for &k in &bins[band] {
+                let (id, st) = &setups[k];
+                rasterize_band(st, *id, y0, rows, w, s, step, &mut out);
             }
-            let t = mesh.triangles[id as usize];
-            let uv = t.map(|k| mesh.uvs[k as usize]);
-            let centre = Vec2::new(((i % w) as f32 + 0.5) / w as f32, ((i / w) as f32 + 0.5) / h as f32);
-            let b = clamped_barycentrics(uv, centre, options.uv_range);
-            *pos = b[0] * mesh.positions[t[0] as usize]
-                + b[1] * mesh.positions[t[1] as usize]
-                + b[2] * mesh.positions[t[2] as usize];
-            *nrm = (b[0] * mesh.normals[t[0] as usize]
-                + b[1] * mesh.normals[t[1] as usize]
-                + b[2] * mesh.normals[t[2] as usize])
-                .normalize_or_zero();
-        },
-    );
+            let mut counts = [0usize; 3];
+            for (i, t) in out.iter().enumerate() {
+                coverage[i] = (t.hits as f32 / per_texel).min(1.0);
+                overlap[i] = t.centre_count > 1;
+                let id = if t.centre != NO_TRIANGLE { t.centre } else { t.best };
+                triangle[i] = id;
+                counts[0] += usize::from(t.centre != NO_TRIANGLE);
+                counts[1] += usize::from(t.centre == NO_TRIANGLE && t.best != NO_TRIANGLE);
+                counts[2] += usize::from(t.centre_count > 1);
+                if id == NO_TRIANGLE {
+                    continue;
+                }
+                let tri = mesh.triangles[id as usize];
+                let uv = tri.map(|k| mesh.uvs[k as usize]);
+                let (x, y) = (i % w, y0 + i / w);
+                let centre = Vec2::new((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32);
+                let b = clamped_barycentrics(uv, centre, options.uv_range);
+                let p = tri.map(|k| mesh.positions[k as usize]);
+                let n = tri.map(|k| mesh.normals[k as usize]);
+                position[i] = b[0] * p[0] + b[1] * p[1] + b[2] * p[2];
+                normal[i] = (b[0] * n[0] + b[1] * n[1] + b[2] * n[2]).normalize_or_zero();
+            }
+            counts
+        })
+        .collect();
+    for c in counts {
+        raster.stats.texels_covered += c[0];
+        raster.stats.texels_partial += c[1];
+        raster.stats.texels_overlapping += c[2];
+    }
     dilate(&mut raster, options.gutter);
     Ok(raster)
+}
+
+/// Rasterises one triangle into the band's texels `out` (rows `y0 .. y0 + rows`).
+#[allow(clippy::too_many_arguments)]
+fn rasterize_band(
+    st: &Setup,
+    id: u32,
+    y0: usize,
+    rows: usize,
+    w: usize,
+    s: usize,
+    step: i64,
+    out: &mut [Texel],
+) {
+    for y in st.bbox[1].max(y0)..=st.bbox[3].min(y0 + rows - 1) {
+        // Edge functions at the row's first texel corner, stepped one texel at a time.
+        let (rx, ry) = sample_point(st.bbox[0], y, 0, 0);
+        let mut corner = st.edges_at(rx, ry);
+        for x in st.bbox[0]..=st.bbox[2] {
+            let t = &mut out[(y - y0) * w + x];
+            // All four corners strictly inside: the convex triangle holds the texel.
+            let full = corner.strictly_inside()
+                && corner.offset(256, 0).strictly_inside()
+                && corner.offset(0, 256).strictly_inside()
+                && corner.offset(256, 256).strictly_inside();
+            let (centre, hits) = if full {
+                (true, (s * s) as u16)
+            } else {
+                let centre = corner.offset(CENTRE, CENTRE).inside();
+                let mut hits = 0u16;
+                for j in 0..s as i64 {
+                    for i in 0..s as i64 {
+                        hits += u16::from(corner.offset(step / 2 + i * step, step / 2 + j * step).inside());
+                    }
+                }
+                (centre, hits)
+            };
+            corner = corner.offset(256, 0);
+            if hits == 0 && !centre {
+                continue;
+            }
+            t.hits = t.hits.saturating_add(hits);
+            if centre {
+                if t.centre == NO_TRIANGLE {
+                    t.centre = id;
+                }
+                t.centre_count = t.centre_count.saturating_add(1);
+            } else if hits > t.best_hits {
+                t.best = id;
+                t.best_hits = hits;
+            }
+        }
+    }
 }
 
 /// Integer offsets to draw a triangle at: its own place, or with wrapping, every copy whose
@@ -323,19 +345,38 @@ fn clamped_barycentrics(uv: [Vec2; 3], p: Vec2, range: UvRange) -> [f32; 3] {
 /// background. Only the frontier is visited, so the cost follows the gutter, not the texture.
 fn dilate(raster: &mut UvRaster, passes: usize) {
     let (w, h) = (raster.width, raster.height);
-    let neighbours = |i: usize| {
-        let (x, y) = ((i % w) as i64, (i / w) as i64);
-        (-1i64..=1)
-            .flat_map(move |dy| (-1i64..=1).map(move |dx| (x + dx, y + dy)))
-            .filter(move |&(nx, ny)| {
-                nx >= 0 && ny >= 0 && nx < w as i64 && ny < h as i64 && (nx, ny) != (x, y)
-            })
-            .map(move |(nx, ny)| ny as usize * w + nx as usize)
-    };
+    if passes == 0 {
+        return;
+    }
     let mut filled: Vec<bool> = (0..w * h).into_par_iter().map(|i| raster.has_data(i)).collect();
+    // The 8 neighbours of texel i, clipped to the texture.
+    let neighbours = |i: usize, f: &mut dyn FnMut(usize)| {
+        let (x, y) = (i % w, i / w);
+        for ny in y.saturating_sub(1)..=(y + 1).min(h - 1) {
+            for nx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
+                if (nx, ny) != (x, y) {
+                    f(ny * w + nx);
+                }
+            }
+        }
+    };
     // Empty texels beside filled ones, in index order.
-    let mut frontier: Vec<usize> =
-        (0..w * h).into_par_iter().filter(|&i| !filled[i] && neighbours(i).any(|j| filled[j])).collect();
+    let mut frontier: Vec<usize> = (0..h)
+        .into_par_iter()
+        .flat_map_iter(|y| {
+            let filled = &filled;
+            (0..w).filter_map(move |x| {
+                let i = y * w + x;
+                if filled[i] {
+                    return None;
+                }
+                let (x0, x1) = (x.saturating_sub(1), (x + 1).min(w - 1));
+                let near = (y.saturating_sub(1)..=(y + 1).min(h - 1))
+                    .any(|ny| filled[ny * w + x0..=ny * w + x1].contains(&true));
+                near.then_some(i)
+            })
+        })
+        .collect();
     for _ in 0..passes {
         if frontier.is_empty() {
             break;
@@ -344,11 +385,13 @@ fn dilate(raster: &mut UvRaster, passes: usize) {
             .par_iter()
             .map(|&i| {
                 let (mut pos, mut nrm, mut n) = (Vec3::ZERO, Vec3::ZERO, 0);
-                for j in neighbours(i).filter(|&j| filled[j]) {
-                    pos += raster.position[j];
-                    nrm += raster.normal[j];
-                    n += 1;
-                }
+                neighbours(i, &mut |j| {
+                    if filled[j] {
+                        pos += raster.position[j];
+                        nrm += raster.normal[j];
+                        n += 1;
+                    }
+                });
                 (i, pos / n.max(1) as f32, nrm.normalize_or_zero())
             })
             .collect();
@@ -358,8 +401,14 @@ fn dilate(raster: &mut UvRaster, passes: usize) {
             raster.gutter[i] = true;
             filled[i] = true;
         }
-        let mut next: Vec<usize> =
-            updates.iter().flat_map(|&(i, _, _)| neighbours(i)).filter(|&j| !filled[j]).collect();
+        let mut next = Vec::with_capacity(updates.len() * 2);
+        for &(i, _, _) in &updates {
+            neighbours(i, &mut |j| {
+                if !filled[j] {
+                    next.push(j);
+                }
+            });
+        }
         next.sort_unstable();
         next.dedup();
         frontier = next;
