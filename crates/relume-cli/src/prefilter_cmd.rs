@@ -9,8 +9,8 @@ use relume_prefilter::{
     ExactIrradiance, HybridParams, Irradiance, McLookup, McParams, McSampling, Method, Remainder, Window,
     auto, bake, build, sh,
 };
+use relume_probe::Mapping;
 use relume_probe::io::{self, WriteOptions};
-use relume_probe::{Mapping, Probe};
 use serde_json::{Value, json};
 
 use crate::args::{LookupArg, MethodArg, PrefilterArgs, RemainderArg, SamplingArg, WindowArg};
@@ -54,16 +54,6 @@ pub fn method_from_args(args: &PrefilterArgs) -> Option<Method> {
         }),
         MethodArg::Auto => return None,
     })
-}
-
-/// The exact reference `auto` and every report use: level 2 for probes of 2^18 pixels or more,
-/// level 1 from 2^16, level 0 below.
-fn reference_level(probe: &Probe) -> u32 {
-    match probe.image().pixels().len() {
-        p if p >= 1 << 18 => 2,
-        p if p >= 1 << 16 => 1,
-        _ => 0,
-    }
 }
 
 fn params_json(method: &Method) -> Value {
@@ -130,7 +120,7 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
         }
         Some(method) => {
             let irradiance = build(probe, &method)?;
-            let level = reference_level(probe);
+            let level = auto::reference_level(probe);
             let reference = ExactIrradiance::new(probe, level)?.eval_batch(&validation);
             extra.insert("reference".into(), json!({"method": "exact", "level": level}));
             let error = measure(irradiance.as_ref(), &validation, &reference);
@@ -153,7 +143,7 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
         let dirs = fibonacci(NEGATIVITY);
         let neg = series.negativity(&dirs);
         negative_fraction = neg.negative_fraction;
-        let exact_min = ExactIrradiance::new(probe, reference_level(probe).max(4))?
+        let exact_min = ExactIrradiance::new(probe, auto::reference_level(probe).max(4))?
             .eval_batch(&dirs)
             .iter()
             .map(|e| relume_probe::luminance(*e) as f64)

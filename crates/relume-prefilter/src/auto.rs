@@ -101,6 +101,16 @@ pub fn estimated_seconds(method: &Method, pixels: usize, normals: usize) -> f64 
     }
 }
 
+/// The level of the exact quadrature that serves as the reference for `probe`: 2 for probes of
+/// 2^18 pixels or more (0.09% from level 0 on the Venice sun), 1 from 2^16, 0 below.
+pub fn reference_level(probe: &Probe) -> u32 {
+    match probe.image().pixels().len() {
+        p if p >= 1 << 18 => 2,
+        p if p >= 1 << 16 => 1,
+        _ => 0,
+    }
+}
+
 /// Tries [`candidates`] from the cheapest estimate up, for `expected_normals` normals, and
 /// returns the first whose maximum relative error over `validation` is at most `tolerance`. The
 /// reference is exact quadrature at level 2 for probes of 2^18 pixels or more, level 1 from 2^16,
@@ -119,11 +129,7 @@ pub fn choose(
     }
     let t0 = Instant::now();
     let pixels = probe.image().pixels().len();
-    let level = match pixels {
-        p if p >= 1 << 18 => 2,
-        p if p >= 1 << 16 => 1,
-        _ => 0,
-    };
+    let level = reference_level(probe);
     let reference = ExactIrradiance::new(probe, level)?.eval_batch(validation);
     let reference_seconds = t0.elapsed().as_secs_f64();
     let mut tried = Vec::new();

@@ -159,22 +159,31 @@ pub fn project(source: &PixelSource, order: usize) -> Vec<Rgb<f64>> {
             for i in c * chunk..((c + 1) * chunk).min(source.len()) {
                 let (d, omega, l) = (source.direction[i], source.solid_angle[i] as f64, source.radiance[i]);
                 eval_basis(order, d[0] as f64, d[1] as f64, d[2] as f64, &mut y);
-                for k in 0..n {
-                    let w = y[k] * omega;
-                    for ch in 0..3 {
-                        acc[k][ch] += w * l[ch] as f64;
-                    }
-                }
+                accumulate(&mut acc, &y, omega, l);
             }
             acc
         })
         .collect();
-    // Summed in chunk order, so the result does not depend on the thread count.
+    sum_in_order(partials, n)
+}
+
+/// acc_k += basis_k · weight · L for every coefficient k.
+fn accumulate(acc: &mut [Rgb<f64>], basis: &[f64], weight: f64, l: Rgb<f32>) {
+    for (a, y) in acc.iter_mut().zip(basis) {
+        let w = y * weight;
+        for ch in 0..3 {
+            a[ch] += w * l[ch] as f64;
+        }
+    }
+}
+
+/// Sums per-chunk coefficients in chunk order, so the result does not depend on the thread count.
+fn sum_in_order(partials: Vec<Vec<Rgb<f64>>>, n: usize) -> Vec<Rgb<f64>> {
     let mut total = vec![[0.0f64; 3]; n];
     for p in partials {
-        for k in 0..n {
+        for (t, v) in total.iter_mut().zip(&p) {
             for ch in 0..3 {
-                total[k][ch] += p[k][ch];
+                t[ch] += v[ch];
             }
         }
     }
@@ -233,25 +242,12 @@ pub fn project_probe(probe: &relume_probe::Probe, order: usize) -> Result<Vec<Rg
                     d = rotation * d;
                 }
                 eval_basis(order, d.x as f64, d.y as f64, d.z as f64, &mut basis);
-                for k in 0..n {
-                    let wgt = basis[k] * omega as f64;
-                    for c in 0..3 {
-                        acc[k][c] += wgt * l[c] as f64;
-                    }
-                }
+                accumulate(&mut acc, &basis, omega as f64, *l);
             }
             acc
         })
         .collect();
-    let mut total = vec![[0.0f64; 3]; n];
-    for r in rows {
-        for k in 0..n {
-            for c in 0..3 {
-                total[k][c] += r[k][c];
-            }
-        }
-    }
-    Ok(total)
+    Ok(sum_in_order(rows, n))
 }
 
 /// Radiance-weighted moments of a probe, per channel, in its own frame: Σ L·Ω, Σ L·V with
