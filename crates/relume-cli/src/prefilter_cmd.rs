@@ -136,12 +136,10 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
             (method, irradiance, error)
         }
     };
-    // Negativity and ringing of the SH part, where there is one.
+    // Negativity and ringing, for methods whose series can go negative.
     let mut negative_fraction = 0.0;
-    if let Method::Sh { order, window } = &method {
-        let series = relume_prefilter::sh_from_probe(probe, *order, *window)?;
-        let dirs = fibonacci(NEGATIVITY);
-        let neg = series.negativity(&dirs);
+    let dirs = fibonacci(NEGATIVITY);
+    if let Some(neg) = irradiance.negativity(&dirs) {
         negative_fraction = neg.negative_fraction;
         let exact_min = ExactIrradiance::new(probe, auto::reference_level(probe).max(4))?
             .eval_batch(&dirs)
@@ -151,22 +149,22 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
         let undershoot = if exact_min > 0.0 { (exact_min - neg.min) / exact_min } else { 0.0 };
         extra.insert("min_irradiance".into(), json!(neg.min));
         extra.insert("exact_min_irradiance".into(), json!(exact_min));
+        let name = method.label();
         if neg.negative_fraction > 0.0 {
             warnings.push(format!(
-                "SH order {order} rings: E is negative over {:.2}% of the sphere (minimum luminance {:.4}); evaluation clamps it to 0",
+                "{name} rings: E is negative over {:.2}% of the sphere (minimum luminance {:.4}); evaluation clamps it to 0",
                 100.0 * neg.negative_fraction,
                 neg.min
             ));
         } else if undershoot > args.tolerance && error.rel_max > args.tolerance {
             warnings.push(format!(
-                "SH order {order} rings: its minimum E/π undershoots the exact minimum by {:.1}%, a sign of compact bright sources (try --method hybrid)",
+                "{name} rings: its minimum E/π undershoots the exact minimum by {:.1}%, a sign of compact bright sources (try --method hybrid)",
                 100.0 * undershoot
             ));
         }
     }
-    if let Method::Hybrid(params) = &method {
-        let hybrid = relume_prefilter::HybridIrradiance::new(probe, params)?;
-        let sources: Vec<Value> = hybrid
+    if !irradiance.sources().is_empty() {
+        let sources: Vec<Value> = irradiance
             .sources()
             .iter()
             .map(|s| json!({"direction": [s.direction.x(), s.direction.y(), s.direction.z()], "solid_angle": s.solid_angle, "power": s.power, "pixels": s.pixels}))

@@ -233,14 +233,7 @@ fn ring_mean(
 
 impl Irradiance for HybridIrradiance {
     fn eval(&self, n: Direction) -> Rgb<f32> {
-        let smooth = match &self.remainder {
-            RemainderIrradiance::Sh(sh) => sh.eval_unclamped(n),
-            RemainderIrradiance::Exact(source) => {
-                sum_clamped_cosine(source, n.vec().to_array()).map(|e| e / std::f64::consts::PI)
-            }
-        };
-        let direct = sum_clamped_cosine(&self.sources, n.vec().to_array());
-        let e = [0, 1, 2].map(|c| smooth[c] + direct[c] / std::f64::consts::PI);
+        let e = self.eval_unclamped(n);
         if e.iter().any(|c| *c < 0.0) {
             self.clamped.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         }
@@ -249,5 +242,27 @@ impl Irradiance for HybridIrradiance {
 
     fn clamp_count(&self) -> u64 {
         self.clamped.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    fn negativity(&self, directions: &[Direction]) -> Option<crate::sh::Negativity> {
+        Some(crate::sh::Negativity::of(directions.iter().map(|d| self.eval_unclamped(*d))))
+    }
+
+    fn sources(&self) -> &[SourceInfo] {
+        &self.info
+    }
+}
+
+impl HybridIrradiance {
+    /// E/π before clamping.
+    pub fn eval_unclamped(&self, n: Direction) -> Rgb<f64> {
+        let smooth = match &self.remainder {
+            RemainderIrradiance::Sh(sh) => sh.eval_unclamped(n),
+            RemainderIrradiance::Exact(source) => {
+                sum_clamped_cosine(source, n.vec().to_array()).map(|e| e / std::f64::consts::PI)
+            }
+        };
+        let direct = sum_clamped_cosine(&self.sources, n.vec().to_array());
+        [0, 1, 2].map(|c| smooth[c] + direct[c] / std::f64::consts::PI)
     }
 }

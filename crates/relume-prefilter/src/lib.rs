@@ -69,6 +69,16 @@ pub trait Irradiance: Send + Sync {
     fn clamp_count(&self) -> u64 {
         0
     }
+
+    /// The unclamped series' negative part over `directions`, for methods that can go negative.
+    fn negativity(&self, _directions: &[Direction]) -> Option<sh::Negativity> {
+        None
+    }
+
+    /// The compact sources a method extracted and integrates exactly, most powerful first.
+    fn sources(&self) -> &[SourceInfo] {
+        &[]
+    }
 }
 
 /// A prefiltering method and its parameters.

@@ -405,17 +405,16 @@ pub struct Negativity {
     pub negative_fraction: f64,
 }
 
-impl ShIrradiance {
-    /// Evaluates the unclamped series on `directions` and reports its negative part.
-    pub fn negativity(&self, directions: &[Direction]) -> Negativity {
-        let mut min = f64::INFINITY;
-        let mut negative = 0usize;
-        for d in directions {
-            let e = self.eval_unclamped(*d);
+impl Negativity {
+    /// The negative part of `values` (unclamped E/π per direction).
+    pub fn of(values: impl Iterator<Item = Rgb<f64>>) -> Negativity {
+        let (mut min, mut negative, mut count) = (f64::INFINITY, 0usize, 0usize);
+        for e in values {
             min = min.min(0.2126 * e[0] + 0.7152 * e[1] + 0.0722 * e[2]);
             negative += usize::from(e.iter().any(|c| *c < 0.0));
+            count += 1;
         }
-        Negativity { min, negative_fraction: negative as f64 / directions.len().max(1) as f64 }
+        Negativity { min, negative_fraction: negative as f64 / count.max(1) as f64 }
     }
 }
 
@@ -430,5 +429,9 @@ impl Irradiance for ShIrradiance {
 
     fn clamp_count(&self) -> u64 {
         self.clamped.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    fn negativity(&self, directions: &[Direction]) -> Option<Negativity> {
+        Some(Negativity::of(directions.iter().map(|d| self.eval_unclamped(*d))))
     }
 }

@@ -221,7 +221,7 @@ fn the_sun_probe_rings_order_two_sh_and_hybrid_stays_within_tolerance() {
         .iter()
         .map(|e| relume_probe::luminance(*e) as f64)
         .fold(f64::INFINITY, f64::min);
-    let neg = sh_from_probe(&probe, 2, Window::None).unwrap().negativity(&dirs);
+    let neg = sh_from_probe(&probe, 2, Window::None).unwrap().negativity(&dirs).unwrap();
     assert!(neg.min < 0.95 * exact_min, "sh2 min {} vs exact {exact_min}", neg.min);
     let hybrid = error_of(
         &probe,
