@@ -89,8 +89,8 @@ pub fn run(args: &RasterArgs) -> Result<()> {
     let out = &args.output;
     let exr = WriteOptions::default();
     let png = WriteOptions { tonemap: Tonemap::Clamp, ..WriteOptions::default() };
-    io::write_image(&out.join("position.exr"), &image(w, h, |i| r.position[i].to_array()), &exr)?;
-    io::write_image(&out.join("normal.exr"), &image(w, h, |i| r.normal[i].to_array()), &exr)?;
+    io::write_image(&out.join("position.exr"), &image(w, h, |i| r.position[i]), &exr)?;
+    io::write_image(&out.join("normal.exr"), &image(w, h, |i| r.normal[i]), &exr)?;
     io::write_image(&out.join("coverage.png"), &image(w, h, |i| [r.coverage[i]; 3]), &png)?;
     let ids =
         image(w, h, |i| if r.triangle[i] == NO_TRIANGLE { [0.0; 3] } else { false_colour(r.triangle[i]) });

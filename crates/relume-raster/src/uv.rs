@@ -76,9 +76,10 @@ pub struct UvRaster {
     /// The triangle that owns each texel, or [`NO_TRIANGLE`].
     pub triangle: Vec<u32>,
     /// World position (zero where nothing covers; gutter texels copy their neighbours).
-    pub position: Vec<Vec3>,
+    /// Plain arrays, so that the empty part of a texture costs no writes at all.
+    pub position: Vec<[f32; 3]>,
     /// Interpolated, normalised normal (zero where nothing covers).
-    pub normal: Vec<Vec3>,
+    pub normal: Vec<[f32; 3]>,
     /// Whether more than one triangle covers the texel centre.
     pub overlap: Vec<bool>,
     /// Whether the texel was filled by gutter dilation.
@@ -179,8 +180,8 @@ pub fn rasterize(mesh: &Mesh, options: &RasterOptions) -> Result<UvRaster, Error
         height: h,
         coverage: vec![0.0; w * h],
         triangle: vec![NO_TRIANGLE; w * h],
-        position: vec![Vec3::ZERO; w * h],
-        normal: vec![Vec3::ZERO; w * h],
+        position: vec![[0.0; 3]; w * h],
+        normal: vec![[0.0; 3]; w * h],
         overlap: vec![false; w * h],
         gutter: vec![false; w * h],
         stats,
@@ -222,8 +223,8 @@ pub fn rasterize(mesh: &Mesh, options: &RasterOptions) -> Result<UvRaster, Error
                 let b = clamped_barycentrics(uv, centre, options.uv_range);
                 let p = tri.map(|k| mesh.positions[k as usize]);
                 let n = tri.map(|k| mesh.normals[k as usize]);
-                position[i] = b[0] * p[0] + b[1] * p[1] + b[2] * p[2];
-                normal[i] = (b[0] * n[0] + b[1] * n[1] + b[2] * n[2]).normalize_or_zero();
+                position[i] = (b[0] * p[0] + b[1] * p[1] + b[2] * p[2]).to_array();
+                normal[i] = (b[0] * n[0] + b[1] * n[1] + b[2] * n[2]).normalize_or_zero().to_array();
             }
             counts
         })
@@ -387,8 +388,8 @@ fn dilate(raster: &mut UvRaster, passes: usize) {
                 let (mut pos, mut nrm, mut n) = (Vec3::ZERO, Vec3::ZERO, 0);
                 neighbours(i, &mut |j| {
                     if filled[j] {
-                        pos += raster.position[j];
-                        nrm += raster.normal[j];
+                        pos += Vec3::from(raster.position[j]);
+                        nrm += Vec3::from(raster.normal[j]);
                         n += 1;
                     }
                 });
@@ -396,8 +397,8 @@ fn dilate(raster: &mut UvRaster, passes: usize) {
             })
             .collect();
         for &(i, pos, nrm) in &updates {
-            raster.position[i] = pos;
-            raster.normal[i] = nrm;
+            raster.position[i] = pos.to_array();
+            raster.normal[i] = nrm.to_array();
             raster.gutter[i] = true;
             filled[i] = true;
         }

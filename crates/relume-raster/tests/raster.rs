@@ -37,11 +37,11 @@ fn a_unit_quad_covers_every_texel_once_with_linear_positions() {
             // u grows with x; v grows downward, and the quad's y = 1 − v.
             let (u, v) = ((x as f32 + 0.5) / 37.0, (y as f32 + 0.5) / 23.0);
             assert!(
-                (r.position[i] - Vec3::new(u, 1.0 - v, 0.0)).length() < 1e-5,
-                "{x},{y}: {}",
+                (Vec3::from(r.position[i]) - Vec3::new(u, 1.0 - v, 0.0)).length() < 1e-5,
+                "{x},{y}: {:?}",
                 r.position[i]
             );
-            assert_eq!(r.normal[i], Vec3::Z);
+            assert_eq!(r.normal[i], [0.0, 0.0, 1.0]);
         }
     }
 }
@@ -85,7 +85,7 @@ fn worst_normal_error(mesh: &Mesh, w: usize, h: usize, band: f32) -> f32 {
         }
         let (theta, phi) = (std::f32::consts::PI * v, std::f32::consts::TAU * u);
         let analytic = Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
-        worst = worst.max(r.normal[i].angle_between(analytic));
+        worst = worst.max(Vec3::from(r.normal[i]).angle_between(analytic));
     }
     worst
 }
@@ -124,7 +124,7 @@ fn mirrored_uvs_are_reported_as_overlaps_and_the_lowest_triangle_wins() {
     let r = rasterize(&mesh, &RasterOptions { gutter: 0, ..RasterOptions::new(16, 16) }).unwrap();
     assert_eq!(r.stats.texels_overlapping, 256);
     assert!(r.triangle.iter().all(|&t| t < 2), "the first quad's triangles own every texel");
-    assert!(r.position.iter().all(|p| p.z == 0.0));
+    assert!(r.position.iter().all(|p| p[2] == 0.0));
 }
 
 #[test]
