@@ -152,6 +152,17 @@ impl Edges {
         (self.e[0] > 0) & (self.e[1] > 0) & (self.e[2] > 0)
     }
 
+    /// Barycentrics of the input corners at this point, for a triangle set up as `setup`.
+    #[inline]
+    pub fn barycentrics(&self, setup: &Setup) -> [f32; 3] {
+        let inv = 1.0 / setup.area2 as f64;
+        let mut out = [0.0f32; 3];
+        for k in 0..3 {
+            out[setup.order[k]] = (self.e[k] as f64 * inv) as f32;
+        }
+        out
+    }
+
     /// The edge functions `ox` fixed-point units to the right and `oy` down.
     #[inline]
     pub fn offset(&self, ox: i64, oy: i64) -> Edges {

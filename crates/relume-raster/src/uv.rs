@@ -96,19 +96,22 @@ impl UvRaster {
 }
 
 /// Rows per parallel band.
-const BAND: usize = 16;
+const BAND: usize = 8;
 
 /// Per-texel state while rasterising a band.
 #[derive(Clone, Copy)]
 struct Texel {
     hits: u16,
     centre: u32,
+    /// Barycentrics of the centre in the owning triangle, from the exact edge functions.
+    bary: [f32; 3],
     centre_count: u8,
     best: u32,
     best_hits: u16,
 }
 
-const EMPTY: Texel = Texel { hits: 0, centre: NO_TRIANGLE, centre_count: 0, best: NO_TRIANGLE, best_hits: 0 };
+const EMPTY: Texel =
+    Texel { hits: 0, centre: NO_TRIANGLE, bary: [0.0; 3], centre_count: 0, best: NO_TRIANGLE, best_hits: 0 };
 
 /// Rasterises `mesh` in UV space.
 ///
@@ -206,6 +209,11 @@ pub fn rasterize(mesh: &Mesh, options: &RasterOptions) -> Result<UvRaster, Error
             }
             let mut counts = [0usize; 3];
             for (i, t) in out.iter().enumerate() {
+                // Untouched texels keep the outputs' defaults; not writing them leaves their
+                // zeroed pages unwritten.
+                if t.hits == 0 && t.centre == NO_TRIANGLE {
+                    continue;
+                }
                 coverage[i] = (t.hits as f32 / per_texel).min(1.0);
                 overlap[i] = t.centre_count > 1;
                 let id = if t.centre != NO_TRIANGLE { t.centre } else { t.best };
@@ -217,10 +225,14 @@ pub fn rasterize(mesh: &Mesh, options: &RasterOptions) -> Result<UvRaster, Error
                     continue;
                 }
                 let tri = mesh.triangles[id as usize];
-                let uv = tri.map(|k| mesh.uvs[k as usize]);
-                let (x, y) = (i % w, y0 + i / w);
-                let centre = Vec2::new((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32);
-                let b = clamped_barycentrics(uv, centre, options.uv_range);
+                let b = if t.centre != NO_TRIANGLE {
+                    t.bary
+                } else {
+                    let uv = tri.map(|k| mesh.uvs[k as usize]);
+                    let (x, y) = (i % w, y0 + i / w);
+                    let centre = Vec2::new((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32);
+                    clamped_barycentrics(uv, centre, options.uv_range)
+                };
                 let p = tri.map(|k| mesh.positions[k as usize]);
                 let n = tri.map(|k| mesh.normals[k as usize]);
                 position[i] = (b[0] * p[0] + b[1] * p[1] + b[2] * p[2]).to_array();
@@ -261,10 +273,11 @@ fn rasterize_band(
                 && corner.offset(256, 0).strictly_inside()
                 && corner.offset(0, 256).strictly_inside()
                 && corner.offset(256, 256).strictly_inside();
+            let at_centre = corner.offset(CENTRE, CENTRE);
             let (centre, hits) = if full {
                 (true, (s * s) as u16)
             } else {
-                let centre = corner.offset(CENTRE, CENTRE).inside();
+                let centre = at_centre.inside();
                 let mut hits = 0u16;
                 for j in 0..s as i64 {
                     for i in 0..s as i64 {
@@ -281,6 +294,7 @@ fn rasterize_band(
             if centre {
                 if t.centre == NO_TRIANGLE {
                     t.centre = id;
+                    t.bary = at_centre.barycentrics(st);
                 }
                 t.centre_count = t.centre_count.saturating_add(1);
             } else if hits > t.best_hits {
@@ -361,20 +375,21 @@ fn dilate(raster: &mut UvRaster, passes: usize) {
             }
         }
     };
-    // Empty texels beside filled ones, in index order.
+    // Empty texels beside filled ones, in index order: per row, OR the three rows around it,
+    // then the three columns, in tight loops over bools.
     let mut frontier: Vec<usize> = (0..h)
         .into_par_iter()
         .flat_map_iter(|y| {
             let filled = &filled;
-            (0..w).filter_map(move |x| {
-                let i = y * w + x;
-                if filled[i] {
-                    return None;
+            let mut column = vec![false; w];
+            for ny in y.saturating_sub(1)..=(y + 1).min(h - 1) {
+                for (c, f) in column.iter_mut().zip(&filled[ny * w..(ny + 1) * w]) {
+                    *c |= *f;
                 }
-                let (x0, x1) = (x.saturating_sub(1), (x + 1).min(w - 1));
-                let near = (y.saturating_sub(1)..=(y + 1).min(h - 1))
-                    .any(|ny| filled[ny * w + x0..=ny * w + x1].contains(&true));
-                near.then_some(i)
+            }
+            (0..w).filter_map(move |x| {
+                let near = column[x.saturating_sub(1)] | column[x] | column[(x + 1).min(w - 1)];
+                (near && !filled[y * w + x]).then_some(y * w + x)
             })
         })
         .collect();
