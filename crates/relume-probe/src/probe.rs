@@ -201,10 +201,11 @@ impl Probe {
                     continue;
                 };
                 let centre = if same_frame { centre } else { centre.rotated(&src_from_out) };
-                // n sub-samples per axis, spaced no wider than the source texels there; the
-                // slack keeps a same-size conversion at exactly one sample per texel.
+                // n sub-samples per axis, spaced at most 1.25 source texels apart: a bilinear
+                // tap spans two texels, and a wider spacing loses power on a small sun (0.77% at
+                // 1.3 on venice_sunset into a 512² ball, measured).
                 let ratio = out_density / src.density_toward(centre).max(1e-30);
-                let n = ((ratio.sqrt() - 1e-3).ceil() as usize).clamp(1, MAX_SUBSAMPLES);
+                let n = ((ratio.sqrt() - 0.25).ceil() as usize).clamp(1, MAX_SUBSAMPLES);
                 if n == 1 {
                     *px = src.sample(&self.image, centre);
                     continue;
