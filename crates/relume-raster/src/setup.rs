@@ -163,6 +163,30 @@ impl Edges {
         out
     }
 
+    /// How many of the s × s points `step` apart, starting `step/2` from this point, are inside:
+    /// the coverage samples of a texel whose corner this is. Additions only.
+    #[inline]
+    pub fn count_inside(&self, s: usize, step: i64) -> u16 {
+        let mut row = self.offset(step / 2, step / 2);
+        let (sx, sy) = (self.dx.map(|d| d * step), self.dy.map(|d| d * step));
+        let mut hits = 0u16;
+        for _ in 0..s {
+            let mut e = row.e;
+            for _ in 0..s {
+                let inside =
+                    (e[0] + self.bias[0] > 0) & (e[1] + self.bias[1] > 0) & (e[2] + self.bias[2] > 0);
+                hits += u16::from(inside);
+                for k in 0..3 {
+                    e[k] += sx[k];
+                }
+            }
+            for k in 0..3 {
+                row.e[k] += sy[k];
+            }
+        }
+        hits
+    }
+
     /// The edge functions `ox` fixed-point units to the right and `oy` down.
     #[inline]
     pub fn offset(&self, ox: i64, oy: i64) -> Edges {

@@ -277,14 +277,7 @@ fn rasterize_band(
             let (centre, hits) = if full {
                 (true, (s * s) as u16)
             } else {
-                let centre = at_centre.inside();
-                let mut hits = 0u16;
-                for j in 0..s as i64 {
-                    for i in 0..s as i64 {
-                        hits += u16::from(corner.offset(step / 2 + i * step, step / 2 + j * step).inside());
-                    }
-                }
-                (centre, hits)
+                (at_centre.inside(), corner.count_inside(s, step))
             };
             corner = corner.offset(256, 0);
             if hits == 0 && !centre {
@@ -393,6 +386,10 @@ fn dilate(raster: &mut UvRaster, passes: usize) {
             })
         })
         .collect();
+    let mut queued = vec![false; w * h];
+    for &i in &frontier {
+        queued[i] = true;
+    }
     for _ in 0..passes {
         if frontier.is_empty() {
             break;
@@ -417,16 +414,26 @@ fn dilate(raster: &mut UvRaster, passes: usize) {
             raster.gutter[i] = true;
             filled[i] = true;
         }
-        let mut next = Vec::with_capacity(updates.len() * 2);
-        for &(i, _, _) in &updates {
-            neighbours(i, &mut |j| {
-                if !filled[j] {
-                    next.push(j);
-                }
-            });
+        // Each pass reads only the state before it, so the frontier's order does not matter.
+        let candidates: Vec<usize> = updates
+            .par_iter()
+            .flat_map_iter(|&(i, _, _)| {
+                let mut around = Vec::with_capacity(8);
+                neighbours(i, &mut |j| {
+                    if !filled[j] {
+                        around.push(j);
+                    }
+                });
+                around
+            })
+            .collect();
+        let mut next = Vec::with_capacity(candidates.len());
+        for j in candidates {
+            if !queued[j] {
+                queued[j] = true;
+                next.push(j);
+            }
         }
-        next.sort_unstable();
-        next.dedup();
         frontier = next;
     }
     raster.stats.texels_gutter = raster.gutter.iter().filter(|g| **g).count();
