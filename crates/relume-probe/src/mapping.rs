@@ -530,8 +530,13 @@ impl Geometry {
     }
 
     /// Bilinear radiance for direction `d`. Lat-long wraps in u, cube maps read across face
-    /// edges, and the radial maps weight only taps inside the disc.
+    /// edges, and the radial maps weight only taps inside the disc. An image of another size
+    /// than this geometry's reads as black rather than out of bounds; [`crate::Probe`] never
+    /// pairs them wrongly.
     pub fn sample(&self, image: &HdrImage, d: Direction) -> [f32; 3] {
+        if image.width() != self.width || image.height() != self.height {
+            return [0.0; 3];
+        }
         let (px, py) = self.point_of(d);
         match self.mapping {
             Mapping::LatLong => {

@@ -56,7 +56,14 @@ pub fn rasterize_camera(
     width: usize,
     height: usize,
     offset: (f32, f32),
-) -> CameraRaster {
+) -> Result<CameraRaster, crate::Error> {
+    mesh.validate()?;
+    if width == 0 || height == 0 || width.saturating_mul(height) > 1 << 28 {
+        return Err(crate::Error::Invalid(
+            "camera".into(),
+            format!("image size {width}x{height} is empty or too large"),
+        ));
+    }
     let n = width * height;
     let mut depth = vec![1.0f32; n];
     let mut triangle = vec![NO_TRIANGLE; n];
@@ -150,5 +157,5 @@ pub fn rasterize_camera(
                 }
             }
         });
-    CameraRaster { width, height, depth, triangle, barycentrics }
+    Ok(CameraRaster { width, height, depth, triangle, barycentrics })
 }

@@ -287,6 +287,28 @@ fn finish(mesh: &mut Mesh, what: &str, source: NormalSource, max_triangles: usiz
     Ok(())
 }
 
+impl Mesh {
+    /// Checks that the attribute arrays agree in length and every index is in range, so that
+    /// a mesh built by hand fails with an error rather than a panic.
+    pub fn validate(&self) -> Result<(), Error> {
+        let n = self.positions.len();
+        if self.normals.len() != n || self.uvs.len() != n {
+            return Err(Error::Invalid(
+                "mesh".into(),
+                format!(
+                    "{n} positions but {} normals and {} UVs: one of each per vertex",
+                    self.normals.len(),
+                    self.uvs.len()
+                ),
+            ));
+        }
+        if let Some(t) = self.triangles.iter().find(|t| t.iter().any(|&i| i as usize >= n)) {
+            return Err(Error::Invalid("mesh".into(), format!("triangle {t:?} indexes past {n} vertices")));
+        }
+        Ok(())
+    }
+}
+
 /// Angle-weighted vertex normals (Thürmer and Wüthrich), accumulated per distinct position so
 /// that vertices split at UV seams share one normal.
 pub fn smooth_normals(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {

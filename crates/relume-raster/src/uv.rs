@@ -120,6 +120,7 @@ const EMPTY: Texel =
 /// texel is flagged. A texel whose centre no triangle covers but whose coverage samples some do
 /// takes the triangle with the most samples, evaluated at the centre with clamped barycentrics.
 pub fn rasterize(mesh: &Mesh, options: &RasterOptions) -> Result<UvRaster, Error> {
+    mesh.validate()?;
     let (w, h) = (options.width, options.height);
     if w == 0 || h == 0 || w.saturating_mul(h) > 1 << 28 {
         return Err(Error::Invalid(

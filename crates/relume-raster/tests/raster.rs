@@ -237,7 +237,7 @@ fn the_camera_keeps_the_nearer_of_two_quads() {
         }
         let view = Mat4::look_at_rh(Vec3::new(0.5, 0.5, 3.0), Vec3::new(0.5, 0.5, 0.0), Vec3::Y);
         let proj = Mat4::perspective_rh(40f32.to_radians(), 1.0, 0.1, 100.0);
-        let r = rasterize_camera(&m, proj * view, 64, 64, (0.5, 0.5));
+        let r = rasterize_camera(&m, proj * view, 64, 64, (0.5, 0.5)).unwrap();
         let centre = 32 * 64 + 32;
         let t = r.triangle[centre];
         assert!(
@@ -268,7 +268,7 @@ fn camera_interpolation_is_perspective_correct() {
     let view = Mat4::look_at_rh(eye, Vec3::new(0.0, 0.0, -2.0), Vec3::Y);
     let proj = Mat4::perspective_rh(60f32.to_radians(), 1.0, 0.05, 100.0);
     let (w, h) = (96, 96);
-    let r = rasterize_camera(&mesh, proj * view, w, h, (0.5, 0.5));
+    let r = rasterize_camera(&mesh, proj * view, w, h, (0.5, 0.5)).unwrap();
     let inverse = (proj * view).inverse();
     let mut checked = 0;
     for y in 0..h {
@@ -306,7 +306,7 @@ fn a_triangle_through_the_near_plane_is_clipped_not_dropped() {
     };
     let view = Mat4::look_at_rh(Vec3::ZERO, Vec3::NEG_Z, Vec3::Y);
     let proj = Mat4::perspective_rh(90f32.to_radians(), 1.0, 0.1, 100.0);
-    let r = rasterize_camera(&mesh, proj * view, 32, 32, (0.5, 0.5));
+    let r = rasterize_camera(&mesh, proj * view, 32, 32, (0.5, 0.5)).unwrap();
     let drawn = r.triangle.iter().filter(|t| **t != NO_TRIANGLE).count();
     assert!(drawn > 50, "{drawn}");
     assert!(r.depth.iter().all(|d| (0.0..=1.0).contains(d)));
@@ -377,4 +377,15 @@ fn the_gltf_duck_loads_with_its_transforms() {
     let r = rasterize(&mesh, &RasterOptions::new(256, 256)).unwrap();
     assert!(r.stats.texels_covered > 1000);
     assert!(mesh.normals.iter().all(|n| (n.length() - 1.0).abs() < 1e-3));
+}
+
+#[test]
+fn inconsistent_meshes_built_by_hand_are_errors() {
+    let mut mesh = quad(0.0, Vec2::ZERO, Vec2::ONE);
+    mesh.triangles.push([0, 1, 7]);
+    assert!(rasterize(&mesh, &RasterOptions::new(8, 8)).unwrap_err().to_string().contains("indexes past"));
+    let mut mesh = quad(0.0, Vec2::ZERO, Vec2::ONE);
+    mesh.normals.pop();
+    assert!(rasterize_camera(&mesh, Mat4::IDENTITY, 8, 8, (0.5, 0.5)).is_err());
+    assert!(rasterize(&quad(0.0, Vec2::ZERO, Vec2::ONE), &RasterOptions::new(0, 8)).is_err());
 }
