@@ -613,3 +613,20 @@ fn raster_refuses_bad_meshes_clearly() {
         "No such file",
     );
 }
+
+#[test]
+fn the_demo_runs_without_input_files() {
+    let dir = scratch("demo");
+    let o = relume(&["demo", "-o", s(&dir)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r = read_json(&dir.join("report.json"));
+    // The mirror ball keeps the sky's power, and auto meets its tolerance on both probes.
+    let power: Vec<f64> =
+        r["probe"]["power_green"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert!(power.iter().all(|p| (p - power[0]).abs() < 0.005 * power[0]), "{power:?}");
+    assert!(r["prefilter"]["latlong"]["rel_max"].as_f64().unwrap() <= 0.01);
+    assert!(r["raster"]["texels_covered"].as_u64().unwrap() > 30_000);
+    for f in ["sky_latlong.exr", "sky_mirrorball.png", "irradiance.exr", "sphere_normals.png"] {
+        assert!(dir.join(f).exists(), "{f}");
+    }
+}

@@ -1,13 +1,19 @@
-//! `relume demo`: the pipeline on generated inputs, so a newcomer needs no files.
+//! `relume demo`: the pipeline so far on generated inputs, so a newcomer needs no files.
 //!
-//! Today it covers probe I/O: it builds an analytic sky, turns it into the paper's mirror-ball
-//! input and back, and reports how much power each step kept.
+//! It builds an analytic sky with a sun, turns it into the paper's mirror-ball input and back,
+//! prefilters both with `auto` and compares their irradiance, and rasterises a generated UV
+//! sphere in texture space. Albedo solving and relighting join as their crates arrive.
 
 use std::f32::consts::PI;
+use std::time::Instant;
 
 use anyhow::{Context, Result};
+use glam::{Vec2, Vec3};
+use relume_prefilter::error::{compare, fibonacci};
+use relume_prefilter::{auto, bake};
 use relume_probe::io::{self, WriteOptions};
 use relume_probe::{Direction, HdrImage, Mapping, Probe, Rotation};
+use relume_raster::{Mesh, RasterOptions};
 use serde_json::json;
 
 use crate::args::DemoArgs;
@@ -15,7 +21,7 @@ use crate::args::DemoArgs;
 /// A sky with a sun: blue above, a warm horizon, dim ground, and a small bright disc.
 pub fn sky(width: usize) -> HdrImage {
     let height = width / 2;
-    let sun = Direction::new(glam::Vec3::new(0.5, 0.6, 0.62)).unwrap_or(Direction::Y);
+    let sun = Direction::new(Vec3::new(0.5, 0.6, 0.62)).unwrap_or(Direction::Y);
     let geometry = relume_probe::Geometry::new(Mapping::LatLong, width, height).ok();
     HdrImage::from_fn(width, height, |x, y| {
         let d = geometry.and_then(|g| g.pixel_direction(x, y)).unwrap_or(Direction::Y);
@@ -31,40 +37,114 @@ pub fn sky(width: usize) -> HdrImage {
     })
 }
 
+/// A UV sphere of radius 1: u follows longitude, v colatitude.
+pub fn uv_sphere(stacks: usize, slices: usize) -> Mesh {
+    let mut m = Mesh::default();
+    for i in 0..=stacks {
+        for j in 0..=slices {
+            let (u, v) = (j as f32 / slices as f32, i as f32 / stacks as f32);
+            let theta = PI * v;
+            let phi = if j == slices { 0.0 } else { 2.0 * PI * u };
+            let st = if i == 0 || i == stacks { 0.0 } else { theta.sin() };
+            let p = Vec3::new(st * phi.cos(), theta.cos(), st * phi.sin());
+            m.positions.push(p);
+            m.normals.push(p.normalize_or_zero());
+            m.uvs.push(Vec2::new(u, v));
+        }
+    }
+    let row = (slices + 1) as u32;
+    for i in 0..stacks as u32 {
+        for j in 0..slices as u32 {
+            let (a, b, c, d) = (i * row + j, i * row + j + 1, (i + 1) * row + j + 1, (i + 1) * row + j);
+            m.triangles.push([a, b, c]);
+            m.triangles.push([a, c, d]);
+        }
+    }
+    m
+}
+
 /// `relume demo`
 pub fn run(args: &DemoArgs) -> Result<()> {
-    std::fs::create_dir_all(&args.output)
-        .with_context(|| format!("{}: cannot create the folder", args.output.display()))?;
-    let bar = indicatif::ProgressBar::new(3);
-    let t0 = std::time::Instant::now();
-    let probe = Probe::new(sky(512), Mapping::LatLong, Rotation::IDENTITY)?;
-    bar.inc(1);
-    let ball = probe.resample(Mapping::MirrorBall, 256, 256, Rotation::IDENTITY)?;
-    bar.inc(1);
-    let back = ball.resample(Mapping::LatLong, 512, 256, Rotation::IDENTITY)?;
-    bar.inc(1);
-    bar.finish_and_clear();
-    let options = WriteOptions { exposure: -1.0, ..WriteOptions::default() };
     let out = &args.output;
+    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the folder", out.display()))?;
+    let bar = indicatif::ProgressBar::new(5);
+    let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
+
+    let t = Instant::now();
+    let probe = Probe::new(sky(512), Mapping::LatLong, Rotation::IDENTITY)?;
+    let ball = probe.resample(Mapping::MirrorBall, 256, 256, Rotation::IDENTITY)?;
+    let back = ball.resample(Mapping::LatLong, 512, 256, Rotation::IDENTITY)?;
+    let t_probe = ms(t);
+    bar.inc(1);
+
+    let t = Instant::now();
+    let validation = fibonacci(256);
+    let from_latlong = auto::choose(&probe, 0.01, &validation, 64 * 32)?;
+    bar.inc(1);
+    let from_ball = auto::choose(&ball, 0.01, &validation, 64 * 32)?;
+    let agreement = compare(
+        &from_ball.irradiance.eval_batch(&validation),
+        &from_latlong.irradiance.eval_batch(&validation),
+    );
+    let irradiance = bake(from_latlong.irradiance.as_ref(), Mapping::LatLong, 128, 64)?;
+    let t_prefilter = ms(t);
+    bar.inc(1);
+
+    let t = Instant::now();
+    let sphere = uv_sphere(48, 96);
+    let raster = relume_raster::rasterize(&sphere, &RasterOptions::new(256, 128))?;
+    let t_raster = ms(t);
+    bar.inc(1);
+
+    let t = Instant::now();
+    let preview = WriteOptions { exposure: -1.0, ..WriteOptions::default() };
     io::write_image(
         &out.join("sky_latlong.exr"),
         probe.image(),
-        &WriteOptions { mapping: Some(Mapping::LatLong), ..options },
+        &WriteOptions { mapping: Some(Mapping::LatLong), ..preview },
     )?;
-    io::write_image(&out.join("sky_latlong.png"), probe.image(), &options)?;
-    io::write_image(&out.join("sky_mirrorball.png"), ball.image(), &options)?;
-    io::write_image(&out.join("sky_roundtrip.png"), back.image(), &options)?;
+    io::write_image(&out.join("sky_latlong.png"), probe.image(), &preview)?;
+    io::write_image(&out.join("sky_mirrorball.png"), ball.image(), &preview)?;
+    io::write_image(&out.join("sky_roundtrip.png"), back.image(), &preview)?;
+    io::write_image(
+        &out.join("irradiance.exr"),
+        &irradiance,
+        &WriteOptions { mapping: Some(Mapping::LatLong), ..preview },
+    )?;
+    io::write_image(&out.join("irradiance.png"), &irradiance, &preview)?;
+    let normals = HdrImage::from_fn(256, 128, |x, y| raster.normal[y * 256 + x].map(|c| 0.5 + 0.5 * c));
+    io::write_image(
+        &out.join("sphere_normals.png"),
+        &normals,
+        &WriteOptions { tonemap: relume_probe::color::Tonemap::Clamp, ..WriteOptions::default() },
+    )?;
+    let t_write = ms(t);
+    bar.inc(1);
+    bar.finish_and_clear();
+
     let p = |s: &relume_probe::ProbeStats| s.power[1];
     let report = json!({
-        "stages": ["sky", "mirror ball", "lat-long"],
-        "power_green": [p(&probe.stats()), p(&ball.stats()), p(&back.stats())],
-        "seconds": t0.elapsed().as_secs_f64(),
+        "probe": {
+            "stages": ["sky", "mirror ball", "lat-long"],
+            "power_green": [p(&probe.stats()), p(&ball.stats()), p(&back.stats())],
+        },
+        "prefilter": {
+            "latlong": {"method": from_latlong.chosen.method.label(), "rel_max": from_latlong.chosen.error.rel_max},
+            "mirrorball": {"method": from_ball.chosen.method.label(), "rel_max": from_ball.chosen.error.rel_max},
+            "mirrorball_vs_latlong_rel_max": agreement.rel_max,
+        },
+        "raster": {"triangles": raster.stats.triangles, "texels_covered": raster.stats.texels_covered,
+                   "degenerate_triangles": raster.stats.degenerate_triangles},
+        "timings_ms": {"probe": t_probe, "prefilter": t_prefilter, "raster": t_raster, "write": t_write},
     });
     let text = serde_json::to_string_pretty(&report)?;
     io::write_atomically(&out.join("report.json"), |f| {
         std::io::Write::write_all(f, text.as_bytes()).map_err(|e| e.to_string())
     })?;
-    println!("relume demo: wrote {}/ (sky_latlong.exr, previews, report.json)", out.display());
+    println!(
+        "relume demo: wrote {}/ (sky and mirror ball, irradiance, sphere normals, report.json)",
+        out.display()
+    );
     println!("{text}");
     Ok(())
 }
