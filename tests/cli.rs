@@ -630,3 +630,32 @@ fn the_demo_runs_without_input_files() {
         assert!(dir.join(f).exists(), "{f}");
     }
 }
+
+#[test]
+fn cube_faces_round_trip_through_six_files() {
+    let dir = scratch("faces");
+    let src = dir.join("sky.exr");
+    let g = Geometry::new(Mapping::LatLong, 128, 64).unwrap();
+    write(
+        &src,
+        &HdrImage::from_fn(128, 64, |x, y| [1.0 + g.pixel_direction(x, y).unwrap().y().max(0.0), 0.5, 0.25]),
+    );
+    let pattern = dir.join("face_{face}.exr");
+    let o = relume(&["probe", "convert", s(&src), "-o", s(&pattern), "--to", "cube-faces", "--size", "32"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in relume_probe::mapping::FACE_NAMES {
+        let face = io::read_image(&dir.join(format!("face_{f}.exr")), &Default::default()).unwrap().image;
+        assert_eq!((face.width(), face.height()), (32, 32));
+    }
+    // The +Y face looks up into the bright sky; read back, the six files hold the same power.
+    let up = io::read_image(&dir.join("face_py.exr"), &Default::default()).unwrap().image;
+    let down = io::read_image(&dir.join("face_ny.exr"), &Default::default()).unwrap().image;
+    assert!(up.get(16, 16)[0] > 1.9 && (down.get(16, 16)[0] - 1.0).abs() < 1e-3);
+    let (a, b) = (
+        vec3(&info_json(&src, &[])["power"]),
+        vec3(&info_json(&pattern, &["--mapping", "cube-faces"])["power"]),
+    );
+    assert!((a[0] - b[0]).abs() < 0.005 * a[0], "{a:?} vs {b:?}");
+    let o = relume(&["probe", "convert", s(&src), "-o", s(&dir.join("nopattern.exr")), "--to", "cube-faces"]);
+    assert_fails(&o, "nopattern.exr", "{face}");
+}
