@@ -234,6 +234,12 @@ fn the_sun_probe_rings_order_two_sh_and_hybrid_stays_within_tolerance() {
     assert!(hybrid_sh2.rel_max < sh2.rel_max, "{hybrid_sh2:?} vs {sh2:?}");
     let choice = auto::choose(&probe, tolerance, &normals, 64 * 32).unwrap();
     assert!(choice.meets_tolerance && choice.chosen.error.rel_max <= tolerance);
+    // Checked independently: other directions, against exact quadrature at full resolution.
+    let others = fibonacci(301);
+    let truth = ExactIrradiance::new(&probe, 0).unwrap().eval_batch(&others);
+    let held_out = compare(&choice.irradiance.eval_batch(&others), &truth);
+    eprintln!("auto's choice on held-out directions: rel_max {:.4}", held_out.rel_max);
+    assert!(held_out.rel_max <= 1.5 * tolerance, "{held_out:?}");
     eprintln!(
         "venice: sh2 {:.4}, hybrid(sh2) {:.4}, hybrid(exact4) {:.4}, auto {}",
         sh2.rel_max,
