@@ -389,3 +389,47 @@ fn inconsistent_meshes_built_by_hand_are_errors() {
     assert!(rasterize_camera(&mesh, Mat4::IDENTITY, 8, 8, (0.5, 0.5)).is_err());
     assert!(rasterize(&quad(0.0, Vec2::ZERO, Vec2::ONE), &RasterOptions::new(0, 8)).is_err());
 }
+
+#[test]
+fn spot_matches_the_independent_bake_geometry() {
+    // Mitsuba's per-texel shading normals and positions of the same mesh at 512².
+    let Some(dir) = shared_data::shared("refs/bake/spot") else { return };
+    let mesh = load(
+        &dir.join("mesh_used.obj"),
+        &LoadOptions { normals: NormalSource::File, ..LoadOptions::default() },
+    )
+    .unwrap();
+    let r = rasterize(
+        &mesh,
+        &RasterOptions { gutter: 0, uv_range: UvRange::Wrap, ..RasterOptions::new(512, 512) },
+    )
+    .unwrap();
+    let mask = read_exr_first_channel(&dir.join("texel_mask.exr"));
+    let normals = read_exr_rgb(&dir.join("texel_normal.exr"));
+    let positions = read_exr_rgb(&dir.join("texel_position.exr"));
+    let (mut worst_angle, mut worst_offset, mut n) = (0.0f32, 0.0f32, 0);
+    for i in 0..512 * 512 {
+        // Interior texels: fully covered here and fully inside the mask there.
+        if r.triangle[i] == NO_TRIANGLE || r.coverage[i] < 1.0 || mask[i] < 0.999 {
+            continue;
+        }
+        worst_angle = worst_angle.max(Vec3::from(r.normal[i]).angle_between(Vec3::from(normals[i])));
+        worst_offset = worst_offset.max((Vec3::from(r.position[i]) - Vec3::from(positions[i])).length());
+        n += 1;
+    }
+    eprintln!("Spot vs Mitsuba over {n} texels: normal {worst_angle:.2e} rad, position {worst_offset:.2e}");
+    assert!(n > 100_000);
+    // Measured 9.8e-4 rad and 1.5e-4: the positions are a few half-float steps apart, and both
+    // are far below a texel (2e-3 of the model's size).
+    assert!(worst_angle < 2e-3 && worst_offset < 5e-4, "normal {worst_angle}, position {worst_offset}");
+}
+
+fn read_exr_rgb(path: &std::path::Path) -> Vec<[f32; 3]> {
+    let image = exr::prelude::read_first_rgba_layer_from_file(
+        path,
+        |res, _| vec![[0.0f32; 3]; res.width() * res.height()],
+        |v: &mut Vec<[f32; 3]>, p, (r, g, b, _): (f32, f32, f32, f32)| v[p.y() * 512 + p.x()] = [r, g, b],
+    )
+    .unwrap();
+    image.layer_data.channel_data.pixels
+}
