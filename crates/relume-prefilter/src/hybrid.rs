@@ -233,11 +233,7 @@ fn ring_mean(
 
 impl Irradiance for HybridIrradiance {
     fn eval(&self, n: Direction) -> Rgb<f32> {
-        let e = self.eval_unclamped(n);
-        if e.iter().any(|c| *c < 0.0) {
-            self.clamped.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        }
-        e.map(|c| c.max(0.0) as f32)
+        crate::sh::clamp_counted(self.eval_unclamped(n), &self.clamped)
     }
 
     fn clamp_count(&self) -> u64 {

@@ -418,13 +418,17 @@ impl Negativity {
     }
 }
 
+/// Clamps an unclamped E/π at 0 and counts the evaluation in `clamped` when it had to.
+pub(crate) fn clamp_counted(e: Rgb<f64>, clamped: &std::sync::atomic::AtomicU64) -> Rgb<f32> {
+    if e.iter().any(|c| *c < 0.0) {
+        clamped.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    }
+    e.map(|c| c.max(0.0) as f32)
+}
+
 impl Irradiance for ShIrradiance {
     fn eval(&self, n: Direction) -> Rgb<f32> {
-        let e = self.eval_unclamped(n);
-        if e.iter().any(|c| *c < 0.0) {
-            self.clamped.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        }
-        e.map(|c| c.max(0.0) as f32)
+        clamp_counted(self.eval_unclamped(n), &self.clamped)
     }
 
     fn clamp_count(&self) -> u64 {
