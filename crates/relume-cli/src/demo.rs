@@ -137,10 +137,8 @@ pub fn run(args: &DemoArgs) -> Result<()> {
                    "degenerate_triangles": raster.stats.degenerate_triangles},
         "timings_ms": {"probe": t_probe, "prefilter": t_prefilter, "raster": t_raster, "write": t_write},
     });
+    crate::report::write_json(&out.join("report.json"), &report)?;
     let text = serde_json::to_string_pretty(&report)?;
-    io::write_atomically(&out.join("report.json"), |f| {
-        std::io::Write::write_all(f, text.as_bytes()).map_err(|e| e.to_string())
-    })?;
     println!(
         "relume demo: wrote {}/ (sky and mirror ball, irradiance, sphere normals, report.json)",
         out.display()

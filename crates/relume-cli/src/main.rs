@@ -6,6 +6,7 @@ mod demo;
 mod prefilter_cmd;
 mod probe_cmd;
 mod raster_cmd;
+mod report;
 
 use clap::Parser;
 

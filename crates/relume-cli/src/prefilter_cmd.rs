@@ -1,6 +1,5 @@
 //! `relume prefilter`: diffuse irradiance by any method, with its measured error.
 
-use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
@@ -15,6 +14,7 @@ use serde_json::{Value, json};
 
 use crate::args::{LookupArg, MethodArg, PrefilterArgs, RemainderArg, SamplingArg, WindowArg};
 use crate::probe_cmd::{self, BadPixelPolicy};
+use crate::report::write_json;
 
 /// Directions on which errors are estimated: enough for a stable maximum, few enough to be fast.
 const VALIDATION: usize = 256;
@@ -63,12 +63,6 @@ fn params_json(method: &Method) -> Value {
 fn error_json(e: &ErrorStats) -> Value {
     json!({"rel_rms": e.rel_rms, "rel_max": e.rel_max, "norm_rms": e.norm_rms, "norm_max": e.norm_max,
            "counted": e.counted, "excluded": e.excluded})
-}
-
-fn write_json(path: &Path, value: &Value) -> Result<()> {
-    let text = serde_json::to_string_pretty(value)?;
-    io::write_atomically(path, |f| std::io::Write::write_all(f, text.as_bytes()).map_err(|e| e.to_string()))?;
-    Ok(())
 }
 
 /// `relume prefilter`

@@ -113,10 +113,7 @@ pub fn run(args: &RasterArgs) -> Result<()> {
         "warnings": mesh.warnings,
         "timings_ms": {"load": ms(t_load), "raster": ms(t_raster), "write": ms(t_write), "total": ms(t0.elapsed())},
     });
-    let text = serde_json::to_string_pretty(&report)?;
-    io::write_atomically(&out.join("report.json"), |f| {
-        std::io::Write::write_all(f, text.as_bytes()).map_err(|e| e.to_string())
-    })?;
+    crate::report::write_json(&out.join("report.json"), &report)?;
     eprintln!(
         "relume: {} triangles, {} texels covered, {} overlapping, {} degenerate triangles skipped -> {}",
         s.triangles,

@@ -214,6 +214,14 @@ impl Irradiance for McIrradiance {
             let (x, y) = g.pixel_of(local);
             light.p[y * g.width() + x] as f64 / g.density_toward(local).max(1e-30) as f64
         };
+        // One sample's share L cos / (N_c p_cos + N_l p_light) of the balance-heuristic sum. It
+        // stands for a solid angle of 1/(N·pdf_avg) = 1/pdf, which sizes a filtered lookup.
+        let add = |acc: &mut [f64; 3], wi: Direction, cos: f64, pdf: f64| {
+            let l = self.lookup(wi, pdf.recip() as f32);
+            for c in 0..3 {
+                acc[c] += l[c] as f64 * cos / pdf;
+            }
+        };
         let mut acc = [0.0f64; 3];
         for k in 0..n_cos {
             let (u, v) = hammersley(k, n_cos, shift);
@@ -228,12 +236,7 @@ impl Irradiance for McIrradiance {
             if pdf <= 0.0 {
                 continue;
             }
-            // Each sample stands for a solid angle of 1/(N·pdf_avg) = 1/pdf.
-            let l = self.lookup(wi, pdf.recip() as f32);
-            let f = z as f64 / pdf;
-            for c in 0..3 {
-                acc[c] += l[c] as f64 * f;
-            }
+            add(&mut acc, wi, z as f64, pdf);
         }
         if let Some(light) = &self.light {
             let shift = (unit(mix(bits ^ 0x1234)), unit(mix(bits ^ 0x5678)));
@@ -255,11 +258,7 @@ impl Irradiance for McIrradiance {
                 if pdf <= 0.0 {
                     continue;
                 }
-                let l = self.lookup(wi, pdf.recip() as f32);
-                let f = cos as f64 / pdf;
-                for c in 0..3 {
-                    acc[c] += l[c] as f64 * f;
-                }
+                add(&mut acc, wi, cos as f64, pdf);
             }
         }
         // The estimator gives E = ∫ L cos; report E/π.
