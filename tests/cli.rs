@@ -1,44 +1,17 @@
 //! The `relume` binary as a black box: reports, conversions and bad input.
 
+#[path = "support/run.rs"]
+mod run;
 #[path = "support/shared_data.rs"]
 mod shared_data;
 
+use run::{assert_fails, read_json, relume, s, scratch, stderr};
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use relume_probe::io::{self, WriteOptions};
 use relume_probe::{Direction, Geometry, HdrImage, Mapping};
 use serde_json::Value;
-
-fn relume(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_relume")).args(args).output().expect("run relume")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("relume-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// A failed run: non-zero exit, a message naming `file` and `problem`, and no panic.
-fn assert_fails(o: &Output, file: &str, problem: &str) {
-    let err = stderr(o);
-    assert!(!o.status.success(), "expected failure, got success: {err}");
-    assert!(!err.contains("panicked"), "panic: {err}");
-    assert!(
-        err.contains(file) && err.contains(problem),
-        "message should name {file:?} and {problem:?}: {err}"
-    );
-}
 
 fn info_json(path: &Path, extra: &[&str]) -> Value {
     let mut args = vec!["probe", "info", s(path), "--json"];
@@ -376,10 +349,6 @@ fn kerner_cube_converts_through_the_cli() {
     for c in 0..3 {
         assert!((a[c] - b[c]).abs() < 0.01 * b[c], "{a:?} vs {b:?}");
     }
-}
-
-fn read_json(path: &Path) -> Value {
-    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
 }
 
 #[test]

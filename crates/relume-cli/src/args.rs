@@ -24,6 +24,8 @@ pub enum Command {
     Prefilter(PrefilterArgs),
     /// Rasterise a mesh in UV space: per-texel position, normal, coverage, triangle.
     Raster(RasterArgs),
+    /// Solve for the diffuse map: albedo from a captured radiance texture and a probe.
+    Delight(Box<DelightArgs>),
     /// Run the pipeline on generated inputs; needs no files.
     Demo(DemoArgs),
 }
@@ -149,6 +151,12 @@ pub struct ProbeInput {
     /// Rotate the probe about +Y by this many degrees (right-hand rule: 90 takes +Z to +X).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub yaw: f32,
+    /// Rotate the probe further by Euler angles X,Y,Z in degrees (about world X, then Y, then Z).
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    pub probe_rotate: Option<String>,
+    /// Multiply the probe's radiance by S, to bring it to the texture's units.
+    #[arg(long, value_name = "S", default_value_t = 1.0)]
+    pub probe_scale: f32,
     /// Cut the ball out of a larger photo first: X,Y,W,H in pixels.
     #[arg(long, value_name = "X,Y,W,H")]
     pub ball_crop: Option<String>,
@@ -226,6 +234,8 @@ pub enum MethodArg {
     Mc,
     /// Bright compact sources integrated exactly, the rest in SH (or coarse exact).
     Hybrid,
+    /// Exact quadrature at --level tabulated on a cube map of --face texels, read bilinearly.
+    Table,
     /// The cheapest method that meets --tolerance on this probe.
     Auto,
 }
@@ -274,14 +284,9 @@ pub enum RemainderArg {
     Exact,
 }
 
-/// `relume prefilter`
-#[derive(Args, Debug)]
-pub struct PrefilterArgs {
-    /// The probe file.
-    pub probe: PathBuf,
-    /// How to read it.
-    #[command(flatten)]
-    pub input: ProbeInput,
+/// How irradiance is computed: a method and its parameters, or `auto` and a tolerance.
+#[derive(Args, Debug, Clone)]
+pub struct MethodArgs {
     /// The method.
     #[arg(long, value_enum, default_value_t = MethodArg::Auto)]
     pub method: MethodArg,
@@ -312,9 +317,25 @@ pub struct PrefilterArgs {
     /// Hybrid: a source pixel is at least this many times the mean luminance.
     #[arg(long, default_value_t = 20.0)]
     pub threshold: f32,
+    /// Table: texels along each cube face.
+    #[arg(long, default_value_t = relume_prefilter::auto::TABLE_FACE)]
+    pub face: usize,
     /// Maximum relative error for auto, and the bar the report holds every method to.
     #[arg(long, default_value_t = 0.01)]
     pub tolerance: f64,
+}
+
+/// `relume prefilter`
+#[derive(Args, Debug)]
+pub struct PrefilterArgs {
+    /// The probe file.
+    pub probe: PathBuf,
+    /// How to read it.
+    #[command(flatten)]
+    pub input: ProbeInput,
+    /// How to compute irradiance.
+    #[command(flatten)]
+    pub method: MethodArgs,
     /// Irradiance map (E/π): .exr, .hdr, .pfm, or .png for a preview.
     #[arg(short = 'o', long = "output")]
     pub output: Option<PathBuf>,
@@ -383,4 +404,66 @@ pub struct RasterArgs {
     /// Output folder.
     #[arg(short = 'o', long = "output")]
     pub output: PathBuf,
+}
+
+/// `relume delight`
+#[derive(Args, Debug)]
+pub struct DelightArgs {
+    /// The mesh, with UVs: .obj, .gltf or .glb.
+    #[arg(long)]
+    pub mesh: PathBuf,
+    /// How to read the mesh.
+    #[command(flatten)]
+    pub mesh_input: MeshInput,
+    /// The captured radiance texture: .exr, .hdr or .pfm (linear), or .png or .jpg (sRGB).
+    #[arg(long)]
+    pub radiance: PathBuf,
+    /// Emitted radiance Le to subtract, the texture's size and units.
+    #[arg(long)]
+    pub emission: Option<PathBuf>,
+    /// Texture exposure in stops relative to the probe: L = texture · S · 2^EV.
+    #[arg(long, value_name = "EV", default_value_t = 0.0, allow_hyphen_values = true)]
+    pub exposure: f32,
+    /// Texture scale relative to the probe: L = texture · S · 2^EV.
+    #[arg(long, value_name = "S", default_value_t = 1.0)]
+    pub scale: f32,
+    /// The probe of the object's surroundings.
+    #[arg(long)]
+    pub probe: PathBuf,
+    /// How to read the probe (--sanitize and --max-pixels apply to the textures too).
+    #[command(flatten)]
+    pub probe_input: ProbeInput,
+    /// How to compute irradiance.
+    #[command(flatten)]
+    pub method: MethodArgs,
+    /// Texels with E below this fraction of the largest E over the mesh are invalid.
+    #[arg(long, value_name = "F", default_value_t = relume_albedo::DEFAULT_FLOOR)]
+    pub irradiance_floor: f32,
+    /// Leave invalid texels black instead of filling them from their neighbours.
+    #[arg(long)]
+    pub no_fill: bool,
+    /// Clamp albedo above 1 (it is always counted and reported).
+    #[arg(long)]
+    pub clamp: bool,
+    /// Known albedo of the material under --reference-mask (a grey card: 0.18).
+    #[arg(long, value_name = "VALUE", requires = "reference_mask")]
+    pub reference_albedo: Option<f32>,
+    /// Texels of the reference material: an image the texture's size, white where it is.
+    #[arg(long, value_name = "MASK", requires = "reference_albedo")]
+    pub reference_mask: Option<PathBuf>,
+    /// Gutter grown around the UV islands after the solve, in texels.
+    #[arg(long, default_value_t = 8)]
+    pub gutter: usize,
+    /// The albedo: .exr (float), .hdr or .pfm, linear; or .png (sRGB).
+    #[arg(short = 'o', long = "output")]
+    pub output: PathBuf,
+    /// Also write an sRGB PNG of the albedo.
+    #[arg(long)]
+    pub png: Option<PathBuf>,
+    /// Also write the per-texel confidence in [0, 1].
+    #[arg(long)]
+    pub confidence: Option<PathBuf>,
+    /// Write a JSON report: method, error estimate, texel counts, albedo statistics, timings.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
 }

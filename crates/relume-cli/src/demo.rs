@@ -8,12 +8,12 @@ use std::f32::consts::PI;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use glam::{Vec2, Vec3};
+use glam::Vec3;
 use relume_prefilter::error::{compare, fibonacci};
 use relume_prefilter::{auto, bake};
 use relume_probe::io::{self, WriteOptions};
 use relume_probe::{Direction, HdrImage, Mapping, Probe, Rotation};
-use relume_raster::{Mesh, RasterOptions};
+use relume_raster::RasterOptions;
 use serde_json::json;
 
 use crate::args::DemoArgs;
@@ -35,32 +35,6 @@ pub fn sky(width: usize) -> HdrImage {
         let sun_gain = if d.angle_to(sun) < 2.0 * PI / 180.0 { 2000.0 } else { 0.0 };
         base.map(|c| c + sun_gain)
     })
-}
-
-/// A UV sphere of radius 1: u follows longitude, v colatitude.
-pub fn uv_sphere(stacks: usize, slices: usize) -> Mesh {
-    let mut m = Mesh::default();
-    for i in 0..=stacks {
-        for j in 0..=slices {
-            let (u, v) = (j as f32 / slices as f32, i as f32 / stacks as f32);
-            let theta = PI * v;
-            let phi = if j == slices { 0.0 } else { 2.0 * PI * u };
-            let st = if i == 0 || i == stacks { 0.0 } else { theta.sin() };
-            let p = Vec3::new(st * phi.cos(), theta.cos(), st * phi.sin());
-            m.positions.push(p);
-            m.normals.push(p.normalize_or_zero());
-            m.uvs.push(Vec2::new(u, v));
-        }
-    }
-    let row = (slices + 1) as u32;
-    for i in 0..stacks as u32 {
-        for j in 0..slices as u32 {
-            let (a, b, c, d) = (i * row + j, i * row + j + 1, (i + 1) * row + j + 1, (i + 1) * row + j);
-            m.triangles.push([a, b, c]);
-            m.triangles.push([a, c, d]);
-        }
-    }
-    m
 }
 
 /// `relume demo`
@@ -91,7 +65,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     bar.inc(1);
 
     let t = Instant::now();
-    let sphere = uv_sphere(48, 96);
+    let sphere = relume_raster::uv_sphere(48, 96);
     let raster = relume_raster::rasterize(&sphere, &RasterOptions::new(256, 128))?;
     let t_raster = ms(t);
     bar.inc(1);

@@ -2,6 +2,7 @@
 //! errors into one clear message and a non-zero exit.
 
 mod args;
+mod delight_cmd;
 mod demo;
 mod prefilter_cmd;
 mod probe_cmd;
@@ -17,6 +18,7 @@ fn main() {
         args::Command::Probe(args::ProbeCommand::Convert(a)) => probe_cmd::convert(&a),
         args::Command::Prefilter(a) => prefilter_cmd::run(&a),
         args::Command::Raster(a) => raster_cmd::run(&a),
+        args::Command::Delight(a) => delight_cmd::run(&a),
         args::Command::Demo(a) => demo::run(&a),
     };
     if let Err(e) = result {

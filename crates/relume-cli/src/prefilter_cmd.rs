@@ -8,11 +8,11 @@ use relume_prefilter::{
     ExactIrradiance, HybridParams, Irradiance, McLookup, McParams, McSampling, Method, Remainder, Window,
     auto, bake, build, sh,
 };
-use relume_probe::Mapping;
 use relume_probe::io::{self, WriteOptions};
+use relume_probe::{Direction, Mapping};
 use serde_json::{Value, json};
 
-use crate::args::{LookupArg, MethodArg, PrefilterArgs, RemainderArg, SamplingArg, WindowArg};
+use crate::args::{LookupArg, MethodArg, MethodArgs, PrefilterArgs, RemainderArg, SamplingArg, WindowArg};
 use crate::probe_cmd::{self, BadPixelPolicy};
 use crate::report::write_json;
 
@@ -22,7 +22,7 @@ const VALIDATION: usize = 256;
 const NEGATIVITY: usize = 4096;
 
 /// The method the flags describe, for every method but `auto`.
-pub fn method_from_args(args: &PrefilterArgs) -> Option<Method> {
+pub fn method_from_args(args: &MethodArgs) -> Option<Method> {
     let window = match args.window {
         WindowArg::None => Window::None,
         WindowArg::Hann => Window::Hann,
@@ -52,46 +52,44 @@ pub fn method_from_args(args: &PrefilterArgs) -> Option<Method> {
             max_sources: args.sources,
             threshold: args.threshold,
         }),
+        MethodArg::Table => Method::Table { level: args.level, face: args.face },
         MethodArg::Auto => return None,
     })
 }
 
-fn params_json(method: &Method) -> Value {
+pub fn params_json(method: &Method) -> Value {
     Value::Object(method.params().into_iter().map(|(k, v)| (k.to_string(), Value::String(v))).collect())
 }
 
-fn error_json(e: &ErrorStats) -> Value {
+pub fn error_json(e: &ErrorStats) -> Value {
     json!({"rel_rms": e.rel_rms, "rel_max": e.rel_max, "norm_rms": e.norm_rms, "norm_max": e.norm_max,
            "counted": e.counted, "excluded": e.excluded})
 }
 
-/// `relume prefilter`
-pub fn run(args: &PrefilterArgs) -> Result<()> {
-    let t_start = Instant::now();
-    let input = probe_cmd::load(&args.probe, &args.input, BadPixelPolicy::Reject)?;
-    probe_cmd::report_warnings(&input);
-    for out in [&args.output, &args.sh_json, &args.report].into_iter().flatten() {
-        probe_cmd::refuse_overwrite(out, &input.files)?;
-    }
-    let probe = &input.probe;
-    let to = Mapping::from(args.to);
-    let (w, h) = match &args.size {
-        Some(s) => probe_cmd::parse_size(s, to)?,
-        None => to.size_for(if to == Mapping::LatLong { 128 } else { 64 }),
-    };
-    let t_load = t_start.elapsed();
+/// An irradiance evaluator chosen from the command line, with its estimated error.
+pub struct Selection {
+    pub method: Method,
+    pub irradiance: Box<dyn Irradiance>,
+    pub error: ErrorStats,
+    /// Report fields: `reference`, and `tried` for auto.
+    pub extra: serde_json::Map<String, Value>,
+    pub warnings: Vec<String>,
+}
 
-    let t0 = Instant::now();
-    let validation = fibonacci(VALIDATION);
-    let bar = indicatif::ProgressBar::new_spinner();
-    bar.set_message("prefiltering");
-    bar.enable_steady_tick(std::time::Duration::from_millis(100));
+/// Builds the method `args` name, or lets `auto` choose one for `expected_normals` normals,
+/// and estimates its error on `validation` against exact quadrature.
+pub fn select(
+    probe: &relume_probe::Probe,
+    args: &MethodArgs,
+    validation: &[Direction],
+    expected_normals: usize,
+) -> Result<Selection> {
     let mut warnings: Vec<String> = Vec::new();
     let mut extra = serde_json::Map::new();
     let (method, irradiance, error): (Method, Box<dyn Irradiance>, ErrorStats) = match method_from_args(args)
     {
         None => {
-            let choice = auto::choose(probe, args.tolerance, &validation, w * h)?;
+            let choice = auto::choose(probe, args.tolerance, validation, expected_normals)?;
             if !choice.meets_tolerance {
                 warnings.push(format!(
                     "no method met the tolerance {}: fell back to {} (estimated max relative error {:.4})",
@@ -115,9 +113,9 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
         Some(method) => {
             let irradiance = build(probe, &method)?;
             let level = auto::reference_level(probe);
-            let reference = ExactIrradiance::new(probe, level)?.eval_batch(&validation);
+            let reference = ExactIrradiance::new(probe, level)?.eval_batch(validation);
             extra.insert("reference".into(), json!({"method": "exact", "level": level}));
-            let error = measure(irradiance.as_ref(), &validation, &reference);
+            let error = measure(irradiance.as_ref(), validation, &reference);
             if error.rel_max > args.tolerance {
                 warnings.push(format!(
                     "{} misses the tolerance {}: estimated max relative error {:.4} (rms {:.4})",
@@ -130,6 +128,32 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
             (method, irradiance, error)
         }
     };
+    Ok(Selection { method, irradiance, error, extra, warnings })
+}
+
+/// `relume prefilter`
+pub fn run(args: &PrefilterArgs) -> Result<()> {
+    let t_start = Instant::now();
+    let input = probe_cmd::load(&args.probe, &args.input, BadPixelPolicy::Reject)?;
+    probe_cmd::report_warnings(&input);
+    for out in [&args.output, &args.sh_json, &args.report].into_iter().flatten() {
+        probe_cmd::refuse_overwrite(out, &input.files)?;
+    }
+    let probe = &input.probe;
+    let to = Mapping::from(args.to);
+    let (w, h) = match &args.size {
+        Some(s) => probe_cmd::parse_size(s, to)?,
+        None => to.size_for(if to == Mapping::LatLong { 128 } else { 64 }),
+    };
+    let t_load = t_start.elapsed();
+
+    let t0 = Instant::now();
+    let validation = fibonacci(VALIDATION);
+    let bar = indicatif::ProgressBar::new_spinner();
+    bar.set_message("prefiltering");
+    bar.enable_steady_tick(std::time::Duration::from_millis(100));
+    let Selection { method, irradiance, error, mut extra, mut warnings } =
+        select(probe, &args.method, &validation, w * h)?;
     // Negativity and ringing, for methods whose series can go negative.
     let mut negative_fraction = 0.0;
     let dirs = fibonacci(NEGATIVITY);
@@ -150,7 +174,7 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
                 100.0 * neg.negative_fraction,
                 neg.min
             ));
-        } else if undershoot > args.tolerance && error.rel_max > args.tolerance {
+        } else if undershoot > args.method.tolerance && error.rel_max > args.method.tolerance {
             warnings.push(format!(
                 "{name} rings: its minimum E/π undershoots the exact minimum by {:.1}%, a sign of compact bright sources (try --method hybrid)",
                 100.0 * undershoot
@@ -175,7 +199,7 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
             .with_context(|| format!("{}: writing the irradiance map", path.display()))?;
     }
     if let Some(path) = &args.sh_json {
-        let order = args.order;
+        let order = args.method.order;
         let coefficients = sh::project_probe(probe, order)?;
         write_json(
             path,
@@ -192,7 +216,7 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
         "probe": args.probe.display().to_string(),
         "method": method.name(),
         "params": params_json(&method),
-        "tolerance": args.tolerance,
+        "tolerance": args.method.tolerance,
         "timings_ms": {"load": ms(t_load), "prefilter": ms(t_prefilter), "write": ms(t_write), "total": ms(t_start.elapsed())},
         "estimated_error": error_json(&error),
         "negative_fraction": negative_fraction,

@@ -55,6 +55,19 @@ fn parse_crop(text: &str) -> Result<[usize; 4]> {
     }
 }
 
+/// Parses `X,Y,Z` as three finite numbers.
+pub fn parse_triple(text: &str, flag: &str) -> Result<[f32; 3]> {
+    let parts: Vec<f32> = text
+        .split(',')
+        .map(|p| p.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("{flag} {text:?}: expected three numbers X,Y,Z"))?;
+    match parts.as_slice() {
+        [x, y, z] if parts.iter().all(|v| v.is_finite()) => Ok([*x, *y, *z]),
+        _ => bail!("{flag} {text:?}: expected three finite numbers X,Y,Z"),
+    }
+}
+
 /// Reads the probe the arguments name, checks its pixels, and places it in the world.
 pub fn load(file: &Path, args: &ProbeInput, policy: BadPixelPolicy) -> Result<Input> {
     let policy = if args.sanitize { BadPixelPolicy::Zero } else { policy };
@@ -116,7 +129,18 @@ pub fn load(file: &Path, args: &ProbeInput, policy: BadPixelPolicy) -> Result<In
         }
         BadPixelPolicy::Keep => 0,
     };
-    let rotation = Rotation::yaw_degrees(args.yaw).after(LatLongConvention::from(args.convention).rotation());
+    let mut rotation =
+        Rotation::yaw_degrees(args.yaw).after(LatLongConvention::from(args.convention).rotation());
+    if let Some(text) = &args.probe_rotate {
+        let [x, y, z] = parse_triple(text, "--probe-rotate")?;
+        rotation = Rotation::euler_xyz_degrees(x, y, z).after(rotation);
+    }
+    if !(args.probe_scale.is_finite() && args.probe_scale > 0.0) {
+        bail!("--probe-scale {}: expected a positive number", args.probe_scale);
+    }
+    if args.probe_scale != 1.0 {
+        loaded.image.scale([args.probe_scale; 3]);
+    }
     let Loaded { image, format, chromaticities, warnings, .. } = loaded;
     let probe = Probe::new(image, mapping, rotation)
         .with_context(|| format!("{}: wrong size for the mapping", file.display()))?;

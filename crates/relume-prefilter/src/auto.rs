@@ -48,6 +48,11 @@ pub struct Choice {
     pub reference_level: u32,
 }
 
+/// The default cube-face size of a table: 6 · 32² = 6144 exact evaluations. Bilinear lookups
+/// add 1.5% max (0.12% rms) to exact on kiara_1_dawn at 32, and 0.35% at 64: the error falls
+/// with the square of the face size. `auto` tries faces from 32 to 64.
+pub const TABLE_FACE: usize = 32;
+
 /// Every method `auto` considers.
 pub fn candidates() -> Vec<Method> {
     let mut out = Vec::new();
@@ -69,6 +74,10 @@ pub fn candidates() -> Vec<Method> {
             lookup: McLookup::Point,
             ..McParams::default()
         }));
+    }
+    // The interpolation error falls with the square of the face, so faces grow in small steps.
+    for (level, face) in [(3, 32), (3, 40), (3, 48), (3, 64), (2, 64), (1, 64)] {
+        out.push(Method::Table { level, face });
     }
     for level in [4, 3, 2, 1] {
         out.push(Method::Exact { level });
@@ -98,6 +107,9 @@ pub fn estimated_seconds(method: &Method, pixels: usize, normals: usize) -> f64 
             2.3e-8 * p + remainder + 1e-6 * n
         }
         Method::Mc(m) => 3e-8 * p + 2.2e-7 * m.samples as f64 * n,
+        Method::Table { level, face } => {
+            5e-9 * p + 1e-9 * p / 4f64.powi(*level as i32) * (6 * face * face) as f64 + 5e-8 * n
+        }
     }
 }
 

@@ -3,7 +3,7 @@
 
 use relume_probe::{Direction, HdrImage, Probe, luminance};
 
-use crate::exact::sum_clamped_cosine;
+use crate::ExactIrradiance;
 use crate::samples::PixelSource;
 use crate::sh::{ShIrradiance, Window};
 use crate::{Error, Irradiance, Rgb};
@@ -60,7 +60,7 @@ pub struct SourceInfo {
 
 /// Exact compact sources plus SH for the rest.
 pub struct HybridIrradiance {
-    sources: PixelSource,
+    sources: ExactIrradiance,
     remainder: RemainderIrradiance,
     info: Vec<SourceInfo>,
     clamped: std::sync::atomic::AtomicU64,
@@ -68,7 +68,7 @@ pub struct HybridIrradiance {
 
 enum RemainderIrradiance {
     Sh(ShIrradiance),
-    Exact(PixelSource),
+    Exact(ExactIrradiance),
 }
 
 /// Each source pixel is split into this many sub-pixels per axis, so that a source straddling
@@ -150,9 +150,14 @@ impl HybridIrradiance {
             Remainder::Sh(order) => {
                 RemainderIrradiance::Sh(crate::sh_from_probe(&rest, order, Window::None)?)
             }
-            Remainder::Exact(level) => RemainderIrradiance::Exact(PixelSource::from_probe(&rest, level)?),
+            Remainder::Exact(level) => RemainderIrradiance::Exact(ExactIrradiance::new(&rest, level)?),
         };
-        Ok(HybridIrradiance { sources, remainder, info, clamped: Default::default() })
+        Ok(HybridIrradiance {
+            sources: ExactIrradiance::from_source(sources),
+            remainder,
+            info,
+            clamped: Default::default(),
+        })
     }
 
     /// The extracted sources, most powerful first.
@@ -254,11 +259,9 @@ impl HybridIrradiance {
     pub fn eval_unclamped(&self, n: Direction) -> Rgb<f64> {
         let smooth = match &self.remainder {
             RemainderIrradiance::Sh(sh) => sh.eval_unclamped(n),
-            RemainderIrradiance::Exact(source) => {
-                sum_clamped_cosine(source, n.vec().to_array()).map(|e| e / std::f64::consts::PI)
-            }
+            RemainderIrradiance::Exact(exact) => exact.sum(n).map(|e| e / std::f64::consts::PI),
         };
-        let direct = sum_clamped_cosine(&self.sources, n.vec().to_array());
+        let direct = self.sources.sum(n);
         [0, 1, 2].map(|c| smooth[c] + direct[c] / std::f64::consts::PI)
     }
 }

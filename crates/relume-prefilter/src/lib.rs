@@ -8,6 +8,8 @@
 //! - [`McIrradiance`]: stratified, deterministic Monte Carlo, optionally with luminance
 //!   importance sampling (MIS) and filtered lookups.
 //! - [`HybridIrradiance`]: the brightest compact sources integrated exactly, the smooth rest in SH.
+//! - [`TableIrradiance`]: exact quadrature tabulated on a small cube map and read bilinearly,
+//!   for textures with far more normals than the table has texels.
 //!
 //! **Key design decision:** accuracy is measured, not assumed. [`error::measure`] compares any
 //! evaluator with the exact one on a validation set of directions, with the metrics defined once
@@ -32,6 +34,7 @@ mod hybrid;
 mod mc;
 pub mod samples;
 pub mod sh;
+mod table;
 
 use rayon::prelude::*;
 use relume_probe::{Direction, HdrImage, Mapping, Probe};
@@ -40,6 +43,7 @@ pub use crate::exact::ExactIrradiance;
 pub use crate::hybrid::{HybridIrradiance, HybridParams, Remainder, SourceInfo};
 pub use crate::mc::{McIrradiance, McLookup, McParams, McSampling};
 pub use crate::sh::{ShIrradiance, Window};
+pub use crate::table::TableIrradiance;
 
 /// An RGB triple.
 pub type Rgb<T> = [T; 3];
@@ -100,6 +104,13 @@ pub enum Method {
     Mc(McParams),
     /// Exact compact sources plus SH for the rest.
     Hybrid(HybridParams),
+    /// Exact quadrature at `level`, tabulated on a cube map with `face × face` texels per face.
+    Table {
+        /// The exact quadrature's level.
+        level: u32,
+        /// Texels along a cube face.
+        face: usize,
+    },
 }
 
 impl Method {
@@ -110,6 +121,7 @@ impl Method {
             Method::Sh { .. } => "sh",
             Method::Mc(_) => "mc",
             Method::Hybrid(_) => "hybrid",
+            Method::Table { .. } => "table",
         }
     }
 
@@ -130,6 +142,7 @@ impl Method {
                 ("max_sources", p.max_sources.to_string()),
                 ("threshold", format!("{}", p.threshold)),
             ],
+            Method::Table { level, face } => vec![("level", level.to_string()), ("face", face.to_string())],
         }
     }
 
@@ -147,6 +160,9 @@ pub fn build(probe: &Probe, method: &Method) -> Result<Box<dyn Irradiance>, Erro
         Method::Sh { order, window } => Box::new(sh_from_probe(probe, *order, *window)?),
         Method::Mc(p) => Box::new(McIrradiance::new(probe, p)?),
         Method::Hybrid(p) => Box::new(HybridIrradiance::new(probe, p)?),
+        Method::Table { level, face } => {
+            Box::new(TableIrradiance::new(&ExactIrradiance::new(probe, *level)?, *face)?)
+        }
     })
 }
 

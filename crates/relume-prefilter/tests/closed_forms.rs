@@ -26,6 +26,7 @@ fn every_method() -> Vec<Method> {
             ..McParams::default()
         }),
         Method::Hybrid(Default::default()),
+        Method::Table { level: 2, face: 16 },
     ]
 }
 
@@ -186,4 +187,26 @@ fn rotating_the_probe_rotates_the_irradiance() {
             }
         }
     }
+}
+
+#[test]
+fn a_table_converges_to_exact_with_the_square_of_its_face() {
+    // A sky with a small, bright sun: the hardest smooth function a table has to hold.
+    let sun = Direction::new(glam::Vec3::new(0.3, 0.8, -0.5)).unwrap();
+    let probe = probe_from(Mapping::LatLong, 512, |d| {
+        let s = if d.angle_to(sun) < 0.05 { 500.0 } else { 0.0 };
+        [0.5 + s, 0.6 + s, 0.8 + s]
+    });
+    let exact = build(&probe, &Method::Exact { level: 0 }).unwrap();
+    let dirs = fibonacci(2000);
+    let reference = exact.eval_batch(&dirs);
+    let error = |face| {
+        let table = build(&probe, &Method::Table { level: 0, face }).unwrap();
+        relume_prefilter::error::compare(&table.eval_batch(&dirs), &reference).norm_rms
+    };
+    let (coarse, fine) = (error(16), error(32));
+    // Bilinear interpolation of a smooth function: the error falls by about 4 when the
+    // spacing halves (between 3 and 5 allows for the cube's uneven texel spacing).
+    assert!(coarse / fine > 3.0 && coarse / fine < 5.5, "{coarse} -> {fine}");
+    assert!(fine < 2e-3, "{fine}");
 }

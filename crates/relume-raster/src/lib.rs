@@ -26,12 +26,14 @@
 //! ```
 
 mod camera;
+pub mod dilate;
 pub mod mesh;
 mod setup;
 mod uv;
 
 pub use crate::camera::{CameraRaster, rasterize_camera};
-pub use crate::mesh::{LoadOptions, Mesh, NormalSource, load, smooth_normals};
+pub use crate::dilate::dilate;
+pub use crate::mesh::{LoadOptions, Mesh, NormalSource, load, smooth_normals, uv_sphere};
 pub use crate::uv::{NO_TRIANGLE, RasterOptions, RasterStats, UvRange, UvRaster, rasterize};
 
 /// The crate's error; every variant names the file or input.

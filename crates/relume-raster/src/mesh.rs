@@ -336,3 +336,33 @@ pub fn smooth_normals(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {
     }
     ids.iter().map(|&g| acc[g].normalize_or_zero()).collect()
 }
+
+/// A unit UV sphere centred on the origin with analytic normals: u follows longitude from +X
+/// toward +Z, v colatitude from +Y (v = 0 at the top of the texture). The seam's two copies of
+/// each vertex have identical positions, and the poles are exact, so smoothing welds them.
+pub fn uv_sphere(stacks: usize, slices: usize) -> Mesh {
+    let (stacks, slices) = (stacks.max(2), slices.max(3));
+    let mut m = Mesh::default();
+    for i in 0..=stacks {
+        for j in 0..=slices {
+            let (u, v) = (j as f32 / slices as f32, i as f32 / stacks as f32);
+            let theta = std::f32::consts::PI * v;
+            // φ = 2π repeats φ = 0 exactly, and f32's sin(π) is not 0.
+            let phi = if j == slices { 0.0 } else { std::f32::consts::TAU * u };
+            let st = if i == 0 || i == stacks { 0.0 } else { theta.sin() };
+            let p = Vec3::new(st * phi.cos(), theta.cos(), st * phi.sin());
+            m.positions.push(p);
+            m.normals.push(p.normalize_or_zero());
+            m.uvs.push(Vec2::new(u, v));
+        }
+    }
+    let row = (slices + 1) as u32;
+    for i in 0..stacks as u32 {
+        for j in 0..slices as u32 {
+            let (a, b, c, d) = (i * row + j, i * row + j + 1, (i + 1) * row + j + 1, (i + 1) * row + j);
+            m.triangles.push([a, b, c]);
+            m.triangles.push([a, c, d]);
+        }
+    }
+    m
+}

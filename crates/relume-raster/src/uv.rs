@@ -349,93 +349,24 @@ fn clamped_barycentrics(uv: [Vec2; 3], p: Vec2, range: UvRange) -> [f32; 3] {
     b
 }
 
-/// Grows data outward by `passes` texels: each pass fills every empty texel that touches a
-/// filled one with the mean of those neighbours, so filtering across UV seams never reads
-/// background. Only the frontier is visited, so the cost follows the gutter, not the texture.
+/// Grows the raster's position and normal into the gutter; see [`crate::dilate`].
 fn dilate(raster: &mut UvRaster, passes: usize) {
     let (w, h) = (raster.width, raster.height);
-    if passes == 0 {
-        return;
-    }
     let mut filled: Vec<bool> = (0..w * h).into_par_iter().map(|i| raster.has_data(i)).collect();
-    // The 8 neighbours of texel i, clipped to the texture.
-    let neighbours = |i: usize, f: &mut dyn FnMut(usize)| {
-        let (x, y) = (i % w, i / w);
-        for ny in y.saturating_sub(1)..=(y + 1).min(h - 1) {
-            for nx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
-                if (nx, ny) != (x, y) {
-                    f(ny * w + nx);
-                }
-            }
-        }
-    };
-    // Empty texels beside filled ones, in index order: per row, OR the three rows around it,
-    // then the three columns, in tight loops over bools.
-    let mut frontier: Vec<usize> = (0..h)
-        .into_par_iter()
-        .flat_map_iter(|y| {
-            let filled = &filled;
-            let mut column = vec![false; w];
-            for ny in y.saturating_sub(1)..=(y + 1).min(h - 1) {
-                for (c, f) in column.iter_mut().zip(&filled[ny * w..(ny + 1) * w]) {
-                    *c |= *f;
-                }
-            }
-            (0..w).filter_map(move |x| {
-                let near = column[x.saturating_sub(1)] | column[x] | column[(x + 1).min(w - 1)];
-                (near && !filled[y * w + x]).then_some(y * w + x)
-            })
-        })
+    let mut surface: Vec<(Vec3, Vec3)> = raster
+        .position
+        .par_iter()
+        .zip(&raster.normal)
+        .map(|(p, n)| (Vec3::from(*p), Vec3::from(*n)))
         .collect();
-    let mut queued = vec![false; w * h];
-    for &i in &frontier {
-        queued[i] = true;
-    }
-    for _ in 0..passes {
-        if frontier.is_empty() {
-            break;
-        }
-        let updates: Vec<(usize, Vec3, Vec3)> = frontier
-            .par_iter()
-            .map(|&i| {
-                let (mut pos, mut nrm, mut n) = (Vec3::ZERO, Vec3::ZERO, 0);
-                neighbours(i, &mut |j| {
-                    if filled[j] {
-                        pos += Vec3::from(raster.position[j]);
-                        nrm += Vec3::from(raster.normal[j]);
-                        n += 1;
-                    }
-                });
-                (i, pos / n.max(1) as f32, nrm.normalize_or_zero())
-            })
-            .collect();
-        for &(i, pos, nrm) in &updates {
-            raster.position[i] = pos.to_array();
-            raster.normal[i] = nrm.to_array();
-            raster.gutter[i] = true;
-            filled[i] = true;
-        }
-        // Each pass reads only the state before it, so the frontier's order does not matter.
-        let candidates: Vec<usize> = updates
-            .par_iter()
-            .flat_map_iter(|&(i, _, _)| {
-                let mut around = Vec::with_capacity(8);
-                neighbours(i, &mut |j| {
-                    if !filled[j] {
-                        around.push(j);
-                    }
-                });
-                around
-            })
-            .collect();
-        let mut next = Vec::with_capacity(candidates.len());
-        for j in candidates {
-            if !queued[j] {
-                queued[j] = true;
-                next.push(j);
-            }
-        }
-        frontier = next;
+    let grown = crate::dilate::dilate(&mut surface, &mut filled, w, h, passes, |around| {
+        let (pos, nrm) = around.iter().fold((Vec3::ZERO, Vec3::ZERO), |(p, n), (q, m)| (p + *q, n + *m));
+        (pos / around.len().max(1) as f32, nrm.normalize_or_zero())
+    });
+    for &i in &grown {
+        raster.position[i] = surface[i].0.to_array();
+        raster.normal[i] = surface[i].1.to_array();
+        raster.gutter[i] = true;
     }
     raster.stats.texels_gutter = raster.gutter.iter().filter(|g| **g).count();
 }

@@ -7,6 +7,7 @@ use glam::{Mat4, Vec2, Vec3};
 use proptest::prelude::*;
 use relume_raster::{
     LoadOptions, Mesh, NO_TRIANGLE, NormalSource, RasterOptions, UvRange, load, rasterize, rasterize_camera,
+    uv_sphere,
 };
 
 fn quad(z: f32, uv0: Vec2, uv1: Vec2) -> Mesh {
@@ -44,33 +45,6 @@ fn a_unit_quad_covers_every_texel_once_with_linear_positions() {
             assert_eq!(r.normal[i], [0.0, 0.0, 1.0]);
         }
     }
-}
-
-/// A UV sphere: u = longitude, v = colatitude, with analytic normals n = position.
-fn uv_sphere(stacks: usize, slices: usize) -> Mesh {
-    let mut m = Mesh::default();
-    for i in 0..=stacks {
-        for j in 0..=slices {
-            let (v, u) = (i as f32 / stacks as f32, j as f32 / slices as f32);
-            // φ = 2π repeats φ = 0 exactly, so the seam's two copies of each vertex weld.
-            let (theta, phi) =
-                (std::f32::consts::PI * v, if j == slices { 0.0 } else { std::f32::consts::TAU * u });
-            // Exact poles: f32's sin(π) is not 0, which would split the south pole apart.
-            let st = if i == 0 || i == stacks { 0.0 } else { theta.sin() };
-            let p = Vec3::new(st * phi.cos(), theta.cos(), st * phi.sin());
-            m.positions.push(p);
-            m.uvs.push(Vec2::new(u, v));
-        }
-    }
-    let row = slices + 1;
-    for i in 0..stacks {
-        for j in 0..slices {
-            let (a, b, c, d) = (i * row + j, i * row + j + 1, (i + 1) * row + j + 1, (i + 1) * row + j);
-            m.triangles.push([a as u32, b as u32, c as u32]);
-            m.triangles.push([a as u32, c as u32, d as u32]);
-        }
-    }
-    m
 }
 
 /// The largest angle, over covered texels with |v − ½| ≤ `band`, between the rasterised normal
@@ -432,4 +406,25 @@ fn read_exr_rgb(path: &std::path::Path) -> Vec<[f32; 3]> {
     )
     .unwrap();
     image.layer_data.channel_data.pixels
+}
+
+#[test]
+fn dilation_grows_one_texel_per_pass_into_a_square() {
+    let (w, h) = (9, 9);
+    let mut values = vec![[0.0f32; 3]; w * h];
+    let mut filled = vec![false; w * h];
+    values[4 * w + 4] = [0.25, 0.5, 1.0];
+    filled[4 * w + 4] = true;
+    let grown = relume_raster::dilate(&mut values, &mut filled, w, h, 2, relume_raster::dilate::mean_rgb);
+    // Chebyshev distance ≤ 2 from the centre: a 5 × 5 square, less the seed.
+    assert_eq!(grown.len(), 24);
+    for y in 0..h {
+        for x in 0..w {
+            let inside = x.abs_diff(4) <= 2 && y.abs_diff(4) <= 2;
+            assert_eq!(filled[y * w + x], inside, "{x},{y}");
+            if inside {
+                assert_eq!(values[y * w + x], [0.25, 0.5, 1.0]);
+            }
+        }
+    }
 }

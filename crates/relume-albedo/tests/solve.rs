@@ -1,0 +1,400 @@
+//! The solver against closed forms and forward renders by an independent code path: exact
+//! quadrature at level 0 evaluated here, per texel, with the albedo known in advance.
+
+use glam::{Vec2, Vec3};
+use relume_albedo::{
+    AboveOne, Calibration, Captured, Fill, Solution, SolveOptions, TexelStatus, dilate_gutter, fill,
+    push_pull, solve,
+};
+use relume_prefilter::{ExactIrradiance, Irradiance, Method, Window, auto, build};
+use relume_probe::{Direction, HdrImage, Mapping, Probe, Rotation};
+use relume_raster::{Mesh, RasterOptions, UvRaster, rasterize, uv_sphere};
+
+const W: usize = 128;
+const H: usize = 64;
+
+/// A sky with a warm sun and a dim ground: smooth except for the sun.
+fn sky(sun_gain: f32) -> Probe {
+    let g = relume_probe::Geometry::new(Mapping::LatLong, 128, 64).unwrap();
+    let sun = Direction::new(Vec3::new(0.4, 0.7, 0.6)).unwrap();
+    let image = HdrImage::from_fn(128, 64, |x, y| {
+        let d = g.pixel_direction(x, y).unwrap();
+        let base = if d.y() > 0.0 { [0.5, 0.7, 1.0] } else { [0.3, 0.25, 0.2] };
+        let s = if d.angle_to(sun) < 0.06 { sun_gain } else { 0.0 };
+        [base[0] + s, base[1] + 0.9 * s, base[2] + 0.7 * s]
+    });
+    Probe::new(image, Mapping::LatLong, Rotation::IDENTITY).unwrap()
+}
+
+/// A known albedo in [0.05, 0.95]: stripes in u, a ramp in v, different per channel.
+fn true_albedo(x: usize, y: usize) -> [f32; 3] {
+    let (u, v) = ((x as f32 + 0.5) / W as f32, (y as f32 + 0.5) / H as f32);
+    let stripe = if ((u * 8.0) as usize).is_multiple_of(2) { 0.8 } else { 0.3 };
+    [stripe, 0.05 + 0.9 * v, 0.5 + 0.4 * (u * 6.0).sin()]
+}
+
+fn sphere_raster() -> UvRaster {
+    rasterize(&uv_sphere(48, 96), &RasterOptions { gutter: 0, ..RasterOptions::new(W, H) }).unwrap()
+}
+
+/// L = ρ · E/π per texel, by exact quadrature over every probe pixel.
+fn forward(raster: &UvRaster, probe: &Probe, albedo: impl Fn(usize, usize) -> [f32; 3]) -> HdrImage {
+    let exact = ExactIrradiance::new(probe, 0).unwrap();
+    HdrImage::from_fn(raster.width, raster.height, |x, y| {
+        let i = y * raster.width + x;
+        match Direction::new(Vec3::from(raster.normal[i])) {
+            Some(n) if raster.triangle[i] != relume_raster::NO_TRIANGLE => {
+                let e = exact.eval(n);
+                let a = albedo(x, y);
+                [a[0] * e[0], a[1] * e[1], a[2] * e[2]]
+            }
+            _ => [0.0; 3],
+        }
+    })
+}
+
+fn captured(radiance: &HdrImage) -> Captured<'_> {
+    Captured { radiance, emission: None, clipped: None }
+}
+
+/// Max and mean relative error of the valid texels against the true albedo.
+fn albedo_error(solution: &Solution, truth: impl Fn(usize, usize) -> [f32; 3]) -> (f32, f32) {
+    let (mut max, mut sum, mut n) = (0.0f32, 0.0f32, 0);
+    for (i, s) in solution.status.iter().enumerate() {
+        if *s != TexelStatus::Valid {
+            continue;
+        }
+        let (a, t) = (solution.albedo.pixels()[i], truth(i % W, i / W));
+        for c in 0..3 {
+            let e = (a[c] - t[c]).abs() / t[c];
+            max = max.max(e);
+            sum += e;
+            n += 1;
+        }
+    }
+    (max, sum / n.max(1) as f32)
+}
+
+fn mesh_normals(raster: &UvRaster) -> Vec<Direction> {
+    raster.normal.iter().step_by(7).filter_map(|n| Direction::new(Vec3::from(*n))).collect()
+}
+
+#[test]
+fn auto_at_one_percent_recovers_a_known_albedo_within_the_tolerance() {
+    let probe = sky(300.0);
+    let raster = sphere_raster();
+    let radiance = forward(&raster, &probe, true_albedo);
+    let normals = mesh_normals(&raster);
+    let choice = auto::choose(&probe, 0.01, &normals, normals.len()).unwrap();
+    let solution =
+        solve(&raster, &captured(&radiance), choice.irradiance.as_ref(), &probe, &SolveOptions::default())
+            .unwrap();
+    let (max, mean) = albedo_error(&solution, true_albedo);
+    eprintln!("auto chose {}: albedo error max {max:.4}, mean {mean:.5}", choice.chosen.method.label());
+    assert!(solution.counts.valid > solution.counts.covered * 9 / 10);
+    // The tolerance bounds E's error on the validation normals; all texels get a little slack.
+    assert!(max < 0.015 && mean < 0.004, "max {max}, mean {mean}");
+}
+
+#[test]
+fn order_two_sh_is_exact_enough_for_a_smooth_probe() {
+    let probe = sky(0.0);
+    let raster = sphere_raster();
+    let radiance = forward(&raster, &probe, true_albedo);
+    let sh = build(&probe, &Method::Sh { order: 2, window: Window::None }).unwrap();
+    let solution =
+        solve(&raster, &captured(&radiance), sh.as_ref(), &probe, &SolveOptions::default()).unwrap();
+    let (max, _) = albedo_error(&solution, true_albedo);
+    // Order 2 captures a clamped cosine's convolution to within 3% for any probe (Ramamoorthi and
+    // Hanrahan 2001), and far better for a two-tone sky.
+    assert!(max < 0.03, "max {max}");
+}
+
+/// Light from above only: the bottom of the sphere gets no irradiance at all.
+fn overhead() -> Probe {
+    let g = relume_probe::Geometry::new(Mapping::LatLong, 64, 32).unwrap();
+    let image = HdrImage::from_fn(64, 32, |x, y| {
+        if g.pixel_direction(x, y).unwrap().y() > 0.3 { [1.0; 3] } else { [0.0; 3] }
+    });
+    Probe::new(image, Mapping::LatLong, Rotation::IDENTITY).unwrap()
+}
+
+#[test]
+fn normals_facing_away_from_all_light_are_invalid_never_divided_and_filled() {
+    let probe = overhead();
+    let raster = sphere_raster();
+    let radiance = forward(&raster, &probe, |_, _| [0.6; 3]);
+    let exact = build(&probe, &Method::Exact { level: 0 }).unwrap();
+    let mut solution =
+        solve(&raster, &captured(&radiance), exact.as_ref(), &probe, &SolveOptions::default()).unwrap();
+    let below = solution.counts.below_floor;
+    assert!(below > 1000, "{below} texels below the floor");
+    for (i, s) in solution.status.iter().enumerate() {
+        let n = raster.normal[i];
+        if *s == TexelStatus::BelowFloor {
+            // Below the horizon of every lit direction: n·l ≤ 0 for all l with l_y > 0.3.
+            assert!(n[1] < -0.2, "texel {i} with normal {n:?}");
+            assert_eq!(solution.confidence[i], 0.0);
+            assert_eq!(solution.albedo.pixels()[i], [0.0; 3]);
+        }
+        if *s == TexelStatus::Valid {
+            assert!(solution.albedo.pixels()[i].iter().all(|v| v.is_finite() && (*v - 0.6).abs() < 1e-3));
+        }
+    }
+    // Filling a constant albedo reproduces it exactly.
+    fill(&mut solution, Fill::PushPull);
+    assert_eq!(solution.counts.filled, below);
+    for (i, s) in solution.status.iter().enumerate() {
+        if *s == TexelStatus::BelowFloor {
+            let a = solution.albedo.pixels()[i];
+            assert!(a.iter().all(|v| (*v - 0.6).abs() < 1e-4), "filled {a:?}");
+            assert_eq!(solution.confidence[i], 0.0);
+        }
+    }
+}
+
+#[test]
+fn a_higher_floor_invalidates_more_texels() {
+    let probe = overhead();
+    let raster = sphere_raster();
+    let radiance = forward(&raster, &probe, |_, _| [0.6; 3]);
+    let exact = build(&probe, &Method::Exact { level: 0 }).unwrap();
+    let at = |floor| {
+        solve(
+            &raster,
+            &captured(&radiance),
+            exact.as_ref(),
+            &probe,
+            &SolveOptions { floor, ..Default::default() },
+        )
+        .unwrap()
+        .counts
+        .below_floor
+    };
+    assert!(at(0.2) > at(0.01));
+    assert!(
+        solve(
+            &raster,
+            &captured(&radiance),
+            exact.as_ref(),
+            &probe,
+            &SolveOptions { floor: f32::NAN, ..Default::default() }
+        )
+        .is_err()
+    );
+}
+
+#[test]
+fn clipped_texels_are_invalid_and_filled_from_their_neighbours() {
+    let probe = sky(0.0);
+    let raster = sphere_raster();
+    let radiance = forward(&raster, &probe, |_, _| [0.4; 3]);
+    let clipped: Vec<bool> = (0..W * H).map(|i| (i % W) / 8 == 5 && raster.triangle[i] != u32::MAX).collect();
+    let sh = build(&probe, &Method::Exact { level: 0 }).unwrap();
+    let c = Captured { radiance: &radiance, emission: None, clipped: Some(&clipped) };
+    let mut solution = solve(&raster, &c, sh.as_ref(), &probe, &SolveOptions::default()).unwrap();
+    let n = clipped.iter().filter(|c| **c).count();
+    assert_eq!(solution.counts.clipped, n);
+    fill(&mut solution, Fill::PushPull);
+    for i in (0..W * H).filter(|i| clipped[*i]) {
+        assert_eq!(solution.status[i], TexelStatus::Clipped);
+        assert_eq!(solution.confidence[i], 0.0);
+        assert!(solution.albedo.pixels()[i].iter().all(|v| (*v - 0.4).abs() < 1e-3));
+    }
+    // Without the fill they stay black.
+    let mut black = solve(&raster, &c, sh.as_ref(), &probe, &SolveOptions::default()).unwrap();
+    fill(&mut black, Fill::Black);
+    assert!(clipped.iter().zip(black.albedo.pixels()).all(|(c, a)| !c || *a == [0.0; 3]));
+}
+
+#[test]
+fn push_pull_interpolates_between_known_values() {
+    // Known on the left and right columns only: every filled value lies between them.
+    let (w, h) = (33, 9);
+    let values: Vec<[f32; 3]> = (0..w * h).map(|i| if i % w == 0 { [0.0; 3] } else { [1.0; 3] }).collect();
+    let known: Vec<bool> = (0..w * h).map(|i| i % w == 0 || i % w == w - 1).collect();
+    let out = push_pull(&values, &known, w, h).unwrap();
+    for (i, v) in out.iter().enumerate() {
+        assert!((0.0..=1.0).contains(&v[0]), "{i}: {v:?}");
+        if known[i] {
+            assert_eq!(*v, values[i]);
+        }
+    }
+    // Monotone across the row, on the whole.
+    assert!(out[4 * w + 4][0] < out[4 * w + 28][0]);
+    assert!(push_pull(&values, &vec![false; w * h], w, h).is_none());
+}
+
+#[test]
+fn a_wrong_exposure_is_flagged_above_one_and_clamped_only_when_asked() {
+    let probe = sky(0.0);
+    let raster = sphere_raster();
+    let radiance = forward(&raster, &probe, |_, _| [0.9; 3]);
+    let mut bright = radiance.clone();
+    bright.scale([2.0; 3]);
+    let e = build(&probe, &Method::Exact { level: 0 }).unwrap();
+    let flagged = solve(&raster, &captured(&bright), e.as_ref(), &probe, &SolveOptions::default()).unwrap();
+    assert_eq!(flagged.counts.albedo_above_one, flagged.counts.valid);
+    assert!((flagged.stats.mean[0] - 1.8).abs() < 2e-3);
+    let clamped = solve(
+        &raster,
+        &captured(&bright),
+        e.as_ref(),
+        &probe,
+        &SolveOptions { above_one: AboveOne::Clamp, ..Default::default() },
+    )
+    .unwrap();
+    assert_eq!(clamped.counts.albedo_above_one, flagged.counts.valid);
+    assert!(clamped.albedo.pixels().iter().all(|a| a.iter().all(|v| *v <= 1.0)));
+}
+
+#[test]
+fn calibration_against_a_grey_card_recovers_an_unknown_exposure() {
+    let probe = sky(0.0);
+    let raster = sphere_raster();
+    // The left third is a grey card of 0.18; the capture is 0.37× too dark.
+    let truth = |x: usize, y: usize| if x < W / 3 { [0.18; 3] } else { true_albedo(x, y) };
+    let mut radiance = forward(&raster, &probe, truth);
+    radiance.scale([0.37; 3]);
+    let mask: Vec<bool> = (0..W * H).map(|i| i % W < W / 3).collect();
+    let e = build(&probe, &Method::Exact { level: 0 }).unwrap();
+    let options =
+        SolveOptions { calibration: Some(Calibration { value: 0.18, mask: &mask }), ..Default::default() };
+    let solution = solve(&raster, &captured(&radiance), e.as_ref(), &probe, &options).unwrap();
+    assert!((solution.scale - 1.0 / 0.37).abs() < 1e-3 * solution.scale, "scale {}", solution.scale);
+    let (max, _) = albedo_error(&solution, truth);
+    assert!(max < 1e-3, "{max}");
+    // A mask of the wrong size, or one over no valid texel, is an error.
+    let short = vec![true; 10];
+    let bad =
+        SolveOptions { calibration: Some(Calibration { value: 0.18, mask: &short }), ..Default::default() };
+    assert!(solve(&raster, &captured(&radiance), e.as_ref(), &probe, &bad).is_err());
+    let none = vec![false; W * H];
+    let bad =
+        SolveOptions { calibration: Some(Calibration { value: 0.18, mask: &none }), ..Default::default() };
+    assert!(solve(&raster, &captured(&radiance), e.as_ref(), &probe, &bad).is_err());
+}
+
+#[test]
+fn emission_is_subtracted_and_negative_radiance_counted() {
+    let probe = sky(0.0);
+    let raster = sphere_raster();
+    let radiance = forward(&raster, &probe, |_, _| [0.5; 3]);
+    let mut glowing = radiance.clone();
+    for p in glowing.pixels_mut() {
+        *p = p.map(|v| v + 0.25);
+    }
+    let emission = HdrImage::filled(W, H, [0.25; 3]);
+    let e = build(&probe, &Method::Exact { level: 0 }).unwrap();
+    let c = Captured { radiance: &glowing, emission: Some(&emission), clipped: None };
+    let solution = solve(&raster, &c, e.as_ref(), &probe, &SolveOptions::default()).unwrap();
+    assert!((solution.stats.mean[1] - 0.5).abs() < 1e-3);
+    assert_eq!(solution.counts.negative_radiance, 0);
+    let too_much = HdrImage::filled(W, H, [100.0; 3]);
+    let c = Captured { radiance: &glowing, emission: Some(&too_much), clipped: None };
+    let solution = solve(&raster, &c, e.as_ref(), &probe, &SolveOptions::default()).unwrap();
+    assert_eq!(solution.counts.negative_radiance, 3 * solution.counts.valid);
+    assert_eq!(solution.stats.mean, [0.0; 3]);
+}
+
+#[test]
+fn overlapping_uv_islands_are_counted_and_trusted_less() {
+    // Two quads facing +Z and −Z, both mapped onto the whole texture.
+    let quad = |z: f32, n: f32| {
+        let p = [
+            Vec3::new(-1.0, -1.0, z),
+            Vec3::new(1.0, -1.0, z),
+            Vec3::new(1.0, 1.0, z),
+            Vec3::new(-1.0, 1.0, z),
+        ];
+        (p, Vec3::new(0.0, 0.0, n))
+    };
+    let mut mesh = Mesh::default();
+    for (k, (p, n)) in [quad(0.0, 1.0), quad(0.0, -1.0)].into_iter().enumerate() {
+        mesh.positions.extend(p);
+        mesh.normals.extend([n; 4]);
+        mesh.uvs.extend([Vec2::new(0.0, 1.0), Vec2::new(1.0, 1.0), Vec2::new(1.0, 0.0), Vec2::new(0.0, 0.0)]);
+        let b = 4 * k as u32;
+        mesh.triangles.extend([[b, b + 1, b + 2], [b, b + 2, b + 3]]);
+    }
+    let raster = rasterize(&mesh, &RasterOptions { gutter: 0, ..RasterOptions::new(16, 16) }).unwrap();
+    let probe = sky(0.0);
+    let radiance = HdrImage::filled(16, 16, [0.3; 3]);
+    let e = build(&probe, &Method::Exact { level: 0 }).unwrap();
+    let solution =
+        solve(&raster, &captured(&radiance), e.as_ref(), &probe, &SolveOptions::default()).unwrap();
+    assert_eq!(solution.counts.overlapping, 256);
+    assert!(solution.confidence.iter().all(|c| *c <= 0.5));
+}
+
+#[test]
+fn a_mirror_ball_probe_gives_the_same_albedo_where_its_rim_does_not_light_the_texel() {
+    let latlong = sky(0.0);
+    let ball = latlong.resample(Mapping::MirrorBall, 256, 256, Rotation::IDENTITY).unwrap();
+    let raster = sphere_raster();
+    let radiance = forward(&raster, &latlong, true_albedo);
+    let from = |probe: &Probe| {
+        let e = build(probe, &Method::Exact { level: 0 }).unwrap();
+        solve(&raster, &captured(&radiance), e.as_ref(), probe, &SolveOptions::default()).unwrap()
+    };
+    let (a, b) = (from(&latlong), from(&ball));
+    assert!(a.rim_share.is_none());
+    let rim = b.rim_share.as_ref().unwrap();
+    let mut compared = 0;
+    for i in 0..W * H {
+        if a.status[i] != TexelStatus::Valid || rim[i] > 0.2 {
+            continue;
+        }
+        compared += 1;
+        for c in 0..3 {
+            let (x, y) = (a.albedo.pixels()[i][c], b.albedo.pixels()[i][c]);
+            assert!((x - y).abs() < 0.02 * x, "texel {i}: {x} vs {y}, rim share {}", rim[i]);
+        }
+    }
+    assert!(compared > 1000);
+    // Texels facing the camera's back see mostly rim; those facing the camera see none of it.
+    let (a, raster) = (&a, &raster);
+    let facing = |z: f32| {
+        (0..W * H).filter(move |&i| a.status[i] == TexelStatus::Valid && raster.normal[i][2] * z > 0.95)
+    };
+    assert!(facing(1.0).all(|i| rim[i] < 0.05 && b.confidence[i] > a.confidence[i] * 0.9));
+    assert!(facing(-1.0).all(|i| rim[i] > 0.3 && b.confidence[i] < a.confidence[i]));
+}
+
+#[test]
+fn bad_inputs_are_errors_not_panics() {
+    let probe = sky(0.0);
+    let raster = sphere_raster();
+    let e = build(&probe, &Method::Exact { level: 2 }).unwrap();
+    let wrong = HdrImage::filled(W / 2, H, [0.5; 3]);
+    assert!(solve(&raster, &captured(&wrong), e.as_ref(), &probe, &SolveOptions::default()).is_err());
+    let mut nan = HdrImage::filled(W, H, [0.5; 3]);
+    nan.set(3, 4, [f32::NAN, 0.0, 0.0]);
+    let err = solve(&raster, &captured(&nan), e.as_ref(), &probe, &SolveOptions::default()).unwrap_err();
+    assert!(err.to_string().contains("(3, 4)"), "{err}");
+}
+
+#[test]
+fn the_gutter_grows_the_map_beyond_the_islands() {
+    let probe = sky(0.0);
+    // A quad facing the sky, mapped onto the middle of the texture with a margin to grow into.
+    let mesh = Mesh {
+        positions: vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 0.0, -1.0), Vec3::NEG_Z],
+        normals: vec![Vec3::Y; 4],
+        uvs: [[0.25, 0.75], [0.75, 0.75], [0.75, 0.25], [0.25, 0.25]].map(Vec2::from).to_vec(),
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        ..Mesh::default()
+    };
+    let raster = rasterize(&mesh, &RasterOptions { gutter: 0, ..RasterOptions::new(64, 64) }).unwrap();
+    let radiance = HdrImage::filled(64, 64, [0.5; 3]);
+    let e = build(&probe, &Method::Exact { level: 2 }).unwrap();
+    let mut solution =
+        solve(&raster, &captured(&radiance), e.as_ref(), &probe, &SolveOptions::default()).unwrap();
+    fill(&mut solution, Fill::PushPull);
+    dilate_gutter(&mut solution, 4);
+    // The island is 32 × 32 texels; four passes add a ring 4 wide: 40² − 32² texels.
+    assert_eq!(solution.counts.gutter, 40 * 40 - 32 * 32);
+    assert!(
+        solution.confidence.iter().zip(&solution.status).all(|(c, s)| *s == TexelStatus::Valid || *c == 0.0)
+    );
+}

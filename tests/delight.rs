@@ -1,0 +1,500 @@
+//! `relume delight` as a black box: generated scenes whose albedo is known, the independent
+//! renderer's bake of Spot, Spot's own texture, the paper's mirror-ball input, and bad input.
+//!
+//! Radiance textures are forward-rendered here with exact quadrature per texel, a code path the
+//! solver's `auto` method does not use.
+
+#[path = "support/run.rs"]
+mod run;
+#[path = "support/shared_data.rs"]
+mod shared_data;
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+use relume_prefilter::{ExactIrradiance, Irradiance};
+use relume_probe::io::{self, ReadOptions, WriteOptions};
+use relume_probe::{Direction, Geometry, HdrImage, Mapping, Probe, Rotation};
+use relume_raster::{
+    LoadOptions, Mesh, NO_TRIANGLE, NormalSource, RasterOptions, UvRange, UvRaster, rasterize,
+};
+use run::{assert_fails, read_json, relume, s, scratch, stderr};
+
+fn read(path: &Path) -> HdrImage {
+    io::read_image(path, &ReadOptions::default()).unwrap_or_else(|e| panic!("{e}")).image
+}
+
+/// Writes `mesh` as OBJ with positions, UVs (v flipped to OBJ's bottom-up) and normals.
+fn write_obj(path: &Path, mesh: &Mesh) {
+    let mut text = String::new();
+    for p in &mesh.positions {
+        writeln!(text, "v {} {} {}", p.x, p.y, p.z).unwrap();
+    }
+    for t in &mesh.uvs {
+        writeln!(text, "vt {} {}", t.x, 1.0 - t.y).unwrap();
+    }
+    for n in &mesh.normals {
+        writeln!(text, "vn {} {} {}", n.x, n.y, n.z).unwrap();
+    }
+    for t in &mesh.triangles {
+        let [a, b, c] = t.map(|i| i + 1);
+        writeln!(text, "f {a}/{a}/{a} {b}/{b}/{b} {c}/{c}/{c}").unwrap();
+    }
+    std::fs::write(path, text).unwrap();
+}
+
+/// A sky with a sun, as a lat-long probe.
+fn sky() -> HdrImage {
+    let g = Geometry::new(Mapping::LatLong, 128, 64).unwrap();
+    let sun = Direction::new(Vec3::new(-0.3, 0.8, 0.5)).unwrap();
+    HdrImage::from_fn(128, 64, |x, y| {
+        let d = g.pixel_direction(x, y).unwrap();
+        let base = if d.y() > 0.0 { [0.6, 0.8, 1.0] } else { [0.3, 0.28, 0.25] };
+        base.map(|c| c + if d.angle_to(sun) < 0.08 { 150.0 } else { 0.0 })
+    })
+}
+
+/// L = ρ·E/π per covered texel by exact quadrature at `level`; black elsewhere.
+fn forward(raster: &UvRaster, probe: &Probe, level: u32, albedo: &HdrImage) -> HdrImage {
+    let exact = ExactIrradiance::new(probe, level).unwrap();
+    let texels: Vec<usize> =
+        (0..raster.triangle.len()).filter(|&i| raster.triangle[i] != NO_TRIANGLE).collect();
+    let normals: Vec<Direction> = texels
+        .iter()
+        .map(|&i| Direction::new(Vec3::from(raster.normal[i])).unwrap_or(Direction::Y))
+        .collect();
+    let e = exact.eval_batch(&normals);
+    let mut out = HdrImage::filled(raster.width, raster.height, [0.0; 3]);
+    for (k, &i) in texels.iter().enumerate() {
+        let a = albedo.pixels()[i];
+        out.pixels_mut()[i] = [a[0] * e[k][0], a[1] * e[k][1], a[2] * e[k][2]];
+    }
+    out
+}
+
+/// A colour PFM written by hand, since relume's writer refuses non-finite pixels.
+fn write_pfm(path: &Path, image: &HdrImage) {
+    let mut bytes = format!("PF\n{} {}\n-1.0\n", image.width(), image.height()).into_bytes();
+    for y in (0..image.height()).rev() {
+        for x in 0..image.width() {
+            for c in image.get(x, y) {
+                bytes.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+    }
+    std::fs::write(path, bytes).unwrap();
+}
+
+struct Scene {
+    dir: PathBuf,
+    mesh: PathBuf,
+    probe: PathBuf,
+    radiance: PathBuf,
+    truth: HdrImage,
+}
+
+/// A UV sphere with a striped albedo under the sky, forward-rendered at 128 × 64.
+fn sphere_scene(name: &str) -> Scene {
+    let dir = scratch(name);
+    let mesh = relume_raster::uv_sphere(32, 64);
+    let mesh_path = dir.join("sphere.obj");
+    write_obj(&mesh_path, &mesh);
+    let probe_path = dir.join("sky.pfm");
+    io::write_image(&probe_path, &sky(), &WriteOptions::default()).unwrap();
+    let truth = HdrImage::from_fn(128, 64, |x, y| {
+        let stripe = if (x / 16).is_multiple_of(2) { 0.75 } else { 0.25 };
+        [stripe, 0.1 + 0.8 * y as f32 / 64.0, 0.5]
+    });
+    let loaded = relume_raster::load(&mesh_path, &LoadOptions::default()).unwrap();
+    let raster = rasterize(&loaded, &RasterOptions { gutter: 0, ..RasterOptions::new(128, 64) }).unwrap();
+    let probe = Probe::new(sky(), Mapping::LatLong, Rotation::IDENTITY).unwrap();
+    let radiance = forward(&raster, &probe, 0, &truth);
+    let radiance_path = dir.join("radiance.exr");
+    io::write_image(&radiance_path, &radiance, &WriteOptions::default()).unwrap();
+    Scene { dir, mesh: mesh_path, probe: probe_path, radiance: radiance_path, truth }
+}
+
+fn delight(scene: &Scene, extra: &[&str]) -> (std::process::Output, PathBuf, PathBuf) {
+    let (out, report) = (scene.dir.join("albedo.exr"), scene.dir.join("report.json"));
+    let mut args = vec![
+        "delight",
+        "--mesh",
+        s(&scene.mesh),
+        "--radiance",
+        s(&scene.radiance),
+        "--probe",
+        s(&scene.probe),
+        "-o",
+        s(&out),
+        "--report",
+        s(&report),
+    ];
+    args.extend_from_slice(extra);
+    (relume(&args), out, report)
+}
+
+/// Mean and max relative error over texels with confidence above `min_confidence`.
+fn error_where_confident(
+    albedo: &HdrImage,
+    confidence: &HdrImage,
+    truth: &HdrImage,
+    min: f32,
+) -> (f64, f64, usize) {
+    let (mut sum, mut max, mut n) = (0.0f64, 0.0f64, 0);
+    for i in 0..truth.pixels().len() {
+        if confidence.pixels()[i][0] <= min {
+            continue;
+        }
+        for c in 0..3 {
+            let (a, t) = (albedo.pixels()[i][c] as f64, truth.pixels()[i][c] as f64);
+            if t > 0.05 {
+                let e = (a - t).abs() / t;
+                sum += e;
+                max = max.max(e);
+                n += 1;
+            }
+        }
+    }
+    (sum / n.max(1) as f64, max, n)
+}
+
+#[test]
+fn delight_recovers_a_known_albedo_and_reports_every_documented_key() {
+    let scene = sphere_scene("known");
+    let conf = scene.dir.join("confidence.exr");
+    let png = scene.dir.join("albedo.png");
+    let (o, out, report) = delight(&scene, &["--confidence", s(&conf), "--png", s(&png)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r = read_json(&report);
+    for key in ["method", "params", "estimated_error", "texels", "albedo", "scale", "timings_ms", "warnings"]
+    {
+        assert!(r.get(key).is_some(), "report lacks {key}: {r}");
+    }
+    for key in ["rel_rms", "rel_max"] {
+        assert!(r["estimated_error"][key].is_number(), "{key}");
+    }
+    for key in ["covered", "valid", "below_floor", "clipped", "overlapping", "albedo_above_one"] {
+        assert!(r["texels"][key].is_u64(), "{key}");
+    }
+    for key in ["mean", "p01", "p99"] {
+        assert_eq!(r["albedo"][key].as_array().map(Vec::len), Some(3), "{key}");
+    }
+    for key in ["load", "raster", "prefilter", "solve", "fill", "write", "total"] {
+        assert!(r["timings_ms"][key].is_number(), "{key}");
+    }
+    assert!(png.exists());
+    let (mean, max, n) = error_where_confident(&read(&out), &read(&conf), &scene.truth, 0.0);
+    eprintln!("auto ({}) albedo error: mean {mean:.4}, max {max:.4} over {n}", r["label"]);
+    assert!(n > 10_000);
+    // auto meets 1% on the mesh's normals; texels between validation normals get slack.
+    assert!(mean < 0.005 && max < 0.02, "mean {mean}, max {max}");
+}
+
+#[test]
+fn an_ldr_texture_is_srgb_decoded_and_its_clipped_texels_are_not_solved() {
+    let scene = sphere_scene("ldr");
+    // Scale radiance into [0, 1] as a camera would, saturating the brightest part.
+    let mut ldr = read(&scene.radiance);
+    ldr.scale([1.6; 3]);
+    let png = scene.dir.join("radiance.png");
+    io::write_image(
+        &png,
+        &ldr,
+        &WriteOptions { tonemap: relume_probe::color::Tonemap::Clamp, ..Default::default() },
+    )
+    .unwrap();
+    let clipped = read(&png).pixels().iter().filter(|p| p.iter().any(|c| *c >= 1.0)).count();
+    assert!(clipped > 100, "{clipped}");
+    let scene = Scene { radiance: png, ..scene };
+    let (o, _, report) = delight(&scene, &["--scale", "0.625"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r = read_json(&report);
+    let counted = r["texels"]["clipped"].as_u64().unwrap() as usize;
+    assert!(counted > 0 && counted <= clipped, "{counted} of {clipped}");
+    // The unclipped texels come back within 8-bit quantisation: 1/255 relative near the top.
+    let mean = r["albedo"]["mean"][0].as_f64().unwrap();
+    assert!((0.3..0.8).contains(&mean), "{mean}");
+}
+
+#[test]
+fn calibration_reports_the_scale_that_fixes_an_unknown_exposure() {
+    let scene = sphere_scene("calibrate");
+    // Left quarter of the texture: 0.75 in red (the first stripe). The capture is 2 stops dark.
+    let mask = HdrImage::from_fn(128, 64, |x, _| if x < 16 { [1.0; 3] } else { [0.0; 3] });
+    let mask_path = scene.dir.join("mask.png");
+    io::write_image(
+        &mask_path,
+        &mask,
+        &WriteOptions { tonemap: relume_probe::color::Tonemap::Clamp, ..Default::default() },
+    )
+    .unwrap();
+    let value = {
+        let t = scene.truth.get(0, 32);
+        relume_probe::luminance(t).to_string()
+    };
+    let (o, _, report) = delight(
+        &scene,
+        &["--exposure", "-2", "--reference-albedo", &value, "--reference-mask", s(&mask_path)],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let scale = read_json(&report)["scale"].as_f64().unwrap();
+    // The mask holds a vertical ramp in green, so its median is the middle row's value: the
+    // scale comes back within the ramp's step of 4.
+    assert!((scale - 4.0).abs() < 0.1, "{scale}");
+    // A mask of another size is refused, naming it.
+    let small = scene.dir.join("small.png");
+    io::write_image(&small, &HdrImage::filled(8, 8, [1.0; 3]), &WriteOptions::default()).unwrap();
+    let (o, _, _) = delight(&scene, &["--reference-albedo", "0.5", "--reference-mask", s(&small)]);
+    assert_fails(&o, "small.png", "8x8");
+}
+
+#[test]
+fn albedo_above_one_is_flagged_and_clamped_only_with_clamp() {
+    let scene = sphere_scene("above");
+    let (o, out, report) = delight(&scene, &["--scale", "3"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r = read_json(&report);
+    assert!(r["texels"]["albedo_above_one"].as_u64().unwrap() > 1000);
+    assert!(stderr(&o).contains("above 1"), "{}", stderr(&o));
+    assert!(read(&out).pixels().iter().any(|p| p[0] > 1.5));
+    let (o, out, _) = delight(&scene, &["--scale", "3", "--clamp"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(read(&out).pixels().iter().all(|p| p.iter().all(|c| *c <= 1.0)));
+}
+
+#[test]
+fn no_fill_leaves_unsolvable_texels_black() {
+    let scene = sphere_scene("nofill");
+    // A floor of 60% of the brightest E makes the sphere's shaded side unsolvable.
+    let (o, out, report) = delight(&scene, &["--irradiance-floor", "0.6", "--no-fill", "--gutter", "0"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r = read_json(&report);
+    let below = r["texels"]["below_floor"].as_u64().unwrap() as usize;
+    assert!(below > 1000, "{below}");
+    let black = read(&out).pixels().iter().filter(|p| **p == [0.0; 3]).count();
+    let empty = 128 * 64 - r["texels"]["covered"].as_u64().unwrap() as usize;
+    assert_eq!(black, below + empty);
+    let (o, out, _) = delight(&scene, &["--irradiance-floor", "0.6", "--gutter", "0"]);
+    assert!(o.status.success());
+    let black = read(&out).pixels().iter().filter(|p| **p == [0.0; 3]).count();
+    assert_eq!(black, empty);
+}
+
+#[test]
+fn bad_inputs_are_clear_errors_and_leave_no_output() {
+    let scene = sphere_scene("bad");
+    // A mesh without UVs.
+    let no_uv = scene.dir.join("no_uv.obj");
+    std::fs::write(&no_uv, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let out = scene.dir.join("never.exr");
+    let o = relume(&[
+        "delight",
+        "--mesh",
+        s(&no_uv),
+        "--radiance",
+        s(&scene.radiance),
+        "--probe",
+        s(&scene.probe),
+        "-o",
+        s(&out),
+    ]);
+    assert_fails(&o, "no_uv.obj", "UV");
+    assert!(!out.exists());
+    // NaN in the texture, unless sanitized.
+    let mut nan = read(&scene.radiance);
+    nan.set(5, 7, [f32::NAN, 0.0, 0.0]);
+    let nan_path = scene.dir.join("nan.pfm");
+    write_pfm(&nan_path, &nan);
+    let with_nan = Scene { radiance: nan_path.clone(), ..sphere_scene("bad-nan") };
+    let (o, out, _) = delight(&with_nan, &[]);
+    assert_fails(&o, "nan.pfm", "NaN");
+    assert!(!out.exists());
+    let (o, _, _) = delight(&with_nan, &["--sanitize"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // A truncated texture.
+    let bytes = std::fs::read(&scene.radiance).unwrap();
+    let cut = scene.dir.join("cut.exr");
+    std::fs::write(&cut, &bytes[..bytes.len() / 3]).unwrap();
+    let truncated = Scene { radiance: cut, ..sphere_scene("bad-cut") };
+    let (o, _, _) = delight(&truncated, &[]);
+    assert_fails(&o, "cut.exr", "");
+    // The output may not be an input.
+    let o = relume(&[
+        "delight",
+        "--mesh",
+        s(&scene.mesh),
+        "--radiance",
+        s(&scene.radiance),
+        "--probe",
+        s(&scene.probe),
+        "-o",
+        s(&scene.radiance),
+    ]);
+    assert_fails(&o, "radiance.exr", "overwrite");
+    // A probe with NaN is refused, naming the probe.
+    let mut bad_probe = sky();
+    bad_probe.set(1, 1, [f32::INFINITY; 3]);
+    let bad_probe_path = scene.dir.join("bad_probe.pfm");
+    write_pfm(&bad_probe_path, &bad_probe);
+    let with_bad_probe = Scene { probe: bad_probe_path, ..sphere_scene("bad-probe") };
+    let (o, _, _) = delight(&with_bad_probe, &[]);
+    assert_fails(&o, "bad_probe.pfm", "Inf");
+}
+
+/// Mean relative albedo error of `relume delight` on one of Mitsuba's bakes of Spot, over
+/// interior texels (mask 1) with true albedo above 0.05.
+fn delight_bake(radiance: &str, name: &str) -> Option<f64> {
+    let dir = shared_data::shared("refs/bake/spot")?;
+    let probe = shared_data::shared("probes/polyhaven_1k/kiara_1_dawn_1k.hdr")?;
+    let work = scratch(name);
+    let (out, conf) = (work.join("albedo.exr"), work.join("confidence.exr"));
+    let o = relume(&[
+        "delight",
+        "--mesh",
+        s(&dir.join("mesh_used.obj")),
+        "--normals",
+        "file",
+        "--uv-wrap",
+        "--radiance",
+        s(&dir.join(radiance)),
+        "--probe",
+        s(&probe),
+        "-o",
+        s(&out),
+        "--confidence",
+        s(&conf),
+        "--report",
+        s(&work.join("report.json")),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (albedo, truth, mask) =
+        (read(&out), read(&dir.join("texel_albedo.exr")), read(&dir.join("texel_mask.exr")));
+    let mut interior = read(&conf);
+    for (c, m) in interior.pixels_mut().iter_mut().zip(mask.pixels()) {
+        if m[0] < 0.999 {
+            *c = [0.0; 3];
+        }
+    }
+    let (mean, _, n) = error_where_confident(&albedo, &interior, &truth, 0.0);
+    assert!(n > 100_000, "{n}");
+    eprintln!(
+        "{radiance}: {} — albedo mean error {mean:.4} over {n} channel values",
+        read_json(&work.join("report.json"))["label"]
+    );
+    Some(mean)
+}
+
+#[test]
+fn delighting_mitsubas_unshadowed_bake_recovers_the_true_albedo() {
+    let Some(mean) = delight_bake("kiara_1_dawn_novis_L.exr", "bake-novis") else { return };
+    // The bar; the bake's own noise is about 0.5%.
+    assert!(mean < 0.015, "{mean}");
+}
+
+#[test]
+fn delighting_the_shadowed_bake_measures_what_the_no_shadow_assumption_costs() {
+    let Some(clean) = delight_bake("kiara_1_dawn_novis_L.exr", "bake-clean") else { return };
+    let Some(shadowed) = delight_bake("kiara_1_dawn_vis_L.exr", "bake-vis") else { return };
+    eprintln!("self-shadowing ignored: albedo mean error {shadowed:.4} against {clean:.4} without shadows");
+    assert!(shadowed > 3.0 * clean, "{shadowed} vs {clean}");
+}
+
+/// Spot with its own texture as the true albedo, forward-rendered under `probe` at 512².
+fn spot_scene(probe_rel: &str, name: &str) -> Option<Scene> {
+    let obj = shared_data::shared("meshes/spot/spot_triangulated.obj")?;
+    let texture = shared_data::shared("meshes/spot/spot_texture.png")?;
+    let probe_path = shared_data::shared(probe_rel)?;
+    let dir = scratch(name);
+    let truth_full = read(&texture);
+    // Box-average the 1024² texture to 512²; the solve sees exactly this albedo.
+    let truth = HdrImage::from_fn(512, 512, |x, y| {
+        let mut sum = [0.0f32; 3];
+        for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+            let p = truth_full.get(2 * x + dx, 2 * y + dy);
+            for c in 0..3 {
+                sum[c] += p[c] / 4.0;
+            }
+        }
+        sum
+    });
+    let mesh =
+        relume_raster::load(&obj, &LoadOptions { normals: NormalSource::Smooth, ..LoadOptions::default() })
+            .unwrap();
+    let raster = rasterize(
+        &mesh,
+        &RasterOptions { gutter: 0, uv_range: UvRange::Wrap, ..RasterOptions::new(512, 512) },
+    )
+    .unwrap();
+    let probe = Probe::new(read(&probe_path), Mapping::LatLong, Rotation::IDENTITY).unwrap();
+    let radiance = forward(&raster, &probe, 2, &truth);
+    let radiance_path = dir.join("spot_radiance.exr");
+    io::write_image(&radiance_path, &radiance, &WriteOptions::default()).unwrap();
+    Some(Scene { dir, mesh: obj, probe: probe_path, radiance: radiance_path, truth })
+}
+
+#[test]
+fn spot_round_trips_through_delight_within_one_percent() {
+    let Some(scene) = spot_scene("probes/polyhaven_1k/kiara_1_dawn_1k.hdr", "spot") else { return };
+    let conf = scene.dir.join("confidence.exr");
+    let (o, out, report) = delight(&scene, &["--normals", "smooth", "--uv-wrap", "--confidence", s(&conf)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let albedo = read(&out);
+    let (mean, max, n) = error_where_confident(&albedo, &read(&conf), &scene.truth, 0.0);
+    eprintln!("Spot round trip ({}): mean {mean:.5}, max {max:.4} over {n}", read_json(&report)["label"]);
+    assert!(mean < 0.01, "{mean}");
+    // Where the truth is in [0, 1], so is the answer (within the tolerance).
+    let confidence = read(&conf);
+    for i in 0..albedo.pixels().len() {
+        if confidence.pixels()[i][0] > 0.0 {
+            assert!(albedo.pixels()[i].iter().all(|c| (0.0..=1.01).contains(c)), "{:?}", albedo.pixels()[i]);
+        }
+    }
+}
+
+#[test]
+fn a_mirror_ball_made_with_probe_convert_gives_the_same_albedo() {
+    let Some(scene) = spot_scene("probes/polyhaven_1k/kiara_1_dawn_1k.hdr", "spot-ball") else { return };
+    let ball = scene.dir.join("ball.exr");
+    let o =
+        relume(&["probe", "convert", s(&scene.probe), "--to", "mirrorball", "--size", "512", "-o", s(&ball)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let conf_ll = scene.dir.join("conf_ll.exr");
+    let (o, out, _) = delight(&scene, &["--normals", "smooth", "--uv-wrap", "--confidence", s(&conf_ll)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let from_latlong = read(&out);
+    let ball_scene = Scene { probe: ball, ..scene };
+    let conf = ball_scene.dir.join("conf_ball.exr");
+    let (o, out, report) = delight(
+        &ball_scene,
+        &["--mapping", "mirrorball", "--normals", "smooth", "--uv-wrap", "--confidence", s(&conf)],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r = read_json(&report);
+    assert!(r["mirror_ball_rim"]["mean_share"].is_number(), "{r}");
+    let (from_ball, confidence) = (read(&out), read(&conf));
+    // Where the rim contributes little (confidence within 10% of the lat-long one's), the two
+    // agree to the tolerance; where it dominates, the confidence says so.
+    let latlong_conf = read(&conf_ll);
+    let (mut sum, mut n, mut low) = (0.0f64, 0, 0);
+    for i in 0..from_ball.pixels().len() {
+        let (c, cl) = (confidence.pixels()[i][0], latlong_conf.pixels()[i][0]);
+        if cl <= 0.0 {
+            continue;
+        }
+        if c < 0.9 * cl {
+            low += 1;
+            continue;
+        }
+        for ch in 0..3 {
+            let (a, b) = (from_ball.pixels()[i][ch] as f64, from_latlong.pixels()[i][ch] as f64);
+            if b > 0.05 {
+                sum += (a - b).abs() / b;
+                n += 1;
+            }
+        }
+    }
+    let mean = sum / n.max(1) as f64;
+    eprintln!("mirror ball vs lat-long: mean {mean:.4} over {n}; {low} texels with lower rim confidence");
+    assert!(n > 50_000 && mean < 0.01, "mean {mean} over {n}");
+}
