@@ -115,8 +115,9 @@ fn sphere_scene(name: &str) -> Scene {
     Scene { dir, mesh: mesh_path, probe: probe_path, radiance: radiance_path, truth }
 }
 
-fn delight(scene: &Scene, extra: &[&str]) -> (std::process::Output, PathBuf, PathBuf) {
-    let (out, report) = (scene.dir.join("albedo.exr"), scene.dir.join("report.json"));
+/// Runs `relume delight` on `scene`, writing the albedo to `out` and a report beside it.
+fn delight_to(scene: &Scene, out: &Path, extra: &[&str]) -> (std::process::Output, PathBuf) {
+    let report = scene.dir.join("report.json");
     let mut args = vec![
         "delight",
         "--mesh",
@@ -126,12 +127,18 @@ fn delight(scene: &Scene, extra: &[&str]) -> (std::process::Output, PathBuf, Pat
         "--probe",
         s(&scene.probe),
         "-o",
-        s(&out),
+        s(out),
         "--report",
         s(&report),
     ];
     args.extend_from_slice(extra);
-    (relume(&args), out, report)
+    (relume(&args), report)
+}
+
+fn delight(scene: &Scene, extra: &[&str]) -> (std::process::Output, PathBuf, PathBuf) {
+    let out = scene.dir.join("albedo.exr");
+    let (o, report) = delight_to(scene, &out, extra);
+    (o, out, report)
 }
 
 /// Mean and max relative error over texels with confidence above `min_confidence`.
@@ -287,18 +294,8 @@ fn bad_inputs_are_clear_errors_and_leave_no_output() {
     // A mesh without UVs.
     let no_uv = scene.dir.join("no_uv.obj");
     std::fs::write(&no_uv, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
-    let out = scene.dir.join("never.exr");
-    let o = relume(&[
-        "delight",
-        "--mesh",
-        s(&no_uv),
-        "--radiance",
-        s(&scene.radiance),
-        "--probe",
-        s(&scene.probe),
-        "-o",
-        s(&out),
-    ]);
+    let without_uvs = Scene { mesh: no_uv, ..sphere_scene("bad-uv") };
+    let (o, out, _) = delight(&without_uvs, &[]);
     assert_fails(&o, "no_uv.obj", "UV");
     assert!(!out.exists());
     // NaN in the texture, unless sanitized.
@@ -320,17 +317,7 @@ fn bad_inputs_are_clear_errors_and_leave_no_output() {
     let (o, _, _) = delight(&truncated, &[]);
     assert_fails(&o, "cut.exr", "");
     // The output may not be an input.
-    let o = relume(&[
-        "delight",
-        "--mesh",
-        s(&scene.mesh),
-        "--radiance",
-        s(&scene.radiance),
-        "--probe",
-        s(&scene.probe),
-        "-o",
-        s(&scene.radiance),
-    ]);
+    let (o, _) = delight_to(&scene, &scene.radiance, &[]);
     assert_fails(&o, "radiance.exr", "overwrite");
     // A probe with NaN is refused, naming the probe.
     let mut bad_probe = sky();

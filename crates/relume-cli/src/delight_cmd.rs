@@ -289,12 +289,7 @@ pub fn run(args: &DelightArgs) -> Result<()> {
         },
         "warnings": warnings,
     });
-    if let Value::Object(map) = &mut report {
-        map.extend(extra);
-    }
-    for w in &warnings {
-        eprintln!("relume: warning: {w}");
-    }
+    crate::report::finish(&mut report, extra, &warnings);
     eprintln!(
         "relume: {} (estimated max relative error {:.4}); {} of {} texels valid, {} filled; albedo mean {:.3} {:.3} {:.3}{} -> {}",
         method.label(),

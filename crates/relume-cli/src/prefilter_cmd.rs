@@ -223,12 +223,7 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
         "clamped_evaluations": clamps,
         "warnings": warnings,
     });
-    if let Value::Object(map) = &mut report {
-        map.extend(extra);
-    }
-    for w in &warnings {
-        eprintln!("relume: warning: {w}");
-    }
+    crate::report::finish(&mut report, extra, &warnings);
     eprintln!(
         "relume: {} — estimated max relative error {:.4} (rms {:.4}) in {:.1} ms",
         method.label(),
