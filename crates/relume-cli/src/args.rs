@@ -26,6 +26,10 @@ pub enum Command {
     Raster(RasterArgs),
     /// Solve for the diffuse map: albedo from a captured radiance texture and a probe.
     Delight(Box<DelightArgs>),
+    /// Relight a diffuse map in texture space under a new probe.
+    Relight(Box<RelightArgs>),
+    /// Render camera views of the mesh, relit or with its raw texture.
+    Render(Box<RenderArgs>),
     /// Run the pipeline on generated inputs; needs no files.
     Demo(DemoArgs),
 }
@@ -115,7 +119,8 @@ pub enum TonemapArg {
     Aces,
     /// x / (1 + x).
     Reinhard,
-    /// Clip at 1.
+    /// Clip at 1 (`none` is the same: no curve, values above 1 clip).
+    #[value(alias = "none")]
     Clamp,
 }
 
@@ -464,6 +469,118 @@ pub struct DelightArgs {
     #[arg(long)]
     pub confidence: Option<PathBuf>,
     /// Write a JSON report: method, error estimate, texel counts, albedo statistics, timings.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+}
+
+/// `relume relight`
+#[derive(Args, Debug)]
+pub struct RelightArgs {
+    /// The mesh, with UVs: .obj, .gltf or .glb.
+    #[arg(long)]
+    pub mesh: PathBuf,
+    /// How to read the mesh.
+    #[command(flatten)]
+    pub mesh_input: MeshInput,
+    /// The diffuse map (albedo), as `relume delight` writes it.
+    #[arg(long)]
+    pub albedo: PathBuf,
+    /// Emitted radiance Le to add, the albedo's size.
+    #[arg(long)]
+    pub emission: Option<PathBuf>,
+    /// The new probe.
+    #[arg(long)]
+    pub probe: PathBuf,
+    /// How to read the probe.
+    #[command(flatten)]
+    pub probe_input: ProbeInput,
+    /// How to compute irradiance.
+    #[command(flatten)]
+    pub method: MethodArgs,
+    /// Gutter grown around the UV islands, in texels.
+    #[arg(long, default_value_t = 8)]
+    pub gutter: usize,
+    /// The relit radiance texture: .exr, .hdr or .pfm (linear).
+    #[arg(short = 'o', long = "output")]
+    pub output: PathBuf,
+    /// Also write a tone-mapped sRGB PNG preview.
+    #[arg(long)]
+    pub png: Option<PathBuf>,
+    /// Preview exposure in stops.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub exposure: f32,
+    /// Preview tone curve.
+    #[arg(long, value_enum, default_value_t)]
+    pub tonemap: TonemapArg,
+    /// Write a JSON report: method, error estimate, timings.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+}
+
+/// `relume render`
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// The mesh, with UVs: .obj, .gltf or .glb.
+    #[arg(long)]
+    pub mesh: PathBuf,
+    /// How to read the mesh.
+    #[command(flatten)]
+    pub mesh_input: MeshInput,
+    /// The diffuse map, relit under --probe.
+    #[arg(long, required_unless_present = "texture")]
+    pub albedo: Option<PathBuf>,
+    /// A texture shown as it is, its lighting baked in (the paper's fig. 3(a)).
+    #[arg(long)]
+    pub texture: Option<PathBuf>,
+    /// Write the raw texture and the relit diffuse map side by side (needs both).
+    #[arg(long, requires_all = ["albedo", "texture"])]
+    pub compare: bool,
+    /// The probe that lights the view and forms its background.
+    #[arg(long)]
+    pub probe: PathBuf,
+    /// How to read the probe.
+    #[command(flatten)]
+    pub probe_input: ProbeInput,
+    /// How to compute irradiance.
+    #[command(flatten)]
+    pub method: MethodArgs,
+    /// Camera position X,Y,Z; without it the camera frames the mesh's bounding box.
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    pub eye: Option<String>,
+    /// The point the camera looks at (default: the bounding box's centre).
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    pub target: Option<String>,
+    /// The camera's up direction.
+    #[arg(long, value_name = "X,Y,Z", default_value = "0,1,0", allow_hyphen_values = true)]
+    pub up: String,
+    /// Vertical field of view in degrees.
+    #[arg(long, default_value_t = 40.0)]
+    pub fov: f32,
+    /// Image size WxH (or N for a square).
+    #[arg(long, default_value = "1024x1024")]
+    pub size: String,
+    /// Stratified sub-pixel samples per pixel.
+    #[arg(long, default_value_t = 4)]
+    pub spp: usize,
+    /// What pixels that miss the mesh show: probe, black, or R,G,B.
+    #[arg(long, default_value = "probe")]
+    pub background: String,
+    /// Exposure in stops, for the PNG.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub exposure: f32,
+    /// Tone curve for the PNG.
+    #[arg(long, value_enum, default_value_t)]
+    pub tonemap: TonemapArg,
+    /// The view, tone-mapped and sRGB-encoded: .png.
+    #[arg(short = 'o', long = "output")]
+    pub output: PathBuf,
+    /// Also the linear view, for comparisons: .exr.
+    #[arg(long)]
+    pub exr: Option<PathBuf>,
+    /// Also N frames orbiting the up axis through the target, as NAME_000.png … and NAME.gif.
+    #[arg(long, value_name = "N")]
+    pub turntable: Option<usize>,
+    /// Write a JSON report: camera, method, timings.
     #[arg(long)]
     pub report: Option<PathBuf>,
 }

@@ -7,6 +7,7 @@ mod demo;
 mod prefilter_cmd;
 mod probe_cmd;
 mod raster_cmd;
+mod render_cmd;
 mod report;
 
 use clap::Parser;
@@ -19,6 +20,8 @@ fn main() {
         args::Command::Prefilter(a) => prefilter_cmd::run(&a),
         args::Command::Raster(a) => raster_cmd::run(&a),
         args::Command::Delight(a) => delight_cmd::run(&a),
+        args::Command::Relight(a) => render_cmd::run_relight(&a),
+        args::Command::Render(a) => render_cmd::run_render(&a),
         args::Command::Demo(a) => demo::run(&a),
     };
     if let Err(e) = result {

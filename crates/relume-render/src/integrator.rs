@@ -1,0 +1,196 @@
+//! The camera integrator: rasterise the mesh once per sub-pixel sample, shade each hit with
+//! ρ(uv)·E/π(n), and let misses see the probe.
+
+use glam::{Vec2, Vec3};
+use rayon::prelude::*;
+use relume_prefilter::Irradiance;
+use relume_probe::{Direction, HdrImage, Probe};
+use relume_raster::{Mesh, NO_TRIANGLE, rasterize_camera};
+
+use crate::camera::Camera;
+use crate::film::Film;
+use crate::sampler::pixel_offsets;
+use crate::texture::MipMap;
+use crate::{Error, inside};
+
+/// What the surface shows.
+pub enum Surface<'a> {
+    /// A diffuse map relit: ρ(uv) · E/π(n).
+    Relit {
+        /// The albedo ρ.
+        albedo: &'a MipMap,
+        /// The new lighting.
+        irradiance: &'a dyn Irradiance,
+    },
+    /// A texture shown as it is, lighting baked in (the paper's fig. 3(a)).
+    Baked {
+        /// The captured radiance texture.
+        texture: &'a MipMap,
+    },
+}
+
+/// What pixels that miss the mesh show.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Background {
+    /// The probe, seen through the camera.
+    Probe,
+    /// A constant colour (black: `[0; 3]`).
+    Color([f32; 3]),
+}
+
+/// Film size, samples and background.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderOptions {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Sub-pixel samples per pixel.
+    pub spp: usize,
+    /// What misses show.
+    pub background: Background,
+}
+
+/// The mip level per triangle: half the log2 of its texel area over its pixel area.
+fn triangle_lods(mesh: &Mesh, camera: &Camera, options: &RenderOptions, texture: (usize, usize)) -> Vec<f32> {
+    let clip = camera.clip_from_world(options.width as f32 / options.height as f32);
+    let (w, h) = (options.width as f32, options.height as f32);
+    let texels = (texture.0 * texture.1) as f32;
+    mesh.triangles
+        .par_iter()
+        .map(|t| {
+            let mut screen = [Vec2::ZERO; 3];
+            for k in 0..3 {
+                let c = clip * mesh.positions[t[k] as usize].extend(1.0);
+                if c.w <= 1e-9 {
+                    return 0.0;
+                }
+                screen[k] = Vec2::new((c.x / c.w * 0.5 + 0.5) * w, (0.5 - c.y / c.w * 0.5) * h);
+            }
+            let pixels = ((screen[1] - screen[0]).perp_dot(screen[2] - screen[0]) * 0.5).abs();
+            let uv = t.map(|k| mesh.uvs[k as usize]);
+            let uv_area = ((uv[1] - uv[0]).perp_dot(uv[2] - uv[0]) * 0.5).abs() * texels;
+            if pixels <= 0.0 || uv_area <= 0.0 { 0.0 } else { (0.5 * (uv_area / pixels).log2()).max(0.0) }
+        })
+        .collect()
+}
+
+/// UVs further apart than this between neighbouring pixels straddle a seam, not a slope.
+const SEAM: f32 = 0.25;
+
+/// The mip level at pixel `i` from its neighbours' UVs (one-sided differences, whichever
+/// neighbour also hit the mesh on the same side of any seam), or `None` without neighbours.
+fn pixel_lod(uvs: &[Option<Vec2>], i: usize, w: usize, h: usize, size: Vec2) -> Option<f32> {
+    let here = uvs[i]?;
+    let (x, y) = (i % w, i / w);
+    let step = |forward: Option<usize>, backward: Option<usize>| {
+        let near = |j: Option<usize>| {
+            j.and_then(|j| uvs[j]).map(|q| q - here).filter(|d| d.abs().max_element() < SEAM)
+        };
+        near(forward).or_else(|| near(backward).map(|d| -d))
+    };
+    let dx = step((x + 1 < w).then(|| i + 1), x.checked_sub(1).map(|_| i - 1))?;
+    let dy = step((y + 1 < h).then(|| i + w), y.checked_sub(1).map(|_| i - w))?;
+    let texels = (dx * size).length().max((dy * size).length());
+    Some(if texels > 1.0 { texels.log2() } else { 0.0 })
+}
+
+/// Renders `mesh` through `camera`. `probe` is the lighting's probe, for the background.
+///
+/// Each of `spp` stratified sub-pixel offsets rasterises the mesh once with the raster crate's
+/// camera rasteriser (depth buffer, perspective-correct barycentrics); a hit is shaded at its
+/// interpolated UV and normal with a trilinear, mip-mapped texture lookup whose level comes from
+/// the UV differences to the neighbouring pixels (the triangle's mean footprint where a pixel
+/// has no neighbour on the mesh). The background is
+/// looked up once per pixel, at its centre: the probe is smooth at pixel scale.
+pub fn render(
+    mesh: &Mesh,
+    camera: &Camera,
+    surface: &Surface,
+    probe: &Probe,
+    options: &RenderOptions,
+) -> Result<Film, Error> {
+    let (w, h) = (options.width, options.height);
+    if w == 0 || h == 0 || w.saturating_mul(h) > 1 << 26 {
+        return Err(Error::Invalid(format!("film size {w}x{h} is empty or more than 2^26 pixels")));
+    }
+    if options.spp == 0 || options.spp > 1024 {
+        return Err(Error::Invalid(format!("{} samples per pixel is not in 1..=1024", options.spp)));
+    }
+    mesh.validate()?;
+    if inside::contains(mesh, camera.eye()) {
+        return Err(Error::Invalid(format!(
+            "the camera at {} is inside the mesh; move --eye outside it",
+            camera.eye()
+        )));
+    }
+    let texture = match surface {
+        Surface::Relit { albedo, .. } => albedo.size(),
+        Surface::Baked { texture } => texture.size(),
+    };
+    let lods = triangle_lods(mesh, camera, options, texture);
+    let clip = camera.clip_from_world(w as f32 / h as f32);
+    let mut sum = vec![[0.0f32; 3]; w * h];
+    let mut hits = vec![0u32; w * h];
+    let size = Vec2::new(texture.0 as f32, texture.1 as f32);
+    for offset in pixel_offsets(options.spp) {
+        let raster = rasterize_camera(mesh, clip, w, h, offset)?;
+        let uvs: Vec<Option<Vec2>> = (0..w * h)
+            .into_par_iter()
+            .map(|i| {
+                let id = raster.triangle[i];
+                (id != NO_TRIANGLE).then(|| {
+                    let t = mesh.triangles[id as usize];
+                    let b = raster.barycentrics[i];
+                    t.iter().zip(b).fold(Vec2::ZERO, |a, (k, w)| a + mesh.uvs[*k as usize] * w)
+                })
+            })
+            .collect();
+        sum.par_iter_mut().zip(hits.par_iter_mut()).enumerate().for_each(|(i, (acc, hit))| {
+            let Some(uv) = uvs[i] else { return };
+            let id = raster.triangle[i];
+            let t = mesh.triangles[id as usize];
+            let b = raster.barycentrics[i];
+            let lod = pixel_lod(&uvs, i, w, h, size).unwrap_or(lods[id as usize]);
+            let value = match surface {
+                Surface::Relit { albedo, irradiance } => {
+                    let n = t.iter().zip(b).fold(Vec3::ZERO, |a, (k, w)| a + mesh.normals[*k as usize] * w);
+                    let rho = albedo.sample(uv.to_array(), lod);
+                    match Direction::new(n) {
+                        Some(n) => {
+                            let e = irradiance.eval(n);
+                            [rho[0] * e[0], rho[1] * e[1], rho[2] * e[2]]
+                        }
+                        None => [0.0; 3],
+                    }
+                }
+                Surface::Baked { texture } => texture.sample(uv.to_array(), lod),
+            };
+            for c in 0..3 {
+                acc[c] += value[c];
+            }
+            *hit += 1;
+        });
+    }
+    let spp = options.spp as f32;
+    let pixels: Vec<[f32; 3]> = (0..w * h)
+        .into_par_iter()
+        .map(|i| {
+            let missed = (options.spp as u32 - hits[i]) as f32;
+            let background = if missed > 0.0 {
+                match options.background {
+                    Background::Probe => {
+                        let (x, y) = ((i % w) as f32 + 0.5, (i / w) as f32 + 0.5);
+                        probe.radiance(camera.ray_direction(x, y, w, h))
+                    }
+                    Background::Color(c) => c,
+                }
+            } else {
+                [0.0; 3]
+            };
+            [0, 1, 2].map(|c| (sum[i][c] + missed * background[c]) / spp)
+        })
+        .collect();
+    let coverage = hits.iter().map(|n| *n as f32 / spp).collect();
+    Ok(Film { image: HdrImage::new(w, h, pixels)?, coverage })
+}

@@ -1,0 +1,45 @@
+//! Texture-space relighting: every covered texel's L' = ρ·E/π(n) + Le under the new probe.
+
+use rayon::prelude::*;
+use relume_prefilter::Irradiance;
+use relume_probe::{Direction, HdrImage};
+use relume_raster::{NO_TRIANGLE, UvRaster};
+
+use crate::Error;
+
+/// The relit radiance texture of a diffuse map `albedo` (the raster's size) under
+/// `irradiance`, plus the optional emission `emission`, grown `gutter` texels into the
+/// background. Texels no triangle covers stay black.
+pub fn relight_texture(
+    raster: &UvRaster,
+    albedo: &HdrImage,
+    emission: Option<&HdrImage>,
+    irradiance: &dyn Irradiance,
+    gutter: usize,
+) -> Result<HdrImage, Error> {
+    let (w, h) = (raster.width, raster.height);
+    for (what, img) in [("albedo", Some(albedo)), ("emission", emission)] {
+        if let Some(img) = img
+            && (img.width(), img.height()) != (w, h)
+        {
+            return Err(Error::Invalid(format!(
+                "the {what} is {}x{} but the texture raster is {w}x{h}",
+                img.width(),
+                img.height()
+            )));
+        }
+    }
+    let mut out = vec![[0.0f32; 3]; w * h];
+    let mut filled: Vec<bool> = raster.triangle.iter().map(|t| *t != NO_TRIANGLE).collect();
+    out.par_iter_mut().enumerate().for_each(|(i, px)| {
+        if raster.triangle[i] == NO_TRIANGLE {
+            return;
+        }
+        let rho = albedo.pixels()[i];
+        let le = emission.map_or([0.0; 3], |e| e.pixels()[i]);
+        let e = Direction::new(glam::Vec3::from(raster.normal[i])).map_or([0.0; 3], |n| irradiance.eval(n));
+        *px = [0, 1, 2].map(|c| rho[c] * e[c] + le[c]);
+    });
+    relume_raster::dilate(&mut out, &mut filled, w, h, gutter, relume_raster::dilate::mean_rgb);
+    Ok(HdrImage::new(w, h, out)?)
+}

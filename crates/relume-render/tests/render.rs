@@ -1,0 +1,252 @@
+//! The renderer against closed forms, the lat-long convention, analytic projection and depth.
+
+use glam::{Vec2, Vec3};
+use relume_prefilter::{Method, Window, build};
+use relume_probe::{HdrImage, Mapping, Probe, Rotation};
+use relume_raster::{Mesh, RasterOptions, rasterize, uv_sphere};
+use relume_render::{Background, Camera, MipMap, RenderOptions, Surface, contains, relight_texture, render};
+
+fn constant_probe(l: [f32; 3]) -> Probe {
+    Probe::new(HdrImage::filled(64, 32, l), Mapping::LatLong, Rotation::IDENTITY).unwrap()
+}
+
+fn black(width: usize, height: usize, spp: usize) -> RenderOptions {
+    RenderOptions { width, height, spp, background: Background::Color([0.0; 3]) }
+}
+
+#[test]
+fn a_constant_albedo_under_a_constant_probe_renders_rho_times_l() {
+    let (rho, l) = ([0.2f32, 0.5, 0.8], [1.5f32, 2.0, 3.0]);
+    let probe = constant_probe(l);
+    let e = build(&probe, &Method::Sh { order: 2, window: Window::None }).unwrap();
+    let albedo = MipMap::new(&HdrImage::filled(16, 16, rho));
+    let camera = Camera::look_at(Vec3::new(0.3, 0.5, 3.5), Vec3::ZERO, Vec3::Y, 45.0).unwrap();
+    let surface = Surface::Relit { albedo: &albedo, irradiance: e.as_ref() };
+    let film = render(&uv_sphere(32, 64), &camera, &surface, &probe, &black(64, 48, 4)).unwrap();
+    let mut object = 0;
+    for (p, c) in film.image.pixels().iter().zip(&film.coverage) {
+        if *c == 1.0 {
+            object += 1;
+            for k in 0..3 {
+                assert!((p[k] - rho[k] * l[k]).abs() < 1e-3 * l[k], "{p:?}");
+            }
+        } else if *c == 0.0 {
+            assert_eq!(*p, [0.0; 3]);
+        }
+    }
+    assert!(object > 500, "{object} object pixels");
+}
+
+#[test]
+fn the_centre_background_pixel_sees_the_probe_along_the_view_direction() {
+    // A lat-long probe whose pixel (x, y) holds (x, y, 1). By the OpenEXR convention the image
+    // centre, between pixels 31 | 32 and 15 | 16 of a 64 × 32 map, looks toward +Z.
+    let image = HdrImage::from_fn(64, 32, |x, y| [x as f32, y as f32, 1.0]);
+    let probe = Probe::new(image, Mapping::LatLong, Rotation::IDENTITY).unwrap();
+    let e = build(&probe, &Method::Sh { order: 1, window: Window::None }).unwrap();
+    let albedo = MipMap::new(&HdrImage::filled(4, 4, [0.5; 3]));
+    // Far from the small sphere, looking toward +Z past it.
+    let camera =
+        Camera::look_at(Vec3::new(0.0, 0.0, -10.0), Vec3::new(0.0, 0.0, -9.0), Vec3::Y, 30.0).unwrap();
+    let options = RenderOptions { background: Background::Probe, ..black(33, 33, 4) };
+    let mut mesh = uv_sphere(8, 16);
+    for p in &mut mesh.positions {
+        *p = *p * 0.1 + Vec3::new(5.0, 0.0, 0.0);
+    }
+    let surface = Surface::Relit { albedo: &albedo, irradiance: e.as_ref() };
+    let film = render(&mesh, &camera, &surface, &probe, &options).unwrap();
+    let centre = film.image.get(16, 16);
+    assert!((centre[0] - 31.5).abs() < 1e-3 && (centre[1] - 15.5).abs() < 1e-3, "{centre:?}");
+}
+
+/// A plane y = 0 from x = −1..1, z = −40..1, with u = (x + 1)/2 and v = (1 − z)/41.
+fn ground() -> Mesh {
+    Mesh {
+        positions: vec![
+            Vec3::new(-1.0, 0.0, 1.0),
+            Vec3::new(1.0, 0.0, 1.0),
+            Vec3::new(1.0, 0.0, -40.0),
+            Vec3::new(-1.0, 0.0, -40.0),
+        ],
+        normals: vec![Vec3::Y; 4],
+        uvs: vec![Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(1.0, 1.0), Vec2::new(0.0, 1.0)],
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        ..Mesh::default()
+    }
+}
+
+fn checker(u: f32, v: f32) -> f32 {
+    let (i, j) = ((u * 8.0).floor() as i64, (v * 41.0).floor() as i64);
+    if (i + j).rem_euclid(2) == 0 { 0.8 } else { 0.2 }
+}
+
+#[test]
+fn a_checker_plane_at_a_grazing_angle_matches_its_analytic_projection() {
+    // 8 squares across, one per unit of depth: 256 × 1312 texels.
+    let (tw, th) = (256, 1312);
+    let texture = HdrImage::from_fn(tw, th, |x, y| {
+        [checker((x as f32 + 0.5) / tw as f32, (y as f32 + 0.5) / th as f32); 3]
+    });
+    let mip = MipMap::new(&texture);
+    let probe = constant_probe([1.0; 3]);
+    let e = build(&probe, &Method::Sh { order: 2, window: Window::None }).unwrap();
+    let eye = Vec3::new(0.0, 0.4, 2.0);
+    let camera = Camera::look_at(eye, Vec3::new(0.0, 0.0, -6.0), Vec3::Y, 50.0).unwrap();
+    let (w, h) = (160, 120);
+    let surface = Surface::Relit { albedo: &mip, irradiance: e.as_ref() };
+    let film = render(&ground(), &camera, &surface, &probe, &black(w, h, 1)).unwrap();
+    let (mut compared, mut wrong) = (0, 0);
+    // The analytic hit of the ray through film point (fx, fy) with y = 0, as (u, v).
+    let hit = |fx: f32, fy: f32| {
+        let d = camera.ray_direction(fx, fy, w, h).vec();
+        (d.y < -1e-3).then(|| {
+            let p = eye + d * (-eye.y / d.y);
+            (p, (p.x + 1.0) / 2.0, (1.0 - p.z) / 41.0)
+        })
+    };
+    for y in 0..h {
+        for x in 0..w {
+            let (cx, cy) = (x as f32 + 0.5, y as f32 + 0.5);
+            let (Some((p, u, v)), Some((_, _, v_below)), Some((_, _, v_above))) =
+                (hit(cx, cy), hit(cx, cy + 1.0), hit(cx, cy - 1.0))
+            else {
+                continue;
+            };
+            if p.x.abs() > 0.95 || !(-40.0..0.9).contains(&p.z) {
+                continue;
+            }
+            // Only where a checker square spans four pixels or more: where it spans fewer, the
+            // pixel really does hold several squares, and grey is the anti-aliased answer.
+            if (v_above - v_below).abs() * 41.0 > 0.5 {
+                continue;
+            }
+            // Away from checker edges by a quarter square, so that filtering cannot flip a pixel.
+            let (fu, fv) = ((u * 8.0).fract(), (v * 41.0).fract());
+            if !(0.25..0.75).contains(&fu) || !(0.25..0.75).contains(&fv) {
+                continue;
+            }
+            compared += 1;
+            if (film.image.get(x, y)[0] - checker(u, v)).abs() > 0.1 {
+                wrong += 1;
+            }
+        }
+    }
+    // Affine (not perspective-correct) interpolation would put most squares in the wrong place.
+    assert!(compared > 1000, "{compared}");
+    assert!(wrong * 100 <= compared, "{wrong} of {compared} pixels differ from the analytic checker");
+}
+
+/// A square in the plane z at `z`, seen from +Z, with its own albedo region of the texture.
+fn square(z: f32, v0: f32) -> Mesh {
+    Mesh {
+        positions: vec![
+            Vec3::new(-1.0, -1.0, z),
+            Vec3::new(1.0, -1.0, z),
+            Vec3::new(1.0, 1.0, z),
+            Vec3::new(-1.0, 1.0, z),
+        ],
+        normals: vec![Vec3::Z; 4],
+        uvs: vec![Vec2::new(0.1, v0), Vec2::new(0.9, v0), Vec2::new(0.9, v0 + 0.4), Vec2::new(0.1, v0 + 0.4)],
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        ..Mesh::default()
+    }
+}
+
+fn merge(a: &Mesh, b: &Mesh) -> Mesh {
+    let mut m = a.clone();
+    let base = m.positions.len() as u32;
+    m.positions.extend(&b.positions);
+    m.normals.extend(&b.normals);
+    m.uvs.extend(&b.uvs);
+    m.triangles.extend(b.triangles.iter().map(|t| t.map(|k| k + base)));
+    m
+}
+
+#[test]
+fn the_nearer_of_two_overlapping_quads_wins_whatever_their_order() {
+    // Top half of the texture red, bottom half blue.
+    let texture = HdrImage::from_fn(16, 16, |_, y| if y < 8 { [1.0, 0.0, 0.0] } else { [0.0, 0.0, 1.0] });
+    let mip = MipMap::new(&texture);
+    let probe = constant_probe([1.0; 3]);
+    let e = build(&probe, &Method::Sh { order: 2, window: Window::None }).unwrap();
+    let (near, far) = (square(0.0, 0.05), square(-1.0, 0.55));
+    let camera = Camera::look_at(Vec3::new(0.0, 0.0, 6.0), Vec3::ZERO, Vec3::Y, 30.0).unwrap();
+    let surface = Surface::Relit { albedo: &mip, irradiance: e.as_ref() };
+    for mesh in [merge(&near, &far), merge(&far, &near)] {
+        let film = render(&mesh, &camera, &surface, &probe, &black(48, 48, 1)).unwrap();
+        let centre = film.image.get(24, 24);
+        assert!(centre[0] > 0.99 && centre[2] < 0.01, "{centre:?}");
+    }
+}
+
+#[test]
+fn texture_space_relighting_of_a_constant_albedo_is_rho_times_l_and_grows_a_gutter() {
+    let (rho, l) = ([0.25f32, 0.5, 0.75], [2.0f32; 3]);
+    let probe = constant_probe(l);
+    let e = build(&probe, &Method::Exact { level: 0 }).unwrap();
+    let raster =
+        rasterize(&uv_sphere(16, 32), &RasterOptions { gutter: 0, ..RasterOptions::new(64, 32) }).unwrap();
+    let albedo = HdrImage::filled(64, 32, rho);
+    let relit = relight_texture(&raster, &albedo, None, e.as_ref(), 4).unwrap();
+    for (i, p) in relit.pixels().iter().enumerate() {
+        if raster.triangle[i] != relume_raster::NO_TRIANGLE {
+            for k in 0..3 {
+                // Exact quadrature over a 64 × 32 probe: its horizon cuts pixels, 0.5% at worst.
+                assert!((p[k] - rho[k] * l[k]).abs() < 5e-3 * l[k], "{p:?}");
+            }
+        }
+    }
+    // Emission adds; a wrong-sized albedo is refused.
+    let glow = HdrImage::filled(64, 32, [0.1; 3]);
+    let lit = relight_texture(&raster, &albedo, Some(&glow), e.as_ref(), 0).unwrap();
+    assert!((lit.get(32, 16)[0] - (0.5 + 0.1)).abs() < 5e-3);
+    assert!(relight_texture(&raster, &HdrImage::filled(32, 32, rho), None, e.as_ref(), 0).is_err());
+}
+
+#[test]
+fn bad_cameras_and_films_are_errors() {
+    assert!(Camera::look_at(Vec3::Z, Vec3::Z, Vec3::Y, 40.0).is_err());
+    assert!(Camera::look_at(Vec3::Y * 3.0, Vec3::ZERO, Vec3::Y, 40.0).is_err());
+    assert!(Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::ZERO, 40.0).is_err());
+    assert!(Camera::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, 180.0).is_err());
+    let sphere = uv_sphere(16, 32);
+    assert!(contains(&sphere, Vec3::new(0.1, 0.2, 0.3)));
+    assert!(!contains(&sphere, Vec3::new(0.1, 2.0, 0.3)));
+    let probe = constant_probe([1.0; 3]);
+    let e = build(&probe, &Method::Sh { order: 1, window: Window::None }).unwrap();
+    let albedo = MipMap::new(&HdrImage::filled(4, 4, [0.5; 3]));
+    let surface = Surface::Relit { albedo: &albedo, irradiance: e.as_ref() };
+    let inside = Camera::look_at(Vec3::new(0.0, 0.0, 0.2), Vec3::ZERO, Vec3::Y, 40.0).unwrap();
+    let err = render(&sphere, &inside, &surface, &probe, &black(8, 8, 1)).unwrap_err();
+    assert!(err.to_string().contains("inside the mesh"), "{err}");
+    let outside = Camera::look_at(Vec3::new(0.0, 0.0, 4.0), Vec3::ZERO, Vec3::Y, 40.0).unwrap();
+    assert!(render(&sphere, &outside, &surface, &probe, &black(0, 8, 1)).is_err());
+    assert!(render(&sphere, &outside, &surface, &probe, &black(8, 8, 0)).is_err());
+}
+
+#[test]
+fn framing_keeps_the_whole_mesh_in_view() {
+    let mut mesh = uv_sphere(16, 32);
+    for p in &mut mesh.positions {
+        *p = *p * Vec3::new(3.0, 1.0, 1.0) + Vec3::new(10.0, -2.0, 4.0);
+    }
+    let (min, max) = (Vec3::new(7.0, -3.0, 3.0), Vec3::new(13.0, -1.0, 5.0));
+    let camera = Camera::framing(min, max, 40.0, 1.5).unwrap();
+    let probe = constant_probe([1.0; 3]);
+    let e = build(&probe, &Method::Sh { order: 1, window: Window::None }).unwrap();
+    let albedo = MipMap::new(&HdrImage::filled(4, 4, [0.5; 3]));
+    let surface = Surface::Relit { albedo: &albedo, irradiance: e.as_ref() };
+    let film = render(&mesh, &camera, &surface, &probe, &black(90, 60, 1)).unwrap();
+    // Nothing touches the border, and the mesh fills a good part of the frame.
+    let (w, h) = (90, 60);
+    for x in 0..w {
+        assert_eq!(film.coverage[x], 0.0);
+        assert_eq!(film.coverage[(h - 1) * w + x], 0.0);
+    }
+    for y in 0..h {
+        assert_eq!(film.coverage[y * w], 0.0);
+        assert_eq!(film.coverage[y * w + w - 1], 0.0);
+    }
+    let covered = film.coverage.iter().filter(|c| **c > 0.0).count();
+    assert!(covered > w * h / 12, "{covered}");
+}
