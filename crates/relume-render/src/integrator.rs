@@ -99,7 +99,8 @@ fn pixel_lod(uvs: &[Option<Vec2>], i: usize, w: usize, h: usize, size: Vec2) -> 
 ///
 /// Each of `spp` stratified sub-pixel offsets rasterises the mesh once with the raster crate's
 /// camera rasteriser (depth buffer, perspective-correct barycentrics); a hit is shaded at its
-/// interpolated UV and normal with a trilinear, mip-mapped texture lookup whose level comes from
+/// interpolated UV and normal (irradiance once per pixel and triangle, at the first sample's
+/// normal) with a trilinear, mip-mapped texture lookup whose level comes from
 /// the UV differences to the neighbouring pixels (the triangle's mean footprint where a pixel
 /// has no neighbour on the mesh). The background is
 /// looked up once per pixel, at its centre: the probe is smooth at pixel scale.
@@ -132,6 +133,7 @@ pub fn render(
     let clip = camera.clip_from_world(w as f32 / h as f32);
     let mut sum = vec![[0.0f32; 3]; w * h];
     let mut hits = vec![0u32; w * h];
+    let mut shaded: Vec<Option<(u32, [f32; 3])>> = vec![None; w * h];
     let size = Vec2::new(texture.0 as f32, texture.1 as f32);
     for offset in pixel_offsets(options.spp) {
         let raster = rasterize_camera(mesh, clip, w, h, offset)?;
@@ -146,7 +148,8 @@ pub fn render(
                 })
             })
             .collect();
-        sum.par_iter_mut().zip(hits.par_iter_mut()).enumerate().for_each(|(i, (acc, hit))| {
+        let pixels = sum.par_iter_mut().zip(hits.par_iter_mut()).zip(shaded.par_iter_mut());
+        pixels.enumerate().for_each(|(i, ((acc, hit), cache))| {
             let Some(uv) = uvs[i] else { return };
             let id = raster.triangle[i];
             let t = mesh.triangles[id as usize];
@@ -154,15 +157,22 @@ pub fn render(
             let lod = pixel_lod(&uvs, i, w, h, size).unwrap_or(lods[id as usize]);
             let value = match surface {
                 Surface::Relit { albedo, irradiance } => {
-                    let n = t.iter().zip(b).fold(Vec3::ZERO, |a, (k, w)| a + mesh.normals[*k as usize] * w);
                     let rho = albedo.sample(uv.to_array(), lod);
-                    match Direction::new(n) {
-                        Some(n) => {
-                            let e = irradiance.eval(n);
-                            [rho[0] * e[0], rho[1] * e[1], rho[2] * e[2]]
+                    // Irradiance is smooth: once per pixel and triangle, as MSAA shades; the
+                    // texture, which is not, is read at every sample.
+                    let e = match *cache {
+                        Some((cached, e)) if cached == id => e,
+                        _ => {
+                            let n = t
+                                .iter()
+                                .zip(b)
+                                .fold(Vec3::ZERO, |a, (k, w)| a + mesh.normals[*k as usize] * w);
+                            let e = Direction::new(n).map_or([0.0; 3], |n| irradiance.eval(n));
+                            *cache = Some((id, e));
+                            e
                         }
-                        None => [0.0; 3],
-                    }
+                    };
+                    [rho[0] * e[0], rho[1] * e[1], rho[2] * e[2]]
                 }
                 Surface::Baked { texture } => texture.sample(uv.to_array(), lod),
             };

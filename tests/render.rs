@@ -1,0 +1,384 @@
+//! `relume relight` and `relume render` as a black box, and Spot against a golden image that a
+//! slow, independent path made: one ray per pixel centre intersected with every triangle, the
+//! texture read bilinearly, and E/π by exact quadrature, with none of the renderer's code.
+//!
+//! `RELUME_BLESS=1 cargo test -p relume-cli --test render` rewrites the golden from that path.
+
+#[path = "support/run.rs"]
+mod run;
+#[path = "support/shared_data.rs"]
+mod shared_data;
+
+use std::path::{Path, PathBuf};
+
+use glam::{Vec2, Vec3};
+use relume_prefilter::{ExactIrradiance, Irradiance};
+use relume_probe::io::{self, ReadOptions, WriteOptions};
+use relume_probe::{Direction, HdrImage, Mapping, Probe, Rotation};
+use relume_raster::{LoadOptions, Mesh, NormalSource};
+use run::{assert_fails, read_json, relume, s, scratch, stderr};
+
+fn read(path: &Path) -> HdrImage {
+    io::read_image(path, &ReadOptions::default()).unwrap_or_else(|e| panic!("{e}")).image
+}
+
+fn write(path: &Path, image: &HdrImage) {
+    io::write_image(path, image, &WriteOptions::default()).unwrap();
+}
+
+/// A small scene on disk: a UV sphere OBJ, a constant albedo and a constant sky.
+fn sphere_files(name: &str, albedo: [f32; 3], sky: [f32; 3]) -> (PathBuf, PathBuf, PathBuf, PathBuf) {
+    let dir = scratch(name);
+    let mesh = relume_raster::uv_sphere(24, 48);
+    let mut obj = String::new();
+    for p in &mesh.positions {
+        obj += &format!("v {} {} {}\n", p.x, p.y, p.z);
+    }
+    for t in &mesh.uvs {
+        obj += &format!("vt {} {}\n", t.x, 1.0 - t.y);
+    }
+    for t in &mesh.triangles {
+        let [a, b, c] = t.map(|i| i + 1);
+        obj += &format!("f {a}/{a} {b}/{b} {c}/{c}\n");
+    }
+    let obj_path = dir.join("sphere.obj");
+    std::fs::write(&obj_path, obj).unwrap();
+    let albedo_path = dir.join("albedo.exr");
+    write(&albedo_path, &HdrImage::filled(64, 32, albedo));
+    let sky_path = dir.join("sky.pfm");
+    write(&sky_path, &HdrImage::filled(64, 32, sky));
+    (dir, obj_path, albedo_path, sky_path)
+}
+
+#[test]
+fn relight_of_a_constant_albedo_under_a_constant_sky_is_rho_times_l() {
+    let (dir, mesh, albedo, sky) = sphere_files("relight", [0.5, 0.25, 0.125], [2.0, 2.0, 4.0]);
+    let out = dir.join("relit.exr");
+    let report = dir.join("report.json");
+    let o = relume(&[
+        "relight",
+        "--mesh",
+        s(&mesh),
+        "--albedo",
+        s(&albedo),
+        "--probe",
+        s(&sky),
+        "-o",
+        s(&out),
+        "--png",
+        s(&dir.join("relit.png")),
+        "--report",
+        s(&report),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let relit = read(&out);
+    // Covered texels and their gutter hold ρ·L; the rest of the texture is black.
+    let lit = relit.pixels().iter().filter(|p| **p != [0.0; 3]).count();
+    assert!(lit > 64 * 32 * 9 / 10, "{lit}");
+    for p in relit.pixels().iter().filter(|p| **p != [0.0; 3]) {
+        assert!((p[0] - 1.0).abs() < 2e-3 && (p[1] - 0.5).abs() < 1e-3 && (p[2] - 0.5).abs() < 1e-3, "{p:?}");
+    }
+    let r = read_json(&report);
+    for key in ["method", "params", "estimated_error", "timings_ms"] {
+        assert!(r.get(key).is_some(), "{key}: {r}");
+    }
+}
+
+#[test]
+fn render_shows_rho_times_l_on_the_object_and_the_probe_behind_it() {
+    let (dir, mesh, albedo, sky) = sphere_files("render", [0.5; 3], [0.8, 0.4, 0.2]);
+    let (png, exr) = (dir.join("view.png"), dir.join("view.exr"));
+    let o = relume(&[
+        "render",
+        "--mesh",
+        s(&mesh),
+        "--albedo",
+        s(&albedo),
+        "--probe",
+        s(&sky),
+        "--eye",
+        "0,0,4",
+        "--size",
+        "33x33",
+        "--spp",
+        "4",
+        "-o",
+        s(&png),
+        "--exr",
+        s(&exr),
+        "--tonemap",
+        "none",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let view = read(&exr);
+    assert!(png.exists());
+    let centre = view.get(16, 16);
+    assert!((centre[0] - 0.4).abs() < 1e-3 && (centre[2] - 0.1).abs() < 1e-3, "{centre:?}");
+    // The corner sees the sky itself.
+    let corner = view.get(0, 0);
+    assert!((corner[0] - 0.8).abs() < 1e-3 && (corner[2] - 0.2).abs() < 1e-3, "{corner:?}");
+    // A black background instead.
+    let o = relume(&[
+        "render",
+        "--mesh",
+        s(&mesh),
+        "--albedo",
+        s(&albedo),
+        "--probe",
+        s(&sky),
+        "--size",
+        "32",
+        "--background",
+        "black",
+        "-o",
+        s(&png),
+        "--exr",
+        s(&exr),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(read(&exr).get(0, 0), [0.0; 3]);
+}
+
+#[test]
+fn a_turntable_writes_its_frames_and_an_animated_gif() {
+    let (dir, mesh, albedo, sky) = sphere_files("turntable", [0.5; 3], [1.0; 3]);
+    let png = dir.join("spin.png");
+    let o = relume(&[
+        "render",
+        "--mesh",
+        s(&mesh),
+        "--albedo",
+        s(&albedo),
+        "--probe",
+        s(&sky),
+        "--size",
+        "24",
+        "--spp",
+        "1",
+        "--turntable",
+        "5",
+        "-o",
+        s(&png),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for k in 0..5 {
+        assert!(dir.join(format!("spin_{k:03}.png")).exists(), "frame {k}");
+    }
+    let gif = std::fs::read(dir.join("spin.gif")).unwrap();
+    assert_eq!(&gif[..6], b"GIF89a");
+}
+
+#[test]
+fn bad_render_inputs_are_clear_errors() {
+    let (dir, mesh, albedo, sky) = sphere_files("render-bad", [0.5; 3], [1.0; 3]);
+    let out = dir.join("never.png");
+    let base = ["render", "--mesh", s(&mesh), "--albedo", s(&albedo), "--probe", s(&sky), "-o", s(&out)];
+    let with = |extra: &[&str]| {
+        let mut a = base.to_vec();
+        a.extend_from_slice(extra);
+        relume(&a)
+    };
+    assert_fails(&with(&["--eye", "0,0,0.1", "--size", "16"]), "", "inside the mesh");
+    assert_fails(&with(&["--eye", "0,3,0", "--up", "0,1,0", "--size", "16"]), "", "parallel");
+    assert_fails(&with(&["--size", "0x16"]), "--size", "");
+    assert_fails(&with(&["--tonemap", "filmic"]), "filmic", "");
+    assert_fails(&with(&["--background", "blue"]), "--background", "");
+    // A texture to compare with that has another size than the albedo.
+    let small = dir.join("small.exr");
+    write(&small, &HdrImage::filled(16, 16, [0.5; 3]));
+    assert_fails(&with(&["--texture", s(&small), "--compare", "--size", "16"]), "albedo.exr", "16x16");
+    assert!(!out.exists());
+    // Relight: an emission of the wrong size.
+    let o = relume(&[
+        "relight",
+        "--mesh",
+        s(&mesh),
+        "--albedo",
+        s(&albedo),
+        "--emission",
+        s(&small),
+        "--probe",
+        s(&sky),
+        "-o",
+        s(&dir.join("relit.exr")),
+    ]);
+    assert_fails(&o, "small.exr", "16x16");
+}
+
+/// The golden scene: Spot under venice_sunset, its texture box-filtered to 32² (so that the
+/// texture is magnified on screen, where every filter agrees with a bilinear lookup), from a fixed
+/// camera at 128 × 128.
+const GOLDEN: &str = "golden/render_spot_venice_128.exr";
+const EYE: Vec3 = Vec3::new(1.6, 0.7, 2.2);
+const TARGET: Vec3 = Vec3::new(0.0, 0.0, 0.0);
+const FOV: f32 = 35.0;
+const SIZE: usize = 128;
+
+fn downsample(image: &HdrImage, factor: usize) -> HdrImage {
+    HdrImage::from_fn(image.width() / factor, image.height() / factor, |x, y| {
+        let mut sum = [0.0f32; 3];
+        for dy in 0..factor {
+            for dx in 0..factor {
+                let p = image.get(x * factor + dx, y * factor + dy);
+                for c in 0..3 {
+                    sum[c] += p[c] / (factor * factor) as f32;
+                }
+            }
+        }
+        sum
+    })
+}
+
+/// Bilinear lookup with wrapping, UV (0, 0) at the top-left.
+fn bilinear(t: &HdrImage, uv: Vec2) -> [f32; 3] {
+    let (w, h) = (t.width() as i64, t.height() as i64);
+    let (fx, fy) = (uv.x * w as f32 - 0.5, uv.y * h as f32 - 0.5);
+    let (x0, y0) = (fx.floor() as i64, fy.floor() as i64);
+    let (tx, ty) = (fx - x0 as f32, fy - y0 as f32);
+    let at = |x: i64, y: i64| t.get(x.rem_euclid(w) as usize, y.rem_euclid(h) as usize);
+    let mut out = [0.0; 3];
+    for c in 0..3 {
+        let top = at(x0, y0)[c] * (1.0 - tx) + at(x0 + 1, y0)[c] * tx;
+        let bottom = at(x0, y0 + 1)[c] * (1.0 - tx) + at(x0 + 1, y0 + 1)[c] * tx;
+        out[c] = top * (1.0 - ty) + bottom * ty;
+    }
+    out
+}
+
+/// One ray per pixel centre against every triangle; ρ·E/π at the nearest hit, black on a miss.
+fn ray_traced(mesh: &Mesh, albedo: &HdrImage, probe: &Probe) -> HdrImage {
+    let exact = ExactIrradiance::new(probe, 1).unwrap();
+    let forward = (TARGET - EYE).normalize();
+    let right = forward.cross(Vec3::Y).normalize();
+    let up = right.cross(forward);
+    let t = (FOV.to_radians() / 2.0).tan();
+    HdrImage::from_fn(SIZE, SIZE, |x, y| {
+        let sx = (2.0 * (x as f32 + 0.5) / SIZE as f32 - 1.0) * t;
+        let sy = (1.0 - 2.0 * (y as f32 + 0.5) / SIZE as f32) * t;
+        let d = (forward + right * sx + up * sy).normalize();
+        let mut best: Option<(f32, usize, f32, f32)> = None;
+        for (k, tri) in mesh.triangles.iter().enumerate() {
+            let [a, b, c] = tri.map(|i| mesh.positions[i as usize]);
+            let (e1, e2) = (b - a, c - a);
+            let p = d.cross(e2);
+            let det = e1.dot(p);
+            if det.abs() < 1e-12 {
+                continue;
+            }
+            let s = EYE - a;
+            let u = s.dot(p) / det;
+            let q = s.cross(e1);
+            let v = d.dot(q) / det;
+            let dist = e2.dot(q) / det;
+            if u >= 0.0 && v >= 0.0 && u + v <= 1.0 && dist > 0.0 && best.is_none_or(|b| dist < b.0) {
+                best = Some((dist, k, u, v));
+            }
+        }
+        let Some((_, k, u, v)) = best else { return [0.0; 3] };
+        let tri = mesh.triangles[k];
+        let w = [1.0 - u - v, u, v];
+        let (mut uv, mut n) = (Vec2::ZERO, Vec3::ZERO);
+        for j in 0..3 {
+            uv += mesh.uvs[tri[j] as usize] * w[j];
+            n += mesh.normals[tri[j] as usize] * w[j];
+        }
+        let rho = bilinear(albedo, uv);
+        let e = exact.eval(Direction::new(n).unwrap_or(Direction::Y));
+        [rho[0] * e[0], rho[1] * e[1], rho[2] * e[2]]
+    })
+}
+
+#[test]
+fn spot_matches_the_ray_traced_golden() {
+    let (Some(obj), Some(texture), Some(probe_path)) = (
+        shared_data::shared("meshes/spot/spot_triangulated.obj"),
+        shared_data::shared("meshes/spot/spot_texture.png"),
+        shared_data::shared("probes/polyhaven_1k/venice_sunset_1k.hdr"),
+    ) else {
+        return;
+    };
+    let dir = scratch("golden");
+    let albedo = downsample(&read(&texture), 32);
+    let albedo_path = dir.join("albedo_32.exr");
+    write(&albedo_path, &albedo);
+    let golden_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests").join(GOLDEN);
+    if std::env::var("RELUME_BLESS").is_ok_and(|v| v == "1") {
+        let mesh =
+            relume_raster::load(&obj, &LoadOptions { normals: NormalSource::Smooth, ..Default::default() })
+                .unwrap();
+        let probe = Probe::new(read(&probe_path), Mapping::LatLong, Rotation::IDENTITY).unwrap();
+        let golden = ray_traced(&mesh, &albedo, &probe);
+        io::write_image(
+            &golden_path,
+            &golden,
+            &WriteOptions { pixel_type: io::PixelType::F16, ..Default::default() },
+        )
+        .unwrap();
+        eprintln!("blessed {}", golden_path.display());
+    }
+    let golden = read(&golden_path);
+    let exr = dir.join("view.exr");
+    let eye = format!("{},{},{}", EYE.x, EYE.y, EYE.z);
+    let o = relume(&[
+        "render",
+        "--mesh",
+        s(&obj),
+        "--normals",
+        "smooth",
+        "--uv-wrap",
+        "--albedo",
+        s(&albedo_path),
+        "--probe",
+        s(&probe_path),
+        "--eye",
+        &eye,
+        "--target",
+        "0,0,0",
+        "--fov",
+        "35",
+        "--size",
+        "128",
+        "--spp",
+        "1",
+        "--background",
+        "black",
+        "-o",
+        s(&dir.join("view.png")),
+        "--exr",
+        s(&exr),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let view = read(&exr);
+    // Interior pixels: both paths hit the mesh there and at the four neighbours, so silhouette
+    // ties between the fill rule and the ray test do not count.
+    let hit = |img: &HdrImage, x: usize, y: usize| img.get(x, y) != [0.0; 3];
+    let mut errors = Vec::new();
+    let mut edge_mismatch = 0;
+    for y in 1..SIZE - 1 {
+        for x in 1..SIZE - 1 {
+            if hit(&golden, x, y) != hit(&view, x, y) {
+                edge_mismatch += 1;
+            }
+            let around = [(x, y), (x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)];
+            if !around.iter().all(|&(a, b)| hit(&golden, a, b) && hit(&view, a, b)) {
+                continue;
+            }
+            let (g, v) = (golden.get(x, y), view.get(x, y));
+            for c in 0..3 {
+                errors.push(((v[c] - g[c]).abs() / g[c].max(1e-3)) as f64);
+            }
+        }
+    }
+    errors.sort_by(f64::total_cmp);
+    let mean = errors.iter().sum::<f64>() / errors.len().max(1) as f64;
+    let p99 = errors[errors.len() * 99 / 100];
+    eprintln!(
+        "Spot vs ray-traced golden: mean {mean:.4}, p99 {p99:.4}, {edge_mismatch} silhouette pixels differ"
+    );
+    assert!(errors.len() > 3000, "{} values", errors.len());
+    // Measured: mean 0.17%, p99 0.43%, no silhouette pixel differs. auto's irradiance is within
+    // 1% of exact, and the golden is stored as half floats (0.05%).
+    assert!(mean < 0.005, "mean {mean}");
+    assert!(p99 < 0.02, "p99 {p99}");
+    assert!(edge_mismatch < 40, "{edge_mismatch} silhouette pixels differ");
+}
