@@ -589,13 +589,19 @@ fn the_demo_runs_without_input_files() {
     let o = relume(&["demo", "-o", s(&dir)]);
     assert!(o.status.success(), "{}", stderr(&o));
     let r = read_json(&dir.join("report.json"));
-    // The mirror ball keeps the sky's power, and auto meets its tolerance on both probes.
-    let power: Vec<f64> =
-        r["probe"]["power_green"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
-    assert!(power.iter().all(|p| (p - power[0]).abs() < 0.005 * power[0]), "{power:?}");
-    assert!(r["prefilter"]["latlong"]["rel_max"].as_f64().unwrap() <= 0.01);
-    assert!(r["raster"]["texels_covered"].as_u64().unwrap() > 30_000);
-    for f in ["sky_latlong.exr", "sky_mirrorball.png", "irradiance.exr", "sphere_normals.png"] {
+    // The demo knows its true albedo and exposure; the solver was told neither.
+    let d = &r["delight"];
+    let error = d["albedo_error_vs_truth"]["mean_rel"].as_f64().unwrap();
+    // 1% sensor noise and auto's 1% irradiance tolerance: measured 1.07%.
+    assert!(error < 0.02, "albedo error {error}");
+    let exposure = d["recovered_exposure"].as_f64().unwrap();
+    assert!((exposure - 0.43).abs() < 0.01, "exposure {exposure}");
+    let view = r["relight"]["view_error_vs_truth"]["mean_rel"].as_f64().unwrap();
+    assert!(view < 0.02, "view error {view}");
+    for key in ["probes", "capture", "delight", "relight", "render", "write", "total"] {
+        assert!(r["timings_ms"].get(key).is_some() || r.get(key).is_some(), "{key}");
+    }
+    for f in ["panel.png", "albedo.exr", "albedo_truth.exr", "probe_a_mirrorball.exr", "relit_studio.exr"] {
         assert!(dir.join(f).exists(), "{f}");
     }
 }

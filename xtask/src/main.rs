@@ -1,6 +1,7 @@
 //! Project automation, run as `cargo xtask <task>`.
 //!
-//! - `ci`: the whole check suite that CI runs: format, lints, tests and docs.
+//! - `ci`: the whole check suite that CI runs: format, lints, tests, docs and `regress`.
+//! - `regress [--bless]`: the end-to-end image comparisons of `tests/scenes/*.toml`.
 //! - `chart`: the prefilter speed–accuracy chart, `docs/speed-accuracy.{svg,json}`.
 
 use std::process::Command;
@@ -8,6 +9,7 @@ use std::process::Command;
 use anyhow::{Context, Result, bail};
 
 mod chart;
+mod regress;
 
 fn main() -> Result<()> {
     let task = std::env::args().nth(1).unwrap_or_default();
@@ -15,9 +17,10 @@ fn main() -> Result<()> {
     match task.as_str() {
         "ci" => ci(),
         "chart" => chart::run(&root),
+        "regress" => regress::run(&root, std::env::args().any(|a| a == "--bless")),
         _ => {
             eprintln!(
-                "usage: cargo xtask <task>\n\ntasks:\n  ci    fmt --check, clippy -D warnings, test, doc"
+                "usage: cargo xtask <task>\n\ntasks:\n  ci                 fmt --check, clippy -D warnings, test, doc, regress\n  regress [--bless]  end-to-end image comparisons (tests/scenes)\n  chart              docs/speed-accuracy.svg"
             );
             bail!("unknown task {task:?}")
         }
@@ -25,7 +28,7 @@ fn main() -> Result<()> {
 }
 
 /// Runs `cargo` with `args` in the workspace root, failing on a non-zero exit.
-fn cargo(args: &[&str], env: &[(&str, &str)]) -> Result<()> {
+pub fn cargo(args: &[&str], env: &[(&str, &str)]) -> Result<()> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     eprintln!("xtask: cargo {}", args.join(" "));
@@ -46,6 +49,8 @@ fn ci() -> Result<()> {
     cargo(&["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"], &[])?;
     cargo(&["test", "--workspace"], &[])?;
     cargo(&["doc", "--workspace", "--no-deps"], &[("RUSTDOCFLAGS", "-D warnings")])?;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    regress::run(&root, false)?;
     eprintln!("xtask: ci passed");
     Ok(())
 }

@@ -66,6 +66,11 @@ pub fn error_json(e: &ErrorStats) -> Value {
            "counted": e.counted, "excluded": e.excluded})
 }
 
+/// What the error estimates were measured against.
+fn reference_json(level: u32) -> Value {
+    json!({"method": "hybrid", "remainder": format!("exact{level}"), "sources": "exact, 4x4 sub-pixel"})
+}
+
 /// An irradiance evaluator chosen from the command line, with its estimated error.
 pub struct Selection {
     pub method: Method,
@@ -107,14 +112,13 @@ pub fn select(
                 })
                 .collect();
             extra.insert("tried".into(), Value::Array(tried));
-            extra.insert("reference".into(), json!({"method": "exact", "level": choice.reference_level}));
+            extra.insert("reference".into(), reference_json(choice.reference_level));
             (choice.chosen.method.clone(), choice.irradiance, choice.chosen.error)
         }
         Some(method) => {
             let irradiance = build(probe, &method)?;
-            let level = auto::reference_level(probe);
-            let reference = ExactIrradiance::new(probe, level)?.eval_batch(validation);
-            extra.insert("reference".into(), json!({"method": "exact", "level": level}));
+            let reference = auto::reference(probe)?.eval_batch(validation);
+            extra.insert("reference".into(), reference_json(auto::reference_level(probe)));
             let error = measure(irradiance.as_ref(), validation, &reference);
             if error.rel_max > args.tolerance {
                 warnings.push(format!(

@@ -7,8 +7,8 @@ use relume_probe::{Direction, Probe};
 
 use crate::error::{ErrorStats, measure};
 use crate::{
-    Error, ExactIrradiance, HybridParams, Irradiance, McLookup, McParams, McSampling, Method, Remainder,
-    Window, build,
+    Error, ExactIrradiance, HybridIrradiance, HybridParams, Irradiance, McLookup, McParams, McSampling,
+    Method, Remainder, Window, build,
 };
 
 /// One candidate that `auto` built and measured.
@@ -113,8 +113,8 @@ pub fn estimated_seconds(method: &Method, pixels: usize, normals: usize) -> f64 
     }
 }
 
-/// The level of the exact quadrature that serves as the reference for `probe`: 2 for probes of
-/// 2^18 pixels or more (0.09% from level 0 on the Venice sun), 1 from 2^16, 0 below.
+/// The level of the exact quadrature behind the reference for `probe`: 2 for probes of 2^18
+/// pixels or more, 1 from 2^16, 0 below.
 pub fn reference_level(probe: &Probe) -> u32 {
     match probe.image().pixels().len() {
         p if p >= 1 << 18 => 2,
@@ -123,10 +123,23 @@ pub fn reference_level(probe: &Probe) -> u32 {
     }
 }
 
+/// The reference every error estimate is measured against: the compact bright sources
+/// integrated exactly at sub-pixel resolution, and the rest by exact quadrature at
+/// [`reference_level`]. Averaging a small sun into 2×2 blocks moves its energy enough to matter
+/// near its terminator; keeping it out of the blocks does not. Against exact level 0 on 1024
+/// Fibonacci normals: 0.02% (Venice) and 0.06% (kiara_1_dawn) at level 2; 0.5% on a 384² mirror
+/// ball of a sky with a 1.5° sun, where exact level 1 alone is 1.5% off.
+pub fn reference(probe: &Probe) -> Result<HybridIrradiance, Error> {
+    HybridIrradiance::new(
+        probe,
+        &HybridParams { remainder: Remainder::Exact(reference_level(probe)), ..HybridParams::default() },
+    )
+}
+
 /// Tries [`candidates`] from the cheapest estimate up, for `expected_normals` normals, and
-/// returns the first whose maximum relative error over `validation` is at most `tolerance`. The
-/// reference is exact quadrature at level 2 for probes of 2^18 pixels or more, level 1 from 2^16,
-/// level 0 below. If nothing meets the tolerance it falls back to exact quadrature at level 0.
+/// returns the first whose maximum relative error over `validation` is at most `tolerance`
+/// against [`reference()`]. If nothing meets the tolerance it falls back to exact quadrature at
+/// level 0.
 pub fn choose(
     probe: &Probe,
     tolerance: f64,
@@ -142,7 +155,7 @@ pub fn choose(
     let t0 = Instant::now();
     let pixels = probe.image().pixels().len();
     let level = reference_level(probe);
-    let reference = ExactIrradiance::new(probe, level)?.eval_batch(validation);
+    let reference = reference(probe)?.eval_batch(validation);
     let reference_seconds = t0.elapsed().as_secs_f64();
     let mut tried = Vec::new();
     let mut best: Option<(Trial, Box<dyn Irradiance>)> = None;
