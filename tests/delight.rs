@@ -319,6 +319,14 @@ fn bad_inputs_are_clear_errors_and_leave_no_output() {
     // The output may not be an input.
     let (o, _) = delight_to(&scene, &scene.radiance, &[]);
     assert_fails(&o, "radiance.exr", "overwrite");
+    // Absurd sizes are refused before decoding, and a 1×1 texture cannot be solved.
+    let (o, _, _) = delight(&scene, &["--max-pixels", "1000"]);
+    assert_fails(&o, "radiance.exr", "limit");
+    let tiny_path = scene.dir.join("tiny.exr");
+    io::write_image(&tiny_path, &HdrImage::filled(1, 1, [0.5; 3]), &WriteOptions::default()).unwrap();
+    let tiny = Scene { radiance: tiny_path, ..sphere_scene("bad-tiny") };
+    let (o, _, _) = delight(&tiny, &[]);
+    assert_fails(&o, "tiny.exr", "too small");
     // A probe with NaN is refused, naming the probe.
     let mut bad_probe = sky();
     bad_probe.set(1, 1, [f32::INFINITY; 3]);

@@ -2,6 +2,8 @@
 //!
 //! - `ci`: the whole check suite that CI runs: format, lints, tests, docs and `regress`.
 //! - `regress [--bless]`: the end-to-end image comparisons of `tests/scenes/*.toml`.
+//! - `modular`: every crate alone: each feature set builds, each example prints what it should,
+//!   serial and parallel builds agree, and the dependency direction holds.
 //! - `chart`: the prefilter speed–accuracy chart, `docs/speed-accuracy.{svg,json}`.
 
 use std::process::Command;
@@ -9,6 +11,7 @@ use std::process::Command;
 use anyhow::{Context, Result, bail};
 
 mod chart;
+mod modular;
 mod regress;
 
 fn main() -> Result<()> {
@@ -18,9 +21,10 @@ fn main() -> Result<()> {
         "ci" => ci(),
         "chart" => chart::run(&root),
         "regress" => regress::run(&root, std::env::args().any(|a| a == "--bless")),
+        "modular" => modular::run(),
         _ => {
             eprintln!(
-                "usage: cargo xtask <task>\n\ntasks:\n  ci                 fmt --check, clippy -D warnings, test, doc, regress\n  regress [--bless]  end-to-end image comparisons (tests/scenes)\n  chart              docs/speed-accuracy.svg"
+                "usage: cargo xtask <task>\n\ntasks:\n  ci                 fmt --check, clippy -D warnings, test, doc, regress\n  regress [--bless]  end-to-end image comparisons (tests/scenes)\n  modular            feature sets, examples, dependency direction\n  chart              docs/speed-accuracy.svg"
             );
             bail!("unknown task {task:?}")
         }
@@ -45,12 +49,20 @@ pub fn cargo(args: &[&str], env: &[(&str, &str)]) -> Result<()> {
 }
 
 fn ci() -> Result<()> {
+    let start = std::time::Instant::now();
+    let lap = |what: &str| eprintln!("xtask: {what} done at {:.0} s", start.elapsed().as_secs_f64());
     cargo(&["fmt", "--all", "--", "--check"], &[])?;
     cargo(&["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"], &[])?;
+    lap("clippy");
     cargo(&["test", "--workspace"], &[])?;
+    lap("tests");
     cargo(&["doc", "--workspace", "--no-deps"], &[("RUSTDOCFLAGS", "-D warnings")])?;
+    lap("docs");
+    modular::run()?;
+    lap("modular");
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     regress::run(&root, false)?;
+    lap("regress");
     eprintln!("xtask: ci passed");
     Ok(())
 }

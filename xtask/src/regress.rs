@@ -285,7 +285,9 @@ pub fn run(root: &Path, bless: bool) -> Result<()> {
         std::env::var_os("RELUME_DATA").map(PathBuf::from).unwrap_or_else(|| root.join("../shared/data"));
     let target =
         std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| root.join("target"));
-    crate::cargo(&["build", "-p", "relume-cli"], &[])?;
+    // The binary the workspace's tests use: after `cargo test` (as in CI) this builds nothing,
+    // where `cargo build -p relume-cli` would rebuild with other features unified.
+    crate::cargo(&["test", "--workspace", "--no-run", "-q"], &[])?;
     let relume = target.join("debug").join(if cfg!(windows) { "relume.exe" } else { "relume" });
     let out_root = target.join("regress");
     let _ = std::fs::remove_dir_all(&out_root);

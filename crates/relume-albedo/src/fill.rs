@@ -1,6 +1,6 @@
 //! After the solve: invalid texels filled from valid ones, and gutters grown around islands.
 
-use rayon::prelude::*;
+use relume_probe::par::prelude::*;
 
 use crate::solve::{Solution, TexelStatus};
 

@@ -7,6 +7,8 @@
 //! their neighbours ([`fill`], push-pull) and keep confidence 0, so a caller can always tell
 //! measured albedo from interpolated albedo.
 //!
+//! `cargo run -p relume-albedo --example delight` captures a striped sphere under a sky and solves for its diffuse map.
+//!
 //! ```
 //! use relume_albedo::{Captured, SolveOptions, solve};
 //! use relume_prefilter::{Method, build};

@@ -1,7 +1,7 @@
 //! The per-texel solve: ρ = (L − Le) / (E/π), with every reason a texel cannot be trusted.
 
-use rayon::prelude::*;
 use relume_prefilter::{Irradiance, Rgb, Window, sh_from_probe};
+use relume_probe::par::prelude::*;
 use relume_probe::{Direction, HdrImage, Probe, luminance};
 use relume_raster::{NO_TRIANGLE, UvRaster};
 

@@ -16,6 +16,8 @@
 //! in `docs/methods.md`, and [`auto::choose`] uses it to pick the cheapest method that meets a
 //! tolerance for *this* probe and *these* normals.
 //!
+//! `cargo run -p relume-prefilter --example sh_irradiance` projects a probe to nine SH coefficients and measures their irradiance against exact quadrature.
+//!
 //! ```
 //! use relume_prefilter::{Irradiance, Method, build};
 //! use relume_probe::{Direction, HdrImage, Mapping, Probe, Rotation};
@@ -36,7 +38,7 @@ pub mod samples;
 pub mod sh;
 mod table;
 
-use rayon::prelude::*;
+use relume_probe::par::prelude::*;
 use relume_probe::{Direction, HdrImage, Mapping, Probe};
 
 pub use crate::exact::ExactIrradiance;

@@ -1,7 +1,7 @@
 //! A probe as a list of pixel sources: direction, exact solid angle, vector solid angle and
 //! radiance per valid pixel, in world space. Every quadrature in this crate runs over it.
 
-use rayon::prelude::*;
+use relume_probe::par::prelude::*;
 use relume_probe::{Geometry, HdrImage, Mapping, Probe};
 
 use crate::{Error, Rgb};

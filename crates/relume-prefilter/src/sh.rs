@@ -148,7 +148,7 @@ impl Window {
 
 /// Projects radiance onto the SH basis up to `order`: L_lm = Σ L_i Y_lm(d_i) Ω_i.
 pub fn project(source: &PixelSource, order: usize) -> Vec<Rgb<f64>> {
-    use rayon::prelude::*;
+    use relume_probe::par::prelude::*;
     let n = coefficient_count(order);
     let chunk = 4096;
     let partials: Vec<Vec<[f64; 3]>> = (0..source.len().div_ceil(chunk))
@@ -198,7 +198,7 @@ fn sum_in_order(partials: Vec<Vec<Rgb<f64>>>, n: usize) -> Vec<Rgb<f64>> {
 /// once at the end (V → R V, M → R M Rᵀ). Higher orders use pixel-centre directions with exact
 /// solid angles (an O(h²) midpoint rule); other mappings go through [`PixelSource`].
 pub fn project_probe(probe: &relume_probe::Probe, order: usize) -> Result<Vec<Rgb<f64>>, crate::Error> {
-    use rayon::prelude::*;
+    use relume_probe::par::prelude::*;
     let g = probe.geometry();
     if order > MAX_ORDER {
         return Err(crate::Error::Invalid(format!("SH order {order} is more than {MAX_ORDER}")));
@@ -255,7 +255,7 @@ pub fn project_probe(probe: &relume_probe::Probe, order: usize) -> Result<Vec<Rg
 type Moments = [[f64; 10]; 3];
 
 fn latlong_moments(probe: &relume_probe::Probe) -> Moments {
-    use rayon::prelude::*;
+    use relume_probe::par::prelude::*;
     let g = probe.geometry();
     let (w, h) = (g.width(), g.height());
     let image = probe.image();

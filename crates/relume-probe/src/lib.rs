@@ -10,6 +10,8 @@
 //! mask and seam-aware bilinear sampling — so conversion, statistics and the prefilters built
 //! on top never special-case a layout. Conventions are fixed once, in `docs/conventions.md`.
 //!
+//! `cargo run -p relume-probe --example mirror_ball` reads a probe (or makes a sky), converts it to a mirror ball and back, and prints the power each step keeps.
+//!
 //! ```
 //! use relume_probe::{Direction, HdrImage, Mapping, Probe, Rotation};
 //!
@@ -30,6 +32,7 @@ mod error;
 mod image;
 pub mod io;
 pub mod mapping;
+pub mod par;
 mod probe;
 
 pub use crate::direction::{Direction, Rotation};

@@ -512,7 +512,7 @@ impl Geometry {
 
     /// The exact solid angle of every pixel, row-major.
     pub fn solid_angles(&self) -> Vec<f64> {
-        use rayon::prelude::*;
+        use crate::par::prelude::*;
         (0..self.len()).into_par_iter().map(|i| self.solid_angle(i % self.width, i / self.width)).collect()
     }
 

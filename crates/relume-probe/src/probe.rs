@@ -1,6 +1,6 @@
 //! A probe: an image, its mapping, and where it sits in the world.
 
-use rayon::prelude::*;
+use crate::par::prelude::*;
 
 use crate::direction::{Direction, Rotation};
 use crate::error::Result;

@@ -1,8 +1,8 @@
 //! Camera-space rasterisation with a depth buffer and perspective-correct barycentrics. It uses
 //! the same triangle setup and fill rule as the UV rasteriser.
 
+use crate::par::prelude::*;
 use glam::{Mat4, Vec3, Vec4};
-use rayon::prelude::*;
 
 use crate::mesh::Mesh;
 use crate::setup::Setup;

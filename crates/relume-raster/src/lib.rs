@@ -7,6 +7,8 @@
 //! two triangles share is written exactly once: no cracks and no double coverage, by
 //! construction rather than by epsilon.
 //!
+//! `cargo run -p relume-raster --example uv_bake` rasterises a mesh (or a UV sphere) in texture space and prints its texel counts.
+//!
 //! ```
 //! use glam::{Vec2, Vec3};
 //! use relume_raster::{Mesh, RasterOptions, rasterize};
@@ -28,6 +30,7 @@
 mod camera;
 pub mod dilate;
 pub mod mesh;
+mod par;
 mod setup;
 mod uv;
 

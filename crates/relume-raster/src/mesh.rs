@@ -4,7 +4,9 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use glam::{Mat3, Mat4, Vec2, Vec3};
+#[cfg(feature = "gltf")]
+use glam::{Mat3, Mat4};
+use glam::{Vec2, Vec3};
 
 use crate::Error;
 
@@ -72,6 +74,26 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     Ok(mesh)
 }
 
+/// The error for a mesh format this build leaves out.
+#[allow(dead_code)]
+fn without(path: &Path, feature: &str) -> Error {
+    Error::NotSupported(
+        path.display().to_string(),
+        format!("relume-raster was built without its `{feature}` feature"),
+    )
+}
+
+#[cfg(not(feature = "obj"))]
+fn load_obj(path: &Path, _: &LoadOptions) -> Result<Mesh, Error> {
+    Err(without(path, "obj"))
+}
+
+#[cfg(not(feature = "gltf"))]
+fn load_gltf(path: &Path, _: &LoadOptions) -> Result<Mesh, Error> {
+    Err(without(path, "gltf"))
+}
+
+#[cfg(feature = "obj")]
 fn load_obj(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     let what = path.display().to_string();
     // tobj reads the whole file; make sure it is one and readable first.
@@ -129,6 +151,7 @@ fn load_obj(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     Ok(mesh)
 }
 
+#[cfg(feature = "gltf")]
 fn load_gltf(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     let what = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|e| Error::Io(what.clone(), e))?;

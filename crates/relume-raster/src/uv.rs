@@ -1,7 +1,7 @@
 //! UV-space rasterisation: for every texel of the texture, the surface point and normal.
 
+use crate::par::prelude::*;
 use glam::{Vec2, Vec3};
-use rayon::prelude::*;
 
 use crate::Error;
 use crate::mesh::Mesh;

@@ -2,8 +2,8 @@
 //! ρ(uv)·E/π(n), and let misses see the probe.
 
 use glam::{Vec2, Vec3};
-use rayon::prelude::*;
 use relume_prefilter::Irradiance;
+use relume_probe::par::prelude::*;
 use relume_probe::{Direction, HdrImage, Probe};
 use relume_raster::{Mesh, NO_TRIANGLE, rasterize_camera};
 

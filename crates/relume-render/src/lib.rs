@@ -9,6 +9,8 @@
 //! in pbrt: [`Camera`], the sampler ([`pixel_offsets`]), the texture ([`MipMap`]), the
 //! integrator ([`render`]) and the [`Film`].
 //!
+//! `cargo run -p relume-render --example relight` relights a sphere under a studio probe and prints it as ASCII.
+//!
 //! ```
 //! use glam::Vec3;
 //! use relume_prefilter::{Method, build};

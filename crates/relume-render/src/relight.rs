@@ -1,7 +1,7 @@
 //! Texture-space relighting: every covered texel's L' = ρ·E/π(n) + Le under the new probe.
 
-use rayon::prelude::*;
 use relume_prefilter::Irradiance;
+use relume_probe::par::prelude::*;
 use relume_probe::{Direction, HdrImage};
 use relume_raster::{NO_TRIANGLE, UvRaster};
 

@@ -101,15 +101,7 @@ fn info_of(image: &ImageAttributes, layer: &LayerAttributes) -> ExrInfo {
     ExrInfo { envmap, chromaticities }
 }
 
-/// The sample type an EXR is written with.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum PixelType {
-    /// 32-bit float.
-    #[default]
-    F32,
-    /// 16-bit half float.
-    F16,
-}
+pub use super::PixelType;
 
 /// Writes `image` as ZIP-compressed RGB scanlines, tagging lat-long and cube-strip maps with the
 /// `envmap` attribute so that other tools know their layout.

@@ -4,9 +4,13 @@
 //! reports truncation the same way. Writers go through [`write_atomically`], so a failed write
 //! never leaves a partial file behind.
 
+#[cfg(feature = "exr")]
 pub mod exr;
+#[cfg(feature = "hdr")]
 pub mod hdr;
+#[cfg(feature = "ldr")]
 pub mod ldr;
+#[cfg(feature = "pfm")]
 pub mod pfm;
 
 use std::fs::File;
@@ -19,7 +23,21 @@ use crate::error::{Error, Result};
 use crate::image::HdrImage;
 use crate::mapping::Mapping;
 
-pub use self::exr::PixelType;
+/// The sample type an EXR is written with.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PixelType {
+    /// 32-bit float.
+    #[default]
+    F32,
+    /// 16-bit half float.
+    F16,
+}
+
+/// The error for a format this build leaves out.
+#[allow(dead_code)]
+fn without(what: &str, feature: &str) -> Error {
+    Error::not_supported(what, format!("relume-probe was built without its `{feature}` feature"))
+}
 
 /// A file format relume reads.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -138,6 +156,21 @@ pub fn read_image(path: &Path, options: &ReadOptions) -> Result<Loaded> {
 }
 
 /// Decodes an image held in memory; `what` names it in errors.
+///
+/// ```
+/// use relume_probe::io::{ReadOptions, decode_image};
+///
+/// // A 2 × 1 colour PFM, little-endian (negative scale), bottom row first.
+/// let mut bytes = b"PF\n2 1\n-1.0\n".to_vec();
+/// for v in [0.5f32, 1.0, 2.0, 4.0, 8.0, 16.0] {
+///     bytes.extend_from_slice(&v.to_le_bytes());
+/// }
+/// let loaded = decode_image(&bytes, "in memory", &ReadOptions::default())?;
+/// assert_eq!(loaded.image.get(1, 0), [4.0, 8.0, 16.0]);
+/// // A truncated file is an error that names it, never a panic.
+/// assert!(decode_image(&bytes[..20], "in memory", &ReadOptions::default()).is_err());
+/// # Ok::<(), relume_probe::Error>(())
+/// ```
 pub fn decode_image(bytes: &[u8], what: &str, options: &ReadOptions) -> Result<Loaded> {
     if bytes.is_empty() {
         return Err(Error::invalid(what, "empty file"));
@@ -148,42 +181,93 @@ pub fn decode_image(bytes: &[u8], what: &str, options: &ReadOptions) -> Result<L
     let mut envmap = None;
     let mut chromaticities = None;
     let image = match format {
-        Format::Hdr => hdr::decode(bytes, what, options.max_pixels)?.0,
-        Format::Pfm => pfm::decode(bytes, what, options.max_pixels)?,
+        Format::Hdr => decode_hdr(bytes, what, options)?,
+        Format::Pfm => decode_pfm(bytes, what, options)?,
         Format::Exr => {
-            let (mut image, info) = exr::decode(bytes, what, options.max_pixels)?;
-            envmap = info.envmap;
-            chromaticities = info.chromaticities;
-            if let Some(c) = info.chromaticities.filter(|c| !c.is_rec709()) {
-                match options.chromaticities {
-                    ChromaticityPolicy::Keep => warnings.push(format!(
-                        "primaries are not Rec.709 (red {:?}, green {:?}, blue {:?}, white {:?}); the stored RGB is kept \
-                         (--chromaticities convert converts to Rec.709)",
-                        c.red, c.green, c.blue, c.white
-                    )),
-                    ChromaticityPolicy::ConvertToRec709 => {
-                        let m = c.to_rec709_matrix().ok_or_else(|| Error::invalid(what, "degenerate chromaticities"))?;
-                        for p in image.pixels_mut() {
-                            let v = m * glam::DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
-                            *p = [v.x as f32, v.y as f32, v.z as f32];
-                        }
-                    }
-                }
-            }
+            let (image, map, chroma) = decode_exr(bytes, what, options, &mut warnings)?;
+            (envmap, chromaticities) = (map, chroma);
             image
         }
-        Format::Png | Format::Jpeg => {
-            let ldr = ldr::decode(bytes, what, options.max_pixels)?;
-            if ldr.clipped > 0 {
-                warnings.push(format!(
-                    "{} pixels are clipped at the LDR maximum: their radiance, and so the probe's energy, is lost",
-                    ldr.clipped
-                ));
-            }
-            ldr.image
-        }
+        Format::Png | Format::Jpeg => decode_ldr(bytes, what, options, &mut warnings)?,
     };
     Ok(Loaded { image, format, envmap, chromaticities, warnings })
+}
+
+#[cfg(feature = "hdr")]
+fn decode_hdr(bytes: &[u8], what: &str, options: &ReadOptions) -> Result<HdrImage> {
+    Ok(hdr::decode(bytes, what, options.max_pixels)?.0)
+}
+
+#[cfg(not(feature = "hdr"))]
+fn decode_hdr(_: &[u8], what: &str, _: &ReadOptions) -> Result<HdrImage> {
+    Err(without(what, "hdr"))
+}
+
+#[cfg(feature = "pfm")]
+fn decode_pfm(bytes: &[u8], what: &str, options: &ReadOptions) -> Result<HdrImage> {
+    pfm::decode(bytes, what, options.max_pixels)
+}
+
+#[cfg(not(feature = "pfm"))]
+fn decode_pfm(_: &[u8], what: &str, _: &ReadOptions) -> Result<HdrImage> {
+    Err(without(what, "pfm"))
+}
+
+/// An EXR image, its `envmap` mapping and its primaries.
+type ExrDecoded = (HdrImage, Option<Mapping>, Option<Chromaticities>);
+
+#[cfg(feature = "exr")]
+fn decode_exr(
+    bytes: &[u8],
+    what: &str,
+    options: &ReadOptions,
+    warnings: &mut Vec<String>,
+) -> Result<ExrDecoded> {
+    let (mut image, info) = exr::decode(bytes, what, options.max_pixels)?;
+    if let Some(c) = info.chromaticities.filter(|c| !c.is_rec709()) {
+        match options.chromaticities {
+            ChromaticityPolicy::Keep => warnings.push(format!(
+                "primaries are not Rec.709 (red {:?}, green {:?}, blue {:?}, white {:?}); the stored RGB is kept \
+                 (--chromaticities convert converts to Rec.709)",
+                c.red, c.green, c.blue, c.white
+            )),
+            ChromaticityPolicy::ConvertToRec709 => {
+                let m = c.to_rec709_matrix().ok_or_else(|| Error::invalid(what, "degenerate chromaticities"))?;
+                for p in image.pixels_mut() {
+                    let v = m * glam::DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+                    *p = [v.x as f32, v.y as f32, v.z as f32];
+                }
+            }
+        }
+    }
+    Ok((image, info.envmap, info.chromaticities))
+}
+
+#[cfg(not(feature = "exr"))]
+fn decode_exr(_: &[u8], what: &str, _: &ReadOptions, _: &mut Vec<String>) -> Result<ExrDecoded> {
+    Err(without(what, "exr"))
+}
+
+#[cfg(feature = "ldr")]
+fn decode_ldr(
+    bytes: &[u8],
+    what: &str,
+    options: &ReadOptions,
+    warnings: &mut Vec<String>,
+) -> Result<HdrImage> {
+    let ldr = ldr::decode(bytes, what, options.max_pixels)?;
+    if ldr.clipped > 0 {
+        warnings.push(format!(
+            "{} pixels are clipped at the LDR maximum: their radiance, and so the probe's energy, is lost",
+            ldr.clipped
+        ));
+    }
+    Ok(ldr.image)
+}
+
+#[cfg(not(feature = "ldr"))]
+fn decode_ldr(_: &[u8], what: &str, _: &ReadOptions, _: &mut Vec<String>) -> Result<HdrImage> {
+    Err(without(what, "ldr"))
 }
 
 /// How an image is written.
@@ -220,13 +304,38 @@ pub fn write_image(path: &Path, image: &HdrImage, options: &WriteOptions) -> Res
             ));
         }
     }
-    write_atomically(path, |out| match format {
+    if format == Format::Jpeg {
+        return Err(Error::invalid(&what, "JPEG output is not offered; write a .png preview"));
+    }
+    let feature = match format {
+        Format::Hdr => cfg!(feature = "hdr").then_some(()).ok_or("hdr"),
+        Format::Pfm => cfg!(feature = "pfm").then_some(()).ok_or("pfm"),
+        Format::Exr => cfg!(feature = "exr").then_some(()).ok_or("exr"),
+        Format::Png | Format::Jpeg => cfg!(feature = "ldr").then_some(()).ok_or("ldr"),
+    };
+    feature.map_err(|f| without(&what, f))?;
+    write_atomically(path, |out| encode(format, image, options, out))
+}
+
+/// Encodes `image` as `format` into `out`; the caller has checked that the format is built in.
+#[allow(unused_variables)]
+fn encode(
+    format: Format,
+    image: &HdrImage,
+    options: &WriteOptions,
+    out: &mut BufWriter<File>,
+) -> Result<(), String> {
+    match format {
+        #[cfg(feature = "hdr")]
         Format::Hdr => hdr::encode(image, out).map_err(|e| e.to_string()),
+        #[cfg(feature = "pfm")]
         Format::Pfm => pfm::encode(image, out).map_err(|e| e.to_string()),
+        #[cfg(feature = "exr")]
         Format::Exr => exr::encode(image, options.mapping, options.pixel_type, out),
+        #[cfg(feature = "ldr")]
         Format::Png => ldr::encode_png(&preview(image, options.exposure, options.tonemap), out),
-        Format::Jpeg => Err("JPEG output is not offered; write a .png preview".into()),
-    })
+        _ => Err(format!("{} output is not built in", format.name())),
+    }
 }
 
 /// Exposure, then the tone curve, per channel: a display-referred linear image in [0, 1].
