@@ -1,8 +1,10 @@
 //! `cargo xtask modular`: that every library crate stands on its own.
 //!
-//! - Each builds with no default features, with each feature alone, and with all of them.
-//! - Each example runs, prints the lines it promises, and prints the same bytes whether the
-//!   crate is built with rayon (`parallel`) or serially.
+//! - Each builds with no default features and with each feature alone; all features together
+//!   are the default set, which clippy and the tests build.
+//! - Each example runs and prints the lines it promises. The albedo and render examples print
+//!   the same bytes whether built with rayon (`parallel`) or serially; they run the serial
+//!   probe, prefilter and raster code too.
 //! - Nothing depends on the CLI, and the prefilter crate pulls in no mesh loaders.
 
 use std::process::Command;
@@ -18,13 +20,15 @@ const CRATES: &[(&str, &[&str])] = &[
     ("relume-render", &["parallel"]),
 ];
 
-/// Each crate's example, and a line its output must contain (the values are deterministic).
-const EXAMPLES: &[(&str, &str, &str)] = &[
-    ("relume-probe", "mirror_ball", "the mirror ball keeps 99.9% of the power"),
-    ("relume-prefilter", "sh_irradiance", "L00 = 3.5449 3.5449 4.2539"),
-    ("relume-raster", "uv_bake", "4096 triangles: 31744 texels covered"),
-    ("relume-albedo", "delight", "8064 covered texels: 8064 valid, 0 below the irradiance floor"),
-    ("relume-render", "relight", "brighter than the far side"),
+/// Each crate's example, a line its output must contain (the values are deterministic), and
+/// whether to compare it with a serial build. The albedo and render examples run the serial
+/// probe, prefilter and raster code too, so their two serial builds cover all five crates.
+const EXAMPLES: &[(&str, &str, &str, bool)] = &[
+    ("relume-probe", "mirror_ball", "the mirror ball keeps 99.9% of the power", false),
+    ("relume-prefilter", "sh_irradiance", "L00 = 3.5449 3.5449 4.2539", false),
+    ("relume-raster", "uv_bake", "4096 triangles: 31744 texels covered", false),
+    ("relume-albedo", "delight", "8064 covered texels: 8064 valid, 0 below the irradiance floor", true),
+    ("relume-render", "relight", "brighter than the far side", true),
 ];
 
 fn cargo_output(args: &[&str]) -> Result<String> {
@@ -53,19 +57,21 @@ pub fn run() -> Result<()> {
             cargo_output(&["check", "-q", "-p", krate, "--no-default-features", "--features", f])?;
             bar.inc(1);
         }
-        cargo_output(&["check", "-q", "-p", krate, "--all-features"])?;
+        // All features are the default set, which clippy and the tests have built already.
         bar.inc(1);
     }
-    for (krate, example, expected) in EXAMPLES {
+    for (krate, example, expected, compare_serial) in EXAMPLES {
         bar.set_message(format!("{krate}: example {example}"));
         let parallel = cargo_output(&["run", "-q", "-p", krate, "--example", example])?;
-        let serial =
-            cargo_output(&["run", "-q", "-p", krate, "--no-default-features", "--example", example])?;
         if !parallel.contains(expected) {
             bail!("{krate} example {example} should print {expected:?}; it printed:\n{parallel}");
         }
-        if parallel != serial {
-            bail!("{krate} example {example} prints differently in serial:\n{parallel}\n---\n{serial}");
+        if *compare_serial {
+            let serial =
+                cargo_output(&["run", "-q", "-p", krate, "--no-default-features", "--example", example])?;
+            if parallel != serial {
+                bail!("{krate} example {example} prints differently in serial:\n{parallel}\n---\n{serial}");
+            }
         }
         bar.inc(1);
     }
@@ -86,7 +92,7 @@ pub fn run() -> Result<()> {
     bar.inc(1);
     bar.finish_and_clear();
     eprintln!(
-        "xtask: modular: {} crates in every feature set, {} examples serial = parallel, dependency direction holds",
+        "xtask: modular: {} crates in every feature set, {} examples, serial = parallel, dependency direction holds",
         CRATES.len(),
         EXAMPLES.len()
     );

@@ -398,3 +398,21 @@ fn the_gutter_grows_the_map_beyond_the_islands() {
         solution.confidence.iter().zip(&solution.status).all(|(c, s)| *s == TexelStatus::Valid || *c == 0.0)
     );
 }
+
+#[test]
+fn a_black_probe_leaves_every_texel_unsolved_and_nothing_non_finite() {
+    let probe = Probe::new(HdrImage::filled(64, 32, [0.0; 3]), Mapping::LatLong, Rotation::IDENTITY).unwrap();
+    let raster = sphere_raster();
+    let radiance = HdrImage::filled(W, H, [0.5; 3]);
+    for method in [Method::Exact { level: 0 }, Method::Sh { order: 2, window: Window::None }] {
+        let e = build(&probe, &method).unwrap();
+        let mut solution =
+            solve(&raster, &captured(&radiance), e.as_ref(), &probe, &SolveOptions::default()).unwrap();
+        assert_eq!(solution.counts.valid, 0);
+        assert_eq!(solution.counts.below_floor, solution.counts.covered);
+        fill(&mut solution, Fill::PushPull);
+        dilate_gutter(&mut solution, 4);
+        assert!(solution.albedo.pixels().iter().all(|p| p.iter().all(|c| c.is_finite())));
+        assert!(solution.confidence.iter().all(|c| *c == 0.0));
+    }
+}

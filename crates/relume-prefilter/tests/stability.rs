@@ -36,6 +36,7 @@ fn all_methods() -> Vec<Method> {
     }
     m.push(Method::Hybrid(HybridParams::default()));
     m.push(Method::Hybrid(HybridParams { remainder: Remainder::Exact(2), ..HybridParams::default() }));
+    m.push(Method::Table { level: 0, face: 8 });
     m
 }
 

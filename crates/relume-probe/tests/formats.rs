@@ -381,3 +381,48 @@ fn exr_reads_every_compression_and_tiling() {
     }
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// A valid file of each format, to mutate.
+fn seeds() -> Vec<Vec<u8>> {
+    let img = HdrImage::from_fn(9, 5, |x, y| [x as f32 * 0.3, y as f32, 2.0]);
+    let mut hdr = Vec::new();
+    io::hdr::encode(&img, &mut hdr).unwrap();
+    let mut pfm = Vec::new();
+    io::pfm::encode(&img, &mut pfm).unwrap();
+    let dir = std::env::temp_dir().join(format!("relume-fuzz-seeds-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut out = vec![hdr, pfm];
+    for ext in ["exr", "png"] {
+        let path = dir.join(format!("seed.{ext}"));
+        io::write_image(&path, &img, &WriteOptions::default()).unwrap();
+        out.push(std::fs::read(&path).unwrap());
+    }
+    out
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+    // Bounded fuzzing in CI: random bytes, and valid files with random bytes overwritten or cut,
+    // through the one entry point every reader shares. Errors are fine; panics are not.
+    #[test]
+    fn random_and_mutated_files_are_errors_or_images_never_panics(
+        which in 0usize..4,
+        random in proptest::collection::vec(any::<u8>(), 0..256),
+        edits in proptest::collection::vec((any::<u16>(), any::<u8>()), 0..8),
+        cut in any::<u16>(),
+        raw in any::<bool>(),
+    ) {
+        let mut bytes = if raw { random } else { seeds().swap_remove(which) };
+        if !bytes.is_empty() {
+            for (at, value) in &edits {
+                let i = *at as usize % bytes.len();
+                bytes[i] = *value;
+            }
+            bytes.truncate(bytes.len() - (cut as usize % bytes.len()) / 2);
+        }
+        let options = ReadOptions { max_pixels: 1 << 16, ..ReadOptions::default() };
+        if let Ok(loaded) = io::decode_image(&bytes, "fuzzed", &options) {
+            prop_assert!(loaded.image.pixels().len() as u64 <= 1 << 16);
+        }
+    }
+}

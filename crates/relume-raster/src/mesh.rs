@@ -155,6 +155,16 @@ fn load_obj(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
 fn load_gltf(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     let what = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|e| Error::Io(what.clone(), e))?;
+    // gltf 1.4 subtracts the 12-byte header from the stated length unchecked (found by fuzzing).
+    if let Some(stated) = bytes.strip_prefix(b"glTF").and_then(|rest| rest.get(4..8)) {
+        let stated = u32::from_le_bytes([stated[0], stated[1], stated[2], stated[3]]);
+        if stated < 12 {
+            return Err(Error::Invalid(
+                what,
+                format!("glb header states a length of {stated} bytes, less than the header itself"),
+            ));
+        }
+    }
     let gltf =
         gltf::Gltf::from_slice(&bytes).map_err(|e| Error::Invalid(what.clone(), format!("glTF: {e}")))?;
     let buffers = gltf::import_buffers(&gltf.document, path.parent(), gltf.blob.clone())

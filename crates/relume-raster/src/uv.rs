@@ -170,6 +170,12 @@ pub fn rasterize(mesh: &Mesh, options: &RasterOptions) -> Result<UvRaster, Error
             }
         }
     }
+    if stats.degenerate_triangles == mesh.triangles.len() {
+        return Err(Error::Invalid(
+            "mesh".into(),
+            format!("all {} triangles are degenerate (zero area in UV or in 3-D)", mesh.triangles.len()),
+        ));
+    }
     let bands = h.div_ceil(BAND);
     let mut bins: Vec<Vec<usize>> = vec![Vec::new(); bands];
     for (k, (_, st)) in setups.iter().enumerate() {

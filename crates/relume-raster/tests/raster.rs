@@ -428,3 +428,107 @@ fn dilation_grows_one_texel_per_pass_into_a_square() {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(96))]
+    // Bounded fuzzing in CI: meshes of random, often degenerate or out-of-range, data through
+    // both rasterisers. Errors are fine; panics are not.
+    #[test]
+    fn random_meshes_rasterise_or_fail_cleanly(
+        positions in proptest::collection::vec((-1e3f32..1e3, -1e3f32..1e3, -1e3f32..1e3), 0..12),
+        uvs in proptest::collection::vec((-2f32..2.0, -2f32..2.0), 0..12),
+        triangles in proptest::collection::vec((0u32..14, 0u32..14, 0u32..14), 0..16),
+        special in 0usize..4,
+        wrap in any::<bool>(),
+    ) {
+        let n = positions.len().min(uvs.len());
+        let mut mesh = Mesh {
+            positions: positions[..n].iter().map(|p| Vec3::new(p.0, p.1, p.2)).collect(),
+            normals: vec![Vec3::Z; n],
+            uvs: uvs[..n].iter().map(|t| Vec2::new(t.0, t.1)).collect(),
+            triangles: triangles.iter().map(|t| [t.0, t.1, t.2]).collect(),
+            ..Mesh::default()
+        };
+        if n > 0 {
+            mesh.positions[0] = [Vec3::ZERO, Vec3::splat(f32::NAN), Vec3::splat(f32::INFINITY), Vec3::splat(1e30)][special];
+        }
+        let range = if wrap { UvRange::Wrap } else { UvRange::Reject };
+        if let Ok(r) = rasterize(&mesh, &RasterOptions { uv_range: range, ..RasterOptions::new(32, 32) }) {
+            prop_assert!(r.normal.iter().flatten().all(|c| c.is_finite()));
+            prop_assert!(r.position.iter().flatten().all(|c| c.is_finite()));
+        }
+        let clip = Mat4::perspective_rh(0.8, 1.0, 0.1, 100.0) * Mat4::look_at_rh(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO, Vec3::Y);
+        if let Ok(r) = rasterize_camera(&mesh, clip, 16, 16, (0.5, 0.5)) {
+            prop_assert!(r.barycentrics.iter().flatten().all(|c| c.is_finite()));
+        }
+    }
+}
+
+/// A glb container: the 12-byte header with the stated total length, then one chunk.
+fn glb(stated_length: u32, chunk_type: &[u8; 4], chunk: &[u8]) -> Vec<u8> {
+    let mut out = b"glTF".to_vec();
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&stated_length.to_le_bytes());
+    out.extend_from_slice(&(chunk.len() as u32).to_le_bytes());
+    out.extend_from_slice(chunk_type);
+    out.extend_from_slice(chunk);
+    out
+}
+
+#[test]
+fn a_glb_whose_header_states_less_than_itself_is_an_error() {
+    // The first crash `cargo fuzz run mesh` found: a stated length below 12 bytes.
+    let dir = std::env::temp_dir().join(format!("relume-raster-glb-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for stated in [0u32, 3, 11] {
+        let path = dir.join(format!("short_{stated}.glb"));
+        std::fs::write(&path, glb(stated, b"JSON", b"{}  ")).unwrap();
+        let message = load(&path, &LoadOptions::default()).unwrap_err().to_string();
+        assert!(message.contains(&format!("short_{stated}.glb")), "{message}");
+        assert!(message.contains("length"), "{message}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(128))]
+    // Bounded fuzzing in CI: random bytes behind plausible OBJ and glb beginnings, through the
+    // loaders and the UV rasteriser, as `fuzz/fuzz_targets/mesh.rs` does without bounds.
+    #[test]
+    fn random_mesh_files_load_or_fail_cleanly(
+        kind in 0usize..3,
+        stated in 0u32..96,
+        body in proptest::collection::vec(any::<u8>(), 0..80),
+        lines in proptest::collection::vec((0usize..4, -3i32..6, -3i32..6, -3i32..6), 0..10),
+    ) {
+        let dir = std::env::temp_dir().join(format!("relume-raster-bytes-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (name, bytes) = match kind {
+            0 => ("random.glb", glb(stated, b"JSON", &body)),
+            1 => ("random_bin.glb", glb(stated, b"BIN\0", &body)),
+            _ => {
+                let mut obj = String::new();
+                for (tag, a, b, c) in &lines {
+                    obj += &match tag {
+                        0 => format!("v {a} {b} {c}\n"),
+                        1 => format!("vt {} {}\n", *a as f32 / 4.0, *b as f32 / 4.0),
+                        2 => format!("f {a}/{a} {b}/{b} {c}/{c}\n"),
+                        _ => format!("f {a} {b} {c}\n"),
+                    };
+                }
+                let mut bytes = obj.into_bytes();
+                bytes.extend_from_slice(&body);
+                ("random.obj", bytes)
+            }
+        };
+        let path = dir.join(name);
+        std::fs::write(&path, &bytes).unwrap();
+        let options = LoadOptions { max_triangles: 1000, ..LoadOptions::default() };
+        match load(&path, &options) {
+            Ok(mesh) => {
+                let _ = rasterize(&mesh, &RasterOptions { uv_range: UvRange::Wrap, ..RasterOptions::new(16, 16) });
+            }
+            Err(e) => prop_assert!(e.to_string().contains(name), "{e}"),
+        }
+    }
+}
