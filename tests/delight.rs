@@ -198,6 +198,42 @@ fn delight_recovers_a_known_albedo_and_reports_every_documented_key() {
     assert!(mean < 0.005 && max < 0.02, "mean {mean}, max {max}");
 }
 
+/// The sample type of each channel in an EXR's header, from the OpenEXR file layout: the
+/// `channels` attribute (type `chlist`, then its byte size) lists name\0 and a 32-bit type per
+/// channel, 1 for half and 2 for float.
+fn exr_sample_types(path: &Path) -> Vec<i32> {
+    let bytes = std::fs::read(path).unwrap();
+    let key = b"channels\0chlist\0";
+    let at = bytes.windows(key.len()).position(|w| w == key).expect("a channels attribute") + key.len() + 4;
+    let mut types = Vec::new();
+    let mut i = at;
+    while bytes[i] != 0 {
+        let name_end = i + bytes[i..].iter().position(|b| *b == 0).unwrap();
+        types.push(i32::from_le_bytes(bytes[name_end + 1..name_end + 5].try_into().unwrap()));
+        // name\0, type, pLinear and 3 reserved bytes, x and y sampling.
+        i = name_end + 1 + 4 + 4 + 8;
+    }
+    types
+}
+
+#[test]
+fn the_albedo_is_written_as_half_unless_float_is_asked_for() {
+    let scene = sphere_scene("pixel_type");
+    let (o, half, _) = delight(&scene, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(exr_sample_types(&half), [1, 1, 1]);
+    let float = scene.dir.join("albedo_float.exr");
+    let (o, _) = delight_to(&scene, &float, &["--pixel-type", "float"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(exr_sample_types(&float), [2, 2, 2]);
+    // Half keeps each value within its 11-bit significand.
+    for (h, f) in read(&half).pixels().iter().zip(read(&float).pixels()) {
+        for c in 0..3 {
+            assert!((h[c] - f[c]).abs() <= f[c].abs() / 2048.0 + 1e-7, "{h:?} {f:?}");
+        }
+    }
+}
+
 #[test]
 fn an_ldr_texture_is_srgb_decoded_and_its_clipped_texels_are_not_solved() {
     let scene = sphere_scene("ldr");

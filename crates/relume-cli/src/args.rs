@@ -459,9 +459,13 @@ pub struct DelightArgs {
     /// Gutter grown around the UV islands after the solve, in texels.
     #[arg(long, default_value_t = 8)]
     pub gutter: usize,
-    /// The albedo: .exr (float), .hdr or .pfm, linear; or .png (sRGB).
+    /// The albedo: .exr, .hdr or .pfm, linear; or .png (sRGB).
     #[arg(short = 'o', long = "output")]
     pub output: PathBuf,
+    /// EXR sample type of the albedo and confidence maps. Half's steps (at most 0.05% of the
+    /// value) are far finer than the solve's accuracy, and it writes twice as fast as float.
+    #[arg(long, value_enum, default_value = "half")]
+    pub pixel_type: PixelTypeArg,
     /// Also write an sRGB PNG of the albedo.
     #[arg(long)]
     pub png: Option<PathBuf>,

@@ -10,7 +10,7 @@ use relume_probe::{Direction, HdrImage, color::Tonemap, luminance};
 use relume_raster::{NO_TRIANGLE, UvRaster};
 use serde_json::{Value, json};
 
-use crate::args::{DelightArgs, MethodArgs, ProbeInput};
+use crate::args::{DelightArgs, MethodArgs, PixelTypeArg, ProbeInput};
 use crate::prefilter_cmd::{self, Selection};
 use crate::probe_cmd::{self, BadPixelPolicy};
 use crate::report::write_json;
@@ -96,6 +96,11 @@ pub fn select_for_mesh(
     prefilter_cmd::select(probe, method, &validation, count)
 }
 
+/// A scoped thread's result; a panic in it goes on in the caller.
+pub fn joined<T>(handle: std::thread::ScopedJoinHandle<'_, T>) -> T {
+    handle.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+}
+
 /// A spinner that draws only on a terminal.
 pub fn stage_bar(stages: u64) -> indicatif::ProgressBar {
     let bar = indicatif::ProgressBar::new(stages);
@@ -118,12 +123,20 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     let mut inputs: Vec<PathBuf> = vec![args.mesh.clone(), args.radiance.clone()];
     inputs.extend(args.emission.iter().cloned());
     inputs.extend(args.reference_mask.iter().cloned());
-    let mesh = crate::raster_cmd::load_mesh(&args.mesh, &args.mesh_input)?;
     if !(args.scale.is_finite() && args.scale > 0.0 && args.exposure.is_finite()) {
         bail!("--scale must be positive and --exposure finite");
     }
     let gain = args.scale * args.exposure.exp2();
-    let texture = read_texture(&args.radiance, &args.probe_input, gain)?;
+    // The three big inputs are read side by side; their errors are reported in the order the
+    // reads would have run one after another, so a message does not depend on timing.
+    let (mesh, texture, input) = std::thread::scope(|scope| {
+        let mesh = scope.spawn(|| crate::raster_cmd::load_mesh(&args.mesh, &args.mesh_input));
+        let probe = scope.spawn(|| probe_cmd::load(&args.probe, &args.probe_input, BadPixelPolicy::Reject));
+        let texture = read_texture(&args.radiance, &args.probe_input, gain);
+        (joined(mesh), texture, joined(probe))
+    });
+    let mesh = mesh?;
+    let texture = texture?;
     let size = (texture.image.width(), texture.image.height());
     if size.0 < 2 || size.1 < 2 {
         bail!("{}: a {}x{} texture is too small to solve", args.radiance.display(), size.0, size.1);
@@ -146,7 +159,7 @@ pub fn run(args: &DelightArgs) -> Result<()> {
         None => None,
     };
     let mask = args.reference_mask.as_ref().map(|p| read_mask(p, &args.probe_input, size)).transpose()?;
-    let input = probe_cmd::load(&args.probe, &args.probe_input, BadPixelPolicy::Reject)?;
+    let input = input?;
     probe_cmd::report_warnings(&input);
     inputs.extend(input.files.iter().cloned());
     for out in [Some(&args.output), args.png.as_ref(), args.confidence.as_ref(), args.report.as_ref()]
@@ -201,22 +214,22 @@ pub fn run(args: &DelightArgs) -> Result<()> {
 
     bar.set_message("writing");
     let t = Instant::now();
-    io::write_image(
-        &args.output,
-        &solution.albedo,
-        &WriteOptions { tonemap: Tonemap::Clamp, ..Default::default() },
-    )
-    .with_context(|| format!("{}: writing the albedo", args.output.display()))?;
+    let write_options = WriteOptions {
+        tonemap: Tonemap::Clamp,
+        pixel_type: match args.pixel_type {
+            PixelTypeArg::Half => io::PixelType::F16,
+            PixelTypeArg::Float => io::PixelType::F32,
+        },
+        ..Default::default()
+    };
+    io::write_image(&args.output, &solution.albedo, &write_options)
+        .with_context(|| format!("{}: writing the albedo", args.output.display()))?;
     if let Some(path) = &args.png {
-        io::write_image(
-            path,
-            &solution.albedo,
-            &WriteOptions { tonemap: Tonemap::Clamp, ..Default::default() },
-        )?;
+        io::write_image(path, &solution.albedo, &write_options)?;
     }
     if let Some(path) = &args.confidence {
         let image = HdrImage::new(size.0, size.1, solution.confidence.iter().map(|c| [*c; 3]).collect())?;
-        io::write_image(path, &image, &WriteOptions { tonemap: Tonemap::Clamp, ..Default::default() })?;
+        io::write_image(path, &image, &write_options)?;
     }
     let t_write = t.elapsed();
     bar.inc(1);

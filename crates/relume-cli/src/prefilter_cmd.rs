@@ -67,8 +67,9 @@ pub fn error_json(e: &ErrorStats) -> Value {
 }
 
 /// What the error estimates were measured against.
-fn reference_json(level: u32) -> Value {
-    json!({"method": "hybrid", "remainder": format!("exact{level}"), "sources": "exact, 4x4 sub-pixel"})
+fn reference_json(level: u32, seconds: f64) -> Value {
+    json!({"method": "hybrid", "remainder": format!("exact{level}"), "sources": "exact, 4x4 sub-pixel",
+           "ms": seconds * 1e3})
 }
 
 /// An irradiance evaluator chosen from the command line, with its estimated error.
@@ -112,13 +113,16 @@ pub fn select(
                 })
                 .collect();
             extra.insert("tried".into(), Value::Array(tried));
-            extra.insert("reference".into(), reference_json(choice.reference_level));
+            extra
+                .insert("reference".into(), reference_json(choice.reference_level, choice.reference_seconds));
             (choice.chosen.method.clone(), choice.irradiance, choice.chosen.error)
         }
         Some(method) => {
             let irradiance = build(probe, &method)?;
+            let t = Instant::now();
             let reference = auto::reference(probe)?.eval_batch(validation);
-            extra.insert("reference".into(), reference_json(auto::reference_level(probe)));
+            let seconds = t.elapsed().as_secs_f64();
+            extra.insert("reference".into(), reference_json(auto::reference_level(probe), seconds));
             let error = measure(irradiance.as_ref(), validation, &reference);
             if error.rel_max > args.tolerance {
                 warnings.push(format!(

@@ -7,15 +7,71 @@ use crate::{Error, Irradiance, Rgb};
 
 /// E/π(n) = (1/π) Σ_i L_i max(0, n·V_i), with V_i the pixel's vector solid angle.
 pub struct ExactIrradiance {
-    source: PixelSource,
-    /// The sources' radiance, one array per channel.
+    /// The sources' vector solid angles and radiance, one array per component, grouped by
+    /// bucket; each bucket is padded with zero sources to a whole number of lanes.
+    vector: [Vec<f32>; 3],
     channels: [Vec<f32>; 3],
+    /// Runs of sources whose directions share a cube-map cell.
+    buckets: Vec<Bucket>,
 }
 
-/// Sources summed in f32 lanes before each block total joins an f64 sum: 8 lanes vectorise,
-/// and blocks of 1024 keep the rounding error near 1e-7 for a million pixels.
-const LANES: usize = 8;
+/// Sources are summed in f32 lanes, and the lanes join an f64 total every `BLOCK` sources,
+/// which keeps the rounding error near 1e-7 for a million pixels. Four lanes fill one SSE
+/// register per channel, the x86-64 baseline; eight spilled to the stack and ran at half speed.
+const LANES: usize = 4;
 const BLOCK: usize = 1024;
+
+/// Sources per bucket to aim for: enough that a bucket's cone test costs little beside its sum.
+const BUCKET_SOURCES: usize = 64;
+
+/// A run of sources inside a cone: when the whole cone lies below the horizon of n, every
+/// term max(0, n·V_i) is 0 and the run is skipped, about a third of the sources for a typical
+/// normal.
+struct Bucket {
+    /// Its range in the arrays, a whole number of lanes long.
+    start: usize,
+    end: usize,
+    axis: [f32; 3],
+    /// sin of the cone's half-angle; 2 for cones wider than a hemisphere, which never skip.
+    sin_half: f32,
+}
+
+/// The cube-map cell (face, row, column) of a direction, in `cells`² cells per face.
+fn cell_of(v: [f32; 3], cells: usize) -> usize {
+    let a = v.map(f32::abs);
+    let (face, u, w, m) = if a[0] >= a[1] && a[0] >= a[2] {
+        (usize::from(v[0] < 0.0), v[1], v[2], a[0])
+    } else if a[1] >= a[2] {
+        (2 + usize::from(v[1] < 0.0), v[0], v[2], a[1])
+    } else {
+        (4 + usize::from(v[2] < 0.0), v[0], v[1], a[2])
+    };
+    if !(m > 0.0 && m.is_finite()) {
+        return 0;
+    }
+    let index = |t: f32| (((t / m + 1.0) * 0.5 * cells as f32) as usize).min(cells - 1);
+    (face * cells + index(u)) * cells + index(w)
+}
+
+fn unit(v: [f32; 3]) -> Option<[f32; 3]> {
+    let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    (len > 0.0 && len.is_finite()).then(|| v.map(|c| c / len))
+}
+
+fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// The cone around `members`' directions: its axis and the sine of its half-angle.
+fn cone(members: &[[f32; 3]]) -> ([f32; 3], f32) {
+    let units: Vec<[f32; 3]> = members.iter().filter_map(|v| unit(*v)).collect();
+    let mean = units.iter().fold([0.0f32; 3], |m, u| [m[0] + u[0], m[1] + u[1], m[2] + u[2]]);
+    let Some(axis) = unit(mean) else { return ([0.0, 0.0, 1.0], 2.0) };
+    // A zero vector contributes nothing whatever n is, so it does not widen the cone.
+    let min_cos = units.iter().map(|u| dot(axis, *u)).fold(1.0f32, f32::min);
+    let sin_half = if min_cos > 0.0 { (1.0 - min_cos * min_cos).max(0.0).sqrt() } else { 2.0 };
+    (axis, sin_half)
+}
 
 impl ExactIrradiance {
     /// The exact evaluator over the probe averaged down by 2^`level` (0: every pixel).
@@ -25,55 +81,107 @@ impl ExactIrradiance {
 
     /// The exact evaluator over given sources.
     pub fn from_source(source: PixelSource) -> ExactIrradiance {
-        let channels = [0, 1, 2].map(|c| source.radiance.iter().map(|l| l[c]).collect());
-        ExactIrradiance { source, channels }
+        let count = source.len();
+        let cells = ((count / (6 * BUCKET_SOURCES)) as f64).sqrt().clamp(1.0, 8.0) as usize;
+        let v = |i: usize| [source.vector[0][i], source.vector[1][i], source.vector[2][i]];
+        let keys: Vec<usize> = (0..count).map(|i| cell_of(v(i), cells)).collect();
+        let mut order: Vec<usize> = (0..count).collect();
+        order.sort_by_key(|&i| keys[i]);
+        let mut vector: [Vec<f32>; 3] = Default::default();
+        let mut channels: [Vec<f32>; 3] = Default::default();
+        let mut buckets = Vec::new();
+        for run in order.chunk_by(|&a, &b| keys[a] == keys[b]) {
+            let start = vector[0].len();
+            for &i in run {
+                for c in 0..3 {
+                    vector[c].push(source.vector[c][i]);
+                    channels[c].push(source.radiance[i][c]);
+                }
+            }
+            // Zero sources pad the run to whole lanes: they add exactly nothing.
+            while !vector[0].len().is_multiple_of(LANES) {
+                for c in 0..3 {
+                    vector[c].push(0.0);
+                    channels[c].push(0.0);
+                }
+            }
+            let members: Vec<[f32; 3]> = run.iter().map(|&i| v(i)).collect();
+            let (axis, sin_half) = cone(&members);
+            buckets.push(Bucket { start, end: vector[0].len(), axis, sin_half });
+        }
+        ExactIrradiance { vector, channels, buckets }
     }
 
     /// Σ L_i max(0, n·V_i) per channel: E, not E/π.
     pub(crate) fn sum(&self, n: Direction) -> Rgb<f64> {
-        let [vx, vy, vz] = &self.source.vector;
-        let [r, g, b] = &self.channels;
-        sum_channels(vx, vy, vz, [r, g, b], n.vec().to_array())
-    }
-
-    /// The sources it sums.
-    pub fn source(&self) -> &PixelSource {
-        &self.source
+        let n = n.vec().to_array();
+        let mut total = [0.0f64; 3];
+        let mut lanes = [[0.0f32; LANES]; 3];
+        let mut pending = 0;
+        for bucket in &self.buckets {
+            // The margin keeps rounding from skipping a source that grazes the horizon.
+            if dot(n, bucket.axis) < -(bucket.sin_half + 1e-4) {
+                continue;
+            }
+            let mut start = bucket.start;
+            while start < bucket.end {
+                let end = (start + BLOCK - pending).min(bucket.end);
+                accumulate(&mut lanes, &self.vector, &self.channels, start..end, n);
+                pending += end - start;
+                if pending >= BLOCK {
+                    flush(&mut lanes, &mut total);
+                    pending = 0;
+                }
+                start = end;
+            }
+        }
+        flush(&mut lanes, &mut total);
+        total
     }
 }
 
-/// Σ L_i max(0, n·V_i) per channel over structure-of-arrays sources, so that every load is
-/// contiguous and the inner loop vectorises.
-fn sum_channels(vx: &[f32], vy: &[f32], vz: &[f32], radiance: [&[f32]; 3], n: [f32; 3]) -> Rgb<f64> {
-    let mut total = [0.0f64; 3];
-    let len = vx.len().min(vy.len()).min(vz.len()).min(radiance.iter().map(|r| r.len()).min().unwrap_or(0));
-    let mut start = 0;
-    while start < len {
-        let end = (start + BLOCK).min(len);
-        let mut acc = [[0.0f32; LANES]; 3];
-        let (bx, by, bz) = (&vx[start..end], &vy[start..end], &vz[start..end]);
-        let (br, bg, bb) = (&radiance[0][start..end], &radiance[1][start..end], &radiance[2][start..end]);
-        let full = bx.len() / LANES * LANES;
-        for i in (0..full).step_by(LANES) {
-            for k in 0..LANES {
-                let t = (n[0] * bx[i + k] + n[1] * by[i + k] + n[2] * bz[i + k]).max(0.0);
-                acc[0][k] += t * br[i + k];
-                acc[1][k] += t * bg[i + k];
-                acc[2][k] += t * bb[i + k];
-            }
+/// Adds L_i max(0, n·V_i) for the sources in `range` (a whole number of lanes) to `lanes`.
+fn accumulate(
+    lanes: &mut [[f32; LANES]; 3],
+    vector: &[Vec<f32>; 3],
+    channels: &[Vec<f32>; 3],
+    range: std::ops::Range<usize>,
+    n: [f32; 3],
+) {
+    // Fixed-size chunks carry their length in the type: no bounds checks, so the lanes become
+    // SIMD registers.
+    let (cx, _) = vector[0][range.clone()].as_chunks::<LANES>();
+    let (cy, _) = vector[1][range.clone()].as_chunks::<LANES>();
+    let (cz, _) = vector[2][range.clone()].as_chunks::<LANES>();
+    let (cr, _) = channels[0][range.clone()].as_chunks::<LANES>();
+    let (cg, _) = channels[1][range.clone()].as_chunks::<LANES>();
+    let (cb, _) = channels[2][range].as_chunks::<LANES>();
+    let [mut ar, mut ag, mut ab] = *lanes;
+    for (((x, y), z), ((r, g), b)) in cx.iter().zip(cy).zip(cz).zip(cr.iter().zip(cg).zip(cb)) {
+        // One lane-wise step at a time, so that each becomes one vector instruction.
+        let mut t = [0.0f32; LANES];
+        for k in 0..LANES {
+            t[k] = n[0] * x[k] + n[1] * y[k] + n[2] * z[k];
         }
-        for i in full..bx.len() {
-            let t = (n[0] * bx[i] + n[1] * by[i] + n[2] * bz[i]).max(0.0);
-            acc[0][0] += t * br[i];
-            acc[1][0] += t * bg[i];
-            acc[2][0] += t * bb[i];
+        // A select rather than f32::max, whose NaN rule blocks vectorising; both give 0 for NaN.
+        for v in &mut t {
+            *v = if *v > 0.0 { *v } else { 0.0 };
         }
-        for c in 0..3 {
-            total[c] += acc[c].iter().map(|&v| v as f64).sum::<f64>();
+        for k in 0..LANES {
+            ar[k] += t[k] * r[k];
+            ag[k] += t[k] * g[k];
+            ab[k] += t[k] * b[k];
         }
-        start = end;
     }
-    total
+    *lanes = [ar, ag, ab];
+}
+
+/// Moves the lanes into the f64 total.
+fn flush(lanes: &mut [[f32; LANES]; 3], total: &mut [f64; 3]) {
+    for (t, lane) in total.iter_mut().zip(lanes.iter_mut()) {
+        *t += lane.iter().map(|&v| v as f64).sum::<f64>();
+        *lane = [0.0; LANES];
+    }
 }
 
 impl Irradiance for ExactIrradiance {

@@ -87,6 +87,24 @@ fn linear_probe_gives_a_plus_two_thirds_b_dot_n() {
 }
 
 #[test]
+fn a_bright_upper_hemisphere_gives_one_plus_cos_over_two() {
+    // L = 1 above the horizon and 0 below: E/π(n) = (1 + n_y)/2. Every normal sees part of
+    // the light at a grazing angle, which is where skipping sources below n's horizon could go
+    // wrong.
+    let probe = probe_from(Mapping::LatLong, 1024, |d| [if d.y() > 0.0 { 1.0 } else { 0.0 }; 3]);
+    for (level, tolerance) in [(0, 2e-5), (2, 2e-4), (4, 3e-3)] {
+        let e = build(&probe, &Method::Exact { level }).unwrap();
+        let mut worst = 0.0f32;
+        for n in fibonacci(2000) {
+            let want = (1.0 + n.y()) / 2.0;
+            worst = worst.max((e.eval(n)[0] - want).abs());
+        }
+        eprintln!("upper hemisphere, exact level {level}: max error {worst:.2e}");
+        assert!(worst < tolerance, "level {level}: {worst}");
+    }
+}
+
+#[test]
 fn basis_matches_ramamoorthi_hanrahan_constants() {
     let (x, y, z) = (0.36f64, -0.48, 0.8);
     let mut out = [0.0; 9];

@@ -107,6 +107,11 @@ impl HdrImage {
     /// Counts NaN, infinite and negative pixels.
     pub fn bad_pixels(&self) -> BadPixels {
         let mut report = BadPixels::default();
+        // The common case, a clean image, in one branch-free pass (NaN fails both comparisons).
+        let clean = self.pixels.iter().flatten().fold(true, |ok, c| ok & (0.0..f32::INFINITY).contains(c));
+        if clean {
+            return report;
+        }
         for (i, p) in self.pixels.iter().enumerate() {
             let bad = if p.iter().any(|c| c.is_nan()) {
                 report.nan += 1;

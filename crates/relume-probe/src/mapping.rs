@@ -513,6 +513,11 @@ impl Geometry {
     /// The exact solid angle of every pixel, row-major.
     pub fn solid_angles(&self) -> Vec<f64> {
         use crate::par::prelude::*;
+        if self.mapping == Mapping::LatLong {
+            // Lat-long solid angles depend on the row only: one value per row, no per-pixel trig.
+            let rows: Vec<f64> = (0..self.height).map(|y| self.solid_angle(0, y)).collect();
+            return rows.iter().flat_map(|&omega| std::iter::repeat_n(omega, self.width)).collect();
+        }
         (0..self.len()).into_par_iter().map(|i| self.solid_angle(i % self.width, i / self.width)).collect()
     }
 

@@ -183,6 +183,24 @@ fn exr_round_trip_in_float_and_half_with_envmap() {
 }
 
 #[test]
+fn a_sun_brighter_than_half_can_hold_is_refused_not_written_as_infinity() {
+    let dir = temp_dir("half_sun");
+    let mut img = HdrImage::filled(16, 8, [1.0; 3]);
+    img.pixels_mut()[5] = [1.0e5, 9.0e4, 7.0e4];
+    let half = dir.join("half.exr");
+    let options = WriteOptions { pixel_type: PixelType::F16, ..WriteOptions::default() };
+    let message = io::write_image(&half, &img, &options).unwrap_err().to_string();
+    assert!(message.contains("half.exr") && message.contains("65504"), "{message}");
+    assert!(!half.exists());
+    // Float holds it, and 65504 itself still fits in half.
+    io::write_image(&dir.join("float.exr"), &img, &WriteOptions::default()).unwrap();
+    img.pixels_mut()[5] = [65504.0; 3];
+    io::write_image(&half, &img, &options).unwrap();
+    assert_eq!(io::read_image(&half, &ReadOptions::default()).unwrap().image.pixels()[5], [65504.0; 3]);
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
 fn exr_chromaticities_are_reported_and_converted() {
     use exr::prelude::*;
     let dir = temp_dir("chroma");

@@ -131,13 +131,17 @@ pub fn rasterize_camera(
                     continue;
                 }
                 for y in b[1].max(y0)..=b[3].min(y0 + rows - 1) {
+                    // Edge functions at the row's first pixel centre, stepped a pixel at a time.
+                    let (sx, sy) =
+                        crate::setup::sample_point(b[0], y, crate::setup::CENTRE, crate::setup::CENTRE);
+                    let mut next = p.setup.edges_at(sx, sy);
                     for x in b[0]..=b[2] {
-                        let (sx, sy) =
-                            crate::setup::sample_point(x, y, crate::setup::CENTRE, crate::setup::CENTRE);
-                        if p.setup.weights(sx, sy).is_none() {
+                        let here = next;
+                        next = next.offset(crate::setup::ONE, 0);
+                        if !here.inside() {
                             continue;
                         }
-                        let s = p.setup.barycentrics(x as f64 + 0.5, y as f64 + 0.5).map(|v| v as f32);
+                        let s = here.barycentrics(&p.setup);
                         // Depth z/w is affine in screen space; attributes need the 1/w weighting.
                         let z = s[0] * p.z[0] + s[1] * p.z[1] + s[2] * p.z[2];
                         let i = (y - y0) * width + x;

@@ -3,7 +3,7 @@
 
 /// Sub-pixel bits: vertices snap to 1/256 of a pixel.
 pub const SUBPIXEL_BITS: u32 = 8;
-const ONE: i64 = 1 << SUBPIXEL_BITS;
+pub(crate) const ONE: i64 = 1 << SUBPIXEL_BITS;
 
 /// A triangle ready to rasterise. Coordinates are in 1/256 pixel, x right, y down, wound so
 /// that its doubled area is positive.
@@ -56,23 +56,6 @@ impl Setup {
         Some(Setup { v, order, area2, bbox: bbox.map(|b| b as usize) })
     }
 
-    /// Edge weights at a sample point given in 1/256 pixel: each is twice the area of the
-    /// sub-triangle opposite a wound corner. `None` when the point is outside, or on an edge
-    /// that the top-left rule gives to the neighbouring triangle.
-    pub fn weights(&self, sx: i64, sy: i64) -> Option<[i64; 3]> {
-        let p = [sx, sy];
-        let mut w = [0i64; 3];
-        for k in 0..3 {
-            let (a, b) = (self.v[(k + 1) % 3], self.v[(k + 2) % 3]);
-            let e = cross(a, b, p);
-            if e < 0 || (e == 0 && !top_left(a, b)) {
-                return None;
-            }
-            w[k] = e;
-        }
-        Some(w)
-    }
-
     /// The three edge functions at a point, as an [`Edges`] that steps them incrementally.
     pub fn edges_at(&self, sx: i64, sy: i64) -> Edges {
         let mut e = [0i64; 3];
@@ -89,23 +72,6 @@ impl Setup {
             bias[k] = i64::from(top_left(a, b));
         }
         Edges { e, dx, dy, bias }
-    }
-
-    /// Barycentric coordinates of the input corners at a point in pixels, not clamped.
-    pub fn barycentrics(&self, px: f64, py: f64) -> [f64; 3] {
-        let f = |q: [i64; 2]| [q[0] as f64 / ONE as f64, q[1] as f64 / ONE as f64];
-        let v = self.v.map(f);
-        let area = self.area2 as f64 / (ONE * ONE) as f64;
-        let mut wound = [0.0; 3];
-        for k in 0..3 {
-            let (a, b) = (v[(k + 1) % 3], v[(k + 2) % 3]);
-            wound[k] = ((b[0] - a[0]) * (py - a[1]) - (b[1] - a[1]) * (px - a[0])) / area;
-        }
-        let mut out = [0.0; 3];
-        for k in 0..3 {
-            out[self.order[k]] = wound[k];
-        }
-        out
     }
 }
 

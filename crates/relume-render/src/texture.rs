@@ -44,9 +44,11 @@ impl MipMap {
         let fy = uv[1] * h as f32 - 0.5;
         let (x0, y0) = (fx.floor(), fy.floor());
         let (tx, ty) = (fx - x0, fy - y0);
-        let at = |x: i64, y: i64| img.get(x.rem_euclid(w) as usize, y.rem_euclid(h) as usize);
-        let (x0, y0) = (x0 as i64, y0 as i64);
-        let (a, b, c, d) = (at(x0, y0), at(x0 + 1, y0), at(x0, y0 + 1), at(x0 + 1, y0 + 1));
+        // Wrap once per axis; the neighbour wraps by a comparison, not a second division.
+        let (x0, y0) = ((x0 as i64).rem_euclid(w), (y0 as i64).rem_euclid(h));
+        let (x1, y1) = (if x0 + 1 == w { 0 } else { x0 + 1 }, if y0 + 1 == h { 0 } else { y0 + 1 });
+        let at = |x: i64, y: i64| img.get(x as usize, y as usize);
+        let (a, b, c, d) = (at(x0, y0), at(x1, y0), at(x0, y1), at(x1, y1));
         let mut out = [0.0f32; 3];
         for k in 0..3 {
             let top = a[k] + (b[k] - a[k]) * tx;

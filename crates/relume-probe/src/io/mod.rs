@@ -289,6 +289,9 @@ impl Default for WriteOptions {
     }
 }
 
+/// The largest finite half-float value.
+pub const HALF_MAX: f32 = 65504.0;
+
 /// Writes `image` in the format its extension names. HDR formats store linear values and
 /// refuse non-finite pixels; PNG/JPEG store a preview: exposure, then tone map, then sRGB.
 pub fn write_image(path: &Path, image: &HdrImage, options: &WriteOptions) -> Result<()> {
@@ -301,6 +304,16 @@ pub fn write_image(path: &Path, image: &HdrImage, options: &WriteOptions) -> Res
             return Err(Error::invalid(
                 &what,
                 format!("refusing to write {} non-finite pixels", bad.nan + bad.inf),
+            ));
+        }
+    }
+    if format == Format::Exr && options.pixel_type == PixelType::F16 {
+        // Half overflows to infinity above its largest value; a sun can be brighter than that.
+        let over = image.pixels().iter().filter(|p| p.iter().any(|c| c.abs() > HALF_MAX)).count();
+        if over > 0 {
+            return Err(Error::invalid(
+                &what,
+                format!("{over} pixels exceed half's largest value {HALF_MAX}: write float samples instead"),
             ));
         }
     }
