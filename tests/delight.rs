@@ -9,39 +9,17 @@ mod run;
 #[path = "support/shared_data.rs"]
 mod shared_data;
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 use relume_prefilter::{ExactIrradiance, Irradiance};
 use relume_probe::io::{self, ReadOptions, WriteOptions};
 use relume_probe::{Direction, Geometry, HdrImage, Mapping, Probe, Rotation};
-use relume_raster::{
-    LoadOptions, Mesh, NO_TRIANGLE, NormalSource, RasterOptions, UvRange, UvRaster, rasterize,
-};
-use run::{assert_fails, read_json, relume, s, scratch, stderr};
+use relume_raster::{LoadOptions, NO_TRIANGLE, NormalSource, RasterOptions, UvRange, UvRaster, rasterize};
+use run::{assert_fails, read_json, relume, s, scratch, stderr, write_obj};
 
 fn read(path: &Path) -> HdrImage {
     io::read_image(path, &ReadOptions::default()).unwrap_or_else(|e| panic!("{e}")).image
-}
-
-/// Writes `mesh` as OBJ with positions, UVs (v flipped to OBJ's bottom-up) and normals.
-fn write_obj(path: &Path, mesh: &Mesh) {
-    let mut text = String::new();
-    for p in &mesh.positions {
-        writeln!(text, "v {} {} {}", p.x, p.y, p.z).unwrap();
-    }
-    for t in &mesh.uvs {
-        writeln!(text, "vt {} {}", t.x, 1.0 - t.y).unwrap();
-    }
-    for n in &mesh.normals {
-        writeln!(text, "vn {} {} {}", n.x, n.y, n.z).unwrap();
-    }
-    for t in &mesh.triangles {
-        let [a, b, c] = t.map(|i| i + 1);
-        writeln!(text, "f {a}/{a}/{a} {b}/{b}/{b} {c}/{c}/{c}").unwrap();
-    }
-    std::fs::write(path, text).unwrap();
 }
 
 /// A sky with a sun, as a lat-long probe.

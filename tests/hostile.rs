@@ -181,22 +181,11 @@ fn checksum(path: &Path) -> u64 {
 
 /// Good companions for the hostile file: a sphere, a sky, a texture the sphere fits.
 fn good_inputs(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
-    let mesh = relume_raster::uv_sphere(8, 16);
-    let mut obj = String::new();
-    for p in &mesh.positions {
-        obj += &format!("v {} {} {}\n", p.x, p.y, p.z);
-    }
-    for t in &mesh.uvs {
-        obj += &format!("vt {} {}\n", t.x, 1.0 - t.y);
-    }
-    for t in &mesh.triangles {
-        let [a, b, c] = t.map(|i| i + 1);
-        obj += &format!("f {a}/{a} {b}/{b} {c}/{c}\n");
-    }
+    let mesh = relume_raster::Mesh { normals: Vec::new(), ..relume_raster::uv_sphere(8, 16) };
     let good = dir.join("good");
     std::fs::create_dir_all(&good).unwrap();
     let (m, p, t) = (good.join("sphere.obj"), good.join("sky.pfm"), good.join("texture.pfm"));
-    std::fs::write(&m, obj).unwrap();
+    run::write_obj(&m, &mesh);
     std::fs::write(&p, pfm(64, 32, &[[1.0; 3]; 64 * 32])).unwrap();
     std::fs::write(&t, pfm(64, 32, &[[0.5; 3]; 64 * 32])).unwrap();
     (m, p, t)

@@ -29,20 +29,10 @@ fn write(path: &Path, image: &HdrImage) {
 /// A small scene on disk: a UV sphere OBJ, a constant albedo and a constant sky.
 fn sphere_files(name: &str, albedo: [f32; 3], sky: [f32; 3]) -> (PathBuf, PathBuf, PathBuf, PathBuf) {
     let dir = scratch(name);
-    let mesh = relume_raster::uv_sphere(24, 48);
-    let mut obj = String::new();
-    for p in &mesh.positions {
-        obj += &format!("v {} {} {}\n", p.x, p.y, p.z);
-    }
-    for t in &mesh.uvs {
-        obj += &format!("vt {} {}\n", t.x, 1.0 - t.y);
-    }
-    for t in &mesh.triangles {
-        let [a, b, c] = t.map(|i| i + 1);
-        obj += &format!("f {a}/{a} {b}/{b} {c}/{c}\n");
-    }
+    // Without normals, so that the renderer computes its own.
+    let mesh = relume_raster::Mesh { normals: Vec::new(), ..relume_raster::uv_sphere(24, 48) };
     let obj_path = dir.join("sphere.obj");
-    std::fs::write(&obj_path, obj).unwrap();
+    run::write_obj(&obj_path, &mesh);
     let albedo_path = dir.join("albedo.exr");
     write(&albedo_path, &HdrImage::filled(64, 32, albedo));
     let sky_path = dir.join("sky.pfm");

@@ -4,22 +4,12 @@
 use libfuzzer_sys::fuzz_target;
 use relume_probe::{Direction, Geometry, Mapping};
 
-const MAPPINGS: [Mapping; 7] = [
-    Mapping::LatLong,
-    Mapping::MirrorBall,
-    Mapping::Angular,
-    Mapping::CubeStrip,
-    Mapping::CubeCrossH,
-    Mapping::CubeCrossV,
-    Mapping::CubeRow,
-];
-
 fuzz_target!(|data: &[u8]| {
     if data.len() < 14 {
         return;
     }
     let f = |i: usize| f32::from_le_bytes([data[i], data[i + 1], data[i + 2], data[i + 3]]);
-    let mapping = MAPPINGS[data[12] as usize % MAPPINGS.len()];
+    let mapping = Mapping::ALL[data[12] as usize % Mapping::ALL.len()];
     let n = 1 + data[13] as usize % 200;
     let (w, h) = mapping.size_for(n);
     let Ok(g) = Geometry::new(mapping, w, h) else { return };

@@ -44,3 +44,31 @@ pub fn assert_fails(o: &Output, file: &str, problem: &str) {
 pub fn read_json(path: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
 }
+
+/// Writes `mesh` as OBJ: positions, UVs (v flipped to OBJ's bottom-up), and normals when it has
+/// one per vertex.
+pub fn write_obj(path: &Path, mesh: &relume_raster::Mesh) {
+    use std::fmt::Write as _;
+    let mut text = String::new();
+    for p in &mesh.positions {
+        writeln!(text, "v {} {} {}", p.x, p.y, p.z).unwrap();
+    }
+    for t in &mesh.uvs {
+        writeln!(text, "vt {} {}", t.x, 1.0 - t.y).unwrap();
+    }
+    let normals = mesh.normals.len() == mesh.positions.len();
+    if normals {
+        for n in &mesh.normals {
+            writeln!(text, "vn {} {} {}", n.x, n.y, n.z).unwrap();
+        }
+    }
+    for t in &mesh.triangles {
+        let [a, b, c] = t.map(|i| i + 1);
+        if normals {
+            writeln!(text, "f {a}/{a}/{a} {b}/{b}/{b} {c}/{c}/{c}").unwrap();
+        } else {
+            writeln!(text, "f {a}/{a} {b}/{b} {c}/{c}").unwrap();
+        }
+    }
+    std::fs::write(path, text).unwrap();
+}
