@@ -97,7 +97,7 @@ pub fn select_for_mesh(
 }
 
 /// A scoped thread's result; a panic in it goes on in the caller.
-pub fn joined<T>(handle: std::thread::ScopedJoinHandle<'_, T>) -> T {
+fn joined<T>(handle: std::thread::ScopedJoinHandle<'_, T>) -> T {
     handle.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))
 }
 

@@ -171,10 +171,11 @@ pub fn rasterize(mesh: &Mesh, options: &RasterOptions) -> Result<UvRaster, Error
         }
     }
     if stats.degenerate_triangles == mesh.triangles.len() {
-        return Err(Error::Invalid(
-            "mesh".into(),
-            format!("all {} triangles are degenerate (zero area in UV or in 3-D)", mesh.triangles.len()),
-        ));
+        let why = match mesh.triangles.len() {
+            0 => "it has no triangles".to_string(),
+            n => format!("all {n} triangles are degenerate (zero area in UV or in 3-D)"),
+        };
+        return Err(Error::Invalid("mesh".into(), why));
     }
     let bands = h.div_ceil(BAND);
     let mut bins: Vec<Vec<usize>> = vec![Vec::new(); bands];
