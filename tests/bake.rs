@@ -5,9 +5,6 @@
 //! radiance by E/π (the paper's eq. 2 with Le = 0). Where the bake ignored self-shadowing, as
 //! the paper does, the quotient must be the true albedo to within the renderer's noise.
 
-#[path = "support/shared_data.rs"]
-mod shared_data;
-
 use std::path::Path;
 
 use relume_prefilter::{ExactIrradiance, Irradiance};
@@ -21,8 +18,8 @@ fn image(path: &Path) -> relume_probe::HdrImage {
 
 /// Mean and 95th percentile of |ρ − ρ_true| / ρ_true over interior texels with ρ_true > 0.05.
 fn albedo_error(radiance: &str) -> Option<(f64, f64)> {
-    let dir = shared_data::shared("refs/bake/spot")?;
-    let probe_path = shared_data::shared("probes/polyhaven_1k/kiara_1_dawn_1k.hdr")?;
+    let dir = relume_testkit::shared("refs/bake/spot")?;
+    let probe_path = relume_testkit::shared("probes/polyhaven_1k/kiara_1_dawn_1k.hdr")?;
     let mesh = load(
         &dir.join("mesh_used.obj"),
         &LoadOptions { normals: NormalSource::File, ..LoadOptions::default() },

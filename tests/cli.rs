@@ -2,8 +2,6 @@
 
 #[path = "support/run.rs"]
 mod run;
-#[path = "support/shared_data.rs"]
-mod shared_data;
 
 use run::{assert_fails, read_json, relume, s, scratch, stderr};
 
@@ -36,25 +34,7 @@ fn info_reports_the_documented_keys() {
     let path = dir.join("sky.pfm");
     write(&path, &HdrImage::filled(64, 32, [1.0, 2.0, 3.0]));
     let v = info_json(&path, &[]);
-    for key in [
-        "format",
-        "mapping",
-        "width",
-        "height",
-        "channels",
-        "min",
-        "max",
-        "mean",
-        "power",
-        "brightest_direction",
-        "nan",
-        "inf",
-        "negative",
-    ] {
-        assert!(v.get(key).is_some(), "missing {key}");
-    }
-    assert_eq!(v["format"], "pfm");
-    assert_eq!(v["mapping"], "latlong");
+    expect_test::expect_file!["snapshots/probe_info.json"].assert_eq(&run::redacted(&v, &dir));
     // A constant probe L has power 4πL.
     let power = vec3(&v["power"]);
     assert!((power[2] - 12.0 * std::f64::consts::PI).abs() < 1e-4);
@@ -163,7 +143,7 @@ fn convert_to_a_smaller_size_conserves_power() {
     ];
     assert_power_kept(&src, &dir, &cases, 0.005);
     // The real sun: a few texels carrying most of the energy.
-    let Some(venice) = shared_data::shared("probes/polyhaven_1k/venice_sunset_1k.hdr") else {
+    let Some(venice) = relume_testkit::shared("probes/polyhaven_1k/venice_sunset_1k.hdr") else {
         return;
     };
     let cases = [
@@ -335,10 +315,10 @@ fn ball_crop_cuts_the_ball_out_of_a_photo() {
 
 #[test]
 fn kerner_cube_converts_through_the_cli() {
-    let Some(cube) = shared_data::shared("probes/openexr_kerner/KernerEnvCube.exr") else {
+    let Some(cube) = relume_testkit::shared("probes/openexr_kerner/KernerEnvCube.exr") else {
         return;
     };
-    let Some(ll) = shared_data::shared("probes/openexr_kerner/KernerEnvLatLong.exr") else {
+    let Some(ll) = relume_testkit::shared("probes/openexr_kerner/KernerEnvLatLong.exr") else {
         return;
     };
     let dir = scratch("kerner");
@@ -382,11 +362,8 @@ fn prefilter_of_a_constant_probe_writes_its_radiance() {
             }
         }
         let r = read_json(&report);
-        for key in ["method", "params", "timings_ms", "estimated_error", "negative_fraction", "warnings"] {
-            assert!(r.get(key).is_some(), "{method}: report lacks {key}");
-        }
-        for key in ["load", "prefilter", "write", "total"] {
-            assert!(r["timings_ms"][key].as_f64().is_some(), "{method}: timings_ms.{key}");
+        if method == "auto" {
+            expect_test::expect_file!["snapshots/prefilter_auto.json"].assert_eq(&run::redacted(&r, &dir));
         }
         assert!(
             r["estimated_error"]["rel_max"].as_f64().unwrap() < 1e-3,
@@ -456,7 +433,7 @@ fn prefilter_refuses_absurd_parameters() {
 
 #[test]
 fn prefilter_reports_ringing_and_auto_meets_the_tolerance_on_the_sun() {
-    let Some(venice) = shared_data::shared("probes/polyhaven_1k/venice_sunset_1k.hdr") else { return };
+    let Some(venice) = relume_testkit::shared("probes/polyhaven_1k/venice_sunset_1k.hdr") else { return };
     let dir = scratch("prefilter-venice");
     let sh = dir.join("sh.json");
     let o = relume(&["prefilter", s(&venice), "--method", "sh", "--order", "2", "--report", s(&sh)]);
@@ -524,13 +501,8 @@ fn raster_writes_its_images_and_report() {
         assert!(out.join(f).exists(), "{f}");
     }
     let r = read_json(&out.join("report.json"));
-    assert_eq!(
-        (r["vertices"].as_u64(), r["triangles"].as_u64(), r["texels_covered"].as_u64()),
-        (Some(4), Some(2), Some(128))
-    );
-    for key in ["texels_overlapping", "degenerate_triangles", "uv_out_of_range", "timings_ms"] {
-        assert!(r.get(key).is_some(), "{key}");
-    }
+    // A 16 × 8 texture over a unit quad: all 128 texels, from 4 vertices and 2 triangles.
+    expect_test::expect_file!["snapshots/raster.json"].assert_eq(&run::redacted(&r, &dir));
     // OBJ's v = 0 is the bottom row: the bottom-left texel holds the point (0, 0, 0).
     let pos = io::read_image(&out.join("position.exr"), &Default::default()).unwrap().image;
     let p = pos.get(0, 7);
@@ -598,9 +570,7 @@ fn the_demo_runs_without_input_files() {
     assert!((exposure - 0.43).abs() < 0.01, "exposure {exposure}");
     let view = r["relight"]["view_error_vs_truth"]["mean_rel"].as_f64().unwrap();
     assert!(view < 0.02, "view error {view}");
-    for key in ["probes", "capture", "delight", "relight", "render", "write", "total"] {
-        assert!(r["timings_ms"].get(key).is_some() || r.get(key).is_some(), "{key}");
-    }
+    expect_test::expect_file!["snapshots/demo.json"].assert_eq(&run::redacted(&r, &dir));
     for f in ["panel.png", "albedo.exr", "albedo_truth.exr", "probe_a_mirrorball.exr", "relit_studio.exr"] {
         assert!(dir.join(f).exists(), "{f}");
     }
@@ -633,4 +603,34 @@ fn cube_faces_round_trip_through_six_files() {
     assert!((a[0] - b[0]).abs() < 0.005 * a[0], "{a:?} vs {b:?}");
     let o = relume(&["probe", "convert", s(&src), "-o", s(&dir.join("nopattern.exr")), "--to", "cube-faces"]);
     assert_fails(&o, "nopattern.exr", "{face}");
+}
+
+/// The golden that `cargo xtask regress` measures every prefilter method against: E/π of Venice
+/// at the 64 × 32 lat-long pixel centres, by the test kit's brute force over every pixel, which
+/// shares no code with relume. `RELUME_BLESS=1` rewrites it; otherwise the file must be that sum.
+#[test]
+fn the_prefilter_golden_is_the_brute_force_sum() {
+    let Some(venice) = relume_testkit::shared("probes/polyhaven_1k/venice_sunset_1k.hdr") else { return };
+    let probe = io::read_image(&venice, &Default::default()).unwrap().image;
+    let normals: Vec<[f32; 3]> = (0..64 * 32)
+        .map(|i| relume_testkit::brute_force::latlong_direction(i % 64, i / 64, 64, 32))
+        .collect();
+    let sum = relume_testkit::brute_force::irradiance_over_pi(
+        probe.pixels(),
+        probe.width(),
+        probe.height(),
+        &normals,
+    );
+    let golden = HdrImage::new(64, 32, sum.iter().map(|e| e.map(|c| c as f32)).collect()).unwrap();
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../tests/golden/prefilter_venice_exact0_64x32.exr");
+    if std::env::var("RELUME_BLESS").is_ok_and(|v| v == "1") {
+        write(&path, &golden);
+    }
+    let stored = io::read_image(&path, &Default::default()).unwrap().image;
+    relume_testkit::RelErrors::of(stored.pixels(), golden.pixels(), None).check(
+        "the prefilter golden",
+        // Both are f32; the file is float EXR, so it holds the sum to the bit.
+        &[relume_testkit::Check::max(0.0, "a float EXR stores f32 exactly")],
+    );
 }

@@ -1,20 +1,17 @@
 //! `relume delight` as a black box: generated scenes whose albedo is known, the independent
 //! renderer's bake of Spot, Spot's own texture, the paper's mirror-ball input, and bad input.
 //!
-//! Radiance textures are forward-rendered here with exact quadrature per texel, a code path the
-//! solver's `auto` method does not use.
+//! Radiance textures are forward-rendered here by the test kit's brute-force irradiance, which
+//! shares no code with relume.
 
 #[path = "support/run.rs"]
 mod run;
-#[path = "support/shared_data.rs"]
-mod shared_data;
 
 use std::path::{Path, PathBuf};
 
 use glam::Vec3;
-use relume_prefilter::{ExactIrradiance, Irradiance};
 use relume_probe::io::{self, ReadOptions, WriteOptions};
-use relume_probe::{Direction, Geometry, HdrImage, Mapping, Probe, Rotation};
+use relume_probe::{Direction, Geometry, HdrImage, Mapping};
 use relume_raster::{LoadOptions, NO_TRIANGLE, NormalSource, RasterOptions, UvRange, UvRaster, rasterize};
 use run::{assert_fails, read_json, relume, s, scratch, stderr, write_obj};
 
@@ -33,35 +30,21 @@ fn sky() -> HdrImage {
     })
 }
 
-/// L = ρ·E/π per covered texel by exact quadrature at `level`; black elsewhere.
-fn forward(raster: &UvRaster, probe: &Probe, level: u32, albedo: &HdrImage) -> HdrImage {
-    let exact = ExactIrradiance::new(probe, level).unwrap();
-    let texels: Vec<usize> =
-        (0..raster.triangle.len()).filter(|&i| raster.triangle[i] != NO_TRIANGLE).collect();
-    let normals: Vec<Direction> = texels
-        .iter()
-        .map(|&i| Direction::new(Vec3::from(raster.normal[i])).unwrap_or(Direction::Y))
+/// L = ρ·E/π per covered texel, by the test kit's brute force (no relume code) under the
+/// lat-long `probe` box-filtered down by `factor`; black elsewhere.
+fn forward(raster: &UvRaster, probe: &HdrImage, factor: usize, albedo: &HdrImage) -> HdrImage {
+    let (pixels, w, h) =
+        relume_testkit::box_downsample(probe.pixels(), probe.width(), probe.height(), factor);
+    let normals: Vec<Option<[f32; 3]>> = (0..raster.triangle.len())
+        .map(|i| (raster.triangle[i] != NO_TRIANGLE).then_some(raster.normal[i]).filter(|n| *n != [0.0; 3]))
         .collect();
-    let e = exact.eval_batch(&normals);
-    let mut out = HdrImage::filled(raster.width, raster.height, [0.0; 3]);
-    for (k, &i) in texels.iter().enumerate() {
-        let a = albedo.pixels()[i];
-        out.pixels_mut()[i] = [a[0] * e[k][0], a[1] * e[k][1], a[2] * e[k][2]];
-    }
-    out
+    let lit = relume_testkit::brute_force::forward(albedo.pixels(), &normals, (&pixels, w, h));
+    HdrImage::new(raster.width, raster.height, lit).unwrap()
 }
 
 /// A colour PFM written by hand, since relume's writer refuses non-finite pixels.
 fn write_pfm(path: &Path, image: &HdrImage) {
-    let mut bytes = format!("PF\n{} {}\n-1.0\n", image.width(), image.height()).into_bytes();
-    for y in (0..image.height()).rev() {
-        for x in 0..image.width() {
-            for c in image.get(x, y) {
-                bytes.extend_from_slice(&c.to_le_bytes());
-            }
-        }
-    }
-    std::fs::write(path, bytes).unwrap();
+    std::fs::write(path, relume_testkit::files::pfm(image.width(), image.height(), image.pixels())).unwrap();
 }
 
 struct Scene {
@@ -86,8 +69,7 @@ fn sphere_scene(name: &str) -> Scene {
     });
     let loaded = relume_raster::load(&mesh_path, &LoadOptions::default()).unwrap();
     let raster = rasterize(&loaded, &RasterOptions { gutter: 0, ..RasterOptions::new(128, 64) }).unwrap();
-    let probe = Probe::new(sky(), Mapping::LatLong, Rotation::IDENTITY).unwrap();
-    let radiance = forward(&raster, &probe, 0, &truth);
+    let radiance = forward(&raster, &sky(), 1, &truth);
     let radiance_path = dir.join("radiance.exr");
     io::write_image(&radiance_path, &radiance, &WriteOptions::default()).unwrap();
     Scene { dir, mesh: mesh_path, probe: probe_path, radiance: radiance_path, truth }
@@ -152,22 +134,7 @@ fn delight_recovers_a_known_albedo_and_reports_every_documented_key() {
     let (o, out, report) = delight(&scene, &["--confidence", s(&conf), "--png", s(&png)]);
     assert!(o.status.success(), "{}", stderr(&o));
     let r = read_json(&report);
-    for key in ["method", "params", "estimated_error", "texels", "albedo", "scale", "timings_ms", "warnings"]
-    {
-        assert!(r.get(key).is_some(), "report lacks {key}: {r}");
-    }
-    for key in ["rel_rms", "rel_max"] {
-        assert!(r["estimated_error"][key].is_number(), "{key}");
-    }
-    for key in ["covered", "valid", "below_floor", "clipped", "overlapping", "albedo_above_one"] {
-        assert!(r["texels"][key].is_u64(), "{key}");
-    }
-    for key in ["mean", "p01", "p99"] {
-        assert_eq!(r["albedo"][key].as_array().map(Vec::len), Some(3), "{key}");
-    }
-    for key in ["load", "raster", "prefilter", "solve", "fill", "write", "total"] {
-        assert!(r["timings_ms"][key].is_number(), "{key}");
-    }
+    expect_test::expect_file!["snapshots/delight.json"].assert_eq(&run::redacted(&r, &scene.dir));
     assert!(png.exists());
     let (mean, max, n) = error_where_confident(&read(&out), &read(&conf), &scene.truth, 0.0);
     eprintln!("auto ({}) albedo error: mean {mean:.4}, max {max:.4} over {n}", r["label"]);
@@ -227,15 +194,34 @@ fn an_ldr_texture_is_srgb_decoded_and_its_clipped_texels_are_not_solved() {
     .unwrap();
     let clipped = read(&png).pixels().iter().filter(|p| p.iter().any(|c| *c >= 1.0)).count();
     assert!(clipped > 100, "{clipped}");
+    let codes = read(&png);
     let scene = Scene { radiance: png, ..scene };
-    let (o, _, report) = delight(&scene, &["--scale", "0.625"]);
+    let conf = scene.dir.join("confidence.exr");
+    let (o, out, report) =
+        delight(&scene, &["--scale", "0.625", "--confidence", s(&conf), "--pixel-type", "float"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let r = read_json(&report);
     let counted = r["texels"]["clipped"].as_u64().unwrap() as usize;
     assert!(counted > 0 && counted <= clipped, "{counted} of {clipped}");
-    // The unclipped texels come back within 8-bit quantisation: 1/255 relative near the top.
-    let mean = r["albedo"]["mean"][0].as_f64().unwrap();
-    assert!((0.3..0.8).contains(&mean), "{mean}");
+    // Each solved channel comes back within its 8-bit quantisation: an sRGB code c is a half step
+    // of about 1.2/(c + 14) relative in linear radiance (dL/L = 2.4 dc/(c + 14)), plus auto's 1%.
+    let (albedo, confidence) = (read(&out), read(&conf));
+    let mut checked = 0;
+    for i in 0..albedo.pixels().len() {
+        if confidence.pixels()[i][0] <= 0.0 {
+            continue;
+        }
+        for c in 0..3 {
+            let code = (relume_probe::color::linear_to_srgb(codes.pixels()[i][c]) * 255.0).round();
+            let (a, t) = (albedo.pixels()[i][c], scene.truth.pixels()[i][c]);
+            if code >= 32.0 && t > 0.05 {
+                let bound = 1.2 / (code + 14.0) + 0.011;
+                assert!((a - t).abs() / t <= bound, "texel {i} channel {c}: {a} vs {t}, code {code}");
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 10_000, "{checked}");
 }
 
 #[test]
@@ -256,7 +242,7 @@ fn calibration_reports_the_scale_that_fixes_an_unknown_exposure() {
     };
     let (o, _, report) = delight(
         &scene,
-        &["--exposure", "-2", "--reference-albedo", &value, "--reference-mask", s(&mask_path)],
+        &["--texture-exposure", "-2", "--reference-albedo", &value, "--reference-mask", s(&mask_path)],
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let scale = read_json(&report)["scale"].as_f64().unwrap();
@@ -329,7 +315,7 @@ fn bad_inputs_are_clear_errors_and_leave_no_output() {
     std::fs::write(&cut, &bytes[..bytes.len() / 3]).unwrap();
     let truncated = Scene { radiance: cut, ..sphere_scene("bad-cut") };
     let (o, _, _) = delight(&truncated, &[]);
-    assert_fails(&o, "cut.exr", "");
+    assert_fails(&o, "cut.exr", "truncated EXR");
     // The output may not be an input.
     let (o, _) = delight_to(&scene, &scene.radiance, &[]);
     assert_fails(&o, "radiance.exr", "overwrite");
@@ -354,8 +340,8 @@ fn bad_inputs_are_clear_errors_and_leave_no_output() {
 /// Mean relative albedo error of `relume delight` on one of Mitsuba's bakes of Spot, over
 /// interior texels (mask 1) with true albedo above 0.05.
 fn delight_bake(radiance: &str, name: &str) -> Option<f64> {
-    let dir = shared_data::shared("refs/bake/spot")?;
-    let probe = shared_data::shared("probes/polyhaven_1k/kiara_1_dawn_1k.hdr")?;
+    let dir = relume_testkit::shared("refs/bake/spot")?;
+    let probe = relume_testkit::shared("probes/polyhaven_1k/kiara_1_dawn_1k.hdr")?;
     let work = scratch(name);
     let (out, conf) = (work.join("albedo.exr"), work.join("confidence.exr"));
     let o = relume(&[
@@ -411,22 +397,14 @@ fn delighting_the_shadowed_bake_measures_what_the_no_shadow_assumption_costs() {
 
 /// Spot with its own texture as the true albedo, forward-rendered under `probe` at 512².
 fn spot_scene(probe_rel: &str, name: &str) -> Option<Scene> {
-    let obj = shared_data::shared("meshes/spot/spot_triangulated.obj")?;
-    let texture = shared_data::shared("meshes/spot/spot_texture.png")?;
-    let probe_path = shared_data::shared(probe_rel)?;
+    let obj = relume_testkit::shared("meshes/spot/spot_triangulated.obj")?;
+    let texture = relume_testkit::shared("meshes/spot/spot_texture.png")?;
+    let probe_path = relume_testkit::shared(probe_rel)?;
     let dir = scratch(name);
-    let truth_full = read(&texture);
+    let full = read(&texture);
     // Box-average the 1024² texture to 512²; the solve sees exactly this albedo.
-    let truth = HdrImage::from_fn(512, 512, |x, y| {
-        let mut sum = [0.0f32; 3];
-        for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-            let p = truth_full.get(2 * x + dx, 2 * y + dy);
-            for c in 0..3 {
-                sum[c] += p[c] / 4.0;
-            }
-        }
-        sum
-    });
+    let (half, w, h) = relume_testkit::box_downsample(full.pixels(), full.width(), full.height(), 2);
+    let truth = HdrImage::new(w, h, half).unwrap();
     let mesh =
         relume_raster::load(&obj, &LoadOptions { normals: NormalSource::Smooth, ..LoadOptions::default() })
             .unwrap();
@@ -435,8 +413,8 @@ fn spot_scene(probe_rel: &str, name: &str) -> Option<Scene> {
         &RasterOptions { gutter: 0, uv_range: UvRange::Wrap, ..RasterOptions::new(512, 512) },
     )
     .unwrap();
-    let probe = Probe::new(read(&probe_path), Mapping::LatLong, Rotation::IDENTITY).unwrap();
-    let radiance = forward(&raster, &probe, 2, &truth);
+    // A 256 × 128 sky: the brute force over every texel stays quick.
+    let radiance = forward(&raster, &read(&probe_path), 4, &truth);
     let radiance_path = dir.join("spot_radiance.exr");
     io::write_image(&radiance_path, &radiance, &WriteOptions::default()).unwrap();
     Some(Scene { dir, mesh: obj, probe: probe_path, radiance: radiance_path, truth })

@@ -44,13 +44,7 @@ fn file_bytes(path: &Path, image: &HdrImage) -> Vec<u8> {
 }
 
 fn pfm(w: usize, h: usize, pixels: &[[f32; 3]]) -> Vec<u8> {
-    let mut bytes = format!("PF\n{w} {h}\n-1.0\n").into_bytes();
-    for p in pixels {
-        for c in p {
-            bytes.extend_from_slice(&c.to_le_bytes());
-        }
-    }
-    bytes
+    relume_testkit::files::pfm(w, h, pixels)
 }
 
 /// A glb whose only buffer view points past the end of its buffer.
@@ -121,7 +115,10 @@ fn corpus(dir: &Path) -> Vec<(PathBuf, Role)> {
     let exr = file_bytes(&dir.join("scratch_valid.exr"), &HdrImage::filled(64, 32, [1.0; 3]));
     add("exr_truncated_chunk_table.exr", Role::Probe, exr[..exr.len().min(400)].to_vec());
     add("pfm_bad_scale.pfm", Role::Probe, b"PF\n4 2\nabc\n".to_vec());
-    add("pfm_wrong_size.pfm", Role::Probe, pfm(64, 32, &[[1.0; 3]; 100]));
+    // A header for 64 × 32 pixels and the data of 100.
+    let mut short = b"PF\n64 32\n-1.0\n".to_vec();
+    short.extend(std::iter::repeat_n(1.0f32.to_le_bytes(), 300).flatten());
+    add("pfm_wrong_size.pfm", Role::Probe, short);
     add("pfm_zero_size.pfm", Role::Probe, b"PF\n0 0\n-1.0\n".to_vec());
     // PNG and empty files.
     let mut png = file_bytes(&dir.join("scratch_valid.png"), &HdrImage::filled(64, 32, [0.5; 3]));
@@ -326,6 +323,7 @@ fn outputs_are_bit_identical_whatever_the_thread_count_and_from_run_to_run() {
 fn a_killed_run_leaves_no_output_or_a_whole_one() {
     let dir = run::scratch("killed");
     let (mesh, probe, texture) = good_inputs(&dir);
+    let mut killed_before_output = 0;
     for (k, delay) in [20u64, 80, 200, 400].into_iter().enumerate() {
         let out = dir.join(format!("view_{k}.exr"));
         let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_relume"))
@@ -344,12 +342,17 @@ fn a_killed_run_leaves_no_output_or_a_whole_one() {
             .spawn()
             .unwrap();
         std::thread::sleep(Duration::from_millis(delay));
+        // The run must still be going, or this kills nothing.
+        assert!(child.try_wait().unwrap().is_none(), "the render finished within {delay} ms");
         let _ = child.kill();
         let _ = child.wait();
         if out.exists() {
             // The rename came first: the file is whole.
             let image = relume_probe::io::read_image(&out, &Default::default()).unwrap().image;
             assert_eq!((image.width(), image.height()), (1024, 1024));
+        } else {
+            killed_before_output += 1;
         }
     }
+    assert!(killed_before_output > 0, "every kill came after the output was written");
 }

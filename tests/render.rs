@@ -6,8 +6,6 @@
 
 #[path = "support/run.rs"]
 mod run;
-#[path = "support/shared_data.rs"]
-mod shared_data;
 
 use std::path::{Path, PathBuf};
 
@@ -40,26 +38,27 @@ fn sphere_files(name: &str, albedo: [f32; 3], sky: [f32; 3]) -> (PathBuf, PathBu
     (dir, obj_path, albedo_path, sky_path)
 }
 
+/// Runs `relume COMMAND --mesh M --albedo A --probe P EXTRA…` on a sphere scene.
+fn on_sphere(
+    command: &str,
+    (mesh, albedo, sky): (&Path, &Path, &Path),
+    extra: &[&str],
+) -> std::process::Output {
+    let mut args = vec![command, "--mesh", s(mesh), "--albedo", s(albedo), "--probe", s(sky)];
+    args.extend_from_slice(extra);
+    relume(&args)
+}
+
 #[test]
 fn relight_of_a_constant_albedo_under_a_constant_sky_is_rho_times_l() {
     let (dir, mesh, albedo, sky) = sphere_files("relight", [0.5, 0.25, 0.125], [2.0, 2.0, 4.0]);
     let out = dir.join("relit.exr");
     let report = dir.join("report.json");
-    let o = relume(&[
+    let o = on_sphere(
         "relight",
-        "--mesh",
-        s(&mesh),
-        "--albedo",
-        s(&albedo),
-        "--probe",
-        s(&sky),
-        "-o",
-        s(&out),
-        "--png",
-        s(&dir.join("relit.png")),
-        "--report",
-        s(&report),
-    ]);
+        (&mesh, &albedo, &sky),
+        &["-o", s(&out), "--png", s(&dir.join("relit.png")), "--report", s(&report)],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let relit = read(&out);
     // Covered texels and their gutter hold ρ·L; the rest of the texture is black.
@@ -69,37 +68,36 @@ fn relight_of_a_constant_albedo_under_a_constant_sky_is_rho_times_l() {
         assert!((p[0] - 1.0).abs() < 2e-3 && (p[1] - 0.5).abs() < 1e-3 && (p[2] - 0.5).abs() < 1e-3, "{p:?}");
     }
     let r = read_json(&report);
-    for key in ["method", "params", "estimated_error", "timings_ms"] {
-        assert!(r.get(key).is_some(), "{key}: {r}");
-    }
+    expect_test::expect_file!["snapshots/relight.json"].assert_eq(&run::redacted(&r, &dir));
 }
 
 #[test]
 fn render_shows_rho_times_l_on_the_object_and_the_probe_behind_it() {
     let (dir, mesh, albedo, sky) = sphere_files("render", [0.5; 3], [0.8, 0.4, 0.2]);
     let (png, exr) = (dir.join("view.png"), dir.join("view.exr"));
-    let o = relume(&[
+    let o = on_sphere(
         "render",
-        "--mesh",
-        s(&mesh),
-        "--albedo",
-        s(&albedo),
-        "--probe",
-        s(&sky),
-        "--eye",
-        "0,0,4",
-        "--size",
-        "33x33",
-        "--spp",
-        "4",
-        "-o",
-        s(&png),
-        "--exr",
-        s(&exr),
-        "--tonemap",
-        "none",
-    ]);
+        (&mesh, &albedo, &sky),
+        &[
+            "--eye",
+            "0,0,4",
+            "--size",
+            "33x33",
+            "--spp",
+            "4",
+            "-o",
+            s(&png),
+            "--exr",
+            s(&exr),
+            "--tonemap",
+            "none",
+            "--report",
+            s(&dir.join("render.json")),
+        ],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
+    expect_test::expect_file!["snapshots/render.json"]
+        .assert_eq(&run::redacted(&read_json(&dir.join("render.json")), &dir));
     let view = read(&exr);
     assert!(png.exists());
     let centre = view.get(16, 16);
@@ -108,23 +106,11 @@ fn render_shows_rho_times_l_on_the_object_and_the_probe_behind_it() {
     let corner = view.get(0, 0);
     assert!((corner[0] - 0.8).abs() < 1e-3 && (corner[2] - 0.2).abs() < 1e-3, "{corner:?}");
     // A black background instead.
-    let o = relume(&[
+    let o = on_sphere(
         "render",
-        "--mesh",
-        s(&mesh),
-        "--albedo",
-        s(&albedo),
-        "--probe",
-        s(&sky),
-        "--size",
-        "32",
-        "--background",
-        "black",
-        "-o",
-        s(&png),
-        "--exr",
-        s(&exr),
-    ]);
+        (&mesh, &albedo, &sky),
+        &["--size", "32", "--background", "black", "-o", s(&png), "--exr", s(&exr)],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(read(&exr).get(0, 0), [0.0; 3]);
 }
@@ -133,23 +119,11 @@ fn render_shows_rho_times_l_on_the_object_and_the_probe_behind_it() {
 fn a_turntable_writes_its_frames_and_an_animated_gif() {
     let (dir, mesh, albedo, sky) = sphere_files("turntable", [0.5; 3], [1.0; 3]);
     let png = dir.join("spin.png");
-    let o = relume(&[
+    let o = on_sphere(
         "render",
-        "--mesh",
-        s(&mesh),
-        "--albedo",
-        s(&albedo),
-        "--probe",
-        s(&sky),
-        "--size",
-        "24",
-        "--spp",
-        "1",
-        "--turntable",
-        "5",
-        "-o",
-        s(&png),
-    ]);
+        (&mesh, &albedo, &sky),
+        &["--size", "24", "--spp", "1", "--turntable", "5", "-o", s(&png)],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     for k in 0..5 {
         assert!(dir.join(format!("spin_{k:03}.png")).exists(), "frame {k}");
@@ -168,11 +142,12 @@ fn bad_render_inputs_are_clear_errors() {
         a.extend_from_slice(extra);
         relume(&a)
     };
-    assert_fails(&with(&["--eye", "0,0,0.1", "--size", "16"]), "", "inside the mesh");
-    assert_fails(&with(&["--eye", "0,3,0", "--up", "0,1,0", "--size", "16"]), "", "parallel");
-    assert_fails(&with(&["--size", "0x16"]), "--size", "");
-    assert_fails(&with(&["--tonemap", "filmic"]), "filmic", "");
-    assert_fails(&with(&["--background", "blue"]), "--background", "");
+    assert_fails(&with(&["--eye", "0,0,0.1", "--size", "16"]), "camera", "inside the mesh");
+    assert_fails(&with(&["--eye", "0,3,0", "--up", "0,1,0", "--size", "16"]), "camera", "parallel");
+    assert_fails(&with(&["--size", "0x16"]), "--size", "expected N or WxH");
+    assert_fails(&with(&["--tonemap", "filmic"]), "filmic", "possible values");
+    assert_fails(&with(&["--background", "blue"]), "--background", "expected probe, black, or R,G,B");
+    assert_fails(&with(&["--fov", "0"]), "--fov", "field of view must be in (0, 180)");
     // A texture to compare with that has another size than the albedo.
     let small = dir.join("small.exr");
     write(&small, &HdrImage::filled(16, 16, [0.5; 3]));
@@ -205,18 +180,9 @@ const FOV: f32 = 35.0;
 const SIZE: usize = 128;
 
 fn downsample(image: &HdrImage, factor: usize) -> HdrImage {
-    HdrImage::from_fn(image.width() / factor, image.height() / factor, |x, y| {
-        let mut sum = [0.0f32; 3];
-        for dy in 0..factor {
-            for dx in 0..factor {
-                let p = image.get(x * factor + dx, y * factor + dy);
-                for c in 0..3 {
-                    sum[c] += p[c] / (factor * factor) as f32;
-                }
-            }
-        }
-        sum
-    })
+    let (pixels, w, h) =
+        relume_testkit::box_downsample(image.pixels(), image.width(), image.height(), factor);
+    HdrImage::new(w, h, pixels).unwrap()
 }
 
 /// Bilinear lookup with wrapping, UV (0, 0) at the top-left.
@@ -281,9 +247,9 @@ fn ray_traced(mesh: &Mesh, albedo: &HdrImage, probe: &Probe) -> HdrImage {
 #[test]
 fn spot_matches_the_ray_traced_golden() {
     let (Some(obj), Some(texture), Some(probe_path)) = (
-        shared_data::shared("meshes/spot/spot_triangulated.obj"),
-        shared_data::shared("meshes/spot/spot_texture.png"),
-        shared_data::shared("probes/polyhaven_1k/venice_sunset_1k.hdr"),
+        relume_testkit::shared("meshes/spot/spot_triangulated.obj"),
+        relume_testkit::shared("meshes/spot/spot_texture.png"),
+        relume_testkit::shared("probes/polyhaven_1k/venice_sunset_1k.hdr"),
     ) else {
         return;
     };

@@ -45,30 +45,39 @@ pub fn read_json(path: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
 }
 
-/// Writes `mesh` as OBJ: positions, UVs (v flipped to OBJ's bottom-up), and normals when it has
-/// one per vertex.
+/// Writes `mesh` as OBJ, by the test kit's hand-written writer.
 pub fn write_obj(path: &Path, mesh: &relume_raster::Mesh) {
-    use std::fmt::Write as _;
-    let mut text = String::new();
-    for p in &mesh.positions {
-        writeln!(text, "v {} {} {}", p.x, p.y, p.z).unwrap();
-    }
-    for t in &mesh.uvs {
-        writeln!(text, "vt {} {}", t.x, 1.0 - t.y).unwrap();
-    }
-    let normals = mesh.normals.len() == mesh.positions.len();
-    if normals {
-        for n in &mesh.normals {
-            writeln!(text, "vn {} {} {}", n.x, n.y, n.z).unwrap();
+    let positions: Vec<[f32; 3]> = mesh.positions.iter().map(|p| p.to_array()).collect();
+    let uvs: Vec<[f32; 2]> = mesh.uvs.iter().map(|t| t.to_array()).collect();
+    let normals: Vec<[f32; 3]> = mesh.normals.iter().map(|n| n.to_array()).collect();
+    std::fs::write(path, relume_testkit::files::obj(&positions, &uvs, &normals, &mesh.triangles)).unwrap();
+}
+
+/// A report as a snapshot: timings and the scratch folder redacted, floating-point values to
+/// three significant digits, so that the schema and the figures the README documents are pinned
+/// without pinning the machine's speed.
+pub fn redacted(report: &serde_json::Value, dir: &Path) -> String {
+    fn walk(v: &serde_json::Value, key: &str, dir: &str) -> serde_json::Value {
+        use serde_json::Value;
+        let timing =
+            key == "timings_ms" || key.ends_with("_ms") || key == "ms" || key.ends_with("_per_normal");
+        match v {
+            Value::Object(map) if key == "timings_ms" => {
+                Value::Object(map.iter().map(|(k, _)| (k.clone(), Value::from("<ms>"))).collect())
+            }
+            Value::Object(map) => {
+                Value::Object(map.iter().map(|(k, v)| (k.clone(), walk(v, k, dir))).collect())
+            }
+            Value::Array(items) => Value::Array(items.iter().map(|v| walk(v, key, dir)).collect()),
+            Value::Number(_) if timing => Value::from("<ms>"),
+            Value::Number(n) if n.is_f64() => {
+                let f = n.as_f64().unwrap_or(0.0);
+                Value::from(if f == 0.0 { "0".to_string() } else { format!("{f:.2e}") })
+            }
+            Value::String(s) => Value::from(s.replace(dir, "<dir>")),
+            other => other.clone(),
         }
     }
-    for t in &mesh.triangles {
-        let [a, b, c] = t.map(|i| i + 1);
-        if normals {
-            writeln!(text, "f {a}/{a}/{a} {b}/{b}/{b} {c}/{c}/{c}").unwrap();
-        } else {
-            writeln!(text, "f {a}/{a} {b}/{b} {c}/{c}").unwrap();
-        }
-    }
-    std::fs::write(path, text).unwrap();
+    let text = serde_json::to_string_pretty(&walk(report, "", &dir.display().to_string())).unwrap();
+    format!("{text}\n")
 }

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use plotters::prelude::*;
-use relume_prefilter::error::{compare, fibonacci};
+use relume_prefilter::metrics::{compare, fibonacci};
 use relume_prefilter::{
     ExactIrradiance, HybridParams, Irradiance, McLookup, McParams, McSampling, Method, Remainder, Window,
     auto, build,
@@ -72,7 +72,7 @@ fn measure(
     timed: &[Direction],
     validation: &[Direction],
     reference: &[[f32; 3]],
-) -> Result<(f64, relume_prefilter::error::ErrorStats)> {
+) -> Result<(f64, relume_prefilter::metrics::ErrorStats)> {
     let mut times = Vec::new();
     let mut last = None;
     for _ in 0..RUNS {

@@ -10,6 +10,7 @@ use std::process::Command;
 use anyhow::{Context, Result, bail};
 use relume_probe::io::{self, ReadOptions, WriteOptions};
 use relume_probe::{Geometry, HdrImage, Mapping};
+use relume_testkit::{Check, Metric, RelErrors};
 use serde::Deserialize;
 
 /// A scene file.
@@ -62,19 +63,39 @@ enum Program {
     Cargo,
 }
 
-/// The typed tolerances of one comparison, on the relative error |a − r| / max(r, 1% of the
-/// reference's mean), per pixel and channel.
-#[derive(Deserialize, Clone, Copy)]
+/// One bound on a statistic of the relative error |a − r| / max(r, 1% of the reference's mean),
+/// per pixel and channel, with where the bound came from.
+#[derive(Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
-struct Tolerance {
-    /// Bound on the mean.
-    mean_rel: f64,
-    /// Which percentile `percentile_rel` bounds.
-    percentile: f64,
-    /// Bound on that percentile.
-    percentile_rel: f64,
-    /// Bound on the maximum.
-    max_rel: f64,
+struct CheckSpec {
+    /// `mean`, `max`, or `percentile` (with `percentile`).
+    metric: MetricName,
+    /// Which percentile, for `percentile`.
+    percentile: Option<f64>,
+    /// The statistic must be at most this.
+    below: f64,
+    /// Where the bound came from.
+    why: String,
+}
+
+#[derive(Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+enum MetricName {
+    Mean,
+    Percentile,
+    Max,
+}
+
+impl CheckSpec {
+    fn check(&self) -> Result<Check> {
+        let metric = match (self.metric, self.percentile) {
+            (MetricName::Mean, None) => Metric::Mean,
+            (MetricName::Max, None) => Metric::Max,
+            (MetricName::Percentile, Some(p)) if (0.0..=100.0).contains(&p) => Metric::Percentile(p),
+            _ => bail!("a check names `percentile` exactly when its metric is percentile, in [0, 100]"),
+        };
+        Ok(Check { metric, below: self.below, why: self.why.clone() })
+    }
 }
 
 #[derive(Deserialize)]
@@ -87,11 +108,15 @@ struct Compare {
     mask: Option<String>,
     #[serde(default)]
     mask_above: f32,
+    /// The least share of pixels the mask must keep. Required for a mask the program under
+    /// test wrote (`{out}`): a mask that keeps nothing would pass every check.
+    min_coverage: Option<f64>,
     /// Box-filter both images down by this factor first.
     #[serde(default = "one")]
     downsample: usize,
-    #[serde(flatten)]
-    tolerance: Tolerance,
+    /// The bounds; an empty list fails.
+    #[serde(default)]
+    check: Vec<CheckSpec>,
 }
 
 fn one() -> usize {
@@ -120,23 +145,9 @@ fn read(path: &Path) -> Result<HdrImage> {
 }
 
 fn downsample(image: &HdrImage, factor: usize) -> HdrImage {
-    if factor <= 1 {
-        return image.clone();
-    }
-    let (w, h) = (image.width() / factor, image.height() / factor);
-    HdrImage::from_fn(w.max(1), h.max(1), |x, y| {
-        let mut sum = [0.0f32; 3];
-        for dy in 0..factor {
-            for dx in 0..factor {
-                let p = image
-                    .get((x * factor + dx).min(image.width() - 1), (y * factor + dy).min(image.height() - 1));
-                for c in 0..3 {
-                    sum[c] += p[c];
-                }
-            }
-        }
-        sum.map(|s| s / (factor * factor) as f32)
-    })
+    let (pixels, w, h) =
+        relume_testkit::box_downsample(image.pixels(), image.width(), image.height(), factor);
+    HdrImage::new(w, h, pixels).expect("box_downsample keeps its size")
 }
 
 fn generate(g: &Generate, places: &Places) -> Result<()> {
@@ -184,13 +195,14 @@ fn run_step(step: &Step, places: &Places, relume: &Path, root: &Path) -> Result<
     Ok(())
 }
 
-/// One metric's outcome.
+/// One check's outcome.
 struct Row {
     scene: String,
     compare: String,
     metric: String,
     value: f64,
     tolerance: f64,
+    why: String,
 }
 
 impl Row {
@@ -199,90 +211,164 @@ impl Row {
     }
 }
 
-/// Compares two images and writes the actual, reference and difference previews.
+/// The pixels `c`'s mask keeps (all without one), checked against its minimum coverage.
+fn mask_of(c: &Compare, places: &Places, size: (usize, usize)) -> Result<Vec<bool>> {
+    let Some(m) = &c.mask else { return Ok(vec![true; size.0 * size.1]) };
+    let from_program = m.contains("{out}");
+    let m = read(Path::new(&places.expand(m)))?;
+    let binary = HdrImage::from_fn(m.width(), m.height(), |x, y| {
+        [if relume_probe::luminance(m.get(x, y)) > c.mask_above { 1.0 } else { 0.0 }; 3]
+    });
+    let m = downsample(&binary, c.downsample);
+    if (m.width(), m.height()) != size {
+        bail!("{}: the mask is {}x{}, not the images' size", c.name, m.width(), m.height());
+    }
+    // After a box filter, only pixels wholly inside the mask count.
+    let keep: Vec<bool> = m.pixels().iter().map(|p| p[0] >= 0.999).collect();
+    let share = keep.iter().filter(|k| **k).count() as f64 / keep.len() as f64;
+    match c.min_coverage {
+        Some(min) if share < min => {
+            bail!("{}: the mask keeps {:.1}% of pixels, under its {:.1}%", c.name, 100.0 * share, 100.0 * min)
+        }
+        None if from_program => bail!("{}: a mask the program wrote needs a min_coverage", c.name),
+        _ => Ok(keep),
+    }
+}
+
+/// Compares two images by `c`'s checks and writes the actual, reference and difference previews.
 fn compare(c: &Compare, places: &Places, scene: &str, rows: &mut Vec<Row>) -> Result<()> {
     let actual = downsample(&read(Path::new(&places.expand(&c.actual)))?, c.downsample);
     let reference = downsample(&read(Path::new(&places.expand(&c.reference)))?, c.downsample);
-    if (actual.width(), actual.height()) != (reference.width(), reference.height()) {
+    let size = (reference.width(), reference.height());
+    if (actual.width(), actual.height()) != size {
         bail!(
             "{}: the actual image is {}x{} but the reference is {}x{}",
             c.name,
             actual.width(),
             actual.height(),
-            reference.width(),
-            reference.height()
+            size.0,
+            size.1
         );
     }
-    let mask = match &c.mask {
-        Some(m) => {
-            let m = read(Path::new(&places.expand(m)))?;
-            let binary = HdrImage::from_fn(m.width(), m.height(), |x, y| {
-                [if relume_probe::luminance(m.get(x, y)) > c.mask_above { 1.0 } else { 0.0 }; 3]
-            });
-            let m = downsample(&binary, c.downsample);
-            if (m.width(), m.height()) != (actual.width(), actual.height()) {
-                bail!("{}: the mask is {}x{}, not the images' size", c.name, m.width(), m.height());
-            }
-            // After a box filter, only pixels wholly inside the mask count.
-            m.pixels().iter().map(|p| p[0] >= 0.999).collect()
-        }
-        None => vec![true; actual.pixels().len()],
-    };
-    let counted: Vec<usize> = (0..mask.len()).filter(|&i| mask[i]).collect();
-    if counted.is_empty() {
-        bail!("{}: the mask leaves no pixel to compare", c.name);
+    let mask = mask_of(c, places, size)?;
+    let errors = RelErrors::of(actual.pixels(), reference.pixels(), Some(&mask));
+    let checks: Vec<Check> = c.check.iter().map(CheckSpec::check).collect::<Result<_>>()?;
+    let results = errors.evaluate(&checks).map_err(|e| anyhow::anyhow!("{}: {e}", c.name))?;
+    for (check, value, _) in results {
+        rows.push(Row {
+            scene: scene.into(),
+            compare: c.name.clone(),
+            metric: check.metric.to_string(),
+            value,
+            tolerance: check.below,
+            why: check.why,
+        });
     }
-    let mut floor = [0.0f64; 3];
-    for &i in &counted {
-        for ch in 0..3 {
-            floor[ch] += reference.pixels()[i][ch] as f64;
-        }
-    }
-    floor = floor.map(|s| (0.01 * s / counted.len() as f64).max(1e-9));
-    let mut errors = Vec::with_capacity(3 * counted.len());
-    let mut diff = HdrImage::filled(actual.width(), actual.height(), [0.0; 3]);
-    for &i in &counted {
-        let (a, r) = (actual.pixels()[i], reference.pixels()[i]);
-        let mut e = [0.0f32; 3];
-        for ch in 0..3 {
-            let rel = (a[ch] as f64 - r[ch] as f64).abs() / (r[ch] as f64).max(floor[ch]);
-            errors.push(if rel.is_finite() { rel } else { f64::INFINITY });
-            e[ch] = rel as f32;
-        }
-        diff.pixels_mut()[i] = e;
-    }
-    errors.sort_by(f64::total_cmp);
-    let mean = errors.iter().sum::<f64>() / errors.len() as f64;
-    let k = ((errors.len() - 1) as f64 * c.tolerance.percentile / 100.0).round() as usize;
-    let t = c.tolerance;
-    for (metric, value, tolerance) in [
-        ("mean relative".to_string(), mean, t.mean_rel),
-        (format!("p{} relative", t.percentile), errors[k], t.percentile_rel),
-        ("max relative".to_string(), errors[errors.len() - 1], t.max_rel),
-    ] {
-        rows.push(Row { scene: scene.into(), compare: c.name.clone(), metric, value, tolerance });
-    }
+    write_previews(c, places, &actual, &reference, &mask)
+}
+
+/// The actual and reference images as EXR and PNG, and the relative error as a PNG (10% white).
+fn write_previews(
+    c: &Compare,
+    places: &Places,
+    actual: &HdrImage,
+    reference: &HdrImage,
+    mask: &[bool],
+) -> Result<()> {
     let slug: String = c.name.chars().map(|ch| if ch.is_ascii_alphanumeric() { ch } else { '_' }).collect();
     let shown = WriteOptions { exposure: 0.0, ..WriteOptions::default() };
-    io::write_image(&places.out.join(format!("{slug}_actual.exr")), &actual, &WriteOptions::default())?;
-    io::write_image(&places.out.join(format!("{slug}_actual.png")), &actual, &shown)?;
-    io::write_image(&places.out.join(format!("{slug}_reference.png")), &reference, &shown)?;
-    // The difference as relative error, 10% white.
-    let scaled =
-        HdrImage::from_fn(diff.width(), diff.height(), |x, y| diff.get(x, y).map(|v| (v * 10.0).min(1.0)));
-    io::write_image(
-        &places.out.join(format!("{slug}_diff.png")),
-        &scaled,
-        &WriteOptions { tonemap: relume_probe::color::Tonemap::Clamp, ..WriteOptions::default() },
-    )?;
+    io::write_image(&places.out.join(format!("{slug}_actual.exr")), actual, &WriteOptions::default())?;
+    io::write_image(&places.out.join(format!("{slug}_actual.png")), actual, &shown)?;
+    io::write_image(&places.out.join(format!("{slug}_reference.png")), reference, &shown)?;
+    let n = reference.pixels().len().max(1) as f64;
+    let mut floor = [0.0f64; 3];
+    for p in reference.pixels() {
+        for ch in 0..3 {
+            floor[ch] += p[ch] as f64 / n;
+        }
+    }
+    let diff = HdrImage::from_fn(actual.width(), actual.height(), |x, y| {
+        let i = y * actual.width() + x;
+        let (a, r) = (actual.get(x, y), reference.get(x, y));
+        [0, 1, 2].map(|ch| {
+            let rel = (a[ch] - r[ch]).abs() as f64 / (r[ch] as f64).max(0.01 * floor[ch]).max(1e-9);
+            if mask[i] { (rel * 10.0).min(1.0) as f32 } else { 0.0 }
+        })
+    });
+    let clamp = WriteOptions { tonemap: relume_probe::color::Tonemap::Clamp, ..WriteOptions::default() };
+    io::write_image(&places.out.join(format!("{slug}_diff.png")), &diff, &clamp)?;
     Ok(())
+}
+
+/// The outcome of one scene: its rows, or why it could not run.
+fn run_scene(
+    scene: &Scene,
+    places: &Places,
+    name: &str,
+    bless: bool,
+    tools: (&Path, &Path),
+) -> Result<Vec<Row>> {
+    let (relume, root) = tools;
+    for g in &scene.generate {
+        generate(g, places)?;
+    }
+    if bless {
+        for step in &scene.bless {
+            run_step(step, places, relume, root)?;
+        }
+    }
+    for step in &scene.run {
+        run_step(step, places, relume, root)?;
+    }
+    let mut rows = Vec::new();
+    if scene.compare.is_empty() {
+        bail!("the scene compares nothing");
+    }
+    for c in &scene.compare {
+        compare(c, places, name, &mut rows)?;
+    }
+    Ok(rows)
+}
+
+/// What every scene came to.
+#[derive(Default)]
+struct Outcome {
+    rows: Vec<Row>,
+    skipped: Vec<String>,
+    failures: Vec<String>,
+    descriptions: Vec<(String, String)>,
+}
+
+/// `target/regress/report.md`: every check's value, bound and source, then the scenes.
+fn report_markdown(o: &Outcome) -> String {
+    let mut report = String::from(
+        "# relume regression report\n\n| scene | comparison | metric | value | bound | result | bound from |\n|---|---|---|---|---|---|---|\n",
+    );
+    for r in &o.rows {
+        let result = if r.pass() { "pass" } else { "FAIL" };
+        let _ = writeln!(
+            report,
+            "| {} | {} | {} | {:.5} | {} | {result} | {} |",
+            r.scene, r.compare, r.metric, r.value, r.tolerance, r.why
+        );
+    }
+    for s in &o.skipped {
+        let _ = writeln!(report, "| {s} | — | — | — | — | SKIPPED | |");
+    }
+    for f in &o.failures {
+        let _ = writeln!(report, "\nERROR {f}");
+    }
+    report.push_str("\n## Scenes\n\n");
+    for (name, description) in &o.descriptions {
+        let _ = writeln!(report, "- `{name}`: {description}");
+    }
+    report
 }
 
 /// Runs every scene (or blesses their goldens) and writes `target/regress/report.md`.
 pub fn run(root: &Path, bless: bool) -> Result<()> {
     let required = std::env::var("RELUME_REQUIRE_DATA").is_ok_and(|v| v == "1");
-    let data =
-        std::env::var_os("RELUME_DATA").map(PathBuf::from).unwrap_or_else(|| root.join("../shared/data"));
+    let data = relume_testkit::shared_root();
     let target =
         std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| root.join("target"));
     // The binary the workspace's tests use: after `cargo test` (as in CI) this builds nothing,
@@ -297,93 +383,48 @@ pub fn run(root: &Path, bless: bool) -> Result<()> {
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
         .collect();
     files.sort();
-    let mut rows = Vec::new();
-    let mut skipped = Vec::new();
-    let mut failures = Vec::new();
-    let mut descriptions = Vec::new();
+    let mut outcome = Outcome::default();
     let bar = indicatif::ProgressBar::new(files.len() as u64);
     for file in &files {
         let name = file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         bar.set_message(name.clone());
-        let text = std::fs::read_to_string(file)?;
-        let scene: Scene =
-            toml::from_str(&text).with_context(|| format!("{}: not a valid scene", file.display()))?;
+        let scene: Scene = toml::from_str(&std::fs::read_to_string(file)?)
+            .with_context(|| format!("{}: not a valid scene", file.display()))?;
         let places =
             Places { data: data.clone(), out: out_root.join(&name), golden: root.join("tests/golden") };
         std::fs::create_dir_all(&places.out)?;
+        outcome.descriptions.push((name.clone(), scene.description.clone()));
+        bar.inc(1);
         if let Some(missing) = scene.needs.iter().map(|n| data.join(n)).find(|p| !p.exists()) {
             if required {
-                failures.push(format!("{name}: RELUME_REQUIRE_DATA=1 but {} is missing", missing.display()));
+                outcome
+                    .failures
+                    .push(format!("{name}: RELUME_REQUIRE_DATA=1 but {} is missing", missing.display()));
             } else {
                 bar.println(format!("SKIPPED {name}: {} is not here", missing.display()));
             }
-            descriptions.push((name.clone(), scene.description));
-            skipped.push(name);
-            bar.inc(1);
+            outcome.skipped.push(name);
             continue;
         }
-        let result = (|| -> Result<()> {
-            for g in &scene.generate {
-                generate(g, &places)?;
-            }
-            if bless {
-                for step in &scene.bless {
-                    run_step(step, &places, &relume, root)?;
-                }
-            }
-            for step in &scene.run {
-                run_step(step, &places, &relume, root)?;
-            }
-            for c in &scene.compare {
-                compare(c, &places, &name, &mut rows)?;
-            }
-            Ok(())
-        })();
-        if let Err(e) = result {
-            failures.push(format!("{name}: {e:#}"));
+        match run_scene(&scene, &places, &name, bless, (&relume, root)) {
+            Ok(rows) => outcome.rows.extend(rows),
+            Err(e) => outcome.failures.push(format!("{name}: {e:#}")),
         }
-        descriptions.push((name, scene.description));
-        bar.inc(1);
     }
     bar.finish_and_clear();
-    let mut report = String::from(
-        "# relume regression report\n\n| scene | comparison | metric | value | tolerance | result |\n|---|---|---|---|---|---|\n",
-    );
-    for r in &rows {
-        let _ = writeln!(
-            report,
-            "| {} | {} | {} | {:.5} | {} | {} |",
-            r.scene,
-            r.compare,
-            r.metric,
-            r.value,
-            r.tolerance,
-            if r.pass() { "pass" } else { "FAIL" }
-        );
-    }
-    for s in &skipped {
-        let _ = writeln!(report, "| {s} | — | — | — | — | SKIPPED |");
-    }
-    for f in &failures {
-        let _ = writeln!(report, "\nERROR {f}");
-    }
-    report.push_str("\n## Scenes\n\n");
-    for (name, description) in &descriptions {
-        let _ = writeln!(report, "- `{name}`: {description}");
-    }
+    let report = report_markdown(&outcome);
     std::fs::write(out_root.join("report.md"), &report)?;
     print!("{report}");
-    let failed: Vec<&Row> = rows.iter().filter(|r| !r.pass()).collect();
+    let failed = outcome.rows.iter().filter(|r| !r.pass()).count();
     eprintln!(
-        "xtask: regress: {} scenes, {} metrics, {} failed, {} skipped, {} errors; see {}",
+        "xtask: regress: {} scenes, {} checks, {failed} failed, {} skipped, {} errors; see {}",
         files.len(),
-        rows.len(),
-        failed.len(),
-        skipped.len(),
-        failures.len(),
+        outcome.rows.len(),
+        outcome.skipped.len(),
+        outcome.failures.len(),
         out_root.join("report.md").display()
     );
-    if !failed.is_empty() || !failures.is_empty() {
+    if failed > 0 || !outcome.failures.is_empty() {
         bail!("regression comparisons failed");
     }
     Ok(())

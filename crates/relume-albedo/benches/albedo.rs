@@ -4,7 +4,7 @@
 //! Targets (issue 5), on this 2-core machine: Spot with a 1024² texture at `auto`, T = 0.01,
 //! ≤ 300 ms as a whole process; a 4096² texture ≤ 3 s.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use relume_albedo::{Captured, Fill, SolveOptions, dilate_gutter, fill, solve};
 use relume_prefilter::auto;
@@ -16,14 +16,7 @@ fn main() {
     divan::main();
 }
 
-fn shared(rel: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data").join(rel);
-    if !p.exists() {
-        eprintln!("notice: {} is not here; benchmark skipped", p.display());
-        return None;
-    }
-    Some(p)
-}
+use relume_testkit::shared;
 
 /// Everything `relume delight` does between parsing its arguments and writing its outputs.
 fn pipeline(mesh: &Path, probe: &Path, radiance: Option<&Path>, size: usize) {

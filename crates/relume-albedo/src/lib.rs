@@ -33,19 +33,8 @@ mod solve;
 pub use crate::fill::{Fill, dilate_gutter, fill, push_pull};
 pub use crate::solve::{
     AboveOne, AlbedoStats, Calibration, Captured, Counts, DEFAULT_FLOOR, RIM_RELIABILITY, Solution,
-    SolveOptions, TexelStatus, solve,
+    SolveOptions, TexelStatus, classify, solve,
 };
 
-/// The crate's error.
-#[derive(Debug, thiserror::Error)]
-pub enum Error {
-    /// Inputs that cannot be solved: mismatched sizes, NaN pixels, bad options.
-    #[error("{0}")]
-    Invalid(String),
-    /// From the probe crate.
-    #[error(transparent)]
-    Probe(#[from] relume_probe::Error),
-    /// From the prefilter crate.
-    #[error(transparent)]
-    Prefilter(#[from] relume_prefilter::Error),
-}
+/// The error every relume library returns: what it is about, a kind to match on, the facts.
+pub use relume_probe::{Error, ErrorKind};

@@ -1,11 +1,11 @@
 //! The per-texel solve: ρ = (L − Le) / (E/π), with every reason a texel cannot be trusted.
 
-use relume_prefilter::{Irradiance, Rgb, Window, sh_from_probe};
+use relume_prefilter::{Irradiance, Rgb, unreliable_share};
 use relume_probe::par::prelude::*;
 use relume_probe::{Direction, HdrImage, Probe, luminance};
 use relume_raster::{NO_TRIANGLE, UvRaster};
 
-use crate::Error;
+use crate::{Error, ErrorKind};
 
 /// Why a texel holds the value it does.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -145,66 +145,30 @@ pub struct Solution {
 
 fn check_size(what: &str, w: usize, h: usize, raster: &UvRaster) -> Result<(), Error> {
     if (w, h) != (raster.width, raster.height) {
-        return Err(Error::Invalid(format!(
-            "{what} is {w}x{h} but the texture is {}x{}",
-            raster.width, raster.height
-        )));
+        return Err(Error::new(
+            what,
+            ErrorKind::SizeMismatch,
+            format!("{w}x{h}, but the texture is {}x{}", raster.width, raster.height),
+        ));
     }
     Ok(())
 }
 
-fn check_finite(what: &str, image: &HdrImage) -> Result<(), Error> {
-    let bad = image.pixels().iter().position(|p| p.iter().any(|c| !c.is_finite()));
-    match bad {
-        Some(i) => Err(Error::Invalid(format!(
-            "{what} has NaN or Inf pixels, the first at ({}, {}); sanitize it first",
-            i % image.width(),
-            i / image.width()
-        ))),
-        None => Ok(()),
+/// Why a covered texel cannot be trusted, if it cannot: its normal vanished, its capture
+/// clipped, or its irradiance `e` is under `floor` (or not positive) in some channel.
+pub fn classify(normal: Option<Direction>, clipped: bool, e: Rgb<f32>, floor: Rgb<f32>) -> TexelStatus {
+    if normal.is_none() {
+        TexelStatus::NoNormal
+    } else if clipped {
+        TexelStatus::Clipped
+    } else if (0..3).any(|c| e[c] < floor[c] || e[c] <= 0.0) {
+        TexelStatus::BelowFloor
+    } else {
+        TexelStatus::Valid
     }
 }
 
-/// The share of each normal's irradiance that comes from the probe's unreliable rim, or
-/// `None` when every probe direction is reliable (every mapping but the mirror ball).
-fn rim_shares(
-    probe: &Probe,
-    normals: &[Direction],
-    irradiance: &[Rgb<f32>],
-) -> Result<Option<Vec<f32>>, Error> {
-    let g = probe.geometry();
-    let (w, h) = (probe.image().width(), probe.image().height());
-    let mut rim = probe.image().clone();
-    let mut any = false;
-    for y in 0..h {
-        for x in 0..w {
-            let keep = g.pixel_direction(x, y).is_some_and(|d| g.reliability(d) < RIM_RELIABILITY);
-            any |= keep;
-            if !keep {
-                rim.set(x, y, [0.0; 3]);
-            }
-        }
-    }
-    if !any {
-        return Ok(None);
-    }
-    let rim_probe = Probe::new(rim, probe.mapping(), probe.world_from_probe())?;
-    // A smooth estimate is enough for a confidence; Hann keeps a rim sun from ringing.
-    let rim_irradiance = sh_from_probe(&rim_probe, 2, Window::Hann)?;
-    let rim_e = rim_irradiance.eval_batch(normals);
-    Ok(Some(
-        rim_e
-            .par_iter()
-            .zip(irradiance)
-            .map(|(r, e)| {
-                let total = luminance(*e);
-                if total > 0.0 { (luminance(*r) / total).clamp(0.0, 1.0) } else { 1.0 }
-            })
-            .collect(),
-    ))
-}
-
-/// Nearest-rank percentile of sorted-in-place values.
+/// Nearest-rank percentile of values, reordered in place.
 fn percentile(values: &mut [f32], q: f64) -> f32 {
     if values.is_empty() {
         return 0.0;
@@ -214,11 +178,138 @@ fn percentile(values: &mut [f32], q: f64) -> f32 {
     *v
 }
 
+/// Checks that every input has the texture's size and finite pixels, and that the options
+/// are in range.
+fn validate(raster: &UvRaster, captured: &Captured, options: &SolveOptions) -> Result<(), Error> {
+    let (w, h) = (raster.width, raster.height);
+    let radiance = captured.radiance;
+    check_size("the radiance texture", radiance.width(), radiance.height(), raster)?;
+    radiance.check_finite("the radiance texture")?;
+    if let Some(e) = captured.emission {
+        check_size("the emission texture", e.width(), e.height(), raster)?;
+        e.check_finite("the emission texture")?;
+    }
+    if captured.clipped.is_some_and(|c| c.len() != w * h) {
+        return Err(Error::new(
+            "the clipping mask",
+            ErrorKind::SizeMismatch,
+            "it does not match the texture",
+        ));
+    }
+    if !(options.floor.is_finite() && (0.0..1.0).contains(&options.floor)) {
+        let detail = format!("must be in [0, 1), got {}", options.floor);
+        return Err(Error::new("the irradiance floor", ErrorKind::InvalidOption, detail));
+    }
+    if let Some(c) = &options.calibration {
+        if !(c.value > 0.0 && c.value <= 1.0) {
+            let detail = format!("must be in (0, 1], got {}", c.value);
+            return Err(Error::new("the reference albedo", ErrorKind::InvalidOption, detail));
+        }
+        if c.mask.len() != w * h {
+            let detail = format!("{} texels, but the texture has {w}x{h}", c.mask.len());
+            return Err(Error::new("the reference mask", ErrorKind::SizeMismatch, detail));
+        }
+    }
+    Ok(())
+}
+
+/// Each covered texel's normal and irradiance (`None` where the normal vanished), the share
+/// of it from the probe's unreliable rim, and the per-channel floor.
+struct Lighting {
+    covered: Vec<usize>,
+    normals: Vec<Option<Direction>>,
+    e: Vec<Rgb<f32>>,
+    rim: Option<Vec<f32>>,
+    floor: Rgb<f32>,
+}
+
+fn light_texels(
+    raster: &UvRaster,
+    irradiance: &dyn Irradiance,
+    probe: &Probe,
+    floor: f32,
+) -> Result<Lighting, Error> {
+    let covered: Vec<usize> =
+        (0..raster.triangle.len()).filter(|&i| raster.triangle[i] != NO_TRIANGLE).collect();
+    let normals: Vec<Option<Direction>> =
+        covered.par_iter().map(|&i| Direction::new(glam::Vec3::from(raster.normal[i]))).collect();
+    let usable: Vec<Direction> = normals.iter().flatten().copied().collect();
+    let e = irradiance.eval_batch(&usable);
+    let rim = unreliable_share(probe, RIM_RELIABILITY, &usable, &e)?;
+    let mut max = [0.0f32; 3];
+    for v in &e {
+        for c in 0..3 {
+            max[c] = max[c].max(v[c]);
+        }
+    }
+    Ok(Lighting { covered, normals, e, rim, floor: max.map(|m| m * floor) })
+}
+
+/// ρ = (L − Le)/(E/π) per channel, negative reflected radiance clamped to 0 and counted.
+fn divide(l: Rgb<f32>, le: Rgb<f32>, e: Rgb<f32>, negative: &mut usize) -> Rgb<f32> {
+    [0, 1, 2].map(|c| {
+        let reflected = l[c] - le[c];
+        *negative += usize::from(reflected < 0.0);
+        reflected.max(0.0) / e[c]
+    })
+}
+
+/// Trust in a valid texel: how far its E clears the floor, its coverage, overlap and the
+/// share of its light from the probe's unreliable rim.
+fn confidence(e: Rgb<f32>, floor_lum: f32, coverage: f32, overlap: bool, rim: f32) -> f32 {
+    let lit = if floor_lum > 0.0 {
+        ((luminance(e) / floor_lum).ln() / FULL_CONFIDENCE_OVER_FLOOR.ln()).clamp(0.0, 1.0)
+    } else {
+        1.0
+    };
+    let overlap = if overlap { OVERLAP_CONFIDENCE } else { 1.0 };
+    lit * coverage.clamp(0.0, 1.0) * overlap * (1.0 - rim)
+}
+
+/// Scales the valid texels so that the median luminance under the reference mask is its value;
+/// returns the scale.
+fn calibrate(c: &Calibration, albedo: &mut [Rgb<f32>], status: &[TexelStatus]) -> Result<f32, Error> {
+    let mut under: Vec<f32> = (0..albedo.len())
+        .filter(|&i| c.mask[i] && status[i] == TexelStatus::Valid)
+        .map(|i| luminance(albedo[i]))
+        .collect();
+    if under.is_empty() {
+        return Err(Error::new("the reference mask", ErrorKind::NoReference, "it covers no valid texel"));
+    }
+    let median = percentile(&mut under, 0.5);
+    if median <= 0.0 {
+        return Err(Error::new("the reference mask", ErrorKind::NoReference, "the albedo under it is black"));
+    }
+    let scale = c.value / median;
+    for (a, s) in albedo.iter_mut().zip(status) {
+        if *s == TexelStatus::Valid {
+            *a = a.map(|v| v * scale);
+        }
+    }
+    Ok(scale)
+}
+
+/// Per-channel mean and percentiles of the valid texels.
+fn statistics(albedo: &[Rgb<f32>], status: &[TexelStatus]) -> AlbedoStats {
+    let mut stats = AlbedoStats::default();
+    for c in 0..3 {
+        let mut values: Vec<f32> =
+            (0..albedo.len()).filter(|&i| status[i] == TexelStatus::Valid).map(|i| albedo[i][c]).collect();
+        if values.is_empty() {
+            continue;
+        }
+        stats.mean[c] = (values.iter().map(|v| *v as f64).sum::<f64>() / values.len() as f64) as f32;
+        stats.p01[c] = percentile(&mut values, 0.01);
+        stats.p99[c] = percentile(&mut values, 0.99);
+    }
+    stats
+}
+
 /// Solves for ρ on every covered texel of `raster`, lit by `irradiance` (built from `probe`).
 ///
 /// A texel is valid when some triangle covers it, its normal is usable, the capture did not
-/// clip, and E/π is at least the floor in every channel. Invalid texels stay black with
-/// confidence 0; [`crate::fill`] fills them from their neighbours.
+/// clip, and E/π is at least the floor in every channel ([`classify`]). Invalid texels stay
+/// black with confidence 0; [`crate::fill`] fills them from their neighbours.
 pub fn solve(
     raster: &UvRaster,
     captured: &Captured,
@@ -226,121 +317,49 @@ pub fn solve(
     probe: &Probe,
     options: &SolveOptions,
 ) -> Result<Solution, Error> {
+    validate(raster, captured, options)?;
     let (w, h) = (raster.width, raster.height);
-    check_size("the radiance texture", captured.radiance.width(), captured.radiance.height(), raster)?;
-    check_finite("the radiance texture", captured.radiance)?;
-    if let Some(e) = captured.emission {
-        check_size("the emission texture", e.width(), e.height(), raster)?;
-        check_finite("the emission texture", e)?;
-    }
-    if captured.clipped.is_some_and(|c| c.len() != w * h) {
-        return Err(Error::Invalid("the clipping mask does not match the texture".into()));
-    }
-    if !(options.floor.is_finite() && (0.0..1.0).contains(&options.floor)) {
-        return Err(Error::Invalid(format!("the irradiance floor must be in [0, 1), got {}", options.floor)));
-    }
-    if let Some(c) = &options.calibration {
-        if !(c.value > 0.0 && c.value <= 1.0) {
-            return Err(Error::Invalid(format!("the reference albedo must be in (0, 1], got {}", c.value)));
-        }
-        if c.mask.len() != w * h {
-            return Err(Error::Invalid(format!(
-                "the reference mask has {} texels but the texture has {w}x{h}",
-                c.mask.len()
-            )));
-        }
-    }
-
-    let covered: Vec<usize> = (0..w * h).filter(|&i| raster.triangle[i] != NO_TRIANGLE).collect();
-    let normals: Vec<Option<Direction>> =
-        covered.par_iter().map(|&i| Direction::new(glam_vec(raster.normal[i]))).collect();
-    let usable: Vec<Direction> = normals.iter().flatten().copied().collect();
-    let e_usable = irradiance.eval_batch(&usable);
-    let rim = rim_shares(probe, &usable, &e_usable)?;
-
-    let mut floor = [0.0f32; 3];
-    for e in &e_usable {
-        for c in 0..3 {
-            floor[c] = floor[c].max(e[c]);
-        }
-    }
-    floor = floor.map(|m| m * options.floor);
-
+    let lighting = light_texels(raster, irradiance, probe, options.floor)?;
+    let floor = lighting.floor;
+    let floor_lum = luminance(floor);
     let mut status = vec![TexelStatus::Empty; w * h];
     let mut albedo = vec![[0.0f32; 3]; w * h];
-    let mut confidence = vec![0.0f32; w * h];
+    let mut confidences = vec![0.0f32; w * h];
     let mut e_texel = vec![[0.0f32; 3]; w * h];
-    let mut rim_texel = rim.as_ref().map(|_| vec![0.0f32; w * h]);
-    let mut counts = Counts { covered: covered.len(), ..Counts::default() };
-    let floor_lum = luminance(floor);
-    let mut k = 0;
-    for (&i, n) in covered.iter().zip(&normals) {
+    let mut rim_texel = lighting.rim.as_ref().map(|_| vec![0.0f32; w * h]);
+    let mut counts = Counts { covered: lighting.covered.len(), ..Counts::default() };
+    let mut usable = lighting.e.iter().zip(0..);
+    for (&i, n) in lighting.covered.iter().zip(&lighting.normals) {
         counts.overlapping += usize::from(raster.overlap[i]);
-        if n.is_none() {
-            status[i] = TexelStatus::NoNormal;
-            counts.no_normal += 1;
-            continue;
-        }
-        let e = e_usable[k];
-        let share = rim.as_ref().map_or(0.0, |r| r[k]);
-        k += 1;
+        let (e, share) = match n {
+            Some(_) => {
+                let (e, k) = usable.next().map_or(([0.0; 3], 0), |(e, k)| (*e, k));
+                (e, lighting.rim.as_ref().map_or(0.0, |r| r[k]))
+            }
+            None => ([0.0; 3], 0.0),
+        };
         e_texel[i] = e;
         if let Some(r) = &mut rim_texel {
             r[i] = share;
         }
-        if captured.clipped.is_some_and(|c| c[i]) {
-            status[i] = TexelStatus::Clipped;
-            counts.clipped += 1;
-            continue;
-        }
-        if (0..3).any(|c| e[c] < floor[c] || e[c] <= 0.0) {
-            status[i] = TexelStatus::BelowFloor;
-            counts.below_floor += 1;
-            continue;
-        }
-        let l = captured.radiance.pixels()[i];
-        let le = captured.emission.map_or([0.0; 3], |img| img.pixels()[i]);
-        let mut rho = [0.0f32; 3];
-        for c in 0..3 {
-            let reflected = l[c] - le[c];
-            if reflected < 0.0 {
-                counts.negative_radiance += 1;
-            }
-            rho[c] = reflected.max(0.0) / e[c];
-        }
-        albedo[i] = rho;
-        status[i] = TexelStatus::Valid;
-        counts.valid += 1;
-        let lit = if floor_lum > 0.0 {
-            ((luminance(e) / floor_lum).ln() / FULL_CONFIDENCE_OVER_FLOOR.ln()).clamp(0.0, 1.0)
-        } else {
-            1.0
-        };
-        let overlap = if raster.overlap[i] { OVERLAP_CONFIDENCE } else { 1.0 };
-        confidence[i] = lit * raster.coverage[i].clamp(0.0, 1.0) * overlap * (1.0 - share);
-    }
-
-    let mut scale = 1.0;
-    if let Some(c) = &options.calibration {
-        let mut under: Vec<f32> = (0..w * h)
-            .filter(|&i| c.mask[i] && status[i] == TexelStatus::Valid)
-            .map(|i| luminance(albedo[i]))
-            .collect();
-        if under.is_empty() {
-            return Err(Error::Invalid("the reference mask covers no valid texel".into()));
-        }
-        let median = percentile(&mut under, 0.5);
-        if median <= 0.0 {
-            return Err(Error::Invalid("the albedo under the reference mask is black".into()));
-        }
-        scale = c.value / median;
-        for (a, s) in albedo.iter_mut().zip(&status) {
-            if *s == TexelStatus::Valid {
-                *a = a.map(|v| v * scale);
+        status[i] = classify(*n, captured.clipped.is_some_and(|c| c[i]), e, floor);
+        match status[i] {
+            TexelStatus::NoNormal => counts.no_normal += 1,
+            TexelStatus::Clipped => counts.clipped += 1,
+            TexelStatus::BelowFloor => counts.below_floor += 1,
+            TexelStatus::Empty => {}
+            TexelStatus::Valid => {
+                let le = captured.emission.map_or([0.0; 3], |img| img.pixels()[i]);
+                albedo[i] = divide(captured.radiance.pixels()[i], le, e, &mut counts.negative_radiance);
+                counts.valid += 1;
+                confidences[i] = confidence(e, floor_lum, raster.coverage[i], raster.overlap[i], share);
             }
         }
     }
-
+    let scale = match &options.calibration {
+        Some(c) => calibrate(c, &mut albedo, &status)?,
+        None => 1.0,
+    };
     for (a, s) in albedo.iter_mut().zip(&status) {
         if *s == TexelStatus::Valid && a.iter().any(|v| *v > 1.0) {
             counts.albedo_above_one += 1;
@@ -349,22 +368,10 @@ pub fn solve(
             }
         }
     }
-
-    let mut stats = AlbedoStats::default();
-    for c in 0..3 {
-        let mut values: Vec<f32> =
-            (0..w * h).filter(|&i| status[i] == TexelStatus::Valid).map(|i| albedo[i][c]).collect();
-        if values.is_empty() {
-            continue;
-        }
-        stats.mean[c] = (values.iter().map(|v| *v as f64).sum::<f64>() / values.len() as f64) as f32;
-        stats.p01[c] = percentile(&mut values, 0.01);
-        stats.p99[c] = percentile(&mut values, 0.99);
-    }
-
+    let stats = statistics(&albedo, &status);
     Ok(Solution {
         albedo: HdrImage::new(w, h, albedo)?,
-        confidence,
+        confidence: confidences,
         status,
         irradiance: e_texel,
         rim_share: rim_texel,
@@ -373,8 +380,4 @@ pub fn solve(
         scale,
         stats,
     })
-}
-
-fn glam_vec(v: [f32; 3]) -> glam::Vec3 {
-    glam::Vec3::from(v)
 }

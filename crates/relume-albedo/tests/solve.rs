@@ -3,10 +3,10 @@
 
 use glam::{Vec2, Vec3};
 use relume_albedo::{
-    AboveOne, Calibration, Captured, Fill, Solution, SolveOptions, TexelStatus, dilate_gutter, fill,
-    push_pull, solve,
+    AboveOne, Calibration, Captured, ErrorKind, Fill, Solution, SolveOptions, TexelStatus, classify,
+    dilate_gutter, fill, push_pull, solve,
 };
-use relume_prefilter::{ExactIrradiance, Irradiance, Method, Window, auto, build};
+use relume_prefilter::{Method, Window, auto, build};
 use relume_probe::{Direction, HdrImage, Mapping, Probe, Rotation};
 use relume_raster::{Mesh, RasterOptions, UvRaster, rasterize, uv_sphere};
 
@@ -37,20 +37,20 @@ fn sphere_raster() -> UvRaster {
     rasterize(&uv_sphere(48, 96), &RasterOptions { gutter: 0, ..RasterOptions::new(W, H) }).unwrap()
 }
 
-/// L = ρ · E/π per texel, by exact quadrature over every probe pixel.
+/// L = ρ · E/π per texel, by the test kit's brute force over every probe pixel (no relume code).
 fn forward(raster: &UvRaster, probe: &Probe, albedo: impl Fn(usize, usize) -> [f32; 3]) -> HdrImage {
-    let exact = ExactIrradiance::new(probe, 0).unwrap();
-    HdrImage::from_fn(raster.width, raster.height, |x, y| {
-        let i = y * raster.width + x;
-        match Direction::new(Vec3::from(raster.normal[i])) {
-            Some(n) if raster.triangle[i] != relume_raster::NO_TRIANGLE => {
-                let e = exact.eval(n);
-                let a = albedo(x, y);
-                [a[0] * e[0], a[1] * e[1], a[2] * e[2]]
-            }
-            _ => [0.0; 3],
-        }
-    })
+    let (w, h) = (raster.width, raster.height);
+    let rho: Vec<[f32; 3]> = (0..w * h).map(|i| albedo(i % w, i / w)).collect();
+    let normals: Vec<Option<[f32; 3]>> = (0..w * h)
+        .map(|i| {
+            let covered = raster.triangle[i] != relume_raster::NO_TRIANGLE;
+            Direction::new(Vec3::from(raster.normal[i])).filter(|_| covered).map(|n| n.vec().to_array())
+        })
+        .collect();
+    let image = probe.image();
+    let lit =
+        relume_testkit::brute_force::forward(&rho, &normals, (image.pixels(), image.width(), image.height()));
+    HdrImage::new(w, h, lit).unwrap()
 }
 
 fn captured(radiance: &HdrImage) -> Captured<'_> {
@@ -141,13 +141,13 @@ fn normals_facing_away_from_all_light_are_invalid_never_divided_and_filled() {
             assert!(solution.albedo.pixels()[i].iter().all(|v| v.is_finite() && (*v - 0.6).abs() < 1e-3));
         }
     }
-    // Filling a constant albedo reproduces it exactly.
+    // Filling averages valid texels, so a constant albedo comes back within their 1e-3.
     fill(&mut solution, Fill::PushPull);
     assert_eq!(solution.counts.filled, below);
     for (i, s) in solution.status.iter().enumerate() {
         if *s == TexelStatus::BelowFloor {
             let a = solution.albedo.pixels()[i];
-            assert!(a.iter().all(|v| (*v - 0.6).abs() < 1e-4), "filled {a:?}");
+            assert!(a.iter().all(|v| (*v - 0.6).abs() < 1e-3), "filled {a:?}");
             assert_eq!(solution.confidence[i], 0.0);
         }
     }
@@ -367,11 +367,18 @@ fn bad_inputs_are_errors_not_panics() {
     let raster = sphere_raster();
     let e = build(&probe, &Method::Exact { level: 2 }).unwrap();
     let wrong = HdrImage::filled(W / 2, H, [0.5; 3]);
-    assert!(solve(&raster, &captured(&wrong), e.as_ref(), &probe, &SolveOptions::default()).is_err());
+    let err = solve(&raster, &captured(&wrong), e.as_ref(), &probe, &SolveOptions::default()).unwrap_err();
+    assert_eq!(err.kind(), ErrorKind::SizeMismatch, "{err}");
     let mut nan = HdrImage::filled(W, H, [0.5; 3]);
     nan.set(3, 4, [f32::NAN, 0.0, 0.0]);
     let err = solve(&raster, &captured(&nan), e.as_ref(), &probe, &SolveOptions::default()).unwrap_err();
-    assert!(err.to_string().contains("(3, 4)"), "{err}");
+    assert_eq!(err.kind(), ErrorKind::BadPixels, "{err}");
+    assert!(err.to_string().contains("x=3, y=4"), "{err}");
+    // A floor of 1 would invalidate every texel; a reference albedo above 1 is no surface.
+    let radiance = HdrImage::filled(W, H, [0.5; 3]);
+    let floor = SolveOptions { floor: 1.0, ..SolveOptions::default() };
+    let err = solve(&raster, &captured(&radiance), e.as_ref(), &probe, &floor).unwrap_err();
+    assert_eq!(err.kind(), ErrorKind::InvalidOption, "{err}");
 }
 
 #[test]
@@ -415,4 +422,26 @@ fn a_black_probe_leaves_every_texel_unsolved_and_nothing_non_finite() {
         assert!(solution.albedo.pixels().iter().all(|p| p.iter().all(|c| c.is_finite())));
         assert!(solution.confidence.iter().all(|c| *c == 0.0));
     }
+}
+
+/// `classify` from a table: each row is (normal, clipped, E/π, floor) and the status it gives.
+#[test]
+fn classify_follows_the_order_no_normal_clipped_floor() {
+    let n = Some(Direction::Y);
+    let floor = [0.1, 0.1, 0.1];
+    let table = [
+        (None, false, [1.0; 3], TexelStatus::NoNormal),
+        (None, true, [0.0; 3], TexelStatus::NoNormal),
+        (n, true, [1.0; 3], TexelStatus::Clipped),
+        (n, true, [0.0; 3], TexelStatus::Clipped),
+        (n, false, [0.05, 1.0, 1.0], TexelStatus::BelowFloor),
+        (n, false, [1.0, 1.0, 0.099], TexelStatus::BelowFloor),
+        (n, false, [0.1, 0.1, 0.1], TexelStatus::Valid),
+        (n, false, [2.0, 3.0, 0.5], TexelStatus::Valid),
+    ];
+    for (normal, clipped, e, want) in table {
+        assert_eq!(classify(normal, clipped, e, floor), want, "{normal:?} {clipped} {e:?}");
+    }
+    // A zero floor still refuses a black channel: nothing divides by zero.
+    assert_eq!(classify(n, false, [1.0, 0.0, 1.0], [0.0; 3]), TexelStatus::BelowFloor);
 }

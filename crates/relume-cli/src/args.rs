@@ -1,9 +1,13 @@
-//! Command-line arguments.
+//! Command-line arguments: clap definitions only. Every value is typed and validated here
+//! (`values.rs`), shared flags come in flattened groups, and commands get library types
+//! through `From`.
 
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use relume_probe::Mapping;
+
+use crate::values::{self, Background, Crop, Size};
 
 /// relume: turn a photographed object into a relightable asset.
 #[derive(Parser, Debug)]
@@ -21,7 +25,7 @@ pub enum Command {
     #[command(subcommand)]
     Probe(ProbeCommand),
     /// Diffuse irradiance E/π of a probe, by any method, with its measured error.
-    Prefilter(PrefilterArgs),
+    Prefilter(Box<PrefilterArgs>),
     /// Rasterise a mesh in UV space: per-texel position, normal, coverage, triangle.
     Raster(RasterArgs),
     /// Solve for the diffuse map: albedo from a captured radiance texture and a probe.
@@ -38,9 +42,9 @@ pub enum Command {
 #[derive(Subcommand, Debug)]
 pub enum ProbeCommand {
     /// Report a probe's format, mapping, radiance statistics and power.
-    Info(InfoArgs),
+    Info(Box<InfoArgs>),
     /// Resample a probe into another mapping or size.
-    Convert(ConvertArgs),
+    Convert(Box<ConvertArgs>),
 }
 
 /// Mapping names on the command line.
@@ -135,17 +139,26 @@ impl From<TonemapArg> for relume_probe::color::Tonemap {
 }
 
 /// EXR sample types.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum PixelTypeArg {
     /// 32-bit float.
-    #[default]
     Float,
     /// 16-bit half.
     Half,
 }
 
+impl From<PixelTypeArg> for relume_probe::io::PixelType {
+    fn from(p: PixelTypeArg) -> Self {
+        match p {
+            PixelTypeArg::Float => relume_probe::io::PixelType::F32,
+            PixelTypeArg::Half => relume_probe::io::PixelType::F16,
+        }
+    }
+}
+
 /// How a probe file is read and placed in the world.
 #[derive(Args, Debug, Clone)]
+#[command(next_help_heading = "Probe")]
 pub struct ProbeInput {
     /// The input mapping; detected from EXR metadata or the aspect ratio when absent.
     #[arg(long = "mapping", alias = "from", value_enum)]
@@ -154,26 +167,62 @@ pub struct ProbeInput {
     #[arg(long, value_enum, default_value_t)]
     pub convention: ConventionArg,
     /// Rotate the probe about +Y by this many degrees (right-hand rule: 90 takes +Z to +X).
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, value_name = "DEG", default_value_t = 0.0, value_parser = values::finite, allow_negative_numbers = true)]
     pub yaw: f32,
     /// Rotate the probe further by Euler angles X,Y,Z in degrees (about world X, then Y, then Z).
-    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
-    pub probe_rotate: Option<String>,
+    #[arg(long, value_name = "X,Y,Z", value_parser = values::triple, allow_hyphen_values = true)]
+    pub probe_rotate: Option<glam::Vec3>,
     /// Multiply the probe's radiance by S, to bring it to the texture's units.
-    #[arg(long, value_name = "S", default_value_t = 1.0)]
+    #[arg(long, value_name = "S", default_value_t = 1.0, value_parser = values::positive, allow_negative_numbers = true)]
     pub probe_scale: f32,
     /// Cut the ball out of a larger photo first: X,Y,W,H in pixels.
-    #[arg(long, value_name = "X,Y,W,H")]
-    pub ball_crop: Option<String>,
-    /// Set NaN, Inf and negative pixels to 0 instead of failing.
-    #[arg(long)]
-    pub sanitize: bool,
-    /// Refuse images with more pixels than this, before allocating them.
-    #[arg(long, default_value_t = relume_probe::io::DEFAULT_MAX_PIXELS)]
-    pub max_pixels: u64,
+    #[arg(long, value_name = "X,Y,W,H", value_parser = values::crop)]
+    pub ball_crop: Option<Crop>,
     /// EXR chromaticities: keep the stored RGB or convert to Rec.709.
     #[arg(long, value_enum, default_value_t)]
     pub chromaticities: ChromaticitiesArg,
+}
+
+/// Rules for every image a command reads: probes, textures, masks.
+#[derive(Args, Debug, Clone)]
+#[command(next_help_heading = "Input images")]
+pub struct ImageInput {
+    /// Set NaN, Inf and negative pixels of every input image to 0 instead of failing.
+    #[arg(long)]
+    pub sanitize: bool,
+    /// Refuse any input image with more pixels than this, before allocating it.
+    #[arg(long, value_name = "N", default_value_t = relume_probe::io::DEFAULT_MAX_PIXELS)]
+    pub max_pixels: u64,
+}
+
+/// A JSON report.
+#[derive(Args, Debug, Clone)]
+#[command(next_help_heading = "Outputs")]
+pub struct ReportOutput {
+    /// Write a JSON report: what was done, what it cost, what was noticed.
+    #[arg(long, value_name = "FILE")]
+    pub report: Option<PathBuf>,
+}
+
+/// The gutter grown around UV islands.
+#[derive(Args, Debug, Clone)]
+#[command(next_help_heading = "Outputs")]
+pub struct GutterOption {
+    /// Texels of gutter grown around the UV islands, so that filtering across seams reads surface.
+    #[arg(long, value_name = "N", default_value_t = 8)]
+    pub gutter: usize,
+}
+
+/// How a linear image becomes a PNG preview.
+#[derive(Args, Debug, Clone)]
+#[command(next_help_heading = "Preview")]
+pub struct Preview {
+    /// Preview exposure in stops (PNG output only).
+    #[arg(long, value_name = "EV", default_value_t = 0.0, value_parser = values::stops, allow_negative_numbers = true)]
+    pub exposure: f32,
+    /// Preview tone curve (PNG output only).
+    #[arg(long, value_enum, default_value_t)]
+    pub tonemap: TonemapArg,
 }
 
 /// `relume probe info`
@@ -184,6 +233,9 @@ pub struct InfoArgs {
     /// How to read it.
     #[command(flatten)]
     pub input: ProbeInput,
+    /// Input image rules.
+    #[command(flatten)]
+    pub images: ImageInput,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -197,27 +249,28 @@ pub struct ConvertArgs {
     /// How to read it.
     #[command(flatten)]
     pub input: ProbeInput,
+    /// Input image rules.
+    #[command(flatten)]
+    pub images: ImageInput,
     /// The output file: .exr, .hdr, .pfm, or .png for a tone-mapped preview.
     #[arg(short = 'o', long = "output")]
     pub output: PathBuf,
     /// The output mapping.
     #[arg(long, value_enum)]
     pub to: MappingArg,
-    /// Output size: N (lat-long width, ball side, or cube face) or WxH.
-    #[arg(long)]
-    pub size: Option<String>,
+    /// Output size: N (lat-long width, ball side, or cube face) or WxH; default: about the
+    /// input's angular resolution.
+    #[arg(long, value_parser = values::size)]
+    pub size: Option<Size>,
     /// Lat-long orientation preset of the output.
     #[arg(long, value_enum, default_value_t)]
     pub to_convention: ConventionArg,
-    /// EXR sample type of the output.
-    #[arg(long, value_enum, default_value_t)]
+    /// EXR sample type of the output; float, since a sun can exceed half's 65504.
+    #[arg(long, value_enum, default_value = "float")]
     pub pixel_type: PixelTypeArg,
-    /// Preview exposure in stops (PNG output only).
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
-    pub exposure: f32,
-    /// Preview tone curve (PNG output only).
-    #[arg(long, value_enum, default_value_t)]
-    pub tonemap: TonemapArg,
+    /// How the PNG preview looks.
+    #[command(flatten)]
+    pub preview: Preview,
 }
 
 /// `relume demo`
@@ -291,43 +344,44 @@ pub enum RemainderArg {
 
 /// How irradiance is computed: a method and its parameters, or `auto` and a tolerance.
 #[derive(Args, Debug, Clone)]
+#[command(next_help_heading = "Irradiance method")]
 pub struct MethodArgs {
     /// The method.
     #[arg(long, value_enum, default_value_t = MethodArg::Auto)]
     pub method: MethodArg,
+    /// Maximum relative error for auto, and the bar the report holds every method to.
+    #[arg(long, default_value_t = 0.01, value_parser = values::positive_f64, allow_negative_numbers = true)]
+    pub tolerance: f64,
     /// SH order (sh; the remainder of hybrid; the --sh-json output).
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = 2, help_heading = "Spherical harmonics (sh, hybrid)")]
     pub order: usize,
     /// SH window against ringing.
-    #[arg(long, value_enum, default_value_t)]
+    #[arg(long, value_enum, default_value_t, help_heading = "Spherical harmonics (sh, hybrid)")]
     pub window: WindowArg,
     /// Monte Carlo samples per normal.
-    #[arg(long, default_value_t = 256)]
+    #[arg(long, default_value_t = 256, help_heading = "Monte Carlo (mc)")]
     pub samples: usize,
     /// Monte Carlo direction sampling.
-    #[arg(long, value_enum, default_value_t)]
+    #[arg(long, value_enum, default_value_t, help_heading = "Monte Carlo (mc)")]
     pub sampling: SamplingArg,
     /// Monte Carlo radiance lookups.
-    #[arg(long, value_enum, default_value_t)]
+    #[arg(long, value_enum, default_value_t, help_heading = "Monte Carlo (mc)")]
     pub lookup: LookupArg,
-    /// Exact quadrature after averaging the probe down by 2^K (exact; hybrid's exact remainder).
-    #[arg(long, default_value_t = 0)]
+    /// Exact quadrature after averaging the probe down by 2^K (exact; table; hybrid's exact remainder).
+    #[arg(long, value_name = "K", default_value_t = 0, help_heading = "Exact quadrature (exact, table)")]
     pub level: u32,
+    /// Table: texels along each cube face.
+    #[arg(long, default_value_t = relume_prefilter::auto::TABLE_FACE, help_heading = "Exact quadrature (exact, table)")]
+    pub face: usize,
     /// Hybrid: how the remainder is integrated.
-    #[arg(long, value_enum, default_value_t)]
+    #[arg(long, value_enum, default_value_t, help_heading = "Hybrid")]
     pub remainder: RemainderArg,
     /// Hybrid: at most this many sources.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, help_heading = "Hybrid")]
     pub sources: usize,
     /// Hybrid: a source pixel is at least this many times the mean luminance.
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(long, default_value_t = 20.0, value_parser = values::positive, allow_negative_numbers = true, help_heading = "Hybrid")]
     pub threshold: f32,
-    /// Table: texels along each cube face.
-    #[arg(long, default_value_t = relume_prefilter::auto::TABLE_FACE)]
-    pub face: usize,
-    /// Maximum relative error for auto, and the bar the report holds every method to.
-    #[arg(long, default_value_t = 0.01)]
-    pub tolerance: f64,
 }
 
 /// `relume prefilter`
@@ -338,24 +392,33 @@ pub struct PrefilterArgs {
     /// How to read it.
     #[command(flatten)]
     pub input: ProbeInput,
+    /// Input image rules.
+    #[command(flatten)]
+    pub images: ImageInput,
     /// How to compute irradiance.
     #[command(flatten)]
     pub method: MethodArgs,
     /// Irradiance map (E/π): .exr, .hdr, .pfm, or .png for a preview.
-    #[arg(short = 'o', long = "output")]
+    #[arg(short = 'o', long = "output", help_heading = "Outputs")]
     pub output: Option<PathBuf>,
     /// Mapping of the irradiance map.
-    #[arg(long, value_enum, default_value_t = MappingArg::Latlong)]
+    #[arg(long, value_enum, default_value_t = MappingArg::Latlong, help_heading = "Outputs")]
     pub to: MappingArg,
-    /// Size of the irradiance map: N or WxH (default 128x64 for lat-long).
-    #[arg(long)]
-    pub size: Option<String>,
+    /// Size of the irradiance map: N or WxH (default 128x64 for lat-long, 64 for the others).
+    #[arg(long, value_parser = values::size, help_heading = "Outputs")]
+    pub size: Option<Size>,
+    /// EXR sample type of the irradiance map.
+    #[arg(long, value_enum, default_value = "float", help_heading = "Outputs")]
+    pub pixel_type: PixelTypeArg,
     /// Write the radiance SH coefficients of --order as JSON.
-    #[arg(long)]
+    #[arg(long, value_name = "FILE", help_heading = "Outputs")]
     pub sh_json: Option<PathBuf>,
-    /// Write a JSON report: method, parameters, timings, estimated error, negativity.
-    #[arg(long)]
-    pub report: Option<PathBuf>,
+    /// A JSON report: method, parameters, timings, estimated error, negativity.
+    #[command(flatten)]
+    pub report: ReportOutput,
+    /// How the PNG preview looks.
+    #[command(flatten)]
+    pub preview: Preview,
 }
 
 /// Normal sources.
@@ -374,12 +437,13 @@ pub enum NormalsArg {
 
 /// How a mesh is read.
 #[derive(Args, Debug, Clone)]
+#[command(next_help_heading = "Mesh")]
 pub struct MeshInput {
     /// Normal source.
     #[arg(long, value_enum, default_value_t)]
     pub normals: NormalsArg,
     /// glTF: use TEXCOORD_N.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, value_name = "N", default_value_t = 0)]
     pub uv_set: u32,
     /// OBJ: only this object or group.
     #[arg(long)]
@@ -388,7 +452,7 @@ pub struct MeshInput {
     #[arg(long)]
     pub uv_wrap: bool,
     /// Refuse meshes with more triangles than this.
-    #[arg(long, default_value_t = 50_000_000)]
+    #[arg(long, value_name = "N", default_value_t = relume_raster::mesh::DEFAULT_MAX_TRIANGLES)]
     pub max_triangles: usize,
 }
 
@@ -400,15 +464,34 @@ pub struct RasterArgs {
     /// How to read it.
     #[command(flatten)]
     pub input: MeshInput,
-    /// Texture size: N or WxH.
-    #[arg(long)]
-    pub size: String,
-    /// Gutter width in texels.
-    #[arg(long, default_value_t = 8)]
-    pub gutter: usize,
+    /// Texture size: N (square) or WxH.
+    #[arg(long, value_parser = values::size)]
+    pub size: Size,
+    /// The gutter.
+    #[command(flatten)]
+    pub gutter: GutterOption,
     /// Output folder.
     #[arg(short = 'o', long = "output")]
     pub output: PathBuf,
+}
+
+/// How the captured texture relates to the probe's units.
+#[derive(Args, Debug, Clone)]
+#[command(next_help_heading = "Texture")]
+pub struct TextureUnits {
+    /// Texture exposure in stops relative to the probe: L = texture · S · 2^EV.
+    #[arg(long, value_name = "EV", default_value_t = 0.0, value_parser = values::stops, allow_negative_numbers = true)]
+    pub texture_exposure: f32,
+    /// Texture scale relative to the probe: L = texture · S · 2^EV.
+    #[arg(long, value_name = "S", default_value_t = 1.0, value_parser = values::positive, allow_negative_numbers = true)]
+    pub scale: f32,
+}
+
+impl TextureUnits {
+    /// The gain S · 2^EV.
+    pub fn gain(&self) -> f32 {
+        self.scale * self.texture_exposure.exp2()
+    }
 }
 
 /// `relume delight`
@@ -421,60 +504,74 @@ pub struct DelightArgs {
     #[command(flatten)]
     pub mesh_input: MeshInput,
     /// The captured radiance texture: .exr, .hdr or .pfm (linear), or .png or .jpg (sRGB).
-    #[arg(long)]
+    #[arg(long, help_heading = "Texture")]
     pub radiance: PathBuf,
     /// Emitted radiance Le to subtract, the texture's size and units.
-    #[arg(long)]
+    #[arg(long, help_heading = "Texture")]
     pub emission: Option<PathBuf>,
-    /// Texture exposure in stops relative to the probe: L = texture · S · 2^EV.
-    #[arg(long, value_name = "EV", default_value_t = 0.0, allow_hyphen_values = true)]
-    pub exposure: f32,
-    /// Texture scale relative to the probe: L = texture · S · 2^EV.
-    #[arg(long, value_name = "S", default_value_t = 1.0)]
-    pub scale: f32,
+    /// The texture's units.
+    #[command(flatten)]
+    pub units: TextureUnits,
     /// The probe of the object's surroundings.
-    #[arg(long)]
+    #[arg(long, help_heading = "Probe")]
     pub probe: PathBuf,
-    /// How to read the probe (--sanitize and --max-pixels apply to the textures too).
+    /// How to read the probe.
+    #[command(flatten)]
+    pub probe_input: ProbeInput,
+    /// Input image rules.
+    #[command(flatten)]
+    pub images: ImageInput,
+    /// How to compute irradiance.
+    #[command(flatten)]
+    pub method: MethodArgs,
+    /// Texels with E below this fraction of the largest E over the mesh are invalid.
+    #[arg(long, value_name = "F", default_value_t = relume_albedo::DEFAULT_FLOOR, value_parser = values::fraction, allow_negative_numbers = true, help_heading = "Solve")]
+    pub irradiance_floor: f32,
+    /// Leave invalid texels black instead of filling them from their neighbours.
+    #[arg(long, help_heading = "Solve")]
+    pub no_fill: bool,
+    /// Clamp albedo above 1 (it is always counted and reported).
+    #[arg(long, help_heading = "Solve")]
+    pub clamp: bool,
+    /// Known albedo of the material under --reference-mask (a grey card: 0.18).
+    #[arg(long, value_name = "VALUE", requires = "reference_mask", value_parser = values::albedo, allow_negative_numbers = true, help_heading = "Solve")]
+    pub reference_albedo: Option<f32>,
+    /// Texels of the reference material: an image the texture's size, white where it is.
+    #[arg(long, value_name = "MASK", requires = "reference_albedo", help_heading = "Solve")]
+    pub reference_mask: Option<PathBuf>,
+    /// The gutter.
+    #[command(flatten)]
+    pub gutter: GutterOption,
+    /// The albedo: .exr, .hdr or .pfm, linear; or .png (sRGB).
+    #[arg(short = 'o', long = "output", help_heading = "Outputs")]
+    pub output: PathBuf,
+    /// EXR sample type of the albedo and confidence maps. Half's steps (at most 0.05% of the
+    /// value) are far finer than the solve's accuracy, and it writes twice as fast as float.
+    #[arg(long, value_enum, default_value = "half", help_heading = "Outputs")]
+    pub pixel_type: PixelTypeArg,
+    /// Also write an sRGB PNG of the albedo.
+    #[arg(long, value_name = "FILE", help_heading = "Outputs")]
+    pub png: Option<PathBuf>,
+    /// Also write the per-texel confidence in [0, 1].
+    #[arg(long, value_name = "FILE", help_heading = "Outputs")]
+    pub confidence: Option<PathBuf>,
+    /// A JSON report: method, error estimate, texel counts, albedo statistics, timings.
+    #[command(flatten)]
+    pub report: ReportOutput,
+}
+
+/// The lighting of a relit asset: the new probe and how its irradiance is computed.
+#[derive(Args, Debug, Clone)]
+pub struct Lighting {
+    /// The new probe.
+    #[arg(long, help_heading = "Probe")]
+    pub probe: PathBuf,
+    /// How to read the probe.
     #[command(flatten)]
     pub probe_input: ProbeInput,
     /// How to compute irradiance.
     #[command(flatten)]
     pub method: MethodArgs,
-    /// Texels with E below this fraction of the largest E over the mesh are invalid.
-    #[arg(long, value_name = "F", default_value_t = relume_albedo::DEFAULT_FLOOR)]
-    pub irradiance_floor: f32,
-    /// Leave invalid texels black instead of filling them from their neighbours.
-    #[arg(long)]
-    pub no_fill: bool,
-    /// Clamp albedo above 1 (it is always counted and reported).
-    #[arg(long)]
-    pub clamp: bool,
-    /// Known albedo of the material under --reference-mask (a grey card: 0.18).
-    #[arg(long, value_name = "VALUE", requires = "reference_mask")]
-    pub reference_albedo: Option<f32>,
-    /// Texels of the reference material: an image the texture's size, white where it is.
-    #[arg(long, value_name = "MASK", requires = "reference_albedo")]
-    pub reference_mask: Option<PathBuf>,
-    /// Gutter grown around the UV islands after the solve, in texels.
-    #[arg(long, default_value_t = 8)]
-    pub gutter: usize,
-    /// The albedo: .exr, .hdr or .pfm, linear; or .png (sRGB).
-    #[arg(short = 'o', long = "output")]
-    pub output: PathBuf,
-    /// EXR sample type of the albedo and confidence maps. Half's steps (at most 0.05% of the
-    /// value) are far finer than the solve's accuracy, and it writes twice as fast as float.
-    #[arg(long, value_enum, default_value = "half")]
-    pub pixel_type: PixelTypeArg,
-    /// Also write an sRGB PNG of the albedo.
-    #[arg(long)]
-    pub png: Option<PathBuf>,
-    /// Also write the per-texel confidence in [0, 1].
-    #[arg(long)]
-    pub confidence: Option<PathBuf>,
-    /// Write a JSON report: method, error estimate, texel counts, albedo statistics, timings.
-    #[arg(long)]
-    pub report: Option<PathBuf>,
 }
 
 /// `relume relight`
@@ -487,38 +584,62 @@ pub struct RelightArgs {
     #[command(flatten)]
     pub mesh_input: MeshInput,
     /// The diffuse map (albedo), as `relume delight` writes it.
-    #[arg(long)]
+    #[arg(long, help_heading = "Texture")]
     pub albedo: PathBuf,
     /// Emitted radiance Le to add, the albedo's size.
-    #[arg(long)]
+    #[arg(long, help_heading = "Texture")]
     pub emission: Option<PathBuf>,
-    /// The new probe.
-    #[arg(long)]
-    pub probe: PathBuf,
-    /// How to read the probe.
+    /// The new lighting.
     #[command(flatten)]
-    pub probe_input: ProbeInput,
-    /// How to compute irradiance.
+    pub lighting: Lighting,
+    /// Input image rules.
     #[command(flatten)]
-    pub method: MethodArgs,
-    /// Gutter grown around the UV islands, in texels.
-    #[arg(long, default_value_t = 8)]
-    pub gutter: usize,
+    pub images: ImageInput,
+    /// The gutter.
+    #[command(flatten)]
+    pub gutter: GutterOption,
     /// The relit radiance texture: .exr, .hdr or .pfm (linear).
-    #[arg(short = 'o', long = "output")]
+    #[arg(short = 'o', long = "output", help_heading = "Outputs")]
     pub output: PathBuf,
+    /// EXR sample type of the relit texture.
+    #[arg(long, value_enum, default_value = "float", help_heading = "Outputs")]
+    pub pixel_type: PixelTypeArg,
     /// Also write a tone-mapped sRGB PNG preview.
-    #[arg(long)]
+    #[arg(long, value_name = "FILE", help_heading = "Outputs")]
     pub png: Option<PathBuf>,
-    /// Preview exposure in stops.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
-    pub exposure: f32,
-    /// Preview tone curve.
-    #[arg(long, value_enum, default_value_t)]
-    pub tonemap: TonemapArg,
-    /// Write a JSON report: method, error estimate, timings.
-    #[arg(long)]
-    pub report: Option<PathBuf>,
+    /// How the PNG preview looks.
+    #[command(flatten)]
+    pub preview: Preview,
+    /// A JSON report: method, error estimate, timings.
+    #[command(flatten)]
+    pub report: ReportOutput,
+}
+
+/// Where the camera is and how it sees.
+#[derive(Args, Debug, Clone)]
+#[command(next_help_heading = "Camera")]
+pub struct CameraArgs {
+    /// Camera position X,Y,Z; without it the camera frames the mesh's bounding box.
+    #[arg(long, value_name = "X,Y,Z", value_parser = values::triple, allow_hyphen_values = true)]
+    pub eye: Option<glam::Vec3>,
+    /// The point the camera looks at (default: the bounding box's centre).
+    #[arg(long, value_name = "X,Y,Z", value_parser = values::triple, allow_hyphen_values = true)]
+    pub target: Option<glam::Vec3>,
+    /// The camera's up direction.
+    #[arg(long, value_name = "X,Y,Z", default_value = "0,1,0", value_parser = values::triple, allow_hyphen_values = true)]
+    pub up: glam::Vec3,
+    /// Vertical field of view in degrees.
+    #[arg(long, value_name = "DEG", default_value_t = 40.0, value_parser = values::fov, allow_negative_numbers = true)]
+    pub fov: f32,
+    /// Image size WxH (or N for a square); with --compare, the size of each panel.
+    #[arg(long, default_value = "1024x1024", value_parser = values::size)]
+    pub size: Size,
+    /// Stratified sub-pixel samples per pixel.
+    #[arg(long, default_value_t = 4)]
+    pub spp: usize,
+    /// What pixels that miss the mesh show: probe, black, or R,G,B.
+    #[arg(long, default_value = "probe", value_parser = values::background, allow_hyphen_values = true)]
+    pub background: Background,
 }
 
 /// `relume render`
@@ -531,60 +652,39 @@ pub struct RenderArgs {
     #[command(flatten)]
     pub mesh_input: MeshInput,
     /// The diffuse map, relit under --probe.
-    #[arg(long, required_unless_present = "texture")]
+    #[arg(long, required_unless_present = "texture", help_heading = "Texture")]
     pub albedo: Option<PathBuf>,
     /// A texture shown as it is, its lighting baked in (the paper's fig. 3(a)).
-    #[arg(long)]
+    #[arg(long, help_heading = "Texture")]
     pub texture: Option<PathBuf>,
     /// Write the raw texture and the relit diffuse map side by side (needs both).
-    #[arg(long, requires_all = ["albedo", "texture"])]
+    #[arg(long, requires_all = ["albedo", "texture"], help_heading = "Texture")]
     pub compare: bool,
-    /// The probe that lights the view and forms its background.
-    #[arg(long)]
-    pub probe: PathBuf,
-    /// How to read the probe.
+    /// The lighting, which also forms the background.
     #[command(flatten)]
-    pub probe_input: ProbeInput,
-    /// How to compute irradiance.
+    pub lighting: Lighting,
+    /// Input image rules.
     #[command(flatten)]
-    pub method: MethodArgs,
-    /// Camera position X,Y,Z; without it the camera frames the mesh's bounding box.
-    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
-    pub eye: Option<String>,
-    /// The point the camera looks at (default: the bounding box's centre).
-    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
-    pub target: Option<String>,
-    /// The camera's up direction.
-    #[arg(long, value_name = "X,Y,Z", default_value = "0,1,0", allow_hyphen_values = true)]
-    pub up: String,
-    /// Vertical field of view in degrees.
-    #[arg(long, default_value_t = 40.0)]
-    pub fov: f32,
-    /// Image size WxH (or N for a square).
-    #[arg(long, default_value = "1024x1024")]
-    pub size: String,
-    /// Stratified sub-pixel samples per pixel.
-    #[arg(long, default_value_t = 4)]
-    pub spp: usize,
-    /// What pixels that miss the mesh show: probe, black, or R,G,B.
-    #[arg(long, default_value = "probe")]
-    pub background: String,
-    /// Exposure in stops, for the PNG.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
-    pub exposure: f32,
-    /// Tone curve for the PNG.
-    #[arg(long, value_enum, default_value_t)]
-    pub tonemap: TonemapArg,
+    pub images: ImageInput,
+    /// The camera.
+    #[command(flatten)]
+    pub camera: CameraArgs,
+    /// How the PNG looks.
+    #[command(flatten)]
+    pub preview: Preview,
     /// The view, tone-mapped and sRGB-encoded: .png.
-    #[arg(short = 'o', long = "output")]
+    #[arg(short = 'o', long = "output", help_heading = "Outputs")]
     pub output: PathBuf,
     /// Also the linear view, for comparisons: .exr.
-    #[arg(long)]
+    #[arg(long, value_name = "FILE", help_heading = "Outputs")]
     pub exr: Option<PathBuf>,
+    /// EXR sample type of --exr.
+    #[arg(long, value_enum, default_value = "float", help_heading = "Outputs")]
+    pub pixel_type: PixelTypeArg,
     /// Also N frames orbiting the up axis through the target, as NAME_000.png … and NAME.gif.
-    #[arg(long, value_name = "N")]
-    pub turntable: Option<usize>,
-    /// Write a JSON report: camera, method, timings.
-    #[arg(long)]
-    pub report: Option<PathBuf>,
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..=3600), help_heading = "Outputs")]
+    pub turntable: Option<u16>,
+    /// A JSON report: camera, method, timings.
+    #[command(flatten)]
+    pub report: ReportOutput,
 }

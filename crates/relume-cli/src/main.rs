@@ -1,31 +1,39 @@
-//! `relume`: the command-line front end. Parses arguments, shows progress, and turns library
-//! errors into one clear message and a non-zero exit.
+//! `relume`: the command-line front end. Parses and validates arguments, runs a command, shows
+//! progress, and turns library errors into one clear message, with advice about the flag that
+//! changes the outcome, and a non-zero exit.
 
+mod advice;
 mod args;
-mod delight_cmd;
+mod commands;
 mod demo;
-mod prefilter_cmd;
-mod probe_cmd;
-mod raster_cmd;
-mod render_cmd;
+mod inputs;
+mod lighting;
+mod outputs;
 mod report;
+mod stages;
+mod values;
 
 use clap::Parser;
+
+use crate::args::{Command, ProbeCommand};
 
 fn main() {
     let cli = args::Cli::parse();
     let result = match cli.command {
-        args::Command::Probe(args::ProbeCommand::Info(a)) => probe_cmd::info(&a),
-        args::Command::Probe(args::ProbeCommand::Convert(a)) => probe_cmd::convert(&a),
-        args::Command::Prefilter(a) => prefilter_cmd::run(&a),
-        args::Command::Raster(a) => raster_cmd::run(&a),
-        args::Command::Delight(a) => delight_cmd::run(&a),
-        args::Command::Relight(a) => render_cmd::run_relight(&a),
-        args::Command::Render(a) => render_cmd::run_render(&a),
-        args::Command::Demo(a) => demo::run(&a),
+        Command::Probe(ProbeCommand::Info(a)) => commands::probe::info(&a),
+        Command::Probe(ProbeCommand::Convert(a)) => commands::probe::convert(&a),
+        Command::Prefilter(a) => commands::prefilter::run(&a),
+        Command::Raster(a) => commands::raster::run(&a),
+        Command::Delight(a) => commands::delight::run(&a),
+        Command::Relight(a) => commands::relight::run(&a),
+        Command::Render(a) => commands::render::run(&a),
+        Command::Demo(a) => demo::run(&a),
     };
     if let Err(e) = result {
-        eprintln!("relume: error: {e:#}");
+        match advice::for_error(&e) {
+            Some(hint) => eprintln!("relume: error: {e:#}; {hint}"),
+            None => eprintln!("relume: error: {e:#}"),
+        }
         std::process::exit(1);
     }
 }

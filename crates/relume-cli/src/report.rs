@@ -1,24 +1,180 @@
-//! JSON reports, written like every other output: to a temporary file, then renamed.
+//! Typed reports. Every command's `--report` is one of the structs here or in its command's
+//! module, built from the same parts — the method and its error estimate, the timings, the
+//! warnings — and written like every other output.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
-use anyhow::Result;
-use relume_probe::io;
-use serde_json::Value;
+use relume_prefilter::Method;
+use relume_prefilter::metrics::ErrorStats;
+use serde::Serialize;
+
+use crate::lighting::Selection;
 
 /// Writes `value` as pretty JSON to `path`, atomically.
-pub fn write_json(path: &Path, value: &Value) -> Result<()> {
+pub fn write_json(path: &Path, value: &impl Serialize) -> anyhow::Result<()> {
     let text = serde_json::to_string_pretty(value)?;
-    io::write_atomically(path, |f| std::io::Write::write_all(f, text.as_bytes()).map_err(|e| e.to_string()))?;
+    relume_probe::io::write_atomically(path, |f| {
+        std::io::Write::write_all(f, text.as_bytes()).map_err(|e| e.to_string())
+    })?;
     Ok(())
 }
 
-/// Adds `extra` to a report object and shows its warnings on stderr.
-pub fn finish(report: &mut Value, extra: serde_json::Map<String, Value>, warnings: &[String]) {
-    if let Value::Object(map) = report {
-        map.extend(extra);
-    }
+/// Prints warnings on stderr, one line each.
+pub fn show_warnings(warnings: &[String]) {
     for w in warnings {
         eprintln!("relume: warning: {w}");
+    }
+}
+
+/// Which normals an error estimate was measured on.
+#[derive(Clone, Copy, Debug, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum Normals {
+    /// An even Fibonacci lattice over the sphere: a bare prefilter, which has no mesh.
+    Fibonacci,
+    /// Normals of the mesh's own texels.
+    Mesh,
+}
+
+/// A method's estimated error against the reference, in the shape every report uses: the
+/// statistics of `relume_prefilter::metrics` by their names, and which normals they were
+/// measured on.
+#[derive(Clone, Debug)]
+pub struct ErrorEstimate {
+    /// The statistics.
+    pub stats: ErrorStats,
+    /// Which normals.
+    pub normals: Normals,
+}
+
+impl ErrorEstimate {
+    /// The estimate from measured statistics on `normals`.
+    pub fn new(stats: &ErrorStats, normals: Normals) -> ErrorEstimate {
+        ErrorEstimate { stats: *stats, normals }
+    }
+}
+
+impl Serialize for ErrorEstimate {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let e = &self.stats;
+        let mut out = serializer.serialize_struct("ErrorEstimate", 7)?;
+        out.serialize_field("rel_rms", &e.rel_rms)?;
+        out.serialize_field("rel_max", &e.rel_max)?;
+        out.serialize_field("norm_rms", &e.norm_rms)?;
+        out.serialize_field("norm_max", &e.norm_max)?;
+        out.serialize_field("counted", &e.counted)?;
+        out.serialize_field("excluded", &e.excluded)?;
+        out.serialize_field("normals", &self.normals)?;
+        out.end()
+    }
+}
+
+/// A method's parameters by name.
+pub fn params(method: &Method) -> BTreeMap<&'static str, String> {
+    method.params().into_iter().collect()
+}
+
+/// What the error estimates were measured against.
+#[derive(Clone, Debug, Serialize)]
+pub struct Reference {
+    /// Always `hybrid`: exact compact sources and an exact remainder.
+    pub method: &'static str,
+    /// The remainder's exact level, such as `exact2`.
+    pub remainder: String,
+    /// How the compact sources are integrated.
+    pub sources: &'static str,
+    /// Time to build and evaluate it.
+    pub ms: f64,
+}
+
+impl Reference {
+    /// The reference at exact `level`, which took `seconds`.
+    pub fn new(level: u32, seconds: f64) -> Reference {
+        Reference {
+            method: "hybrid",
+            remainder: format!("exact{level}"),
+            sources: "exact, 4x4 sub-pixel",
+            ms: seconds * 1e3,
+        }
+    }
+}
+
+/// One candidate `auto` tried.
+#[derive(Clone, Debug, Serialize)]
+pub struct Trial {
+    /// Its family.
+    pub method: &'static str,
+    /// Its parameters.
+    pub params: BTreeMap<&'static str, String>,
+    /// Its error.
+    pub estimated_error: ErrorEstimate,
+    /// Time to build it.
+    pub build_ms: f64,
+    /// Time per normal.
+    pub eval_us_per_normal: f64,
+}
+
+/// A compact source a method integrates exactly.
+#[derive(Clone, Debug, Serialize)]
+pub struct Source {
+    /// Its mean direction.
+    pub direction: [f32; 3],
+    /// Its solid angle.
+    pub solid_angle: f64,
+    /// Its power over the local background, per channel.
+    pub power: [f64; 3],
+    /// Its pixels.
+    pub pixels: usize,
+}
+
+/// How irradiance was computed, and how far it is from the truth: in every lighting report.
+#[derive(Clone, Debug, Serialize)]
+pub struct MethodReport {
+    /// The family: exact, sh, mc, hybrid or table.
+    pub method: &'static str,
+    /// Its parameters.
+    pub params: BTreeMap<&'static str, String>,
+    /// One line, such as `sh order=2 window=none`.
+    pub label: String,
+    /// The tolerance asked for.
+    pub tolerance: f64,
+    /// The estimated error.
+    pub estimated_error: ErrorEstimate,
+    /// What the estimate was measured against.
+    pub reference: Reference,
+    /// With auto: every candidate in the order tried.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tried: Option<Vec<Trial>>,
+    /// The compact sources the method integrates exactly, if it extracts any.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub sources: Vec<Source>,
+}
+
+impl MethodReport {
+    /// The report of `selection`, chosen within `tolerance`.
+    pub fn new(selection: &Selection, tolerance: f64) -> MethodReport {
+        let sources = selection
+            .irradiance
+            .sources()
+            .iter()
+            .map(|s| Source {
+                direction: s.direction.vec().to_array(),
+                solid_angle: s.solid_angle,
+                power: s.power,
+                pixels: s.pixels,
+            })
+            .collect();
+        MethodReport {
+            method: selection.method.name(),
+            params: params(&selection.method),
+            label: selection.method.label(),
+            tolerance,
+            estimated_error: selection.error.clone(),
+            reference: selection.reference.clone(),
+            tried: selection.tried.clone(),
+            sources,
+        }
     }
 }

@@ -7,7 +7,7 @@
 
 use std::path::PathBuf;
 
-use relume_prefilter::{Method, Window, auto, bake, build, error::fibonacci, sh};
+use relume_prefilter::{Method, Window, auto, bake, build, metrics::fibonacci, sh};
 use relume_probe::io::{self, ReadOptions, WriteOptions};
 use relume_probe::{Mapping, Probe, Rotation};
 
@@ -16,14 +16,7 @@ fn main() {
 }
 
 fn venice_path() -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/probes/polyhaven_1k/venice_sunset_1k.hdr");
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("notice: {} is not here; benchmark skipped", p.display());
-        None
-    }
+    relume_testkit::shared("probes/polyhaven_1k/venice_sunset_1k.hdr")
 }
 
 fn venice() -> Option<Probe> {

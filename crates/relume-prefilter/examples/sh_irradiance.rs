@@ -1,7 +1,7 @@
 //! The game-engine use: nine SH coefficients of a probe's radiance and the irradiance they give,
 //! against exact quadrature. `cargo run -p relume-prefilter --example sh_irradiance`.
 
-use relume_prefilter::error::{fibonacci, measure};
+use relume_prefilter::metrics::{fibonacci, measure};
 use relume_prefilter::{ExactIrradiance, Irradiance, Window, sh, sh_from_probe};
 use relume_probe::{Geometry, HdrImage, Mapping, Probe, Rotation};
 

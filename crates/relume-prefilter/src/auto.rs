@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use relume_probe::{Direction, Probe};
 
-use crate::error::{ErrorStats, measure};
+use crate::metrics::{ErrorStats, measure};
 use crate::{
     Error, ExactIrradiance, HybridIrradiance, HybridParams, Irradiance, McLookup, McParams, McSampling,
     Method, Remainder, Window, build,
@@ -147,10 +147,13 @@ pub fn choose(
     expected_normals: usize,
 ) -> Result<Choice, Error> {
     if tolerance.is_nan() || tolerance <= 0.0 {
-        return Err(Error::Invalid(format!("tolerance must be positive, got {tolerance}")));
+        return Err(Error::parameter(
+            "tolerance",
+            format!("the tolerance must be positive, got {tolerance}"),
+        ));
     }
     if validation.is_empty() {
-        return Err(Error::Invalid("auto needs at least one validation normal".into()));
+        return Err(Error::parameter("validation", "auto needs at least one validation normal"));
     }
     let t0 = Instant::now();
     let pixels = probe.image().pixels().len();

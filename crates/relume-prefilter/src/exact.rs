@@ -38,19 +38,14 @@ struct Bucket {
 
 /// The cube-map cell (face, row, column) of a direction, in `cells`² cells per face.
 fn cell_of(v: [f32; 3], cells: usize) -> usize {
-    let a = v.map(f32::abs);
-    let (face, u, w, m) = if a[0] >= a[1] && a[0] >= a[2] {
-        (usize::from(v[0] < 0.0), v[1], v[2], a[0])
-    } else if a[1] >= a[2] {
-        (2 + usize::from(v[1] < 0.0), v[0], v[2], a[1])
-    } else {
-        (4 + usize::from(v[2] < 0.0), v[0], v[1], a[2])
-    };
+    let v = glam::Vec3::from(v);
+    let m = v.abs().max_element();
     if !(m > 0.0 && m.is_finite()) {
         return 0;
     }
-    let index = |t: f32| (((t / m + 1.0) * 0.5 * cells as f32) as usize).min(cells - 1);
-    (face * cells + index(u)) * cells + index(w)
+    let (face, s, t) = relume_probe::mapping::cube::face_coordinates(v);
+    let index = |c: f32| (((c + 1.0) * 0.5 * cells as f32) as usize).min(cells - 1);
+    (face * cells + index(s)) * cells + index(t)
 }
 
 fn unit(v: [f32; 3]) -> Option<[f32; 3]> {

@@ -78,74 +78,16 @@ const SUBDIVISION: usize = 4;
 impl HybridIrradiance {
     /// Extracts the sources of `probe` and projects the remainder.
     pub fn new(probe: &Probe, params: &HybridParams) -> Result<HybridIrradiance, Error> {
-        let g = *probe.geometry();
-        let (w, h) = (g.width(), g.height());
-        let image = probe.image();
-        let omega = g.solid_angles();
-        let mut lum_power = 0.0f64;
-        let mut total_omega = 0.0f64;
-        for i in 0..w * h {
-            if g.is_valid(i % w, i / w) {
-                lum_power += luminance(image.pixels()[i]).max(0.0) as f64 * omega[i];
-                total_omega += omega[i];
-            }
-        }
-        let mean = lum_power / total_omega.max(1e-30);
-        let cut = (params.threshold as f64 * mean).max(f64::MIN_POSITIVE);
-        let candidate: Vec<bool> = (0..w * h)
-            .map(|i| g.is_valid(i % w, i / w) && luminance(image.pixels()[i]) as f64 >= cut)
-            .collect();
-        let wraps = g.mapping() == relume_probe::Mapping::LatLong;
-        let mut clusters = components(&candidate, w, h, wraps);
-        // The most powerful first.
-        let power_of =
-            |c: &Vec<usize>| c.iter().map(|&i| luminance(image.pixels()[i]) as f64 * omega[i]).sum::<f64>();
-        clusters.sort_by(|a, b| power_of(b).total_cmp(&power_of(a)));
-        clusters.truncate(params.max_sources);
-
-        let mut remainder = image.clone();
+        let omega = probe.geometry().solid_angles();
+        let (clusters, candidate) = find_clusters(probe, &omega, params);
+        let mut remainder = probe.image().clone();
         let mut sources = PixelSource::default();
-        let mut info = Vec::new();
-        let rotation = probe.world_from_probe();
-        for cluster in &clusters {
-            let background = ring_mean(cluster, &candidate, image, w, h, wraps);
-            let mut power = [0.0f64; 3];
-            let mut dir = glam::DVec3::ZERO;
-            let mut cluster_omega = 0.0;
-            for &i in cluster {
-                let (x, y) = (i % w, i / w);
-                let l = image.pixels()[i];
-                let excess = [0, 1, 2].map(|c| (l[c] - background[c]).max(0.0));
-                remainder.set(x, y, [0, 1, 2].map(|c| l[c] - excess[c]));
-                let k = SUBDIVISION as f32;
-                for sy in 0..SUBDIVISION {
-                    for sx in 0..SUBDIVISION {
-                        let px = x as f32 + (sx as f32 + 0.5) / k;
-                        let py = y as f32 + (sy as f32 + 0.5) / k;
-                        let Some((d, density)) = g.direction_and_density(px, py) else { continue };
-                        let d = d.rotated(&rotation);
-                        let sub_omega = density / (k * k);
-                        sources.direction.push(d.vec().to_array());
-                        sources.solid_angle.push(sub_omega);
-                        for c in 0..3 {
-                            sources.vector[c].push(d.vec()[c] * sub_omega);
-                        }
-                        sources.radiance.push(excess);
-                    }
-                }
-                for c in 0..3 {
-                    power[c] += excess[c] as f64 * omega[i];
-                }
-                if let Some(d) = g.pixel_direction(x, y) {
-                    let d = d.rotated(&rotation).vec();
-                    dir += glam::DVec3::new(d.x as f64, d.y as f64, d.z as f64) * omega[i];
-                }
-                cluster_omega += omega[i];
-            }
-            let direction = Direction::new(dir.as_vec3()).unwrap_or(Direction::Y);
-            info.push(SourceInfo { direction, solid_angle: cluster_omega, power, pixels: cluster.len() });
-        }
-        let rest = Probe::new(HdrImage::new(w, h, remainder.into_pixels())?, g.mapping(), rotation)?;
+        let info = clusters
+            .iter()
+            .map(|cluster| take_source(probe, &omega, cluster, &candidate, &mut remainder, &mut sources))
+            .collect();
+        let g = probe.geometry();
+        let rest = Probe::new(remainder, g.mapping(), probe.world_from_probe())?;
         let remainder = match params.remainder {
             Remainder::Sh(order) => {
                 RemainderIrradiance::Sh(crate::sh_from_probe(&rest, order, Window::None)?)
@@ -164,6 +106,86 @@ impl HybridIrradiance {
     pub fn sources(&self) -> &[SourceInfo] {
         &self.info
     }
+}
+
+/// The compact bright clusters of `probe`, most powerful first and at most `max_sources`, and
+/// the mask of pixels bright enough to belong to one.
+fn find_clusters(probe: &Probe, omega: &[f64], params: &HybridParams) -> (Vec<Vec<usize>>, Vec<bool>) {
+    let g = probe.geometry();
+    let (w, h) = (g.width(), g.height());
+    let image = probe.image();
+    let mut lum_power = 0.0f64;
+    let mut total_omega = 0.0f64;
+    for i in 0..w * h {
+        if g.is_valid(i % w, i / w) {
+            lum_power += luminance(image.pixels()[i]).max(0.0) as f64 * omega[i];
+            total_omega += omega[i];
+        }
+    }
+    let mean = lum_power / total_omega.max(1e-30);
+    let cut = (params.threshold as f64 * mean).max(f64::MIN_POSITIVE);
+    let candidate: Vec<bool> =
+        (0..w * h).map(|i| g.is_valid(i % w, i / w) && luminance(image.pixels()[i]) as f64 >= cut).collect();
+    let wraps = g.mapping() == relume_probe::Mapping::LatLong;
+    let mut clusters = components(&candidate, w, h, wraps);
+    let power_of =
+        |c: &Vec<usize>| c.iter().map(|&i| luminance(image.pixels()[i]) as f64 * omega[i]).sum::<f64>();
+    clusters.sort_by(|a, b| power_of(b).total_cmp(&power_of(a)));
+    clusters.truncate(params.max_sources);
+    (clusters, candidate)
+}
+
+/// Moves one cluster's excess over its ring background out of `remainder` and into `sources`,
+/// split into sub-pixels so that a normal's horizon clips it finely; returns its report.
+fn take_source(
+    probe: &Probe,
+    omega: &[f64],
+    cluster: &[usize],
+    candidate: &[bool],
+    remainder: &mut HdrImage,
+    sources: &mut PixelSource,
+) -> SourceInfo {
+    let g = probe.geometry();
+    let (w, h) = (g.width(), g.height());
+    let image = probe.image();
+    let rotation = probe.world_from_probe();
+    let wraps = g.mapping() == relume_probe::Mapping::LatLong;
+    let background = ring_mean(cluster, candidate, image, w, h, wraps);
+    let mut power = [0.0f64; 3];
+    let mut dir = glam::DVec3::ZERO;
+    let mut cluster_omega = 0.0;
+    let k = SUBDIVISION as f32;
+    for &i in cluster {
+        let (x, y) = (i % w, i / w);
+        let l = image.pixels()[i];
+        let excess = [0, 1, 2].map(|c| (l[c] - background[c]).max(0.0));
+        remainder.set(x, y, [0, 1, 2].map(|c| l[c] - excess[c]));
+        for sy in 0..SUBDIVISION {
+            for sx in 0..SUBDIVISION {
+                let px = x as f32 + (sx as f32 + 0.5) / k;
+                let py = y as f32 + (sy as f32 + 0.5) / k;
+                let Some((d, density)) = g.direction_and_density(px, py) else { continue };
+                let d = d.rotated(&rotation);
+                let sub_omega = density / (k * k);
+                sources.direction.push(d.vec().to_array());
+                sources.solid_angle.push(sub_omega);
+                for c in 0..3 {
+                    sources.vector[c].push(d.vec()[c] * sub_omega);
+                }
+                sources.radiance.push(excess);
+            }
+        }
+        for c in 0..3 {
+            power[c] += excess[c] as f64 * omega[i];
+        }
+        if let Some(d) = g.pixel_direction(x, y) {
+            let d = d.rotated(&rotation).vec();
+            dir += glam::DVec3::new(d.x as f64, d.y as f64, d.z as f64) * omega[i];
+        }
+        cluster_omega += omega[i];
+    }
+    let direction = Direction::new(dir.as_vec3()).unwrap_or(Direction::Y);
+    SourceInfo { direction, solid_angle: cluster_omega, power, pixels: cluster.len() }
 }
 
 /// 8-connected components of the marked pixels; lat-long maps wrap around in x.

@@ -11,7 +11,7 @@
 //! - [`TableIrradiance`]: exact quadrature tabulated on a small cube map and read bilinearly,
 //!   for textures with far more normals than the table has texels.
 //!
-//! **Key design decision:** accuracy is measured, not assumed. [`error::measure`] compares any
+//! **Key design decision:** accuracy is measured, not assumed. [`metrics::measure`] compares any
 //! evaluator with the exact one on a validation set of directions, with the metrics defined once
 //! in `docs/methods.md`, and [`auto::choose`] uses it to pick the cheapest method that meets a
 //! tolerance for *this* probe and *these* normals.
@@ -30,12 +30,13 @@
 //! ```
 
 pub mod auto;
-pub mod error;
 mod exact;
 mod hybrid;
 mod mc;
+pub mod metrics;
 pub mod samples;
 pub mod sh;
+mod share;
 mod table;
 
 use relume_probe::par::prelude::*;
@@ -45,21 +46,14 @@ pub use crate::exact::ExactIrradiance;
 pub use crate::hybrid::{HybridIrradiance, HybridParams, Remainder, SourceInfo};
 pub use crate::mc::{McIrradiance, McLookup, McParams, McSampling};
 pub use crate::sh::{ShIrradiance, Window};
+pub use crate::share::unreliable_share;
 pub use crate::table::TableIrradiance;
 
 /// An RGB triple.
 pub type Rgb<T> = [T; 3];
 
-/// The crate's error.
-#[derive(Debug, thiserror::Error)]
-pub enum Error {
-    /// A parameter or probe that cannot be used.
-    #[error("{0}")]
-    Invalid(String),
-    /// From the probe crate.
-    #[error(transparent)]
-    Probe(#[from] relume_probe::Error),
-}
+/// The error every relume library returns: what it is about, a kind to match on, the facts.
+pub use relume_probe::{Error, ErrorKind};
 
 /// An irradiance evaluator: E/π for a surface normal.
 pub trait Irradiance: Send + Sync {
@@ -171,7 +165,7 @@ pub fn build(probe: &Probe, method: &Method) -> Result<Box<dyn Irradiance>, Erro
 /// Projects `probe` to SH of `order` and convolves it: the `sh` method.
 pub fn sh_from_probe(probe: &Probe, order: usize, window: Window) -> Result<ShIrradiance, Error> {
     if order > sh::MAX_ORDER {
-        return Err(Error::Invalid(format!("SH order {order} is more than {}", sh::MAX_ORDER)));
+        return Err(Error::parameter("order", format!("SH order {order} is more than {}", sh::MAX_ORDER)));
     }
     let coefficients = sh::project_probe(probe, order)?;
     Ok(ShIrradiance::new(&coefficients, order, window))
@@ -192,5 +186,5 @@ pub fn bake(
     let mut it = values.into_iter();
     let pixels =
         normals.iter().map(|n| if n.is_some() { it.next().unwrap_or([0.0; 3]) } else { [0.0; 3] }).collect();
-    Ok(HdrImage::new(width, height, pixels)?)
+    HdrImage::new(width, height, pixels)
 }

@@ -87,7 +87,10 @@ impl McIrradiance {
     /// Prepares sampling tables for `probe`.
     pub fn new(probe: &Probe, params: &McParams) -> Result<McIrradiance, Error> {
         if params.samples == 0 || params.samples > 1 << 20 {
-            return Err(Error::Invalid(format!("MC needs 1 to 2^20 samples, got {}", params.samples)));
+            return Err(Error::parameter(
+                "samples",
+                format!("MC needs 1 to 2^20 samples, got {}", params.samples),
+            ));
         }
         let light = (params.sampling == McSampling::Mis).then(|| light_distribution(probe));
         let mut pyramid = Vec::new();

@@ -1,6 +1,7 @@
 //! A probe as a list of pixel sources: direction, exact solid angle, vector solid angle and
 //! radiance per valid pixel, in world space. Every quadrature in this crate runs over it.
 
+use relume_probe::mapping::latlong;
 use relume_probe::par::prelude::*;
 use relume_probe::{Geometry, HdrImage, Mapping, Probe};
 
@@ -39,41 +40,46 @@ impl PixelSource {
     /// angle, so total power is preserved).
     pub fn from_probe(probe: &Probe, level: u32) -> Result<PixelSource, Error> {
         if level > 12 {
-            return Err(Error::Invalid(format!("level {level} is more than 12")));
+            return Err(Error::parameter("level", format!("level {level} is more than 12")));
         }
         let g = *probe.geometry();
-        let (w, h) = (g.width(), g.height());
         let block = 1usize << level;
-        if block > 1
-            && matches!(
-                g.mapping(),
-                Mapping::CubeStrip
-                    | Mapping::CubeFaces
-                    | Mapping::CubeRow
-                    | Mapping::CubeCrossH
-                    | Mapping::CubeCrossV
-            )
-        {
-            let face = w.min(h);
-            let face = match g.mapping() {
-                Mapping::CubeCrossH => w / 4,
-                Mapping::CubeCrossV => w / 3,
-                _ => face,
-            };
-            if face % block != 0 {
-                return Err(Error::Invalid(format!(
-                    "level {level}: the cube face size {face} is not a multiple of {block}"
-                )));
-            }
+        if let Some(face) = g.face_size().filter(|face| block > 1 && face % block != 0) {
+            return Err(Error::parameter(
+                "level",
+                format!("level {level}: the cube face size {face} is not a multiple of {block}"),
+            ));
         }
         let rotation = probe.world_from_probe().matrix();
-        let image = probe.image();
         // Lat-long pixels have closed-form vector solid angles, separable into row and column
         // factors; tabulating them keeps trigonometry out of the per-pixel loop.
-        let tables = (g.mapping() == Mapping::LatLong).then(|| LatLongTables::new(w, h));
+        let tables = (g.mapping() == Mapping::LatLong).then(|| LatLongTables::new(g.width(), g.height()));
         if level == 0 {
-            return Ok(Self::pixels(&g, image, tables.as_ref(), rotation));
+            return Ok(Self::pixels(&g, probe.image(), tables.as_ref(), rotation));
         }
+        Ok(Self::blocks(&g, probe.image(), tables.as_ref(), rotation, block))
+    }
+
+    /// Appends `other`'s sources.
+    fn extend(&mut self, other: PixelSource) {
+        self.direction.extend(other.direction);
+        self.solid_angle.extend(other.solid_angle);
+        for c in 0..3 {
+            self.vector[c].extend_from_slice(&other.vector[c]);
+        }
+        self.radiance.extend(other.radiance);
+    }
+
+    /// One source per `block × block` block of valid pixels: their summed vector solid angle and
+    /// solid angle, and their power over that solid angle.
+    fn blocks(
+        g: &Geometry,
+        image: &HdrImage,
+        tables: Option<&LatLongTables>,
+        rotation: glam::Mat3,
+        block: usize,
+    ) -> PixelSource {
+        let (w, h) = (g.width(), g.height());
         // One row of blocks at a time; each block sums its valid pixels.
         let rows: Vec<PixelSource> = (0..h.div_ceil(block))
             .into_par_iter()
@@ -88,10 +94,7 @@ impl PixelSource {
                             if !g.is_valid(x, y) {
                                 continue;
                             }
-                            let (pv, po) = match &tables {
-                                Some(t) => t.pixel(x, y),
-                                None => gauss_vector(&g, x, y),
-                            };
+                            let (pv, po) = pixel_integrals(g, tables, x, y);
                             let l = image.get(x, y);
                             for c in 0..3 {
                                 v[c] += pv[c];
@@ -104,8 +107,7 @@ impl PixelSource {
                         continue;
                     }
                     let vw = rotation * glam::Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32);
-                    let d = vw.normalize_or_zero();
-                    out.direction.push(d.to_array());
+                    out.direction.push(vw.normalize_or_zero().to_array());
                     out.solid_angle.push(omega as f32);
                     for c in 0..3 {
                         out.vector[c].push(vw[c]);
@@ -117,14 +119,17 @@ impl PixelSource {
             .collect();
         let mut all = PixelSource::default();
         for r in rows {
-            all.direction.extend(r.direction);
-            all.solid_angle.extend(r.solid_angle);
-            for c in 0..3 {
-                all.vector[c].extend_from_slice(&r.vector[c]);
-            }
-            all.radiance.extend(r.radiance);
+            all.extend(r);
         }
-        Ok(all)
+        all
+    }
+}
+
+/// A pixel's vector solid angle and exact solid angle: from the lat-long tables when given.
+fn pixel_integrals(g: &Geometry, tables: Option<&LatLongTables>, x: usize, y: usize) -> ([f64; 3], f64) {
+    match tables {
+        Some(t) => t.pixel(x, y),
+        None => gauss_vector(g, x, y),
     }
 }
 
@@ -152,10 +157,7 @@ impl PixelSource {
                     if !g.is_valid(x, y) {
                         continue;
                     }
-                    let (v, omega) = match tables {
-                        Some(t) => t.pixel(x, y),
-                        None => gauss_vector(g, x, y),
-                    };
+                    let (v, omega) = pixel_integrals(g, tables, x, y);
                     let mut v = glam::Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32);
                     if !identity {
                         v = rotation * v;
@@ -179,9 +181,9 @@ impl PixelSource {
 /// Row and column factors of the lat-long pixels' exact vector solid angles: the integral of
 /// (sin φ sin θ, cos θ, −cos φ sin θ) sin θ dθ dφ over a pixel is
 /// (A·(cos φ₀ − cos φ₁), B·(φ₁ − φ₀), −A·(sin φ₁ − sin φ₀)) with A = ∫ sin²θ dθ and
-/// B = ∫ sin θ cos θ dθ over the row, and its solid angle is (φ₁ − φ₀)(cos θ₀ − cos θ₁).
+/// B = ∫ sin θ cos θ dθ over the row. Solid angles are the probe crate's.
 pub(crate) struct LatLongTables {
-    /// Per row: A, B, cos θ₀ − cos θ₁.
+    /// Per row: A, B, the row's pixel solid angle.
     rows: Vec<[f64; 3]>,
     /// Per column: cos φ₀ − cos φ₁, φ₁ − φ₀, sin φ₁ − sin φ₀.
     cols: Vec<[f64; 3]>,
@@ -194,7 +196,8 @@ impl LatLongTables {
         let rows = (0..h)
             .map(|y| {
                 let (t0, t1) = (PI * y as f64 / h as f64, PI * (y + 1) as f64 / h as f64);
-                [sin2(t1) - sin2(t0), 0.5 * (t1.sin().powi(2) - t0.sin().powi(2)), t0.cos() - t1.cos()]
+                let omega = latlong::row_solid_angle(y, w, h);
+                [sin2(t1) - sin2(t0), 0.5 * (t1.sin().powi(2) - t0.sin().powi(2)), omega]
             })
             .collect();
         let cols = (0..w)
@@ -207,9 +210,9 @@ impl LatLongTables {
     }
 
     pub(crate) fn pixel(&self, x: usize, y: usize) -> ([f64; 3], f64) {
-        let [a, b, dcos] = self.rows[y];
+        let [a, b, omega] = self.rows[y];
         let [c, dphi, s] = self.cols[x];
-        ([a * c, b * dphi, -a * s], dphi * dcos)
+        ([a * c, b * dphi, -a * s], omega)
     }
 }
 

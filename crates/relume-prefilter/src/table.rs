@@ -15,7 +15,10 @@ impl TableIrradiance {
     /// Evaluates `inner` at every texel centre of a cube map with faces of `face` texels.
     pub fn new(inner: &dyn Irradiance, face: usize) -> Result<TableIrradiance, Error> {
         if !(2..=1024).contains(&face) {
-            return Err(Error::Invalid(format!("a table face of {face} texels is not in 2..=1024")));
+            return Err(Error::parameter(
+                "face",
+                format!("a table face of {face} texels is not in 2..=1024"),
+            ));
         }
         let image = bake(inner, Mapping::CubeStrip, face, 6 * face)?;
         Ok(TableIrradiance { table: Probe::new(image, Mapping::CubeStrip, Rotation::IDENTITY)? })

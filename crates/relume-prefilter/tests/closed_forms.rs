@@ -1,6 +1,6 @@
 //! Prefiltering against closed forms, published constants and symmetries.
 
-use relume_prefilter::error::fibonacci;
+use relume_prefilter::metrics::fibonacci;
 use relume_prefilter::sh::{self, Window};
 use relume_prefilter::{McLookup, McParams, McSampling, Method, build};
 use relume_probe::{Direction, Geometry, HdrImage, Mapping, Probe, Rotation};
@@ -220,7 +220,7 @@ fn a_table_converges_to_exact_with_the_square_of_its_face() {
     let reference = exact.eval_batch(&dirs);
     let error = |face| {
         let table = build(&probe, &Method::Table { level: 0, face }).unwrap();
-        relume_prefilter::error::compare(&table.eval_batch(&dirs), &reference).norm_rms
+        relume_prefilter::metrics::compare(&table.eval_batch(&dirs), &reference).norm_rms
     };
     let (coarse, fine) = (error(16), error(32));
     // Bilinear interpolation of a smooth function: the error falls by about 4 when the

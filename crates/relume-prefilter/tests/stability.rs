@@ -2,10 +2,7 @@
 //! Each behaviour is measured against exact quadrature and asserted; `docs/stability.md`
 //! reports the same numbers.
 
-#[path = "../../../tests/support/shared_data.rs"]
-mod shared_data;
-
-use relume_prefilter::error::{ErrorStats, compare, fibonacci};
+use relume_prefilter::metrics::{ErrorStats, compare, fibonacci};
 use relume_prefilter::{
     ExactIrradiance, HybridParams, Irradiance, McLookup, McParams, McSampling, Method, Remainder, Window,
     auto, build, sh_from_probe,
@@ -133,7 +130,7 @@ fn monte_carlo_error_falls_at_least_as_one_over_root_n() {
 
 #[test]
 fn monte_carlo_error_on_the_sun_probe_falls_at_least_as_one_over_root_n() {
-    let Some(path) = shared_data::shared("probes/polyhaven_1k/venice_sunset_1k.hdr") else { return };
+    let Some(path) = relume_testkit::shared("probes/polyhaven_1k/venice_sunset_1k.hdr") else { return };
     let loaded = io::read_image(&path, &Default::default()).unwrap();
     let probe = Probe::new(loaded.image, Mapping::LatLong, Rotation::IDENTITY).unwrap();
     let probe = probe.resample(Mapping::LatLong, 512, 256, Rotation::IDENTITY).unwrap();
@@ -206,7 +203,7 @@ fn tiny_and_extreme_probes_give_finite_non_negative_irradiance() {
 
 #[test]
 fn the_sun_probe_rings_order_two_sh_and_hybrid_stays_within_tolerance() {
-    let Some(path) = shared_data::shared("probes/polyhaven_1k/venice_sunset_1k.hdr") else { return };
+    let Some(path) = relume_testkit::shared("probes/polyhaven_1k/venice_sunset_1k.hdr") else { return };
     let loaded = io::read_image(&path, &Default::default()).unwrap();
     let probe = Probe::new(loaded.image, Mapping::LatLong, Rotation::IDENTITY).unwrap();
     let normals = fibonacci(256);
@@ -253,7 +250,7 @@ fn the_sun_probe_rings_order_two_sh_and_hybrid_stays_within_tolerance() {
 #[test]
 fn kerner_latlong_and_cube_give_the_same_irradiance() {
     let load = |name: &str| -> Option<Probe> {
-        let path = shared_data::shared(&format!("probes/openexr_kerner/{name}"))?;
+        let path = relume_testkit::shared(&format!("probes/openexr_kerner/{name}"))?;
         let loaded = io::read_image(&path, &Default::default()).unwrap();
         let mapping = loaded.envmap.unwrap();
         Some(Probe::new(loaded.image, mapping, Rotation::IDENTITY).unwrap())

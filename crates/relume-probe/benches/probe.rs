@@ -3,8 +3,6 @@
 //! Targets (issue 2), as ratios measured in one run: relume's decode ≤ 1.5× the raw `image`/`exr`
 //! decode of the same file; lat-long 1024×512 → cube 256² and → mirror ball 512² ≤ 30 ms each.
 
-use std::path::PathBuf;
-
 use relume_probe::io::{self, ReadOptions};
 use relume_probe::{HdrImage, Mapping, Probe, Rotation};
 
@@ -12,15 +10,7 @@ fn main() {
     divan::main();
 }
 
-fn shared(rel: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data").join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("notice: {} is not here; benchmark skipped", p.display());
-        None
-    }
-}
+use relume_testkit::shared;
 
 const HDR: &str = "probes/polyhaven_1k/venice_sunset_1k.hdr";
 const EXR: &str = "probes/openexr_kerner/KernerEnvLatLong.exr";

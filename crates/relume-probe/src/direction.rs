@@ -41,7 +41,7 @@ impl Direction {
         let (st, ct) = theta.sin_cos();
         let (sp, cp) = phi.sin_cos();
         // Already unit length up to rounding; normalise anyway to keep the invariant exact.
-        Direction::new(Vec3::new(sp * st, ct, -cp * st)).unwrap_or(Direction::Y)
+        Direction::new(crate::mapping::latlong::direction(st, ct, sp, cp)).unwrap_or(Direction::Y)
     }
 
     /// The unit vector.

@@ -1,6 +1,6 @@
 //! A linear RGB float image, the one pixel store every probe and texture uses.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, ErrorKind, Result};
 
 /// Linear RGB, row-major, top row first. Alpha is dropped on read: probes have none.
 #[derive(Clone, Debug, PartialEq)]
@@ -27,6 +27,22 @@ impl BadPixels {
     /// Total number of bad pixels.
     pub fn total(&self) -> usize {
         self.nan + self.inf + self.negative
+    }
+
+    /// The one message every bad-pixel refusal gives: the counts and the first position.
+    pub fn error(&self, what: &str) -> Error {
+        let at = self.first.map_or(String::new(), |(x, y)| format!(", the first at x={x}, y={y}"));
+        Error::new(
+            what,
+            ErrorKind::BadPixels,
+            format!(
+                "{} bad pixels ({} NaN, {} Inf, {} negative){at}",
+                self.total(),
+                self.nan,
+                self.inf,
+                self.negative
+            ),
+        )
     }
 }
 
@@ -135,20 +151,20 @@ impl HdrImage {
     /// Fails with the counts and the first position when any pixel is NaN, infinite or negative.
     pub fn check_radiance(&self, what: &str) -> Result<()> {
         let bad = self.bad_pixels();
-        match bad.first {
-            None => Ok(()),
-            Some((x, y)) => Err(Error::invalid(
-                what,
-                format!(
-                    "{} bad pixels ({} NaN, {} Inf, {} negative), the first at x={x}, y={y}; \
-                     --sanitize sets them to 0",
-                    bad.total(),
-                    bad.nan,
-                    bad.inf,
-                    bad.negative
-                ),
-            )),
+        bad.first.map_or(Ok(()), |_| Err(bad.error(what)))
+    }
+
+    /// Fails with the counts and the first position when any pixel is NaN or infinite;
+    /// negative values pass.
+    pub fn check_finite(&self, what: &str) -> Result<()> {
+        if self.pixels.iter().flatten().all(|c| c.is_finite()) {
+            return Ok(());
         }
+        let bad = self.bad_pixels();
+        let first = self.pixels.iter().position(|p| p.iter().any(|c| !c.is_finite()));
+        let finite_only =
+            BadPixels { negative: 0, first: first.map(|i| (i % self.width, i / self.width)), ..bad };
+        Err(finite_only.error(what))
     }
 
     /// Sets every NaN, infinite or negative pixel to black; returns how many changed.

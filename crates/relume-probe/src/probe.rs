@@ -174,6 +174,22 @@ impl Probe {
         s
     }
 
+    /// The size in `mapping` that keeps about this probe's angular resolution: as many valid
+    /// pixels as it has, shaped for the mapping.
+    pub fn natural_size(&self, mapping: Mapping) -> (usize, usize) {
+        let valid = self.geometry.validity_mask().iter().filter(|v| **v).count() as f64;
+        let n = match mapping {
+            Mapping::LatLong => (2.0 * valid).sqrt(),
+            Mapping::MirrorBall | Mapping::Angular => (valid * 4.0 / std::f64::consts::PI).sqrt(),
+            Mapping::CubeStrip
+            | Mapping::CubeFaces
+            | Mapping::CubeRow
+            | Mapping::CubeCrossH
+            | Mapping::CubeCrossV => (valid / 6.0).sqrt(),
+        };
+        mapping.size_for((n.round() as usize).max(2))
+    }
+
     /// This probe resampled into `mapping` at `width × height`, placed in the world by
     /// `world_from_out`.
     ///

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use proptest::prelude::*;
 use relume_probe::color::Chromaticities;
 use relume_probe::io::{self, ChromaticityPolicy, PixelType, ReadOptions, WriteOptions};
-use relume_probe::{Error, HdrImage, Mapping};
+use relume_probe::{ErrorKind, HdrImage, Mapping};
 
 fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("relume-formats-{}-{name}", std::process::id()));
@@ -101,7 +101,8 @@ fn hdr_truncated_files_are_errors() {
     io::hdr::encode(&img, &mut rle).unwrap();
     for cut in [rle.len() - 1, rle.len() - 100, rle.len() / 2, 40] {
         let err = decode(&rle[..cut]).unwrap_err();
-        assert!(matches!(err, Error::Invalid { .. }), "{err}");
+        // Cut inside a run, the data left over reads as a corrupt run; elsewhere it just ends.
+        assert!(matches!(err.kind(), ErrorKind::Truncated | ErrorKind::Invalid), "{err}");
         assert!(err.to_string().contains("truncated") || err.to_string().contains("run-length"), "{err}");
     }
     let mut flat = rgbe_header("", 4, 2);
@@ -113,13 +114,13 @@ fn hdr_truncated_files_are_errors() {
 fn hdr_absurd_and_bad_headers_are_refused() {
     let mut huge = rgbe_header("", 1_000_000, 1_000_000);
     huge.extend_from_slice(&[0; 64]);
-    assert!(decode(&huge).unwrap_err().to_string().contains("--max-pixels"));
+    assert_eq!(decode(&huge).unwrap_err().kind(), ErrorKind::TooLarge);
     let neg = b"#?RADIANCE\n\n-Y -5 +X 4\n".to_vec();
     assert!(decode(&neg).is_err());
     let garbage = b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\nhello\n".to_vec();
     assert!(decode(&garbage).unwrap_err().to_string().contains("resolution"));
     let xyze = b"#?RADIANCE\nFORMAT=32-bit_rle_xyze\n\n-Y 1 +X 1\n\0\0\0\0".to_vec();
-    assert!(matches!(decode(&xyze).unwrap_err(), Error::NotSupported { .. }));
+    assert_eq!(decode(&xyze).unwrap_err().kind(), ErrorKind::NotSupported);
 }
 
 #[test]
@@ -156,7 +157,7 @@ fn pfm_bad_headers_and_truncation_are_errors() {
     assert!(decode(&short).unwrap_err().to_string().contains("truncated"));
     assert!(decode(b"PF\n4 -4\n-1.0\n").is_err());
     assert!(decode(b"PF\n4 4\n0\n").unwrap_err().to_string().contains("scale"));
-    assert!(decode(b"PF\n99999999 99999999\n-1.0\n").unwrap_err().to_string().contains("--max-pixels"));
+    assert_eq!(decode(b"PF\n99999999 99999999\n-1.0\n").unwrap_err().kind(), ErrorKind::TooLarge);
 }
 
 #[test]

@@ -350,7 +350,8 @@ fn mapping_detection_follows_the_aspect_ratio() {
     assert_eq!(Mapping::detect(1536, 256), Ok(Mapping::CubeRow));
     assert_eq!(Mapping::detect(1024, 768), Ok(Mapping::CubeCrossH));
     assert_eq!(Mapping::detect(768, 1024), Ok(Mapping::CubeCrossV));
-    assert!(Mapping::detect(512, 512).unwrap_err().contains("--mapping"));
+    assert_eq!(Mapping::detect(512, 512).unwrap_err().kind(), relume_probe::ErrorKind::UnknownMapping);
+    assert_eq!(Mapping::detect(500, 312).unwrap_err().kind(), relume_probe::ErrorKind::UnknownMapping);
     assert!(Mapping::detect(500, 300).is_err());
 }
 

@@ -1,11 +1,8 @@
 //! The probes in `../shared/data`, written by other tools, against relume's readers and mappings.
 
-#[path = "../../../tests/support/shared_data.rs"]
-mod shared_data;
-
 use relume_probe::io::{self, ReadOptions};
 use relume_probe::{Direction, HdrImage, Mapping, Probe, Rotation};
-use shared_data::shared;
+use relume_testkit::shared;
 
 fn load(rel: &str, mapping: Option<Mapping>) -> Option<Probe> {
     let path = shared(rel)?;

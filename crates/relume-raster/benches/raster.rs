@@ -3,8 +3,6 @@
 //! Targets (issue 4), on this 2-core machine: Spot at 2048² ≤ 150 ms; a generated 1M-triangle
 //! mesh at 4096² ≤ 2 s.
 
-use std::path::PathBuf;
-
 use glam::{Vec2, Vec3};
 use relume_raster::{LoadOptions, Mesh, RasterOptions, UvRange, load, rasterize};
 
@@ -13,13 +11,7 @@ fn main() {
 }
 
 fn spot() -> Option<Mesh> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/meshes/spot/spot_triangulated.obj");
-    if !p.exists() {
-        eprintln!("notice: {} is not here; benchmark skipped", p.display());
-        return None;
-    }
-    load(&p, &LoadOptions::default()).ok()
+    load(&relume_testkit::shared("meshes/spot/spot_triangulated.obj")?, &LoadOptions::default()).ok()
 }
 
 /// A 708 × 708 grid of quads (1 002 528 triangles) over the unit square, gently curved.

@@ -1,8 +1,8 @@
 //! Camera-space rasterisation with a depth buffer and perspective-correct barycentrics. It uses
 //! the same triangle setup and fill rule as the UV rasteriser.
 
-use crate::par::prelude::*;
 use glam::{Mat4, Vec3, Vec4};
+use relume_probe::par::prelude::*;
 
 use crate::mesh::Mesh;
 use crate::setup::Setup;
@@ -47,6 +47,16 @@ fn clip_near(poly: &[ClipVertex]) -> Vec<ClipVertex> {
     out
 }
 
+/// A screen-space triangle after clipping, with its corners' 1/w, depth and barycentrics in
+/// the original triangle.
+struct Piece {
+    id: u32,
+    setup: Setup,
+    inv_w: [f32; 3],
+    z: [f32; 3],
+    bary: [Vec3; 3],
+}
+
 /// Rasterises `mesh` as seen through `clip_from_world` (a `perspective_rh` projection times a
 /// view matrix) at `width × height`, sampling each pixel at `offset` within it ((½, ½) is the
 /// centre; a renderer passes stratified offsets for anti-aliasing). Both faces are drawn.
@@ -59,23 +69,33 @@ pub fn rasterize_camera(
 ) -> Result<CameraRaster, crate::Error> {
     mesh.validate()?;
     if width == 0 || height == 0 || width.saturating_mul(height) > 1 << 28 {
-        return Err(crate::Error::Invalid(
-            "camera".into(),
+        return Err(crate::Error::new(
+            "camera",
+            crate::ErrorKind::TooLarge,
             format!("image size {width}x{height} is empty or too large"),
         ));
     }
     let n = width * height;
-    let mut depth = vec![1.0f32; n];
-    let mut triangle = vec![NO_TRIANGLE; n];
-    let mut barycentrics = vec![[0.0f32; 3]; n];
-    // Screen-space triangles after clipping, each with its corners' clip w and barycentrics.
-    struct Piece {
-        id: u32,
-        setup: Setup,
-        inv_w: [f32; 3],
-        z: [f32; 3],
-        bary: [Vec3; 3],
-    }
+    let mut raster = CameraRaster {
+        width,
+        height,
+        depth: vec![1.0f32; n],
+        triangle: vec![NO_TRIANGLE; n],
+        barycentrics: vec![[0.0f32; 3]; n],
+    };
+    let pieces = clip_pieces(mesh, clip_from_world, width, height, offset);
+    draw(&pieces, &mut raster);
+    Ok(raster)
+}
+
+/// Every triangle clipped to the near plane, projected and fanned into screen triangles.
+fn clip_pieces(
+    mesh: &Mesh,
+    clip_from_world: Mat4,
+    width: usize,
+    height: usize,
+    offset: (f32, f32),
+) -> Vec<Piece> {
     let mut pieces = Vec::new();
     for (id, t) in mesh.triangles.iter().enumerate() {
         let poly: Vec<ClipVertex> = (0..3)
@@ -93,14 +113,9 @@ pub fn rasterize_camera(
             .map(|v| {
                 let w = v.clip.w.max(1e-20);
                 let (x, y) = (v.clip.x / w, v.clip.y / w);
-                (
-                    [
-                        (x * 0.5 + 0.5) * width as f32 - (offset.0 - 0.5),
-                        (0.5 - y * 0.5) * height as f32 - (offset.1 - 0.5),
-                    ],
-                    1.0 / w,
-                    v.clip.z / w,
-                )
+                let px = (x * 0.5 + 0.5) * width as f32 - (offset.0 - 0.5);
+                let py = (0.5 - y * 0.5) * height as f32 - (offset.1 - 0.5);
+                ([px, py], 1.0 / w, v.clip.z / w)
             })
             .collect();
         for k in 1..poly.len() - 1 {
@@ -115,51 +130,70 @@ pub fn rasterize_camera(
             });
         }
     }
-    // Rows are independent: each thread owns a band and walks the pieces in order.
-    const BAND: usize = 16;
-    depth
+    pieces
+}
+
+/// Rows per parallel band.
+const BAND: usize = 16;
+
+/// Depth-tests every piece into the raster; rows are independent, so each thread owns a band
+/// and walks the pieces in order.
+fn draw(pieces: &[Piece], raster: &mut CameraRaster) {
+    let width = raster.width;
+    raster
+        .depth
         .par_chunks_mut(BAND * width)
-        .zip(triangle.par_chunks_mut(BAND * width))
-        .zip(barycentrics.par_chunks_mut(BAND * width))
+        .zip(raster.triangle.par_chunks_mut(BAND * width))
+        .zip(raster.barycentrics.par_chunks_mut(BAND * width))
         .enumerate()
         .for_each(|(band, ((depth, tri), bary))| {
             let y0 = band * BAND;
             let rows = depth.len() / width;
-            for p in &pieces {
+            for p in pieces {
                 let b = p.setup.bbox;
                 if b[3] < y0 || b[1] >= y0 + rows {
                     continue;
                 }
                 for y in b[1].max(y0)..=b[3].min(y0 + rows - 1) {
-                    // Edge functions at the row's first pixel centre, stepped a pixel at a time.
-                    let (sx, sy) =
-                        crate::setup::sample_point(b[0], y, crate::setup::CENTRE, crate::setup::CENTRE);
-                    let mut next = p.setup.edges_at(sx, sy);
-                    for x in b[0]..=b[2] {
-                        let here = next;
-                        next = next.offset(crate::setup::ONE, 0);
-                        if !here.inside() {
-                            continue;
-                        }
-                        let s = here.barycentrics(&p.setup);
-                        // Depth z/w is affine in screen space; attributes need the 1/w weighting.
-                        let z = s[0] * p.z[0] + s[1] * p.z[1] + s[2] * p.z[2];
-                        let i = (y - y0) * width + x;
-                        if z.is_nan() || z >= depth[i] || z < 0.0 {
-                            continue;
-                        }
-                        let q = [s[0] * p.inv_w[0], s[1] * p.inv_w[1], s[2] * p.inv_w[2]];
-                        let sum = q[0] + q[1] + q[2];
-                        if sum.is_nan() || sum <= 0.0 {
-                            continue;
-                        }
-                        let piece = (q[0] * p.bary[0] + q[1] * p.bary[1] + q[2] * p.bary[2]) / sum;
-                        depth[i] = z;
-                        tri[i] = p.id;
-                        bary[i] = piece.to_array();
-                    }
+                    let row = (y - y0) * width;
+                    draw_row(
+                        p,
+                        y,
+                        &mut depth[row..row + width],
+                        &mut tri[row..row + width],
+                        &mut bary[row..row + width],
+                    );
                 }
             }
         });
-    Ok(CameraRaster { width, height, depth, triangle, barycentrics })
+}
+
+/// One piece's pixels in row `y`.
+fn draw_row(p: &Piece, y: usize, depth: &mut [f32], tri: &mut [u32], bary: &mut [[f32; 3]]) {
+    let b = p.setup.bbox;
+    // Edge functions at the row's first pixel centre, stepped a pixel at a time.
+    let (sx, sy) = crate::setup::sample_point(b[0], y, crate::setup::CENTRE, crate::setup::CENTRE);
+    let mut next = p.setup.edges_at(sx, sy);
+    for x in b[0]..=b[2] {
+        let here = next;
+        next = next.offset(crate::setup::ONE, 0);
+        if !here.inside() {
+            continue;
+        }
+        let s = here.barycentrics(&p.setup);
+        // Depth z/w is affine in screen space; attributes need the 1/w weighting.
+        let z = s[0] * p.z[0] + s[1] * p.z[1] + s[2] * p.z[2];
+        if z.is_nan() || z >= depth[x] || z < 0.0 {
+            continue;
+        }
+        let q = [s[0] * p.inv_w[0], s[1] * p.inv_w[1], s[2] * p.inv_w[2]];
+        let sum = q[0] + q[1] + q[2];
+        if sum.is_nan() || sum <= 0.0 {
+            continue;
+        }
+        let piece = (q[0] * p.bary[0] + q[1] * p.bary[1] + q[2] * p.bary[2]) / sum;
+        depth[x] = z;
+        tri[x] = p.id;
+        bary[x] = piece.to_array();
+    }
 }

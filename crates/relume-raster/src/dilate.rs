@@ -1,7 +1,7 @@
 //! Gutter dilation: data grown outward from filled texels into empty ones, so that filtering
 //! and mip-mapping across UV seams never read background.
 
-use crate::par::prelude::*;
+use relume_probe::par::prelude::*;
 
 /// The 8 neighbours of texel `i` in a `w × h` grid, clipped to it.
 fn neighbours(i: usize, w: usize, h: usize, f: &mut dyn FnMut(usize)) {

@@ -30,7 +30,6 @@
 mod camera;
 pub mod dilate;
 pub mod mesh;
-mod par;
 mod setup;
 mod uv;
 
@@ -39,16 +38,5 @@ pub use crate::dilate::dilate;
 pub use crate::mesh::{LoadOptions, Mesh, NormalSource, load, smooth_normals, uv_sphere};
 pub use crate::uv::{NO_TRIANGLE, RasterOptions, RasterStats, UvRange, UvRaster, rasterize};
 
-/// The crate's error; every variant names the file or input.
-#[derive(Debug, thiserror::Error)]
-pub enum Error {
-    /// Malformed input: bad indices, non-finite vertices, no faces, no UVs, corrupt buffers.
-    #[error("{0}: {1}")]
-    Invalid(String, String),
-    /// A feature relume does not handle, such as a non-triangle primitive.
-    #[error("{0}: not supported: {1}")]
-    NotSupported(String, String),
-    /// The file could not be read.
-    #[error("{0}: {1}")]
-    Io(String, std::io::Error),
-}
+/// The error every relume library returns: what it is about, a kind to match on, the facts.
+pub use relume_probe::{Error, ErrorKind};

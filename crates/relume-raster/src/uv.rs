@@ -1,11 +1,11 @@
 //! UV-space rasterisation: for every texel of the texture, the surface point and normal.
 
-use crate::par::prelude::*;
 use glam::{Vec2, Vec3};
+use relume_probe::par::prelude::*;
 
-use crate::Error;
 use crate::mesh::Mesh;
 use crate::setup::{CENTRE, Setup, sample_point};
+use crate::{Error, ErrorKind};
 
 /// No triangle.
 pub const NO_TRIANGLE: u32 = u32::MAX;
@@ -123,69 +123,31 @@ pub fn rasterize(mesh: &Mesh, options: &RasterOptions) -> Result<UvRaster, Error
     mesh.validate()?;
     let (w, h) = (options.width, options.height);
     if w == 0 || h == 0 || w.saturating_mul(h) > 1 << 28 {
-        return Err(Error::Invalid(
-            "raster".into(),
+        return Err(Error::new(
+            "raster",
+            ErrorKind::TooLarge,
             format!("texture size {w}x{h} is empty or more than 2^28 texels"),
         ));
     }
-    let s = options.samples_per_axis.clamp(1, 16);
     let mut stats =
         RasterStats { vertices: mesh.positions.len(), triangles: mesh.triangles.len(), ..Default::default() };
-    let used: Vec<bool> = {
-        let mut u = vec![false; mesh.uvs.len()];
-        for t in &mesh.triangles {
-            for &i in t {
-                u[i as usize] = true;
-            }
-        }
-        u
-    };
-    stats.uv_out_of_range = mesh
-        .uvs
-        .iter()
-        .zip(&used)
-        .filter(|(uv, u)| **u && (uv.x < 0.0 || uv.x > 1.0 || uv.y < 0.0 || uv.y > 1.0))
-        .count();
+    stats.uv_out_of_range = uvs_out_of_range(mesh);
     if stats.uv_out_of_range > 0 && options.uv_range == UvRange::Reject {
-        return Err(Error::Invalid(
-            "mesh".into(),
-            format!("{} texture coordinates lie outside [0, 1]; --uv-wrap wraps them", stats.uv_out_of_range),
+        return Err(Error::new(
+            "mesh",
+            ErrorKind::UvOutOfRange,
+            format!("{} texture coordinates lie outside [0, 1]", stats.uv_out_of_range),
         ));
     }
-    // Set up every triangle once, with its wrap shifts; bin them into row bands.
-    let mut setups: Vec<(u32, Setup)> = Vec::new();
-    for (id, t) in mesh.triangles.iter().enumerate() {
-        let uv = t.map(|i| mesh.uvs[i as usize]);
-        let p = t.map(|i| mesh.positions[i as usize]);
-        let uv_area = (uv[1] - uv[0]).perp_dot(uv[2] - uv[0]);
-        let area3 = (p[1] - p[0]).cross(p[2] - p[0]).length();
-        if uv_area == 0.0 || area3 == 0.0 || !uv_area.is_finite() {
-            stats.degenerate_triangles += 1;
-            continue;
-        }
-        for shift in shifts(uv, options.uv_range) {
-            let px = uv.map(|q| [(q.x + shift.x) * w as f32, (q.y + shift.y) * h as f32]);
-            if let Some(setup) = Setup::new(px, w, h) {
-                setups.push((id as u32, setup));
-            }
-        }
-    }
-    if stats.degenerate_triangles == mesh.triangles.len() {
+    let (setups, degenerate) = setup_triangles(mesh, options);
+    stats.degenerate_triangles = degenerate;
+    if degenerate == mesh.triangles.len() {
         let why = match mesh.triangles.len() {
             0 => "it has no triangles".to_string(),
             n => format!("all {n} triangles are degenerate (zero area in UV or in 3-D)"),
         };
-        return Err(Error::Invalid("mesh".into(), why));
+        return Err(Error::invalid("mesh", why));
     }
-    let bands = h.div_ceil(BAND);
-    let mut bins: Vec<Vec<usize>> = vec![Vec::new(); bands];
-    for (k, (_, st)) in setups.iter().enumerate() {
-        for band in st.bbox[1] / BAND..=st.bbox[3] / BAND {
-            bins[band].push(k);
-        }
-    }
-    let step = 256 / s as i64;
-    let per_texel = (s * s) as f32;
     let mut raster = UvRaster {
         width: w,
         height: h,
@@ -197,8 +159,63 @@ pub fn rasterize(mesh: &Mesh, options: &RasterOptions) -> Result<UvRaster, Error
         gutter: vec![false; w * h],
         stats,
     };
-    // Each band rasterises its triangles into a small local buffer that stays in cache, then
-    // resolves its texels straight into the output rows it owns.
+    rasterize_bands(mesh, options, &setups, &mut raster);
+    dilate(&mut raster, options.gutter);
+    Ok(raster)
+}
+
+/// Texture coordinates outside [0, 1] that some triangle uses.
+fn uvs_out_of_range(mesh: &Mesh) -> usize {
+    let mut used = vec![false; mesh.uvs.len()];
+    for t in &mesh.triangles {
+        for &i in t {
+            used[i as usize] = true;
+        }
+    }
+    mesh.uvs
+        .iter()
+        .zip(&used)
+        .filter(|(uv, u)| **u && (uv.x < 0.0 || uv.x > 1.0 || uv.y < 0.0 || uv.y > 1.0))
+        .count()
+}
+
+/// Every non-degenerate triangle set up once per wrap shift, with its index; and how many
+/// triangles were degenerate.
+fn setup_triangles(mesh: &Mesh, options: &RasterOptions) -> (Vec<(u32, Setup)>, usize) {
+    let (w, h) = (options.width, options.height);
+    let mut setups = Vec::new();
+    let mut degenerate = 0;
+    for (id, t) in mesh.triangles.iter().enumerate() {
+        let uv = t.map(|i| mesh.uvs[i as usize]);
+        let p = t.map(|i| mesh.positions[i as usize]);
+        let uv_area = (uv[1] - uv[0]).perp_dot(uv[2] - uv[0]);
+        let area3 = (p[1] - p[0]).cross(p[2] - p[0]).length();
+        if uv_area == 0.0 || area3 == 0.0 || !uv_area.is_finite() {
+            degenerate += 1;
+            continue;
+        }
+        for shift in shifts(uv, options.uv_range) {
+            let px = uv.map(|q| [(q.x + shift.x) * w as f32, (q.y + shift.y) * h as f32]);
+            if let Some(setup) = Setup::new(px, w, h) {
+                setups.push((id as u32, setup));
+            }
+        }
+    }
+    (setups, degenerate)
+}
+
+/// Rasterises the set-up triangles in parallel row bands. Each band rasterises its triangles
+/// into a small local buffer that stays in cache, then resolves its texels straight into the
+/// output rows it owns.
+fn rasterize_bands(mesh: &Mesh, options: &RasterOptions, setups: &[(u32, Setup)], raster: &mut UvRaster) {
+    let w = options.width;
+    let s = options.samples_per_axis.clamp(1, 16);
+    let mut bins: Vec<Vec<usize>> = vec![Vec::new(); options.height.div_ceil(BAND)];
+    for (k, (_, st)) in setups.iter().enumerate() {
+        for band in st.bbox[1] / BAND..=st.bbox[3] / BAND {
+            bins[band].push(k);
+        }
+    }
     let counts: Vec<[usize; 3]> = raster
         .coverage
         .par_chunks_mut(BAND * w)
@@ -210,43 +227,13 @@ pub fn rasterize(mesh: &Mesh, options: &RasterOptions) -> Result<UvRaster, Error
         .map(|(band, ((((coverage, triangle), position), normal), overlap))| {
             let y0 = band * BAND;
             let rows = coverage.len() / w;
-            let mut out = vec![EMPTY; rows * w];
+            let mut texels = vec![EMPTY; rows * w];
             for &k in &bins[band] {
                 let (id, st) = &setups[k];
-                rasterize_band(st, *id, y0, rows, w, s, step, &mut out);
+                rasterize_band(st, *id, y0, rows, w, s, 256 / s as i64, &mut texels);
             }
-            let mut counts = [0usize; 3];
-            for (i, t) in out.iter().enumerate() {
-                // Untouched texels keep the outputs' defaults; not writing them leaves their
-                // zeroed pages unwritten.
-                if t.hits == 0 && t.centre == NO_TRIANGLE {
-                    continue;
-                }
-                coverage[i] = (t.hits as f32 / per_texel).min(1.0);
-                overlap[i] = t.centre_count > 1;
-                let id = if t.centre != NO_TRIANGLE { t.centre } else { t.best };
-                triangle[i] = id;
-                counts[0] += usize::from(t.centre != NO_TRIANGLE);
-                counts[1] += usize::from(t.centre == NO_TRIANGLE && t.best != NO_TRIANGLE);
-                counts[2] += usize::from(t.centre_count > 1);
-                if id == NO_TRIANGLE {
-                    continue;
-                }
-                let tri = mesh.triangles[id as usize];
-                let b = if t.centre != NO_TRIANGLE {
-                    t.bary
-                } else {
-                    let uv = tri.map(|k| mesh.uvs[k as usize]);
-                    let (x, y) = (i % w, y0 + i / w);
-                    let centre = Vec2::new((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32);
-                    clamped_barycentrics(uv, centre, options.uv_range)
-                };
-                let p = tri.map(|k| mesh.positions[k as usize]);
-                let n = tri.map(|k| mesh.normals[k as usize]);
-                position[i] = (b[0] * p[0] + b[1] * p[1] + b[2] * p[2]).to_array();
-                normal[i] = (b[0] * n[0] + b[1] * n[1] + b[2] * n[2]).normalize_or_zero().to_array();
-            }
-            counts
+            let out = BandOut { coverage, triangle, position, normal, overlap };
+            resolve_band(mesh, options, y0, &texels, out)
         })
         .collect();
     for c in counts {
@@ -254,8 +241,59 @@ pub fn rasterize(mesh: &Mesh, options: &RasterOptions) -> Result<UvRaster, Error
         raster.stats.texels_partial += c[1];
         raster.stats.texels_overlapping += c[2];
     }
-    dilate(&mut raster, options.gutter);
-    Ok(raster)
+}
+
+/// One band's rows of the output arrays.
+struct BandOut<'a> {
+    coverage: &'a mut [f32],
+    triangle: &'a mut [u32],
+    position: &'a mut [[f32; 3]],
+    normal: &'a mut [[f32; 3]],
+    overlap: &'a mut [bool],
+}
+
+/// Writes a band's resolved texels; returns its covered, partial and overlapping counts.
+fn resolve_band(
+    mesh: &Mesh,
+    options: &RasterOptions,
+    y0: usize,
+    texels: &[Texel],
+    out: BandOut,
+) -> [usize; 3] {
+    let (w, h) = (options.width, options.height);
+    let per_texel = (options.samples_per_axis.clamp(1, 16).pow(2)) as f32;
+    let mut counts = [0usize; 3];
+    for (i, t) in texels.iter().enumerate() {
+        // Untouched texels keep the outputs' defaults; not writing them leaves their zeroed
+        // pages unwritten.
+        if t.hits == 0 && t.centre == NO_TRIANGLE {
+            continue;
+        }
+        out.coverage[i] = (t.hits as f32 / per_texel).min(1.0);
+        out.overlap[i] = t.centre_count > 1;
+        let id = if t.centre != NO_TRIANGLE { t.centre } else { t.best };
+        out.triangle[i] = id;
+        counts[0] += usize::from(t.centre != NO_TRIANGLE);
+        counts[1] += usize::from(t.centre == NO_TRIANGLE && t.best != NO_TRIANGLE);
+        counts[2] += usize::from(t.centre_count > 1);
+        if id == NO_TRIANGLE {
+            continue;
+        }
+        let tri = mesh.triangles[id as usize];
+        let b = if t.centre != NO_TRIANGLE {
+            t.bary
+        } else {
+            let uv = tri.map(|k| mesh.uvs[k as usize]);
+            let (x, y) = (i % w, y0 + i / w);
+            let centre = Vec2::new((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32);
+            clamped_barycentrics(uv, centre, options.uv_range)
+        };
+        let p = tri.map(|k| mesh.positions[k as usize]);
+        let n = tri.map(|k| mesh.normals[k as usize]);
+        out.position[i] = (b[0] * p[0] + b[1] * p[1] + b[2] * p[2]).to_array();
+        out.normal[i] = (b[0] * n[0] + b[1] * n[1] + b[2] * n[2]).normalize_or_zero().to_array();
+    }
+    counts
 }
 
 /// Rasterises one triangle into the band's texels `out` (rows `y0 .. y0 + rows`).

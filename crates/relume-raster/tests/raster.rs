@@ -1,8 +1,5 @@
 //! UV and camera rasterisation against closed forms, exact tilings and real meshes.
 
-#[path = "../../../tests/support/shared_data.rs"]
-mod shared_data;
-
 use glam::{Mat4, Vec2, Vec3};
 use proptest::prelude::*;
 use relume_raster::{
@@ -118,8 +115,9 @@ fn degenerate_triangles_are_counted_and_skipped() {
 #[test]
 fn uvs_outside_the_unit_square_fail_unless_wrapped() {
     let mesh = quad(0.0, Vec2::new(0.5, 0.0), Vec2::new(1.5, 1.0));
-    let err = rasterize(&mesh, &RasterOptions::new(8, 8)).unwrap_err().to_string();
-    assert!(err.contains("2 texture coordinates") && err.contains("--uv-wrap"), "{err}");
+    let err = rasterize(&mesh, &RasterOptions::new(8, 8)).unwrap_err();
+    assert_eq!(err.kind(), relume_raster::ErrorKind::UvOutOfRange);
+    assert!(err.to_string().contains("2 texture coordinates"), "{err}");
     let r =
         rasterize(&mesh, &RasterOptions { uv_range: UvRange::Wrap, gutter: 0, ..RasterOptions::new(8, 8) })
             .unwrap();
@@ -288,7 +286,7 @@ fn a_triangle_through_the_near_plane_is_clipped_not_dropped() {
 
 #[test]
 fn spot_rasterises_with_computed_smooth_normals() {
-    let Some(path) = shared_data::shared("meshes/spot/spot_triangulated.obj") else { return };
+    let Some(path) = relume_testkit::shared("meshes/spot/spot_triangulated.obj") else { return };
     let mesh = load(&path, &LoadOptions::default()).unwrap();
     assert_eq!(mesh.triangles.len(), 5856);
     // Four of Spot's UVs lie just outside [0, 1]; without wrapping that is an error.
@@ -311,8 +309,8 @@ fn spot_rasterises_with_computed_smooth_normals() {
 #[test]
 fn spot_matches_the_independent_bake_mask() {
     // ../shared/data/refs/bake/spot/texel_mask.exr: Mitsuba's per-texel coverage at 512².
-    let Some(mask) = shared_data::shared("refs/bake/spot/texel_mask.exr") else { return };
-    let Some(obj) = shared_data::shared("refs/bake/spot/mesh_used.obj") else { return };
+    let Some(mask) = relume_testkit::shared("refs/bake/spot/texel_mask.exr") else { return };
+    let Some(obj) = relume_testkit::shared("refs/bake/spot/mesh_used.obj") else { return };
     let mesh = load(&obj, &LoadOptions { normals: NormalSource::File, ..LoadOptions::default() }).unwrap();
     let r = rasterize(
         &mesh,
@@ -341,7 +339,7 @@ fn read_exr_first_channel(path: &std::path::Path) -> Vec<f32> {
 
 #[test]
 fn the_gltf_duck_loads_with_its_transforms() {
-    let Some(path) = shared_data::shared("meshes/duck/Duck.glb") else { return };
+    let Some(path) = relume_testkit::shared("meshes/duck/Duck.glb") else { return };
     let mesh = load(&path, &LoadOptions::default()).unwrap();
     assert!(mesh.normals_from_file);
     assert!(mesh.triangles.len() > 1000);
@@ -367,7 +365,7 @@ fn inconsistent_meshes_built_by_hand_are_errors() {
 #[test]
 fn spot_matches_the_independent_bake_geometry() {
     // Mitsuba's per-texel shading normals and positions of the same mesh at 512².
-    let Some(dir) = shared_data::shared("refs/bake/spot") else { return };
+    let Some(dir) = relume_testkit::shared("refs/bake/spot") else { return };
     let mesh = load(
         &dir.join("mesh_used.obj"),
         &LoadOptions { normals: NormalSource::File, ..LoadOptions::default() },

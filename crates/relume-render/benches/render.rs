@@ -4,8 +4,6 @@
 //! Targets (issue 6), on this 2-core machine: Spot at 1024 × 1024 with 4 spp ≤ 300 ms;
 //! texture-space relighting of a 2048² map ≤ 200 ms.
 
-use std::path::PathBuf;
-
 use relume_prefilter::{Irradiance, auto};
 use relume_probe::io::{ReadOptions, read_image};
 use relume_probe::{Direction, HdrImage, Mapping, Probe, Rotation};
@@ -16,14 +14,7 @@ fn main() {
     divan::main();
 }
 
-fn shared(rel: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data").join(rel);
-    if !p.exists() {
-        eprintln!("notice: {} is not here; benchmark skipped", p.display());
-        return None;
-    }
-    Some(p)
-}
+use relume_testkit::shared;
 
 /// Spot, the Venice probe, and `auto`'s irradiance for Spot's normals.
 fn scene() -> Option<(Mesh, Probe, Box<dyn Irradiance>, HdrImage)> {

@@ -2,7 +2,7 @@
 //! printed as coarse ASCII. `cargo run -p relume-render --example relight`.
 
 use relume_prefilter::auto;
-use relume_prefilter::error::fibonacci;
+use relume_prefilter::metrics::fibonacci;
 use relume_probe::{Direction, Geometry, HdrImage, Mapping, Probe, Rotation};
 use relume_render::{Background, Camera, MipMap, RenderOptions, Surface, render};
 

@@ -3,7 +3,7 @@
 use glam::{Mat4, Vec3};
 use relume_probe::Direction;
 
-use crate::Error;
+use crate::{Error, ErrorKind};
 
 /// A perspective camera. Built only through [`Camera::look_at`] or [`Camera::framing`], so its
 /// frame is always orthonormal.
@@ -24,20 +24,30 @@ impl Camera {
     /// view direction, or when the field of view is not in (0°, 180°).
     pub fn look_at(eye: Vec3, target: Vec3, up: Vec3, fov_y_degrees: f32) -> Result<Camera, Error> {
         if !(eye.is_finite() && target.is_finite() && up.is_finite()) {
-            return Err(Error::Invalid("camera: eye, target and up must be finite".into()));
+            return Err(Error::new("camera", ErrorKind::BadCamera, "eye, target and up must be finite"));
         }
         let forward = (target - eye).normalize_or_zero();
         if forward == Vec3::ZERO {
-            return Err(Error::Invalid("camera: the eye and the target are the same point".into()));
+            return Err(Error::new(
+                "camera",
+                ErrorKind::BadCamera,
+                "the eye and the target are the same point",
+            ));
         }
         let right = forward.cross(up).normalize_or_zero();
         if right.length_squared() < 0.5 || forward.cross(up.normalize_or_zero()).length() < 1e-3 {
-            return Err(Error::Invalid(format!(
-                "camera: the up vector {up} is zero or parallel to the view direction {forward}"
-            )));
+            return Err(Error::new(
+                "camera",
+                ErrorKind::BadCamera,
+                format!("the up vector {up} is zero or parallel to the view direction {forward}"),
+            ));
         }
         if !(fov_y_degrees > 0.0 && fov_y_degrees < 180.0) {
-            return Err(Error::Invalid(format!("camera: field of view {fov_y_degrees}° is not in (0, 180)")));
+            return Err(Error::new(
+                "camera",
+                ErrorKind::BadCamera,
+                format!("field of view {fov_y_degrees}° is not in (0, 180)"),
+            ));
         }
         let distance = (target - eye).length();
         Ok(Camera {

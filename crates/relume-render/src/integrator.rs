@@ -11,7 +11,7 @@ use crate::camera::Camera;
 use crate::film::Film;
 use crate::sampler::pixel_offsets;
 use crate::texture::MipMap;
-use crate::{Error, inside};
+use crate::{Error, ErrorKind, inside};
 
 /// What the surface shows.
 pub enum Surface<'a> {
@@ -112,18 +112,11 @@ pub fn render(
     options: &RenderOptions,
 ) -> Result<Film, Error> {
     let (w, h) = (options.width, options.height);
-    if w == 0 || h == 0 || w.saturating_mul(h) > 1 << 26 {
-        return Err(Error::Invalid(format!("film size {w}x{h} is empty or more than 2^26 pixels")));
-    }
-    if options.spp == 0 || options.spp > 1024 {
-        return Err(Error::Invalid(format!("{} samples per pixel is not in 1..=1024", options.spp)));
-    }
+    check_options(options)?;
     mesh.validate()?;
     if inside::contains(mesh, camera.eye()) {
-        return Err(Error::Invalid(format!(
-            "the camera at {} is inside the mesh; move --eye outside it",
-            camera.eye()
-        )));
+        let detail = format!("the camera at {} is inside the mesh", camera.eye());
+        return Err(Error::new("camera", ErrorKind::CameraInside, detail));
     }
     let texture = match surface {
         Surface::Relit { albedo, .. } => albedo.size(),
@@ -131,76 +124,111 @@ pub fn render(
     };
     let lods = triangle_lods(mesh, camera, options, texture);
     let clip = camera.clip_from_world(w as f32 / h as f32);
-    let mut sum = vec![[0.0f32; 3]; w * h];
-    let mut hits = vec![0u32; w * h];
-    let mut shaded: Vec<Option<(u32, [f32; 3])>> = vec![None; w * h];
+    let mut accumulated =
+        Accumulated { sum: vec![[0.0f32; 3]; w * h], hits: vec![0u32; w * h], shaded: vec![None; w * h] };
     let size = Vec2::new(texture.0 as f32, texture.1 as f32);
     for offset in pixel_offsets(options.spp) {
         let raster = rasterize_camera(mesh, clip, w, h, offset)?;
-        let uvs: Vec<Option<Vec2>> = (0..w * h)
-            .into_par_iter()
-            .map(|i| {
-                let id = raster.triangle[i];
-                (id != NO_TRIANGLE).then(|| {
-                    let t = mesh.triangles[id as usize];
-                    let b = raster.barycentrics[i];
-                    t.iter().zip(b).fold(Vec2::ZERO, |a, (k, w)| a + mesh.uvs[*k as usize] * w)
-                })
-            })
-            .collect();
-        let pixels = sum.par_iter_mut().zip(hits.par_iter_mut()).zip(shaded.par_iter_mut());
-        pixels.enumerate().for_each(|(i, ((acc, hit), cache))| {
-            let Some(uv) = uvs[i] else { return };
-            let id = raster.triangle[i];
-            let t = mesh.triangles[id as usize];
-            let b = raster.barycentrics[i];
-            let lod = pixel_lod(&uvs, i, w, h, size).unwrap_or(lods[id as usize]);
-            let value = match surface {
-                Surface::Relit { albedo, irradiance } => {
-                    let rho = albedo.sample(uv.to_array(), lod);
-                    // Irradiance is smooth: once per pixel and triangle, as MSAA shades; the
-                    // texture, which is not, is read at every sample.
-                    let e = match *cache {
-                        Some((cached, e)) if cached == id => e,
-                        _ => {
-                            let n = t
-                                .iter()
-                                .zip(b)
-                                .fold(Vec3::ZERO, |a, (k, w)| a + mesh.normals[*k as usize] * w);
-                            let e = Direction::new(n).map_or([0.0; 3], |n| irradiance.eval(n));
-                            *cache = Some((id, e));
-                            e
-                        }
-                    };
-                    [rho[0] * e[0], rho[1] * e[1], rho[2] * e[2]]
-                }
-                Surface::Baked { texture } => texture.sample(uv.to_array(), lod),
-            };
-            for c in 0..3 {
-                acc[c] += value[c];
-            }
-            *hit += 1;
-        });
+        shade_sample(mesh, &raster, surface, &lods, size, &mut accumulated);
     }
     let spp = options.spp as f32;
+    let Accumulated { sum, hits, .. } = accumulated;
     let pixels: Vec<[f32; 3]> = (0..w * h)
         .into_par_iter()
         .map(|i| {
             let missed = (options.spp as u32 - hits[i]) as f32;
-            let background = if missed > 0.0 {
-                match options.background {
-                    Background::Probe => {
-                        let (x, y) = ((i % w) as f32 + 0.5, (i / w) as f32 + 0.5);
-                        probe.radiance(camera.ray_direction(x, y, w, h))
-                    }
-                    Background::Color(c) => c,
-                }
-            } else {
-                [0.0; 3]
-            };
+            let background = if missed > 0.0 { background(options, camera, probe, i) } else { [0.0; 3] };
             [0, 1, 2].map(|c| (sum[i][c] + missed * background[c]) / spp)
         })
         .collect();
     let coverage = hits.iter().map(|n| *n as f32 / spp).collect();
     Ok(Film { image: HdrImage::new(w, h, pixels)?, coverage })
+}
+
+/// Refuses an empty or huge film and sample counts outside 1..=1024.
+fn check_options(options: &RenderOptions) -> Result<(), Error> {
+    let (w, h) = (options.width, options.height);
+    if w == 0 || h == 0 || w.saturating_mul(h) > 1 << 26 {
+        let detail = format!("{w}x{h} is empty or more than 2^26 pixels");
+        return Err(Error::new("film size", ErrorKind::InvalidOption, detail));
+    }
+    if options.spp == 0 || options.spp > 1024 {
+        let detail = format!("{} is not in 1..=1024", options.spp);
+        return Err(Error::new("samples per pixel", ErrorKind::InvalidOption, detail));
+    }
+    Ok(())
+}
+
+/// What the samples so far have added up, per pixel: radiance, hits, and the irradiance cached
+/// for the last triangle seen.
+struct Accumulated {
+    sum: Vec<[f32; 3]>,
+    hits: Vec<u32>,
+    shaded: Vec<Option<(u32, [f32; 3])>>,
+}
+
+/// Shades one sample's camera raster into the accumulated pixels.
+fn shade_sample(
+    mesh: &Mesh,
+    raster: &relume_raster::CameraRaster,
+    surface: &Surface,
+    lods: &[f32],
+    size: Vec2,
+    acc: &mut Accumulated,
+) {
+    let (w, h) = (raster.width, raster.height);
+    let uvs: Vec<Option<Vec2>> = (0..w * h)
+        .into_par_iter()
+        .map(|i| {
+            let id = raster.triangle[i];
+            (id != NO_TRIANGLE).then(|| {
+                let t = mesh.triangles[id as usize];
+                let b = raster.barycentrics[i];
+                t.iter().zip(b).fold(Vec2::ZERO, |a, (k, w)| a + mesh.uvs[*k as usize] * w)
+            })
+        })
+        .collect();
+    let pixels = acc.sum.par_iter_mut().zip(acc.hits.par_iter_mut()).zip(acc.shaded.par_iter_mut());
+    pixels.enumerate().for_each(|(i, ((sum, hit), cache))| {
+        let Some(uv) = uvs[i] else { return };
+        let id = raster.triangle[i];
+        let lod = pixel_lod(&uvs, i, w, h, size).unwrap_or(lods[id as usize]);
+        let value = match surface {
+            Surface::Relit { albedo, irradiance } => {
+                let rho = albedo.sample(uv.to_array(), lod);
+                // Irradiance is smooth: once per pixel and triangle, as MSAA shades; the texture,
+                // which is not, is read at every sample.
+                let e = match *cache {
+                    Some((cached, e)) if cached == id => e,
+                    _ => {
+                        let t = mesh.triangles[id as usize];
+                        let b = raster.barycentrics[i];
+                        let n =
+                            t.iter().zip(b).fold(Vec3::ZERO, |a, (k, w)| a + mesh.normals[*k as usize] * w);
+                        let e = Direction::new(n).map_or([0.0; 3], |n| irradiance.eval(n));
+                        *cache = Some((id, e));
+                        e
+                    }
+                };
+                [rho[0] * e[0], rho[1] * e[1], rho[2] * e[2]]
+            }
+            Surface::Baked { texture } => texture.sample(uv.to_array(), lod),
+        };
+        for c in 0..3 {
+            sum[c] += value[c];
+        }
+        *hit += 1;
+    });
+}
+
+/// What a pixel that misses the mesh shows, looked up once at its centre.
+fn background(options: &RenderOptions, camera: &Camera, probe: &Probe, i: usize) -> [f32; 3] {
+    let (w, h) = (options.width, options.height);
+    match options.background {
+        Background::Probe => {
+            let (x, y) = ((i % w) as f32 + 0.5, (i / w) as f32 + 0.5);
+            probe.radiance(camera.ray_direction(x, y, w, h))
+        }
+        Background::Color(c) => c,
+    }
 }

@@ -45,19 +45,5 @@ pub use crate::relight::relight_texture;
 pub use crate::sampler::pixel_offsets;
 pub use crate::texture::MipMap;
 
-/// The crate's error.
-#[derive(Debug, thiserror::Error)]
-pub enum Error {
-    /// Unusable input: a degenerate camera, a camera inside the mesh, mismatched sizes.
-    #[error("{0}")]
-    Invalid(String),
-    /// From the probe crate.
-    #[error(transparent)]
-    Probe(#[from] relume_probe::Error),
-    /// From the raster crate.
-    #[error(transparent)]
-    Raster(#[from] relume_raster::Error),
-    /// From the prefilter crate.
-    #[error(transparent)]
-    Prefilter(#[from] relume_prefilter::Error),
-}
+/// The error every relume library returns: what it is about, a kind to match on, the facts.
+pub use relume_probe::{Error, ErrorKind};

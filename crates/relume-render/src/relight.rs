@@ -5,7 +5,7 @@ use relume_probe::par::prelude::*;
 use relume_probe::{Direction, HdrImage};
 use relume_raster::{NO_TRIANGLE, UvRaster};
 
-use crate::Error;
+use crate::{Error, ErrorKind};
 
 /// The relit radiance texture of a diffuse map `albedo` (the raster's size) under
 /// `irradiance`, plus the optional emission `emission`, grown `gutter` texels into the
@@ -22,11 +22,11 @@ pub fn relight_texture(
         if let Some(img) = img
             && (img.width(), img.height()) != (w, h)
         {
-            return Err(Error::Invalid(format!(
-                "the {what} is {}x{} but the texture raster is {w}x{h}",
-                img.width(),
-                img.height()
-            )));
+            return Err(Error::new(
+                format!("the {what}"),
+                ErrorKind::SizeMismatch,
+                format!("{}x{}, but the texture raster is {w}x{h}", img.width(), img.height()),
+            ));
         }
     }
     let mut out = vec![[0.0f32; 3]; w * h];
@@ -41,5 +41,5 @@ pub fn relight_texture(
         *px = [0, 1, 2].map(|c| rho[c] * e[c] + le[c]);
     });
     relume_raster::dilate(&mut out, &mut filled, w, h, gutter, relume_raster::dilate::mean_rgb);
-    Ok(HdrImage::new(w, h, out)?)
+    HdrImage::new(w, h, out)
 }

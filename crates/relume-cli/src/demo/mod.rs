@@ -9,18 +9,22 @@
 
 mod scene;
 
-use std::time::{Duration, Instant};
+mod report;
+
+use std::path::Path;
 
 use anyhow::{Context, Result};
-use relume_albedo::{Calibration, Captured, Fill, SolveOptions, TexelStatus};
+use relume_albedo::{Calibration, Captured, Fill, Solution, SolveOptions, TexelStatus};
 use relume_prefilter::{Irradiance, Method, auto, build};
 use relume_probe::io::{self, WriteOptions};
-use relume_probe::{Direction, HdrImage, Mapping, Probe, Rotation, color::Tonemap};
+use relume_probe::{HdrImage, Mapping, Probe, Rotation, color::Tonemap};
 use relume_raster::RasterOptions;
 use relume_render::{Background, Camera, MipMap, RenderOptions, Surface};
-use serde_json::json;
 
+use self::report::report;
 use crate::args::DemoArgs;
+use crate::lighting::{MESH_VALIDATION, texel_normals};
+use crate::stages::Stages;
 
 /// Texture and view sizes: small enough to finish in seconds.
 const TEXTURE: (usize, usize) = (512, 256);
@@ -44,76 +48,87 @@ fn noise(i: usize, c: usize) -> f32 {
     (sum - 1.5) * 2.0
 }
 
-/// Up to 1024 normals of covered texels, and how many there are.
-fn mesh_normals(raster: &relume_raster::UvRaster) -> (Vec<Direction>, usize) {
-    crate::delight_cmd::validation_normals(raster, 1024)
+/// The generated world: two probes, the sky as a mirror ball, the mesh, its raster and its
+/// true albedo.
+struct World {
+    sky: Probe,
+    studio: Probe,
+    ball: Probe,
+    mesh: relume_raster::Mesh,
+    raster: relume_raster::UvRaster,
+    truth: HdrImage,
 }
 
-/// `relume demo`
-pub fn run(args: &DemoArgs) -> Result<()> {
-    let out = &args.output;
-    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the folder", out.display()))?;
-    let t_start = Instant::now();
-    let bar = crate::delight_cmd::stage_bar(7);
-    let ms = |d: Duration| d.as_secs_f64() * 1e3;
-    let mut timings = serde_json::Map::new();
-    let mut stage = |name: &str, t: Instant| {
-        timings.insert(name.into(), json!(ms(t.elapsed())));
-        bar.inc(1);
-    };
+/// Texel centre `(x, y)` as a UV.
+fn uv(x: usize, y: usize) -> (f32, f32) {
+    ((x as f32 + 0.5) / TEXTURE.0 as f32, (y as f32 + 0.5) / TEXTURE.1 as f32)
+}
 
-    bar.set_message("probes: a Preetham sky, a studio, and the sky as a mirror ball");
-    let t = Instant::now();
-    let probe_a = Probe::new(scene::sky(512), Mapping::LatLong, Rotation::IDENTITY)?;
-    let probe_b = Probe::new(scene::studio(512), Mapping::LatLong, Rotation::IDENTITY)?;
-    let ball = probe_a.resample(Mapping::MirrorBall, 384, 384, Rotation::IDENTITY)?;
-    stage("probes", t);
+fn probes() -> Result<(Probe, Probe, Probe)> {
+    let sky = Probe::new(scene::sky(512), Mapping::LatLong, Rotation::IDENTITY)?;
+    let studio = Probe::new(scene::studio(512), Mapping::LatLong, Rotation::IDENTITY)?;
+    let ball = sky.resample(Mapping::MirrorBall, 384, 384, Rotation::IDENTITY)?;
+    Ok((sky, studio, ball))
+}
 
-    bar.set_message("mesh, UV raster and the true albedo");
-    let t = Instant::now();
+fn geometry() -> Result<(relume_raster::Mesh, relume_raster::UvRaster, HdrImage)> {
     let mesh = scene::mesh();
     let (tw, th) = TEXTURE;
     let raster = relume_raster::rasterize(&mesh, &RasterOptions { gutter: 0, ..RasterOptions::new(tw, th) })?;
-    let uv = |x: usize, y: usize| ((x as f32 + 0.5) / tw as f32, (y as f32 + 0.5) / th as f32);
     let truth = HdrImage::from_fn(tw, th, |x, y| {
         let (u, v) = uv(x, y);
         scene::albedo(u, v)
     });
-    stage("raster", t);
+    Ok((mesh, raster, truth))
+}
 
-    bar.set_message("capturing the texture under the sky");
-    let t = Instant::now();
-    // The world the camera saw: the lat-long sky, integrated by a fine exact table, not by the
-    // method the solver will choose.
-    let world = Method::Table { level: 2, face: 48 };
-    let lighting_a = build(&probe_a, &world)?;
-    let mut captured = relume_render::relight_texture(&raster, &truth, None, lighting_a.as_ref(), 0)?;
+/// The world the camera saw: the lat-long sky integrated by a fine exact table (not by the
+/// method the solver will choose), with noise and an exposure the solver is not told.
+fn capture(world: &World) -> Result<HdrImage> {
+    let lighting = build(&world.sky, &WORLD_LIGHTING)?;
+    let mut captured =
+        relume_render::relight_texture(&world.raster, &world.truth, None, lighting.as_ref(), 0)?;
     for (i, p) in captured.pixels_mut().iter_mut().enumerate() {
         for c in 0..3 {
             p[c] = (p[c] * EXPOSURE * (1.0 + NOISE * noise(i, c))).max(0.0);
         }
     }
-    stage("capture", t);
+    Ok(captured)
+}
 
-    bar.set_message("delighting from the mirror ball");
-    let t = Instant::now();
-    let (validation, count) = mesh_normals(&raster);
-    let choice_a = auto::choose(&ball, 0.01, &validation, count)?;
-    let card: Vec<bool> = (0..tw * th)
+/// How the demo's lighting of the world is computed: a fine exact table.
+const WORLD_LIGHTING: Method = Method::Table { level: 2, face: 48 };
+
+/// The grey card's texels.
+fn card() -> Vec<bool> {
+    let (tw, th) = TEXTURE;
+    (0..tw * th)
         .map(|i| {
             let (u, v) = uv(i % tw, i / tw);
             scene::grey_card(u, v)
         })
-        .collect();
+        .collect()
+}
+
+/// The paper's method on the capture: auto irradiance from the mirror ball, the solve
+/// calibrated on the grey card, filled and grown.
+fn delight(world: &World, captured: &HdrImage, card: &[bool]) -> Result<(Solution, auto::Choice)> {
+    let (validation, count) = texel_normals(&world.raster, MESH_VALIDATION);
+    let choice = auto::choose(&world.ball, 0.01, &validation, count)?;
     let options =
-        SolveOptions { calibration: Some(Calibration { value: 0.18, mask: &card }), ..Default::default() };
-    let capture = Captured { radiance: &captured, emission: None, clipped: None };
+        SolveOptions { calibration: Some(Calibration { value: 0.18, mask: card }), ..Default::default() };
+    let capture = Captured { radiance: captured, emission: None, clipped: None };
     let mut solution =
-        relume_albedo::solve(&raster, &capture, choice_a.irradiance.as_ref(), &ball, &options)?;
+        relume_albedo::solve(&world.raster, &capture, choice.irradiance.as_ref(), &world.ball, &options)?;
     relume_albedo::fill(&mut solution, Fill::PushPull);
     relume_albedo::dilate_gutter(&mut solution, 8);
+    Ok((solution, choice))
+}
+
+/// Mean and 95th percentile of the relative albedo error over valid texels off the card.
+fn albedo_error(solution: &Solution, truth: &HdrImage, card: &[bool]) -> (f64, f64) {
     let mut errors: Vec<f64> = Vec::new();
-    for i in 0..tw * th {
+    for i in 0..truth.pixels().len() {
         if solution.status[i] == TexelStatus::Valid && !card[i] {
             let (a, r) = (solution.albedo.pixels()[i], truth.pixels()[i]);
             for c in 0..3 {
@@ -122,117 +137,136 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         }
     }
     errors.sort_by(f64::total_cmp);
-    let mean_error = errors.iter().sum::<f64>() / errors.len().max(1) as f64;
-    let p95_error = errors.get(errors.len() * 95 / 100).copied().unwrap_or(0.0);
-    stage("delight", t);
+    let mean = errors.iter().sum::<f64>() / errors.len().max(1) as f64;
+    (mean, errors.get(errors.len() * 95 / 100).copied().unwrap_or(0.0))
+}
 
-    bar.set_message("relighting under the studio");
-    let t = Instant::now();
-    let choice_b = auto::choose(&probe_b, 0.01, &validation, count)?;
-    let relit =
-        relume_render::relight_texture(&raster, &solution.albedo, None, choice_b.irradiance.as_ref(), 8)?;
-    stage("relight", t);
+/// The three camera views of the panel and the relit view's error against the truth's.
+struct Views {
+    panel: HdrImage,
+    view_error: f64,
+    raw_gain: f32,
+}
 
-    bar.set_message("camera views: raw capture, relit, ground truth");
-    let t = Instant::now();
-    let (min, max) = mesh
+/// The mean luminance of a film's fully covered pixels.
+fn mean_on_object(film: &relume_render::Film) -> f64 {
+    let (sum, n) = film
+        .image
+        .pixels()
+        .iter()
+        .zip(&film.coverage)
+        .filter(|(_, c)| **c == 1.0)
+        .fold((0.0f64, 0usize), |(s, n), (p, _)| (s + relume_probe::luminance(*p) as f64, n + 1));
+    sum / n.max(1) as f64
+}
+
+/// Raw capture, relit diffuse map and ground truth in the studio, from one camera.
+fn views(world: &World, captured: &HdrImage, albedo: &HdrImage, studio: &dyn Irradiance) -> Result<Views> {
+    let (min, max) = world
+        .mesh
         .positions
         .iter()
         .fold((glam::Vec3::splat(f32::INFINITY), glam::Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), p| {
             (lo.min(*p), hi.max(*p))
         });
     let camera = Camera::framing(min, max, 35.0, 1.0)?;
-    let view_options = RenderOptions { width: VIEW, height: VIEW, spp: 4, background: Background::Probe };
-    let lighting_b = build(&probe_b, &world)?;
+    let options = RenderOptions { width: VIEW, height: VIEW, spp: 4, background: Background::Probe };
+    let truth_lighting = build(&world.studio, &WORLD_LIGHTING)?;
     let (raw_mip, albedo_mip, truth_mip) =
-        (MipMap::new(&scaled(&captured, 1.0 / EXPOSURE)), MipMap::new(&solution.albedo), MipMap::new(&truth));
-    let view = |surface: &Surface| relume_render::render(&mesh, &camera, surface, &probe_b, &view_options);
-    let irradiance_b: &dyn Irradiance = choice_b.irradiance.as_ref();
+        (MipMap::new(&scaled(captured, 1.0 / EXPOSURE)), MipMap::new(albedo), MipMap::new(&world.truth));
+    let view =
+        |surface: &Surface| relume_render::render(&world.mesh, &camera, surface, &world.studio, &options);
     let mut raw = view(&Surface::Baked { texture: &raw_mip })?;
-    let lit = view(&Surface::Relit { albedo: &albedo_mip, irradiance: irradiance_b })?;
-    let real = view(&Surface::Relit { albedo: &truth_mip, irradiance: lighting_b.as_ref() })?;
+    let lit = view(&Surface::Relit { albedo: &albedo_mip, irradiance: studio })?;
+    let real = view(&Surface::Relit { albedo: &truth_mip, irradiance: truth_lighting.as_ref() })?;
     // The raw capture is in the sky's units, far brighter than the studio: match its mean to
     // the relit view's so that the panel compares the lighting baked into it, not its exposure.
-    let mean_on_object = |film: &relume_render::Film| {
-        let (sum, n) = film
-            .image
-            .pixels()
-            .iter()
-            .zip(&film.coverage)
-            .filter(|(_, c)| **c == 1.0)
-            .fold((0.0f64, 0usize), |(s, n), (p, _)| (s + relume_probe::luminance(*p) as f64, n + 1));
-        sum / n.max(1) as f64
-    };
-    let matched = (mean_on_object(&lit) / mean_on_object(&raw).max(1e-12)) as f32;
+    let raw_gain = (mean_on_object(&lit) / mean_on_object(&raw).max(1e-12)) as f32;
     for (p, c) in raw.image.pixels_mut().iter_mut().zip(&raw.coverage) {
-        *p = p.map(|v| v * (c * matched + (1.0 - c)));
+        *p = p.map(|v| v * (c * raw_gain + (1.0 - c)));
     }
     let panel = HdrImage::from_fn(3 * VIEW, VIEW, |x, y| {
         let films = [&raw.image, &lit.image, &real.image];
         films[x / VIEW].get(x % VIEW, y)
     });
-    let mut view_errors: Vec<f64> = Vec::new();
+    let mut errors: Vec<f64> = Vec::new();
     for i in 0..VIEW * VIEW {
         if lit.coverage[i] == 1.0 {
             let (a, r) = (lit.image.pixels()[i], real.image.pixels()[i]);
             for c in 0..3 {
-                view_errors.push(((a[c] - r[c]).abs() / r[c].max(1e-4)) as f64);
+                errors.push(((a[c] - r[c]).abs() / r[c].max(1e-4)) as f64);
             }
         }
     }
-    let view_mean = view_errors.iter().sum::<f64>() / view_errors.len().max(1) as f64;
-    stage("render", t);
+    let view_error = errors.iter().sum::<f64>() / errors.len().max(1) as f64;
+    Ok(Views { panel, view_error, raw_gain })
+}
 
-    bar.set_message("writing");
-    let t = Instant::now();
+/// Every image the demo writes into `out`.
+fn write_images(
+    out: &Path,
+    world: &World,
+    captured: &HdrImage,
+    solution: &Solution,
+    relit: &HdrImage,
+    panel: &HdrImage,
+) -> Result<()> {
     let exr = WriteOptions::default();
     let latlong = WriteOptions { mapping: Some(Mapping::LatLong), ..exr };
     let shown = WriteOptions { exposure: -1.0, ..exr };
     let plain = WriteOptions { tonemap: Tonemap::Clamp, ..exr };
-    io::write_image(&out.join("probe_a_sky.exr"), probe_a.image(), &latlong)?;
-    io::write_image(&out.join("probe_a_sky.png"), probe_a.image(), &shown)?;
-    io::write_image(&out.join("probe_a_mirrorball.exr"), ball.image(), &exr)?;
-    io::write_image(&out.join("probe_a_mirrorball.png"), ball.image(), &shown)?;
-    io::write_image(&out.join("probe_b_studio.exr"), probe_b.image(), &latlong)?;
-    io::write_image(&out.join("probe_b_studio.png"), probe_b.image(), &shown)?;
-    io::write_image(&out.join("captured.exr"), &captured, &exr)?;
-    io::write_image(&out.join("albedo_truth.exr"), &truth, &exr)?;
+    io::write_image(&out.join("probe_a_sky.exr"), world.sky.image(), &latlong)?;
+    io::write_image(&out.join("probe_a_sky.png"), world.sky.image(), &shown)?;
+    io::write_image(&out.join("probe_a_mirrorball.exr"), world.ball.image(), &exr)?;
+    io::write_image(&out.join("probe_a_mirrorball.png"), world.ball.image(), &shown)?;
+    io::write_image(&out.join("probe_b_studio.exr"), world.studio.image(), &latlong)?;
+    io::write_image(&out.join("probe_b_studio.png"), world.studio.image(), &shown)?;
+    io::write_image(&out.join("captured.exr"), captured, &exr)?;
+    io::write_image(&out.join("albedo_truth.exr"), &world.truth, &exr)?;
     io::write_image(&out.join("albedo.exr"), &solution.albedo, &exr)?;
     io::write_image(&out.join("albedo.png"), &solution.albedo, &plain)?;
+    let (tw, th) = TEXTURE;
     let confidence = HdrImage::new(tw, th, solution.confidence.iter().map(|c| [*c; 3]).collect())?;
     io::write_image(&out.join("confidence.png"), &confidence, &plain)?;
-    io::write_image(&out.join("relit_studio.exr"), &relit, &exr)?;
-    io::write_image(&out.join("panel.exr"), &panel, &exr)?;
-    io::write_image(&out.join("panel.png"), &panel, &WriteOptions { exposure: 1.0, ..exr })?;
-    stage("write", t);
-    bar.finish_and_clear();
-    timings.insert("total".into(), json!(ms(t_start.elapsed())));
+    io::write_image(&out.join("relit_studio.exr"), relit, &exr)?;
+    io::write_image(&out.join("panel.exr"), panel, &exr)?;
+    io::write_image(&out.join("panel.png"), panel, &WriteOptions { exposure: 1.0, ..exr })?;
+    Ok(())
+}
 
-    let c = solution.counts;
-    let report = json!({
-        "probes": {
-            "a": {"model": "Preetham 1999, turbidity 3, sun 35° up", "mapping_seen_by_solver": "mirrorball",
-                  "power": probe_a.stats().power, "mirrorball_power": ball.stats().power},
-            "b": {"model": "studio: key, fill and rim lights", "power": probe_b.stats().power},
-        },
-        "capture": {"exposure_unknown_to_solver": EXPOSURE, "noise_rel_sd": NOISE, "texture": [tw, th]},
-        "delight": {
-            "method": choice_a.chosen.method.label(),
-            "estimated_error": {"rel_rms": choice_a.chosen.error.rel_rms, "rel_max": choice_a.chosen.error.rel_max},
-            "calibration_scale": solution.scale,
-            "recovered_exposure": 1.0 / solution.scale,
-            "texels": {"covered": c.covered, "valid": c.valid, "below_floor": c.below_floor, "filled": c.filled},
-            "albedo_error_vs_truth": {"mean_rel": mean_error, "p95_rel": p95_error},
-        },
-        "relight": {
-            "method": choice_b.chosen.method.label(),
-            "estimated_error": {"rel_rms": choice_b.chosen.error.rel_rms, "rel_max": choice_b.chosen.error.rel_max},
-            "view_error_vs_truth": {"mean_rel": view_mean},
-        },
-        "panel": ["raw capture (exposure-matched) in the studio", "relit diffuse map", "ground truth"],
-        "raw_capture_display_gain": matched,
-        "timings_ms": timings,
-    });
+/// `relume demo`
+pub fn run(args: &DemoArgs) -> Result<()> {
+    let out = &args.output;
+    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the folder", out.display()))?;
+    let stages = Stages::new(7);
+    let (sky, studio, ball) =
+        stages.run("probes", "probes: a Preetham sky, a studio, and the sky as a mirror ball", probes)?;
+    let (mesh, raster, truth) = stages.run("raster", "mesh, UV raster and the true albedo", geometry)?;
+    let world = World { sky, studio, ball, mesh, raster, truth };
+    let captured = stages.run("capture", "capturing the texture under the sky", || capture(&world))?;
+    let card = card();
+    let (solution, choice_a) =
+        stages.run("delight", "delighting from the mirror ball", || delight(&world, &captured, &card))?;
+    let (mean_error, p95_error) = albedo_error(&solution, &world.truth, &card);
+    let (relit, choice_b) = stages.run("relight", "relighting under the studio", || -> Result<_> {
+        let (validation, count) = texel_normals(&world.raster, MESH_VALIDATION);
+        let choice = auto::choose(&world.studio, 0.01, &validation, count)?;
+        let relit = relume_render::relight_texture(
+            &world.raster,
+            &solution.albedo,
+            None,
+            choice.irradiance.as_ref(),
+            8,
+        )?;
+        Ok((relit, choice))
+    })?;
+    let views = stages.run("render", "camera views: raw capture, relit, ground truth", || {
+        views(&world, &captured, &solution.albedo, choice_b.irradiance.as_ref())
+    })?;
+    stages
+        .run("write", "writing", || write_images(out, &world, &captured, &solution, &relit, &views.panel))?;
+    let errors = Errors { mean: mean_error, p95: p95_error, view: views.view_error };
+    let report = report(&world, &solution, (&choice_a, &choice_b), &errors, views.raw_gain, stages.finish());
     crate::report::write_json(&out.join("report.json"), &report)?;
     println!("relume demo: wrote {}/", out.display());
     println!(
@@ -246,13 +280,20 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     println!(
         "  relit under the studio with {}: view error {:.2}% mean against the ground truth",
         choice_b.chosen.method.label(),
-        100.0 * view_mean
+        100.0 * views.view_error
     );
     println!(
         "  panel.png: raw capture | relit | ground truth; report.json; {:.0} ms in all",
-        ms(t_start.elapsed())
+        report.timings_ms.get("total").unwrap_or(0.0)
     );
     Ok(())
+}
+
+/// What the demo measured against its own truth.
+struct Errors {
+    mean: f64,
+    p95: f64,
+    view: f64,
 }
 
 /// A scaled copy of an image.

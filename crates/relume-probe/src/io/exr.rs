@@ -5,7 +5,7 @@ use std::io::{BufReader, Cursor, Seek, Write};
 use exr::prelude::*;
 
 use crate::color::Chromaticities;
-use crate::error::{Error, Result};
+use crate::error::{Error, ErrorKind, Result};
 use crate::image::HdrImage;
 use crate::mapping::Mapping;
 
@@ -22,9 +22,13 @@ fn exr_error(what: &str, e: exr::error::Error) -> Error {
     match e {
         exr::error::Error::NotSupported(m) => Error::not_supported(what, m.to_string()),
         exr::error::Error::Io(io) if io.kind() == std::io::ErrorKind::UnexpectedEof => {
-            Error::invalid(what, "truncated EXR")
+            Error::new(what, ErrorKind::Truncated, "truncated EXR")
         }
         exr::error::Error::Io(io) => Error::invalid(what, format!("EXR read failed: {io}")),
+        // The exr crate reports a chunk table that points past the end of the data this way.
+        exr::error::Error::Invalid(m) if m.contains("missing bytes") => {
+            Error::new(what, ErrorKind::Truncated, format!("truncated EXR ({m})"))
+        }
         exr::error::Error::Invalid(m) => Error::invalid(what, format!("corrupt EXR: {m}")),
         exr::error::Error::Aborted => Error::invalid(what, "EXR read aborted"),
     }
@@ -38,14 +42,7 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<(HdrImage, Ex
     let header = meta.headers.first().ok_or_else(|| Error::invalid(what, "EXR has no layers"))?;
     let size = header.layer_size;
     if (size.width() as u64).saturating_mul(size.height() as u64) > max_pixels {
-        return Err(Error::invalid(
-            what,
-            format!(
-                "{}x{} is more than the limit of {max_pixels} pixels (--max-pixels)",
-                size.width(),
-                size.height()
-            ),
-        ));
+        return Err(Error::too_large(what, size.width() as u64, size.height() as u64, max_pixels));
     }
     if header.deep {
         return Err(Error::not_supported(what, "deep EXR data"));
@@ -148,7 +145,7 @@ pub fn encode(
 /// Reads only the header of an EXR file: its size and attributes.
 pub fn read_header(path: &std::path::Path) -> Result<((usize, usize), ExrInfo)> {
     let what = path.display().to_string();
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, &e))?;
     let meta = exr::meta::MetaData::read_from_buffered(BufReader::new(file), false)
         .map_err(|e| exr_error(&what, e))?;
     let header = meta.headers.first().ok_or_else(|| Error::invalid(&what, "EXR has no layers"))?;

@@ -2,7 +2,7 @@
 
 use std::io::Write;
 
-use crate::error::{Error, Result};
+use crate::error::{Error, ErrorKind, Result};
 use crate::image::HdrImage;
 
 /// The header fields relume acts on.
@@ -14,58 +14,122 @@ pub struct HdrHeader {
     pub color_correction: [f32; 3],
 }
 
+/// The header, the size and the scanline order: what comes before the pixels.
+struct Layout {
+    header: HdrHeader,
+    width: usize,
+    height: usize,
+    flip_x: bool,
+    flip_y: bool,
+    /// Offset of the first scanline.
+    start: usize,
+}
+
 /// Decodes a whole .hdr file held in memory.
 pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<(HdrImage, HdrHeader)> {
+    let layout = parse_header(bytes, what, max_pixels)?;
+    let (w, h) = (layout.width, layout.height);
+    let mut scale = [0.0f32; 256];
+    for (e, s) in scale.iter_mut().enumerate().skip(1) {
+        *s = (e as f32 - 136.0).exp2();
+    }
+    let (exposure, corr) = (layout.header.exposure, layout.header.color_correction);
+    let k = [1.0 / (exposure * corr[0]), 1.0 / (exposure * corr[1]), 1.0 / (exposure * corr[2])];
+    let mut pixels = vec![[0.0f32; 3]; w * h];
+    let mut rgbe = vec![0u8; 4 * w];
+    let mut pos = layout.start;
+    for row in 0..h {
+        pos = read_scanline(bytes, pos, &mut rgbe, w)
+            .map_err(|(kind, reason)| Error::new(what, kind, format!("{reason} in scanline {row} of {h}")))?;
+        let y = if layout.flip_y { h - 1 - row } else { row };
+        let out = &mut pixels[y * w..(y + 1) * w];
+        for (x, px) in rgbe.chunks_exact(4).enumerate() {
+            let s = scale[px[3] as usize];
+            // Radiance's colr_color: the mantissa's centre, so truncating writers are unbiased.
+            let v = [
+                (px[0] as f32 + 0.5) * s * k[0],
+                (px[1] as f32 + 0.5) * s * k[1],
+                (px[2] as f32 + 0.5) * s * k[2],
+            ];
+            out[if layout.flip_x { w - 1 - x } else { x }] = if px[3] == 0 { [0.0; 3] } else { v };
+        }
+    }
+    let image = HdrImage::new(w, h, pixels)?;
+    Ok((image, layout.header))
+}
+
+/// Reads the header lines, the resolution line and the scanline order, and checks the size.
+fn parse_header(bytes: &[u8], what: &str, max_pixels: u64) -> Result<Layout> {
     let mut pos = 0usize;
     let line = |pos: &mut usize| -> Result<&[u8]> {
         let rest = &bytes[*pos..];
-        let end =
-            rest.iter().position(|&c| c == b'\n').ok_or_else(|| Error::invalid(what, "truncated header"))?;
+        let end = rest
+            .iter()
+            .position(|&c| c == b'\n')
+            .ok_or_else(|| Error::new(what, ErrorKind::Truncated, "truncated header"))?;
         *pos += end + 1;
         Ok(&rest[..end])
     };
-    let magic = line(&mut pos)?;
-    if !(magic.starts_with(b"#?")) {
+    if !line(&mut pos)?.starts_with(b"#?") {
         return Err(Error::invalid(what, "not a Radiance file (no #? signature)"));
     }
-    let mut exposure = 1.0f32;
-    let mut corr = [1.0f32; 3];
+    let mut header = HdrHeader { exposure: 1.0, color_correction: [1.0; 3] };
     loop {
         if pos > 1 << 16 {
             return Err(Error::invalid(what, "header longer than 64 KiB"));
         }
-        let l = line(&mut pos)?;
-        let l = std::str::from_utf8(l).unwrap_or("").trim();
+        let l = std::str::from_utf8(line(&mut pos)?).unwrap_or("").trim();
         if l.is_empty() {
             break;
         }
-        if let Some(fmt) = l.strip_prefix("FORMAT=") {
-            if fmt.trim() != "32-bit_rle_rgbe" {
-                return Err(Error::not_supported(
-                    what,
-                    format!("pixel format {fmt:?} (only 32-bit_rle_rgbe)"),
-                ));
-            }
-        } else if let Some(v) = l.strip_prefix("EXPOSURE=") {
-            let e: f32 =
-                v.trim().parse().map_err(|_| Error::invalid(what, format!("bad EXPOSURE value {v:?}")))?;
-            if !(e.is_finite() && e > 0.0) {
-                return Err(Error::invalid(what, format!("EXPOSURE must be positive, got {v}")));
-            }
-            exposure *= e;
-        } else if let Some(v) = l.strip_prefix("COLORCORR=") {
-            let vals: Vec<f32> = v.split_whitespace().filter_map(|t| t.parse().ok()).collect();
-            if vals.len() != 3 || vals.iter().any(|c| !(c.is_finite() && *c > 0.0)) {
-                return Err(Error::invalid(what, format!("bad COLORCORR value {v:?}")));
-            }
-            for c in 0..3 {
-                corr[c] *= vals[c];
-            }
-        }
+        header_line(l, what, &mut header)?;
     }
     let res = std::str::from_utf8(line(&mut pos)?)
         .map_err(|_| Error::invalid(what, "bad resolution line"))?
         .to_owned();
+    let (width, height, flip_x, flip_y) = resolution(&res, what)?;
+    if width.saturating_mul(height) > max_pixels {
+        return Err(Error::too_large(what, width, height, max_pixels));
+    }
+    let (width, height) = (width as usize, height as usize);
+    // Even the best RLE needs 2 bytes per 127 pixels of a channel; refuse impossible sizes early.
+    if (bytes.len() - pos) * 128 < width * height / 2 {
+        return Err(Error::new(
+            what,
+            ErrorKind::Truncated,
+            format!("truncated: {} bytes cannot hold {width}x{height} pixels", bytes.len() - pos),
+        ));
+    }
+    Ok(Layout { header, width, height, flip_x, flip_y, start: pos })
+}
+
+/// Acts on one header line: `FORMAT=`, `EXPOSURE=` and `COLORCORR=`; others are ignored.
+fn header_line(l: &str, what: &str, header: &mut HdrHeader) -> Result<()> {
+    if let Some(fmt) = l.strip_prefix("FORMAT=") {
+        if fmt.trim() != "32-bit_rle_rgbe" {
+            return Err(Error::not_supported(what, format!("pixel format {fmt:?} (only 32-bit_rle_rgbe)")));
+        }
+    } else if let Some(v) = l.strip_prefix("EXPOSURE=") {
+        let e: f32 =
+            v.trim().parse().map_err(|_| Error::invalid(what, format!("bad EXPOSURE value {v:?}")))?;
+        if !(e.is_finite() && e > 0.0) {
+            return Err(Error::invalid(what, format!("EXPOSURE must be positive, got {v}")));
+        }
+        header.exposure *= e;
+    } else if let Some(v) = l.strip_prefix("COLORCORR=") {
+        let vals: Vec<f32> = v.split_whitespace().filter_map(|t| t.parse().ok()).collect();
+        if vals.len() != 3 || vals.iter().any(|c| !(c.is_finite() && *c > 0.0)) {
+            return Err(Error::invalid(what, format!("bad COLORCORR value {v:?}")));
+        }
+        for c in 0..3 {
+            header.color_correction[c] *= vals[c];
+        }
+    }
+    Ok(())
+}
+
+/// The resolution line `-Y H +X W` (or one of its flips): width, height, flip x, flip y.
+fn resolution(res: &str, what: &str) -> Result<(u64, u64, bool, bool)> {
     let tokens: Vec<&str> = res.split_whitespace().collect();
     if tokens.len() != 4 {
         return Err(Error::invalid(what, format!("bad resolution line {res:?}")));
@@ -82,60 +146,24 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<(HdrImage, Hd
         ("+Y", "+X") => (true, false),
         ("-Y", "-X") => (false, true),
         ("+Y", "-X") => (true, true),
-        _ => {
-            return Err(Error::not_supported(what, format!("scanline order {res:?} (transposed images)")));
-        }
+        _ => return Err(Error::not_supported(what, format!("scanline order {res:?} (transposed images)"))),
     };
-    let (h, w) = (dim(tokens[1])?, dim(tokens[3])?);
-    if w.saturating_mul(h) > max_pixels {
-        return Err(Error::invalid(
-            what,
-            format!("{w}x{h} is more than the limit of {max_pixels} pixels (--max-pixels)"),
-        ));
-    }
-    let (w, h) = (w as usize, h as usize);
-    // Even the best RLE needs 2 bytes per 127 pixels of a channel; refuse impossible sizes early.
-    if (bytes.len() - pos) * 128 < w * h / 2 {
-        return Err(Error::invalid(
-            what,
-            format!("truncated: {} bytes cannot hold {w}x{h} pixels", bytes.len() - pos),
-        ));
-    }
-
-    let mut scale = [0.0f32; 256];
-    for (e, s) in scale.iter_mut().enumerate().skip(1) {
-        *s = (e as f32 - 136.0).exp2();
-    }
-    let k = [1.0 / (exposure * corr[0]), 1.0 / (exposure * corr[1]), 1.0 / (exposure * corr[2])];
-    let mut pixels = vec![[0.0f32; 3]; w * h];
-    let mut rgbe = vec![0u8; 4 * w];
-    for row in 0..h {
-        pos = read_scanline(bytes, pos, &mut rgbe, w)
-            .map_err(|reason| Error::invalid(what, format!("{reason} in scanline {row} of {h}")))?;
-        let y = if flip_y { h - 1 - row } else { row };
-        let out = &mut pixels[y * w..(y + 1) * w];
-        for (x, px) in rgbe.chunks_exact(4).enumerate() {
-            let s = scale[px[3] as usize];
-            // Radiance's colr_color: the mantissa's centre, so truncating writers are unbiased.
-            let v = [
-                (px[0] as f32 + 0.5) * s * k[0],
-                (px[1] as f32 + 0.5) * s * k[1],
-                (px[2] as f32 + 0.5) * s * k[2],
-            ];
-            out[if flip_x { w - 1 - x } else { x }] = if px[3] == 0 { [0.0; 3] } else { v };
-        }
-    }
-    let image = HdrImage::new(w, h, pixels)?;
-    Ok((image, HdrHeader { exposure, color_correction: corr }))
+    Ok((dim(tokens[3])?, dim(tokens[1])?, flip_x, flip_y))
 }
 
 /// Reads one scanline into `rgbe` (4 bytes per pixel, interleaved); returns the new offset.
-fn read_scanline(bytes: &[u8], mut pos: usize, rgbe: &mut [u8], w: usize) -> Result<usize, String> {
-    let truncated = || "truncated".to_string();
+fn read_scanline(
+    bytes: &[u8],
+    mut pos: usize,
+    rgbe: &mut [u8],
+    w: usize,
+) -> Result<usize, (ErrorKind, String)> {
+    let truncated = || (ErrorKind::Truncated, "truncated".to_string());
+    let corrupt = |reason: &str| (ErrorKind::Invalid, reason.to_string());
     let head = bytes.get(pos..pos + 4).ok_or_else(truncated)?;
     if (8..0x8000).contains(&w) && head[0] == 2 && head[1] == 2 && head[2] & 0x80 == 0 {
         if ((head[2] as usize) << 8 | head[3] as usize) != w {
-            return Err("run-length scanline width does not match the image width".into());
+            return Err(corrupt("run-length scanline width does not match the image width"));
         }
         pos += 4;
         for c in 0..4 {
@@ -148,7 +176,7 @@ fn read_scanline(bytes: &[u8], mut pos: usize, rgbe: &mut [u8], w: usize) -> Res
                     let v = *bytes.get(pos).ok_or_else(truncated)?;
                     pos += 1;
                     if x + n > w {
-                        return Err("run-length run overflows the scanline".into());
+                        return Err(corrupt("run-length run overflows the scanline"));
                     }
                     for i in x..x + n {
                         rgbe[4 * i + c] = v;
@@ -156,7 +184,7 @@ fn read_scanline(bytes: &[u8], mut pos: usize, rgbe: &mut [u8], w: usize) -> Res
                     x += n;
                 } else {
                     if count == 0 || x + count > w {
-                        return Err("bad run-length literal count".into());
+                        return Err(corrupt("bad run-length literal count"));
                     }
                     let src = bytes.get(pos..pos + count).ok_or_else(truncated)?;
                     for (i, &v) in src.iter().enumerate() {
@@ -177,11 +205,11 @@ fn read_scanline(bytes: &[u8], mut pos: usize, rgbe: &mut [u8], w: usize) -> Res
         pos += 4;
         if p[0] == 1 && p[1] == 1 && p[2] == 1 {
             if x == 0 {
-                return Err("old-style run before any pixel".into());
+                return Err(corrupt("old-style run before any pixel"));
             }
             let n = (p[3] as usize) << shift;
             if x + n > w || shift > 24 {
-                return Err("old-style run overflows the scanline".into());
+                return Err(corrupt("old-style run overflows the scanline"));
             }
             let prev = [rgbe[4 * x - 4], rgbe[4 * x - 3], rgbe[4 * x - 2], rgbe[4 * x - 1]];
             for i in x..x + n {

@@ -22,10 +22,7 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<Ldr> {
     let (w, h) =
         reader.into_dimensions().map_err(|e| Error::invalid(what, format!("unreadable image: {e}")))?;
     if (w as u64) * (h as u64) > max_pixels {
-        return Err(Error::invalid(
-            what,
-            format!("{w}x{h} is more than the limit of {max_pixels} pixels (--max-pixels)"),
-        ));
+        return Err(Error::too_large(what, w as u64, h as u64, max_pixels));
     }
     let reader = image::ImageReader::new(Cursor::new(bytes))
         .with_guessed_format()

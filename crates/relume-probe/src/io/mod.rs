@@ -151,7 +151,7 @@ pub fn read_image(path: &Path, options: &ReadOptions) -> Result<Loaded> {
     if path.is_dir() {
         return Err(Error::invalid(&what, "is a directory, not an image file"));
     }
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
     decode_image(&bytes, &what, options)
 }
 
@@ -193,6 +193,69 @@ pub fn decode_image(bytes: &[u8], what: &str, options: &ReadOptions) -> Result<L
     Ok(Loaded { image, format, envmap, chromaticities, warnings })
 }
 
+/// The six file paths of a `cube-faces` pattern: `{face}` replaced by `px nx py ny pz nz`.
+pub fn cube_face_paths(pattern: &Path) -> Result<Vec<PathBuf>> {
+    let text = pattern.to_string_lossy();
+    if !text.contains("{face}") {
+        return Err(Error::invalid(
+            pattern.display(),
+            "a cube-faces path must contain {face}, such as sky_{face}.exr",
+        ));
+    }
+    Ok(crate::mapping::FACE_NAMES.iter().map(|f| PathBuf::from(text.replace("{face}", f))).collect())
+}
+
+/// Reads the six square faces a `cube-faces` pattern names into one image, the faces stacked
+/// top to bottom in face order (the [`Mapping::CubeFaces`] layout). Returns it with the paths.
+pub fn read_cube_faces(pattern: &Path, options: &ReadOptions) -> Result<(Loaded, Vec<PathBuf>)> {
+    let paths = cube_face_paths(pattern)?;
+    let mut faces = Vec::with_capacity(6);
+    for p in &paths {
+        faces.push(read_image(p, options)?);
+    }
+    let n = faces[0].image.width();
+    for (f, p) in faces.iter().zip(&paths) {
+        if f.image.width() != n || f.image.height() != n {
+            return Err(Error::new(
+                p.display(),
+                crate::ErrorKind::WrongShape,
+                format!(
+                    "cube faces must all be square and {n}x{n}, this one is {}x{}",
+                    f.image.width(),
+                    f.image.height()
+                ),
+            ));
+        }
+    }
+    let mut pixels = Vec::with_capacity(6 * n * n);
+    let mut warnings = Vec::new();
+    for f in &faces {
+        pixels.extend_from_slice(f.image.pixels());
+        warnings.extend(f.warnings.iter().cloned());
+    }
+    let first = faces.swap_remove(0);
+    Ok((Loaded { image: HdrImage::new(n, 6 * n, pixels)?, warnings, envmap: None, ..first }, paths))
+}
+
+/// Writes an image in the [`Mapping::CubeFaces`] layout (six faces stacked) as the six files
+/// `pattern` names, each written atomically.
+pub fn write_cube_faces(pattern: &Path, image: &HdrImage, options: &WriteOptions) -> Result<()> {
+    let n = image.width();
+    if image.height() != 6 * n {
+        return Err(Error::new(
+            pattern.display(),
+            crate::ErrorKind::WrongShape,
+            format!("a {}x{} image is not six stacked square faces", image.width(), image.height()),
+        ));
+    }
+    let face_options = WriteOptions { mapping: None, ..*options };
+    for (i, path) in cube_face_paths(pattern)?.iter().enumerate() {
+        let face = HdrImage::new(n, n, image.pixels()[i * n * n..(i + 1) * n * n].to_vec())?;
+        write_image(path, &face, &face_options)?;
+    }
+    Ok(())
+}
+
 #[cfg(feature = "hdr")]
 fn decode_hdr(bytes: &[u8], what: &str, options: &ReadOptions) -> Result<HdrImage> {
     Ok(hdr::decode(bytes, what, options.max_pixels)?.0)
@@ -227,8 +290,7 @@ fn decode_exr(
     if let Some(c) = info.chromaticities.filter(|c| !c.is_rec709()) {
         match options.chromaticities {
             ChromaticityPolicy::Keep => warnings.push(format!(
-                "primaries are not Rec.709 (red {:?}, green {:?}, blue {:?}, white {:?}); the stored RGB is kept \
-                 (--chromaticities convert converts to Rec.709)",
+                "primaries are not Rec.709 (red {:?}, green {:?}, blue {:?}, white {:?}); the stored RGB is kept",
                 c.red, c.green, c.blue, c.white
             )),
             ChromaticityPolicy::ConvertToRec709 => {
@@ -381,14 +443,14 @@ pub fn write_atomically(
         std::process::id(),
         TEMP_COUNTER.fetch_add(1, Ordering::Relaxed)
     ));
-    let file = File::create(&temp).map_err(|e| Error::io(&temp, e))?;
+    let file = File::create(&temp).map_err(|e| Error::io(&temp, &e))?;
     let mut out = BufWriter::new(file);
     let result = write(&mut out)
         .map_err(|reason| Error::invalid(&what, format!("write failed: {reason}")))
-        .and_then(|()| out.flush().map_err(|e| Error::io(path, e)))
-        .and_then(|()| out.get_ref().sync_all().map_err(|e| Error::io(path, e)));
+        .and_then(|()| out.flush().map_err(|e| Error::io(path, &e)))
+        .and_then(|()| out.get_ref().sync_all().map_err(|e| Error::io(path, &e)));
     drop(out);
-    match result.and_then(|()| std::fs::rename(&temp, path).map_err(|e| Error::io(path, e))) {
+    match result.and_then(|()| std::fs::rename(&temp, path).map_err(|e| Error::io(path, &e))) {
         Ok(()) => Ok(()),
         Err(e) => {
             let _ = std::fs::remove_file(&temp);

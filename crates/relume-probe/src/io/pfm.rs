@@ -2,7 +2,7 @@
 
 use std::io::Write;
 
-use crate::error::{Error, Result};
+use crate::error::{Error, ErrorKind, Result};
 use crate::image::HdrImage;
 
 /// Decodes a .pfm held in memory.
@@ -45,17 +45,15 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<HdrImage> {
     // Exactly one whitespace byte separates the header from the data.
     pos += 1;
     if w.saturating_mul(h) > max_pixels {
-        return Err(Error::invalid(
-            what,
-            format!("{w}x{h} is more than the limit of {max_pixels} pixels (--max-pixels)"),
-        ));
+        return Err(Error::too_large(what, w, h, max_pixels));
     }
     let (w, h) = (w as usize, h as usize);
     let need = w * h * channels * 4;
     let data = bytes.get(pos..).unwrap_or(&[]);
     if data.len() < need {
-        return Err(Error::invalid(
+        return Err(Error::new(
             what,
+            ErrorKind::Truncated,
             format!("truncated: {w}x{h}x{channels} floats need {need} bytes, found {}", data.len()),
         ));
     }

@@ -1,0 +1,310 @@
+//! `relume delight`: the diffuse map from a mesh, its captured radiance texture and a probe.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Result, bail};
+use relume_albedo::{AboveOne, Calibration, Captured, Counts, Fill, Solution, SolveOptions, TexelStatus};
+use relume_probe::io::{self, WriteOptions};
+use relume_probe::{HdrImage, color::Tonemap};
+use relume_raster::Mesh;
+use serde::Serialize;
+
+use crate::args::DelightArgs;
+use crate::inputs::{self, BadPixelPolicy, LoadedProbe, Texture};
+use crate::lighting::{self, Selection};
+use crate::outputs;
+use crate::report::{MethodReport, show_warnings, write_json};
+use crate::stages::{Stages, Timings};
+
+/// Everything `delight` reads.
+struct Inputs {
+    mesh: Mesh,
+    texture: Texture,
+    emission: Option<HdrImage>,
+    mask: Option<Vec<bool>>,
+    probe: LoadedProbe,
+}
+
+/// A scoped thread's result; a panic in it goes on in the caller.
+fn joined<T>(handle: std::thread::ScopedJoinHandle<'_, T>) -> T {
+    handle.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+}
+
+/// Reads the mesh, texture and probe side by side, then the emission and mask. Errors are
+/// reported in the order the reads would have run one after another, so that a message does
+/// not depend on timing.
+fn read_inputs(args: &DelightArgs) -> Result<Inputs> {
+    let gain = args.units.gain();
+    let (mesh, texture, probe) = std::thread::scope(|scope| {
+        let mesh = scope.spawn(|| inputs::mesh(&args.mesh, &args.mesh_input));
+        let probe = scope
+            .spawn(|| inputs::probe(&args.probe, &args.probe_input, &args.images, BadPixelPolicy::Refuse));
+        let texture = inputs::texture(&args.radiance, &args.images, gain);
+        (joined(mesh), texture, joined(probe))
+    });
+    let (mesh, texture) = (mesh?, texture?);
+    let size = (texture.image.width(), texture.image.height());
+    if size.0 < 2 || size.1 < 2 {
+        bail!("{}: a {}x{} texture is too small to solve", args.radiance.display(), size.0, size.1);
+    }
+    let emission = args
+        .emission
+        .as_ref()
+        .map(|p| inputs::texture_of_size(p, &args.images, gain, size, "emission").map(|t| t.image))
+        .transpose()?;
+    let mask = args.reference_mask.as_ref().map(|p| inputs::mask(p, &args.images, size)).transpose()?;
+    Ok(Inputs { mesh, texture, emission, mask, probe: probe? })
+}
+
+/// Every path the run reads.
+fn input_paths(args: &DelightArgs, probe: &LoadedProbe) -> Vec<PathBuf> {
+    let mut paths = vec![args.mesh.clone(), args.radiance.clone()];
+    paths.extend(args.emission.iter().cloned());
+    paths.extend(args.reference_mask.iter().cloned());
+    paths.extend(probe.files.iter().cloned());
+    paths
+}
+
+/// Solves for the albedo, then fills and grows it.
+fn solve(
+    args: &DelightArgs,
+    inputs: &Inputs,
+    raster: &relume_raster::UvRaster,
+    selection: &Selection,
+) -> Result<Solution> {
+    let captured = Captured {
+        radiance: &inputs.texture.image,
+        emission: inputs.emission.as_ref(),
+        clipped: inputs.texture.clipped.as_deref(),
+    };
+    let options = SolveOptions {
+        floor: args.irradiance_floor,
+        above_one: if args.clamp { AboveOne::Clamp } else { AboveOne::Flag },
+        calibration: match (args.reference_albedo, &inputs.mask) {
+            (Some(value), Some(mask)) => Some(Calibration { value, mask }),
+            _ => None,
+        },
+    };
+    let probe = &inputs.probe.probe;
+    Ok(relume_albedo::solve(raster, &captured, selection.irradiance.as_ref(), probe, &options)?)
+}
+
+/// The albedo, its PNG and the confidence map.
+fn write(args: &DelightArgs, solution: &Solution) -> Result<()> {
+    let options =
+        WriteOptions { tonemap: Tonemap::Clamp, pixel_type: args.pixel_type.into(), ..Default::default() };
+    io::write_image(&args.output, &solution.albedo, &options)?;
+    if let Some(path) = &args.png {
+        io::write_image(path, &solution.albedo, &options)?;
+    }
+    if let Some(path) = &args.confidence {
+        let (w, h) = (solution.albedo.width(), solution.albedo.height());
+        let image = HdrImage::new(w, h, solution.confidence.iter().map(|c| [*c; 3]).collect())?;
+        io::write_image(path, &image, &options)?;
+    }
+    Ok(())
+}
+
+/// What the solve's counts say a user should know.
+fn count_warnings(c: &Counts, clamp: bool, no_fill: bool) -> Vec<String> {
+    let percent = |n: usize| 100.0 * n as f64 / c.covered.max(1) as f64;
+    let mut warnings = Vec::new();
+    if c.albedo_above_one > 0 {
+        warnings.push(format!(
+            "{} texels ({:.2}% of covered) have albedo above 1, which no passive surface has: the exposure, --scale or --probe-scale is probably wrong{}",
+            c.albedo_above_one,
+            percent(c.albedo_above_one),
+            if clamp { "; clamped to 1" } else { " (--clamp clips them)" }
+        ));
+    }
+    if c.covered > 0 && c.valid * 2 < c.covered {
+        let rest = if no_fill { "black" } else { "filled from their neighbours" };
+        warnings.push(format!(
+            "only {:.1}% of covered texels could be solved; the rest are {rest}",
+            percent(c.valid)
+        ));
+    }
+    if c.clipped > 0 {
+        warnings.push(format!("{} texels clipped in the capture and were not solved", c.clipped));
+    }
+    if c.negative_radiance > 0 {
+        warnings.push(format!(
+            "{} channel values were negative after subtracting the emission and were clamped to 0",
+            c.negative_radiance
+        ));
+    }
+    if c.overlapping > 0 {
+        warnings.push(format!(
+            "{} texels are covered by overlapping UV islands; their albedo belongs to one of the surfaces",
+            c.overlapping
+        ));
+    }
+    if c.no_normal > 0 {
+        warnings.push(format!("{} covered texels have no usable normal", c.no_normal));
+    }
+    warnings
+}
+
+/// Texel counts as the report gives them.
+#[derive(Serialize)]
+struct TexelCounts {
+    covered: usize,
+    valid: usize,
+    below_floor: usize,
+    clipped: usize,
+    overlapping: usize,
+    albedo_above_one: usize,
+    no_normal: usize,
+    negative_radiance: usize,
+    filled: usize,
+    gutter: usize,
+}
+
+impl From<Counts> for TexelCounts {
+    fn from(c: Counts) -> Self {
+        TexelCounts {
+            covered: c.covered,
+            valid: c.valid,
+            below_floor: c.below_floor,
+            clipped: c.clipped,
+            overlapping: c.overlapping,
+            albedo_above_one: c.albedo_above_one,
+            no_normal: c.no_normal,
+            negative_radiance: c.negative_radiance,
+            filled: c.filled,
+            gutter: c.gutter,
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct Floor {
+    fraction: f32,
+    e_over_pi: [f32; 3],
+}
+
+#[derive(Serialize)]
+struct AlbedoStats {
+    mean: [f32; 3],
+    p01: [f32; 3],
+    p99: [f32; 3],
+}
+
+#[derive(Serialize)]
+struct RimShare {
+    mean_share: f32,
+}
+
+/// The `--report` of `relume delight`.
+#[derive(Serialize)]
+struct DelightReport {
+    mesh: String,
+    radiance: String,
+    probe: String,
+    width: usize,
+    height: usize,
+    #[serde(flatten)]
+    method: MethodReport,
+    texels: TexelCounts,
+    irradiance_floor: Floor,
+    albedo: AlbedoStats,
+    scale: f32,
+    texture_gain: f32,
+    mirror_ball_rim: Option<RimShare>,
+    timings_ms: Timings,
+    warnings: Vec<String>,
+}
+
+/// The mean share of valid texels' light from a mirror ball's rim.
+fn rim_share(solution: &Solution) -> Option<RimShare> {
+    let shares = solution.rim_share.as_ref()?;
+    let valid: Vec<f32> = shares
+        .iter()
+        .zip(&solution.status)
+        .filter(|(_, s)| **s == TexelStatus::Valid)
+        .map(|(v, _)| *v)
+        .collect();
+    Some(RimShare { mean_share: valid.iter().sum::<f32>() / valid.len().max(1) as f32 })
+}
+
+fn report(
+    args: &DelightArgs,
+    selection: &Selection,
+    solution: &Solution,
+    timings: Timings,
+    warnings: Vec<String>,
+) -> DelightReport {
+    let s = &solution.stats;
+    DelightReport {
+        mesh: args.mesh.display().to_string(),
+        radiance: args.radiance.display().to_string(),
+        probe: args.probe.display().to_string(),
+        width: solution.albedo.width(),
+        height: solution.albedo.height(),
+        method: MethodReport::new(selection, args.method.tolerance),
+        texels: solution.counts.into(),
+        irradiance_floor: Floor { fraction: args.irradiance_floor, e_over_pi: solution.floor },
+        albedo: AlbedoStats { mean: s.mean, p01: s.p01, p99: s.p99 },
+        scale: solution.scale,
+        texture_gain: args.units.gain(),
+        mirror_ball_rim: rim_share(solution),
+        timings_ms: timings,
+        warnings,
+    }
+}
+
+/// `relume delight`
+pub fn run(args: &DelightArgs) -> Result<()> {
+    let stages = Stages::new(6);
+    let inputs = stages.run("load", "loading", || read_inputs(args))?;
+    let outputs: Vec<&Path> =
+        [Some(&args.output), args.png.as_ref(), args.confidence.as_ref(), args.report.report.as_ref()]
+            .into_iter()
+            .flatten()
+            .map(|p| p.as_path())
+            .collect();
+    outputs::refuse_overwrite(&outputs, &input_paths(args, &inputs.probe))?;
+    let size = (inputs.texture.image.width(), inputs.texture.image.height());
+    let raster = stages.run("raster", "rasterising", || {
+        inputs::raster(&inputs.mesh, &args.mesh, &args.mesh_input, size, 0)
+    })?;
+    let probe = &inputs.probe.probe;
+    let selection = stages.run("prefilter", "prefiltering", || {
+        lighting::select_for_texels(probe, &args.method, &raster, &args.mesh)
+    })?;
+    let mut solution = stages.run("solve", "solving", || solve(args, &inputs, &raster, &selection))?;
+    stages.run("fill", "filling", || {
+        relume_albedo::fill(&mut solution, if args.no_fill { Fill::Black } else { Fill::PushPull });
+        relume_albedo::dilate_gutter(&mut solution, args.gutter.gutter);
+    });
+    stages.run("write", "writing", || write(args, &solution))?;
+    let timings = stages.finish();
+    let mut warnings = inputs::probe_warnings(&inputs.probe);
+    warnings.extend(selection.warnings.iter().cloned());
+    warnings.extend(count_warnings(&solution.counts, args.clamp, args.no_fill));
+    warnings.extend(inputs::mesh_warnings(&inputs.mesh, &args.mesh));
+    show_warnings(&warnings);
+    let c = solution.counts;
+    let m = solution.stats.mean;
+    let calibrated = if solution.scale != 1.0 {
+        format!(", calibration scale {:.4}", solution.scale)
+    } else {
+        String::new()
+    };
+    eprintln!(
+        "relume: {} (estimated max relative error {:.4}); {} of {} texels valid, {} filled; albedo mean {:.3} {:.3} {:.3}{calibrated} -> {}",
+        selection.method.label(),
+        selection.error.stats.rel_max,
+        c.valid,
+        c.covered,
+        c.filled,
+        m[0],
+        m[1],
+        m[2],
+        args.output.display()
+    );
+    if let Some(path) = &args.report.report {
+        write_json(path, &report(args, &selection, &solution, timings, warnings))?;
+    }
+    Ok(())
+}

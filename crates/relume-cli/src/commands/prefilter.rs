@@ -1,0 +1,159 @@
+//! `relume prefilter`: diffuse irradiance by any method, with its measured error.
+
+use anyhow::{Context, Result};
+use relume_prefilter::metrics::fibonacci;
+use relume_prefilter::{ExactIrradiance, Irradiance, auto, bake, sh};
+use relume_probe::io::{self, WriteOptions};
+use relume_probe::{Mapping, Probe};
+use serde::Serialize;
+
+use crate::args::PrefilterArgs;
+use crate::inputs::{self, BadPixelPolicy};
+use crate::lighting::{self, Selection};
+use crate::outputs;
+use crate::report::{MethodReport, Normals, show_warnings, write_json};
+use crate::stages::{Stages, Timings};
+
+/// Directions on which errors are estimated: enough for a stable maximum, few enough to be fast.
+const VALIDATION: usize = 256;
+/// Directions on which SH negativity is measured.
+const NEGATIVITY: usize = 4096;
+
+/// How far below zero a series method rings, against the exact minimum.
+#[derive(Serialize, Default)]
+struct Ringing {
+    /// The share of directions where some channel of E is negative before clamping.
+    negative_fraction: f64,
+    /// The method's minimum luminance of E/π, unclamped.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    min_irradiance: Option<f64>,
+    /// Exact quadrature's minimum over the same directions.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    exact_min_irradiance: Option<f64>,
+}
+
+/// The `--report` of `relume prefilter`.
+#[derive(Serialize)]
+struct PrefilterReport {
+    probe: String,
+    #[serde(flatten)]
+    method: MethodReport,
+    #[serde(flatten)]
+    ringing: Ringing,
+    clamped_evaluations: u64,
+    timings_ms: Timings,
+    warnings: Vec<String>,
+}
+
+/// Negativity and ringing, for methods whose series can go negative; warnings say what it means.
+fn ringing(
+    probe: &Probe,
+    selection: &Selection,
+    tolerance: f64,
+    warnings: &mut Vec<String>,
+) -> Result<Ringing> {
+    let dirs = fibonacci(NEGATIVITY);
+    let Some(neg) = selection.irradiance.negativity(&dirs) else { return Ok(Ringing::default()) };
+    let exact_min = ExactIrradiance::new(probe, auto::reference_level(probe).max(4))?
+        .eval_batch(&dirs)
+        .iter()
+        .map(|e| relume_probe::luminance(*e) as f64)
+        .fold(f64::INFINITY, f64::min);
+    let undershoot = if exact_min > 0.0 { (exact_min - neg.min) / exact_min } else { 0.0 };
+    let name = selection.method.label();
+    if neg.negative_fraction > 0.0 {
+        warnings.push(format!(
+            "{name} rings: E is negative over {:.2}% of the sphere (minimum luminance {:.4}); evaluation clamps it to 0",
+            100.0 * neg.negative_fraction,
+            neg.min
+        ));
+    } else if undershoot > tolerance && selection.error.stats.rel_max > tolerance {
+        warnings.push(format!(
+            "{name} rings: its minimum E/π undershoots the exact minimum by {:.1}%, a sign of compact bright sources (try --method hybrid)",
+            100.0 * undershoot
+        ));
+    }
+    Ok(Ringing {
+        negative_fraction: neg.negative_fraction,
+        min_irradiance: Some(neg.min),
+        exact_min_irradiance: Some(exact_min),
+    })
+}
+
+/// `relume prefilter`
+pub fn run(args: &PrefilterArgs) -> Result<()> {
+    let stages = Stages::new(3);
+    let input = stages.run("load", "loading", || {
+        inputs::probe(&args.probe, &args.input, &args.images, BadPixelPolicy::Refuse)
+    })?;
+    let mut warnings = inputs::probe_warnings(&input);
+    let planned: Vec<&std::path::Path> = [&args.output, &args.sh_json, &args.report.report]
+        .into_iter()
+        .flatten()
+        .map(|p| p.as_path())
+        .collect();
+    outputs::refuse_overwrite(&planned, &input.files)?;
+    let probe = &input.probe;
+    let to = Mapping::from(args.to);
+    let (w, h) = match args.size {
+        Some(s) => s.for_mapping(to).map_err(|e| anyhow::anyhow!("--size {s}: {e}"))?,
+        None => to.size_for(if to == Mapping::LatLong { 128 } else { 64 }),
+    };
+    let (selection, ringing, image) = stages.run("prefilter", "prefiltering", || -> Result<_> {
+        let validation = fibonacci(VALIDATION);
+        let selection = lighting::select(probe, &args.method, &validation, Normals::Fibonacci, w * h)?;
+        let ringing = ringing(probe, &selection, args.method.tolerance, &mut warnings)?;
+        let image =
+            args.output.as_ref().map(|_| bake(selection.irradiance.as_ref(), to, w, h)).transpose()?;
+        Ok((selection, ringing, image))
+    })?;
+    warnings.extend(selection.warnings.iter().cloned());
+    stages.run("write", "writing", || -> Result<()> {
+        if let (Some(path), Some(image)) = (&args.output, &image) {
+            let options = WriteOptions {
+                mapping: Some(to),
+                pixel_type: args.pixel_type.into(),
+                exposure: args.preview.exposure,
+                tonemap: args.preview.tonemap.into(),
+            };
+            io::write_image(path, image, &options).with_context(|| "writing the irradiance map")?;
+        }
+        if let Some(path) = &args.sh_json {
+            let order = args.method.order;
+            let coefficients = sh::project_probe(probe, order)?;
+            let json = serde_json::json!({"order": order, "convention": "ramamoorthi-hanrahan", "coefficients": coefficients});
+            write_json(path, &json)?;
+        }
+        Ok(())
+    })?;
+    let clamps = selection.irradiance.clamp_count();
+    if clamps > 0 {
+        warnings.push(format!("{clamps} evaluations clamped a negative E to 0"));
+    }
+    let timings = stages.finish();
+    show_warnings(&warnings);
+    let e = &selection.error.stats;
+    eprintln!(
+        "relume: {} — estimated max relative error {:.4} (rms {:.4}) in {:.1} ms",
+        selection.method.label(),
+        e.rel_max,
+        e.rel_rms,
+        timings.get("prefilter").unwrap_or(0.0)
+    );
+    let report = PrefilterReport {
+        probe: args.probe.display().to_string(),
+        method: MethodReport::new(&selection, args.method.tolerance),
+        ringing,
+        clamped_evaluations: clamps,
+        timings_ms: timings,
+        warnings,
+    };
+    match &args.report.report {
+        Some(path) => write_json(path, &report)?,
+        None if args.output.is_none() && args.sh_json.is_none() => {
+            println!("{}", serde_json::to_string_pretty(&report)?)
+        }
+        None => {}
+    }
+    Ok(())
+}

@@ -1,0 +1,148 @@
+//! `relume probe info` and `relume probe convert`.
+
+use anyhow::Result;
+use relume_probe::io::{self, WriteOptions};
+use relume_probe::{LatLongConvention, Mapping};
+use serde::Serialize;
+
+use crate::args::{ConvertArgs, InfoArgs};
+use crate::inputs::{self, BadPixelPolicy, LoadedProbe};
+use crate::outputs;
+use crate::report::show_warnings;
+
+/// The primaries a file declares.
+#[derive(Serialize)]
+struct Primaries {
+    red: [f64; 2],
+    green: [f64; 2],
+    blue: [f64; 2],
+    white: [f64; 2],
+    rec709: bool,
+}
+
+/// `relume probe info --json`.
+#[derive(Serialize)]
+struct InfoReport {
+    file: String,
+    format: &'static str,
+    mapping: &'static str,
+    width: usize,
+    height: usize,
+    channels: usize,
+    valid_pixels: usize,
+    min: [f64; 3],
+    max: [f64; 3],
+    mean: [f64; 3],
+    power: [f64; 3],
+    brightest_direction: [f32; 3],
+    nan: usize,
+    inf: usize,
+    negative: usize,
+    chromaticities: Option<Primaries>,
+    warnings: Vec<String>,
+}
+
+fn info_report(args: &InfoArgs, input: &LoadedProbe, warnings: Vec<String>) -> InfoReport {
+    let probe = &input.probe;
+    let stats = probe.stats();
+    InfoReport {
+        file: args.file.display().to_string(),
+        format: input.format.name(),
+        mapping: probe.mapping().name(),
+        width: probe.image().width(),
+        height: probe.image().height(),
+        channels: 3,
+        valid_pixels: stats.valid_pixels,
+        min: stats.min,
+        max: stats.max,
+        mean: stats.mean,
+        power: stats.power,
+        brightest_direction: stats.brightest_direction.vec().to_array(),
+        // Counted over the whole file, as read: a cross's empty tiles and a ball's corners too.
+        nan: input.bad.nan,
+        inf: input.bad.inf,
+        negative: input.bad.negative,
+        chromaticities: input.chromaticities.map(|c| Primaries {
+            red: c.red,
+            green: c.green,
+            blue: c.blue,
+            white: c.white,
+            rec709: c.is_rec709(),
+        }),
+        warnings,
+    }
+}
+
+/// `relume probe info`
+pub fn info(args: &InfoArgs) -> Result<()> {
+    // Counting bad pixels is part of the report, so keep them rather than fail.
+    let input = inputs::probe(&args.file, &args.input, &args.images, BadPixelPolicy::Keep)?;
+    let warnings = inputs::probe_warnings(&input);
+    show_warnings(&warnings);
+    let r = info_report(args, &input, warnings);
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+        return Ok(());
+    }
+    let f = |v: [f64; 3]| format!("{:.6e} {:.6e} {:.6e}", v[0], v[1], v[2]);
+    let d = r.brightest_direction;
+    println!("file:        {}", r.file);
+    println!("format:      {}", r.format);
+    println!("mapping:     {}", r.mapping);
+    println!("size:        {}x{}, 3 channels, {} valid pixels", r.width, r.height, r.valid_pixels);
+    println!("min:         {}", f(r.min));
+    println!("max:         {}", f(r.max));
+    println!("mean:        {}", f(r.mean));
+    println!("power:       {}  (∫L dΩ, W/m² per channel unit)", f(r.power));
+    println!("brightest:   ({:.4}, {:.4}, {:.4})", d[0], d[1], d[2]);
+    println!("bad pixels:  {} NaN, {} Inf, {} negative", r.nan, r.inf, r.negative);
+    if let Some(c) = &r.chromaticities {
+        let which = if c.rec709 { " (Rec.709)" } else { " (not Rec.709)" };
+        println!(
+            "primaries:   red {:?} green {:?} blue {:?} white {:?}{which}",
+            c.red, c.green, c.blue, c.white
+        );
+    }
+    Ok(())
+}
+
+/// `relume probe convert`
+pub fn convert(args: &ConvertArgs) -> Result<()> {
+    let input = inputs::probe(&args.input_file, &args.input, &args.images, BadPixelPolicy::Refuse)?;
+    show_warnings(&inputs::probe_warnings(&input));
+    let to = Mapping::from(args.to);
+    let (w, h) = match args.size {
+        Some(s) => s.for_mapping(to).map_err(|e| anyhow::anyhow!("--size {s}: {e}"))?,
+        None => input.probe.natural_size(to),
+    };
+    let outputs =
+        if to == Mapping::CubeFaces { io::cube_face_paths(&args.output)? } else { vec![args.output.clone()] };
+    outputs::refuse_overwrite(&outputs.iter().map(|p| p.as_path()).collect::<Vec<_>>(), &input.files)?;
+    let spinner = indicatif::ProgressBar::new_spinner();
+    spinner.set_message(format!("resampling to {} {w}x{h}", to.name()));
+    spinner.enable_steady_tick(std::time::Duration::from_millis(100));
+    let world_from_out = LatLongConvention::from(args.to_convention).rotation();
+    let converted = input.probe.resample(to, w, h, world_from_out)?;
+    spinner.finish_and_clear();
+    let options = WriteOptions {
+        pixel_type: args.pixel_type.into(),
+        mapping: Some(to),
+        exposure: args.preview.exposure,
+        tonemap: args.preview.tonemap.into(),
+    };
+    if to == Mapping::CubeFaces {
+        io::write_cube_faces(&args.output, converted.image(), &options)?;
+    } else {
+        io::write_image(&args.output, converted.image(), &options)?;
+    }
+    let (before, after) = (input.probe.stats().power, converted.stats().power);
+    eprintln!(
+        "relume: wrote {} ({} {w}x{h}); power {:.4e} -> {:.4e} (green, {:+.3}%)",
+        args.output.display(),
+        to.name(),
+        before[1],
+        after[1],
+        100.0 * (after[1] - before[1]) / before[1].max(1e-30)
+    );
+    Ok(())
+}

@@ -1,0 +1,169 @@
+//! The irradiance every lighting command uses: the method the flags name, or `auto` for this
+//! probe and these normals, with its error estimated against the reference.
+
+use std::time::Instant;
+
+use anyhow::{Result, bail};
+use relume_prefilter::metrics::measure;
+use relume_prefilter::{
+    HybridParams, Irradiance, McLookup, McParams, McSampling, Method, Remainder, Window, auto, build,
+};
+use relume_probe::{Direction, Probe};
+use relume_raster::{NO_TRIANGLE, UvRaster};
+
+use crate::args::{LookupArg, MethodArg, MethodArgs, RemainderArg, SamplingArg, WindowArg};
+use crate::report::{ErrorEstimate, Normals, Reference, Trial, params};
+
+/// Normals taken from a mesh to validate `auto`: enough for a stable maximum.
+pub const MESH_VALIDATION: usize = 1024;
+
+/// The method the flags describe; `None` for `auto`.
+pub fn method_from_args(args: &MethodArgs) -> Option<Method> {
+    let window = match args.window {
+        WindowArg::None => Window::None,
+        WindowArg::Hann => Window::Hann,
+        WindowArg::Lanczos => Window::Lanczos,
+        WindowArg::Gauss => Window::Gauss,
+    };
+    Some(match args.method {
+        MethodArg::Exact => Method::Exact { level: args.level },
+        MethodArg::Sh => Method::Sh { order: args.order, window },
+        MethodArg::Mc => Method::Mc(McParams {
+            samples: args.samples,
+            sampling: match args.sampling {
+                SamplingArg::Cosine => McSampling::Cosine,
+                SamplingArg::Mis => McSampling::Mis,
+            },
+            lookup: match args.lookup {
+                LookupArg::Point => McLookup::Point,
+                LookupArg::Filtered => McLookup::Filtered,
+            },
+            ..McParams::default()
+        }),
+        MethodArg::Hybrid => Method::Hybrid(HybridParams {
+            remainder: match args.remainder {
+                RemainderArg::Sh => Remainder::Sh(args.order),
+                RemainderArg::Exact => Remainder::Exact(args.level),
+            },
+            max_sources: args.sources,
+            threshold: args.threshold,
+        }),
+        MethodArg::Table => Method::Table { level: args.level, face: args.face },
+        MethodArg::Auto => return None,
+    })
+}
+
+/// An irradiance evaluator chosen from the command line, with its estimated error.
+pub struct Selection {
+    /// The method.
+    pub method: Method,
+    /// Its evaluator.
+    pub irradiance: Box<dyn Irradiance>,
+    /// Its error on the validation normals.
+    pub error: ErrorEstimate,
+    /// What the error was measured against.
+    pub reference: Reference,
+    /// With auto: every candidate tried.
+    pub tried: Option<Vec<Trial>>,
+    /// Missed tolerances.
+    pub warnings: Vec<String>,
+}
+
+/// Builds the method `args` name, or lets `auto` choose one for `expected_normals` normals,
+/// and estimates its error on `validation` (of kind `normals`) against the reference.
+pub fn select(
+    probe: &Probe,
+    args: &MethodArgs,
+    validation: &[Direction],
+    normals: Normals,
+    expected_normals: usize,
+) -> Result<Selection> {
+    let Some(method) = method_from_args(args) else {
+        return select_auto(probe, args.tolerance, validation, normals, expected_normals);
+    };
+    let irradiance = build(probe, &method)?;
+    let t = Instant::now();
+    let values = auto::reference(probe)?.eval_batch(validation);
+    let reference = Reference::new(auto::reference_level(probe), t.elapsed().as_secs_f64());
+    let error = measure(irradiance.as_ref(), validation, &values);
+    let mut warnings = Vec::new();
+    if error.rel_max > args.tolerance {
+        warnings.push(format!(
+            "{} misses the tolerance {}: estimated max relative error {:.4} (rms {:.4})",
+            method.label(),
+            args.tolerance,
+            error.rel_max,
+            error.rel_rms
+        ));
+    }
+    let error = ErrorEstimate::new(&error, normals);
+    Ok(Selection { method, irradiance, error, reference, tried: None, warnings })
+}
+
+/// `auto`'s choice within `tolerance`, with everything it tried.
+fn select_auto(
+    probe: &Probe,
+    tolerance: f64,
+    validation: &[Direction],
+    normals: Normals,
+    expected_normals: usize,
+) -> Result<Selection> {
+    let choice = auto::choose(probe, tolerance, validation, expected_normals)?;
+    let mut warnings = Vec::new();
+    if !choice.meets_tolerance {
+        warnings.push(format!(
+            "no method met the tolerance {tolerance}: fell back to {} (estimated max relative error {:.4})",
+            choice.chosen.method.label(),
+            choice.chosen.error.rel_max
+        ));
+    }
+    let tried = choice
+        .tried
+        .iter()
+        .map(|t| Trial {
+            method: t.method.name(),
+            params: params(&t.method),
+            estimated_error: ErrorEstimate::new(&t.error, normals),
+            build_ms: t.build_seconds * 1e3,
+            eval_us_per_normal: t.eval_seconds_per_normal * 1e6,
+        })
+        .collect();
+    Ok(Selection {
+        method: choice.chosen.method.clone(),
+        irradiance: choice.irradiance,
+        error: ErrorEstimate::new(&choice.chosen.error, normals),
+        reference: Reference::new(choice.reference_level, choice.reference_seconds),
+        tried: Some(tried),
+        warnings,
+    })
+}
+
+/// Up to `n` normals of covered texels, spread over the texture, and how many there are.
+pub fn texel_normals(raster: &UvRaster, n: usize) -> (Vec<Direction>, usize) {
+    let normals: Vec<Direction> = (0..raster.triangle.len())
+        .filter(|&i| raster.triangle[i] != NO_TRIANGLE)
+        .filter_map(|i| Direction::new(glam::Vec3::from(raster.normal[i])))
+        .collect();
+    let count = normals.len();
+    (spread(normals, n), count)
+}
+
+/// Up to `n` of `all`, evenly spaced.
+pub fn spread(all: Vec<Direction>, n: usize) -> Vec<Direction> {
+    let step = all.len().div_ceil(n.max(1)).max(1);
+    all.into_iter().step_by(step).collect()
+}
+
+/// The method for this probe and this mesh's texels, as `relume prefilter` chooses one.
+pub fn select_for_texels(
+    probe: &Probe,
+    args: &MethodArgs,
+    raster: &UvRaster,
+    mesh: &std::path::Path,
+) -> Result<Selection> {
+    let (validation, count) = texel_normals(raster, MESH_VALIDATION);
+    if validation.is_empty() {
+        bail!("{}: no texel of the texture is covered by the mesh's UVs", mesh.display());
+    }
+    select(probe, args, &validation, Normals::Mesh, count)
+}

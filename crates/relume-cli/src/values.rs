@@ -1,0 +1,222 @@
+//! Typed flag values, parsed and validated once by clap before any command runs (as ripgrep
+//! does): a bad value fails with its flag's name and the rule it broke.
+
+use glam::Vec3;
+
+/// The largest image side any `--size` accepts.
+pub const MAX_SIDE: usize = 1 << 16;
+
+/// `--size`: `N` or `WxH`, sides from 1 to [`MAX_SIDE`]. What `N` means is the command's: a
+/// probe mapping's natural size (a lat-long width, a ball's side, a cube face), or a square.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Size {
+    /// One number.
+    Side(usize),
+    /// Width and height.
+    Exact(usize, usize),
+}
+
+impl Size {
+    /// Width and height, with `N` as an `N × N` square.
+    pub fn square_or_exact(self) -> (usize, usize) {
+        match self {
+            Size::Side(n) => (n, n),
+            Size::Exact(w, h) => (w, h),
+        }
+    }
+
+    /// Width and height for a probe mapping, with `N` as its natural size.
+    pub fn for_mapping(self, mapping: relume_probe::Mapping) -> Result<(usize, usize), String> {
+        let (w, h) = match self {
+            Size::Side(n) => mapping.size_for(n),
+            Size::Exact(w, h) => (w, h),
+        };
+        mapping.check_size(w, h)?;
+        Ok((w, h))
+    }
+}
+
+impl std::fmt::Display for Size {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Size::Side(n) => write!(f, "{n}"),
+            Size::Exact(w, h) => write!(f, "{w}x{h}"),
+        }
+    }
+}
+
+/// Parses `--size`.
+pub fn size(text: &str) -> Result<Size, String> {
+    let side = |t: &str| t.trim().parse::<usize>().ok().filter(|&v| (1..=MAX_SIDE).contains(&v));
+    let bad = || format!("expected N or WxH with sides from 1 to {MAX_SIDE}");
+    match text.split_once(['x', 'X']) {
+        Some((w, h)) => match (side(w), side(h)) {
+            (Some(w), Some(h)) => Ok(Size::Exact(w, h)),
+            _ => Err(bad()),
+        },
+        None => side(text).map(Size::Side).ok_or_else(bad),
+    }
+}
+
+/// Parses `X,Y,Z` as three finite numbers.
+pub fn triple(text: &str) -> Result<Vec3, String> {
+    let parts: Vec<f32> = text
+        .split(',')
+        .map(|p| p.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| "expected three numbers X,Y,Z".to_string())?;
+    match parts.as_slice() {
+        [x, y, z] if parts.iter().all(|v| v.is_finite()) => Ok(Vec3::new(*x, *y, *z)),
+        _ => Err("expected three finite numbers X,Y,Z".into()),
+    }
+}
+
+/// A pixel rectangle `X,Y,W,H`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Crop {
+    /// Left column.
+    pub x: usize,
+    /// Top row.
+    pub y: usize,
+    /// Width.
+    pub w: usize,
+    /// Height.
+    pub h: usize,
+}
+
+/// Parses `--ball-crop X,Y,W,H`.
+pub fn crop(text: &str) -> Result<Crop, String> {
+    let parts: Vec<usize> = text
+        .split(',')
+        .map(|p| p.trim().parse::<usize>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| "expected X,Y,W,H as whole numbers".to_string())?;
+    match parts.as_slice() {
+        [x, y, w, h] if *w > 0 && *h > 0 => Ok(Crop { x: *x, y: *y, w: *w, h: *h }),
+        [_, _, _, _] => Err("the crop's width and height must be positive".into()),
+        _ => Err("expected four numbers X,Y,W,H".into()),
+    }
+}
+
+/// What camera pixels that miss the mesh show.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Background {
+    /// The probe.
+    Probe,
+    /// A linear colour (black is `[0; 3]`).
+    Color([f32; 3]),
+}
+
+/// Parses `--background probe|black|R,G,B`.
+pub fn background(text: &str) -> Result<Background, String> {
+    match text.trim() {
+        "probe" => Ok(Background::Probe),
+        "black" => Ok(Background::Color([0.0; 3])),
+        other => {
+            let c = triple(other).map_err(|_| "expected probe, black, or R,G,B in linear radiance")?;
+            if c.min_element() < 0.0 {
+                return Err("colours may not be negative".into());
+            }
+            Ok(Background::Color(c.to_array()))
+        }
+    }
+}
+
+fn number(text: &str) -> Result<f64, String> {
+    let v: f64 = text.trim().parse().map_err(|_| format!("{text:?} is not a number"))?;
+    if !v.is_finite() {
+        return Err(format!("{text} is not finite"));
+    }
+    Ok(v)
+}
+
+/// A finite number, negative allowed (exposures in stops, angles).
+pub fn finite(text: &str) -> Result<f32, String> {
+    number(text).map(|v| v as f32)
+}
+
+/// A finite number above 0 (scales).
+pub fn positive(text: &str) -> Result<f32, String> {
+    let v = number(text)?;
+    if v <= 0.0 {
+        return Err(format!("must be positive, got {text}"));
+    }
+    Ok(v as f32)
+}
+
+/// A finite number above 0, in double precision (tolerances).
+pub fn positive_f64(text: &str) -> Result<f64, String> {
+    let v = number(text)?;
+    if v <= 0.0 {
+        return Err(format!("must be positive, got {text}"));
+    }
+    Ok(v)
+}
+
+/// A fraction in [0, 1) (the irradiance floor).
+pub fn fraction(text: &str) -> Result<f32, String> {
+    let v = number(text)?;
+    if !(0.0..1.0).contains(&v) {
+        return Err(format!("must be in [0, 1), got {text}"));
+    }
+    Ok(v as f32)
+}
+
+/// An albedo in (0, 1] (a reference material).
+pub fn albedo(text: &str) -> Result<f32, String> {
+    let v = number(text)?;
+    if !(v > 0.0 && v <= 1.0) {
+        return Err(format!("an albedo must be in (0, 1], got {text}"));
+    }
+    Ok(v as f32)
+}
+
+/// A field of view in (0°, 180°).
+pub fn fov(text: &str) -> Result<f32, String> {
+    let v = number(text)?;
+    if !(v > 0.0 && v < 180.0) {
+        return Err(format!("a field of view must be in (0, 180) degrees, got {text}"));
+    }
+    Ok(v as f32)
+}
+
+/// An exposure in stops that keeps radiance finite: within ±100.
+pub fn stops(text: &str) -> Result<f32, String> {
+    let v = number(text)?;
+    if v.abs() > 100.0 {
+        return Err(format!("{text} stops is a gain of 2^{text}; expected -100 to 100"));
+    }
+    Ok(v as f32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each parser from a table: (input, what it gives, or the start of its error).
+    #[test]
+    fn values_parse_or_say_why_not() {
+        assert_eq!(size("512"), Ok(Size::Side(512)));
+        assert_eq!(size("128x64"), Ok(Size::Exact(128, 64)));
+        assert_eq!(size("128X64"), Ok(Size::Exact(128, 64)));
+        for bad in ["0", "0x16", "65537", "12x", "x", "-5", "big"] {
+            assert!(size(bad).unwrap_err().starts_with("expected N or WxH"), "{bad}");
+        }
+        assert_eq!(triple("1,-2.5,3"), Ok(Vec3::new(1.0, -2.5, 3.0)));
+        assert!(triple("1,2").is_err() && triple("1,2,inf").is_err() && triple("a,b,c").is_err());
+        assert_eq!(crop("4,5,6,7"), Ok(Crop { x: 4, y: 5, w: 6, h: 7 }));
+        assert!(crop("4,5,0,7").unwrap_err().contains("positive"));
+        assert_eq!(background("black"), Ok(Background::Color([0.0; 3])));
+        assert_eq!(background("probe"), Ok(Background::Probe));
+        assert!(background("-1,0,0").unwrap_err().contains("negative"));
+        assert!(background("blue").is_err());
+        assert_eq!(finite("-2"), Ok(-2.0));
+        assert!(positive("-2").unwrap_err().contains("positive"));
+        assert!(positive("0").is_err() && positive("nan").is_err());
+        assert!(positive_f64("-0.01").unwrap_err().contains("positive"));
+        assert!(fraction("1").is_err() && fraction("0.5").is_ok());
+        assert!(albedo("0").is_err() && albedo("1").is_ok() && albedo("1.1").is_err());
+        assert!(fov("0").is_err() && fov("180").is_err() && fov("35").is_ok());
+        assert!(stops("200").unwrap_err().contains("-100 to 100") && stops("-3").is_ok());
+    }
+}

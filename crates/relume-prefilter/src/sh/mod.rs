@@ -1,0 +1,90 @@
+//! Real spherical harmonics, projection of a probe, and Ramamoorthi–Hanrahan's clamped-cosine
+//! convolution with optional windows against ringing.
+//!
+//! The basis is Ramamoorthi–Hanrahan's: real, orthonormal, without the Condon–Shortley phase, so
+//! Y₁₋₁ = 0.488603 y, Y₁₀ = 0.488603 z, Y₁₁ = 0.488603 x, evaluated at relume's world (x, y, z).
+//! Coefficient `l(l+1) + m` holds L_lm.
+
+mod eval;
+mod kernel;
+mod project;
+
+use std::f64::consts::PI;
+
+pub(crate) use self::eval::clamp_counted;
+pub use self::eval::{Negativity, ShIrradiance};
+pub use self::kernel::{Window, clamped_cosine};
+pub use self::project::{project, project_probe};
+
+/// The highest order relume projects to.
+pub const MAX_ORDER: usize = 16;
+
+/// Number of coefficients up to order `l`.
+pub const fn coefficient_count(order: usize) -> usize {
+    (order + 1) * (order + 1)
+}
+
+/// Evaluates every Y_lm with l ≤ `order` at the unit vector (x, y, z) into `out`, which must hold
+/// at least `coefficient_count(order)` values.
+pub fn eval_basis(order: usize, x: f64, y: f64, z: f64, out: &mut [f64]) {
+    // Scaled Legendre functions P̃_l^m = P_l^m / (1 − z²)^{m/2} (no Condon–Shortley phase), and
+    // r^m cos mφ, r^m sin mφ by complex multiplication, so no trigonometry is needed.
+    let mut c = [0.0f64; MAX_ORDER + 1];
+    let mut s = [0.0f64; MAX_ORDER + 1];
+    c[0] = 1.0;
+    for m in 1..=order {
+        c[m] = x * c[m - 1] - y * s[m - 1];
+        s[m] = x * s[m - 1] + y * c[m - 1];
+    }
+    let k = normalisations();
+    let mut pmm = 1.0;
+    for m in 0..=order {
+        // P̃_m^m = (2m − 1)!!, built up across m.
+        if m > 0 {
+            pmm *= (2 * m - 1) as f64;
+        }
+        let mut p_prev = 0.0;
+        let mut p = pmm;
+        for l in m..=order {
+            if l == m + 1 {
+                p_prev = p;
+                p = z * (2 * m + 1) as f64 * pmm;
+            } else if l > m + 1 {
+                let next = ((2 * l - 1) as f64 * z * p - (l + m - 1) as f64 * p_prev) / (l - m) as f64;
+                p_prev = p;
+                p = next;
+            }
+            let klm = k[l * (MAX_ORDER + 1) + m];
+            if m == 0 {
+                out[l * (l + 1)] = klm * p;
+            } else {
+                out[l * (l + 1) + m] = klm * p * c[m];
+                out[l * (l + 1) - m] = klm * p * s[m];
+            }
+        }
+    }
+}
+
+/// K_lm for every l, m ≤ [`MAX_ORDER`], with the √2 of the real m ≠ 0 functions folded in.
+fn normalisations() -> &'static [f64] {
+    static TABLE: std::sync::OnceLock<Vec<f64>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut t = vec![0.0; (MAX_ORDER + 1) * (MAX_ORDER + 1)];
+        for l in 0..=MAX_ORDER {
+            for m in 0..=l {
+                let root2 = if m == 0 { 1.0 } else { std::f64::consts::SQRT_2 };
+                t[l * (MAX_ORDER + 1) + m] = root2 * normalisation(l, m);
+            }
+        }
+        t
+    })
+}
+
+/// K_lm = √((2l + 1)/(4π) · (l − m)!/(l + m)!).
+fn normalisation(l: usize, m: usize) -> f64 {
+    let mut ratio = 1.0;
+    for k in (l - m + 1)..=(l + m) {
+        ratio /= k as f64;
+    }
+    ((2 * l + 1) as f64 / (4.0 * PI) * ratio).sqrt()
+}

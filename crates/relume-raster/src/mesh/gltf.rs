@@ -1,0 +1,157 @@
+//! glTF 2.0 (.gltf and .glb) through `gltf`: the default scene's nodes with their transforms.
+
+use std::path::Path;
+
+use glam::{Mat3, Mat4, Vec2, Vec3};
+
+use super::{LoadOptions, Mesh};
+use crate::Error;
+
+pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
+    let what = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
+    check_glb_header(&bytes, &what)?;
+    let gltf = gltf::Gltf::from_slice(&bytes).map_err(|e| Error::invalid(&what, format!("glTF: {e}")))?;
+    let buffers = gltf::import_buffers(&gltf.document, path.parent(), gltf.blob.clone())
+        .map_err(|e| Error::invalid(&what, format!("glTF buffers: {e}")))?;
+    let mut mesh = Mesh::default();
+    if gltf.document.extensions_used().any(|e| e == "KHR_texture_transform") {
+        mesh.warnings.push("KHR_texture_transform is used but not applied: UVs are taken as stored".into());
+    }
+    let mut all_normals = true;
+    for (node, world) in world_nodes(&gltf.document, &what)? {
+        let Some(m) = node.mesh() else { continue };
+        for prim in m.primitives() {
+            all_normals &= append_primitive(&mut mesh, &prim, &buffers, world, options, &what)?;
+        }
+    }
+    if !all_normals {
+        mesh.normals.clear();
+    }
+    mesh.normals_from_file = !mesh.normals.is_empty();
+    Ok(mesh)
+}
+
+/// gltf 1.4 subtracts the 12-byte header from a glb's stated length unchecked (found by
+/// fuzzing): refuse such a header first.
+fn check_glb_header(bytes: &[u8], what: &str) -> Result<(), Error> {
+    if let Some(stated) = bytes.strip_prefix(b"glTF").and_then(|rest| rest.get(4..8)) {
+        let stated = u32::from_le_bytes([stated[0], stated[1], stated[2], stated[3]]);
+        if stated < 12 {
+            return Err(Error::invalid(
+                what,
+                format!("glb header states a length of {stated} bytes, less than the header itself"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Every node of the default scene (or the first, or all nodes without a scene) with its world
+/// transform, parents before children.
+fn world_nodes<'a>(document: &'a gltf::Document, what: &str) -> Result<Vec<(gltf::Node<'a>, Mat4)>, Error> {
+    let scene = document.default_scene().or_else(|| document.scenes().next());
+    let roots: Vec<gltf::Node> = match scene {
+        Some(s) => s.nodes().collect(),
+        None => document.nodes().collect(),
+    };
+    let mut stack: Vec<(gltf::Node, Mat4)> = roots.into_iter().map(|n| (n, Mat4::IDENTITY)).collect();
+    let mut out = Vec::new();
+    while let Some((node, parent)) = stack.pop() {
+        if out.len() >= 1_000_000 {
+            return Err(Error::invalid(what, "node hierarchy too deep or cyclic"));
+        }
+        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        for child in node.children() {
+            stack.push((child, world));
+        }
+        out.push((node, world));
+    }
+    Ok(out)
+}
+
+/// One primitive's attributes, read and checked.
+struct Attributes {
+    positions: Vec<[f32; 3]>,
+    uvs: Vec<[f32; 2]>,
+    normals: Option<Vec<[f32; 3]>>,
+    indices: Vec<u32>,
+}
+
+fn read_attributes(
+    prim: &gltf::Primitive,
+    buffers: &[gltf::buffer::Data],
+    uv_set: u32,
+    what: &str,
+) -> Result<Attributes, Error> {
+    if prim.mode() != gltf::mesh::Mode::Triangles {
+        return Err(Error::not_supported(what, format!("primitive mode {:?} (only TRIANGLES)", prim.mode())));
+    }
+    let reader = prim.reader(|b| buffers.get(b.index()).map(|d| d.0.as_slice()));
+    // The reader gives nothing both for a missing attribute and for one whose accessor does not
+    // fit its buffer; tell the two apart.
+    let missing = |semantic: gltf::Semantic, name: &str| {
+        if prim.get(&semantic).is_some() {
+            Error::invalid(
+                what,
+                format!("the {name} accessor lies outside its buffer (bad offset or length)"),
+            )
+        } else {
+            Error::invalid(what, format!("a primitive has no {name}: relume needs it"))
+        }
+    };
+    let positions: Vec<[f32; 3]> =
+        reader.read_positions().ok_or_else(|| missing(gltf::Semantic::Positions, "POSITION"))?.collect();
+    let uv_name = format!("TEXCOORD_{uv_set}");
+    let uvs: Vec<[f32; 2]> = reader
+        .read_tex_coords(uv_set)
+        .ok_or_else(|| missing(gltf::Semantic::TexCoords(uv_set), &uv_name))?
+        .into_f32()
+        .collect();
+    let normals: Option<Vec<[f32; 3]>> = reader.read_normals().map(|n| n.collect());
+    let n = positions.len();
+    if uvs.len() != n || normals.as_ref().is_some_and(|v| v.len() != n) {
+        return Err(Error::invalid(what, "attribute counts differ within a primitive"));
+    }
+    let indices: Vec<u32> = match reader.read_indices() {
+        Some(i) => i.into_u32().collect(),
+        None => (0..n as u32).collect(),
+    };
+    Ok(Attributes { positions, uvs, normals, indices })
+}
+
+/// Appends one primitive, transformed to the world, to `mesh`; returns whether it had normals.
+fn append_primitive(
+    mesh: &mut Mesh,
+    prim: &gltf::Primitive,
+    buffers: &[gltf::buffer::Data],
+    world: Mat4,
+    options: &LoadOptions,
+    what: &str,
+) -> Result<bool, Error> {
+    let a = read_attributes(prim, buffers, options.uv_set, what)?;
+    let normal_matrix = Mat3::from_mat4(world).inverse().transpose();
+    let n = a.positions.len();
+    let base = mesh.positions.len();
+    for i in 0..n {
+        mesh.positions.push(world.transform_point3(Vec3::from(a.positions[i])));
+        // glTF puts UV (0, 0) at the top-left, as relume does.
+        mesh.uvs.push(Vec2::from(a.uvs[i]));
+        if let Some(ns) = &a.normals {
+            mesh.normals.push((normal_matrix * Vec3::from(ns[i])).normalize_or_zero());
+        }
+    }
+    for t in a.indices.chunks(3) {
+        if t.len() < 3 {
+            continue;
+        }
+        if t.iter().any(|&i| i as usize >= n) {
+            return Err(Error::invalid(
+                what,
+                format!("index {:?} is out of range (primitive has {n} vertices)", [t[0], t[1], t[2]]),
+            ));
+        }
+        mesh.triangles.push([t[0], t[1], t[2]].map(|i| (i as usize + base) as u32));
+    }
+    Ok(a.normals.is_some())
+}

@@ -1,0 +1,248 @@
+//! Meshes from OBJ and glTF, in one convention: single-indexed triangles with per-vertex
+//! position, normal and UV, where UV (0, 0) is the top-left corner of the texture.
+
+#[cfg(feature = "gltf")]
+mod gltf;
+#[cfg(feature = "obj")]
+mod obj;
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use glam::{Vec2, Vec3};
+
+use crate::{Error, ErrorKind};
+
+/// A triangle mesh with one index per corner.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Mesh {
+    /// World-space positions.
+    pub positions: Vec<Vec3>,
+    /// Unit normals, one per vertex.
+    pub normals: Vec<Vec3>,
+    /// Texture coordinates, (0, 0) at the top-left of the image, v downward.
+    pub uvs: Vec<Vec2>,
+    /// Corner indices.
+    pub triangles: Vec<[u32; 3]>,
+    /// Whether `normals` came from the file (else they were computed).
+    pub normals_from_file: bool,
+    /// Things the loader noticed and the caller should show.
+    pub warnings: Vec<String>,
+}
+
+/// Where the normals come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum NormalSource {
+    /// The file's normals when present, otherwise smooth ones.
+    #[default]
+    Auto,
+    /// The file's normals; an error when it has none.
+    File,
+    /// Angle-weighted vertex normals, shared across UV seams.
+    Smooth,
+    /// Each triangle's geometric normal.
+    Flat,
+}
+
+/// Loading options.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct LoadOptions {
+    /// OBJ: only the object or group with this name.
+    pub object: Option<String>,
+    /// glTF: use TEXCOORD_n.
+    pub uv_set: u32,
+    /// Normal source.
+    pub normals: NormalSource,
+    /// Refuse meshes with more triangles than this.
+    pub max_triangles: usize,
+}
+
+/// Default triangle limit.
+pub const DEFAULT_MAX_TRIANGLES: usize = 50_000_000;
+
+/// Loads an OBJ, .gltf or .glb mesh, chosen by extension.
+pub fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
+    let what = path.display().to_string();
+    if path.is_dir() {
+        return Err(Error::invalid(what, "is a directory, not a mesh file"));
+    }
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let mut mesh = match ext.as_str() {
+        "obj" => load_obj(path, options)?,
+        "gltf" | "glb" => load_gltf(path, options)?,
+        _ => {
+            return Err(Error::not_supported(what, format!("mesh format {ext:?} (use .obj, .gltf or .glb)")));
+        }
+    };
+    let max = if options.max_triangles == 0 { DEFAULT_MAX_TRIANGLES } else { options.max_triangles };
+    finish(&mut mesh, &what, options.normals, max)?;
+    Ok(mesh)
+}
+
+/// The error for a mesh format this build leaves out.
+#[allow(dead_code)]
+fn without(path: &Path, feature: &str) -> Error {
+    Error::not_supported(
+        path.display().to_string(),
+        format!("relume-raster was built without its `{feature}` feature"),
+    )
+}
+
+#[cfg(not(feature = "obj"))]
+fn load_obj(path: &Path, _: &LoadOptions) -> Result<Mesh, Error> {
+    Err(without(path, "obj"))
+}
+
+#[cfg(not(feature = "gltf"))]
+fn load_gltf(path: &Path, _: &LoadOptions) -> Result<Mesh, Error> {
+    Err(without(path, "gltf"))
+}
+
+#[cfg(feature = "obj")]
+fn load_obj(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
+    obj::load(path, options)
+}
+
+#[cfg(feature = "gltf")]
+fn load_gltf(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
+    gltf::load(path, options)
+}
+
+/// Validates a loaded mesh and settles its normals.
+fn finish(mesh: &mut Mesh, what: &str, source: NormalSource, max_triangles: usize) -> Result<(), Error> {
+    if mesh.triangles.is_empty() {
+        return Err(Error::invalid(what, "the mesh has no faces"));
+    }
+    if mesh.triangles.len() > max_triangles {
+        return Err(Error::invalid(
+            what,
+            format!("{} triangles is more than the limit of {max_triangles}", mesh.triangles.len()),
+        ));
+    }
+    if let Some(i) = mesh.positions.iter().position(|p| !p.is_finite()) {
+        return Err(Error::invalid(what, format!("vertex {i} is not finite: {}", mesh.positions[i])));
+    }
+    if let Some(i) = mesh.uvs.iter().position(|p| !p.is_finite()) {
+        return Err(Error::invalid(what, format!("texture coordinate {i} is not finite")));
+    }
+    let use_file = match source {
+        NormalSource::Auto => mesh.normals_from_file,
+        NormalSource::File if !mesh.normals_from_file => {
+            return Err(Error::new(
+                what,
+                ErrorKind::NoNormals,
+                "the file's normals were asked for, and it has none",
+            ));
+        }
+        NormalSource::File => true,
+        NormalSource::Smooth | NormalSource::Flat => false,
+    };
+    if use_file {
+        if mesh.normals.iter().any(|n| !n.is_finite()) {
+            return Err(Error::invalid(what, "the file's normals contain NaN or Inf"));
+        }
+        for n in &mut mesh.normals {
+            *n = n.normalize_or_zero();
+        }
+    } else if source == NormalSource::Flat {
+        // Give every corner its own vertex, carrying the face normal.
+        let (mut p, mut uv, mut n, mut t) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for tri in &mesh.triangles {
+            let q = tri.map(|i| mesh.positions[i as usize]);
+            let face = (q[1] - q[0]).cross(q[2] - q[0]).normalize_or_zero();
+            let base = p.len() as u32;
+            for &i in tri {
+                p.push(mesh.positions[i as usize]);
+                uv.push(mesh.uvs[i as usize]);
+                n.push(face);
+            }
+            t.push([base, base + 1, base + 2]);
+        }
+        (mesh.positions, mesh.uvs, mesh.normals, mesh.triangles) = (p, uv, n, t);
+        mesh.normals_from_file = false;
+    } else {
+        mesh.normals = smooth_normals(&mesh.positions, &mesh.triangles);
+        mesh.normals_from_file = false;
+    }
+    Ok(())
+}
+
+impl Mesh {
+    /// Checks that the attribute arrays agree in length and every index is in range, so that
+    /// a mesh built by hand fails with an error rather than a panic.
+    pub fn validate(&self) -> Result<(), Error> {
+        let n = self.positions.len();
+        if self.normals.len() != n || self.uvs.len() != n {
+            return Err(Error::invalid(
+                "mesh",
+                format!(
+                    "{n} positions but {} normals and {} UVs: one of each per vertex",
+                    self.normals.len(),
+                    self.uvs.len()
+                ),
+            ));
+        }
+        if let Some(t) = self.triangles.iter().find(|t| t.iter().any(|&i| i as usize >= n)) {
+            return Err(Error::invalid("mesh", format!("triangle {t:?} indexes past {n} vertices")));
+        }
+        Ok(())
+    }
+}
+
+/// Angle-weighted vertex normals (Thürmer and Wüthrich), accumulated per distinct position so
+/// that vertices split at UV seams share one normal.
+pub fn smooth_normals(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {
+    let mut group: HashMap<[u32; 3], usize> = HashMap::new();
+    let ids: Vec<usize> = positions
+        .iter()
+        .map(|p| {
+            let key = p.to_array().map(f32::to_bits);
+            let next = group.len();
+            *group.entry(key).or_insert(next)
+        })
+        .collect();
+    let mut acc = vec![Vec3::ZERO; group.len()];
+    for t in triangles {
+        let p = t.map(|i| positions[i as usize]);
+        let n = (p[1] - p[0]).cross(p[2] - p[0]);
+        let Some(n) = n.try_normalize() else { continue };
+        for k in 0..3 {
+            let (a, b) = (p[(k + 1) % 3] - p[k], p[(k + 2) % 3] - p[k]);
+            let angle = a.angle_between(b);
+            if angle.is_finite() {
+                acc[ids[t[k] as usize]] += n * angle;
+            }
+        }
+    }
+    ids.iter().map(|&g| acc[g].normalize_or_zero()).collect()
+}
+
+/// A unit UV sphere centred on the origin with analytic normals: u follows longitude from +X
+/// toward +Z, v colatitude from +Y (v = 0 at the top of the texture). The seam's two copies of
+/// each vertex have identical positions, and the poles are exact, so smoothing welds them.
+pub fn uv_sphere(stacks: usize, slices: usize) -> Mesh {
+    let (stacks, slices) = (stacks.max(2), slices.max(3));
+    let mut m = Mesh::default();
+    for i in 0..=stacks {
+        for j in 0..=slices {
+            let (u, v) = (j as f32 / slices as f32, i as f32 / stacks as f32);
+            let theta = std::f32::consts::PI * v;
+            // φ = 2π repeats φ = 0 exactly, and f32's sin(π) is not 0.
+            let phi = if j == slices { 0.0 } else { std::f32::consts::TAU * u };
+            let st = if i == 0 || i == stacks { 0.0 } else { theta.sin() };
+            let p = Vec3::new(st * phi.cos(), theta.cos(), st * phi.sin());
+            m.positions.push(p);
+            m.normals.push(p.normalize_or_zero());
+            m.uvs.push(Vec2::new(u, v));
+        }
+    }
+    let row = (slices + 1) as u32;
+    for i in 0..stacks as u32 {
+        for j in 0..slices as u32 {
+            let (a, b, c, d) = (i * row + j, i * row + j + 1, (i + 1) * row + j + 1, (i + 1) * row + j);
+            m.triangles.push([a, b, c]);
+            m.triangles.push([a, c, d]);
+        }
+    }
+    m
+}
