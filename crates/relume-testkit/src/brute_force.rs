@@ -110,5 +110,10 @@ mod tests {
         }
         let d = latlong_direction(w / 4, h / 2, w, h);
         assert!(d[0] > 0.99, "u = 0.25 looks toward +X: {d:?}");
+        // One bright pixel at the centre, +Z: it lights a +Z normal fully and a −Z normal not at all.
+        let mut dot = vec![[0.0f32; 3]; w * h];
+        dot[(h / 2) * w + w / 2] = [1000.0; 3];
+        let e = irradiance_over_pi(&dot, w, h, &[[0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]]);
+        assert!(e[0][0] > 0.01 && e[1][0] == 0.0 && e[2][0] < 0.01 * e[0][0], "{e:?}");
     }
 }
