@@ -217,7 +217,8 @@ fn bad_pixels_fail_unless_sanitized() {
     .unwrap();
     let out = dir.join("out.exr");
     let o = relume(&["probe", "convert", s(&path), "-o", s(&out), "--to", "latlong"]);
-    assert_fails(&o, "nan.pfm", "3 bad pixels");
+    // NaN and Inf are broken files; a negative pixel is light a codec rang below zero, kept.
+    assert_fails(&o, "nan.pfm", "2 bad pixels (1 NaN, 1 Inf, 0 negative)");
     assert!(stderr(&o).contains("x=3, y=2"), "first position: {}", stderr(&o));
     assert!(!out.exists(), "no output after a failure");
     let o = relume(&["probe", "convert", s(&path), "-o", s(&out), "--to", "latlong", "--sanitize"]);
@@ -520,7 +521,11 @@ fn raster_writes_its_images_and_report() {
 fn raster_refuses_bad_meshes_clearly() {
     let dir = scratch("raster-bad");
     let cases = [
-        ("range.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nf 1/1 2/2 9/3\n", "index out of"),
+        (
+            "range.obj",
+            "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nf 1/1 2/2 9/3\n",
+            "index 9 is out of range",
+        ),
         ("nan.obj", "v 0 0 0\nv nan 0 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nf 1/1 2/2 3/3\n", "not finite"),
         ("nofaces.obj", "v 0 0 0\nv 1 0 0\nvt 0 0\n", "no faces"),
         ("nouv.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n", "texture coordinates"),

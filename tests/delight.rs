@@ -350,7 +350,6 @@ fn delight_bake(radiance: &str, name: &str) -> Option<f64> {
         s(&dir.join("mesh_used.obj")),
         "--normals",
         "file",
-        "--uv-wrap",
         "--radiance",
         s(&dir.join(radiance)),
         "--probe",
@@ -424,7 +423,7 @@ fn spot_scene(probe_rel: &str, name: &str) -> Option<Scene> {
 fn spot_round_trips_through_delight_within_one_percent() {
     let Some(scene) = spot_scene("probes/polyhaven_1k/kiara_1_dawn_1k.hdr", "spot") else { return };
     let conf = scene.dir.join("confidence.exr");
-    let (o, out, report) = delight(&scene, &["--normals", "smooth", "--uv-wrap", "--confidence", s(&conf)]);
+    let (o, out, report) = delight(&scene, &["--normals", "smooth", "--confidence", s(&conf)]);
     assert!(o.status.success(), "{}", stderr(&o));
     let albedo = read(&out);
     let (mean, max, n) = error_where_confident(&albedo, &read(&conf), &scene.truth, 0.0);
@@ -447,15 +446,13 @@ fn a_mirror_ball_made_with_probe_convert_gives_the_same_albedo() {
         relume(&["probe", "convert", s(&scene.probe), "--to", "mirrorball", "--size", "512", "-o", s(&ball)]);
     assert!(o.status.success(), "{}", stderr(&o));
     let conf_ll = scene.dir.join("conf_ll.exr");
-    let (o, out, _) = delight(&scene, &["--normals", "smooth", "--uv-wrap", "--confidence", s(&conf_ll)]);
+    let (o, out, _) = delight(&scene, &["--normals", "smooth", "--confidence", s(&conf_ll)]);
     assert!(o.status.success(), "{}", stderr(&o));
     let from_latlong = read(&out);
     let ball_scene = Scene { probe: ball, ..scene };
     let conf = ball_scene.dir.join("conf_ball.exr");
-    let (o, out, report) = delight(
-        &ball_scene,
-        &["--mapping", "mirrorball", "--normals", "smooth", "--uv-wrap", "--confidence", s(&conf)],
-    );
+    let (o, out, report) =
+        delight(&ball_scene, &["--mapping", "mirrorball", "--normals", "smooth", "--confidence", s(&conf)]);
     assert!(o.status.success(), "{}", stderr(&o));
     let r = read_json(&report);
     assert!(r["mirror_ball_rim"]["mean_share"].is_number(), "{r}");

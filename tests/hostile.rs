@@ -157,6 +157,12 @@ fn corpus(dir: &Path) -> Vec<(PathBuf, Role)> {
     inf[7] = [f32::INFINITY; 3];
     add("probe_inf.pfm", Role::Probe, pfm(64, 32, &inf));
     add("texture_nan.pfm", Role::Texture, pfm(64, 32, &nan));
+    // Negative light far past any codec's ringing (over 5% of the power): a broken file.
+    let mut negative = vec![[1.0f32; 3]; 64 * 32];
+    for p in negative.iter_mut().step_by(5) {
+        *p = [-20.0, 1.0, 1.0];
+    }
+    add("probe_negative_broken.pfm", Role::Probe, pfm(64, 32, &negative));
     add("texture_1x1.pfm", Role::Texture, pfm(1, 1, &[[0.5; 3]]));
     add("mask_wrong_size.pfm", Role::Mask, pfm(8, 8, &[[1.0; 3]; 64]));
     let folder = dir.join("a_directory.exr");
@@ -243,7 +249,9 @@ fn every_subcommand_refuses_every_hostile_input_cleanly() {
                 let run = relume(&[args.as_slice(), &["--json"]].concat());
                 assert!(run.status.success(), "{}", stderr(&run));
                 let v: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
-                assert_eq!(v["nan"].as_u64().unwrap() + v["inf"].as_u64().unwrap(), 1, "{v}");
+                let counted =
+                    v["nan"].as_u64().unwrap() + v["inf"].as_u64().unwrap() + v["negative"].as_u64().unwrap();
+                assert!(counted > 0, "{v}");
                 continue;
             }
             let start = Instant::now();

@@ -81,7 +81,7 @@ pub fn run() -> Result<()> {
     if dependents.lines().filter(|l| !l.trim().is_empty()).count() != 1 {
         bail!("something depends on the CLI:\n{dependents}");
     }
-    for (krate, banned) in [("relume-prefilter", ["gltf", "tobj"]), ("relume-probe", ["gltf", "tobj"])] {
+    for (krate, banned) in [("relume-prefilter", ["gltf", "earcut"]), ("relume-probe", ["gltf", "earcut"])] {
         let tree = cargo_output(&["tree", "-q", "-p", krate, "-e", "normal", "--prefix", "none"])?;
         for b in banned {
             if tree.lines().any(|l| l.starts_with(&format!("{b} "))) {

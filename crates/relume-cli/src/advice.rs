@@ -14,7 +14,7 @@ fn hint(kind: ErrorKind) -> Option<&'static str> {
         ErrorKind::TooLarge => Some("--max-pixels raises the limit"),
         ErrorKind::BadPixels => Some("--sanitize sets them to 0"),
         ErrorKind::UnknownMapping => Some("give --mapping (mirrorball or angular for a square ball photo)"),
-        ErrorKind::UvOutOfRange => Some("--uv-wrap wraps them"),
+        ErrorKind::UvOutOfRange => Some("--uv-outside wrap (the default) wraps them, clip keeps [0, 1]"),
         ErrorKind::TooManyTriangles => Some("--max-triangles raises the limit"),
         ErrorKind::NoNormals => Some("--normals smooth or --normals flat computes them"),
         ErrorKind::CameraInside => Some("move --eye outside the mesh"),

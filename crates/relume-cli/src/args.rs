@@ -181,13 +181,34 @@ pub struct ProbeInput {
     /// EXR chromaticities: keep the stored RGB or convert to Rec.709.
     #[arg(long, value_enum, default_value_t)]
     pub chromaticities: ChromaticitiesArg,
+    /// Negative pixels, as lossy EXR encodings leave beside a sun: keep them in every integral
+    /// (warned above 0.1% of the power, refused above 5%), clamp them to 0, or refuse any.
+    #[arg(long, value_enum, default_value_t)]
+    pub negatives: NegativesArg,
+    /// The EXR layer to read: a part's name, or a channel prefix such as Blender's
+    /// `ViewLayer.Combined`; default, the plain R, G, B.
+    #[arg(long, value_name = "NAME")]
+    pub layer: Option<String>,
+}
+
+/// What to do with a probe's negative pixels.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum NegativesArg {
+    /// Integrate them as they are: a lossy codec's negative lobes balance the overshoot around them.
+    #[default]
+    Keep,
+    /// Set negative channels to 0 (adds their energy back as light).
+    Clamp,
+    /// Refuse a probe with any negative pixel.
+    Error,
 }
 
 /// Rules for every image a command reads: probes, textures, masks.
 #[derive(Args, Debug, Clone)]
 #[command(next_help_heading = "Input images")]
 pub struct ImageInput {
-    /// Set NaN, Inf and negative pixels of every input image to 0 instead of failing.
+    /// Set NaN, Inf and negative channels of every input image to 0 instead of failing; a
+    /// pixel's other channels keep their values.
     #[arg(long)]
     pub sanitize: bool,
     /// Refuse any input image with more pixels than this, before allocating it.
@@ -448,12 +469,38 @@ pub struct MeshInput {
     /// OBJ: only this object or group.
     #[arg(long)]
     pub object: Option<String>,
-    /// Wrap UVs outside [0, 1] instead of failing.
-    #[arg(long)]
+    /// UVs outside [0, 1]: wrap them as OBJ and glTF repeat textures, clip to the one tile
+    /// [0, 1] as a single-tile baker does, or refuse the mesh.
+    #[arg(long, value_enum, default_value_t)]
+    pub uv_outside: UvOutsideArg,
+    /// The old name of `--uv-outside wrap`, now the default.
+    #[arg(long, hide = true, conflicts_with = "uv_outside")]
     pub uv_wrap: bool,
     /// Refuse meshes with more triangles than this.
     #[arg(long, value_name = "N", default_value_t = relume_raster::mesh::DEFAULT_MAX_TRIANGLES)]
     pub max_triangles: usize,
+}
+
+/// What to do with UVs outside [0, 1].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum UvOutsideArg {
+    /// Wrap around, as a repeating texture does.
+    #[default]
+    Wrap,
+    /// Keep only what lies inside [0, 1].
+    Clip,
+    /// Refuse the mesh.
+    Error,
+}
+
+impl From<UvOutsideArg> for relume_raster::UvRange {
+    fn from(u: UvOutsideArg) -> Self {
+        match u {
+            UvOutsideArg::Wrap => relume_raster::UvRange::Wrap,
+            UvOutsideArg::Clip => relume_raster::UvRange::Clip,
+            UvOutsideArg::Error => relume_raster::UvRange::Reject,
+        }
+    }
 }
 
 /// `relume raster`
@@ -485,6 +532,10 @@ pub struct TextureUnits {
     /// Texture scale relative to the probe: L = texture · S · 2^EV.
     #[arg(long, value_name = "S", default_value_t = 1.0, value_parser = values::positive, allow_negative_numbers = true)]
     pub scale: f32,
+    /// An LDR texel with any channel at or above this 8-bit code is clipped and not solved; `off`
+    /// trusts every code (a saturated colour, not an over-exposed one).
+    #[arg(long, value_name = "N|off", default_value = "255", value_parser = values::clip_level)]
+    pub clip_level: values::ClipLevel,
 }
 
 impl TextureUnits {
@@ -503,7 +554,8 @@ pub struct DelightArgs {
     /// How to read the mesh.
     #[command(flatten)]
     pub mesh_input: MeshInput,
-    /// The captured radiance texture: .exr, .hdr or .pfm (linear), or .png or .jpg (sRGB).
+    /// The captured radiance texture: .exr, .hdr or .pfm (linear), .png or .jpg (sRGB), or a
+    /// .glb/.gltf whose embedded base-colour texture is the capture (a photogrammetry export).
     #[arg(long, help_heading = "Texture")]
     pub radiance: PathBuf,
     /// Emitted radiance Le to subtract, the texture's size and units.

@@ -8,7 +8,8 @@ use relume_probe::io::{self, ChromaticityPolicy, Loaded, ReadOptions};
 use relume_probe::{BadPixels, HdrImage, LatLongConvention, Mapping, Probe, Rotation, luminance};
 use relume_raster::{LoadOptions, Mesh, NormalSource, RasterOptions, UvRange, UvRaster};
 
-use crate::args::{ChromaticitiesArg, ImageInput, MeshInput, NormalsArg, ProbeInput};
+use crate::args::{ChromaticitiesArg, ImageInput, MeshInput, NegativesArg, NormalsArg, ProbeInput};
+use crate::values::ClipLevel;
 
 /// A probe read from the command line, with what the file said about itself.
 pub struct LoadedProbe {
@@ -22,11 +23,35 @@ pub struct LoadedProbe {
     pub warnings: Vec<String>,
     /// NaN, Inf and negative pixels as read, before any sanitising.
     pub bad: BadPixels,
-    /// How many pixels `--sanitize` set to 0.
-    pub sanitized: usize,
+    /// The probe's negative light, as read, and what was done with it.
+    pub pixels: ProbePixels,
     /// The files read (six for cube faces).
     pub files: Vec<PathBuf>,
 }
+
+/// What a report says about a probe's pixels: its negative light as read, and what the policy
+/// did with it.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct ProbePixels {
+    /// Valid pixels with a negative channel.
+    pub negative_pixels: usize,
+    /// The most negative channel value.
+    pub most_negative: f64,
+    /// Per channel, the power of the negative values over that of the positive ones.
+    pub negative_share: [f64; 3],
+    /// `keep`, `clamp` or `error`.
+    pub negatives: &'static str,
+    /// Channels `--negatives clamp` set to 0.
+    pub clamped_channels: usize,
+    /// Channels `--sanitize` set to 0.
+    pub sanitized_channels: usize,
+}
+
+/// The negative share of the power past which `keep` warns: more than codec noise.
+const NEGATIVE_WARN: f64 = 1e-3;
+/// The share past which `keep` refuses. pmndrs' DWAB warehouse, a real capture, reaches 5.7% in
+/// blue beside its lamps; a broken file (signed data read as light) is far past 10%.
+const NEGATIVE_REFUSE: f64 = 0.10;
 
 /// What to do with pixels that are not radiance, unless `--sanitize` zeroes them.
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -54,6 +79,7 @@ pub fn probe(
             ChromaticitiesArg::Keep => ChromaticityPolicy::Keep,
             ChromaticitiesArg::Convert => ChromaticityPolicy::ConvertToRec709,
         },
+        layer: args.layer.clone(),
         ..read_options(images)
     };
     let asked = args.mapping.map(Mapping::from);
@@ -72,20 +98,75 @@ pub fn probe(
             .map_err(|e| e.about(file.display()))?,
     };
     let bad = loaded.image.bad_pixels();
-    let sanitized = if images.sanitize {
-        loaded.image.sanitize()
-    } else {
-        if policy == BadPixelPolicy::Refuse {
-            loaded.image.check_radiance(&file.display().to_string())?;
-        }
-        0
-    };
+    let sanitized_channels = if images.sanitize { loaded.image.sanitize() } else { 0 };
+    if policy == BadPixelPolicy::Refuse {
+        loaded.image.check_finite(&file.display().to_string())?;
+    }
     if args.probe_scale != 1.0 {
         loaded.image.scale([args.probe_scale; 3]);
     }
-    let Loaded { image, format, chromaticities, warnings, .. } = loaded;
-    let probe = Probe::new(image, mapping, probe_rotation(args)).map_err(|e| e.about(file.display()))?;
-    Ok(LoadedProbe { probe, format, chromaticities, warnings, bad, sanitized, files })
+    let Loaded { image, format, chromaticities, mut warnings, .. } = loaded;
+    let mut probe = Probe::new(image, mapping, probe_rotation(args)).map_err(|e| e.about(file.display()))?;
+    let mut pixels = negative_light(&probe, args.negatives);
+    pixels.sanitized_channels = sanitized_channels;
+    if policy == BadPixelPolicy::Refuse {
+        probe = apply_negatives(probe, &mut pixels, file, &mut warnings)?;
+    }
+    Ok(LoadedProbe { probe, format, chromaticities, warnings, bad, pixels, files })
+}
+
+/// The probe's negative light, as its statistics give it.
+fn negative_light(probe: &Probe, policy: NegativesArg) -> ProbePixels {
+    let stats = probe.stats();
+    ProbePixels {
+        negative_pixels: stats.negative,
+        most_negative: stats.most_negative,
+        negative_share: stats.negative_share,
+        negatives: match policy {
+            NegativesArg::Keep => "keep",
+            NegativesArg::Clamp => "clamp",
+            NegativesArg::Error => "error",
+        },
+        ..ProbePixels::default()
+    }
+}
+
+/// `--negatives`: keep them (warned past 0.1% of the power, refused past 5%), clamp them, or
+/// refuse any.
+fn apply_negatives(
+    probe: Probe,
+    pixels: &mut ProbePixels,
+    file: &Path,
+    warnings: &mut Vec<String>,
+) -> Result<Probe> {
+    if pixels.negative_pixels == 0 {
+        return Ok(probe);
+    }
+    let share = pixels.negative_share.iter().fold(0.0f64, |m, v| m.max(*v));
+    let percent = 100.0 * share;
+    let what = file.display();
+    match pixels.negatives {
+        "clamp" => {
+            let (mapping, rotation) = (probe.mapping(), probe.world_from_probe());
+            let mut image = probe.into_image();
+            pixels.clamped_channels = image.clamp_negative();
+            return Ok(Probe::new(image, mapping, rotation)?);
+        }
+        "error" => bail!(
+            "{what}: {} negative pixels (the most negative {:.4e}, {percent:.3}% of the power); --negatives keep integrates them as they are",
+            pixels.negative_pixels,
+            pixels.most_negative
+        ),
+        _ if share > NEGATIVE_REFUSE => bail!(
+            "{what}: negative pixels hold {percent:.1}% of the probe's power, more than any capture or lossy codec leaves: the file is probably broken (--negatives clamp sets them to 0)"
+        ),
+        _ if share > NEGATIVE_WARN => warnings.push(format!(
+            "{} negative pixels hold {percent:.2}% of the power (the most negative {:.4e}); they are kept in every integral (--negatives clamp sets them to 0)",
+            pixels.negative_pixels, pixels.most_negative
+        )),
+        _ => {}
+    }
+    Ok(probe)
 }
 
 /// The rotation from the probe's file to the world: its lat-long convention, then `--yaw`,
@@ -105,8 +186,14 @@ pub fn probe_warnings(input: &LoadedProbe) -> Vec<String> {
     if input.chromaticities.is_some_and(|c| !c.is_rec709()) {
         out.push("--chromaticities convert converts the probe to Rec.709".into());
     }
-    if input.sanitized > 0 {
-        out.push(format!("--sanitize set {} NaN, Inf or negative pixels to 0", input.sanitized));
+    if input.pixels.sanitized_channels > 0 {
+        out.push(format!(
+            "--sanitize set {} NaN, Inf or negative channels to 0",
+            input.pixels.sanitized_channels
+        ));
+    }
+    if input.pixels.clamped_channels > 0 {
+        out.push(format!("--negatives clamp set {} negative channels to 0", input.pixels.clamped_channels));
     }
     out
 }
@@ -119,19 +206,31 @@ pub struct Texture {
     pub clipped: Option<Vec<bool>>,
 }
 
-/// Reads a texture: HDR formats as linear, LDR ones sRGB-decoded with their clipped pixels,
-/// times `gain`. NaN and Inf are an error naming the file unless `--sanitize` zeroes them.
-pub fn texture(path: &Path, images: &ImageInput, gain: f32) -> Result<Texture> {
-    let mut loaded = io::read_image(path, &read_options(images))?;
-    if images.sanitize {
-        for p in loaded.image.pixels_mut() {
-            *p = p.map(|c| if c.is_finite() { c } else { 0.0 });
+/// Reads a texture: HDR formats as linear, LDR ones sRGB-decoded, and a .glb/.gltf's embedded
+/// base-colour texture; times `gain`. NaN and Inf are an error naming the file unless
+/// `--sanitize` zeroes them. LDR texels with a channel at or above `clip` are marked clipped.
+pub fn texture(path: &Path, images: &ImageInput, gain: f32, clip: ClipLevel) -> Result<Texture> {
+    let options = read_options(images);
+    let mut loaded = match relume_raster::embedded_texture(path)? {
+        Some((bytes, _mime)) => {
+            let what = format!("{} (its base-colour texture)", path.display());
+            io::decode_image(&bytes, &what, &options)?
         }
+        None => io::read_image(path, &options)?,
+    };
+    if images.sanitize {
+        loaded.image.sanitize();
     } else {
         loaded.image.check_finite(&path.display().to_string())?;
     }
-    let clipped = (!loaded.format.is_hdr())
-        .then(|| loaded.image.pixels().iter().map(|p| p.iter().any(|c| *c >= 1.0)).collect());
+    // An LDR code c decodes to srgb_to_linear(c/255): compare in linear, a hair under the code.
+    let clipped = match clip.0.filter(|_| !loaded.format.is_hdr()) {
+        Some(code) => {
+            let level = relume_probe::color::srgb_to_linear((code as f32 - 0.5) / 255.0);
+            Some(loaded.image.pixels().iter().map(|p| p.iter().any(|c| *c >= level)).collect())
+        }
+        None => None,
+    };
     if gain != 1.0 {
         loaded.image.scale([gain; 3]);
         loaded.image.check_finite(&path.display().to_string())?;
@@ -147,7 +246,7 @@ pub fn texture_of_size(
     size: (usize, usize),
     role: &str,
 ) -> Result<Texture> {
-    let t = texture(path, images, gain)?;
+    let t = texture(path, images, gain, ClipLevel(None))?;
     let got = (t.image.width(), t.image.height());
     if got != size {
         bail!(
@@ -208,9 +307,25 @@ pub fn raster(
     gutter: usize,
 ) -> Result<UvRaster> {
     let options = RasterOptions {
-        uv_range: if input.uv_wrap { UvRange::Wrap } else { UvRange::Reject },
+        uv_range: if input.uv_wrap { UvRange::Wrap } else { input.uv_outside.into() },
         gutter,
         ..RasterOptions::new(size.0, size.1)
     };
     Ok(relume_raster::rasterize(mesh, &options).map_err(|e| e.about(path.display()))?)
+}
+
+/// What the raster's counts say a user should know: triangles across the texture's border.
+pub fn raster_warnings(raster: &UvRaster, input: &MeshInput) -> Vec<String> {
+    let n = raster.stats.triangles_crossing_border;
+    if n == 0 {
+        return Vec::new();
+    }
+    let how = match UvRange::from(input.uv_outside) {
+        UvRange::Wrap => {
+            "their UVs wrap, as OBJ and glTF repeat textures (--uv-outside clip keeps [0, 1] only)"
+        }
+        UvRange::Clip => "only their parts inside [0, 1] are kept",
+        UvRange::Reject => "refused",
+    };
+    vec![format!("{n} triangles cross the texture's border; {how}")]
 }

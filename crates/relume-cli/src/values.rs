@@ -189,6 +189,23 @@ pub fn stops(text: &str) -> Result<f32, String> {
     Ok(v as f32)
 }
 
+/// `--clip-level N|off`: the 8-bit code from which an LDR channel is clipped, or none.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ClipLevel(pub Option<u8>);
+
+/// Parses `--clip-level`: a code from 1 to 255, or `off`.
+pub fn clip_level(text: &str) -> Result<ClipLevel, String> {
+    match text.trim() {
+        "off" => Ok(ClipLevel(None)),
+        t => t
+            .parse::<u8>()
+            .ok()
+            .filter(|&v| v > 0)
+            .map(|v| ClipLevel(Some(v)))
+            .ok_or_else(|| "expected an 8-bit code from 1 to 255, or off".into()),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -218,5 +235,7 @@ mod tests {
         assert!(albedo("0").is_err() && albedo("1").is_ok() && albedo("1.1").is_err());
         assert!(fov("0").is_err() && fov("180").is_err() && fov("35").is_ok());
         assert!(stops("200").unwrap_err().contains("-100 to 100") && stops("-3").is_ok());
+        assert_eq!((clip_level("off"), clip_level("250")), (Ok(ClipLevel(None)), Ok(ClipLevel(Some(250)))));
+        assert!(clip_level("0").is_err() && clip_level("256").is_err());
     }
 }

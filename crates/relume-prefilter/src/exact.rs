@@ -13,6 +13,8 @@ pub struct ExactIrradiance {
     channels: [Vec<f32>; 3],
     /// Runs of sources whose directions share a cube-map cell.
     buckets: Vec<Bucket>,
+    /// Evaluations whose sum came out negative (a probe with negative pixels) and were clamped.
+    clamped: std::sync::atomic::AtomicU64,
 }
 
 /// Sources are summed in f32 lanes, and the lanes join an f64 total every `BLOCK` sources,
@@ -104,7 +106,7 @@ impl ExactIrradiance {
             let (axis, sin_half) = cone(&members);
             buckets.push(Bucket { start, end: vector[0].len(), axis, sin_half });
         }
-        ExactIrradiance { vector, channels, buckets }
+        ExactIrradiance { vector, channels, buckets, clamped: Default::default() }
     }
 
     /// Σ L_i max(0, n·V_i) per channel: E, not E/π.
@@ -180,7 +182,13 @@ fn flush(lanes: &mut [[f32; LANES]; 3], total: &mut [f64; 3]) {
 }
 
 impl Irradiance for ExactIrradiance {
+    /// The raw sum over the pixels, negative ones included, clamped at 0 only where the total
+    /// is negative (and counted).
     fn eval(&self, n: Direction) -> Rgb<f32> {
-        self.sum(n).map(|e| (e / std::f64::consts::PI) as f32)
+        crate::sh::clamp_counted(self.sum(n).map(|e| e / std::f64::consts::PI), &self.clamped)
+    }
+
+    fn clamp_count(&self) -> u64 {
+        self.clamped.load(std::sync::atomic::Ordering::Relaxed)
     }
 }

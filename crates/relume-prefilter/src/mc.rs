@@ -81,6 +81,8 @@ pub struct McIrradiance {
     light: Option<LightDistribution>,
     /// Lat-long levels of halving size, power-preserving; level 0 first.
     pyramid: Vec<Probe>,
+    /// Estimates that came out negative (a probe with negative pixels) and were clamped.
+    clamped: std::sync::atomic::AtomicU64,
 }
 
 impl McIrradiance {
@@ -102,7 +104,13 @@ impl McIrradiance {
                 w /= 2;
             }
         }
-        Ok(McIrradiance { probe: probe.clone(), params: *params, light, pyramid })
+        Ok(McIrradiance {
+            probe: probe.clone(),
+            params: *params,
+            light,
+            pyramid,
+            clamped: Default::default(),
+        })
     }
 
     fn lookup(&self, wi: Direction, footprint: f32) -> Rgb<f32> {
@@ -264,7 +272,11 @@ impl Irradiance for McIrradiance {
                 add(&mut acc, wi, cos as f64, pdf);
             }
         }
-        // The estimator gives E = ∫ L cos; report E/π.
-        acc.map(|e| (e / std::f64::consts::PI).max(0.0) as f32)
+        // The estimator gives E = ∫ L cos over the raw radiance; report E/π.
+        crate::sh::clamp_counted(acc.map(|e| e / std::f64::consts::PI), &self.clamped)
+    }
+
+    fn clamp_count(&self) -> u64 {
+        self.clamped.load(std::sync::atomic::Ordering::Relaxed)
     }
 }

@@ -283,3 +283,50 @@ fn sources_on_the_image_border_are_extracted() {
         assert!(h.sources()[0].direction.angle_to(sun) < 0.1);
     }
 }
+
+/// A lossy DCT codec's ringing beside a sun, as DWAB leaves it (−3400 beside a 22,000 sun in
+/// the shared pmndrs probes): in the sun's 8 × 8 block, a checkerboard that decays within two
+/// pixels of the sun, from ±15% of it, with no DC term — DCT quantisation keeps block means.
+/// Irradiance is a low-pass filter: summed raw, the ringing integrates out; clamped at zero, its
+/// negative half comes back as light. This is why `--negatives keep` is the default.
+#[test]
+fn ringing_beside_a_sun_integrates_out_from_raw_pixels_and_not_once_clamped() {
+    let (w, h) = (256, 128);
+    let (sun, block) = ((82usize, 42usize), (80usize, 40usize));
+    let original = HdrImage::from_fn(w, h, |x, y| {
+        let on_sun = (sun.0..sun.0 + 2).contains(&x) && (sun.1..sun.1 + 2).contains(&y);
+        [if on_sun { 20_000.0 } else { 1.0 }; 3]
+    });
+    let g = Geometry::new(Mapping::LatLong, w, h).unwrap();
+    let cells: Vec<(usize, usize)> =
+        (block.1..block.1 + 8).flat_map(|y| (block.0..block.0 + 8).map(move |x| (x, y))).collect();
+    let pattern = |&(x, y): &(usize, usize)| {
+        let r2 = (x as f64 - sun.0 as f64 - 0.5).powi(2) + (y as f64 - sun.1 as f64 - 0.5).powi(2);
+        let sign = if (x + y) % 2 == 0 { 1.0 } else { -1.0 };
+        sign * 3000.0 * (-r2 / 4.0).exp()
+    };
+    // Take out the block's solid-angle-weighted mean: the DC term a DCT codec keeps.
+    let omega: f64 = cells.iter().map(|&(x, y)| g.solid_angle(x, y)).sum();
+    let dc = cells.iter().map(|c| pattern(c) * g.solid_angle(c.0, c.1)).sum::<f64>() / omega;
+    let mut ringing = original.clone();
+    for c in &cells {
+        let p = ringing.get(c.0, c.1);
+        ringing.set(c.0, c.1, p.map(|v| v + (pattern(c) - dc) as f32));
+    }
+    let mut clamped = ringing.clone();
+    assert!(clamped.clamp_negative() > 3 * 20, "the ringing goes below zero");
+    let normals = fibonacci(512);
+    let e = |img: &HdrImage| {
+        let probe = Probe::new(img.clone(), Mapping::LatLong, Rotation::IDENTITY).unwrap();
+        ExactIrradiance::new(&probe, 0).unwrap().eval_batch(&normals)
+    };
+    let truth = e(&original);
+    let (raw, zeroed) = (compare(&e(&ringing), &truth), compare(&e(&clamped), &truth));
+    eprintln!(
+        "ringing: raw max {:.4}, clamped max {:.4} against the ringing-free probe",
+        raw.rel_max, zeroed.rel_max
+    );
+    // Measured 0.3% raw and 15% clamped with a centre-rule sum in numpy.
+    assert!(raw.rel_max < 0.01, "raw: {raw:?}");
+    assert!(zeroed.rel_max > 0.05, "clamped: {zeroed:?}");
+}

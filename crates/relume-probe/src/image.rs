@@ -11,7 +11,7 @@ pub struct HdrImage {
 }
 
 /// Counts of pixels that cannot be radiance.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct BadPixels {
     /// Pixels with a NaN channel.
     pub nan: usize,
@@ -19,6 +19,8 @@ pub struct BadPixels {
     pub inf: usize,
     /// Finite pixels with a negative channel.
     pub negative: usize,
+    /// The most negative finite channel value (0 when none is negative).
+    pub most_negative: f32,
     /// The first bad pixel in reading order, as `(x, y)`.
     pub first: Option<(usize, usize)>,
 }
@@ -137,6 +139,7 @@ impl HdrImage {
                 true
             } else if p.iter().any(|&c| c < 0.0) {
                 report.negative += 1;
+                report.most_negative = p.iter().fold(report.most_negative, |m, &c| m.min(c));
                 true
             } else {
                 false
@@ -167,12 +170,24 @@ impl HdrImage {
         Err(finite_only.error(what))
     }
 
-    /// Sets every NaN, infinite or negative pixel to black; returns how many changed.
+    /// Sets every NaN, infinite or negative *channel* to 0, keeping the pixel's other channels
+    /// (a sun whose blue channel rang negative keeps its red and green); returns how many
+    /// channels changed.
     pub fn sanitize(&mut self) -> usize {
+        self.replace_channels(|c| !c.is_finite() || c < 0.0)
+    }
+
+    /// Sets every negative finite channel to 0; returns how many changed.
+    pub fn clamp_negative(&mut self) -> usize {
+        self.replace_channels(|c| c < 0.0)
+    }
+
+    /// Sets the channels `bad` selects to 0; returns how many.
+    fn replace_channels(&mut self, bad: impl Fn(f32) -> bool) -> usize {
         let mut changed = 0;
-        for p in &mut self.pixels {
-            if p.iter().any(|c| !c.is_finite() || *c < 0.0) {
-                *p = [0.0; 3];
+        for c in self.pixels.iter_mut().flatten() {
+            if bad(*c) {
+                *c = 0.0;
                 changed += 1;
             }
         }

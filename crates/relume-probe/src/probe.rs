@@ -60,6 +60,12 @@ pub struct ProbeStats {
     pub inf: usize,
     /// Pixels with a negative channel.
     pub negative: usize,
+    /// The most negative channel value over valid pixels (0 when none is negative).
+    pub most_negative: f64,
+    /// Per channel, the power of the negative values over the power of the positive ones:
+    /// Σ −L Ω over L < 0, divided by Σ L Ω over L > 0. Lossy compression leaves small
+    /// negative lobes beside bright sources; a real capture keeps this far under 1%.
+    pub negative_share: [f64; 3],
 }
 
 /// The most sub-samples per axis of one output texel: reached only where the source's texels
@@ -128,7 +134,10 @@ impl Probe {
             nan: 0,
             inf: 0,
             negative: 0,
+            most_negative: 0.0,
+            negative_share: [0.0; 3],
         };
+        let (mut positive, mut negative) = ([0.0f64; 3], [0.0f64; 3]);
         let mut finite = 0usize;
         let mut brightest = (f32::NEG_INFINITY, 0usize);
         for (i, p) in self.image.pixels().iter().enumerate() {
@@ -156,12 +165,19 @@ impl Probe {
                 s.max[c] = s.max[c].max(v);
                 s.mean[c] += v;
                 s.power[c] += v * omega;
+                if v < 0.0 {
+                    negative[c] -= v * omega;
+                    s.most_negative = s.most_negative.min(v);
+                } else {
+                    positive[c] += v * omega;
+                }
             }
             let lum = luminance(*p);
             if lum > brightest.0 {
                 brightest = (lum, i);
             }
         }
+        s.negative_share = [0, 1, 2].map(|c| if positive[c] > 0.0 { negative[c] / positive[c] } else { 0.0 });
         if finite == 0 {
             s.min = [0.0; 3];
             s.max = [0.0; 3];

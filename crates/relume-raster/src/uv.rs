@@ -13,11 +13,14 @@ pub const NO_TRIANGLE: u32 = u32::MAX;
 /// What to do with UVs outside [0, 1].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum UvRange {
-    /// Fail with their count.
+    /// Wrap them around, as a repeating texture does: OBJ's and glTF's default. A triangle is
+    /// drawn in every tile of the texture plane that it touches.
     #[default]
-    Reject,
-    /// Wrap them around, as a repeating texture does.
     Wrap,
+    /// Keep only the part inside [0, 1], as a renderer that bakes into one tile does.
+    Clip,
+    /// Fail with their count.
+    Reject,
 }
 
 /// Options for [`rasterize`].
@@ -36,10 +39,10 @@ pub struct RasterOptions {
 }
 
 impl RasterOptions {
-    /// Defaults for a `width × height` texture: reject out-of-range UVs, an 8-texel gutter,
-    /// 4 × 4 coverage samples.
+    /// Defaults for a `width × height` texture: UVs wrap, an 8-texel gutter, 4 × 4 coverage
+    /// samples.
     pub fn new(width: usize, height: usize) -> RasterOptions {
-        RasterOptions { width, height, uv_range: UvRange::Reject, gutter: 8, samples_per_axis: 4 }
+        RasterOptions { width, height, uv_range: UvRange::Wrap, gutter: 8, samples_per_axis: 4 }
     }
 }
 
@@ -60,6 +63,9 @@ pub struct RasterStats {
     pub degenerate_triangles: usize,
     /// Texture coordinates outside [0, 1].
     pub uv_out_of_range: usize,
+    /// Triangles with a corner outside [0, 1]: they cross the texture's border, and wrap or
+    /// are clipped there.
+    pub triangles_crossing_border: usize,
     /// Texels filled by gutter dilation.
     pub texels_gutter: usize,
 }
@@ -132,6 +138,8 @@ pub fn rasterize(mesh: &Mesh, options: &RasterOptions) -> Result<UvRaster, Error
     let mut stats =
         RasterStats { vertices: mesh.positions.len(), triangles: mesh.triangles.len(), ..Default::default() };
     stats.uv_out_of_range = uvs_out_of_range(mesh);
+    stats.triangles_crossing_border =
+        mesh.triangles.iter().filter(|t| t.iter().any(|&i| outside(mesh.uvs[i as usize]))).count();
     if stats.uv_out_of_range > 0 && options.uv_range == UvRange::Reject {
         return Err(Error::new(
             "mesh",
@@ -172,11 +180,12 @@ fn uvs_out_of_range(mesh: &Mesh) -> usize {
             used[i as usize] = true;
         }
     }
-    mesh.uvs
-        .iter()
-        .zip(&used)
-        .filter(|(uv, u)| **u && (uv.x < 0.0 || uv.x > 1.0 || uv.y < 0.0 || uv.y > 1.0))
-        .count()
+    mesh.uvs.iter().zip(&used).filter(|(uv, u)| **u && outside(**uv)).count()
+}
+
+/// Whether a texture coordinate lies outside [0, 1]².
+fn outside(uv: Vec2) -> bool {
+    uv.x < 0.0 || uv.x > 1.0 || uv.y < 0.0 || uv.y > 1.0
 }
 
 /// Every non-degenerate triangle set up once per wrap shift, with its index; and how many
@@ -344,24 +353,31 @@ fn rasterize_band(
     }
 }
 
-/// Integer offsets to draw a triangle at: its own place, or with wrapping, every copy whose
-/// bounding box touches [0, 1]².
+/// The most tiles of the texture plane one triangle is drawn in, per axis: a UV range wider
+/// than this repeats a texture more often than any texel could show.
+const MAX_TILES: i32 = 64;
+
+/// Integer offsets to draw a triangle at: its own place, or with wrapping, every tile of the
+/// texture plane its bounding box touches, so that a triangle across a border (u from −0.05 to
+/// 0.1) lands on both sides of the texture.
 fn shifts(uv: [Vec2; 3], range: UvRange) -> Vec<Vec2> {
-    if range == UvRange::Reject {
+    if range != UvRange::Wrap {
         return vec![Vec2::ZERO];
     }
-    let centroid = (uv[0] + uv[1] + uv[2]) / 3.0;
-    let base = -centroid.floor();
-    let (lo, hi) = (
-        uv.iter().fold(Vec2::MAX, |a, b| a.min(*b)) + base,
-        uv.iter().fold(Vec2::MIN, |a, b| a.max(*b)) + base,
-    );
+    let lo = uv.iter().fold(Vec2::MAX, |a, b| a.min(*b));
+    let hi = uv.iter().fold(Vec2::MIN, |a, b| a.max(*b));
+    // Shift d puts the box at [lo + d, hi + d]; it touches (0, 1) when −hi < d < 1 − lo.
+    let span = |lo: f32, hi: f32| {
+        let first = (-hi).floor().clamp(-1e6, 1e6) as i32;
+        let last = (1.0 - lo).ceil().clamp(-1e6, 1e6) as i32;
+        first..=last.min(first + MAX_TILES)
+    };
     let mut out = Vec::new();
-    for dy in -1..=1 {
-        for dx in -1..=1 {
+    for dy in span(lo.y, hi.y) {
+        for dx in span(lo.x, hi.x) {
             let d = Vec2::new(dx as f32, dy as f32);
             if lo.x + d.x < 1.0 && hi.x + d.x > 0.0 && lo.y + d.y < 1.0 && hi.y + d.y > 0.0 {
-                out.push(base + d);
+                out.push(d);
             }
         }
     }

@@ -113,17 +113,31 @@ fn degenerate_triangles_are_counted_and_skipped() {
 }
 
 #[test]
-fn uvs_outside_the_unit_square_fail_unless_wrapped() {
+fn uvs_outside_the_unit_square_wrap_by_default_clip_or_fail() {
     let mesh = quad(0.0, Vec2::new(0.5, 0.0), Vec2::new(1.5, 1.0));
-    let err = rasterize(&mesh, &RasterOptions::new(8, 8)).unwrap_err();
+    let reject = RasterOptions { uv_range: UvRange::Reject, ..RasterOptions::new(8, 8) };
+    let err = rasterize(&mesh, &reject).unwrap_err();
     assert_eq!(err.kind(), relume_raster::ErrorKind::UvOutOfRange);
     assert!(err.to_string().contains("2 texture coordinates"), "{err}");
+    let r = rasterize(&mesh, &RasterOptions { gutter: 0, ..RasterOptions::new(8, 8) }).unwrap();
+    // Wrapped, the shifted quad still covers the whole texture exactly once, and both its
+    // triangles cross the border.
+    assert_eq!((r.stats.texels_covered, r.stats.texels_overlapping), (64, 0));
+    assert_eq!(r.stats.triangles_crossing_border, 2);
+    // Clipped, only its half inside [0, 1] remains.
     let r =
-        rasterize(&mesh, &RasterOptions { uv_range: UvRange::Wrap, gutter: 0, ..RasterOptions::new(8, 8) })
+        rasterize(&mesh, &RasterOptions { gutter: 0, uv_range: UvRange::Clip, ..RasterOptions::new(8, 8) })
             .unwrap();
-    // Wrapped, the shifted quad still covers the whole texture exactly once.
-    assert_eq!(r.stats.texels_covered, 64);
-    assert_eq!(r.stats.texels_overlapping, 0);
+    assert_eq!(r.stats.texels_covered, 32);
+}
+
+#[test]
+fn a_triangle_spanning_several_tiles_is_drawn_in_each() {
+    // u from −1.5 to 2.5 wraps the texture four times over: every texel is covered, several
+    // times over by the same triangle pair.
+    let mesh = quad(0.0, Vec2::new(-1.5, 0.0), Vec2::new(2.5, 1.0));
+    let r = rasterize(&mesh, &RasterOptions { gutter: 0, ..RasterOptions::new(16, 8) }).unwrap();
+    assert_eq!(r.stats.texels_covered, 128);
 }
 
 #[test]
@@ -289,8 +303,9 @@ fn spot_rasterises_with_computed_smooth_normals() {
     let Some(path) = relume_testkit::shared("meshes/spot/spot_triangulated.obj") else { return };
     let mesh = load(&path, &LoadOptions::default()).unwrap();
     assert_eq!(mesh.triangles.len(), 5856);
-    // Four of Spot's UVs lie just outside [0, 1]; without wrapping that is an error.
-    let err = rasterize(&mesh, &RasterOptions::new(64, 64)).unwrap_err().to_string();
+    // Four of Spot's UVs lie just outside [0, 1]: refused only when asked, counted always.
+    let reject = RasterOptions { uv_range: UvRange::Reject, ..RasterOptions::new(64, 64) };
+    let err = rasterize(&mesh, &reject).map(|_| ()).unwrap_err().to_string();
     assert!(err.contains("4 texture coordinates"), "{err}");
     assert!(!mesh.normals_from_file, "the file has no normals");
     let distinct: std::collections::HashSet<[u32; 3]> =

@@ -104,6 +104,11 @@ impl RelErrors {
         }
     }
 
+    /// The root mean square.
+    pub fn rms(&self) -> f64 {
+        (self.sorted.iter().map(|e| e * e).sum::<f64>() / self.sorted.len().max(1) as f64).sqrt()
+    }
+
     /// The mean.
     pub fn mean(&self) -> f64 {
         self.get(Metric::Mean)

@@ -10,7 +10,7 @@ use relume_raster::Mesh;
 use serde::Serialize;
 
 use crate::args::DelightArgs;
-use crate::inputs::{self, BadPixelPolicy, LoadedProbe, Texture};
+use crate::inputs::{self, BadPixelPolicy, LoadedProbe, ProbePixels, Texture};
 use crate::lighting::{self, Selection};
 use crate::outputs;
 use crate::report::{MethodReport, show_warnings, write_json};
@@ -39,7 +39,7 @@ fn read_inputs(args: &DelightArgs) -> Result<Inputs> {
         let mesh = scope.spawn(|| inputs::mesh(&args.mesh, &args.mesh_input));
         let probe = scope
             .spawn(|| inputs::probe(&args.probe, &args.probe_input, &args.images, BadPixelPolicy::Refuse));
-        let texture = inputs::texture(&args.radiance, &args.images, gain);
+        let texture = inputs::texture(&args.radiance, &args.images, gain, args.units.clip_level);
         (joined(mesh), texture, joined(probe))
     });
     let (mesh, texture) = (mesh?, texture?);
@@ -105,13 +105,23 @@ fn write(args: &DelightArgs, solution: &Solution) -> Result<()> {
     Ok(())
 }
 
+/// Albedo whose 99th percentile passes this is above 1 by more than a capture's noise can
+/// explain: on Mitsuba's bake of a white Spot, noise alone puts 28% of texels above 1 and the
+/// 99th percentile at 1.02.
+const ABOVE_ONE_P99: f32 = 1.05;
+
+/// A share of clipped texels past which the clipping rule, not the exposure, may be wrong.
+const CLIPPED_SHARE: f64 = 0.2;
+
 /// What the solve's counts say a user should know.
-fn count_warnings(c: &Counts, clamp: bool, no_fill: bool) -> Vec<String> {
+fn count_warnings(solution: &Solution, clamp: bool, no_fill: bool) -> Vec<String> {
+    let c = &solution.counts;
     let percent = |n: usize| 100.0 * n as f64 / c.covered.max(1) as f64;
     let mut warnings = Vec::new();
-    if c.albedo_above_one > 0 {
+    let p99 = solution.stats.p99.iter().fold(0.0f32, |m, v| m.max(*v));
+    if p99 > ABOVE_ONE_P99 {
         warnings.push(format!(
-            "{} texels ({:.2}% of covered) have albedo above 1, which no passive surface has: the exposure, --scale or --probe-scale is probably wrong{}",
+            "the albedo's 99th percentile is {p99:.3}, above 1 by more than noise explains: no passive surface reflects more than it receives, so the --texture-exposure, --scale or --probe-scale is probably wrong ({} texels, {:.2}% of covered, above 1){}",
             c.albedo_above_one,
             percent(c.albedo_above_one),
             if clamp { "; clamped to 1" } else { " (--clamp clips them)" }
@@ -124,7 +134,13 @@ fn count_warnings(c: &Counts, clamp: bool, no_fill: bool) -> Vec<String> {
             percent(c.valid)
         ));
     }
-    if c.clipped > 0 {
+    if c.clipped as f64 > CLIPPED_SHARE * c.covered as f64 {
+        warnings.push(format!(
+            "{} texels ({:.1}% of covered) have a channel at the clip level and were not solved: an over-exposed capture, or saturated colours (--clip-level off trusts them)",
+            c.clipped,
+            percent(c.clipped)
+        ));
+    } else if c.clipped > 0 {
         warnings.push(format!("{} texels clipped in the capture and were not solved", c.clipped));
     }
     if c.negative_radiance > 0 {
@@ -201,6 +217,7 @@ struct DelightReport {
     mesh: String,
     radiance: String,
     probe: String,
+    probe_pixels: ProbePixels,
     width: usize,
     height: usize,
     #[serde(flatten)]
@@ -229,7 +246,7 @@ fn rim_share(solution: &Solution) -> Option<RimShare> {
 
 fn report(
     args: &DelightArgs,
-    selection: &Selection,
+    (pixels, selection): (&ProbePixels, &Selection),
     solution: &Solution,
     timings: Timings,
     warnings: Vec<String>,
@@ -239,6 +256,7 @@ fn report(
         mesh: args.mesh.display().to_string(),
         radiance: args.radiance.display().to_string(),
         probe: args.probe.display().to_string(),
+        probe_pixels: pixels.clone(),
         width: solution.albedo.width(),
         height: solution.albedo.height(),
         method: MethodReport::new(selection, args.method.tolerance),
@@ -281,7 +299,8 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     let timings = stages.finish();
     let mut warnings = inputs::probe_warnings(&inputs.probe);
     warnings.extend(selection.warnings.iter().cloned());
-    warnings.extend(count_warnings(&solution.counts, args.clamp, args.no_fill));
+    warnings.extend(inputs::raster_warnings(&raster, &args.mesh_input));
+    warnings.extend(count_warnings(&solution, args.clamp, args.no_fill));
     warnings.extend(inputs::mesh_warnings(&inputs.mesh, &args.mesh));
     show_warnings(&warnings);
     let c = solution.counts;
@@ -304,7 +323,7 @@ pub fn run(args: &DelightArgs) -> Result<()> {
         args.output.display()
     );
     if let Some(path) = &args.report.report {
-        write_json(path, &report(args, &selection, &solution, timings, warnings))?;
+        write_json(path, &report(args, (&inputs.probe.pixels, &selection), &solution, timings, warnings))?;
     }
     Ok(())
 }

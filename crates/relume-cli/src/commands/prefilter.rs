@@ -8,7 +8,7 @@ use relume_probe::{Mapping, Probe};
 use serde::Serialize;
 
 use crate::args::PrefilterArgs;
-use crate::inputs::{self, BadPixelPolicy};
+use crate::inputs::{self, BadPixelPolicy, ProbePixels};
 use crate::lighting::{self, Selection};
 use crate::outputs;
 use crate::report::{MethodReport, Normals, show_warnings, write_json};
@@ -36,6 +36,7 @@ struct Ringing {
 #[derive(Serialize)]
 struct PrefilterReport {
     probe: String,
+    probe_pixels: ProbePixels,
     #[serde(flatten)]
     method: MethodReport,
     #[serde(flatten)]
@@ -142,6 +143,7 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
     );
     let report = PrefilterReport {
         probe: args.probe.display().to_string(),
+        probe_pixels: input.pixels.clone(),
         method: MethodReport::new(&selection, args.method.tolerance),
         ringing,
         clamped_evaluations: clamps,

@@ -38,6 +38,8 @@ struct InfoReport {
     nan: usize,
     inf: usize,
     negative: usize,
+    most_negative: f64,
+    negative_share: [f64; 3],
     chromaticities: Option<Primaries>,
     warnings: Vec<String>,
 }
@@ -62,6 +64,8 @@ fn info_report(args: &InfoArgs, input: &LoadedProbe, warnings: Vec<String>) -> I
         nan: input.bad.nan,
         inf: input.bad.inf,
         negative: input.bad.negative,
+        most_negative: input.pixels.most_negative,
+        negative_share: input.pixels.negative_share,
         chromaticities: input.chromaticities.map(|c| Primaries {
             red: c.red,
             green: c.green,
@@ -96,6 +100,13 @@ pub fn info(args: &InfoArgs) -> Result<()> {
     println!("power:       {}  (∫L dΩ, W/m² per channel unit)", f(r.power));
     println!("brightest:   ({:.4}, {:.4}, {:.4})", d[0], d[1], d[2]);
     println!("bad pixels:  {} NaN, {} Inf, {} negative", r.nan, r.inf, r.negative);
+    if r.negative > 0 {
+        let s = r.negative_share.map(|v| 100.0 * v);
+        println!(
+            "negatives:   the most negative {:.4e}; {:.4}% {:.4}% {:.4}% of the power (R G B)",
+            r.most_negative, s[0], s[1], s[2]
+        );
+    }
     if let Some(c) = &r.chromaticities {
         let which = if c.rec709 { " (Rec.709)" } else { " (not Rec.709)" };
         println!(

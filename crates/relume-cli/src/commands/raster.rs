@@ -25,6 +25,7 @@ struct RasterReport {
     texels_overlapping: usize,
     degenerate_triangles: usize,
     uv_out_of_range: usize,
+    triangles_crossing_border: usize,
     normals_from_file: bool,
     warnings: Vec<String>,
     timings_ms: Timings,
@@ -63,10 +64,11 @@ pub fn run(args: &RasterArgs) -> Result<()> {
     let stages = Stages::new(3);
     let size = args.size.square_or_exact();
     let mesh = stages.run("load", "loading", || inputs::mesh(&args.mesh, &args.input))?;
-    let warnings = inputs::mesh_warnings(&mesh, &args.mesh);
     let r = stages.run("raster", "rasterising", || {
         inputs::raster(&mesh, &args.mesh, &args.input, size, args.gutter.gutter)
     })?;
+    let mut warnings = inputs::mesh_warnings(&mesh, &args.mesh);
+    warnings.extend(inputs::raster_warnings(&r, &args.input));
     let out = &args.output;
     stages.run("write", "writing", || -> Result<()> {
         std::fs::create_dir_all(out)
@@ -86,6 +88,7 @@ pub fn run(args: &RasterArgs) -> Result<()> {
         texels_overlapping: s.texels_overlapping,
         degenerate_triangles: s.degenerate_triangles,
         uv_out_of_range: s.uv_out_of_range,
+        triangles_crossing_border: s.triangles_crossing_border,
         normals_from_file: mesh.normals_from_file,
         warnings: warnings.clone(),
         timings_ms: stages.finish(),

@@ -5,11 +5,12 @@ use relume_probe::io::{self, WriteOptions};
 use serde::Serialize;
 
 use crate::args::RelightArgs;
-use crate::inputs::{self, BadPixelPolicy};
+use crate::inputs::{self, BadPixelPolicy, ProbePixels};
 use crate::lighting;
 use crate::outputs;
 use crate::report::{MethodReport, show_warnings, write_json};
 use crate::stages::{Stages, Timings};
+use crate::values::ClipLevel;
 
 /// The `--report` of `relume relight`.
 #[derive(Serialize)]
@@ -17,6 +18,7 @@ struct RelightReport {
     mesh: String,
     albedo: String,
     probe: String,
+    probe_pixels: ProbePixels,
     width: usize,
     height: usize,
     texels_covered: usize,
@@ -49,7 +51,7 @@ pub fn run(args: &RelightArgs) -> Result<()> {
     let stages = Stages::new(5);
     let (mesh, albedo, emission, probe) = stages.run("load", "loading", || -> Result<_> {
         let mesh = inputs::mesh(&args.mesh, &args.mesh_input)?;
-        let albedo = inputs::texture(&args.albedo, &args.images, 1.0)?.image;
+        let albedo = inputs::texture(&args.albedo, &args.images, 1.0, ClipLevel(None))?.image;
         let size = (albedo.width(), albedo.height());
         let emission = args
             .emission
@@ -81,6 +83,7 @@ pub fn run(args: &RelightArgs) -> Result<()> {
     stages.run("write", "writing", || write(args, &relit))?;
     let mut warnings = inputs::probe_warnings(&probe);
     warnings.extend(selection.warnings.iter().cloned());
+    warnings.extend(inputs::raster_warnings(&raster, &args.mesh_input));
     warnings.extend(inputs::mesh_warnings(&mesh, &args.mesh));
     show_warnings(&warnings);
     eprintln!(
@@ -96,6 +99,7 @@ pub fn run(args: &RelightArgs) -> Result<()> {
         mesh: args.mesh.display().to_string(),
         albedo: args.albedo.display().to_string(),
         probe: args.lighting.probe.display().to_string(),
+        probe_pixels: probe.pixels.clone(),
         width: size.0,
         height: size.1,
         texels_covered: raster.stats.texels_covered + raster.stats.texels_partial,

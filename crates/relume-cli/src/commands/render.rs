@@ -11,12 +11,13 @@ use relume_render::{Camera, Film, MipMap, RenderOptions, Surface};
 use serde::Serialize;
 
 use crate::args::RenderArgs;
-use crate::inputs::{self, BadPixelPolicy, LoadedProbe};
+use crate::inputs::{self, BadPixelPolicy, LoadedProbe, ProbePixels};
 use crate::lighting::{self, MESH_VALIDATION, Selection};
 use crate::outputs;
 use crate::report::{MethodReport, Normals, show_warnings, write_json};
 use crate::stages::{Stages, Timings};
 use crate::values::Background;
+use crate::values::ClipLevel;
 
 /// Everything `render` reads.
 struct Inputs {
@@ -28,7 +29,7 @@ struct Inputs {
 
 fn read_inputs(args: &RenderArgs) -> Result<Inputs> {
     let mesh = inputs::mesh(&args.mesh, &args.mesh_input)?;
-    let read = |p: &PathBuf| inputs::texture(p, &args.images, 1.0).map(|t| t.image);
+    let read = |p: &PathBuf| inputs::texture(p, &args.images, 1.0, ClipLevel(None)).map(|t| t.image);
     let albedo = args.albedo.as_ref().map(read).transpose()?;
     let texture = args.texture.as_ref().map(read).transpose()?;
     if let (Some(a), Some(t), Some(path)) = (&albedo, &texture, &args.albedo)
@@ -233,6 +234,7 @@ impl CameraReport {
 struct RenderReport {
     mesh: String,
     probe: String,
+    probe_pixels: ProbePixels,
     width: usize,
     height: usize,
     spp: usize,
@@ -306,6 +308,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let report = RenderReport {
         mesh: args.mesh.display().to_string(),
         probe: args.lighting.probe.display().to_string(),
+        probe_pixels: inputs.probe.pixels.clone(),
         width: image.width(),
         height: image.height(),
         spp: args.camera.spp,

@@ -8,14 +8,19 @@ use crate::color::Chromaticities;
 use crate::error::{Error, ErrorKind, Result};
 use crate::image::HdrImage;
 use crate::mapping::Mapping;
+use exr::meta::attribute::IntegerBounds;
 
-/// What an EXR header says beyond its pixels.
+/// What an EXR header says beyond its pixels, and what reading it noticed.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ExrInfo {
     /// The `envmap` attribute: lat-long or cube.
     pub envmap: Option<Mapping>,
     /// The `chromaticities` attribute.
     pub chromaticities: Option<Chromaticities>,
+    /// The layer read, where the file has named layers or parts.
+    pub layer: Option<String>,
+    /// Facts worth showing: a data window padded or cropped, a layer chosen among several.
+    pub warnings: Vec<String>,
 }
 
 fn exr_error(what: &str, e: exr::error::Error) -> Error {
@@ -34,56 +39,195 @@ fn exr_error(what: &str, e: exr::error::Error) -> Error {
     }
 }
 
-/// Decodes the first RGB (or luminance `Y`) layer of an EXR held in memory, at its largest
-/// resolution level. The size is checked against `max_pixels` before any pixel is allocated.
-pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<(HdrImage, ExrInfo)> {
+/// Refuses a file whose data or display window holds more than `max_pixels`, from its
+/// headers alone, before any pixel is allocated.
+fn check_size(bytes: &[u8], what: &str, max_pixels: u64) -> Result<()> {
     let meta =
         exr::meta::MetaData::read_from_buffered(Cursor::new(bytes), false).map_err(|e| exr_error(what, e))?;
-    let header = meta.headers.first().ok_or_else(|| Error::invalid(what, "EXR has no layers"))?;
-    let size = header.layer_size;
-    if (size.width() as u64).saturating_mul(size.height() as u64) > max_pixels {
-        return Err(Error::too_large(what, size.width() as u64, size.height() as u64, max_pixels));
-    }
-    if header.deep {
+    let first = meta.headers.first().ok_or_else(|| Error::invalid(what, "EXR has no layers"))?;
+    if meta.headers.iter().any(|h| h.deep) {
         return Err(Error::not_supported(what, "deep EXR data"));
     }
-    let names: Vec<String> = header.channels.list.iter().map(|c| c.name.to_string()).collect();
-    let has = |n: &str| names.iter().any(|c| c == n);
-    let reader = Cursor::new(bytes);
-    let (image, info) = if has("R") && has("G") && has("B") {
-        let img = read()
-            .no_deep_data()
-            .largest_resolution_level()
-            .rgb_channels(
-                |res, _| HdrImage::filled(res.width(), res.height(), [0.0; 3]),
-                |img: &mut HdrImage, pos, (r, g, b): (f32, f32, f32)| img.set(pos.x(), pos.y(), [r, g, b]),
-            )
-            .first_valid_layer()
-            .all_attributes()
-            .from_buffered(reader)
-            .map_err(|e| exr_error(what, e))?;
-        let info = info_of(&img.attributes, &img.layer_data.attributes);
-        (img.layer_data.channel_data.pixels, info)
-    } else if has("Y") {
-        let img = read()
-            .no_deep_data()
-            .largest_resolution_level()
-            .specific_channels()
-            .required("Y")
-            .collect_pixels(
-                |res, _| HdrImage::filled(res.width(), res.height(), [0.0; 3]),
-                |img: &mut HdrImage, pos, (y,): (f32,)| img.set(pos.x(), pos.y(), [y; 3]),
-            )
-            .first_valid_layer()
-            .all_attributes()
-            .from_buffered(reader)
-            .map_err(|e| exr_error(what, e))?;
-        let info = info_of(&img.attributes, &img.layer_data.attributes);
-        (img.layer_data.channel_data.pixels, info)
-    } else {
-        return Err(Error::not_supported(what, format!("EXR channels {names:?}: relume needs R, G, B or Y")));
+    let display = first.shared_attributes.display_window.size;
+    for size in meta.headers.iter().map(|h| h.layer_size).chain([display]) {
+        if (size.width() as u64).saturating_mul(size.height() as u64) > max_pixels {
+            return Err(Error::too_large(what, size.width() as u64, size.height() as u64, max_pixels));
+        }
+    }
+    Ok(())
+}
+
+/// Decodes one layer of an EXR held in memory, at its largest resolution level, placed in the
+/// display window: `layer` names it (a part's name, or the prefix of Blender-style channels
+/// `NAME.R`); without it, the first part with R, G, B (or Y), else the first named RGB layer.
+/// Luminance-chroma (Y, RY, BY) becomes RGB. The size is checked against `max_pixels` before
+/// any pixel is allocated.
+pub fn decode(bytes: &[u8], what: &str, max_pixels: u64, layer: Option<&str>) -> Result<(HdrImage, ExrInfo)> {
+    check_size(bytes, what, max_pixels)?;
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .all_layers()
+        .all_attributes()
+        .from_buffered(Cursor::new(bytes))
+        .map_err(|e| exr_error(what, e))?;
+    let (index, prefix) = choose_layer(&image, layer, what)?;
+    let chosen = &image.layer_data[index];
+    let mut info = info_of(&image.attributes, &chosen.attributes);
+    let names = layer_names(&image);
+    info.layer = prefix.clone().or_else(|| chosen.attributes.layer_name.as_ref().map(|n| n.to_string()));
+    if layer.is_none() && names.len() > 1 {
+        let read = info.layer.clone().unwrap_or_else(|| "the unnamed one".into());
+        info.warnings.push(format!("the file has layers {names:?}; read {read}"));
+    }
+    let data = layer_pixels(chosen, prefix.as_deref(), info.chromaticities, what)?;
+    let placed = place_in_display_window(data, chosen, &image.attributes.display_window, &mut info.warnings)?;
+    Ok((placed, info))
+}
+
+type AnyImage = Image<Layers<AnyChannels<FlatSamples>>>;
+type AnyLayer = Layer<AnyChannels<FlatSamples>>;
+
+/// Every layer a user could name: part names and channel-name prefixes with R, G and B.
+fn layer_names(image: &AnyImage) -> Vec<String> {
+    let mut names = Vec::new();
+    for layer in &image.layer_data {
+        if let Some(n) = &layer.attributes.layer_name {
+            names.push(n.to_string());
+        }
+        for c in &layer.channel_data.list {
+            let name = c.name.to_string();
+            if let Some(prefix) = name.strip_suffix(".R")
+                && has_rgb(layer, Some(prefix))
+                && !names.iter().any(|n| n == prefix)
+            {
+                names.push(prefix.to_string());
+            }
+        }
+    }
+    names
+}
+
+/// Whether `layer` holds `PREFIX.R`, `.G`, `.B` (or plain `R`, `G`, `B` without a prefix).
+fn has_rgb(layer: &AnyLayer, prefix: Option<&str>) -> bool {
+    ["R", "G", "B"].iter().all(|c| channel(layer, prefix, c).is_some())
+}
+
+/// The channel `PREFIX.NAME`, or `NAME` without a prefix.
+fn channel<'a>(layer: &'a AnyLayer, prefix: Option<&str>, name: &str) -> Option<&'a AnyChannel<FlatSamples>> {
+    let full = match prefix {
+        Some(p) => format!("{p}.{name}"),
+        None => name.to_string(),
     };
-    Ok((image, info))
+    layer.channel_data.list.iter().find(|c| c.name.to_string() == full)
+}
+
+/// The layer to read (its index) and the channel prefix within it, if any.
+fn choose_layer(image: &AnyImage, asked: Option<&str>, what: &str) -> Result<(usize, Option<String>)> {
+    let layers = &image.layer_data;
+    if let Some(name) = asked {
+        for (i, l) in layers.iter().enumerate() {
+            if l.attributes.layer_name.as_ref().is_some_and(|n| n == name) {
+                return Ok((i, None));
+            }
+            if has_rgb(l, Some(name)) {
+                return Ok((i, Some(name.to_string())));
+            }
+        }
+        let names = layer_names(image);
+        return Err(Error::invalid(what, format!("no layer named {name:?} (the file has {names:?})")));
+    }
+    if let Some(i) = layers.iter().position(|l| has_rgb(l, None) || channel(l, None, "Y").is_some()) {
+        return Ok((i, None));
+    }
+    if let Some(first) = layer_names(image).into_iter().find(|n| layers.iter().any(|l| has_rgb(l, Some(n)))) {
+        let i = layers.iter().position(|l| has_rgb(l, Some(&first))).unwrap_or(0);
+        return Ok((i, Some(first)));
+    }
+    let names: Vec<String> =
+        layers.iter().flat_map(|l| l.channel_data.list.iter().map(|c| c.name.to_string())).collect();
+    Err(Error::not_supported(what, format!("EXR channels {names:?}: relume needs R, G, B or Y")))
+}
+
+/// The layer's RGB at its data window's size: R, G, B, or luminance-chroma Y, RY, BY, or Y.
+fn layer_pixels(
+    layer: &AnyLayer,
+    prefix: Option<&str>,
+    chroma: Option<Chromaticities>,
+    what: &str,
+) -> Result<HdrImage> {
+    let (w, h) = (layer.size.width(), layer.size.height());
+    let get = |name: &str| channel(layer, prefix, name).map(|c| &c.sample_data);
+    let at = |s: &FlatSamples, i: usize| s.value_by_flat_index(i).to_f32();
+    let pixels: Vec<[f32; 3]> = if let (Some(r), Some(g), Some(b)) = (get("R"), get("G"), get("B")) {
+        (0..w * h).map(|i| [at(r, i), at(g, i), at(b, i)]).collect()
+    } else if let Some(y) = get("Y") {
+        match (get("RY"), get("BY")) {
+            (Some(ry), Some(by)) => {
+                let weights = luma_weights(chroma);
+                (0..w * h).map(|i| from_yca(at(y, i), at(ry, i), at(by, i), weights)).collect()
+            }
+            _ => (0..w * h).map(|i| [at(y, i); 3]).collect(),
+        }
+    } else {
+        return Err(Error::not_supported(what, "the layer has no R, G, B or Y channels"));
+    };
+    HdrImage::new(w, h, pixels).map_err(|e| e.about(what))
+}
+
+/// The luminance weights of RGB under `chroma` (Rec.709 without): Y's row of RGB → XYZ.
+fn luma_weights(chroma: Option<Chromaticities>) -> [f32; 3] {
+    let m =
+        chroma.unwrap_or(Chromaticities::REC709).rgb_to_xyz().or_else(|| Chromaticities::REC709.rgb_to_xyz());
+    m.map_or([0.2126, 0.7152, 0.0722], |m| [m.x_axis.y as f32, m.y_axis.y as f32, m.z_axis.y as f32])
+}
+
+/// OpenEXR's luminance-chroma to RGB: R = (1 + RY)·Y, B = (1 + BY)·Y, and G from Y = w·RGB.
+fn from_yca(y: f32, ry: f32, by: f32, w: [f32; 3]) -> [f32; 3] {
+    let (r, b) = ((1.0 + ry) * y, (1.0 + by) * y);
+    [r, (y - w[0] * r - w[2] * b) / w[1], b]
+}
+
+/// The data window's pixels placed in the display window: parts outside it cropped, parts of
+/// it without data black, each said in a warning.
+fn place_in_display_window(
+    data: HdrImage,
+    layer: &AnyLayer,
+    display: &IntegerBounds,
+    warnings: &mut Vec<String>,
+) -> Result<HdrImage> {
+    let origin = layer.attributes.layer_position;
+    let (dx, dy) = (origin.x() - display.position.x(), origin.y() - display.position.y());
+    let (dw, dh) = (display.size.width(), display.size.height());
+    if (dx, dy, data.width(), data.height()) == (0, 0, dw, dh) {
+        return Ok(data);
+    }
+    let mut out = HdrImage::filled(dw, dh, [0.0; 3]);
+    let mut inside = 0usize;
+    for y in 0..data.height() {
+        for x in 0..data.width() {
+            let (ox, oy) = (x as i64 + dx as i64, y as i64 + dy as i64);
+            if ox >= 0 && oy >= 0 && (ox as usize) < dw && (oy as usize) < dh {
+                out.set(ox as usize, oy as usize, data.get(x, y));
+                inside += 1;
+            }
+        }
+    }
+    let outside = data.width() * data.height() - inside;
+    if outside > 0 {
+        warnings.push(format!(
+            "{outside} pixels of the data window lie outside the display window and were dropped"
+        ));
+    }
+    let missing = dw * dh - inside;
+    if missing > 0 {
+        let share = 100.0 * missing as f64 / (dw * dh) as f64;
+        warnings.push(format!(
+            "the data window covers only part of the display window: {missing} pixels ({share:.1}%) have no data and read as black"
+        ));
+    }
+    Ok(out)
 }
 
 fn info_of(image: &ImageAttributes, layer: &LayerAttributes) -> ExrInfo {
@@ -95,7 +239,7 @@ fn info_of(image: &ImageAttributes, layer: &LayerAttributes) -> ExrInfo {
         let p = |v: Vec2<f32>| [v.x() as f64, v.y() as f64];
         Chromaticities { red: p(c.red), green: p(c.green), blue: p(c.blue), white: p(c.white) }
     });
-    ExrInfo { envmap, chromaticities }
+    ExrInfo { envmap, chromaticities, ..ExrInfo::default() }
 }
 
 pub use super::PixelType;

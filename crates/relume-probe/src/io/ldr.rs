@@ -8,10 +8,12 @@ use crate::image::HdrImage;
 
 /// A decoded LDR image and how many of its pixels had a channel at the format's maximum.
 pub struct Ldr {
-    /// Linear RGB.
+    /// Linear RGB, turned upright as the file's EXIF orientation says.
     pub image: HdrImage,
     /// Pixels with at least one channel at full scale: their true radiance is unknown.
     pub clipped: usize,
+    /// The EXIF orientation applied, when it was not the identity.
+    pub orientation: Option<image::metadata::Orientation>,
 }
 
 /// Decodes PNG or JPEG bytes, refusing sizes above `max_pixels` before decoding.
@@ -27,7 +29,14 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<Ldr> {
     let reader = image::ImageReader::new(Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| Error::invalid(what, e.to_string()))?;
-    let decoded = reader.decode().map_err(|e| Error::invalid(what, format!("corrupt image: {e}")))?;
+    let corrupt = |e: image::ImageError| Error::invalid(what, format!("corrupt image: {e}"));
+    let mut decoder = reader.into_decoder().map_err(corrupt)?;
+    // Cameras store a rotated photo as it was shot, with EXIF saying how to turn it upright.
+    let orientation =
+        image::ImageDecoder::orientation(&mut decoder).unwrap_or(image::metadata::Orientation::NoTransforms);
+    let mut decoded = image::DynamicImage::from_decoder(decoder).map_err(corrupt)?;
+    decoded.apply_orientation(orientation);
+    let orientation = (orientation != image::metadata::Orientation::NoTransforms).then_some(orientation);
     let sixteen = matches!(decoded.color().bytes_per_pixel() / decoded.color().channel_count().max(1), 2..);
     let (w, h) = (decoded.width() as usize, decoded.height() as usize);
     let mut clipped = 0;
@@ -49,7 +58,7 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<Ldr> {
             })
             .collect()
     };
-    Ok(Ldr { image: HdrImage::new(w, h, pixels)?, clipped })
+    Ok(Ldr { image: HdrImage::new(w, h, pixels)?, clipped, orientation })
 }
 
 /// Encodes already tone-mapped linear values in [0, 1] as an sRGB 8-bit PNG.

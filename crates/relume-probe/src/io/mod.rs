@@ -113,12 +113,15 @@ pub enum ChromaticityPolicy {
 }
 
 /// Options for [`read_image`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ReadOptions {
     /// Refuse images with more pixels than this, before allocating them.
     pub max_pixels: u64,
     /// Handling of EXR chromaticities.
     pub chromaticities: ChromaticityPolicy,
+    /// The EXR layer to read (a part's name, or a channel prefix such as Blender's
+    /// `ViewLayer.Combined`); `None` reads the plain RGB one.
+    pub layer: Option<String>,
 }
 
 /// The default pixel limit: 16384 × 8192.
@@ -126,7 +129,7 @@ pub const DEFAULT_MAX_PIXELS: u64 = 16384 * 8192;
 
 impl Default for ReadOptions {
     fn default() -> Self {
-        ReadOptions { max_pixels: DEFAULT_MAX_PIXELS, chromaticities: ChromaticityPolicy::Keep }
+        ReadOptions { max_pixels: DEFAULT_MAX_PIXELS, chromaticities: ChromaticityPolicy::Keep, layer: None }
     }
 }
 
@@ -286,7 +289,8 @@ fn decode_exr(
     options: &ReadOptions,
     warnings: &mut Vec<String>,
 ) -> Result<ExrDecoded> {
-    let (mut image, info) = exr::decode(bytes, what, options.max_pixels)?;
+    let (mut image, info) = exr::decode(bytes, what, options.max_pixels, options.layer.as_deref())?;
+    warnings.extend(info.warnings.iter().cloned());
     if let Some(c) = info.chromaticities.filter(|c| !c.is_rec709()) {
         match options.chromaticities {
             ChromaticityPolicy::Keep => warnings.push(format!(
@@ -318,6 +322,9 @@ fn decode_ldr(
     warnings: &mut Vec<String>,
 ) -> Result<HdrImage> {
     let ldr = ldr::decode(bytes, what, options.max_pixels)?;
+    if let Some(o) = ldr.orientation {
+        warnings.push(format!("turned upright as its EXIF orientation says ({o:?})"));
+    }
     if ldr.clipped > 0 {
         warnings.push(format!(
             "{} pixels are clipped at the LDR maximum: their radiance, and so the probe's energy, is lost",

@@ -131,6 +131,9 @@ fn append_primitive(
 ) -> Result<bool, Error> {
     let a = read_attributes(prim, buffers, options.uv_set, what)?;
     let normal_matrix = Mat3::from_mat4(world).inverse().transpose();
+    // A mirroring transform reverses the winding (glTF 2.0, 3.7.4): swap two corners so that
+    // normals computed from the triangles still face out of the front.
+    let mirrored = Mat3::from_mat4(world).determinant() < 0.0;
     let n = a.positions.len();
     let base = mesh.positions.len();
     for i in 0..n {
@@ -151,7 +154,43 @@ fn append_primitive(
                 format!("index {:?} is out of range (primitive has {n} vertices)", [t[0], t[1], t[2]]),
             ));
         }
-        mesh.triangles.push([t[0], t[1], t[2]].map(|i| (i as usize + base) as u32));
+        let corners = if mirrored { [t[0], t[2], t[1]] } else { [t[0], t[1], t[2]] };
+        mesh.triangles.push(corners.map(|i| (i as usize + base) as u32));
     }
     Ok(a.normals.is_some())
+}
+
+/// The base-colour texture of a glTF's first textured material, as the bytes of its image file
+/// and its MIME type: what a photogrammetry export carries as the captured texture. `None`
+/// when no material has one.
+pub fn base_color_image(path: &Path) -> Result<Option<(Vec<u8>, String)>, Error> {
+    let what = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
+    check_glb_header(&bytes, &what)?;
+    let gltf = gltf::Gltf::from_slice(&bytes).map_err(|e| Error::invalid(&what, format!("glTF: {e}")))?;
+    let Some(texture) =
+        gltf.document.materials().find_map(|m| m.pbr_metallic_roughness().base_color_texture())
+    else {
+        return Ok(None);
+    };
+    let image = texture.texture().source();
+    match image.source() {
+        gltf::image::Source::View { view, mime_type } => {
+            let buffers = gltf::import_buffers(&gltf.document, path.parent(), gltf.blob.clone())
+                .map_err(|e| Error::invalid(&what, format!("glTF buffers: {e}")))?;
+            let data = buffers.get(view.buffer().index()).map(|d| d.0.as_slice()).unwrap_or(&[]);
+            let bytes = data.get(view.offset()..view.offset() + view.length()).ok_or_else(|| {
+                Error::invalid(&what, "the base-colour image's buffer view lies outside its buffer")
+            })?;
+            Ok(Some((bytes.to_vec(), mime_type.to_string())))
+        }
+        gltf::image::Source::Uri { uri, mime_type } if !uri.starts_with("data:") => {
+            let file = path.parent().unwrap_or(Path::new(".")).join(uri);
+            let bytes = std::fs::read(&file).map_err(|e| Error::io(&file, &e))?;
+            Ok(Some((bytes, mime_type.unwrap_or("").to_string())))
+        }
+        gltf::image::Source::Uri { .. } => {
+            Err(Error::not_supported(&what, "a base-colour image embedded as a data: URI"))
+        }
+    }
 }

@@ -108,6 +108,23 @@ fn load_gltf(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     gltf::load(path, options)
 }
 
+/// The base-colour texture embedded in (or referenced by) a .gltf or .glb file, as image-file
+/// bytes and a MIME type; `None` when it has none or the path is not glTF.
+#[cfg(feature = "gltf")]
+pub fn embedded_texture(path: &Path) -> Result<Option<(Vec<u8>, String)>, Error> {
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    if !matches!(ext.as_str(), "gltf" | "glb") {
+        return Ok(None);
+    }
+    gltf::base_color_image(path)
+}
+
+/// Without the `gltf` feature no file has an embedded texture this crate can find.
+#[cfg(not(feature = "gltf"))]
+pub fn embedded_texture(_path: &Path) -> Result<Option<(Vec<u8>, String)>, Error> {
+    Ok(None)
+}
+
 /// Validates a loaded mesh and settles its normals.
 fn finish(mesh: &mut Mesh, what: &str, source: NormalSource, max_triangles: usize) -> Result<(), Error> {
     if mesh.triangles.is_empty() {

@@ -1,5 +1,10 @@
-//! Wavefront OBJ through `tobj`.
+//! Wavefront OBJ, read here rather than through `tobj`, because a file as tools write it mixes
+//! what relume needs with what it cannot use: faces without texture coordinates, points and
+//! lines. tobj fills a face without `vt` with another face's coordinates (or misaligns them),
+//! so those faces could be neither skipped nor counted. Polygons are triangulated by `earcut`
+//! after projection onto their plane, so a concave face covers its own area and no more.
 
+use std::collections::HashMap;
 use std::path::Path;
 
 use glam::{Vec2, Vec3};
@@ -7,60 +12,211 @@ use glam::{Vec2, Vec3};
 use super::{LoadOptions, Mesh};
 use crate::{Error, ErrorKind};
 
+/// One corner of a face: indices into positions, texture coordinates and normals.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+struct Corner {
+    v: usize,
+    vt: Option<usize>,
+    vn: Option<usize>,
+}
+
+/// The file's element lists, before single-indexing.
+#[derive(Default)]
+struct Parsed {
+    positions: Vec<Vec3>,
+    uvs: Vec<Vec2>,
+    normals: Vec<Vec3>,
+    /// Faces of the picked objects, each a polygon of corners.
+    faces: Vec<Vec<Corner>>,
+    /// Every object and group name seen.
+    names: Vec<String>,
+    /// Faces of the picked objects that have no texture coordinates.
+    faces_without_uv: usize,
+    /// Point and line elements.
+    points_and_lines: usize,
+}
+
+/// Loads an OBJ: every face of every object and group (or only those named by
+/// `options.object`), triangulated, single-indexed, with v flipped to top-down UVs.
 pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     let what = path.display().to_string();
-    // tobj reads the whole file; make sure it is one and readable first.
-    std::fs::metadata(path).map_err(|e| Error::io(path, &e))?;
-    let load = tobj::LoadOptions { single_index: true, triangulate: true, ..Default::default() };
-    let (models, _materials) =
-        tobj::load_obj(path, &load).map_err(|e| Error::invalid(&what, format!("OBJ: {e}")))?;
-    let mut mesh = Mesh::default();
-    let mut any_normals = true;
-    let mut picked = 0;
-    for model in &models {
-        if options.object.as_ref().is_some_and(|name| name != &model.name) {
-            continue;
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
+    let text = String::from_utf8_lossy(&bytes);
+    let parsed = parse(&text, options.object.as_deref(), &what)?;
+    if let Some(name) = options.object.as_ref().filter(|n| !parsed.names.contains(n)) {
+        let found = &parsed.names;
+        return Err(Error::invalid(&what, format!("no object or group named {name:?} (found {found:?})")));
+    }
+    if parsed.faces.is_empty() && parsed.faces_without_uv > 0 {
+        let detail = format!(
+            "none of its {} faces has texture coordinates (vt): relume needs UVs",
+            parsed.faces_without_uv
+        );
+        return Err(Error::new(&what, ErrorKind::NoUvs, detail));
+    }
+    let mut mesh = single_index(&parsed, &what)?;
+    if parsed.faces_without_uv > 0 {
+        mesh.warnings
+            .push(format!("{} faces have no texture coordinates and were skipped", parsed.faces_without_uv));
+    }
+    if parsed.points_and_lines > 0 {
+        mesh.warnings.push(format!("{} point and line elements were skipped", parsed.points_and_lines));
+    }
+    Ok(mesh)
+}
+
+/// Reads every line; faces of objects other than `object` are left out.
+fn parse(text: &str, object: Option<&str>, what: &str) -> Result<Parsed, Error> {
+    let mut p = Parsed::default();
+    let mut current: Option<String> = None;
+    for (number, line) in text.lines().enumerate() {
+        let line = line.split('#').next().unwrap_or("").trim();
+        let mut words = line.split_whitespace();
+        let Some(keyword) = words.next() else { continue };
+        let bad = |detail: String| Error::invalid(what, format!("line {}: {detail}", number + 1));
+        // The first `need` numbers of a `v`, `vt` or `vn` line (a `vt` may give u alone).
+        let numbers =
+            |words: std::str::SplitWhitespace, need: usize, most: usize| -> Result<Vec<f32>, Error> {
+                let values: Vec<f32> = words
+                    .take(most)
+                    .map(|w| w.parse::<f32>())
+                    .collect::<Result<_, _>>()
+                    .map_err(|_| bad(format!("{keyword}: not a number")))?;
+                if values.len() < need {
+                    return Err(bad(format!("{keyword}: {} numbers, expected {need}", values.len())));
+                }
+                Ok(values)
+            };
+        match keyword {
+            "v" => {
+                let c = numbers(words, 3, 3)?;
+                p.positions.push(Vec3::new(c[0], c[1], c[2]));
+            }
+            "vt" => {
+                let c = numbers(words, 1, 2)?;
+                p.uvs.push(Vec2::new(c[0], *c.get(1).unwrap_or(&0.0)));
+            }
+            "vn" => {
+                let c = numbers(words, 3, 3)?;
+                p.normals.push(Vec3::new(c[0], c[1], c[2]));
+            }
+            "o" | "g" => {
+                let name = words.collect::<Vec<_>>().join(" ");
+                if !p.names.contains(&name) {
+                    p.names.push(name.clone());
+                }
+                current = Some(name);
+            }
+            "f" if object.is_none() || current.as_deref() == object => {
+                let corners =
+                    words.map(|w| corner(w, &p, number + 1, what)).collect::<Result<Vec<_>, _>>()?;
+                if corners.len() < 3 {
+                    return Err(bad(format!("a face needs three corners, this one has {}", corners.len())));
+                }
+                if corners.iter().all(|c| c.vt.is_some()) {
+                    p.faces.push(corners);
+                } else {
+                    p.faces_without_uv += 1;
+                }
+            }
+            "l" | "p" if object.is_none() || current.as_deref() == object => p.points_and_lines += 1,
+            _ => {}
         }
-        picked += 1;
-        let m = &model.mesh;
-        let base = mesh.positions.len() as u64;
-        let n = m.positions.len() / 3;
-        if m.texcoords.len() / 2 != n {
-            return Err(Error::new(
+    }
+    Ok(p)
+}
+
+/// Parses `v`, `v/vt`, `v//vn` or `v/vt/vn`, with negative indices counting back from the
+/// elements read so far, and checks each index.
+fn corner(word: &str, p: &Parsed, line: usize, what: &str) -> Result<Corner, Error> {
+    let mut parts = word.split('/');
+    let index = |text: Option<&str>, count: usize, kind: &str| -> Result<Option<usize>, Error> {
+        let Some(text) = text.filter(|t| !t.is_empty()) else { return Ok(None) };
+        let i: i64 = text
+            .parse()
+            .map_err(|_| Error::invalid(what, format!("line {line}: bad {kind} index {text:?}")))?;
+        let resolved = if i < 0 { count as i64 + i } else { i - 1 };
+        if i == 0 || resolved < 0 || resolved >= count as i64 {
+            return Err(Error::invalid(
                 what,
-                ErrorKind::NoUvs,
-                format!("object {:?} has no texture coordinates (vt): relume needs UVs", model.name),
+                format!("line {line}: face {kind} index {i} is out of range ({count} read)"),
             ));
         }
-        any_normals &= m.normals.len() / 3 == n;
-        for i in 0..n {
-            mesh.positions.push(Vec3::from_slice(&m.positions[3 * i..3 * i + 3]));
-            // OBJ puts v = 0 at the bottom of the image.
-            mesh.uvs.push(Vec2::new(m.texcoords[2 * i], 1.0 - m.texcoords[2 * i + 1]));
-            if m.normals.len() / 3 == n {
-                mesh.normals.push(Vec3::from_slice(&m.normals[3 * i..3 * i + 3]));
-            }
+        Ok(Some(resolved as usize))
+    };
+    let v = index(parts.next(), p.positions.len(), "vertex")?
+        .ok_or_else(|| Error::invalid(what, format!("line {line}: a face corner without a vertex")))?;
+    let vt = index(parts.next(), p.uvs.len(), "texture coordinate")?;
+    let vn = index(parts.next(), p.normals.len(), "normal")?;
+    Ok(Corner { v, vt, vn })
+}
+
+/// One vertex per distinct corner; triangles from every face. Normals come from the file only
+/// when every corner has one.
+fn single_index(p: &Parsed, what: &str) -> Result<Mesh, Error> {
+    let mut mesh = Mesh::default();
+    let mut index: HashMap<Corner, u32> = HashMap::new();
+    let all_normals = p.faces.iter().flatten().all(|c| c.vn.is_some());
+    let mut triangulator = Triangulator::default();
+    for face in &p.faces {
+        let ids: Vec<u32> = face
+            .iter()
+            .map(|c| {
+                *index.entry(*c).or_insert_with(|| {
+                    mesh.positions.push(p.positions[c.v]);
+                    // OBJ puts v = 0 at the bottom of the image.
+                    let uv = c.vt.map_or(Vec2::ZERO, |t| p.uvs[t]);
+                    mesh.uvs.push(Vec2::new(uv.x, 1.0 - uv.y));
+                    if all_normals {
+                        mesh.normals.push(c.vn.map_or(Vec3::ZERO, |n| p.normals[n]));
+                    }
+                    (mesh.positions.len() - 1) as u32
+                })
+            })
+            .collect();
+        let points: Vec<Vec3> = face.iter().map(|c| p.positions[c.v]).collect();
+        for t in triangulator.triangles(&points) {
+            mesh.triangles.push(t.map(|k| ids[k]));
         }
-        for t in m.indices.chunks(3) {
-            if t.len() == 3 {
-                let idx = [t[0], t[1], t[2]];
-                if idx.iter().any(|&i| i as usize >= n) {
-                    return Err(Error::invalid(
-                        what,
-                        format!("face index {idx:?} is out of range (object has {n} vertices)"),
-                    ));
-                }
-                mesh.triangles.push(idx.map(|i| (i as u64 + base) as u32));
-            }
-        }
     }
-    if let Some(name) = options.object.as_ref().filter(|_| picked == 0) {
-        let names: Vec<&str> = models.iter().map(|m| m.name.as_str()).collect();
-        return Err(Error::invalid(what, format!("no object or group named {name:?} (found {names:?})")));
+    if mesh.positions.len() > u32::MAX as usize {
+        return Err(Error::new(what, ErrorKind::TooManyTriangles, "more than 2^32 vertices"));
     }
-    if !any_normals {
-        mesh.normals.clear();
-    }
-    mesh.normals_from_file = !mesh.normals.is_empty();
+    mesh.normals_from_file = all_normals && !mesh.normals.is_empty();
     Ok(mesh)
+}
+
+/// Polygons into triangles, reusing earcut's buffers across faces.
+#[derive(Default)]
+struct Triangulator {
+    earcut: earcut::Earcut<f64>,
+    flat: Vec<[f64; 2]>,
+    out: Vec<usize>,
+}
+
+impl Triangulator {
+    /// The corners of `polygon` (indices into it) as triangles wound like the polygon: a
+    /// triangle as it is, a convex or concave n-gon by ear clipping on its plane. A polygon
+    /// with no plane (all corners on a line) gives its fan, whose triangles are degenerate
+    /// and counted as such by the rasteriser.
+    fn triangles(&mut self, polygon: &[Vec3]) -> Vec<[usize; 3]> {
+        let n = polygon.len();
+        if n == 3 {
+            return vec![[0, 1, 2]];
+        }
+        let corners: Vec<[f64; 3]> = polygon.iter().map(|p| p.as_dvec3().to_array()).collect();
+        if !earcut::utils3d::project3d_to_2d(&corners, n, &mut self.flat) {
+            return (1..n - 1).map(|k| [0, k, k + 1]).collect();
+        }
+        self.earcut.earcut(self.flat.iter().copied(), &[] as &[usize], &mut self.out);
+        // Newell's normal of the polygon: each triangle must face the same way.
+        let normal = (0..n).fold(Vec3::ZERO, |acc, i| acc + polygon[i].cross(polygon[(i + 1) % n]));
+        self.out
+            .chunks_exact(3)
+            .map(|t| {
+                let face = (polygon[t[1]] - polygon[t[0]]).cross(polygon[t[2]] - polygon[t[0]]);
+                if face.dot(normal) < 0.0 { [t[0], t[2], t[1]] } else { [t[0], t[1], t[2]] }
+            })
+            .collect()
+    }
 }

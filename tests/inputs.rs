@@ -1,0 +1,575 @@
+//! Real probes, meshes and textures as the tools people use write them: every shared probe with
+//! no flags beyond its mapping, lossy EXRs' negative pixels, UVs outside [0, 1], mirrored glTF
+//! nodes, concave OBJ polygons, cropped, multi-part and multi-layer EXRs, luminance-chroma,
+//! rotated JPEGs, a glb's own texture and saturated colours. Each file is made here the way
+//! its tool makes it (the exr crate's writer, image's JPEG encoder, glTF JSON by hand).
+
+#[path = "support/run.rs"]
+mod run;
+
+use std::path::{Path, PathBuf};
+
+use relume_probe::HdrImage;
+use relume_probe::io::{self, ReadOptions, WriteOptions};
+use run::{assert_fails, read_json, relume, s, scratch, stderr, write_obj};
+
+fn read(path: &Path) -> HdrImage {
+    io::read_image(path, &ReadOptions::default()).unwrap_or_else(|e| panic!("{e}")).image
+}
+
+fn write(path: &Path, image: &HdrImage) {
+    io::write_image(path, image, &WriteOptions::default()).unwrap();
+}
+
+fn info(path: &Path, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec!["probe", "info", s(path), "--json"];
+    args.extend_from_slice(extra);
+    let o = relume(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+fn power(v: &serde_json::Value) -> [f64; 3] {
+    [0, 1, 2].map(|c| v["power"][c].as_f64().unwrap())
+}
+
+/// A small sphere and a constant texture it fits, for delight and relight runs.
+fn sphere(dir: &Path) -> (PathBuf, PathBuf) {
+    let mesh = dir.join("sphere.obj");
+    write_obj(&mesh, &relume_raster::Mesh { normals: Vec::new(), ..relume_raster::uv_sphere(12, 24) });
+    let texture = dir.join("texture.exr");
+    write(&texture, &HdrImage::filled(64, 32, [0.3; 3]));
+    (mesh, texture)
+}
+
+/// Every probe in the shared data, with the mapping flag its folder needs.
+fn shared_probes() -> Option<Vec<(PathBuf, Vec<&'static str>)>> {
+    let root = relume_testkit::shared("probes")?;
+    let mut out = Vec::new();
+    for folder in std::fs::read_dir(&root).unwrap().flatten() {
+        for file in std::fs::read_dir(folder.path()).unwrap().flatten() {
+            let path = file.path();
+            let name = path.file_name().unwrap().to_string_lossy().into_owned();
+            let probe = name.ends_with(".hdr") || name.ends_with(".exr");
+            if !probe || name.contains("_coverage") {
+                continue;
+            }
+            let flags = if name.contains("mirrorball") { vec!["--mapping", "mirrorball"] } else { vec![] };
+            out.push((path, flags));
+        }
+    }
+    out.sort();
+    Some(out)
+}
+
+#[test]
+fn every_shared_probe_runs_through_prefilter_delight_and_relight_with_no_flags_beyond_the_mapping() {
+    let Some(probes) = shared_probes() else { return };
+    assert!(probes.len() >= 18, "{} probes", probes.len());
+    let dir = scratch("every-probe");
+    let (mesh, texture) = sphere(&dir);
+    for (k, (probe, flags)) in probes.iter().enumerate() {
+        let out = |name: &str| dir.join(format!("{k}_{name}"));
+        let (irr, albedo, relit) = (out("irr.exr"), out("albedo.exr"), out("relit.exr"));
+        let runs: [Vec<&str>; 3] = [
+            vec!["prefilter", s(probe), "--size", "32x16", "-o", s(&irr)],
+            vec![
+                "delight",
+                "--mesh",
+                s(&mesh),
+                "--radiance",
+                s(&texture),
+                "--probe",
+                s(probe),
+                "-o",
+                s(&albedo),
+            ],
+            vec![
+                "relight",
+                "--mesh",
+                s(&mesh),
+                "--albedo",
+                s(&texture),
+                "--probe",
+                s(probe),
+                "-o",
+                s(&relit),
+            ],
+        ];
+        for mut args in runs {
+            args.extend_from_slice(flags);
+            let o = relume(&args);
+            assert!(o.status.success(), "relume {}: {}", args.join(" "), stderr(&o));
+        }
+    }
+}
+
+#[test]
+fn blender_sunset_keeps_its_sun_raw_and_sanitized() {
+    let Some(sunset) = relume_testkit::shared("probes/blender_studiolights/sunset.exr") else { return };
+    let dir = scratch("sunset");
+    // No flags: the 4 negative pixels stay in every integral; auto's map against a brute-force
+    // sum over the file's own raw pixels, which shares no code with relume.
+    let irr = dir.join("irr.exr");
+    let o = relume(&["prefilter", s(&sunset), "--size", "64x32", "-o", s(&irr)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let probe = read(&sunset);
+    let normals: Vec<[f32; 3]> = (0..64 * 32)
+        .map(|i| relume_testkit::brute_force::latlong_direction(i % 64, i / 64, 64, 32))
+        .collect();
+    let truth = relume_testkit::brute_force::irradiance_over_pi(probe.pixels(), 1024, 512, &normals);
+    // In luminance, the metric of docs/methods.md.
+    let lum = |p: &[f32; 3]| [(0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64) as f32; 3];
+    let truth: Vec<[f32; 3]> = truth.iter().map(|e| lum(&e.map(|c| c as f32))).collect();
+    let ours: Vec<[f32; 3]> = read(&irr).pixels().iter().map(lum).collect();
+    let errors = relume_testkit::RelErrors::of(&ours, &truth, None);
+    let rms = errors.rms();
+    eprintln!("sunset: auto against the brute force, rel RMS {rms:.5}, max {:.5}", errors.max());
+    // The issue's bar; zeroing the sun's pixel instead gave 2.5% RMS and 6.4% max.
+    assert!(rms < 0.002, "{rms}");
+    // --sanitize zeroes the sun's one negative channel, not the sun: its red power stays.
+    let (raw, sanitized) = (power(&info(&sunset, &[])), power(&info(&sunset, &["--sanitize"])));
+    assert!((sanitized[0] - raw[0]).abs() < 1e-4 * raw[0], "{sanitized:?} vs {raw:?}");
+    let v = info(&sunset, &[]);
+    assert_eq!(v["negative"], 4, "{v}");
+    assert!(v["most_negative"].as_f64().unwrap() < 0.0);
+}
+
+/// A 64 × 32 sky with `count` negative pixels of `value` in its top rows.
+fn sky_with_negatives(count: usize, value: f32) -> HdrImage {
+    let mut sky = HdrImage::filled(64, 32, [1.0; 3]);
+    for i in 0..count {
+        sky.pixels_mut()[i * 7] = [value, 1.0, 1.0];
+    }
+    sky
+}
+
+#[test]
+fn negative_pixels_are_kept_warned_or_refused_by_their_share_of_the_power() {
+    let dir = scratch("negatives");
+    let (mesh, texture) = sphere(&dir);
+    let (albedo, report) = (dir.join("albedo.exr"), dir.join("report.json"));
+    let delight = |probe: &Path, extra: &[&str]| {
+        let mut args = vec!["delight", "--mesh", s(&mesh), "--radiance", s(&texture), "--probe", s(probe)];
+        args.extend_from_slice(&["-o", s(&albedo), "--report", s(&report)]);
+        args.extend_from_slice(extra);
+        relume(&args)
+    };
+    // Codec noise: 3 pixels of −0.001 on a sky of 1 are far under 0.1% of the power, kept quietly.
+    let quiet = dir.join("quiet.pfm");
+    std::fs::write(&quiet, relume_testkit::files::pfm(64, 32, sky_with_negatives(3, -0.001).pixels()))
+        .unwrap();
+    let o = delight(&quiet, &[]);
+    assert!(o.status.success() && !stderr(&o).contains("negative pixels"), "{}", stderr(&o));
+    let r = read_json(&dir.join("report.json"));
+    assert_eq!(
+        (r["probe_pixels"]["negative_pixels"].as_u64(), r["probe_pixels"]["negatives"].as_str()),
+        (Some(3), Some("keep"))
+    );
+    // Ringing: −2 in 20 pixels is 0.2% of the red power near the top: kept, with a warning.
+    let ringing = dir.join("ringing.pfm");
+    std::fs::write(&ringing, relume_testkit::files::pfm(64, 32, sky_with_negatives(20, -2.0).pixels()))
+        .unwrap();
+    let o = delight(&ringing, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("negative pixels hold") && stderr(&o).contains("--negatives clamp"),
+        "{}",
+        stderr(&o)
+    );
+    // −50 in 200 pixels is no codec: refused, naming the flag.
+    let broken = dir.join("broken.pfm");
+    std::fs::write(&broken, relume_testkit::files::pfm(64, 32, sky_with_negatives(200, -50.0).pixels()))
+        .unwrap();
+    assert_fails(&delight(&broken, &[]), "broken.pfm", "--negatives clamp");
+    assert!(!dir.join("albedo.exr").exists() || std::fs::remove_file(dir.join("albedo.exr")).is_ok());
+    // The other policies: clamp counts the channels it set to 0; error refuses any.
+    let o = delight(&broken, &["--negatives", "clamp"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(read_json(&dir.join("report.json"))["probe_pixels"]["clamped_channels"], 200);
+    assert_fails(&delight(&quiet, &["--negatives", "error"]), "quiet.pfm", "3 negative pixels");
+    // NaN stays a broken file.
+    let mut nan = sky_with_negatives(0, 0.0);
+    nan.pixels_mut()[5] = [f32::NAN, 1.0, 1.0];
+    let nan_path = dir.join("nan.pfm");
+    std::fs::write(&nan_path, relume_testkit::files::pfm(64, 32, nan.pixels())).unwrap();
+    assert_fails(&delight(&nan_path, &[]), "nan.pfm", "1 NaN");
+}
+
+#[test]
+fn sanitize_works_per_channel() {
+    let dir = scratch("sanitize");
+    let mut sky = HdrImage::filled(64, 32, [1.0; 3]);
+    sky.pixels_mut()[40] = [500.0, f32::NAN, -3.0];
+    let path = dir.join("sky.pfm");
+    std::fs::write(&path, relume_testkit::files::pfm(64, 32, sky.pixels())).unwrap();
+    let out = dir.join("clean.pfm");
+    let o = relume(&[
+        "probe",
+        "convert",
+        s(&path),
+        "--sanitize",
+        "--to",
+        "latlong",
+        "--size",
+        "64",
+        "-o",
+        s(&out),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("set 2 NaN, Inf or negative channels"), "{}", stderr(&o));
+    // The bright pixel keeps its red; only its NaN green and negative blue became 0.
+    let v = info(&path, &["--sanitize"]);
+    assert_eq!(
+        (v["max"][0].as_f64(), v["min"][1].as_f64(), v["min"][2].as_f64()),
+        (Some(500.0), Some(0.0), Some(0.0)),
+        "{v}"
+    );
+}
+
+/// A glTF of one triangle facing +Z, its node scaled by `scale`; no normals, so relume computes
+/// them.
+fn gltf_triangle(dir: &Path, name: &str, scale: [f32; 3]) -> PathBuf {
+    let mut bin = Vec::new();
+    for v in [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0] {
+        bin.extend_from_slice(&v.to_le_bytes());
+    }
+    std::fs::write(dir.join(format!("{name}.bin")), &bin).unwrap();
+    let json = format!(
+        r#"{{"asset": {{"version": "2.0"}}, "scene": 0, "scenes": [{{"nodes": [0]}}],
+        "nodes": [{{"mesh": 0, "scale": [{}, {}, {}]}}],
+        "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0, "TEXCOORD_0": 1}}}}]}}],
+        "buffers": [{{"uri": "{name}.bin", "byteLength": 60}}],
+        "bufferViews": [{{"buffer": 0, "byteOffset": 0, "byteLength": 36}}, {{"buffer": 0, "byteOffset": 36, "byteLength": 24}}],
+        "accessors": [
+          {{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}},
+          {{"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC2"}}]}}"#,
+        scale[0], scale[1], scale[2]
+    );
+    let path = dir.join(format!("{name}.gltf"));
+    std::fs::write(&path, json).unwrap();
+    path
+}
+
+#[test]
+fn a_mirrored_gltf_node_keeps_its_normals_facing_out() {
+    let dir = scratch("mirrored");
+    for (name, scale) in [("plain", [1.0, 1.0, 1.0]), ("mirrored", [-1.0, 1.0, 1.0])] {
+        let out = dir.join(name);
+        let mesh = gltf_triangle(&dir, name, scale);
+        let o =
+            relume(&["raster", s(&mesh), "--normals", "flat", "--size", "8", "--gutter", "0", "-o", s(&out)]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let normals = read(&out.join("normal.exr"));
+        // glTF: a transform with a negative determinant reverses the winding, so the face
+        // still looks toward +Z.
+        let covered: Vec<[f32; 3]> = normals.pixels().iter().copied().filter(|n| *n != [0.0; 3]).collect();
+        assert!(!covered.is_empty() && covered.iter().all(|n| n[2] > 0.99), "{name}: {:?}", covered[0]);
+    }
+}
+
+#[test]
+fn obj_polygons_are_triangulated_within_their_outline_and_faces_without_uvs_are_skipped() {
+    let dir = scratch("obj-polygons");
+    // An L covering three quarters of the square, its corners listed from (1, 0): a fan from
+    // there reaches outside the L.
+    let l = [(1.0, 0.0), (1.0, 0.5), (0.5, 0.5), (0.5, 1.0), (0.0, 1.0), (0.0, 0.0)];
+    let mut text = String::new();
+    for (x, y) in l {
+        text.push_str(&format!("v {x} {y} 0\nvt {x} {y}\n"));
+    }
+    text.push_str("f 1/1 2/2 3/3 4/4 5/5 6/6\n");
+    // What tools also write: a face without UVs, a line and a point.
+    text.push_str("v 2 2 0\nf 1 2 7\nl 1 2\np 3\n");
+    let obj = dir.join("l.obj");
+    std::fs::write(&obj, text).unwrap();
+    let out = dir.join("raster");
+    let o = relume(&["raster", s(&obj), "--size", "80", "--gutter", "0", "-o", s(&out)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r = read_json(&out.join("report.json"));
+    // 3/4 of 80 × 80, every texel once.
+    assert_eq!(
+        (r["texels_covered"].as_u64(), r["texels_overlapping"].as_u64()),
+        (Some(4800), Some(0)),
+        "{r}"
+    );
+    let warnings = r["warnings"].to_string();
+    assert!(
+        warnings.contains("1 faces have no texture coordinates") && warnings.contains("2 point and line"),
+        "{warnings}"
+    );
+}
+
+/// A 64 × 32 lat-long EXR written by the exr crate with its data window at `origin` and of
+/// `size`, inside a 64 × 32 display window: a cropped render or an overscan.
+fn exr_with_window(path: &Path, origin: (i32, i32), size: (usize, usize)) {
+    use exr::prelude::{
+        Encoding, Image, ImageAttributes, IntegerBounds, Layer, LayerAttributes, SpecificChannels, Vec2,
+        WritableImage,
+    };
+    let channels = SpecificChannels::rgb(|p: Vec2<usize>| (1.0f32 + p.x() as f32, 2.0f32, 3.0f32));
+    let attributes =
+        LayerAttributes { layer_position: Vec2(origin.0, origin.1), ..LayerAttributes::default() };
+    let layer = Layer::new(size, attributes, Encoding::FAST_LOSSLESS, channels);
+    let image = Image::new(ImageAttributes::new(IntegerBounds::new(Vec2(0, 0), Vec2(64, 32))), layer);
+    image.write().to_file(path).unwrap();
+}
+
+#[test]
+fn an_exr_data_window_is_placed_in_its_display_window() {
+    let dir = scratch("exr-windows");
+    let cropped = dir.join("cropped.exr");
+    exr_with_window(&cropped, (16, 8), (32, 16));
+    let o = relume(&["probe", "info", s(&cropped), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("1536 pixels (75.0%) have no data"), "{}", stderr(&o));
+    let image = read(&cropped);
+    assert_eq!((image.width(), image.height()), (64, 32));
+    // The data window's first pixel lands at (16, 8); outside it, black.
+    assert_eq!(
+        (image.get(16, 8), image.get(0, 0), image.get(47, 23)),
+        ([1.0, 2.0, 3.0], [0.0; 3], [32.0, 2.0, 3.0])
+    );
+    let overscan = dir.join("overscan.exr");
+    exr_with_window(&overscan, (-4, -2), (72, 36));
+    let image = read(&overscan);
+    assert_eq!((image.width(), image.height(), image.get(0, 0)), (64, 32, [5.0, 2.0, 3.0]));
+}
+
+/// An f32 channel of `w × h` samples.
+fn exr_channel(
+    name: &str,
+    w: usize,
+    h: usize,
+    f: impl Fn(usize) -> f32,
+) -> exr::prelude::AnyChannel<exr::prelude::FlatSamples> {
+    exr::prelude::AnyChannel::new(name, exr::prelude::FlatSamples::F32((0..w * h).map(f).collect()))
+}
+
+#[test]
+fn exr_parts_layers_and_luminance_chroma_are_read_as_rgb() {
+    use exr::prelude::{
+        AnyChannel, AnyChannels, Encoding, FlatSamples, Image, ImageAttributes, Layer, LayerAttributes,
+        WritableImage,
+    };
+    let dir = scratch("exr-layers");
+    let (w, h) = (64, 32);
+    let layer = |name: Option<&str>, channels: Vec<AnyChannel<FlatSamples>>| {
+        let attributes = name.map_or_else(LayerAttributes::default, LayerAttributes::named);
+        Layer::new((w, h), attributes, Encoding::FAST_LOSSLESS, AnyChannels::sort(channels.into()))
+    };
+    let rgb = |prefix: &str, v: [f32; 3]| {
+        ["R", "G", "B"]
+            .iter()
+            .zip(v)
+            .map(|(c, v)| exr_channel(&format!("{prefix}{c}"), w, h, move |_| v))
+            .collect()
+    };
+    // Two parts, as a compositor writes: depth first, then the beauty.
+    let parts = dir.join("parts.exr");
+    let depth = layer(Some("depth"), vec![exr_channel("Z", w, h, |_| 7.0)]);
+    let beauty = layer(Some("beauty"), rgb("", [0.25, 0.5, 1.0]));
+    Image::from_layers(ImageAttributes::with_size((w, h)), vec![depth, beauty])
+        .write()
+        .to_file(&parts)
+        .unwrap();
+    assert_eq!(read(&parts).get(3, 3), [0.25, 0.5, 1.0]);
+    // One part with Blender's layer-prefixed channels.
+    let blender = dir.join("blender.exr");
+    let mut channels = rgb("ViewLayer.Combined.", [0.1, 0.2, 0.3]);
+    channels.extend(rgb("ViewLayer.Shadow.", [0.7, 0.8, 0.9]));
+    Image::from_layer(layer(None, channels)).write().to_file(&blender).unwrap();
+    let o = relume(&["probe", "info", s(&blender), "--json"]);
+    assert!(o.status.success() && stderr(&o).contains("ViewLayer.Shadow"), "{}", stderr(&o));
+    let shadow = info(&blender, &["--layer", "ViewLayer.Shadow"]);
+    assert!((shadow["mean"][2].as_f64().unwrap() - 0.9).abs() < 1e-6, "{shadow}");
+    assert_fails(
+        &relume(&["probe", "info", s(&blender), "--layer", "Beauty"]),
+        "blender.exr",
+        "no layer named",
+    );
+    // Luminance-chroma, Y = w·RGB, RY = (R − Y)/Y, BY = (B − Y)/Y.
+    // Rec.709's luminance weights to the precision OpenEXR derives them from its primaries.
+    let (r, g, b) = (0.8f32, 0.4f32, 0.2f32);
+    let y = 0.212_639 * r + 0.715_169 * g + 0.072_192 * b;
+    let yca = dir.join("yca.exr");
+    let channels = vec![
+        exr_channel("Y", w, h, |_| y),
+        exr_channel("RY", w, h, |_| (r - y) / y),
+        exr_channel("BY", w, h, |_| (b - y) / y),
+    ];
+    Image::from_layer(layer(None, channels)).write().to_file(&yca).unwrap();
+    let p = read(&yca).get(10, 10);
+    assert!((p[0] - r).abs() < 1e-5 && (p[1] - g).abs() < 1e-5 && (p[2] - b).abs() < 1e-5, "{p:?}");
+}
+
+/// An APP1 segment holding an EXIF IFD with one entry: the orientation.
+fn exif_orientation(value: u16) -> Vec<u8> {
+    let mut tiff = b"II*\0".to_vec();
+    tiff.extend_from_slice(&8u32.to_le_bytes());
+    tiff.extend_from_slice(&1u16.to_le_bytes());
+    tiff.extend_from_slice(&0x0112u16.to_le_bytes());
+    tiff.extend_from_slice(&3u16.to_le_bytes());
+    tiff.extend_from_slice(&1u32.to_le_bytes());
+    tiff.extend_from_slice(&value.to_le_bytes());
+    tiff.extend_from_slice(&[0, 0, 0, 0, 0, 0]);
+    let mut segment = vec![0xff, 0xe1];
+    segment.extend_from_slice(&((2 + 6 + tiff.len()) as u16).to_be_bytes());
+    segment.extend_from_slice(b"Exif\0\0");
+    segment.extend_from_slice(&tiff);
+    segment
+}
+
+#[test]
+fn a_rotated_jpeg_is_turned_upright_by_its_exif_orientation() {
+    let dir = scratch("jpeg-orientation");
+    // Upright: a 64 × 32 lat-long, bright in its left half. The camera stores it turned 90°
+    // counter-clockwise and says "rotate 90° clockwise to view" (orientation 6).
+    let upright = image::RgbImage::from_fn(64, 32, |x, _| {
+        if x < 32 { image::Rgb([230, 230, 230]) } else { image::Rgb([20, 20, 20]) }
+    });
+    let stored = image::imageops::rotate270(&upright);
+    let mut jpeg = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 100).encode_image(&stored).unwrap();
+    let mut with_exif = jpeg[..2].to_vec();
+    with_exif.extend(exif_orientation(6));
+    with_exif.extend_from_slice(&jpeg[2..]);
+    let path = dir.join("rotated.jpg");
+    std::fs::write(&path, &with_exif).unwrap();
+    let v = info(&path, &[]);
+    assert_eq!(
+        (v["width"].as_u64(), v["height"].as_u64(), v["mapping"].as_str()),
+        (Some(64), Some(32), Some("latlong"))
+    );
+    let read_back = read(&path);
+    assert!(
+        read_back.get(8, 16)[0] > 0.7 && read_back.get(56, 16)[0] < 0.05,
+        "{:?} {:?}",
+        read_back.get(8, 16),
+        read_back.get(56, 16)
+    );
+}
+
+#[test]
+fn a_glb_s_own_base_colour_texture_is_the_capture() {
+    let Some(duck) = relume_testkit::shared("meshes/duck/Duck.glb") else { return };
+    let dir = scratch("glb-texture");
+    let sky = dir.join("sky.pfm");
+    write(&sky, &HdrImage::filled(64, 32, [1.0; 3]));
+    let (albedo, conf) = (dir.join("albedo.exr"), dir.join("confidence.exr"));
+    let o = relume(&[
+        "delight",
+        "--mesh",
+        s(&duck),
+        "--radiance",
+        s(&duck),
+        "--probe",
+        s(&sky),
+        "-o",
+        s(&albedo),
+        "--confidence",
+        s(&conf),
+        "--pixel-type",
+        "float",
+        "--clip-level",
+        "off",
+    ]);
+    // The duck is yellow: red and green sit at 255 on 86% of its texels, a saturated colour
+    // that the default clip level would refuse to solve.
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Under a sky of radiance 1, E/π = 1: the albedo is the embedded texture itself.
+    let (bytes, _) = relume_raster::embedded_texture(&duck).unwrap().unwrap();
+    let texture = io::decode_image(&bytes, "duck texture", &ReadOptions::default()).unwrap().image;
+    let (albedo, conf) = (read(&albedo), read(&conf));
+    assert_eq!((albedo.width(), albedo.height()), (texture.width(), texture.height()));
+    // Most of the duck's UV islands overlap (its halves share texels), which halves the
+    // confidence there: every solved texel counts.
+    let keep: Vec<bool> = conf.pixels().iter().map(|c| c[0] > 0.0).collect();
+    assert!(keep.iter().filter(|k| **k).count() > 10_000);
+    relume_testkit::RelErrors::of(albedo.pixels(), texture.pixels(), Some(&keep)).check(
+        "the duck's albedo against its texture",
+        &[relume_testkit::Check::percentile(99.0, 0.011, "auto's 1% on a constant sky")],
+    );
+}
+
+#[test]
+fn a_saturated_colour_is_clipped_by_default_and_solved_with_clip_level_off() {
+    let dir = scratch("saturated");
+    let (mesh, _) = sphere(&dir);
+    let sky = dir.join("sky.pfm");
+    write(&sky, &HdrImage::filled(64, 32, [1.0; 3]));
+    // A red surface reflecting exactly the top of the 8-bit range: saturated, not over-exposed.
+    let png = dir.join("red.png");
+    let clamp = WriteOptions { tonemap: relume_probe::color::Tonemap::Clamp, ..WriteOptions::default() };
+    io::write_image(&png, &HdrImage::filled(64, 32, [1.0, 0.2, 0.2]), &clamp).unwrap();
+    let albedo = dir.join("albedo.exr");
+    let base = ["delight", "--mesh", s(&mesh), "--radiance", s(&png), "--probe", s(&sky), "-o", s(&albedo)];
+    let o = relume(&base);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--clip-level off"), "{}", stderr(&o));
+    let report = dir.join("report.json");
+    let o = relume(
+        &[&base[..], &["--clip-level", "off", "--report", s(&report), "--pixel-type", "float"]].concat(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r = read_json(&report);
+    assert_eq!(r["texels"]["clipped"], 0, "{r}");
+    let a = r["albedo"]["mean"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect::<Vec<_>>();
+    // Red 1 and the green code of 0.2 (sRGB 124: 0.2016), over E/π = 1 within auto's 1%.
+    assert!((a[0] - 1.0).abs() < 0.011 && (a[1] - 0.2016).abs() < 0.003, "{a:?}");
+}
+
+#[test]
+fn uvs_outside_the_unit_square_wrap_by_default_clip_or_are_refused() {
+    let dir = scratch("uv-outside");
+    // A quad from u = −0.25 to 0.75: wrapped, it covers the whole texture once.
+    let obj = dir.join("shifted.obj");
+    std::fs::write(
+        &obj,
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt -0.25 0\nvt 0.75 0\nvt 0.75 1\nvt -0.25 1\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n",
+    )
+    .unwrap();
+    let raster = |extra: &[&str]| {
+        let out = dir.join("raster");
+        let o =
+            relume(&[&["raster", s(&obj), "--size", "16", "--gutter", "0", "-o", s(&out)], extra].concat());
+        (o, out.join("report.json"))
+    };
+    let (o, report) = raster(&[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("2 triangles cross the texture's border"), "{}", stderr(&o));
+    let r = read_json(&report);
+    assert_eq!((r["texels_covered"].as_u64(), r["triangles_crossing_border"].as_u64()), (Some(256), Some(2)));
+    let (o, report) = raster(&["--uv-outside", "clip"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(read_json(&report)["texels_covered"], 16 * 12);
+    assert_fails(&raster(&["--uv-outside", "error"]).0, "shifted.obj", "2 texture coordinates lie outside");
+    // The old flag still reads.
+    assert!(raster(&["--uv-wrap"]).0.status.success());
+}
+
+#[test]
+fn the_hdr_decoder_keeps_radiance_s_step_centre_and_round_trips_unbiased() {
+    let Some(venice) = relume_testkit::shared("probes/polyhaven_1k/venice_sunset_1k.hdr") else { return };
+    // Radiance decodes (m + ½)·2^(e − 136); image, stb_image and rgbe.c decode m·2^(e − 136).
+    let ours = read(&venice);
+    let bytes = std::fs::read(&venice).unwrap();
+    let theirs = image::load_from_memory_with_format(&bytes, image::ImageFormat::Hdr).unwrap().into_rgb32f();
+    let sum = |f: &dyn Fn(usize) -> f64| (0..ours.pixels().len()).map(f).sum::<f64>();
+    let ratio = sum(&|i| ours.pixels()[i][1] as f64) / sum(&|i| theirs.as_raw()[3 * i + 1] as f64);
+    eprintln!("venice: relume's decode over the image crate's, green: {ratio:.5}");
+    // docs/conventions.md: 0.3–0.4% brighter on typical probes.
+    assert!((1.002..1.006).contains(&ratio), "{ratio}");
+    // The writer truncates, the reader takes the step's centre: written and read back, values
+    // come back unbiased.
+    let dir = scratch("hdr-bias");
+    let values = HdrImage::from_fn(256, 128, |x, y| [0.01 + (x * 131 + y * 71) as f32 * 0.0173, 1.0, 3.7]);
+    let path = dir.join("values.hdr");
+    write(&path, &values);
+    let back = read(&path);
+    let bias = (0..values.pixels().len())
+        .map(|i| (back.pixels()[i][0] / values.pixels()[i][0] - 1.0) as f64)
+        .sum::<f64>()
+        / values.pixels().len() as f64;
+    assert!(bias.abs() < 3e-4, "mean relative error {bias}");
+}
