@@ -138,6 +138,10 @@ fn a_triangle_spanning_several_tiles_is_drawn_in_each() {
     let mesh = quad(0.0, Vec2::new(-1.5, 0.0), Vec2::new(2.5, 1.0));
     let r = rasterize(&mesh, &RasterOptions { gutter: 0, ..RasterOptions::new(16, 8) }).unwrap();
     assert_eq!(r.stats.texels_covered, 128);
+    // Two tiles away, u from 2.25 to 2.75 lands on the middle half of the texture.
+    let mesh = quad(0.0, Vec2::new(2.25, -3.0), Vec2::new(2.75, -2.0));
+    let r = rasterize(&mesh, &RasterOptions { gutter: 0, ..RasterOptions::new(16, 8) }).unwrap();
+    assert_eq!((r.stats.texels_covered, r.stats.texels_overlapping), (64, 0));
 }
 
 #[test]
