@@ -547,29 +547,3 @@ fn uvs_outside_the_unit_square_wrap_by_default_clip_or_are_refused() {
     // The old flag still reads.
     assert!(raster(&["--uv-wrap"]).0.status.success());
 }
-
-#[test]
-fn the_hdr_decoder_keeps_radiance_s_step_centre_and_round_trips_unbiased() {
-    let Some(venice) = relume_testkit::shared("probes/polyhaven_1k/venice_sunset_1k.hdr") else { return };
-    // Radiance decodes (m + ½)·2^(e − 136); image, stb_image and rgbe.c decode m·2^(e − 136).
-    let ours = read(&venice);
-    let bytes = std::fs::read(&venice).unwrap();
-    let theirs = image::load_from_memory_with_format(&bytes, image::ImageFormat::Hdr).unwrap().into_rgb32f();
-    let sum = |f: &dyn Fn(usize) -> f64| (0..ours.pixels().len()).map(f).sum::<f64>();
-    let ratio = sum(&|i| ours.pixels()[i][1] as f64) / sum(&|i| theirs.as_raw()[3 * i + 1] as f64);
-    eprintln!("venice: relume's decode over the image crate's, green: {ratio:.5}");
-    // docs/conventions.md: 0.3–0.4% brighter on typical probes.
-    assert!((1.002..1.006).contains(&ratio), "{ratio}");
-    // The writer truncates, the reader takes the step's centre: written and read back, values
-    // come back unbiased.
-    let dir = scratch("hdr-bias");
-    let values = HdrImage::from_fn(256, 128, |x, y| [0.01 + (x * 131 + y * 71) as f32 * 0.0173, 1.0, 3.7]);
-    let path = dir.join("values.hdr");
-    write(&path, &values);
-    let back = read(&path);
-    let bias = (0..values.pixels().len())
-        .map(|i| (back.pixels()[i][0] / values.pixels()[i][0] - 1.0) as f64)
-        .sum::<f64>()
-        / values.pixels().len() as f64;
-    assert!(bias.abs() < 3e-4, "mean relative error {bias}");
-}

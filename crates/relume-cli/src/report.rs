@@ -150,6 +150,10 @@ pub struct MethodReport {
     /// The compact sources the method integrates exactly, if it extracts any.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub sources: Vec<Source>,
+    /// Evaluations whose E came out negative and were clamped to 0: a ringing series, or a
+    /// probe whose negative pixels outweigh the light for some normal. Taken when the report is
+    /// built, after the work.
+    pub clamped_evaluations: u64,
 }
 
 impl MethodReport {
@@ -175,6 +179,7 @@ impl MethodReport {
             reference: selection.reference.clone(),
             tried: selection.tried.clone(),
             sources,
+            clamped_evaluations: selection.irradiance.clamp_count(),
         }
     }
 }

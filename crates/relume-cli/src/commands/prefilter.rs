@@ -41,7 +41,6 @@ struct PrefilterReport {
     method: MethodReport,
     #[serde(flatten)]
     ringing: Ringing,
-    clamped_evaluations: u64,
     timings_ms: Timings,
     warnings: Vec<String>,
 }
@@ -146,7 +145,6 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
         probe_pixels: input.pixels.clone(),
         method: MethodReport::new(&selection, args.method.tolerance),
         ringing,
-        clamped_evaluations: clamps,
         timings_ms: timings,
         warnings,
     };
