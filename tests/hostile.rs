@@ -2,8 +2,8 @@
 //!
 //! Each run must exit non-zero with a message naming the file, print no panic, leave no output
 //! behind, leave its input byte-for-byte as it was, and finish in bounded time. Then: outputs are
-//! bit-identical whatever the thread count and from run to run, and a killed run leaves either
-//! no output or a whole one.
+//! bit-identical whatever the thread count and from run to run, and a killed run leaves no
+//! output, only temporary files that the next run removes.
 
 #[path = "support/run.rs"]
 mod run;
@@ -327,40 +327,49 @@ fn outputs_are_bit_identical_whatever_the_thread_count_and_from_run_to_run() {
     }
 }
 
+/// The names in a folder, sorted.
+fn listing(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
 #[test]
-fn a_killed_run_leaves_no_output_or_a_whole_one() {
+fn a_killed_run_leaves_no_output_and_the_next_run_clears_what_it_left() {
     let dir = run::scratch("killed");
     let (mesh, probe, texture) = good_inputs(&dir);
-    let mut killed_before_output = 0;
-    for (k, delay) in [20u64, 80, 200, 400].into_iter().enumerate() {
-        let out = dir.join(format!("view_{k}.exr"));
-        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_relume"))
-            .args(["render", "--mesh", s(&mesh), "--albedo", s(&texture), "--probe", s(&probe)])
-            .args([
-                "--size",
-                "1024",
-                "--spp",
-                "16",
-                "-o",
-                s(&dir.join(format!("view_{k}.png"))),
-                "--exr",
-                s(&out),
-            ])
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap();
-        std::thread::sleep(Duration::from_millis(delay));
-        // The run must still be going, or this kills nothing.
-        assert!(child.try_wait().unwrap().is_none(), "the render finished within {delay} ms");
-        let _ = child.kill();
-        let _ = child.wait();
-        if out.exists() {
-            // The rename came first: the file is whole.
-            let image = relume_probe::io::read_image(&out, &Default::default()).unwrap().image;
-            assert_eq!((image.width(), image.height()), (1024, 1024));
-        } else {
-            killed_before_output += 1;
-        }
+    let (png, exr) = (dir.join("view.png"), dir.join("view.exr"));
+    let args = ["render", "--mesh", s(&mesh), "--albedo", s(&texture), "--probe", s(&probe), "--size", "512"];
+    let args = [&args[..], &["--spp", "16", "-o", s(&png), "--exr", s(&exr)]].concat();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_relume"))
+        .args(&args)
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // SIGKILL once the PNG is staged and before the EXR is: no handler runs.
+    let start = Instant::now();
+    while !listing(&dir).iter().any(|n| n.starts_with(".view.png.tmp-")) {
+        assert!(child.try_wait().unwrap().is_none(), "the render ended before it staged its PNG");
+        assert!(start.elapsed() < Duration::from_secs(60));
+        std::thread::sleep(Duration::from_millis(1));
     }
-    assert!(killed_before_output > 0, "every kill came after the output was written");
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let left = listing(&dir);
+    assert!(!png.exists() && !exr.exists(), "a killed run left outputs: {left:?}");
+    let pid = child.id();
+    let temporary = format!(".view.png.tmp-{pid}-");
+    assert!(left.iter().any(|n| n.starts_with(&temporary)), "{left:?}");
+    // The next run on those outputs finds the dead run's files, removes them, and writes a
+    // whole set.
+    let o = relume(&args.iter().map(|a| &**a).collect::<Vec<_>>());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let left = listing(&dir);
+    assert!(left.iter().all(|n| !n.contains(&format!("tmp-{pid}")) && !n.ends_with(".lock")), "{left:?}");
+    let image = relume_probe::io::read_image(&exr, &Default::default()).unwrap().image;
+    assert_eq!((image.width(), image.height()), (512, 512));
 }

@@ -70,6 +70,8 @@ pub fn redacted(report: &serde_json::Value, dir: &Path) -> String {
             }
             Value::Array(items) => Value::Array(items.iter().map(|v| walk(v, key, dir)).collect()),
             Value::Number(_) if timing => Value::from("<ms>"),
+            // What this machine has and what the run happened to touch.
+            Value::Number(_) if key == "peak_bytes" || key == "limit_bytes" => Value::from("<bytes>"),
             Value::Number(n) if n.is_f64() => {
                 let f = n.as_f64().unwrap_or(0.0);
                 Value::from(if f == 0.0 { "0".to_string() } else { format!("{f:.2e}") })

@@ -216,6 +216,23 @@ pub struct ImageInput {
     pub max_pixels: u64,
 }
 
+/// What a run may spend.
+#[derive(Args, Debug, Clone)]
+#[command(next_help_heading = "Resources")]
+pub struct Resources {
+    /// Refuse a run whose estimated peak memory passes this (512M, 2G…), before it allocates;
+    /// default, three quarters of physical memory.
+    #[arg(long, value_name = "SIZE", value_parser = crate::memory::bytes)]
+    pub max_memory: Option<crate::memory::Bytes>,
+}
+
+impl Resources {
+    /// The limit asked for, or the default.
+    pub fn limit(&self) -> crate::memory::Bytes {
+        self.max_memory.unwrap_or_else(crate::memory::default_limit)
+    }
+}
+
 /// A JSON report.
 #[derive(Args, Debug, Clone)]
 #[command(next_help_heading = "Outputs")]
@@ -238,9 +255,10 @@ pub struct GutterOption {
 #[derive(Args, Debug, Clone)]
 #[command(next_help_heading = "Preview")]
 pub struct Preview {
-    /// Preview exposure in stops (PNG output only).
-    #[arg(long, value_name = "EV", default_value_t = 0.0, value_parser = values::stops, allow_negative_numbers = true)]
-    pub exposure: f32,
+    /// Preview exposure in stops, or auto: the image's log-average luminance at middle grey
+    /// (PNG output only; the report gives the exposure chosen).
+    #[arg(long, value_name = "EV|auto", default_value = "auto", value_parser = values::exposure, allow_negative_numbers = true)]
+    pub exposure: values::Exposure,
     /// Preview tone curve (PNG output only).
     #[arg(long, value_enum, default_value_t)]
     pub tonemap: TonemapArg,
@@ -292,6 +310,9 @@ pub struct ConvertArgs {
     /// How the PNG preview looks.
     #[command(flatten)]
     pub preview: Preview,
+    /// What it may spend.
+    #[command(flatten)]
+    pub resources: Resources,
 }
 
 /// `relume demo`
@@ -437,6 +458,9 @@ pub struct PrefilterArgs {
     /// A JSON report: method, parameters, timings, estimated error, negativity.
     #[command(flatten)]
     pub report: ReportOutput,
+    /// What it may spend.
+    #[command(flatten)]
+    pub resources: Resources,
     /// How the PNG preview looks.
     #[command(flatten)]
     pub preview: Preview,
@@ -517,9 +541,12 @@ pub struct RasterArgs {
     /// The gutter.
     #[command(flatten)]
     pub gutter: GutterOption,
-    /// Output folder.
+    /// Output folder, created if missing (its parent must exist).
     #[arg(short = 'o', long = "output")]
     pub output: PathBuf,
+    /// What it may spend.
+    #[command(flatten)]
+    pub resources: Resources,
 }
 
 /// How the captured texture relates to the probe's units.
@@ -610,6 +637,9 @@ pub struct DelightArgs {
     /// A JSON report: method, error estimate, texel counts, albedo statistics, timings.
     #[command(flatten)]
     pub report: ReportOutput,
+    /// What it may spend.
+    #[command(flatten)]
+    pub resources: Resources,
 }
 
 /// The lighting of a relit asset: the new probe and how its irradiance is computed.
@@ -665,6 +695,9 @@ pub struct RelightArgs {
     /// A JSON report: method, error estimate, timings.
     #[command(flatten)]
     pub report: ReportOutput,
+    /// What it may spend.
+    #[command(flatten)]
+    pub resources: Resources,
 }
 
 /// Where the camera is and how it sees.
@@ -739,4 +772,7 @@ pub struct RenderArgs {
     /// A JSON report: camera, method, timings.
     #[command(flatten)]
     pub report: ReportOutput,
+    /// What it may spend.
+    #[command(flatten)]
+    pub resources: Resources,
 }

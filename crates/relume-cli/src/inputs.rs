@@ -67,6 +67,14 @@ pub fn read_options(images: &ImageInput) -> ReadOptions {
     ReadOptions { max_pixels: images.max_pixels, ..ReadOptions::default() }
 }
 
+/// The files a probe argument names: six for a cube-faces pattern, else the one.
+pub fn probe_files(file: &Path, args: &ProbeInput) -> Result<Vec<PathBuf>> {
+    Ok(match args.mapping.map(Mapping::from) {
+        Some(Mapping::CubeFaces) => io::cube_face_paths(file)?,
+        _ => vec![file.to_path_buf()],
+    })
+}
+
 /// Reads the probe the arguments name, checks its pixels, and places it in the world.
 pub fn probe(
     file: &Path,

@@ -8,7 +8,9 @@ mod commands;
 mod demo;
 mod inputs;
 mod lighting;
+mod memory;
 mod outputs;
+mod preview;
 mod report;
 mod stages;
 mod values;
@@ -17,8 +19,13 @@ use clap::Parser;
 
 use crate::args::{Command, ProbeCommand};
 
+/// The exit status of a run stopped by Ctrl-C or SIGTERM, as shells report SIGINT.
+const INTERRUPTED: i32 = 130;
+
 fn main() {
     let cli = args::Cli::parse();
+    // Ctrl-C and SIGTERM: remove this run's temporary files and locks, then stop.
+    let _ = ctrlc::set_handler(|| outputs::abandon(INTERRUPTED));
     let result = match cli.command {
         Command::Probe(ProbeCommand::Info(a)) => commands::probe::info(&a),
         Command::Probe(ProbeCommand::Convert(a)) => commands::probe::convert(&a),

@@ -11,13 +11,9 @@ use serde::Serialize;
 
 use crate::lighting::Selection;
 
-/// Writes `value` as pretty JSON to `path`, atomically.
-pub fn write_json(path: &Path, value: &impl Serialize) -> anyhow::Result<()> {
-    let text = serde_json::to_string_pretty(value)?;
-    relume_probe::io::write_atomically(path, |f| {
-        std::io::Write::write_all(f, text.as_bytes()).map_err(|e| e.to_string())
-    })?;
-    Ok(())
+/// Whether `path` is a PNG preview (by its extension).
+pub fn is_png(path: &Path) -> bool {
+    relume_probe::io::Format::from_extension(path) == Some(relume_probe::io::Format::Png)
 }
 
 /// Prints warnings on stderr, one line each.

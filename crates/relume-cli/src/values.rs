@@ -189,6 +189,23 @@ pub fn stops(text: &str) -> Result<f32, String> {
     Ok(v as f32)
 }
 
+/// A preview's exposure: chosen from the image, or in stops.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Exposure {
+    /// The image's log-average luminance at middle grey.
+    Auto,
+    /// This many stops.
+    Stops(f32),
+}
+
+/// Parses `--exposure auto|EV`.
+pub fn exposure(text: &str) -> Result<Exposure, String> {
+    match text.trim() {
+        "auto" => Ok(Exposure::Auto),
+        other => stops(other).map(Exposure::Stops).map_err(|e| format!("expected auto or stops: {e}")),
+    }
+}
+
 /// `--clip-level N|off`: the 8-bit code from which an LDR channel is clipped, or none.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ClipLevel(pub Option<u8>);
@@ -237,5 +254,7 @@ mod tests {
         assert!(stops("200").unwrap_err().contains("-100 to 100") && stops("-3").is_ok());
         assert_eq!((clip_level("off"), clip_level("250")), (Ok(ClipLevel(None)), Ok(ClipLevel(Some(250)))));
         assert!(clip_level("0").is_err() && clip_level("256").is_err());
+        assert_eq!((exposure("auto"), exposure("-1.5")), (Ok(Exposure::Auto), Ok(Exposure::Stops(-1.5))));
+        assert!(exposure("bright").is_err());
     }
 }

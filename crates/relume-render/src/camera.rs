@@ -61,15 +61,28 @@ impl Camera {
         })
     }
 
-    /// A camera that frames the box `[min, max]` from the front and a little above (from +Z,
-    /// 15° up), with the whole bounding sphere inside the vertical and horizontal field of view.
+    /// A camera that frames the box `[min, max]` from +Z and a little above (15° up), with the
+    /// whole bounding sphere inside the vertical and horizontal field of view.
     pub fn framing(min: Vec3, max: Vec3, fov_y_degrees: f32, aspect: f32) -> Result<Camera, Error> {
+        Camera::framing_from(min, max, fov_y_degrees, aspect, Direction::Z)
+    }
+
+    /// As [`Camera::framing`], from the side `front` (a horizontal direction, such as the one
+    /// [`front_of`] finds) rather than +Z.
+    pub fn framing_from(
+        min: Vec3,
+        max: Vec3,
+        fov_y_degrees: f32,
+        aspect: f32,
+        front: Direction,
+    ) -> Result<Camera, Error> {
         let centre = (min + max) * 0.5;
         let radius = ((max - min).length() * 0.5).max(1e-6);
         let half = fov_y_degrees.to_radians() * 0.5;
         let half_x = (half.tan() * aspect.max(1e-3)).atan();
         let distance = radius / half.min(half_x).sin() * 1.05;
-        let direction = Vec3::new(0.0, 15f32.to_radians().sin(), 15f32.to_radians().cos());
+        let level = Vec3::new(front.x(), 0.0, front.z()).normalize_or(Vec3::Z);
+        let direction = level * 15f32.to_radians().cos() + Vec3::Y * 15f32.to_radians().sin();
         Camera::look_at(centre + direction * distance, centre, Vec3::Y, fov_y_degrees)
     }
 
@@ -113,4 +126,20 @@ impl Camera {
         (c.near, c.far) = (self.near, self.far);
         Ok(c)
     }
+}
+
+/// The horizontal axis a mesh shows most of itself along: +X when its projected area seen
+/// along X passes that seen along Z, else +Z. A closed mesh shows the same area from opposite
+/// sides, so only the axis is known from the geometry, not its sign: a long animal or car is
+/// seen in profile. glTF states its front (+Z); OBJ has no such convention.
+pub fn front_of(mesh: &relume_raster::Mesh) -> Direction {
+    let (mut along_x, mut along_z) = (0.0f64, 0.0f64);
+    for t in &mesh.triangles {
+        let p = t.map(|i| mesh.positions[i as usize]);
+        // Half the cross product: the area vector, along the geometric normal.
+        let a = (p[1] - p[0]).cross(p[2] - p[0]) * 0.5;
+        along_x += a.x.abs() as f64;
+        along_z += a.z.abs() as f64;
+    }
+    if along_x > along_z * 1.001 { Direction::X } else { Direction::Z }
 }

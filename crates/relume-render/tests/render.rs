@@ -2,7 +2,7 @@
 
 use glam::{Vec2, Vec3};
 use relume_prefilter::{Method, Window, build};
-use relume_probe::{HdrImage, Mapping, Probe, Rotation};
+use relume_probe::{Direction, HdrImage, Mapping, Probe, Rotation};
 use relume_raster::{Mesh, RasterOptions, rasterize, uv_sphere};
 use relume_render::{Background, Camera, MipMap, RenderOptions, Surface, contains, relight_texture, render};
 
@@ -249,4 +249,28 @@ fn framing_keeps_the_whole_mesh_in_view() {
     }
     let covered = film.coverage.iter().filter(|c| **c > 0.0).count();
     assert!(covered > w * h / 12, "{covered}");
+}
+
+#[test]
+fn an_obj_is_framed_along_its_widest_side() {
+    // A sphere stretched 3x along one horizontal axis shows most area from the other one,
+    // in profile; the closed form: an ellipsoid's projected area along an axis is π times the
+    // product of the other two semi-axes, so 3π seen across the long axis against π along it.
+    let check = |stretch: Vec3, expect: Direction| {
+        let mut mesh = uv_sphere(16, 32);
+        for p in &mut mesh.positions {
+            *p *= stretch;
+        }
+        assert_eq!(relume_render::front_of(&mesh), expect, "stretched by {stretch}");
+        let (min, max) = (-stretch, stretch);
+        let eye = Camera::framing_from(min, max, 40.0, 1.0, expect).unwrap().eye();
+        // From the + side of that axis, 15° above the horizontal.
+        let level = Vec3::new(eye.x, 0.0, eye.z).normalize();
+        assert!(level.dot(expect.vec()) > 0.999, "{eye}");
+        assert!((eye.y / eye.length() - 15f32.to_radians().sin()).abs() < 1e-4, "{eye}");
+    };
+    check(Vec3::new(1.0, 1.0, 3.0), Direction::X);
+    check(Vec3::new(3.0, 1.0, 1.0), Direction::Z);
+    // A sphere shows the same area along both: +Z, as before.
+    check(Vec3::ONE, Direction::Z);
 }

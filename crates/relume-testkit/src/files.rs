@@ -44,3 +44,89 @@ pub fn obj(positions: &[[f32; 3]], uvs: &[[f32; 2]], normals: &[[f32; 3]], trian
     }
     text
 }
+
+/// An uncompressed, scan-line OpenEXR file of half-float RGB pixels, all zero, laid out by
+/// hand from the OpenEXR file layout: its header and offset table, the header of each scan
+/// line's chunk with its offset, and the whole file's length. A test can write the header alone
+/// into a file set to that length (sparse) to stand for a huge image without its pixels.
+pub struct ExrLayout {
+    /// Magic number, version, attributes and the offset table.
+    pub header: Vec<u8>,
+    /// Each chunk's offset and its header: the line's y and the byte count of its B, G and R rows.
+    pub chunks: Vec<(u64, [u8; 8])>,
+    /// The length of the whole file.
+    pub total: u64,
+}
+
+/// The layout of a `width` x `height` uncompressed half RGB OpenEXR file.
+pub fn exr_layout(width: usize, height: usize) -> ExrLayout {
+    fn attribute(out: &mut Vec<u8>, name: &str, kind: &str, value: &[u8]) {
+        for text in [name, kind] {
+            out.extend_from_slice(text.as_bytes());
+            out.push(0);
+        }
+        out.extend_from_slice(&(value.len() as i32).to_le_bytes());
+        out.extend_from_slice(value);
+    }
+    let mut out = vec![0x76, 0x2f, 0x31, 0x01, 2, 0, 0, 0];
+    let mut channels = Vec::new();
+    for name in ["B", "G", "R"] {
+        channels.extend_from_slice(name.as_bytes());
+        channels.push(0);
+        // HALF; not linear and three reserved bytes; x and y sampling 1.
+        channels.extend_from_slice(&1i32.to_le_bytes());
+        channels.extend_from_slice(&[0, 0, 0, 0]);
+        channels.extend_from_slice(&1i32.to_le_bytes());
+        channels.extend_from_slice(&1i32.to_le_bytes());
+    }
+    channels.push(0);
+    attribute(&mut out, "channels", "chlist", &channels);
+    attribute(&mut out, "compression", "compression", &[0]);
+    let window: Vec<u8> =
+        [0i32, 0, width as i32 - 1, height as i32 - 1].iter().flat_map(|v| v.to_le_bytes()).collect();
+    attribute(&mut out, "dataWindow", "box2i", &window);
+    attribute(&mut out, "displayWindow", "box2i", &window);
+    attribute(&mut out, "lineOrder", "lineOrder", &[0]);
+    attribute(&mut out, "pixelAspectRatio", "float", &1f32.to_le_bytes());
+    attribute(&mut out, "screenWindowCenter", "v2f", &[0; 8]);
+    attribute(&mut out, "screenWindowWidth", "float", &1f32.to_le_bytes());
+    out.push(0);
+    let line = 8 + width as u64 * 6;
+    let first = out.len() as u64 + 8 * height as u64;
+    let mut chunks = Vec::with_capacity(height);
+    for y in 0..height {
+        let offset = first + y as u64 * line;
+        out.extend_from_slice(&offset.to_le_bytes());
+        let mut chunk = [0u8; 8];
+        chunk[..4].copy_from_slice(&(y as i32).to_le_bytes());
+        chunk[4..].copy_from_slice(&((width * 6) as i32).to_le_bytes());
+        chunks.push((offset, chunk));
+    }
+    ExrLayout { header: out, chunks, total: first + height as u64 * line }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_hand_laid_exr_is_one_the_exr_crate_reads_with_zero_pixels() {
+        let layout = super::exr_layout(5, 3);
+        let mut bytes = layout.header.clone();
+        bytes.resize(layout.total as usize, 0);
+        for (offset, chunk) in &layout.chunks {
+            bytes[*offset as usize..*offset as usize + 8].copy_from_slice(chunk);
+        }
+        let path = std::env::temp_dir().join(format!("relume-testkit-{}.exr", std::process::id()));
+        std::fs::write(&path, bytes).unwrap();
+        let image = exr::prelude::read_first_rgba_layer_from_file(
+            &path,
+            |size, _| vec![[9f32; 4]; size.area()],
+            |pixels: &mut Vec<[f32; 4]>, p, (r, g, b, a): (f32, f32, f32, f32)| {
+                pixels[p.y() * 5 + p.x()] = [r, g, b, a]
+            },
+        );
+        let _ = std::fs::remove_file(&path);
+        let pixels = image.map(|i| i.layer_data.channel_data.pixels).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(pixels.len(), 15);
+        assert!(pixels.iter().all(|p| p[..3] == [0.0; 3]), "{pixels:?}");
+    }
+}

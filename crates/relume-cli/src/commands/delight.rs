@@ -1,10 +1,8 @@
 //! `relume delight`: the diffuse map from a mesh, its captured radiance texture and a probe.
 
-use std::path::{Path, PathBuf};
-
 use anyhow::{Result, bail};
 use relume_albedo::{AboveOne, Calibration, Captured, Counts, Fill, Solution, SolveOptions, TexelStatus};
-use relume_probe::io::{self, WriteOptions};
+use relume_probe::io::WriteOptions;
 use relume_probe::{HdrImage, color::Tonemap};
 use relume_raster::Mesh;
 use serde::Serialize;
@@ -12,8 +10,9 @@ use serde::Serialize;
 use crate::args::DelightArgs;
 use crate::inputs::{self, BadPixelPolicy, LoadedProbe, ProbePixels, Texture};
 use crate::lighting::{self, Selection};
-use crate::outputs;
-use crate::report::{MethodReport, show_warnings, write_json};
+use crate::memory;
+use crate::outputs::{Kind, Outputs};
+use crate::report::{MethodReport, show_warnings};
 use crate::stages::{Stages, Timings};
 
 /// Everything `delight` reads.
@@ -56,15 +55,6 @@ fn read_inputs(args: &DelightArgs) -> Result<Inputs> {
     Ok(Inputs { mesh, texture, emission, mask, probe: probe? })
 }
 
-/// Every path the run reads.
-fn input_paths(args: &DelightArgs, probe: &LoadedProbe) -> Vec<PathBuf> {
-    let mut paths = vec![args.mesh.clone(), args.radiance.clone()];
-    paths.extend(args.emission.iter().cloned());
-    paths.extend(args.reference_mask.iter().cloned());
-    paths.extend(probe.files.iter().cloned());
-    paths
-}
-
 /// Solves for the albedo, then fills and grows it.
 fn solve(
     args: &DelightArgs,
@@ -89,18 +79,52 @@ fn solve(
     Ok(relume_albedo::solve(raster, &captured, selection.irradiance.as_ref(), probe, &options)?)
 }
 
+/// Plans the albedo, its PNG, the confidence map and the report.
+fn plan(args: &DelightArgs) -> Result<Outputs> {
+    let mut planned = vec![(args.output.as_path(), Kind::Image)];
+    planned.extend(args.png.as_deref().map(|p| (p, Kind::Image)));
+    planned.extend(args.confidence.as_deref().map(|p| (p, Kind::Image)));
+    planned.extend(args.report.report.as_deref().map(|p| (p, Kind::Other)));
+    let mut inputs = vec![args.mesh.clone(), args.radiance.clone()];
+    inputs.extend(args.emission.iter().chain(&args.reference_mask).cloned());
+    inputs.extend(crate::inputs::probe_files(&args.probe, &args.probe_input)?);
+    Outputs::plan(&planned, &inputs)
+}
+
+/// What delighting needs at its peak, from the headers of its inputs: the mesh, the decoded
+/// images and probe, the probe's sources, and per texel the raster and the solve.
+fn memory_estimate(args: &DelightArgs) -> Result<memory::Estimate> {
+    let probe = memory::probe(&crate::inputs::probe_files(&args.probe, &args.probe_input)?);
+    let images: memory::Cost = [Some(&args.radiance), args.emission.as_ref(), args.reference_mask.as_ref()]
+        .into_iter()
+        .flatten()
+        .map(|p| memory::image(p))
+        .sum();
+    let texels = memory::pixels(&args.radiance);
+    // The mesh, texture and probe are read side by side.
+    let inputs = memory::mesh(&args.mesh) + probe + images;
+    let per_texel = memory::RASTER_PER_TEXEL + memory::SOLVE_PER_TEXEL;
+    let side = memory::side_that_fits(args.resources.limit(), inputs, per_texel + memory::IMAGE_PER_PIXEL);
+    Ok(memory::Estimate::new(
+        inputs,
+        per_texel * texels,
+        format!("delighting {}", memory::named_size(&args.radiance)),
+        format!("a texture of {side}x{side} or less would fit (resize --radiance)"),
+    ))
+}
+
 /// The albedo, its PNG and the confidence map.
-fn write(args: &DelightArgs, solution: &Solution) -> Result<()> {
+fn write(args: &DelightArgs, solution: &Solution, outputs: &Outputs) -> Result<()> {
     let options =
         WriteOptions { tonemap: Tonemap::Clamp, pixel_type: args.pixel_type.into(), ..Default::default() };
-    io::write_image(&args.output, &solution.albedo, &options)?;
+    outputs.write_image(&args.output, &solution.albedo, &options)?;
     if let Some(path) = &args.png {
-        io::write_image(path, &solution.albedo, &options)?;
+        outputs.write_image(path, &solution.albedo, &options)?;
     }
     if let Some(path) = &args.confidence {
         let (w, h) = (solution.albedo.width(), solution.albedo.height());
         let image = HdrImage::new(w, h, solution.confidence.iter().map(|c| [*c; 3]).collect())?;
-        io::write_image(path, &image, &options)?;
+        outputs.write_image(path, &image, &options)?;
     }
     Ok(())
 }
@@ -228,6 +252,7 @@ struct DelightReport {
     scale: f32,
     texture_gain: f32,
     mirror_ball_rim: Option<RimShare>,
+    memory: memory::MemoryReport,
     timings_ms: Timings,
     warnings: Vec<String>,
 }
@@ -248,7 +273,7 @@ fn report(
     args: &DelightArgs,
     (pixels, selection): (&ProbePixels, &Selection),
     solution: &Solution,
-    timings: Timings,
+    (timings, memory): (Timings, memory::MemoryReport),
     warnings: Vec<String>,
 ) -> DelightReport {
     let s = &solution.stats;
@@ -266,6 +291,7 @@ fn report(
         scale: solution.scale,
         texture_gain: args.units.gain(),
         mirror_ball_rim: rim_share(solution),
+        memory,
         timings_ms: timings,
         warnings,
     }
@@ -273,15 +299,11 @@ fn report(
 
 /// `relume delight`
 pub fn run(args: &DelightArgs) -> Result<()> {
+    let outputs = plan(args)?;
+    let estimate = memory_estimate(args)?;
+    estimate.check(args.resources.limit())?;
     let stages = Stages::new(6);
     let inputs = stages.run("load", "loading", || read_inputs(args))?;
-    let outputs: Vec<&Path> =
-        [Some(&args.output), args.png.as_ref(), args.confidence.as_ref(), args.report.report.as_ref()]
-            .into_iter()
-            .flatten()
-            .map(|p| p.as_path())
-            .collect();
-    outputs::refuse_overwrite(&outputs, &input_paths(args, &inputs.probe))?;
     let size = (inputs.texture.image.width(), inputs.texture.image.height());
     let raster = stages.run("raster", "rasterising", || {
         inputs::raster(&inputs.mesh, &args.mesh, &args.mesh_input, size, 0)
@@ -295,7 +317,7 @@ pub fn run(args: &DelightArgs) -> Result<()> {
         relume_albedo::fill(&mut solution, if args.no_fill { Fill::Black } else { Fill::PushPull });
         relume_albedo::dilate_gutter(&mut solution, args.gutter.gutter);
     });
-    stages.run("write", "writing", || write(args, &solution))?;
+    stages.run("write", "writing", || write(args, &solution, &outputs))?;
     let timings = stages.finish();
     let mut warnings = inputs::probe_warnings(&inputs.probe);
     warnings.extend(selection.warnings.iter().cloned());
@@ -323,7 +345,9 @@ pub fn run(args: &DelightArgs) -> Result<()> {
         args.output.display()
     );
     if let Some(path) = &args.report.report {
-        write_json(path, &report(args, (&inputs.probe.pixels, &selection), &solution, timings, warnings))?;
+        let memory = memory::MemoryReport::now(estimate.bytes, args.resources.limit());
+        let report = report(args, (&inputs.probe.pixels, &selection), &solution, (timings, memory), warnings);
+        outputs.write_json(path, &report)?;
     }
-    Ok(())
+    outputs.commit()
 }

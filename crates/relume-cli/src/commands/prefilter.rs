@@ -1,17 +1,19 @@
 //! `relume prefilter`: diffuse irradiance by any method, with its measured error.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use relume_prefilter::metrics::fibonacci;
 use relume_prefilter::{ExactIrradiance, Irradiance, auto, bake, sh};
-use relume_probe::io::{self, WriteOptions};
+use relume_probe::io::WriteOptions;
 use relume_probe::{Mapping, Probe};
 use serde::Serialize;
 
 use crate::args::PrefilterArgs;
 use crate::inputs::{self, BadPixelPolicy, ProbePixels};
 use crate::lighting::{self, Selection};
-use crate::outputs;
-use crate::report::{MethodReport, Normals, show_warnings, write_json};
+use crate::memory;
+use crate::outputs::{Kind, Outputs};
+use crate::preview;
+use crate::report::{MethodReport, Normals, is_png, show_warnings};
 use crate::stages::{Stages, Timings};
 
 /// Directions on which errors are estimated: enough for a stable maximum, few enough to be fast.
@@ -41,6 +43,10 @@ struct PrefilterReport {
     method: MethodReport,
     #[serde(flatten)]
     ringing: Ringing,
+    /// The exposure of the PNG preview, in stops, when there is one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    preview_exposure: Option<f32>,
+    memory: memory::MemoryReport,
     timings_ms: Timings,
     warnings: Vec<String>,
 }
@@ -80,25 +86,42 @@ fn ringing(
     })
 }
 
+/// Plans the irradiance map, the coefficients and the report.
+fn plan(args: &PrefilterArgs, inputs: &[std::path::PathBuf]) -> Result<Outputs> {
+    let mut planned = Vec::new();
+    planned.extend(args.output.as_deref().map(|p| (p, Kind::Image)));
+    planned.extend(args.sh_json.as_deref().map(|p| (p, Kind::Other)));
+    planned.extend(args.report.report.as_deref().map(|p| (p, Kind::Other)));
+    Outputs::plan(&planned, inputs)
+}
+
+/// What prefiltering needs at its peak: the decoded probe, its sources, and the map baked.
+fn estimate(args: &PrefilterArgs, files: &[std::path::PathBuf], out_pixels: usize) -> memory::Estimate {
+    memory::Estimate::new(
+        memory::probe(files),
+        2 * memory::IMAGE_PER_PIXEL * out_pixels as u64,
+        format!("prefiltering {}", memory::named_size(&args.probe)),
+        "probe convert --size makes a smaller probe".into(),
+    )
+}
+
 /// `relume prefilter`
 pub fn run(args: &PrefilterArgs) -> Result<()> {
-    let stages = Stages::new(3);
-    let input = stages.run("load", "loading", || {
-        inputs::probe(&args.probe, &args.input, &args.images, BadPixelPolicy::Refuse)
-    })?;
-    let mut warnings = inputs::probe_warnings(&input);
-    let planned: Vec<&std::path::Path> = [&args.output, &args.sh_json, &args.report.report]
-        .into_iter()
-        .flatten()
-        .map(|p| p.as_path())
-        .collect();
-    outputs::refuse_overwrite(&planned, &input.files)?;
-    let probe = &input.probe;
+    let files = inputs::probe_files(&args.probe, &args.input)?;
+    let outputs = plan(args, &files)?;
     let to = Mapping::from(args.to);
     let (w, h) = match args.size {
         Some(s) => s.for_mapping(to).map_err(|e| anyhow::anyhow!("--size {s}: {e}"))?,
         None => to.size_for(if to == Mapping::LatLong { 128 } else { 64 }),
     };
+    let estimate = estimate(args, &files, w * h);
+    estimate.check(args.resources.limit())?;
+    let stages = Stages::new(3);
+    let input = stages.run("load", "loading", || {
+        inputs::probe(&args.probe, &args.input, &args.images, BadPixelPolicy::Refuse)
+    })?;
+    let mut warnings = inputs::probe_warnings(&input);
+    let probe = &input.probe;
     let (selection, ringing, image) = stages.run("prefilter", "prefiltering", || -> Result<_> {
         let validation = fibonacci(VALIDATION);
         let selection = lighting::select(probe, &args.method, &validation, Normals::Fibonacci, w * h)?;
@@ -108,21 +131,22 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
         Ok((selection, ringing, image))
     })?;
     warnings.extend(selection.warnings.iter().cloned());
+    let exposure = image.as_ref().map(|i| preview::stops(args.preview.exposure, i));
     stages.run("write", "writing", || -> Result<()> {
         if let (Some(path), Some(image)) = (&args.output, &image) {
             let options = WriteOptions {
                 mapping: Some(to),
                 pixel_type: args.pixel_type.into(),
-                exposure: args.preview.exposure,
+                exposure: exposure.unwrap_or(0.0),
                 tonemap: args.preview.tonemap.into(),
             };
-            io::write_image(path, image, &options).with_context(|| "writing the irradiance map")?;
+            outputs.write_image(path, image, &options)?;
         }
         if let Some(path) = &args.sh_json {
             let order = args.method.order;
             let coefficients = sh::project_probe(probe, order)?;
             let json = serde_json::json!({"order": order, "convention": "ramamoorthi-hanrahan", "coefficients": coefficients});
-            write_json(path, &json)?;
+            outputs.write_json(path, &json)?;
         }
         Ok(())
     })?;
@@ -145,15 +169,17 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
         probe_pixels: input.pixels.clone(),
         method: MethodReport::new(&selection, args.method.tolerance),
         ringing,
+        preview_exposure: exposure.filter(|_| args.output.as_ref().is_some_and(|p| is_png(p))),
+        memory: memory::MemoryReport::now(estimate.bytes, args.resources.limit()),
         timings_ms: timings,
         warnings,
     };
     match &args.report.report {
-        Some(path) => write_json(path, &report)?,
+        Some(path) => outputs.write_json(path, &report)?,
         None if args.output.is_none() && args.sh_json.is_none() => {
             println!("{}", serde_json::to_string_pretty(&report)?)
         }
         None => {}
     }
-    Ok(())
+    outputs.commit()
 }

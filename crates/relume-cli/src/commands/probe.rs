@@ -6,8 +6,12 @@ use relume_probe::{LatLongConvention, Mapping};
 use serde::Serialize;
 
 use crate::args::{ConvertArgs, InfoArgs};
+use std::path::Path;
+
 use crate::inputs::{self, BadPixelPolicy, LoadedProbe};
-use crate::outputs;
+use crate::memory;
+use crate::outputs::{Kind, Outputs};
+use crate::preview;
 use crate::report::show_warnings;
 
 /// The primaries a file declares.
@@ -117,38 +121,73 @@ pub fn info(args: &InfoArgs) -> Result<()> {
     Ok(())
 }
 
+/// What converting needs at its peak: the decoded input and the resampled output.
+fn convert_estimate(
+    args: &ConvertArgs,
+    files: &[std::path::PathBuf],
+    to: Mapping,
+) -> Result<memory::Estimate> {
+    let (out, size) = match args.size {
+        Some(s) => {
+            let (w, h) = s.for_mapping(to).map_err(|e| anyhow::anyhow!("--size {s}: {e}"))?;
+            ((w * h) as u64, format!("{w}x{h}"))
+        }
+        None => (files.iter().map(|f| memory::pixels(f)).sum(), "its own size".into()),
+    };
+    // The resampled image and the encoder's copy of it.
+    Ok(memory::Estimate::new(
+        files.iter().map(|f| memory::image(f)).sum(),
+        2 * memory::IMAGE_PER_PIXEL * out,
+        format!("converting {} to {size}", memory::named_size(&args.input_file)),
+        "a smaller --size would fit".into(),
+    ))
+}
+
 /// `relume probe convert`
 pub fn convert(args: &ConvertArgs) -> Result<()> {
+    let to = Mapping::from(args.to);
+    let paths =
+        if to == Mapping::CubeFaces { io::cube_face_paths(&args.output)? } else { vec![args.output.clone()] };
+    let files = inputs::probe_files(&args.input_file, &args.input)?;
+    let planned: Vec<(&Path, Kind)> = paths.iter().map(|p| (p.as_path(), Kind::Image)).collect();
+    let outputs = Outputs::plan(&planned, &files)?;
+    convert_estimate(args, &files, to)?.check(args.resources.limit())?;
     let input = inputs::probe(&args.input_file, &args.input, &args.images, BadPixelPolicy::Refuse)?;
     show_warnings(&inputs::probe_warnings(&input));
-    let to = Mapping::from(args.to);
     let (w, h) = match args.size {
         Some(s) => s.for_mapping(to).map_err(|e| anyhow::anyhow!("--size {s}: {e}"))?,
         None => input.probe.natural_size(to),
     };
-    let outputs =
-        if to == Mapping::CubeFaces { io::cube_face_paths(&args.output)? } else { vec![args.output.clone()] };
-    outputs::refuse_overwrite(&outputs.iter().map(|p| p.as_path()).collect::<Vec<_>>(), &input.files)?;
     let spinner = indicatif::ProgressBar::new_spinner();
     spinner.set_message(format!("resampling to {} {w}x{h}", to.name()));
     spinner.enable_steady_tick(std::time::Duration::from_millis(100));
     let world_from_out = LatLongConvention::from(args.to_convention).rotation();
     let converted = input.probe.resample(to, w, h, world_from_out)?;
     spinner.finish_and_clear();
+    let exposure = preview::stops(args.preview.exposure, converted.image());
     let options = WriteOptions {
         pixel_type: args.pixel_type.into(),
         mapping: Some(to),
-        exposure: args.preview.exposure,
+        exposure,
         tonemap: args.preview.tonemap.into(),
     };
     if to == Mapping::CubeFaces {
-        io::write_cube_faces(&args.output, converted.image(), &options)?;
+        let faces = io::split_cube_faces(converted.image(), &args.output.display().to_string())?;
+        for (face, path) in faces.iter().zip(&paths) {
+            outputs.write_image(path, face, &WriteOptions { mapping: None, ..options })?;
+        }
     } else {
-        io::write_image(&args.output, converted.image(), &options)?;
+        outputs.write_image(&args.output, converted.image(), &options)?;
     }
+    outputs.commit()?;
     let (before, after) = (input.probe.stats().power, converted.stats().power);
+    let shown = if io::Format::from_extension(&args.output) == Some(io::Format::Png) {
+        format!(", preview exposure {exposure:+.2} EV")
+    } else {
+        String::new()
+    };
     eprintln!(
-        "relume: wrote {} ({} {w}x{h}); power {:.4e} -> {:.4e} (green, {:+.3}%)",
+        "relume: wrote {} ({} {w}x{h}); power {:.4e} -> {:.4e} (green, {:+.3}%){shown}",
         args.output.display(),
         to.name(),
         before[1],

@@ -1,14 +1,16 @@
 //! `relume raster`: a mesh rasterised in UV space, written as images and a report.
 
-use anyhow::{Context, Result};
-use relume_probe::io::{self, WriteOptions};
+use anyhow::Result;
+use relume_probe::io::WriteOptions;
 use relume_probe::{HdrImage, color::Tonemap};
 use relume_raster::{NO_TRIANGLE, RasterStats, UvRaster};
 use serde::Serialize;
 
 use crate::args::RasterArgs;
 use crate::inputs;
-use crate::report::{show_warnings, write_json};
+use crate::memory;
+use crate::outputs::{Kind, Outputs};
+use crate::report::show_warnings;
 use crate::stages::{Stages, Timings};
 
 /// The `report.json` of `relume raster`.
@@ -28,6 +30,7 @@ struct RasterReport {
     triangles_crossing_border: usize,
     normals_from_file: bool,
     warnings: Vec<String>,
+    memory: memory::MemoryReport,
     timings_ms: Timings,
 }
 
@@ -43,38 +46,64 @@ fn false_colour(id: u32) -> [f32; 3] {
     [(z & 0xff) as f32, ((z >> 8) & 0xff) as f32, ((z >> 16) & 0xff) as f32].map(|c| 0.15 + 0.85 * c / 255.0)
 }
 
+/// The files `relume raster` writes into its folder.
+const FILES: [(&str, Kind); 6] = [
+    ("position.exr", Kind::Image),
+    ("normal.exr", Kind::Image),
+    ("coverage.png", Kind::Image),
+    ("triangle_id.png", Kind::Image),
+    ("overlap.png", Kind::Image),
+    ("report.json", Kind::Other),
+];
+
 /// The raster's images into `out`.
-fn write_images(r: &UvRaster, out: &std::path::Path) -> Result<()> {
+fn write_images(r: &UvRaster, out: &std::path::Path, outputs: &Outputs) -> Result<()> {
     let (w, h) = (r.width, r.height);
     let exr = WriteOptions::default();
     let png = WriteOptions { tonemap: Tonemap::Clamp, ..WriteOptions::default() };
-    io::write_image(&out.join("position.exr"), &image(w, h, |i| r.position[i]), &exr)?;
-    io::write_image(&out.join("normal.exr"), &image(w, h, |i| r.normal[i]), &exr)?;
-    io::write_image(&out.join("coverage.png"), &image(w, h, |i| [r.coverage[i]; 3]), &png)?;
+    outputs.write_image(&out.join("position.exr"), &image(w, h, |i| r.position[i]), &exr)?;
+    outputs.write_image(&out.join("normal.exr"), &image(w, h, |i| r.normal[i]), &exr)?;
+    outputs.write_image(&out.join("coverage.png"), &image(w, h, |i| [r.coverage[i]; 3]), &png)?;
     let ids =
         image(w, h, |i| if r.triangle[i] == NO_TRIANGLE { [0.0; 3] } else { false_colour(r.triangle[i]) });
-    io::write_image(&out.join("triangle_id.png"), &ids, &png)?;
+    outputs.write_image(&out.join("triangle_id.png"), &ids, &png)?;
     let overlap = image(w, h, |i| [if r.overlap[i] { 1.0 } else { 0.0 }; 3]);
-    io::write_image(&out.join("overlap.png"), &overlap, &png)?;
+    outputs.write_image(&out.join("overlap.png"), &overlap, &png)?;
     Ok(())
+}
+
+/// What rasterising needs at its peak: the mesh, the raster and one image being written.
+fn estimate(mesh_path: &std::path::Path, (w, h): (usize, usize), limit: memory::Bytes) -> memory::Estimate {
+    let texels = (w * h) as u64;
+    let per_texel = memory::RASTER_PER_TEXEL + memory::GUTTER_PER_TEXEL + memory::IMAGE_PER_PIXEL;
+    let mesh = memory::mesh(mesh_path);
+    let side = memory::side_that_fits(limit, mesh, per_texel);
+    memory::Estimate::new(
+        mesh,
+        per_texel * texels,
+        format!("rasterising {} into {w}x{h} texels", mesh_path.display()),
+        format!("a smaller --size would fit ({side} or less)"),
+    )
 }
 
 /// `relume raster`
 pub fn run(args: &RasterArgs) -> Result<()> {
-    let stages = Stages::new(3);
+    let out = &args.output;
+    let files: Vec<std::path::PathBuf> = FILES.iter().map(|(f, _)| out.join(f)).collect();
+    let planned: Vec<(&std::path::Path, Kind)> =
+        files.iter().zip(FILES).map(|(p, (_, k))| (p.as_path(), k)).collect();
+    let outputs = Outputs::plan_in(&planned, std::slice::from_ref(&args.mesh), &[out])?;
     let size = args.size.square_or_exact();
+    let estimate = estimate(&args.mesh, size, args.resources.limit());
+    estimate.check(args.resources.limit())?;
+    let stages = Stages::new(3);
     let mesh = stages.run("load", "loading", || inputs::mesh(&args.mesh, &args.input))?;
     let r = stages.run("raster", "rasterising", || {
         inputs::raster(&mesh, &args.mesh, &args.input, size, args.gutter.gutter)
     })?;
     let mut warnings = inputs::mesh_warnings(&mesh, &args.mesh);
     warnings.extend(inputs::raster_warnings(&r, &args.input));
-    let out = &args.output;
-    stages.run("write", "writing", || -> Result<()> {
-        std::fs::create_dir_all(out)
-            .with_context(|| format!("{}: cannot create the folder", out.display()))?;
-        write_images(&r, out)
-    })?;
+    stages.run("write", "writing", || write_images(&r, out, &outputs))?;
     let s: RasterStats = r.stats;
     let report = RasterReport {
         mesh: args.mesh.display().to_string(),
@@ -91,9 +120,11 @@ pub fn run(args: &RasterArgs) -> Result<()> {
         triangles_crossing_border: s.triangles_crossing_border,
         normals_from_file: mesh.normals_from_file,
         warnings: warnings.clone(),
+        memory: memory::MemoryReport::now(estimate.bytes, args.resources.limit()),
         timings_ms: stages.finish(),
     };
-    write_json(&out.join("report.json"), &report)?;
+    outputs.write_json(&out.join("report.json"), &report)?;
+    outputs.commit()?;
     show_warnings(&warnings);
     eprintln!(
         "relume: {} triangles, {} texels covered, {} overlapping, {} degenerate triangles skipped -> {}",

@@ -1,14 +1,16 @@
 //! `relume relight`: a diffuse map relit in texture space under a new probe.
 
 use anyhow::Result;
-use relume_probe::io::{self, WriteOptions};
+use relume_probe::io::WriteOptions;
 use serde::Serialize;
 
 use crate::args::RelightArgs;
 use crate::inputs::{self, BadPixelPolicy, ProbePixels};
 use crate::lighting;
-use crate::outputs;
-use crate::report::{MethodReport, show_warnings, write_json};
+use crate::memory;
+use crate::outputs::{Kind, Outputs};
+use crate::preview;
+use crate::report::{MethodReport, show_warnings};
 use crate::stages::{Stages, Timings};
 use crate::values::ClipLevel;
 
@@ -24,30 +26,64 @@ struct RelightReport {
     texels_covered: usize,
     #[serde(flatten)]
     method: MethodReport,
+    /// The exposure of the PNG preview, in stops, when there is one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    preview_exposure: Option<f32>,
+    memory: memory::MemoryReport,
     timings_ms: Timings,
     warnings: Vec<String>,
 }
 
+/// Plans the relit texture, its preview and the report.
+fn plan(args: &RelightArgs) -> Result<Outputs> {
+    let mut planned = vec![(args.output.as_path(), Kind::Image)];
+    planned.extend(args.png.as_deref().map(|p| (p, Kind::Image)));
+    planned.extend(args.report.report.as_deref().map(|p| (p, Kind::Other)));
+    let mut inputs = vec![args.mesh.clone(), args.albedo.clone()];
+    inputs.extend(args.emission.iter().cloned());
+    let l = &args.lighting;
+    inputs.extend(inputs::probe_files(&l.probe, &l.probe_input)?);
+    Outputs::plan(&planned, &inputs)
+}
+
+/// What relighting needs at its peak: the mesh, the decoded albedo, emission and probe, the
+/// probe's sources, and per texel the raster and the relit texture.
+fn memory_estimate(args: &RelightArgs) -> Result<memory::Estimate> {
+    let l = &args.lighting;
+    let probe = memory::probe(&inputs::probe_files(&l.probe, &l.probe_input)?);
+    let images: memory::Cost =
+        [Some(&args.albedo), args.emission.as_ref()].into_iter().flatten().map(|p| memory::image(p)).sum();
+    let texels = memory::pixels(&args.albedo);
+    let inputs = memory::mesh(&args.mesh) + probe + images;
+    let per_texel = memory::RASTER_PER_TEXEL + memory::RELIGHT_PER_TEXEL;
+    let side = memory::side_that_fits(args.resources.limit(), inputs, per_texel + memory::IMAGE_PER_PIXEL);
+    Ok(memory::Estimate::new(
+        inputs,
+        per_texel * texels,
+        format!("relighting {}", memory::named_size(&args.albedo)),
+        format!("a texture of {side}x{side} or less would fit (resize --albedo)"),
+    ))
+}
+
 /// The relit texture and its preview.
-fn write(args: &RelightArgs, relit: &relume_probe::HdrImage) -> Result<()> {
-    io::write_image(
+fn write(args: &RelightArgs, relit: &relume_probe::HdrImage, exposure: f32, outputs: &Outputs) -> Result<()> {
+    outputs.write_image(
         &args.output,
         relit,
         &WriteOptions { pixel_type: args.pixel_type.into(), ..Default::default() },
     )?;
     if let Some(path) = &args.png {
-        let p = &args.preview;
-        io::write_image(
-            path,
-            relit,
-            &WriteOptions { exposure: p.exposure, tonemap: p.tonemap.into(), ..Default::default() },
-        )?;
+        let tonemap = args.preview.tonemap.into();
+        outputs.write_image(path, relit, &WriteOptions { exposure, tonemap, ..Default::default() })?;
     }
     Ok(())
 }
 
 /// `relume relight`
 pub fn run(args: &RelightArgs) -> Result<()> {
+    let outputs = plan(args)?;
+    let estimate = memory_estimate(args)?;
+    estimate.check(args.resources.limit())?;
     let stages = Stages::new(5);
     let (mesh, albedo, emission, probe) = stages.run("load", "loading", || -> Result<_> {
         let mesh = inputs::mesh(&args.mesh, &args.mesh_input)?;
@@ -62,14 +98,6 @@ pub fn run(args: &RelightArgs) -> Result<()> {
         let probe = inputs::probe(&l.probe, &l.probe_input, &args.images, BadPixelPolicy::Refuse)?;
         Ok((mesh, albedo, emission, probe))
     })?;
-    let mut inputs = vec![args.mesh.clone(), args.albedo.clone()];
-    inputs.extend(args.emission.iter().cloned());
-    inputs.extend(probe.files.iter().cloned());
-    let planned = [Some(&args.output), args.png.as_ref(), args.report.report.as_ref()];
-    outputs::refuse_overwrite(
-        &planned.into_iter().flatten().map(|p| p.as_path()).collect::<Vec<_>>(),
-        &inputs,
-    )?;
     let size = (albedo.width(), albedo.height());
     let raster = stages
         .run("raster", "rasterising", || inputs::raster(&mesh, &args.mesh, &args.mesh_input, size, 0))?;
@@ -80,7 +108,8 @@ pub fn run(args: &RelightArgs) -> Result<()> {
         let irradiance = selection.irradiance.as_ref();
         relume_render::relight_texture(&raster, &albedo, emission.as_ref(), irradiance, args.gutter.gutter)
     })?;
-    stages.run("write", "writing", || write(args, &relit))?;
+    let exposure = preview::stops(args.preview.exposure, &relit);
+    stages.run("write", "writing", || write(args, &relit, exposure, &outputs))?;
     let mut warnings = inputs::probe_warnings(&probe);
     warnings.extend(selection.warnings.iter().cloned());
     warnings.extend(inputs::raster_warnings(&raster, &args.mesh_input));
@@ -104,11 +133,13 @@ pub fn run(args: &RelightArgs) -> Result<()> {
         height: size.1,
         texels_covered: raster.stats.texels_covered + raster.stats.texels_partial,
         method: MethodReport::new(&selection, args.lighting.method.tolerance),
+        preview_exposure: args.png.as_ref().map(|_| exposure),
+        memory: memory::MemoryReport::now(estimate.bytes, args.resources.limit()),
         timings_ms: stages.finish(),
         warnings,
     };
     if let Some(path) = &args.report.report {
-        write_json(path, &report)?;
+        outputs.write_json(path, &report)?;
     }
-    Ok(())
+    outputs.commit()
 }

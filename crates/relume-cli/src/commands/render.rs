@@ -13,8 +13,10 @@ use serde::Serialize;
 use crate::args::RenderArgs;
 use crate::inputs::{self, BadPixelPolicy, LoadedProbe, ProbePixels};
 use crate::lighting::{self, MESH_VALIDATION, Selection};
-use crate::outputs;
-use crate::report::{MethodReport, Normals, show_warnings, write_json};
+use crate::memory;
+use crate::outputs::{Kind, Outputs};
+use crate::preview;
+use crate::report::{MethodReport, Normals, show_warnings};
 use crate::stages::{Stages, Timings};
 use crate::values::Background;
 use crate::values::ClipLevel;
@@ -56,14 +58,23 @@ fn bounds(mesh: &Mesh) -> (Vec3, Vec3) {
     })
 }
 
-/// The camera the arguments describe, or one that frames the box `[min, max]`.
-fn camera(args: &RenderArgs, (min, max): (Vec3, Vec3), aspect: f32) -> Result<Camera> {
+/// The side the default camera looks from: glTF's +Z, which that format names the front, or
+/// for other meshes the horizontal axis along which the mesh shows the most area.
+fn front(args: &RenderArgs, mesh: &Mesh) -> Direction {
+    match args.mesh.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        Some("gltf" | "glb") => Direction::Z,
+        _ => relume_render::front_of(mesh),
+    }
+}
+
+/// The camera the arguments describe, or one that frames the box `[min, max]` from `front`.
+fn camera(args: &RenderArgs, (min, max): (Vec3, Vec3), front: Direction, aspect: f32) -> Result<Camera> {
     let c = &args.camera;
     let centre = (min + max) * 0.5;
     Ok(match c.eye {
         Some(eye) => Camera::look_at(eye, c.target.unwrap_or(centre), c.up, c.fov)?,
         None => {
-            let framed = Camera::framing(min, max, c.fov, aspect)?;
+            let framed = Camera::framing_from(min, max, c.fov, aspect, front)?;
             match c.target {
                 // Keep the framing's distance and direction, aimed at the given target.
                 Some(t) => Camera::look_at(framed.eye() + t - centre, t, c.up, c.fov)?,
@@ -168,46 +179,99 @@ fn rgba8(image: &HdrImage, exposure: f32, tonemap: color::Tonemap) -> image::Rgb
     image::RgbaImage::from_raw(image.width() as u32, image.height() as u32, bytes).unwrap_or_default()
 }
 
-/// `n` frames orbiting the up axis through the pivot, as `STEM_000.png …` and `STEM.gif`;
-/// returns the paths written.
-fn turntable(
-    args: &RenderArgs,
-    views: &Views,
-    camera: &Camera,
-    pivot: Vec3,
-    n: usize,
-    stages: &Stages,
-) -> Result<Vec<String>> {
+/// The turntable's frame paths, `STEM_000.png …`, and its `STEM.gif`.
+fn turntable_paths(args: &RenderArgs) -> (Vec<PathBuf>, PathBuf) {
     let stem = args.output.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or("view".into());
     let dir = args.output.parent().map(Path::to_path_buf).unwrap_or_default();
-    let preview = preview_options(args);
-    let (mut frames, mut written) = (Vec::with_capacity(n), Vec::with_capacity(n + 1));
-    for k in 0..n {
-        stages.note(format!("turntable frame {}/{n}", k + 1));
-        let frame = views.render(&camera.orbit(pivot, 360.0 * k as f32 / n as f32)?)?;
-        let path: PathBuf = dir.join(format!("{stem}_{k:03}.png"));
-        io::write_image(&path, &frame, &preview)?;
-        let rgba = rgba8(&frame, args.preview.exposure, args.preview.tonemap.into());
-        frames.push(image::Frame::from_parts(rgba, 0, 0, image::Delay::from_numer_denom_ms(1000, 24)));
-        written.push(path.display().to_string());
-        stages.step();
-    }
-    let gif = dir.join(format!("{stem}.gif"));
-    io::write_atomically(&gif, |f| {
-        let mut encoder = image::codecs::gif::GifEncoder::new_with_speed(f, 10);
-        encoder.set_repeat(image::codecs::gif::Repeat::Infinite).map_err(|e| e.to_string())?;
-        encoder.encode_frames(frames).map_err(|e| e.to_string())
-    })?;
-    written.push(gif.display().to_string());
-    Ok(written)
+    let n = args.turntable.unwrap_or(0) as usize;
+    let frames = (0..n).map(|k| dir.join(format!("{stem}_{k:03}.png"))).collect();
+    (frames, dir.join(format!("{stem}.gif")))
 }
 
-fn preview_options(args: &RenderArgs) -> WriteOptions {
-    WriteOptions {
-        exposure: args.preview.exposure,
-        tonemap: args.preview.tonemap.into(),
-        ..Default::default()
+/// How the PNG previews look: one exposure for the view and every turntable frame.
+struct Look {
+    options: WriteOptions,
+    /// The width of one `--compare` panel, to label; `None` without `--compare`.
+    panel: Option<usize>,
+}
+
+impl Look {
+    /// The preview of `image`: labelled panels when comparing. Labels go on previews only;
+    /// the linear EXR stays a measurement.
+    fn show(&self, image: &HdrImage) -> HdrImage {
+        let Some(panel) = self.panel else { return image.clone() };
+        let mut shown = image.clone();
+        let scale = (image.height() / 160).max(1);
+        // Shows white after the exposure and any tone curve.
+        let ink = 4.0 / self.options.exposure.exp2();
+        preview::label(&mut shown, (4 * scale, 4 * scale), "capture", scale, ink);
+        preview::label(&mut shown, (panel + 4 * scale, 4 * scale), "relit", scale, ink);
+        shown
     }
+}
+
+/// `n` frames orbiting the up axis through the pivot, into the planned frame paths and GIF.
+fn turntable(
+    (views, look): (&Views, &Look),
+    camera: &Camera,
+    pivot: Vec3,
+    outputs: &Outputs,
+    (paths, gif, stages): (&[PathBuf], &Path, &Stages),
+) -> Result<()> {
+    let n = paths.len();
+    let mut frames = Vec::with_capacity(n);
+    for (k, path) in paths.iter().enumerate() {
+        stages.note(format!("turntable frame {}/{n}", k + 1));
+        let frame = look.show(&views.render(&camera.orbit(pivot, 360.0 * k as f32 / n as f32)?)?);
+        outputs.write_image(path, &frame, &look.options)?;
+        let rgba = rgba8(&frame, look.options.exposure, look.options.tonemap);
+        frames.push(image::Frame::from_parts(rgba, 0, 0, image::Delay::from_numer_denom_ms(1000, 24)));
+        stages.step();
+    }
+    outputs.write_with(gif, |f| {
+        let mut encoder = image::codecs::gif::GifEncoder::new_with_speed(f, 10);
+        encoder.set_repeat(image::codecs::gif::Repeat::Infinite)?;
+        encoder.encode_frames(frames).with_context(|| format!("{}: cannot encode", gif.display()))
+    })
+}
+
+/// Plans the view, its EXR, the turntable and the report.
+fn plan(args: &RenderArgs) -> Result<Outputs> {
+    let (frames, gif) = turntable_paths(args);
+    let mut planned = vec![(args.output.as_path(), Kind::Image)];
+    planned.extend(args.exr.as_deref().map(|p| (p, Kind::Image)));
+    planned.extend(frames.iter().map(|p| (p.as_path(), Kind::Image)));
+    if args.turntable.is_some() {
+        planned.push((gif.as_path(), Kind::Other));
+    }
+    planned.extend(args.report.report.as_deref().map(|p| (p, Kind::Other)));
+    let mut inputs = vec![args.mesh.clone()];
+    inputs.extend(args.albedo.iter().chain(&args.texture).cloned());
+    let l = &args.lighting;
+    inputs.extend(inputs::probe_files(&l.probe, &l.probe_input)?);
+    Outputs::plan(&planned, &inputs)
+}
+
+/// What rendering needs at its peak: the mesh, the textures and their mip maps, the probe and
+/// its sources, the film of each panel, and the turntable's frames kept for the GIF.
+fn memory_estimate(args: &RenderArgs) -> Result<memory::Estimate> {
+    let l = &args.lighting;
+    let probe = memory::probe(&inputs::probe_files(&l.probe, &l.probe_input)?);
+    let textures: memory::Cost = args.albedo.iter().chain(&args.texture).map(|p| memory::image(p)).sum();
+    // A mip map adds a third of its texture.
+    let mips: u64 = args.albedo.iter().chain(&args.texture).map(|p| 16 * memory::pixels(p)).sum();
+    let (w, h) = args.camera.size.square_or_exact();
+    let panels = if args.compare { 2 } else { 1 };
+    // Each panel's film; a GIF frame keeps 4 bytes a pixel until the GIF is written.
+    let per_pixel = panels * (memory::FILM_PER_PIXEL + 4 * args.turntable.unwrap_or(0) as u64);
+    let inputs = memory::mesh(&args.mesh) + probe + textures;
+    let side = memory::side_that_fits(args.resources.limit(), inputs, per_pixel);
+    Ok(memory::Estimate::new(
+        inputs,
+        mips + per_pixel * (w * h) as u64,
+        format!("rendering a {w}x{h} view of {}", args.mesh.display()),
+        format!("a --size of {side} or less would fit"),
+    ))
 }
 
 #[derive(Serialize)]
@@ -242,69 +306,76 @@ struct RenderReport {
     frames: Vec<String>,
     #[serde(flatten)]
     method: Option<MethodReport>,
+    /// The exposure of the PNG view and frames, in stops.
+    preview_exposure: f32,
+    memory: memory::MemoryReport,
     timings_ms: Timings,
     warnings: Vec<String>,
 }
 
+/// The line a finished render prints.
+fn done(args: &RenderArgs, report: &RenderReport) {
+    let eye = report.camera.eye;
+    eprintln!(
+        "relume: rendered {}x{} at {} spp from ({:.2}, {:.2}, {:.2}) in {:.0} ms, exposure {:+.2} EV -> {}",
+        report.width,
+        report.height,
+        report.spp,
+        eye[0],
+        eye[1],
+        eye[2],
+        report.timings_ms.get("render").unwrap_or(0.0),
+        report.preview_exposure,
+        args.output.display()
+    );
+}
+
 /// `relume render`
 pub fn run(args: &RenderArgs) -> Result<()> {
+    if args.albedo.is_some() && args.texture.is_some() && !args.compare {
+        bail!(
+            "--texture with --albedo shows only the relit albedo; add --compare to see both side by side, or drop one"
+        );
+    }
+    let outputs = plan(args)?;
+    let estimate = memory_estimate(args)?;
+    estimate.check(args.resources.limit())?;
     let stages = Stages::new(4 + args.turntable.unwrap_or(0) as u64);
     let (w, h) = args.camera.size.square_or_exact();
     let inputs = stages.run("load", "loading", || read_inputs(args))?;
-    let mut paths = vec![args.mesh.clone()];
-    paths.extend(args.albedo.iter().chain(&args.texture).cloned());
-    paths.extend(inputs.probe.files.iter().cloned());
-    let planned: Vec<&Path> = [Some(&args.output), args.exr.as_ref(), args.report.report.as_ref()]
-        .into_iter()
-        .flatten()
-        .map(|p| p.as_path())
-        .collect();
-    outputs::refuse_overwrite(&planned, &paths)?;
     let (min, max) = bounds(&inputs.mesh);
-    let camera = camera(args, (min, max), w as f32 / h as f32)?;
+    let camera = camera(args, (min, max), front(args, &inputs.mesh), w as f32 / h as f32)?;
     let selection = stages.run("prefilter", "prefiltering", || select(args, &inputs, (w, h)))?;
     let views = Views::new(args, &inputs, selection.as_ref(), (w, h));
     let image = stages
         .run("render", "rendering", || views.render(&camera))
         .with_context(|| format!("{}: rendering", args.mesh.display()))?;
-    let frames = stages.run("write", "writing", || -> Result<Vec<String>> {
-        io::write_image(&args.output, &image, &preview_options(args))?;
+    let look = Look {
+        options: WriteOptions {
+            exposure: preview::stops(args.preview.exposure, &image),
+            tonemap: args.preview.tonemap.into(),
+            ..Default::default()
+        },
+        panel: (image.width() > w).then_some(w),
+    };
+    let (frames, gif) = turntable_paths(args);
+    stages.run("write", "writing", || -> Result<()> {
+        outputs.write_image(&args.output, &look.show(&image), &look.options)?;
         if let Some(path) = &args.exr {
-            io::write_image(
-                path,
-                &image,
-                &WriteOptions { pixel_type: args.pixel_type.into(), ..Default::default() },
-            )?;
+            let options = WriteOptions { pixel_type: args.pixel_type.into(), ..Default::default() };
+            outputs.write_image(path, &image, &options)?;
         }
-        match args.turntable {
-            Some(n) => turntable(
-                args,
-                &views,
-                &camera,
-                args.camera.target.unwrap_or((min + max) * 0.5),
-                n as usize,
-                &stages,
-            ),
-            None => Ok(Vec::new()),
+        if args.turntable.is_some() {
+            let pivot = args.camera.target.unwrap_or((min + max) * 0.5);
+            turntable((&views, &look), &camera, pivot, &outputs, (&frames, &gif, &stages))?;
         }
+        Ok(())
     })?;
-    let timings = stages.finish();
     let mut warnings = inputs::probe_warnings(&inputs.probe);
     warnings.extend(selection.iter().flat_map(|s| s.warnings.iter().cloned()));
     warnings.extend(inputs::mesh_warnings(&inputs.mesh, &args.mesh));
-    show_warnings(&warnings);
-    let eye = camera.eye();
-    eprintln!(
-        "relume: rendered {}x{} at {} spp from ({:.2}, {:.2}, {:.2}) in {:.0} ms -> {}",
-        image.width(),
-        image.height(),
-        args.camera.spp,
-        eye.x,
-        eye.y,
-        eye.z,
-        timings.get("render").unwrap_or(0.0),
-        args.output.display()
-    );
+    let written =
+        frames.iter().chain(args.turntable.map(|_| &gif)).map(|p| p.display().to_string()).collect();
     let report = RenderReport {
         mesh: args.mesh.display().to_string(),
         probe: args.lighting.probe.display().to_string(),
@@ -313,13 +384,18 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         height: image.height(),
         spp: args.camera.spp,
         camera: CameraReport::new(&camera, args.camera.fov),
-        frames,
+        frames: written,
         method: selection.as_ref().map(|s| MethodReport::new(s, args.lighting.method.tolerance)),
-        timings_ms: timings,
+        preview_exposure: look.options.exposure,
+        memory: memory::MemoryReport::now(estimate.bytes, args.resources.limit()),
+        timings_ms: stages.finish(),
         warnings,
     };
     if let Some(path) = &args.report.report {
-        write_json(path, &report)?;
+        outputs.write_json(path, &report)?;
     }
+    outputs.commit()?;
+    show_warnings(&report.warnings);
+    done(args, &report);
     Ok(())
 }

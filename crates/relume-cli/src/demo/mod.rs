@@ -7,16 +7,16 @@
 //! 4. Relit under probe B (a studio), in texture space and from a camera, beside the raw
 //!    capture and the ground truth: the paper's fig. 3, as `panel.png`.
 
-mod scene;
-
 mod report;
+mod scene;
+mod session;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use relume_albedo::{Calibration, Captured, Fill, Solution, SolveOptions, TexelStatus};
 use relume_prefilter::{Irradiance, Method, auto, build};
-use relume_probe::io::{self, WriteOptions};
+use relume_probe::io::WriteOptions;
 use relume_probe::{HdrImage, Mapping, Probe, Rotation, color::Tonemap};
 use relume_raster::RasterOptions;
 use relume_render::{Background, Camera, MipMap, RenderOptions, Surface};
@@ -24,6 +24,7 @@ use relume_render::{Background, Camera, MipMap, RenderOptions, Surface};
 use self::report::report;
 use crate::args::DemoArgs;
 use crate::lighting::{MESH_VALIDATION, texel_normals};
+use crate::outputs::{Kind, Outputs};
 use crate::stages::Stages;
 
 /// Texture and view sizes: small enough to finish in seconds.
@@ -202,42 +203,98 @@ fn views(world: &World, captured: &HdrImage, albedo: &HdrImage, studio: &dyn Irr
     Ok(Views { panel, view_error, raw_gain })
 }
 
+/// The files the demo writes into its folder; the walkthrough's go into `session/`.
+const FILES: [&str; 15] = [
+    "probe_a_sky.exr",
+    "probe_a_sky.png",
+    "probe_a_mirrorball.exr",
+    "probe_a_mirrorball.png",
+    "probe_b_studio.exr",
+    "probe_b_studio.png",
+    "captured.exr",
+    "albedo_truth.exr",
+    "albedo.exr",
+    "albedo.png",
+    "confidence.png",
+    "relit_studio.exr",
+    "panel.exr",
+    "panel.png",
+    "report.json",
+];
+
+/// Plans every file of the demo and the walkthrough, creating the folders.
+fn plan(out: &Path) -> Result<Outputs> {
+    let session = out.join("session");
+    let paths: Vec<(PathBuf, Kind)> = FILES
+        .iter()
+        .map(|f| out.join(f))
+        .chain(session::FILES.iter().map(|f| session.join(f)))
+        .map(|p| {
+            let kind = match p.extension().and_then(|e| e.to_str()) {
+                Some("json" | "obj" | "jpg") => Kind::Other,
+                _ => Kind::Image,
+            };
+            (p, kind)
+        })
+        .collect();
+    let planned: Vec<(&Path, Kind)> = paths.iter().map(|(p, k)| (p.as_path(), *k)).collect();
+    Outputs::plan_in(&planned, &[], &[out, &session])
+}
+
 /// Every image the demo writes into `out`.
 fn write_images(
     out: &Path,
+    outputs: &Outputs,
     world: &World,
-    captured: &HdrImage,
     solution: &Solution,
-    relit: &HdrImage,
-    panel: &HdrImage,
+    images: [&HdrImage; 3],
 ) -> Result<()> {
+    let [captured, relit, panel] = images;
     let exr = WriteOptions::default();
     let latlong = WriteOptions { mapping: Some(Mapping::LatLong), ..exr };
     let shown = WriteOptions { exposure: -1.0, ..exr };
     let plain = WriteOptions { tonemap: Tonemap::Clamp, ..exr };
-    io::write_image(&out.join("probe_a_sky.exr"), world.sky.image(), &latlong)?;
-    io::write_image(&out.join("probe_a_sky.png"), world.sky.image(), &shown)?;
-    io::write_image(&out.join("probe_a_mirrorball.exr"), world.ball.image(), &exr)?;
-    io::write_image(&out.join("probe_a_mirrorball.png"), world.ball.image(), &shown)?;
-    io::write_image(&out.join("probe_b_studio.exr"), world.studio.image(), &latlong)?;
-    io::write_image(&out.join("probe_b_studio.png"), world.studio.image(), &shown)?;
-    io::write_image(&out.join("captured.exr"), captured, &exr)?;
-    io::write_image(&out.join("albedo_truth.exr"), &world.truth, &exr)?;
-    io::write_image(&out.join("albedo.exr"), &solution.albedo, &exr)?;
-    io::write_image(&out.join("albedo.png"), &solution.albedo, &plain)?;
+    let write = |name: &str, image: &HdrImage, options: &WriteOptions| {
+        outputs.write_image(&out.join(name), image, options)
+    };
+    write("probe_a_sky.exr", world.sky.image(), &latlong)?;
+    write("probe_a_sky.png", world.sky.image(), &shown)?;
+    write("probe_a_mirrorball.exr", world.ball.image(), &exr)?;
+    write("probe_a_mirrorball.png", world.ball.image(), &shown)?;
+    write("probe_b_studio.exr", world.studio.image(), &latlong)?;
+    write("probe_b_studio.png", world.studio.image(), &shown)?;
+    write("captured.exr", captured, &exr)?;
+    write("albedo_truth.exr", &world.truth, &exr)?;
+    write("albedo.exr", &solution.albedo, &exr)?;
+    write("albedo.png", &solution.albedo, &plain)?;
     let (tw, th) = TEXTURE;
     let confidence = HdrImage::new(tw, th, solution.confidence.iter().map(|c| [*c; 3]).collect())?;
-    io::write_image(&out.join("confidence.png"), &confidence, &plain)?;
-    io::write_image(&out.join("relit_studio.exr"), relit, &exr)?;
-    io::write_image(&out.join("panel.exr"), panel, &exr)?;
-    io::write_image(&out.join("panel.png"), panel, &WriteOptions { exposure: 1.0, ..exr })?;
-    Ok(())
+    write("confidence.png", &confidence, &plain)?;
+    write("relit_studio.exr", relit, &exr)?;
+    write("panel.exr", panel, &exr)?;
+    write("panel.png", panel, &WriteOptions { exposure: 1.0, ..exr })
+}
+
+/// The walkthrough's inputs into `out/session`: the ball photo, the scan and its JPEG in the
+/// sky's units (the exposure undone), and the studio as a Radiance file.
+fn write_session(out: &Path, outputs: &Outputs, world: &World, captured: &HdrImage) -> Result<()> {
+    let dir = out.join("session");
+    outputs.write_image(
+        &dir.join("room_ball.exr"),
+        &session::ball_photo(world.ball.image()),
+        &WriteOptions::default(),
+    )?;
+    outputs.write_with(&dir.join("scan.obj"), |f| session::obj(&world.mesh, f))?;
+    outputs
+        .write_with(&dir.join("scan_texture.jpg"), |f| session::jpeg(&scaled(captured, 1.0 / EXPOSURE), f))?;
+    let latlong = WriteOptions { mapping: Some(Mapping::LatLong), ..WriteOptions::default() };
+    outputs.write_image(&dir.join("studio.hdr"), world.studio.image(), &latlong)
 }
 
 /// `relume demo`
 pub fn run(args: &DemoArgs) -> Result<()> {
     let out = &args.output;
-    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the folder", out.display()))?;
+    let outputs = plan(out)?;
     let stages = Stages::new(7);
     let (sky, studio, ball) =
         stages.run("probes", "probes: a Preetham sky, a studio, and the sky as a mirror ball", probes)?;
@@ -263,11 +320,14 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     let views = stages.run("render", "camera views: raw capture, relit, ground truth", || {
         views(&world, &captured, &solution.albedo, choice_b.irradiance.as_ref())
     })?;
-    stages
-        .run("write", "writing", || write_images(out, &world, &captured, &solution, &relit, &views.panel))?;
+    stages.run("write", "writing", || -> Result<()> {
+        write_images(out, &outputs, &world, &solution, [&captured, &relit, &views.panel])?;
+        write_session(out, &outputs, &world, &captured)
+    })?;
     let errors = Errors { mean: mean_error, p95: p95_error, view: views.view_error };
     let report = report(&world, &solution, (&choice_a, &choice_b), &errors, views.raw_gain, stages.finish());
-    crate::report::write_json(&out.join("report.json"), &report)?;
+    outputs.write_json(&out.join("report.json"), &report)?;
+    outputs.commit()?;
     println!("relume demo: wrote {}/", out.display());
     println!(
         "  delit from a mirror ball with {}: albedo error {:.2}% mean, {:.2}% p95; exposure {:.3} recovered as {:.3}",
@@ -283,7 +343,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         100.0 * views.view_error
     );
     println!(
-        "  panel.png: raw capture | relit | ground truth; report.json; {:.0} ms in all",
+        "  panel.png: raw capture | relit | ground truth; report.json; session/ for the README's walkthrough; {:.0} ms in all",
         report.timings_ms.get("total").unwrap_or(0.0)
     );
     Ok(())

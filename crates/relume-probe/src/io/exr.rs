@@ -298,3 +298,15 @@ pub fn read_header(path: &std::path::Path) -> Result<((usize, usize), ExrInfo)> 
         info_of(&header.shared_attributes, &header.own_attributes),
     ))
 }
+
+/// The width and height of an EXR's larger window (data or display), from its headers.
+pub fn size(path: &std::path::Path, what: &str) -> Result<(u64, u64)> {
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, &e))?;
+    let meta = exr::meta::MetaData::read_from_buffered(BufReader::new(file), false)
+        .map_err(|e| exr_error(what, e))?;
+    let first = meta.headers.first().ok_or_else(|| Error::invalid(what, "EXR has no layers"))?;
+    let display = first.shared_attributes.display_window.size;
+    let sizes = meta.headers.iter().map(|h| h.layer_size).chain([display]);
+    let largest = sizes.max_by_key(|s| s.width() as u64 * s.height() as u64).unwrap_or(display);
+    Ok((largest.width() as u64, largest.height() as u64))
+}

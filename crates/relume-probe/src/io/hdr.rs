@@ -27,8 +27,19 @@ struct Layout {
 
 /// Decodes a whole .hdr file held in memory.
 pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<(HdrImage, HdrHeader)> {
-    let layout = parse_header(bytes, what, max_pixels)?;
+    let layout = parse_header(bytes, what)?;
     let (w, h) = (layout.width, layout.height);
+    if (w as u64).saturating_mul(h as u64) > max_pixels {
+        return Err(Error::too_large(what, w as u64, h as u64, max_pixels));
+    }
+    // Even the best RLE needs 2 bytes per 127 pixels of a channel; refuse impossible sizes early.
+    if (bytes.len() - layout.start) * 128 < w * h / 2 {
+        return Err(Error::new(
+            what,
+            ErrorKind::Truncated,
+            format!("truncated: {} bytes cannot hold {w}x{h} pixels", bytes.len() - layout.start),
+        ));
+    }
     let mut scale = [0.0f32; 256];
     for (e, s) in scale.iter_mut().enumerate().skip(1) {
         *s = (e as f32 - 136.0).exp2();
@@ -58,8 +69,13 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<(HdrImage, Hd
     Ok((image, layout.header))
 }
 
-/// Reads the header lines, the resolution line and the scanline order, and checks the size.
-fn parse_header(bytes: &[u8], what: &str, max_pixels: u64) -> Result<Layout> {
+/// The width and height a Radiance header states; `prefix` need hold the header only.
+pub fn size(prefix: &[u8], what: &str) -> Result<(u64, u64)> {
+    parse_header(prefix, what).map(|l| (l.width as u64, l.height as u64))
+}
+
+/// Reads the header lines, the resolution line and the scanline order.
+fn parse_header(bytes: &[u8], what: &str) -> Result<Layout> {
     let mut pos = 0usize;
     let line = |pos: &mut usize| -> Result<&[u8]> {
         let rest = &bytes[*pos..];
@@ -88,18 +104,8 @@ fn parse_header(bytes: &[u8], what: &str, max_pixels: u64) -> Result<Layout> {
         .map_err(|_| Error::invalid(what, "bad resolution line"))?
         .to_owned();
     let (width, height, flip_x, flip_y) = resolution(&res, what)?;
-    if width.saturating_mul(height) > max_pixels {
-        return Err(Error::too_large(what, width, height, max_pixels));
-    }
-    let (width, height) = (width as usize, height as usize);
-    // Even the best RLE needs 2 bytes per 127 pixels of a channel; refuse impossible sizes early.
-    if (bytes.len() - pos) * 128 < width * height / 2 {
-        return Err(Error::new(
-            what,
-            ErrorKind::Truncated,
-            format!("truncated: {} bytes cannot hold {width}x{height} pixels", bytes.len() - pos),
-        ));
-    }
+    // Sizes past usize would wrap; the caller refuses them as too large.
+    let (width, height) = (width.min(1 << 40) as usize, height.min(1 << 40) as usize);
     Ok(Layout { header, width, height, flip_x, flip_y, start: pos })
 }
 

@@ -69,3 +69,14 @@ pub fn encode_png(image: &HdrImage, out: &mut (impl std::io::Write + std::io::Se
         .ok_or("bad PNG buffer")?;
     buf.write_to(out, image::ImageFormat::Png).map_err(|e| e.to_string())
 }
+
+/// The width and height in a PNG or JPEG header, read without the pixels, as stored (before
+/// any EXIF turn).
+pub fn size(path: &std::path::Path, what: &str) -> Result<(u64, u64)> {
+    let reader = image::ImageReader::open(path)
+        .and_then(|r| r.with_guessed_format())
+        .map_err(|e| Error::io(path, &e))?;
+    let (w, h) =
+        reader.into_dimensions().map_err(|e| Error::invalid(what, format!("unreadable image: {e}")))?;
+    Ok((w as u64, h as u64))
+}

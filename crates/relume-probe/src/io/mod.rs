@@ -151,11 +151,81 @@ pub struct Loaded {
 /// Reads an image of any supported format, recognised by its first bytes.
 pub fn read_image(path: &Path, options: &ReadOptions) -> Result<Loaded> {
     let what = path.display().to_string();
-    if path.is_dir() {
-        return Err(Error::invalid(&what, "is a directory, not an image file"));
+    let (_, w, h) = read_dimensions(path)?;
+    // From the header alone: an image too large is refused before its body is read.
+    if w.saturating_mul(h) > options.max_pixels {
+        return Err(Error::too_large(&what, w, h, options.max_pixels));
     }
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
     decode_image(&bytes, &what, options)
+}
+
+/// How much of a file [`read_dimensions`] reads for the formats whose header has no fixed size.
+const HEADER_PREFIX: usize = 1 << 16;
+
+/// An image file's format and the width and height its header states, read without its body.
+/// For an EXR, the larger of its data and display windows.
+pub fn read_dimensions(path: &Path) -> Result<(Format, u64, u64)> {
+    let what = path.display().to_string();
+    if path.is_dir() {
+        return Err(Error::invalid(&what, "is a directory, not an image file"));
+    }
+    let mut prefix = Vec::with_capacity(HEADER_PREFIX);
+    let file = File::open(path).map_err(|e| Error::io(path, &e))?;
+    std::io::Read::read_to_end(&mut std::io::Read::take(file, HEADER_PREFIX as u64), &mut prefix)
+        .map_err(|e| Error::io(path, &e))?;
+    if prefix.is_empty() {
+        return Err(Error::invalid(&what, "empty file"));
+    }
+    let format = Format::sniff(&prefix)
+        .ok_or_else(|| Error::invalid(&what, "unknown image format (not .hdr, .exr, .pfm, PNG or JPEG)"))?;
+    let (w, h) = match format {
+        Format::Hdr => hdr_size(&prefix, &what)?,
+        Format::Pfm => pfm_size(&prefix, &what)?,
+        Format::Exr => exr_size(path, &what)?,
+        Format::Png | Format::Jpeg => ldr_size(path, &what)?,
+    };
+    Ok((format, w, h))
+}
+
+#[cfg(feature = "hdr")]
+fn hdr_size(prefix: &[u8], what: &str) -> Result<(u64, u64)> {
+    hdr::size(prefix, what)
+}
+
+#[cfg(not(feature = "hdr"))]
+fn hdr_size(_: &[u8], what: &str) -> Result<(u64, u64)> {
+    Err(without(what, "hdr"))
+}
+
+#[cfg(feature = "pfm")]
+fn pfm_size(prefix: &[u8], what: &str) -> Result<(u64, u64)> {
+    pfm::size(prefix, what)
+}
+
+#[cfg(not(feature = "pfm"))]
+fn pfm_size(_: &[u8], what: &str) -> Result<(u64, u64)> {
+    Err(without(what, "pfm"))
+}
+
+#[cfg(feature = "exr")]
+fn exr_size(path: &Path, what: &str) -> Result<(u64, u64)> {
+    exr::size(path, what)
+}
+
+#[cfg(not(feature = "exr"))]
+fn exr_size(_: &Path, what: &str) -> Result<(u64, u64)> {
+    Err(without(what, "exr"))
+}
+
+#[cfg(feature = "ldr")]
+fn ldr_size(path: &Path, what: &str) -> Result<(u64, u64)> {
+    ldr::size(path, what)
+}
+
+#[cfg(not(feature = "ldr"))]
+fn ldr_size(_: &Path, what: &str) -> Result<(u64, u64)> {
+    Err(without(what, "ldr"))
 }
 
 /// Decodes an image held in memory; `what` names it in errors.
@@ -240,21 +310,27 @@ pub fn read_cube_faces(pattern: &Path, options: &ReadOptions) -> Result<(Loaded,
     Ok((Loaded { image: HdrImage::new(n, 6 * n, pixels)?, warnings, envmap: None, ..first }, paths))
 }
 
-/// Writes an image in the [`Mapping::CubeFaces`] layout (six faces stacked) as the six files
-/// `pattern` names, each written atomically.
-pub fn write_cube_faces(pattern: &Path, image: &HdrImage, options: &WriteOptions) -> Result<()> {
+/// The six faces of an image in the [`Mapping::CubeFaces`] layout (faces stacked), in face
+/// order.
+pub fn split_cube_faces(image: &HdrImage, what: &str) -> Result<Vec<HdrImage>> {
     let n = image.width();
     if image.height() != 6 * n {
         return Err(Error::new(
-            pattern.display(),
+            what,
             crate::ErrorKind::WrongShape,
             format!("a {}x{} image is not six stacked square faces", image.width(), image.height()),
         ));
     }
+    (0..6).map(|i| HdrImage::new(n, n, image.pixels()[i * n * n..(i + 1) * n * n].to_vec())).collect()
+}
+
+/// Writes an image in the [`Mapping::CubeFaces`] layout (six faces stacked) as the six files
+/// `pattern` names, each written atomically.
+pub fn write_cube_faces(pattern: &Path, image: &HdrImage, options: &WriteOptions) -> Result<()> {
+    let faces = split_cube_faces(image, &pattern.display().to_string())?;
     let face_options = WriteOptions { mapping: None, ..*options };
-    for (i, path) in cube_face_paths(pattern)?.iter().enumerate() {
-        let face = HdrImage::new(n, n, image.pixels()[i * n * n..(i + 1) * n * n].to_vec())?;
-        write_image(path, &face, &face_options)?;
+    for (face, path) in faces.iter().zip(cube_face_paths(pattern)?) {
+        write_image(&path, face, &face_options)?;
     }
     Ok(())
 }
@@ -361,12 +437,31 @@ impl Default for WriteOptions {
 /// The largest finite half-float value.
 pub const HALF_MAX: f32 = 65504.0;
 
-/// Writes `image` in the format its extension names. HDR formats store linear values and
-/// refuse non-finite pixels; PNG/JPEG store a preview: exposure, then tone map, then sRGB.
+/// Writes `image` in the format its extension names, atomically. HDR formats store linear
+/// values and refuse non-finite pixels; PNG/JPEG store a preview: exposure, then tone map, then
+/// sRGB.
 pub fn write_image(path: &Path, image: &HdrImage, options: &WriteOptions) -> Result<()> {
+    let format = writable_format(path, image, options)?;
+    write_atomically(path, |out| encode(format, image, options, out))
+}
+
+/// Encodes `image` into `out` as the format `path`'s extension names, checked as
+/// [`write_image`] checks it: for a caller that stages several outputs itself.
+pub fn encode_image(
+    path: &Path,
+    image: &HdrImage,
+    options: &WriteOptions,
+    out: &mut BufWriter<File>,
+) -> Result<()> {
+    let format = writable_format(path, image, options)?;
+    encode(format, image, options, out)
+        .map_err(|reason| Error::invalid(path.display(), format!("write failed: {reason}")))
+}
+
+/// The format `path` asks for, if this build writes it and `image` can be stored in it.
+pub fn writable_format(path: &Path, image: &HdrImage, options: &WriteOptions) -> Result<Format> {
     let what = path.display().to_string();
-    let format = Format::from_extension(path)
-        .ok_or_else(|| Error::invalid(&what, "unknown output format: use .exr, .hdr, .pfm or .png"))?;
+    let format = output_format(path)?;
     if format.is_hdr() {
         let bad = image.bad_pixels();
         if bad.nan + bad.inf > 0 {
@@ -386,6 +481,15 @@ pub fn write_image(path: &Path, image: &HdrImage, options: &WriteOptions) -> Res
             ));
         }
     }
+    Ok(format)
+}
+
+/// The image format an output path's extension names, if this build writes it: .exr, .hdr,
+/// .pfm or .png. Checked before any work, so that a run does not end on a bad name.
+pub fn output_format(path: &Path) -> Result<Format> {
+    let what = path.display().to_string();
+    let format = Format::from_extension(path)
+        .ok_or_else(|| Error::invalid(&what, "unknown output format: use .exr, .hdr, .pfm or .png"))?;
     if format == Format::Jpeg {
         return Err(Error::invalid(&what, "JPEG output is not offered; write a .png preview"));
     }
@@ -396,7 +500,7 @@ pub fn write_image(path: &Path, image: &HdrImage, options: &WriteOptions) -> Res
         Format::Png | Format::Jpeg => cfg!(feature = "ldr").then_some(()).ok_or("ldr"),
     };
     feature.map_err(|f| without(&what, f))?;
-    write_atomically(path, |out| encode(format, image, options, out))
+    Ok(format)
 }
 
 /// Encodes `image` as `format` into `out`; the caller has checked that the format is built in.
@@ -432,25 +536,38 @@ pub fn preview(image: &HdrImage, exposure: f32, tonemap: Tonemap) -> HdrImage {
 
 static TEMP_COUNTER: AtomicUsize = AtomicUsize::new(0);
 
-/// Runs `write` on a temporary file beside `path`, then renames it into place. On any failure
-/// the temporary file is removed and `path` is left as it was.
-pub fn write_atomically(
-    path: &Path,
-    write: impl FnOnce(&mut BufWriter<File>) -> Result<(), String>,
-) -> Result<()> {
+/// The temporary file an output is written to before it is renamed into place:
+/// `.NAME.tmp-PID-N` in the output's folder, so that a stale one names its process.
+pub fn temp_path(path: &Path) -> Result<PathBuf> {
     let what = path.display().to_string();
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
     let name = path.file_name().ok_or_else(|| Error::invalid(&what, "output path has no file name"))?;
-    let temp = dir.join(format!(
-        ".{}.tmp-{}-{}",
-        name.to_string_lossy(),
-        std::process::id(),
-        TEMP_COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    let file = File::create(&temp).map_err(|e| Error::io(&temp, &e))?;
+    let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
+    Ok(dir.join(format!(".{}.tmp-{}-{n}", name.to_string_lossy(), std::process::id())))
+}
+
+/// The process that made `file_name`, when it is a temporary file of the output `name` as
+/// [`temp_path`] names them.
+pub fn temp_owner(file_name: &str, name: &str) -> Option<u32> {
+    let rest = file_name.strip_prefix('.')?.strip_prefix(name)?.strip_prefix(".tmp-")?;
+    let (pid, n) = rest.split_once('-')?;
+    n.parse::<u64>().ok()?;
+    pid.parse().ok()
+}
+
+/// Runs `write` on a temporary file beside `path`, then renames it into place. On any failure
+/// the temporary file is removed and `path` is left as it was; errors name `path`, not the
+/// temporary file.
+pub fn write_atomically(
+    path: &Path,
+    write: impl FnOnce(&mut BufWriter<File>) -> Result<(), String>,
+) -> Result<()> {
+    let what = path.display().to_string();
+    let temp = temp_path(path)?;
+    let file = File::create(&temp).map_err(|e| Error::io(path, &e))?;
     let mut out = BufWriter::new(file);
     let result = write(&mut out)
         .map_err(|reason| Error::invalid(&what, format!("write failed: {reason}")))

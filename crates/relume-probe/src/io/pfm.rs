@@ -5,8 +5,17 @@ use std::io::Write;
 use crate::error::{Error, ErrorKind, Result};
 use crate::image::HdrImage;
 
-/// Decodes a .pfm held in memory.
-pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<HdrImage> {
+/// A PFM header: channels, width, height, whether little-endian, and where the data starts.
+struct Header {
+    channels: usize,
+    width: u64,
+    height: u64,
+    little: bool,
+    data: usize,
+}
+
+/// Reads the header, which is all `bytes` needs to hold.
+fn header(bytes: &[u8], what: &str) -> Result<Header> {
     let mut pos = 0;
     let mut token = || -> Result<String> {
         while pos < bytes.len() && bytes[pos].is_ascii_whitespace() {
@@ -34,8 +43,8 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<HdrImage> {
             _ => Err(Error::invalid(what, format!("bad PFM size {t:?}"))),
         }
     };
-    let w = size(token()?)?;
-    let h = size(token()?)?;
+    let width = size(token()?)?;
+    let height = size(token()?)?;
     let scale_text = token()?;
     let scale: f32 =
         scale_text.parse().map_err(|_| Error::invalid(what, format!("bad PFM scale {scale_text:?}")))?;
@@ -43,7 +52,17 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<HdrImage> {
         return Err(Error::invalid(what, format!("PFM scale must be finite and non-zero, got {scale_text}")));
     }
     // Exactly one whitespace byte separates the header from the data.
-    pos += 1;
+    Ok(Header { channels, width, height, little: scale < 0.0, data: pos + 1 })
+}
+
+/// The width and height a PFM header states; `prefix` need hold the header only.
+pub fn size(prefix: &[u8], what: &str) -> Result<(u64, u64)> {
+    header(prefix, what).map(|h| (h.width, h.height))
+}
+
+/// Decodes a .pfm held in memory.
+pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<HdrImage> {
+    let Header { channels, width: w, height: h, little, data: pos } = header(bytes, what)?;
     if w.saturating_mul(h) > max_pixels {
         return Err(Error::too_large(what, w, h, max_pixels));
     }
@@ -57,7 +76,6 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<HdrImage> {
             format!("truncated: {w}x{h}x{channels} floats need {need} bytes, found {}", data.len()),
         ));
     }
-    let little = scale < 0.0;
     let read = |i: usize| {
         let b = [data[4 * i], data[4 * i + 1], data[4 * i + 2], data[4 * i + 3]];
         if little { f32::from_le_bytes(b) } else { f32::from_be_bytes(b) }

@@ -1,0 +1,227 @@
+//! Memory known before it is spent: each command's peak estimated from the sizes in its inputs'
+//! headers, refused above `--max-memory` with what would make it fit, and the measured peak
+//! reported beside the estimate.
+//!
+//! The per-texel and per-pixel costs are the arrays each stage holds at once, counted from the
+//! code and checked against measured peaks (`/proc/self/status` VmHWM) in
+//! `the_delight_memory_estimate_is_within_a_quarter_of_the_measured_peak`.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Result, bail};
+use serde::Serialize;
+
+/// A byte count as people write it: `512M`, `2G`, `1.5G`, `800000000`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Bytes(pub u64);
+
+/// Parses `--max-memory`.
+pub fn bytes(text: &str) -> Result<Bytes, String> {
+    let t = text.trim();
+    let (number, unit) = t.split_at(t.find(|c: char| c.is_ascii_alphabetic()).unwrap_or(t.len()));
+    let scale = match unit.trim().to_ascii_uppercase().as_str() {
+        "" | "B" => 1.0,
+        "K" | "KB" | "KIB" => 1024.0,
+        "M" | "MB" | "MIB" => 1024.0 * 1024.0,
+        "G" | "GB" | "GIB" => 1024.0 * 1024.0 * 1024.0,
+        "T" | "TB" | "TIB" => 1024.0f64.powi(4),
+        _ => return Err("expected a size such as 512M, 2G or 1.5G".into()),
+    };
+    match number.trim().parse::<f64>() {
+        Ok(v) if v > 0.0 && v.is_finite() => Ok(Bytes((v * scale) as u64)),
+        _ => Err("expected a positive size such as 512M, 2G or 1.5G".into()),
+    }
+}
+
+impl std::fmt::Display for Bytes {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let b = self.0 as f64;
+        if b >= 1024.0 * 1024.0 * 1024.0 {
+            write!(f, "{:.1} GB", b / (1024.0 * 1024.0 * 1024.0))
+        } else {
+            write!(f, "{:.0} MB", b / (1024.0 * 1024.0))
+        }
+    }
+}
+
+/// A field of `/proc/meminfo` or `/proc/self/status` in bytes (Linux; `None` elsewhere).
+fn proc_field(file: &str, key: &str) -> Option<u64> {
+    let text = std::fs::read_to_string(file).ok()?;
+    let line = text.lines().find(|l| l.starts_with(key))?;
+    let kb: u64 = line[key.len()..].trim().trim_end_matches("kB").trim().parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// The default limit: three quarters of physical memory, or 8 GB where it cannot be read.
+pub fn default_limit() -> Bytes {
+    Bytes(proc_field("/proc/meminfo", "MemTotal:").map_or(8 << 30, |total| total / 4 * 3))
+}
+
+/// The peak resident memory of this process so far, where the system says (Linux).
+pub fn peak_resident() -> Option<u64> {
+    proc_field("/proc/self/status", "VmHWM:")
+}
+
+/// A run's memory, as its report gives it.
+#[derive(Clone, Debug, Serialize)]
+pub struct MemoryReport {
+    /// Estimated from the inputs' headers before the run.
+    pub estimated_bytes: u64,
+    /// Measured at the end (peak resident), where the system says.
+    pub peak_bytes: Option<u64>,
+    /// The limit the estimate was held to.
+    pub limit_bytes: u64,
+}
+
+impl MemoryReport {
+    /// The report of a run estimated at `estimate` under `limit`, measured now.
+    pub fn now(estimate: u64, limit: Bytes) -> MemoryReport {
+        MemoryReport { estimated_bytes: estimate, peak_bytes: peak_resident(), limit_bytes: limit.0 }
+    }
+}
+
+/// The process before any work: the binary, its threads, the allocator.
+const BASE: u64 = 12 << 20;
+
+/// What an input costs: its peak while it is read and decoded, and what it holds afterwards.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Cost {
+    /// Bytes while it is read.
+    pub reading: u64,
+    /// Bytes it holds once read.
+    pub held: u64,
+}
+
+impl std::ops::Add for Cost {
+    type Output = Cost;
+    fn add(self, o: Cost) -> Cost {
+        Cost { reading: self.reading + o.reading, held: self.held + o.held }
+    }
+}
+
+impl std::iter::Sum for Cost {
+    fn sum<I: Iterator<Item = Cost>>(iter: I) -> Cost {
+        iter.fold(Cost::default(), |a, b| a + b)
+    }
+}
+
+/// An RGB image of `f32` per pixel.
+pub const IMAGE_PER_PIXEL: u64 = 12;
+
+/// Decoding holds at most the file and, per pixel, two float copies: the decoder's samples
+/// (an EXR's channels, a PFM's rows) and the RGB image. PFM and Radiance take one copy and
+/// the file; this bound covers both.
+const DECODE_PER_PIXEL: u64 = 24;
+
+/// A probe holds its image and, while it is prefiltered, the exact reference's sources
+/// (direction, solid angle, vector solid angle and radiance) over its downsampled levels:
+/// measured at 38 bytes a pixel for an 8192 x 4096 probe by every method, so 40.
+const PROBE_PER_PIXEL: u64 = IMAGE_PER_PIXEL + 28;
+
+/// An input image's cost, from its header and its size on disk; nothing when unreadable (the
+/// read itself will say why).
+pub fn image(path: &Path) -> Cost {
+    let file = std::fs::metadata(path).map_or(0, |m| m.len());
+    let px = pixels(path);
+    Cost { reading: file + DECODE_PER_PIXEL * px, held: IMAGE_PER_PIXEL * px }
+}
+
+/// A probe's cost, over its files (six for cube faces).
+pub fn probe(files: &[PathBuf]) -> Cost {
+    files.iter().map(|f| Cost { held: PROBE_PER_PIXEL * pixels(f), ..image(f) }).sum()
+}
+
+/// An image's size from its header, in words for a message: "a.exr (4096x2048)".
+pub fn named_size(path: &Path) -> String {
+    match relume_probe::io::read_dimensions(path) {
+        Ok((_, w, h)) => format!("{} ({w}x{h})", path.display()),
+        Err(_) => path.display().to_string(),
+    }
+}
+
+/// Pixels of an image from its header; 0 when unreadable.
+pub fn pixels(path: &Path) -> u64 {
+    relume_probe::io::read_dimensions(path).map_or(0, |(_, w, h)| w.saturating_mul(h))
+}
+
+/// A mesh's cost: its text and the parsed arrays while read (about four times the file for
+/// an OBJ, whose vertices take about 30 bytes of text each and 32 bytes parsed), the arrays
+/// afterwards.
+pub fn mesh(path: &Path) -> Cost {
+    let file = std::fs::metadata(path).map_or(0, |m| m.len());
+    Cost { reading: 4 * file, held: 2 * file }
+}
+
+/// The UV raster per texel: coverage, triangle, position, normal, and the overlap and gutter
+/// flags.
+pub const RASTER_PER_TEXEL: u64 = 4 + 4 + 12 + 12 + 1 + 1;
+
+/// The gutter's frontier copies of position and normal, and its flags, while it grows.
+pub const GUTTER_PER_TEXEL: u64 = 24 + 2;
+
+/// The albedo solve per texel: status, albedo, confidence and irradiance, and while it runs
+/// the covered texels' indices, their normals as given and as unit directions, and their
+/// irradiance. Checked against the measured peak in
+/// `the_delight_memory_estimate_is_within_a_quarter_of_the_measured_peak`.
+pub const SOLVE_PER_TEXEL: u64 = (1 + 12 + 4 + 12) + (8 + 16 + 12 + 12);
+
+/// Relighting per texel: the relit texture and the covered texels' irradiance.
+pub const RELIGHT_PER_TEXEL: u64 = 12 + 12;
+
+/// A camera film per pixel and panel: its image, coverage, depth and hit buffers (40), and its
+/// share of the joined view and the preview (12).
+pub const FILM_PER_PIXEL: u64 = 40 + 12;
+
+/// A run's estimate, and what it is for, to refuse it with.
+pub struct Estimate {
+    /// Bytes at the peak.
+    pub bytes: u64,
+    /// What dominates it, in words ("a 16384x16384 texture").
+    pub what: String,
+    /// What would make it fit, in words.
+    pub advice: String,
+}
+
+impl Estimate {
+    /// A run that reads its inputs (`inputs.reading`, all at once at worst) and then works
+    /// with what they hold and `working` bytes more: its peak is the larger, plus the process.
+    pub fn new(inputs: Cost, working: u64, what: String, advice: String) -> Estimate {
+        Estimate { bytes: BASE + inputs.reading.max(inputs.held + working), what, advice }
+    }
+
+    /// Refuses the run when it would need more than `limit`.
+    pub fn check(&self, limit: Bytes) -> Result<()> {
+        if self.bytes > limit.0 {
+            bail!(
+                "{} needs about {} of memory, more than --max-memory {}; {}",
+                self.what,
+                Bytes(self.bytes),
+                limit,
+                self.advice
+            );
+        }
+        Ok(())
+    }
+}
+
+/// The texture side whose per-texel cost fits `limit` beside what `inputs` hold, rounded down
+/// to a power of two, for advice.
+pub fn side_that_fits(limit: Bytes, inputs: Cost, per_texel: u64) -> u64 {
+    let room = limit.0.saturating_sub(inputs.held + BASE) / per_texel.max(1);
+    let side = (room as f64).sqrt() as u64;
+    if side < 2 { 0 } else { 1 << (63 - side.leading_zeros()) }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn sizes_parse_as_people_write_them() {
+        use super::{Bytes, bytes};
+        assert_eq!(bytes("2G"), Ok(Bytes(2 << 30)));
+        assert_eq!(bytes("512M"), Ok(Bytes(512 << 20)));
+        assert_eq!(bytes("1.5g"), Ok(Bytes(3 << 29)));
+        assert_eq!(bytes("1000"), Ok(Bytes(1000)));
+        assert!(bytes("-2G").is_err() && bytes("2X").is_err() && bytes("").is_err());
+        assert_eq!(super::side_that_fits(Bytes(1 << 30), super::Cost::default(), 64), 2048);
+    }
+}

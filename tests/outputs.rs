@@ -1,0 +1,638 @@
+//! Outputs and resources as a black box: every output planned before any work, written all or
+//! nothing, Ctrl-C and stale temporary files, one writer at a time, memory known before it is
+//! spent, arguments judged by their meaning, previews that look right, and the README's
+//! walkthrough run as written.
+
+#[path = "support/run.rs"]
+mod run;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use relume_probe::HdrImage;
+use relume_probe::io::{self, ReadOptions, WriteOptions};
+use run::{assert_fails, read_json, relume, s, scratch, stderr};
+
+/// A small scene: a UV sphere, a constant albedo and texture, and a constant sky.
+struct Scene {
+    dir: PathBuf,
+    mesh: PathBuf,
+    albedo: PathBuf,
+    sky: PathBuf,
+}
+
+fn scene(name: &str, sky: [f32; 3]) -> Scene {
+    let dir = scratch(name);
+    let mesh = dir.join("sphere.obj");
+    run::write_obj(&mesh, &relume_raster::Mesh { normals: Vec::new(), ..relume_raster::uv_sphere(24, 48) });
+    let albedo = dir.join("albedo.exr");
+    write(&albedo, &HdrImage::filled(64, 32, [0.5; 3]));
+    let sky_path = dir.join("sky.pfm");
+    write(&sky_path, &HdrImage::filled(64, 32, sky));
+    Scene { dir, mesh, albedo, sky: sky_path }
+}
+
+fn write(path: &Path, image: &HdrImage) {
+    io::write_image(path, image, &WriteOptions::default()).unwrap();
+}
+
+fn read(path: &Path) -> HdrImage {
+    io::read_image(path, &ReadOptions::default()).unwrap_or_else(|e| panic!("{e}")).image
+}
+
+/// The names in a folder, sorted.
+fn listing(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .map(|entries| entries.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect())
+        .unwrap_or_default();
+    names.sort();
+    names
+}
+
+/// `relume` as a child process, its stderr kept.
+fn spawn(args: &[&str]) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_relume")).args(args).stderr(Stdio::piped()).spawn().unwrap()
+}
+
+/// Runs `relume` under a shell's address-space limit of `kb` kilobytes, so that a run that
+/// allocates more fails instead of swapping the machine.
+fn relume_within(kb: usize, args: &[&str]) -> Output {
+    let quoted: Vec<String> = args.iter().map(|a| format!("'{a}'")).collect();
+    let line = format!("ulimit -v {kb}; exec '{}' {}", env!("CARGO_BIN_EXE_relume"), quoted.join(" "));
+    Command::new("bash").args(["-c", &line]).output().unwrap()
+}
+
+#[test]
+fn a_secondary_output_in_a_missing_folder_leaves_no_primary_output() {
+    let sc = scene("missing-folder", [1.0; 3]);
+    let (m, a, p) = (s(&sc.mesh), s(&sc.albedo), s(&sc.sky));
+    let out = |name: &str| sc.dir.join(name).display().to_string();
+    let missing = |name: &str| sc.dir.join("nodir").join(name).display().to_string();
+    let before = listing(&sc.dir);
+    // The command up to its last flag, and the output in the missing folder that flag names.
+    let cases: [(Vec<String>, String); 5] = [
+        (
+            words(&["relight", "--mesh", m, "--albedo", a, "--probe", p, "-o", &out("relit.exr"), "--png"]),
+            missing("relit.png"),
+        ),
+        (
+            words(&[
+                "delight",
+                "--mesh",
+                m,
+                "--radiance",
+                a,
+                "--probe",
+                p,
+                "-o",
+                &out("a.exr"),
+                "--confidence",
+            ]),
+            missing("c.exr"),
+        ),
+        (
+            words(&[
+                "render",
+                "--mesh",
+                m,
+                "--albedo",
+                a,
+                "--probe",
+                p,
+                "--size",
+                "16",
+                "-o",
+                &out("v.png"),
+                "--report",
+            ]),
+            missing("r.json"),
+        ),
+        (words(&["prefilter", p, "-o", &out("irradiance.exr"), "--sh-json"]), missing("sh.json")),
+        // raster creates its own folder, not a missing parent.
+        (words(&["raster", m, "--size", "16", "-o"]), missing("deeper")),
+    ];
+    for (mut args, path) in cases {
+        args.push(path.clone());
+        let o = relume(&strs(&args));
+        // Every command names the folder; raster's own folder cannot be made in it.
+        assert_fails(
+            &o,
+            &path,
+            if args[0] == "raster" { "cannot create the folder" } else { "does not exist" },
+        );
+        let err = stderr(&o);
+        assert!(!err.contains(".tmp-"), "the message names a temporary file: {err}");
+        assert!(err.matches("os error").count() <= 1, "the OS error is repeated: {err}");
+        assert_eq!(listing(&sc.dir), before, "relume {} left files", args.join(" "));
+    }
+}
+
+fn words(args: &[&str]) -> Vec<String> {
+    args.iter().map(|a| a.to_string()).collect()
+}
+
+#[test]
+fn an_output_that_fails_while_written_takes_the_whole_set_with_it() {
+    // The sky is brighter than a half float holds, so the EXR, written after the PNG, fails.
+    let sc = scene("write-fails", [1e5; 3]);
+    let before = listing(&sc.dir);
+    let o = relume(&[
+        "render",
+        "--mesh",
+        s(&sc.mesh),
+        "--albedo",
+        s(&sc.albedo),
+        "--probe",
+        s(&sc.sky),
+        "--size",
+        "16",
+        "-o",
+        s(&sc.dir.join("view.png")),
+        "--exr",
+        s(&sc.dir.join("view.exr")),
+        "--pixel-type",
+        "half",
+    ]);
+    assert_fails(&o, "view.exr", "half");
+    assert_eq!(listing(&sc.dir), before);
+}
+
+#[test]
+fn two_outputs_on_one_path_or_an_input_as_output_are_refused_before_work_starts() {
+    let sc = scene("duplicates", [1.0; 3]);
+    // A corrupt texture: a run that decoded before planning would blame it instead.
+    let corrupt = sc.dir.join("corrupt.exr");
+    std::fs::write(&corrupt, b"v/1\x01 not an EXR").unwrap();
+    let (m, a, p, c) = (s(&sc.mesh), s(&sc.albedo), s(&sc.sky), s(&corrupt));
+    let same = sc.dir.join("same.exr");
+    let same_again = sc.dir.join(".").join("same.exr");
+    let tga = sc.dir.join("view.tga");
+    let cases: [(Vec<&str>, &str, &str); 4] = [
+        (
+            vec![
+                "delight",
+                "--mesh",
+                m,
+                "--radiance",
+                c,
+                "--probe",
+                p,
+                "-o",
+                s(&same),
+                "--confidence",
+                s(&same_again),
+            ],
+            "same.exr",
+            "two outputs of this run are the same file",
+        ),
+        (
+            vec!["relight", "--mesh", m, "--albedo", c, "--probe", p, "-o", s(&same), "--report", s(&same)],
+            "same.exr",
+            "two outputs of this run are the same file",
+        ),
+        (
+            vec!["relight", "--mesh", m, "--albedo", a, "--probe", p, "-o", a],
+            "albedo.exr",
+            "overwrite an input",
+        ),
+        (
+            vec!["render", "--mesh", m, "--albedo", c, "--probe", p, "-o", s(&tga)],
+            "view.tga",
+            "unknown output format",
+        ),
+    ];
+    for (args, file, problem) in cases {
+        let o = relume(&args);
+        assert_fails(&o, file, problem);
+        assert!(!stderr(&o).contains("corrupt.exr"), "decoded before planning: {}", stderr(&o));
+    }
+    assert!(!same.exists());
+}
+
+/// A render that takes a while: ten turntable frames, a linear view and a report.
+fn long_render(sc: &Scene, sky: &Path) -> Vec<String> {
+    [
+        "render",
+        "--mesh",
+        s(&sc.mesh),
+        "--albedo",
+        s(&sc.albedo),
+        "--probe",
+        s(sky),
+        "--size",
+        "256",
+        "--spp",
+        "16",
+        "--turntable",
+        "10",
+        "-o",
+        s(&sc.dir.join("view.png")),
+        "--exr",
+        s(&sc.dir.join("view.exr")),
+        "--report",
+        s(&sc.dir.join("view.json")),
+    ]
+    .into_iter()
+    .map(String::from)
+    .collect()
+}
+
+/// Waits until a file whose name starts with `prefix` appears in `dir`, or `child` ends.
+fn wait_for(dir: &Path, prefix: &str, child: &mut std::process::Child) -> bool {
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs(120) {
+        if listing(dir).iter().any(|n| n.starts_with(prefix)) {
+            return true;
+        }
+        if child.try_wait().unwrap().is_some() {
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    false
+}
+
+#[test]
+fn sigint_at_a_fifth_half_and_nine_tenths_of_a_render_leaves_nothing() {
+    let sc = scene("sigint", [1.0; 3]);
+    let before = listing(&sc.dir);
+    let args = long_render(&sc, &sc.sky);
+    let args = strs(&args);
+    // Frame k's temporary file appears once k of the ten frames are rendered.
+    for (share, frame) in [("20%", 2), ("50%", 5), ("90%", 9)] {
+        let mut child = spawn(&args);
+        let started = wait_for(&sc.dir, &format!(".view_{frame:03}.png.tmp-"), &mut child);
+        assert!(started, "{share}: the run ended before frame {frame}: {:?}", child.wait_with_output());
+        let interrupt = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+        assert!(interrupt.success());
+        let o = child.wait_with_output().unwrap();
+        assert_eq!(o.status.code(), Some(130), "{share}: {}", stderr(&o));
+        assert_eq!(listing(&sc.dir), before, "{share}: left behind");
+    }
+}
+
+#[test]
+fn temporary_files_of_dead_processes_are_removed_and_live_ones_kept() {
+    let sc = scene("stale", [1.0; 3]);
+    // A process that has ended: its id names no running process.
+    let mut gone = Command::new("true").spawn().unwrap();
+    let dead = gone.id();
+    gone.wait().unwrap();
+    let stale = sc.dir.join(format!(".relit.exr.tmp-{dead}-0"));
+    let live = sc.dir.join(format!(".relit.exr.tmp-{}-0", std::process::id()));
+    let stale_lock = sc.dir.join(".relit.exr.lock");
+    for f in [&stale, &live] {
+        std::fs::write(f, vec![7u8; 4096]).unwrap();
+    }
+    // A lock file a killed run left: nobody holds its lock, so it blocks nothing.
+    std::fs::write(&stale_lock, dead.to_string()).unwrap();
+    let relit = sc.dir.join("relit.exr");
+    let o = relume(&[
+        "relight",
+        "--mesh",
+        s(&sc.mesh),
+        "--albedo",
+        s(&sc.albedo),
+        "--probe",
+        s(&sc.sky),
+        "-o",
+        s(&relit),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stale.exists(), "the dead process's temporary file stayed");
+    assert!(live.exists(), "a live process's temporary file was removed");
+    assert!(relit.exists() && !stale_lock.exists());
+}
+
+/// The mean of an image's pixels, green channel.
+fn mean_green(path: &Path) -> f64 {
+    let image = read(path);
+    image.pixels().iter().map(|p| p[1] as f64).sum::<f64>() / image.pixels().len() as f64
+}
+
+#[test]
+fn a_second_run_on_the_same_outputs_refuses_naming_the_first_and_the_set_stays_whole() {
+    let sc = scene("concurrent", [1.0; 3]);
+    let bright = sc.dir.join("bright.pfm");
+    write(&bright, &HdrImage::filled(64, 32, [4.0; 3]));
+    let mut first = spawn(&strs(&long_render(&sc, &sc.sky)));
+    assert!(wait_for(&sc.dir, ".view_000.png.tmp-", &mut first), "the first run did not start writing");
+    let second = relume(&strs(&long_render(&sc, &bright)));
+    assert_fails(&second, "view", &format!("another relume (process {})", first.id()));
+    let o = first.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Every file is the first run's: its report names its probe, and its view is its sky.
+    assert!(read_json(&sc.dir.join("view.json"))["probe"].as_str().unwrap().ends_with("sky.pfm"));
+    let sky_view = mean_green(&sc.dir.join("view.exr"));
+
+    // Two runs started together, on different skies, again and again: each set is one run's.
+    for round in 0..3 {
+        let runs = [&sc.sky, &bright].map(|sky| spawn(&strs(&long_render(&sc, sky))));
+        for child in runs {
+            let o = child.wait_with_output().unwrap();
+            let err = stderr(&o);
+            assert!(o.status.success() || err.contains("another relume (process"), "round {round}: {err}");
+        }
+        let report = read_json(&sc.dir.join("view.json"));
+        let from_bright = report["probe"].as_str().unwrap().ends_with("bright.pfm");
+        let view = mean_green(&sc.dir.join("view.exr"));
+        // The bright sky is four times the other: the view follows the report's probe.
+        let expect = if from_bright { 4.0 * sky_view } else { sky_view };
+        assert!((view / expect - 1.0).abs() < 0.01, "round {round}: a mixed set ({view} against {expect})");
+    }
+}
+
+fn strs(args: &[String]) -> Vec<&str> {
+    args.iter().map(String::as_str).collect()
+}
+
+/// A sparse file that stands for an 800 MB uncompressed EXR: a real header, no pixels.
+fn huge_exr(dir: &Path) -> PathBuf {
+    let layout = relume_testkit::files::exr_layout(12000, 11112);
+    let path = dir.join("huge.exr");
+    std::fs::write(&path, &layout.header).unwrap();
+    std::fs::OpenOptions::new().write(true).open(&path).unwrap().set_len(layout.total).unwrap();
+    assert!(layout.total > 800_000_000);
+    path
+}
+
+/// 50 MB of address space: less than the EXR's file, let alone its pixels.
+const SMALL: usize = 50 * 1024;
+
+#[test]
+fn an_800_mb_exr_is_refused_from_its_header_within_50_mb() {
+    let dir = scratch("huge-exr");
+    let huge = huge_exr(&dir);
+    let h = s(&huge);
+    let cases: [(Vec<&str>, &str); 3] = [
+        (vec!["probe", "info", h, "--max-pixels", "1000000"], "more than the limit of 1000000 pixels"),
+        (vec!["prefilter", h, "--mapping", "latlong", "--max-memory", "1G"], "more than --max-memory 1.0 GB"),
+        (
+            vec!["probe", "convert", h, "--to", "latlong", "-o", "out.exr", "--max-memory", "2G"],
+            "needs about 4.5 GB of memory",
+        ),
+    ];
+    for (args, problem) in cases {
+        assert_fails(&relume_within(SMALL, &args), "huge.exr", problem);
+    }
+}
+
+#[test]
+fn a_16384_raster_is_refused_under_max_memory_before_it_allocates() {
+    let sc = scene("raster-memory", [1.0; 3]);
+    let out = sc.dir.join("raster");
+    // 16384² texels at 72 bytes each is 18 GB; the refusal says so and what would fit.
+    let o = relume_within(
+        SMALL,
+        &["raster", s(&sc.mesh), "--size", "16384", "--max-memory", "2G", "-o", s(&out)],
+    );
+    assert_fails(&o, "16384x16384", "needs about 18.0 GB of memory, more than --max-memory 2.0 GB");
+    assert!(stderr(&o).contains("--size would fit (4096 or less)"), "{}", stderr(&o));
+    assert!(!out.exists(), "the raster's folder was created");
+}
+
+#[test]
+fn the_delight_memory_estimate_is_within_a_quarter_of_the_measured_peak() {
+    let sc = scene("delight-memory", [1.0; 3]);
+    let texture = sc.dir.join("capture.exr");
+    write(&texture, &HdrImage::filled(2048, 2048, [0.3; 3]));
+    let report = sc.dir.join("report.json");
+    let o = relume(&[
+        "delight",
+        "--mesh",
+        s(&sc.mesh),
+        "--radiance",
+        s(&texture),
+        "--probe",
+        s(&sc.sky),
+        "-o",
+        s(&sc.dir.join("albedo_out.exr")),
+        "--report",
+        s(&report),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let memory = &read_json(&report)["memory"];
+    let (estimate, peak) =
+        (memory["estimated_bytes"].as_f64().unwrap(), memory["peak_bytes"].as_f64().unwrap());
+    // The issue's bound; the kernel's high-water mark (VmHWM) is the measurement.
+    assert!((estimate / peak - 1.0).abs() < 0.25, "estimated {estimate}, measured {peak}");
+}
+
+#[test]
+fn arguments_are_blamed_on_the_argument_and_judged_by_their_meaning() {
+    let sc = scene("arguments", [1.0; 3]);
+    let (m, a, p) = (s(&sc.mesh), s(&sc.albedo), s(&sc.sky));
+    let o = sc.dir.join("out.exr");
+    let delight = |extra: &[&str]| {
+        let mut args = vec!["delight", "--mesh", m, "--radiance", a, "--probe", p, "-o", s(&o)];
+        args.extend_from_slice(extra);
+        relume(&args)
+    };
+    let cases: [(&[&str], &str, &str); 6] = [
+        (
+            &["--reference-albedo", "1.5", "--reference-mask", a],
+            "--reference-albedo",
+            "an albedo must be in (0, 1]",
+        ),
+        (&["--texture-exposure", "200"], "--texture-exposure", "expected -100 to 100"),
+        (&["--scale", "-2"], "--scale", "must be positive, got -2"),
+        (&["--probe-scale", "-2"], "--probe-scale", "must be positive, got -2"),
+        (&["--tolerance", "-0.1"], "--tolerance", "must be positive, got -0.1"),
+        (&["--irradiance-floor", "-1"], "--irradiance-floor", "must be in [0, 1)"),
+    ];
+    for (extra, flag, meaning) in cases {
+        let run = delight(extra);
+        assert_fails(&run, flag, meaning);
+        assert!(!stderr(&run).contains("albedo.exr:"), "blamed on a file: {}", stderr(&run));
+    }
+    assert!(delight(&["--texture-exposure", "-2"]).status.success(), "a negative exposure is meaningful");
+    let fov = relume(&["render", "--mesh", m, "--albedo", a, "--probe", p, "--fov", "0", "-o", s(&o)]);
+    assert_fails(&fov, "--fov", "a field of view must be in (0, 180) degrees");
+}
+
+/// sRGB bytes of a PNG.
+fn png_bytes(path: &Path) -> image::RgbImage {
+    image::open(path).unwrap().to_rgb8()
+}
+
+#[test]
+fn render_auto_exposure_shows_a_white_object_under_the_studio_unclipped() {
+    // A white object in a bright room: radiance 6 everywhere, the object's included.
+    let sc = scene("auto-exposure", [6.0; 3]);
+    let white = sc.dir.join("white.exr");
+    write(&white, &HdrImage::filled(64, 32, [1.0; 3]));
+    let (view, report) = (sc.dir.join("view.png"), sc.dir.join("view.json"));
+    let args =
+        ["render", "--mesh", s(&sc.mesh), "--albedo", s(&white), "--probe", s(&sc.sky), "--size", "48"];
+    let o = relume(&[&args[..], &["-o", s(&view), "--report", s(&report)]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    // The log-average is 6, so auto puts it at 0.18: log2(0.18 / 6) stops.
+    let ev = read_json(&report)["preview_exposure"].as_f64().unwrap();
+    assert!((ev - (0.18f64 / 6.0).log2()).abs() < 0.02, "{ev}");
+    let bytes = png_bytes(&view);
+    let clipped = bytes.pixels().filter(|p| p.0.iter().any(|c| *c >= 250)).count();
+    assert_eq!(clipped, 0, "{clipped} pixels blown out");
+    // ACES of 0.18, sRGB-encoded: about 0.27 → 142; the default shows a mid tone.
+    assert!(bytes.pixels().all(|p| (110..=170).contains(&p.0[1])), "{:?}", bytes.get_pixel(24, 24));
+    // Given stops are kept.
+    let fixed =
+        relume(&[&args[..], &["-o", s(&view), "--report", s(&report), "--exposure", "-1.5"]].concat());
+    assert!(fixed.status.success());
+    assert_eq!(read_json(&report)["preview_exposure"].as_f64(), Some(-1.5));
+}
+
+#[test]
+fn compare_panels_are_labelled_on_the_preview_and_a_texture_without_compare_is_refused() {
+    // White under a sky of 1: the capture, the relit object and the background are all 1.
+    let sc = scene("compare", [1.0; 3]);
+    let white = sc.dir.join("white.exr");
+    write(&white, &HdrImage::filled(64, 32, [1.0; 3]));
+    let (view, exr) = (sc.dir.join("compare.png"), sc.dir.join("compare.exr"));
+    let base = [
+        "render",
+        "--mesh",
+        s(&sc.mesh),
+        "--albedo",
+        s(&white),
+        "--texture",
+        s(&white),
+        "--probe",
+        s(&sc.sky),
+    ];
+    let refused = relume(&[&base[..], &["--size", "64", "-o", s(&view)]].concat());
+    assert_fails(&refused, "--texture", "--compare");
+    let o = relume(&[&base[..], &["--compare", "--size", "64", "-o", s(&view), "--exr", s(&exr)]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (png, linear) = (png_bytes(&view), read(&exr));
+    assert_eq!((png.width(), png.height()), (128, 64), "--size is each panel's");
+    // A constant scene: every pixel is one grey but the labels' ink and outline, in the
+    // top-left corner of each panel, 8 pixels high from row 4.
+    let grey = png.get_pixel(32, 40).0;
+    for panel in [0u32, 64] {
+        let corner: Vec<[u8; 3]> = (4..12)
+            .flat_map(|y| (panel + 4..panel + 40).map(move |x| (x, y)))
+            .map(|(x, y)| png.get_pixel(x, y).0)
+            .collect();
+        assert!(corner.iter().any(|p| p[1] >= 250), "panel at {panel}: no white ink");
+        assert!(corner.iter().any(|p| p[1] <= 5), "panel at {panel}: no outline");
+    }
+    let outside =
+        (20..64).flat_map(|y| (0..128).map(move |x| (x, y))).filter(|&(x, y)| png.get_pixel(x, y).0 != grey);
+    assert_eq!(outside.count(), 0, "pixels away from the labels differ");
+    // The EXR is a measurement: no labels.
+    let first = linear.pixels()[0];
+    assert!(linear.pixels().iter().all(|p| (p[1] - first[1]).abs() < 1e-4), "labels in the EXR");
+}
+
+#[test]
+fn the_default_camera_looks_at_the_front_of_an_obj_and_of_a_gltf() {
+    // A sphere three times longer in Z than across: an OBJ is seen in profile, from +X.
+    let sc = scene("front", [1.0; 3]);
+    let mut long = relume_raster::uv_sphere(16, 32);
+    for p in &mut long.positions {
+        p.z *= 3.0;
+    }
+    let mesh = sc.dir.join("long.obj");
+    run::write_obj(&mesh, &long);
+    let report = sc.dir.join("view.json");
+    let args = [
+        "render",
+        "--mesh",
+        s(&mesh),
+        "--albedo",
+        s(&sc.albedo),
+        "--probe",
+        s(&sc.sky),
+        "--size",
+        "16",
+        "--report",
+        s(&report),
+    ];
+    let o = relume(&[&args[..], &["-o", s(&sc.dir.join("view.png"))]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    // It looks along -X, level but for the framing's 15° down.
+    let forward = read_json(&report)["camera"]["forward"].clone();
+    let f = |k: usize| forward[k].as_f64().unwrap();
+    assert!(f(0) < -0.9 && f(2).abs() < 1e-3, "{forward}");
+    // The duck, a glTF, from +Z, glTF's front.
+    let Some(duck) = relume_testkit::shared("meshes/duck/Duck.glb") else { return };
+    let o = relume(&[
+        "render",
+        "--mesh",
+        s(&duck),
+        "--texture",
+        s(&duck),
+        "--probe",
+        s(&sc.sky),
+        "--size",
+        "16",
+        "--report",
+        s(&report),
+        "-o",
+        s(&sc.dir.join("duck.png")),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let forward = read_json(&report)["camera"]["forward"].clone();
+    let f = |k: usize| forward[k].as_f64().unwrap();
+    assert!(f(2) < -0.9 && f(0).abs() < 1e-3, "{forward}");
+}
+
+/// The direction of a lat-long image's brightest pixel.
+fn brightest(image: &HdrImage) -> [f32; 3] {
+    let (w, h) = (image.width(), image.height());
+    let k = (0..w * h).max_by(|&a, &b| image.pixels()[a][1].total_cmp(&image.pixels()[b][1])).unwrap();
+    relume_testkit::brute_force::latlong_direction(k % w, k / w, w, h)
+}
+
+/// The README's walkthrough: the first `sh` block after its heading.
+fn walkthrough() -> String {
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md")).unwrap();
+    let section = readme.split("## A session on your own photos").nth(1).expect("the walkthrough's heading");
+    let block = section.split("```sh\n").nth(1).expect("its code block");
+    block.split("```").next().unwrap().to_string()
+}
+
+#[test]
+fn the_readme_walkthrough_runs_as_written() {
+    let dir = scratch("walkthrough");
+    let bin = Path::new(env!("CARGO_BIN_EXE_relume")).parent().unwrap().to_path_buf();
+    let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap_or_default());
+    let script = walkthrough();
+    assert!(script.lines().filter(|l| l.starts_with("relume ")).count() >= 5, "{script}");
+    let o = Command::new("bash")
+        .args(["-euo", "pipefail", "-c", &script])
+        .current_dir(&dir)
+        .env("PATH", path)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "the walkthrough failed:\n{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        stderr(&o)
+    );
+    let session = dir.join("demo/session");
+    for f in [
+        "room.exr",
+        "albedo.exr",
+        "albedo.png",
+        "confidence.exr",
+        "delight.json",
+        "relit.exr",
+        "relit.png",
+        "compare.png",
+    ] {
+        assert!(session.join(f).exists(), "{f} was not written");
+    }
+    // The sun of the probe cut from the photo is the demo's sun: the README's crop is right.
+    let (room, sky) = (read(&session.join("room.exr")), read(&dir.join("demo/probe_a_sky.exr")));
+    let angle = brightest(&room).iter().zip(brightest(&sky)).map(|(a, b)| a * b).sum::<f32>().acos();
+    assert!(angle.to_degrees() < 1.5, "the sun is {:.2}° off", angle.to_degrees());
+    // The albedo from the JPEG and the photographed ball is the demo's truth, within a few
+    // percent: the README's --texture-exposure is the right one.
+    let truth = read(&dir.join("demo/albedo_truth.exr"));
+    let mean = |i: &HdrImage| i.pixels().iter().map(|p| p[1] as f64).sum::<f64>() / i.pixels().len() as f64;
+    let found = read_json(&session.join("delight.json"))["albedo"]["mean"][1].as_f64().unwrap();
+    assert!((found / mean(&truth) - 1.0).abs() < 0.05, "albedo mean {found} against {}", mean(&truth));
+}
