@@ -569,8 +569,12 @@ fn the_demo_runs_without_input_files() {
     // The demo knows its true albedo and exposure; the solver was told neither.
     let d = &r["delight"];
     let error = d["albedo_error_vs_truth"]["mean_rel"].as_f64().unwrap();
-    // 1% sensor noise and auto's 1% irradiance tolerance: measured 1.07%.
+    // 1% sensor noise, auto's 1% irradiance tolerance, and the mesh's own shadows in the
+    // capture, solved with visibility: measured 1.37%.
     assert!(error < 0.02, "albedo error {error}");
+    // The paper's model leaves those shadows in the albedo: measured 7.8% mean, 70% p95.
+    let paper = d["albedo_error_without_visibility"]["mean_rel"].as_f64().unwrap();
+    assert!(paper > 3.0 * error, "without visibility {paper}, with {error}");
     let exposure = d["recovered_exposure"].as_f64().unwrap();
     assert!((exposure - 0.43).abs() < 0.01, "exposure {exposure}");
     let view = r["relight"]["view_error_vs_truth"]["mean_rel"].as_f64().unwrap();

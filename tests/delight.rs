@@ -337,9 +337,9 @@ fn bad_inputs_are_clear_errors_and_leave_no_output() {
     assert_fails(&o, "bad_probe.pfm", "Inf");
 }
 
-/// Mean relative albedo error of `relume delight` on one of Mitsuba's bakes of Spot, over
-/// interior texels (mask 1) with true albedo above 0.05.
-fn delight_bake(radiance: &str, name: &str) -> Option<f64> {
+/// Mean and 95th percentile of the relative albedo error of `relume delight --visibility V`
+/// on one of Mitsuba's bakes of Spot, over interior texels (mask 1) with true albedo above 0.05.
+fn delight_bake(radiance: &str, visibility: &str, name: &str) -> Option<(f64, f64)> {
     let dir = relume_testkit::shared("refs/bake/spot")?;
     let probe = relume_testkit::shared("probes/polyhaven_1k/kiara_1_dawn_1k.hdr")?;
     let work = scratch(name);
@@ -360,6 +360,8 @@ fn delight_bake(radiance: &str, name: &str) -> Option<f64> {
         s(&conf),
         "--report",
         s(&work.join("report.json")),
+        "--visibility",
+        visibility,
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let (albedo, truth, mask) =
@@ -370,28 +372,60 @@ fn delight_bake(radiance: &str, name: &str) -> Option<f64> {
             *c = [0.0; 3];
         }
     }
-    let (mean, _, n) = error_where_confident(&albedo, &interior, &truth, 0.0);
-    assert!(n > 100_000, "{n}");
+    let errors = relative_errors(&albedo, &interior, &truth);
+    assert!(errors.len() > 100_000, "{}", errors.len());
+    let (mean, p95) = (errors.iter().sum::<f64>() / errors.len() as f64, errors[errors.len() * 95 / 100]);
+    let report = read_json(&work.join("report.json"));
     eprintln!(
-        "{radiance}: {} — albedo mean error {mean:.4} over {n} channel values",
-        read_json(&work.join("report.json"))["label"]
+        "{radiance} --visibility {visibility}: {} — albedo error mean {mean:.4}, p95 {p95:.4}; {}",
+        report["label"], report["visibility"]["verdict"]
     );
-    Some(mean)
+    Some((mean, p95))
+}
+
+/// Sorted |ρ − ρ_true| / ρ_true where `weight` is positive and the truth above 0.05.
+fn relative_errors(albedo: &HdrImage, weight: &HdrImage, truth: &HdrImage) -> Vec<f64> {
+    let mut errors = Vec::new();
+    for i in 0..albedo.pixels().len() {
+        if weight.pixels()[i][0] <= 0.0 {
+            continue;
+        }
+        for c in 0..3 {
+            let t = truth.pixels()[i][c];
+            if t > 0.05 {
+                errors.push(((albedo.pixels()[i][c] - t) / t).abs() as f64);
+            }
+        }
+    }
+    errors.sort_by(f64::total_cmp);
+    errors
 }
 
 #[test]
 fn delighting_mitsubas_unshadowed_bake_recovers_the_true_albedo() {
-    let Some(mean) = delight_bake("kiara_1_dawn_novis_L.exr", "bake-novis") else { return };
+    // The bake has the paper's model: no shadows, so no visibility.
+    let Some((mean, _)) = delight_bake("kiara_1_dawn_novis_L.exr", "off", "bake-novis") else { return };
     // The issue's bar; the bake's own noise is about 0.5%.
     assert!(mean < 0.015, "{mean}");
 }
 
 #[test]
 fn delighting_the_shadowed_bake_measures_what_the_no_shadow_assumption_costs() {
-    let Some(clean) = delight_bake("kiara_1_dawn_novis_L.exr", "bake-clean") else { return };
-    let Some(shadowed) = delight_bake("kiara_1_dawn_vis_L.exr", "bake-vis") else { return };
+    let Some((clean, _)) = delight_bake("kiara_1_dawn_novis_L.exr", "off", "bake-clean") else { return };
+    let Some((shadowed, _)) = delight_bake("kiara_1_dawn_vis_L.exr", "off", "bake-vis") else { return };
     eprintln!("self-shadowing ignored: albedo mean error {shadowed:.4} against {clean:.4} without shadows");
     assert!(shadowed > 3.0 * clean, "{shadowed} vs {clean}");
+}
+
+#[test]
+fn delighting_the_shadowed_bake_with_visibility_recovers_the_true_albedo() {
+    let Some((mean, p95)) = delight_bake("kiara_1_dawn_vis_L.exr", "on", "bake-vis-on") else { return };
+    // Issue 14's bars against Mitsuba's shadowed bake: 2% mean and 5% p95 (the paper's model
+    // is off by about 10% and 45%). Measured: 1.1% and 3.7%.
+    assert!(mean < 0.02 && p95 < 0.05, "mean {mean}, p95 {p95}");
+    // auto decides the same texels by bound or rays, and meets the same bars.
+    let Some((mean, p95)) = delight_bake("kiara_1_dawn_vis_L.exr", "auto", "bake-vis-auto") else { return };
+    assert!(mean < 0.02 && p95 < 0.05, "auto: mean {mean}, p95 {p95}");
 }
 
 /// Spot with its own texture as the true albedo, forward-rendered under `probe` at 512².
@@ -423,7 +457,9 @@ fn spot_scene(probe_rel: &str, name: &str) -> Option<Scene> {
 fn spot_round_trips_through_delight_within_one_percent() {
     let Some(scene) = spot_scene("probes/polyhaven_1k/kiara_1_dawn_1k.hdr", "spot") else { return };
     let conf = scene.dir.join("confidence.exr");
-    let (o, out, report) = delight(&scene, &["--normals", "smooth", "--confidence", s(&conf)]);
+    // The forward render has no shadows: the paper's model.
+    let extra = ["--normals", "smooth", "--confidence", s(&conf), "--visibility", "off"];
+    let (o, out, report) = delight(&scene, &extra);
     assert!(o.status.success(), "{}", stderr(&o));
     let albedo = read(&out);
     let (mean, max, n) = error_where_confident(&albedo, &read(&conf), &scene.truth, 0.0);
@@ -446,13 +482,16 @@ fn a_mirror_ball_made_with_probe_convert_gives_the_same_albedo() {
         relume(&["probe", "convert", s(&scene.probe), "--to", "mirrorball", "--size", "512", "-o", s(&ball)]);
     assert!(o.status.success(), "{}", stderr(&o));
     let conf_ll = scene.dir.join("conf_ll.exr");
-    let (o, out, _) = delight(&scene, &["--normals", "smooth", "--confidence", s(&conf_ll)]);
+    let (o, out, _) =
+        delight(&scene, &["--normals", "smooth", "--confidence", s(&conf_ll), "--visibility", "off"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let from_latlong = read(&out);
     let ball_scene = Scene { probe: ball, ..scene };
     let conf = ball_scene.dir.join("conf_ball.exr");
-    let (o, out, report) =
-        delight(&ball_scene, &["--mapping", "mirrorball", "--normals", "smooth", "--confidence", s(&conf)]);
+    let (o, out, report) = delight(
+        &ball_scene,
+        &["--mapping", "mirrorball", "--normals", "smooth", "--confidence", s(&conf), "--visibility", "off"],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let r = read_json(&report);
     assert!(r["mirror_ball_rim"]["mean_share"].is_number(), "{r}");

@@ -473,6 +473,9 @@ fn a_glb_s_own_base_colour_texture_is_the_capture() {
         "float",
         "--clip-level",
         "off",
+        // The texture is an albedo with no shading in it: the paper's model.
+        "--visibility",
+        "off",
     ]);
     // The duck is yellow: red and green sit at 255 on 86% of its texels, a saturated colour
     // that the default clip level would refuse to solve.

@@ -410,6 +410,9 @@ fn the_delight_memory_estimate_is_within_a_quarter_of_the_measured_peak() {
         s(&sc.dir.join("albedo_out.exr")),
         "--report",
         s(&report),
+        // The estimate counts every texel as traced: a convex sphere traces none.
+        "--visibility",
+        "off",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let memory = &read_json(&report)["memory"];
@@ -499,6 +502,9 @@ fn compare_panels_are_labelled_on_the_preview_and_a_texture_without_compare_is_r
         s(&white),
         "--probe",
         s(&sc.sky),
+        // The faceted sphere's wedges below its face planes would shade the relit panel.
+        "--visibility",
+        "off",
     ];
     let refused = relume(&[&base[..], &["--size", "64", "-o", s(&view)]].concat());
     assert_fails(&refused, "--texture", "--compare");

@@ -44,7 +44,9 @@ fn on_sphere(
     (mesh, albedo, sky): (&Path, &Path, &Path),
     extra: &[&str],
 ) -> std::process::Output {
-    let mut args = vec![command, "--mesh", s(mesh), "--albedo", s(albedo), "--probe", s(sky)];
+    // The closed forms ρ·L are the paper's model, with no shadow below the face planes.
+    let mut args =
+        vec![command, "--mesh", s(mesh), "--albedo", s(albedo), "--probe", s(sky), "--visibility", "off"];
     args.extend_from_slice(extra);
     relume(&args)
 }
@@ -298,6 +300,9 @@ fn spot_matches_the_ray_traced_golden() {
         "1",
         "--background",
         "black",
+        // The golden's ray tracer shades without shadows.
+        "--visibility",
+        "off",
         "-o",
         s(&dir.join("view.png")),
         "--exr",

@@ -5,7 +5,8 @@
 //! - Each example runs and prints the lines it promises. The albedo and render examples print
 //!   the same bytes whether built with rayon (`parallel`) or serially; they run the serial
 //!   probe, prefilter and raster code too.
-//! - Nothing depends on the CLI, and the prefilter crate pulls in no mesh loaders.
+//! - Nothing depends on the CLI, the prefilter crate pulls in no mesh loaders, and neither the
+//!   raster, albedo nor render crate depends on the visibility crate or its BVH.
 
 use std::process::Command;
 
@@ -18,17 +19,24 @@ const CRATES: &[(&str, &[&str])] = &[
     ("relume-raster", &["obj", "gltf", "parallel"]),
     ("relume-albedo", &["parallel"]),
     ("relume-render", &["parallel"]),
+    ("relume-visibility", &["parallel"]),
 ];
 
 /// Each crate's example, a line its output must contain (the values are deterministic), and
 /// whether to compare it with a serial build. The albedo and render examples run the serial
-/// probe, prefilter and raster code too, so their two serial builds cover all five crates.
+/// probe, prefilter and raster code too, so their serial builds cover every crate.
 const EXAMPLES: &[(&str, &str, &str, bool)] = &[
     ("relume-probe", "mirror_ball", "the mirror ball keeps 99.9% of the power", false),
     ("relume-prefilter", "sh_irradiance", "L00 = 3.5449 3.5449 4.2539", false),
     ("relume-raster", "uv_bake", "4096 triangles: 31744 texels covered", false),
     ("relume-albedo", "delight", "8064 covered texels: 8064 valid, 0 below the irradiance floor", true),
     ("relume-render", "relight", "brighter than the far side", true),
+    (
+        "relume-visibility",
+        "box_shadow",
+        "152 of the plane's texels lose more than half their light to the box",
+        true,
+    ),
 ];
 
 fn cargo_output(args: &[&str]) -> Result<String> {
@@ -81,7 +89,15 @@ pub fn run() -> Result<()> {
     if dependents.lines().filter(|l| !l.trim().is_empty()).count() != 1 {
         bail!("something depends on the CLI:\n{dependents}");
     }
-    for (krate, banned) in [("relume-prefilter", ["gltf", "earcut"]), ("relume-probe", ["gltf", "earcut"])] {
+    // Visibility is optional input to albedo and render, and the raster crate stays free of its BVH.
+    let bans: [(&str, &[&str]); 5] = [
+        ("relume-prefilter", &["gltf", "earcut"]),
+        ("relume-probe", &["gltf", "earcut"]),
+        ("relume-raster", &["obvhs"]),
+        ("relume-albedo", &["relume-visibility", "obvhs"]),
+        ("relume-render", &["relume-visibility", "obvhs"]),
+    ];
+    for (krate, banned) in bans {
         let tree = cargo_output(&["tree", "-q", "-p", krate, "-e", "normal", "--prefix", "none"])?;
         for b in banned {
             if tree.lines().any(|l| l.starts_with(&format!("{b} "))) {

@@ -61,11 +61,14 @@ pub struct SolveOptions<'a> {
     pub above_one: AboveOne,
     /// Optional calibration against a known albedo.
     pub calibration: Option<Calibration<'a>>,
+    /// The E/π the mesh takes from each texel by shading itself (`relume-visibility`'s
+    /// blocked light), the raster's size: E_vis = E(n) − blocked. `None` is the paper's model.
+    pub blocked: Option<&'a [Rgb<f32>]>,
 }
 
 impl Default for SolveOptions<'_> {
     fn default() -> Self {
-        SolveOptions { floor: DEFAULT_FLOOR, above_one: AboveOne::Flag, calibration: None }
+        SolveOptions { floor: DEFAULT_FLOOR, above_one: AboveOne::Flag, calibration: None, blocked: None }
     }
 }
 
@@ -210,6 +213,12 @@ fn validate(raster: &UvRaster, captured: &Captured, options: &SolveOptions) -> R
             return Err(Error::new("the reference mask", ErrorKind::SizeMismatch, detail));
         }
     }
+    if let Some(blocked) = options.blocked
+        && blocked.len() != w * h
+    {
+        let detail = format!("{} texels, but the texture has {w}x{h}", blocked.len());
+        return Err(Error::new("the blocked light", ErrorKind::SizeMismatch, detail));
+    }
     Ok(())
 }
 
@@ -227,14 +236,21 @@ fn light_texels(
     raster: &UvRaster,
     irradiance: &dyn Irradiance,
     probe: &Probe,
-    floor: f32,
+    (floor, blocked): (f32, Option<&[Rgb<f32>]>),
 ) -> Result<Lighting, Error> {
     let covered: Vec<usize> =
         (0..raster.triangle.len()).filter(|&i| raster.triangle[i] != NO_TRIANGLE).collect();
     let normals: Vec<Option<Direction>> =
         covered.par_iter().map(|&i| Direction::new(glam::Vec3::from(raster.normal[i]))).collect();
     let usable: Vec<Direction> = normals.iter().flatten().copied().collect();
-    let e = irradiance.eval_batch(&usable);
+    let mut e = irradiance.eval_batch(&usable);
+    if let Some(blocked) = blocked {
+        // The usable normals' texels, in order: E_vis = E(n) − blocked, never below 0.
+        let texels = covered.iter().zip(&normals).filter(|(_, n)| n.is_some()).map(|(i, _)| *i);
+        for (v, i) in e.iter_mut().zip(texels) {
+            *v = [0, 1, 2].map(|c| (v[c] - blocked[i][c]).max(0.0));
+        }
+    }
     let rim = unreliable_share(probe, RIM_RELIABILITY, &usable, &e)?;
     let mut max = [0.0f32; 3];
     for v in &e {
@@ -319,7 +335,7 @@ pub fn solve(
 ) -> Result<Solution, Error> {
     validate(raster, captured, options)?;
     let (w, h) = (raster.width, raster.height);
-    let lighting = light_texels(raster, irradiance, probe, options.floor)?;
+    let lighting = light_texels(raster, irradiance, probe, (options.floor, options.blocked))?;
     let floor = lighting.floor;
     let floor_lum = luminance(floor);
     let mut status = vec![TexelStatus::Empty; w * h];

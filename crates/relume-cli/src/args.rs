@@ -34,6 +34,8 @@ pub enum Command {
     Relight(Box<RelightArgs>),
     /// Render camera views of the mesh, relit or with its raw texture.
     Render(Box<RenderArgs>),
+    /// Where the mesh shades itself: visibility classes, ambient occlusion and bent normals.
+    Visibility(Box<VisibilityArgs>),
     /// Run the pipeline on generated inputs; needs no files.
     Demo(DemoArgs),
 }
@@ -249,6 +251,28 @@ pub struct GutterOption {
     /// Texels of gutter grown around the UV islands, so that filtering across seams reads surface.
     #[arg(long, value_name = "N", default_value_t = 8)]
     pub gutter: usize,
+}
+
+/// How much of the mesh's own shadowing to model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Default)]
+pub enum VisibilityArg {
+    /// Classify the texels, and trace only those whose occluders could matter.
+    #[default]
+    Auto,
+    /// Trace every texel that has geometry above it.
+    On,
+    /// The paper's model: the mesh casts no shadow on itself.
+    Off,
+}
+
+/// Self-shadowing.
+#[derive(Args, Debug, Clone)]
+#[command(next_help_heading = "Visibility")]
+pub struct VisibilityOption {
+    /// The light the mesh blocks from itself: auto (trace only where it could matter), on
+    /// (trace wherever geometry stands above a texel), off (the paper's model).
+    #[arg(long, value_enum, default_value_t)]
+    pub visibility: VisibilityArg,
 }
 
 /// How a linear image becomes a PNG preview.
@@ -549,6 +573,41 @@ pub struct RasterArgs {
     pub resources: Resources,
 }
 
+/// `relume visibility`
+#[derive(Args, Debug)]
+pub struct VisibilityArgs {
+    /// The mesh, with UVs: .obj, .gltf or .glb.
+    #[arg(long)]
+    pub mesh: PathBuf,
+    /// How to read it.
+    #[command(flatten)]
+    pub input: MeshInput,
+    /// Texture size: N (square) or WxH.
+    #[arg(long, value_parser = values::size, default_value = "1024")]
+    pub size: Size,
+    /// A probe to classify under (the horizon bound weighs its light); without it, a white sky.
+    #[arg(long, help_heading = "Probe")]
+    pub probe: Option<PathBuf>,
+    /// How to read the probe.
+    #[command(flatten)]
+    pub probe_input: ProbeInput,
+    /// Input image rules.
+    #[command(flatten)]
+    pub images: ImageInput,
+    /// The share of a texel's light below which low occluders are treated as open.
+    #[arg(long, default_value_t = 0.005, value_parser = values::fraction, allow_negative_numbers = true)]
+    pub tolerance: f32,
+    /// The gutter grown around the maps' UV islands.
+    #[command(flatten)]
+    pub gutter: GutterOption,
+    /// Output folder, created if missing (its parent must exist).
+    #[arg(short = 'o', long = "output")]
+    pub output: PathBuf,
+    /// What it may spend.
+    #[command(flatten)]
+    pub resources: Resources,
+}
+
 /// How the captured texture relates to the probe's units.
 #[derive(Args, Debug, Clone)]
 #[command(next_help_heading = "Texture")]
@@ -603,6 +662,9 @@ pub struct DelightArgs {
     /// How to compute irradiance.
     #[command(flatten)]
     pub method: MethodArgs,
+    /// Self-shadowing.
+    #[command(flatten)]
+    pub visibility: VisibilityOption,
     /// Texels with E below this fraction of the largest E over the mesh are invalid.
     #[arg(long, value_name = "F", default_value_t = relume_albedo::DEFAULT_FLOOR, value_parser = values::fraction, allow_negative_numbers = true, help_heading = "Solve")]
     pub irradiance_floor: f32,
@@ -674,6 +736,9 @@ pub struct RelightArgs {
     /// The new lighting.
     #[command(flatten)]
     pub lighting: Lighting,
+    /// Self-shadowing under the new probe.
+    #[command(flatten)]
+    pub visibility: VisibilityOption,
     /// Input image rules.
     #[command(flatten)]
     pub images: ImageInput,
@@ -748,6 +813,9 @@ pub struct RenderArgs {
     /// The lighting, which also forms the background.
     #[command(flatten)]
     pub lighting: Lighting,
+    /// Self-shadowing under the new probe (with --albedo).
+    #[command(flatten)]
+    pub visibility: VisibilityOption,
     /// Input image rules.
     #[command(flatten)]
     pub images: ImageInput,

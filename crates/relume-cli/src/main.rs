@@ -14,6 +14,7 @@ mod preview;
 mod report;
 mod stages;
 mod values;
+mod visibility;
 
 use clap::Parser;
 
@@ -34,6 +35,7 @@ fn main() {
         Command::Delight(a) => commands::delight::run(&a),
         Command::Relight(a) => commands::relight::run(&a),
         Command::Render(a) => commands::render::run(&a),
+        Command::Visibility(a) => commands::visibility::run(&a),
         Command::Demo(a) => demo::run(&a),
     };
     if let Err(e) = result {

@@ -165,6 +165,11 @@ pub const GUTTER_PER_TEXEL: u64 = 24 + 2;
 /// `the_delight_memory_estimate_is_within_a_quarter_of_the_measured_peak`.
 pub const SOLVE_PER_TEXEL: u64 = (1 + 12 + 4 + 12) + (8 + 16 + 12 + 12);
 
+/// The visibility pass per texel: class, blocked light and unblocked luminance kept (17), the
+/// classification's answers while it runs (28), and for traced texels their masks of blocked
+/// samples (80 bytes for about 600 samples, kept for a quarter of them to lend) and answers.
+pub const VISIBILITY_PER_TEXEL: u64 = 17 + 28 + 20 + 40;
+
 /// Relighting per texel: the relit texture and the covered texels' irradiance.
 pub const RELIGHT_PER_TEXEL: u64 = 12 + 12;
 

@@ -75,27 +75,55 @@ enum RemainderIrradiance {
 /// a normal's horizon is clipped at sub-pixel resolution.
 const SUBDIVISION: usize = 4;
 
+/// A probe split into its compact bright sources and the rest, as [`split`] gives it.
+pub struct Split {
+    /// Each source's excess over its ring background, one list per source, in sub-pixels so
+    /// that a horizon or a shadow edge clips it finely; most powerful first.
+    pub sources: Vec<PixelSource>,
+    /// What each source is.
+    pub info: Vec<SourceInfo>,
+    /// The probe with the sources' excess taken out.
+    pub remainder: Probe,
+}
+
+/// Finds the compact bright sources of `probe` (at most `params.max_sources`, each brighter
+/// than `params.threshold` times the mean) and takes them out: the split the hybrid method
+/// integrates, and what visibility traces shadow rays toward.
+pub fn split(probe: &Probe, params: &HybridParams) -> Result<Split, Error> {
+    let omega = probe.geometry().solid_angles();
+    let (clusters, candidate) = find_clusters(probe, &omega, params);
+    let mut remainder = probe.image().clone();
+    let mut sources = Vec::with_capacity(clusters.len());
+    let info = clusters
+        .iter()
+        .map(|cluster| {
+            let mut one = PixelSource::default();
+            let info = take_source(probe, &omega, cluster, &candidate, &mut remainder, &mut one);
+            sources.push(one);
+            info
+        })
+        .collect();
+    let g = probe.geometry();
+    let remainder = Probe::new(remainder, g.mapping(), probe.world_from_probe())?;
+    Ok(Split { sources, info, remainder })
+}
+
 impl HybridIrradiance {
     /// Extracts the sources of `probe` and projects the remainder.
     pub fn new(probe: &Probe, params: &HybridParams) -> Result<HybridIrradiance, Error> {
-        let omega = probe.geometry().solid_angles();
-        let (clusters, candidate) = find_clusters(probe, &omega, params);
-        let mut remainder = probe.image().clone();
-        let mut sources = PixelSource::default();
-        let info = clusters
-            .iter()
-            .map(|cluster| take_source(probe, &omega, cluster, &candidate, &mut remainder, &mut sources))
-            .collect();
-        let g = probe.geometry();
-        let rest = Probe::new(remainder, g.mapping(), probe.world_from_probe())?;
+        let Split { sources, info, remainder: rest } = split(probe, params)?;
         let remainder = match params.remainder {
             Remainder::Sh(order) => {
                 RemainderIrradiance::Sh(crate::sh_from_probe(&rest, order, Window::None)?)
             }
             Remainder::Exact(level) => RemainderIrradiance::Exact(ExactIrradiance::new(&rest, level)?),
         };
+        let mut all = PixelSource::default();
+        for one in sources {
+            all.extend(one);
+        }
         Ok(HybridIrradiance {
-            sources: ExactIrradiance::from_source(sources),
+            sources: ExactIrradiance::from_source(all),
             remainder,
             info,
             clamped: Default::default(),

@@ -43,7 +43,7 @@ use relume_probe::par::prelude::*;
 use relume_probe::{Direction, HdrImage, Mapping, Probe};
 
 pub use crate::exact::ExactIrradiance;
-pub use crate::hybrid::{HybridIrradiance, HybridParams, Remainder, SourceInfo};
+pub use crate::hybrid::{HybridIrradiance, HybridParams, Remainder, SourceInfo, Split, split};
 pub use crate::mc::{McIrradiance, McLookup, McParams, McSampling};
 pub use crate::sh::{ShIrradiance, Window};
 pub use crate::share::unreliable_share;

@@ -61,7 +61,7 @@ impl PixelSource {
     }
 
     /// Appends `other`'s sources.
-    fn extend(&mut self, other: PixelSource) {
+    pub fn extend(&mut self, other: PixelSource) {
         self.direction.extend(other.direction);
         self.solid_angle.extend(other.solid_angle);
         for c in 0..3 {

@@ -1,6 +1,6 @@
 //! Texture-space relighting: every covered texel's L' = ρ·E/π(n) + Le under the new probe.
 
-use relume_prefilter::Irradiance;
+use relume_prefilter::{Irradiance, Rgb};
 use relume_probe::par::prelude::*;
 use relume_probe::{Direction, HdrImage};
 use relume_raster::{NO_TRIANGLE, UvRaster};
@@ -8,16 +8,24 @@ use relume_raster::{NO_TRIANGLE, UvRaster};
 use crate::{Error, ErrorKind};
 
 /// The relit radiance texture of a diffuse map `albedo` (the raster's size) under
-/// `irradiance`, plus the optional emission `emission`, grown `gutter` texels into the
-/// background. Texels no triangle covers stay black.
+/// `irradiance`, less the light `blocked` the mesh takes from each texel by shading itself
+/// (E/π per texel, from `relume-visibility`; `None` is the paper's model), plus the optional
+/// emission `emission`, grown `gutter` texels into the background. Texels no triangle covers
+/// stay black.
 pub fn relight_texture(
     raster: &UvRaster,
     albedo: &HdrImage,
     emission: Option<&HdrImage>,
-    irradiance: &dyn Irradiance,
+    (irradiance, blocked): (&dyn Irradiance, Option<&[Rgb<f32>]>),
     gutter: usize,
 ) -> Result<HdrImage, Error> {
     let (w, h) = (raster.width, raster.height);
+    if let Some(b) = blocked
+        && b.len() != w * h
+    {
+        let detail = format!("{} texels, but the texture raster is {w}x{h}", b.len());
+        return Err(Error::new("the blocked light", ErrorKind::SizeMismatch, detail));
+    }
     for (what, img) in [("albedo", Some(albedo)), ("emission", emission)] {
         if let Some(img) = img
             && (img.width(), img.height()) != (w, h)
@@ -37,7 +45,11 @@ pub fn relight_texture(
         }
         let rho = albedo.pixels()[i];
         let le = emission.map_or([0.0; 3], |e| e.pixels()[i]);
-        let e = Direction::new(glam::Vec3::from(raster.normal[i])).map_or([0.0; 3], |n| irradiance.eval(n));
+        let mut e =
+            Direction::new(glam::Vec3::from(raster.normal[i])).map_or([0.0; 3], |n| irradiance.eval(n));
+        if let Some(blocked) = blocked {
+            e = [0, 1, 2].map(|c| (e[c] - blocked[i][c]).max(0.0));
+        }
         *px = [0, 1, 2].map(|c| rho[c] * e[c] + le[c]);
     });
     relume_raster::dilate(&mut out, &mut filled, w, h, gutter, relume_raster::dilate::mean_rgb);

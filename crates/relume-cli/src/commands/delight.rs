@@ -14,6 +14,7 @@ use crate::memory;
 use crate::outputs::{Kind, Outputs};
 use crate::report::{MethodReport, show_warnings};
 use crate::stages::{Stages, Timings};
+use crate::visibility::{self, Shadows, VisibilityReport};
 
 /// Everything `delight` reads.
 struct Inputs {
@@ -60,7 +61,7 @@ fn solve(
     args: &DelightArgs,
     inputs: &Inputs,
     raster: &relume_raster::UvRaster,
-    selection: &Selection,
+    (selection, shadows): (&Selection, Option<&Shadows>),
 ) -> Result<Solution> {
     let captured = Captured {
         radiance: &inputs.texture.image,
@@ -74,6 +75,7 @@ fn solve(
             (Some(value), Some(mask)) => Some(Calibration { value, mask }),
             _ => None,
         },
+        blocked: shadows.map(|s| s.visibility.blocked.as_slice()),
     };
     let probe = &inputs.probe.probe;
     Ok(relume_albedo::solve(raster, &captured, selection.irradiance.as_ref(), probe, &options)?)
@@ -103,7 +105,12 @@ fn memory_estimate(args: &DelightArgs) -> Result<memory::Estimate> {
     let texels = memory::pixels(&args.radiance);
     // The mesh, texture and probe are read side by side.
     let inputs = memory::mesh(&args.mesh) + probe + images;
-    let per_texel = memory::RASTER_PER_TEXEL + memory::SOLVE_PER_TEXEL;
+    let shadows = if args.visibility.visibility == crate::args::VisibilityArg::Off {
+        0
+    } else {
+        memory::VISIBILITY_PER_TEXEL
+    };
+    let per_texel = memory::RASTER_PER_TEXEL + memory::SOLVE_PER_TEXEL + shadows;
     let side = memory::side_that_fits(args.resources.limit(), inputs, per_texel + memory::IMAGE_PER_PIXEL);
     Ok(memory::Estimate::new(
         inputs,
@@ -252,6 +259,9 @@ struct DelightReport {
     scale: f32,
     texture_gain: f32,
     mirror_ball_rim: Option<RimShare>,
+    /// The mesh's own shadows, unless `--visibility off`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    visibility: Option<VisibilityReport>,
     memory: memory::MemoryReport,
     timings_ms: Timings,
     warnings: Vec<String>,
@@ -271,7 +281,7 @@ fn rim_share(solution: &Solution) -> Option<RimShare> {
 
 fn report(
     args: &DelightArgs,
-    (pixels, selection): (&ProbePixels, &Selection),
+    (pixels, selection, visibility): (&ProbePixels, &Selection, Option<VisibilityReport>),
     solution: &Solution,
     (timings, memory): (Timings, memory::MemoryReport),
     warnings: Vec<String>,
@@ -291,6 +301,7 @@ fn report(
         scale: solution.scale,
         texture_gain: args.units.gain(),
         mirror_ball_rim: rim_share(solution),
+        visibility,
         memory,
         timings_ms: timings,
         warnings,
@@ -302,7 +313,7 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     let outputs = plan(args)?;
     let estimate = memory_estimate(args)?;
     estimate.check(args.resources.limit())?;
-    let stages = Stages::new(6);
+    let stages = Stages::new(7);
     let inputs = stages.run("load", "loading", || read_inputs(args))?;
     let size = (inputs.texture.image.width(), inputs.texture.image.height());
     let raster = stages.run("raster", "rasterising", || {
@@ -312,7 +323,11 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     let selection = stages.run("prefilter", "prefiltering", || {
         lighting::select_for_texels(probe, &args.method, &raster, &args.mesh)
     })?;
-    let mut solution = stages.run("solve", "solving", || solve(args, &inputs, &raster, &selection))?;
+    let shadows = stages.run("visibility", "tracing the mesh's own shadows", || {
+        visibility::shadows(args.visibility.visibility, &inputs.mesh, &raster, probe, args.method.tolerance)
+    })?;
+    let mut solution =
+        stages.run("solve", "solving", || solve(args, &inputs, &raster, (&selection, shadows.as_ref())))?;
     stages.run("fill", "filling", || {
         relume_albedo::fill(&mut solution, if args.no_fill { Fill::Black } else { Fill::PushPull });
         relume_albedo::dilate_gutter(&mut solution, args.gutter.gutter);
@@ -324,7 +339,11 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     warnings.extend(inputs::raster_warnings(&raster, &args.mesh_input));
     warnings.extend(count_warnings(&solution, args.clamp, args.no_fill));
     warnings.extend(inputs::mesh_warnings(&inputs.mesh, &args.mesh));
+    warnings.extend(shadows.iter().flat_map(|s| visibility::warnings(&s.report)));
     show_warnings(&warnings);
+    if let Some(s) = &shadows {
+        eprintln!("relume: visibility: {}", s.report.verdict);
+    }
     let c = solution.counts;
     let m = solution.stats.mean;
     let calibrated = if solution.scale != 1.0 {
@@ -346,7 +365,14 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     );
     if let Some(path) = &args.report.report {
         let memory = memory::MemoryReport::now(estimate.bytes, args.resources.limit());
-        let report = report(args, (&inputs.probe.pixels, &selection), &solution, (timings, memory), warnings);
+        let visibility = shadows.map(|s| s.report);
+        let report = report(
+            args,
+            (&inputs.probe.pixels, &selection, visibility),
+            &solution,
+            (timings, memory),
+            warnings,
+        );
         outputs.write_json(path, &report)?;
     }
     outputs.commit()

@@ -7,3 +7,4 @@ pub mod probe;
 pub mod raster;
 pub mod relight;
 pub mod render;
+pub mod visibility;

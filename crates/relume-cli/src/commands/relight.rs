@@ -13,6 +13,7 @@ use crate::preview;
 use crate::report::{MethodReport, show_warnings};
 use crate::stages::{Stages, Timings};
 use crate::values::ClipLevel;
+use crate::visibility::{self, VisibilityReport};
 
 /// The `--report` of `relume relight`.
 #[derive(Serialize)]
@@ -29,6 +30,9 @@ struct RelightReport {
     /// The exposure of the PNG preview, in stops, when there is one.
     #[serde(skip_serializing_if = "Option::is_none")]
     preview_exposure: Option<f32>,
+    /// The mesh's own shadows under the new probe, unless `--visibility off`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    visibility: Option<VisibilityReport>,
     memory: memory::MemoryReport,
     timings_ms: Timings,
     warnings: Vec<String>,
@@ -55,7 +59,12 @@ fn memory_estimate(args: &RelightArgs) -> Result<memory::Estimate> {
         [Some(&args.albedo), args.emission.as_ref()].into_iter().flatten().map(|p| memory::image(p)).sum();
     let texels = memory::pixels(&args.albedo);
     let inputs = memory::mesh(&args.mesh) + probe + images;
-    let per_texel = memory::RASTER_PER_TEXEL + memory::RELIGHT_PER_TEXEL;
+    let shadows = if args.visibility.visibility == crate::args::VisibilityArg::Off {
+        0
+    } else {
+        memory::VISIBILITY_PER_TEXEL
+    };
+    let per_texel = memory::RASTER_PER_TEXEL + memory::RELIGHT_PER_TEXEL + shadows;
     let side = memory::side_that_fits(args.resources.limit(), inputs, per_texel + memory::IMAGE_PER_PIXEL);
     Ok(memory::Estimate::new(
         inputs,
@@ -84,7 +93,7 @@ pub fn run(args: &RelightArgs) -> Result<()> {
     let outputs = plan(args)?;
     let estimate = memory_estimate(args)?;
     estimate.check(args.resources.limit())?;
-    let stages = Stages::new(5);
+    let stages = Stages::new(6);
     let (mesh, albedo, emission, probe) = stages.run("load", "loading", || -> Result<_> {
         let mesh = inputs::mesh(&args.mesh, &args.mesh_input)?;
         let albedo = inputs::texture(&args.albedo, &args.images, 1.0, ClipLevel(None))?.image;
@@ -104,9 +113,19 @@ pub fn run(args: &RelightArgs) -> Result<()> {
     let selection = stages.run("prefilter", "prefiltering", || {
         lighting::select_for_texels(&probe.probe, &args.lighting.method, &raster, &args.mesh)
     })?;
+    let shadows = stages.run("visibility", "tracing the mesh's own shadows", || {
+        visibility::shadows(
+            args.visibility.visibility,
+            &mesh,
+            &raster,
+            &probe.probe,
+            args.lighting.method.tolerance,
+        )
+    })?;
     let relit = stages.run("relight", "relighting", || {
-        let irradiance = selection.irradiance.as_ref();
-        relume_render::relight_texture(&raster, &albedo, emission.as_ref(), irradiance, args.gutter.gutter)
+        let lighting =
+            (selection.irradiance.as_ref(), shadows.as_ref().map(|s| s.visibility.blocked.as_slice()));
+        relume_render::relight_texture(&raster, &albedo, emission.as_ref(), lighting, args.gutter.gutter)
     })?;
     let exposure = preview::stops(args.preview.exposure, &relit);
     stages.run("write", "writing", || write(args, &relit, exposure, &outputs))?;
@@ -114,7 +133,11 @@ pub fn run(args: &RelightArgs) -> Result<()> {
     warnings.extend(selection.warnings.iter().cloned());
     warnings.extend(inputs::raster_warnings(&raster, &args.mesh_input));
     warnings.extend(inputs::mesh_warnings(&mesh, &args.mesh));
+    warnings.extend(shadows.iter().flat_map(|s| visibility::warnings(&s.report)));
     show_warnings(&warnings);
+    if let Some(s) = &shadows {
+        eprintln!("relume: visibility: {}", s.report.verdict);
+    }
     eprintln!(
         "relume: relit {}x{} under {} with {} (estimated max relative error {:.4}) -> {}",
         size.0,
@@ -134,6 +157,7 @@ pub fn run(args: &RelightArgs) -> Result<()> {
         texels_covered: raster.stats.texels_covered + raster.stats.texels_partial,
         method: MethodReport::new(&selection, args.lighting.method.tolerance),
         preview_exposure: args.png.as_ref().map(|_| exposure),
+        visibility: shadows.map(|s| s.report),
         memory: memory::MemoryReport::now(estimate.bytes, args.resources.limit()),
         timings_ms: stages.finish(),
         warnings,

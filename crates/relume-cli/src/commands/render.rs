@@ -10,7 +10,7 @@ use relume_raster::Mesh;
 use relume_render::{Camera, Film, MipMap, RenderOptions, Surface};
 use serde::Serialize;
 
-use crate::args::RenderArgs;
+use crate::args::{RenderArgs, VisibilityArg};
 use crate::inputs::{self, BadPixelPolicy, LoadedProbe, ProbePixels};
 use crate::lighting::{self, MESH_VALIDATION, Selection};
 use crate::memory;
@@ -20,6 +20,7 @@ use crate::report::{MethodReport, Normals, show_warnings};
 use crate::stages::{Stages, Timings};
 use crate::values::Background;
 use crate::values::ClipLevel;
+use crate::visibility::{self, VisibilityReport};
 
 /// Everything `render` reads.
 struct Inputs {
@@ -100,11 +101,47 @@ fn select(args: &RenderArgs, inputs: &Inputs, (w, h): (usize, usize)) -> Result<
     Ok(Some(lighting::select(probe, &args.lighting.method, &validation, Normals::Mesh, expected)?))
 }
 
+/// With `--visibility` and an albedo: the mesh's shadows under the probe, and the relit texture
+/// that carries them when any texel is shaded (`None` keeps the per-pixel relighting, unchanged).
+fn shadowed(
+    args: &RenderArgs,
+    inputs: &Inputs,
+    selection: Option<&Selection>,
+) -> Result<Option<(Option<HdrImage>, VisibilityReport)>> {
+    let (Some(albedo), Some(selection)) = (&inputs.albedo, selection) else { return Ok(None) };
+    let size = (albedo.width(), albedo.height());
+    let raster = inputs::raster(&inputs.mesh, &args.mesh, &args.mesh_input, size, 0)?;
+    let tolerance = args.lighting.method.tolerance;
+    let Some(shadows) = visibility::shadows(
+        args.visibility.visibility,
+        &inputs.mesh,
+        &raster,
+        &inputs.probe.probe,
+        tolerance,
+    )?
+    else {
+        return Ok(None);
+    };
+    let blocked = &shadows.visibility.blocked;
+    if blocked.iter().all(|b| *b == [0.0; 3]) {
+        return Ok(Some((None, shadows.report)));
+    }
+    let lighting = (selection.irradiance.as_ref(), Some(blocked.as_slice()));
+    let relit = relume_render::relight_texture(&raster, albedo, None, lighting, RELIT_GUTTER)?;
+    Ok(Some((Some(relit), shadows.report)))
+}
+
+/// Texels of gutter around the shadowed texture's islands, so that mip-mapped reads at
+/// silhouettes stay on surface.
+const RELIT_GUTTER: usize = 8;
+
 /// What one view shows: the relit diffuse map, the raw texture, or both side by side.
 struct Views<'a> {
     mesh: &'a Mesh,
     probe: &'a Probe,
     albedo: Option<MipMap>,
+    /// With visibility, the relit texture with the mesh's own shadows, shown as it is.
+    shadowed: Option<MipMap>,
     texture: Option<MipMap>,
     selection: Option<&'a Selection>,
     compare: bool,
@@ -115,7 +152,7 @@ impl<'a> Views<'a> {
     fn new(
         args: &RenderArgs,
         inputs: &'a Inputs,
-        selection: Option<&'a Selection>,
+        (selection, shadowed): (Option<&'a Selection>, Option<HdrImage>),
         (w, h): (usize, usize),
     ) -> Self {
         let background = match args.camera.background {
@@ -126,6 +163,7 @@ impl<'a> Views<'a> {
             mesh: &inputs.mesh,
             probe: &inputs.probe.probe,
             albedo: inputs.albedo.as_ref().map(MipMap::new),
+            shadowed: shadowed.as_ref().map(MipMap::new),
             texture: inputs.texture.as_ref().map(MipMap::new),
             selection,
             compare: args.compare,
@@ -139,8 +177,9 @@ impl<'a> Views<'a> {
 
     /// The view from `camera`.
     fn render(&self, camera: &Camera) -> Result<HdrImage> {
-        let relit = match (&self.albedo, self.selection) {
-            (Some(albedo), Some(s)) => {
+        let relit = match (&self.shadowed, &self.albedo, self.selection) {
+            (Some(texture), _, _) => Some(self.film(camera, &Surface::Baked { texture })?.image),
+            (None, Some(albedo), Some(s)) => {
                 Some(self.film(camera, &Surface::Relit { albedo, irradiance: s.irradiance.as_ref() })?.image)
             }
             _ => None,
@@ -266,9 +305,18 @@ fn memory_estimate(args: &RenderArgs) -> Result<memory::Estimate> {
     let per_pixel = panels * (memory::FILM_PER_PIXEL + 4 * args.turntable.unwrap_or(0) as u64);
     let inputs = memory::mesh(&args.mesh) + probe + textures;
     let side = memory::side_that_fits(args.resources.limit(), inputs, per_pixel);
+    // With visibility, the albedo's raster, the pass and the shadowed texture and its mip map.
+    let shadows = match (&args.albedo, args.visibility.visibility) {
+        (Some(albedo), VisibilityArg::Auto | VisibilityArg::On) => {
+            let per_texel =
+                memory::RASTER_PER_TEXEL + memory::VISIBILITY_PER_TEXEL + memory::RELIGHT_PER_TEXEL + 16;
+            per_texel * memory::pixels(albedo)
+        }
+        _ => 0,
+    };
     Ok(memory::Estimate::new(
         inputs,
-        mips + per_pixel * (w * h) as u64,
+        mips + shadows + per_pixel * (w * h) as u64,
         format!("rendering a {w}x{h} view of {}", args.mesh.display()),
         format!("a --size of {side} or less would fit"),
     ))
@@ -308,6 +356,9 @@ struct RenderReport {
     method: Option<MethodReport>,
     /// The exposure of the PNG view and frames, in stops.
     preview_exposure: f32,
+    /// The mesh's own shadows under the probe, with --albedo unless `--visibility off`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    visibility: Option<VisibilityReport>,
     memory: memory::MemoryReport,
     timings_ms: Timings,
     warnings: Vec<String>,
@@ -340,13 +391,17 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let outputs = plan(args)?;
     let estimate = memory_estimate(args)?;
     estimate.check(args.resources.limit())?;
-    let stages = Stages::new(4 + args.turntable.unwrap_or(0) as u64);
+    let stages = Stages::new(5 + args.turntable.unwrap_or(0) as u64);
     let (w, h) = args.camera.size.square_or_exact();
     let inputs = stages.run("load", "loading", || read_inputs(args))?;
     let (min, max) = bounds(&inputs.mesh);
     let camera = camera(args, (min, max), front(args, &inputs.mesh), w as f32 / h as f32)?;
     let selection = stages.run("prefilter", "prefiltering", || select(args, &inputs, (w, h)))?;
-    let views = Views::new(args, &inputs, selection.as_ref(), (w, h));
+    let shadows = stages.run("visibility", "tracing the mesh's own shadows", || {
+        shadowed(args, &inputs, selection.as_ref())
+    })?;
+    let (shadowed, visibility) = shadows.unzip();
+    let views = Views::new(args, &inputs, (selection.as_ref(), shadowed.flatten()), (w, h));
     let image = stages
         .run("render", "rendering", || views.render(&camera))
         .with_context(|| format!("{}: rendering", args.mesh.display()))?;
@@ -374,6 +429,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let mut warnings = inputs::probe_warnings(&inputs.probe);
     warnings.extend(selection.iter().flat_map(|s| s.warnings.iter().cloned()));
     warnings.extend(inputs::mesh_warnings(&inputs.mesh, &args.mesh));
+    warnings.extend(visibility.iter().flat_map(visibility::warnings));
     let written =
         frames.iter().chain(args.turntable.map(|_| &gif)).map(|p| p.display().to_string()).collect();
     let report = RenderReport {
@@ -387,6 +443,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         frames: written,
         method: selection.as_ref().map(|s| MethodReport::new(s, args.lighting.method.tolerance)),
         preview_exposure: look.options.exposure,
+        visibility,
         memory: memory::MemoryReport::now(estimate.bytes, args.resources.limit()),
         timings_ms: stages.finish(),
         warnings,

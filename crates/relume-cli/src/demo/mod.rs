@@ -1,11 +1,13 @@
 //! `relume demo`: the whole method on a generated world, so that a newcomer needs no files.
 //!
 //! 1. A "captured" radiance texture of a bumpy sphere under probe A (a Preetham sky with a sun),
-//!    with 1% sensor noise and an exposure the solver is not told.
+//!    its valleys shading its slopes, with 1% sensor noise and an exposure the solver is not
+//!    told.
 //! 2. Probe A as the paper's input: a mirror ball.
-//! 3. The diffuse map from the capture and the ball, calibrated on a grey card in the texture.
+//! 3. The diffuse map from the capture and the ball, calibrated on a grey card in the texture,
+//!    once with the paper's no-shadow model and once with the mesh's own visibility.
 //! 4. Relit under probe B (a studio), in texture space and from a camera, beside the raw
-//!    capture and the ground truth: the paper's fig. 3, as `panel.png`.
+//!    capture and the ground truth: the paper's fig. 3 with one frame more, as `panel.png`.
 
 mod report;
 mod scene;
@@ -20,6 +22,7 @@ use relume_probe::io::WriteOptions;
 use relume_probe::{HdrImage, Mapping, Probe, Rotation, color::Tonemap};
 use relume_raster::RasterOptions;
 use relume_render::{Background, Camera, MipMap, RenderOptions, Surface};
+use relume_visibility::{Lights, Mode, Occluders, texel_visibility};
 
 use self::report::report;
 use crate::args::DemoArgs;
@@ -49,16 +52,27 @@ fn noise(i: usize, c: usize) -> f32 {
     (sum - 1.5) * 2.0
 }
 
-/// The generated world: two probes, the sky as a mirror ball, the mesh, its raster and its
-/// true albedo.
+/// The generated world: two probes, the sky as a mirror ball, the mesh, its raster, its
+/// occluders and its true albedo.
 struct World {
     sky: Probe,
     studio: Probe,
     ball: Probe,
     mesh: relume_raster::Mesh,
     raster: relume_raster::UvRaster,
+    occluders: Occluders,
     truth: HdrImage,
 }
+
+/// The light the mesh takes from each texel under `probe`: every shaded texel traced for the
+/// world's truth, `auto` for what the solver does.
+fn blocked(world: &World, probe: &Probe, mode: Mode) -> Result<Vec<[f32; 3]>> {
+    let lights = Lights::from_probe(probe)?;
+    Ok(texel_visibility(&world.occluders, &world.mesh, &world.raster, &lights, mode).blocked)
+}
+
+/// What the solver's visibility runs as.
+const SOLVER_VISIBILITY: Mode = Mode::Auto { tolerance: 0.005 };
 
 /// Texel centre `(x, y)` as a UV.
 fn uv(x: usize, y: usize) -> (f32, f32) {
@@ -84,11 +98,18 @@ fn geometry() -> Result<(relume_raster::Mesh, relume_raster::UvRaster, HdrImage)
 }
 
 /// The world the camera saw: the lat-long sky integrated by a fine exact table (not by the
-/// method the solver will choose), with noise and an exposure the solver is not told.
+/// method the solver will choose), less what the mesh shades, with noise and an exposure the
+/// solver is not told.
 fn capture(world: &World) -> Result<HdrImage> {
     let lighting = build(&world.sky, &WORLD_LIGHTING)?;
-    let mut captured =
-        relume_render::relight_texture(&world.raster, &world.truth, None, lighting.as_ref(), 0)?;
+    let shade = blocked(world, &world.sky, Mode::On)?;
+    let mut captured = relume_render::relight_texture(
+        &world.raster,
+        &world.truth,
+        None,
+        (lighting.as_ref(), Some(&shade)),
+        0,
+    )?;
     for (i, p) in captured.pixels_mut().iter_mut().enumerate() {
         for c in 0..3 {
             p[c] = (p[c] * EXPOSURE * (1.0 + NOISE * noise(i, c))).max(0.0);
@@ -112,18 +133,24 @@ fn card() -> Vec<bool> {
 }
 
 /// The paper's method on the capture: auto irradiance from the mirror ball, the solve
-/// calibrated on the grey card, filled and grown.
-fn delight(world: &World, captured: &HdrImage, card: &[bool]) -> Result<(Solution, auto::Choice)> {
-    let (validation, count) = texel_normals(&world.raster, MESH_VALIDATION);
-    let choice = auto::choose(&world.ball, 0.01, &validation, count)?;
-    let options =
-        SolveOptions { calibration: Some(Calibration { value: 0.18, mask: card }), ..Default::default() };
+/// calibrated on the grey card, filled and grown; less the light the mesh blocks, when given.
+fn delight(
+    world: &World,
+    captured: &HdrImage,
+    card: &[bool],
+    (choice, shade): (&auto::Choice, Option<&[[f32; 3]]>),
+) -> Result<Solution> {
+    let options = SolveOptions {
+        calibration: Some(Calibration { value: 0.18, mask: card }),
+        blocked: shade,
+        ..Default::default()
+    };
     let capture = Captured { radiance: captured, emission: None, clipped: None };
     let mut solution =
         relume_albedo::solve(&world.raster, &capture, choice.irradiance.as_ref(), &world.ball, &options)?;
     relume_albedo::fill(&mut solution, Fill::PushPull);
     relume_albedo::dilate_gutter(&mut solution, 8);
-    Ok((solution, choice))
+    Ok(solution)
 }
 
 /// Mean and 95th percentile of the relative albedo error over valid texels off the card.
@@ -161,8 +188,18 @@ fn mean_on_object(film: &relume_render::Film) -> f64 {
     sum / n.max(1) as f64
 }
 
-/// Raw capture, relit diffuse map and ground truth in the studio, from one camera.
-fn views(world: &World, captured: &HdrImage, albedo: &HdrImage, studio: &dyn Irradiance) -> Result<Views> {
+/// What the panel shows, in texture space: the capture, the paper's albedo (no shadows), and
+/// the studio's light with the mesh's shadows on the solved albedo and on the true one.
+struct Frames<'a> {
+    captured: &'a HdrImage,
+    paper: &'a HdrImage,
+    relit: &'a HdrImage,
+    truth: &'a HdrImage,
+}
+
+/// Raw capture, the paper's relit albedo, the relit albedo with visibility, and the ground
+/// truth in the studio, from one camera.
+fn views(world: &World, frames: &Frames, studio: &dyn Irradiance) -> Result<Views> {
     let (min, max) = world
         .mesh
         .positions
@@ -172,22 +209,23 @@ fn views(world: &World, captured: &HdrImage, albedo: &HdrImage, studio: &dyn Irr
         });
     let camera = Camera::framing(min, max, 35.0, 1.0)?;
     let options = RenderOptions { width: VIEW, height: VIEW, spp: 4, background: Background::Probe };
-    let truth_lighting = build(&world.studio, &WORLD_LIGHTING)?;
-    let (raw_mip, albedo_mip, truth_mip) =
-        (MipMap::new(&scaled(captured, 1.0 / EXPOSURE)), MipMap::new(albedo), MipMap::new(&world.truth));
+    let mips = [scaled(frames.captured, 1.0 / EXPOSURE), frames.relit.clone(), frames.truth.clone()]
+        .map(|i| MipMap::new(&i));
+    let paper_mip = MipMap::new(frames.paper);
     let view =
         |surface: &Surface| relume_render::render(&world.mesh, &camera, surface, &world.studio, &options);
-    let mut raw = view(&Surface::Baked { texture: &raw_mip })?;
-    let lit = view(&Surface::Relit { albedo: &albedo_mip, irradiance: studio })?;
-    let real = view(&Surface::Relit { albedo: &truth_mip, irradiance: truth_lighting.as_ref() })?;
+    let mut raw = view(&Surface::Baked { texture: &mips[0] })?;
+    let paper = view(&Surface::Relit { albedo: &paper_mip, irradiance: studio })?;
+    let lit = view(&Surface::Baked { texture: &mips[1] })?;
+    let real = view(&Surface::Baked { texture: &mips[2] })?;
     // The raw capture is in the sky's units, far brighter than the studio: match its mean to
     // the relit view's so that the panel compares the lighting baked into it, not its exposure.
     let raw_gain = (mean_on_object(&lit) / mean_on_object(&raw).max(1e-12)) as f32;
     for (p, c) in raw.image.pixels_mut().iter_mut().zip(&raw.coverage) {
         *p = p.map(|v| v * (c * raw_gain + (1.0 - c)));
     }
-    let panel = HdrImage::from_fn(3 * VIEW, VIEW, |x, y| {
-        let films = [&raw.image, &lit.image, &real.image];
+    let panel = HdrImage::from_fn(4 * VIEW, VIEW, |x, y| {
+        let films = [&raw.image, &paper.image, &lit.image, &real.image];
         films[x / VIEW].get(x % VIEW, y)
     });
     let mut errors: Vec<f64> = Vec::new();
@@ -291,6 +329,23 @@ fn write_session(out: &Path, outputs: &Outputs, world: &World, captured: &HdrIma
     outputs.write_image(&dir.join("studio.hdr"), world.studio.image(), &latlong)
 }
 
+/// The solved albedo and the true one relit under the studio with its shadows, and the method.
+fn relight(
+    world: &World,
+    solution: &Solution,
+    (validation, count): (&[relume_probe::Direction], usize),
+) -> Result<(HdrImage, HdrImage, auto::Choice)> {
+    let choice = auto::choose(&world.studio, 0.01, validation, count)?;
+    // One pass serves both: the studio's shadows are the same on either albedo.
+    let shade = blocked(world, &world.studio, Mode::On)?;
+    let lighting = (choice.irradiance.as_ref(), Some(shade.as_slice()));
+    let relit = relume_render::relight_texture(&world.raster, &solution.albedo, None, lighting, 8)?;
+    let truth_lighting = build(&world.studio, &WORLD_LIGHTING)?;
+    let truth_shaded = (truth_lighting.as_ref(), Some(shade.as_slice()));
+    let truth = relume_render::relight_texture(&world.raster, &world.truth, None, truth_shaded, 8)?;
+    Ok((relit, truth, choice))
+}
+
 /// `relume demo`
 pub fn run(args: &DemoArgs) -> Result<()> {
     let out = &args.output;
@@ -299,41 +354,54 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     let (sky, studio, ball) =
         stages.run("probes", "probes: a Preetham sky, a studio, and the sky as a mirror ball", probes)?;
     let (mesh, raster, truth) = stages.run("raster", "mesh, UV raster and the true albedo", geometry)?;
-    let world = World { sky, studio, ball, mesh, raster, truth };
-    let captured = stages.run("capture", "capturing the texture under the sky", || capture(&world))?;
+    let occluders = Occluders::new(&mesh)?;
+    let world = World { sky, studio, ball, mesh, raster, occluders, truth };
+    let captured =
+        stages.run("capture", "capturing the texture under the sky, with its shadows", || capture(&world))?;
     let card = card();
-    let (solution, choice_a) =
-        stages.run("delight", "delighting from the mirror ball", || delight(&world, &captured, &card))?;
+    let (validation, count) = texel_normals(&world.raster, MESH_VALIDATION);
+    let choice_a = auto::choose(&world.ball, 0.01, &validation, count)?;
+    let (paper, solution) = stages.run(
+        "delight",
+        "delighting from the mirror ball, without and with visibility",
+        || -> Result<_> {
+            let shade = blocked(&world, &world.ball, SOLVER_VISIBILITY)?;
+            let paper = delight(&world, &captured, &card, (&choice_a, None))?;
+            Ok((paper, delight(&world, &captured, &card, (&choice_a, Some(&shade)))?))
+        },
+    )?;
     let (mean_error, p95_error) = albedo_error(&solution, &world.truth, &card);
-    let (relit, choice_b) = stages.run("relight", "relighting under the studio", || -> Result<_> {
-        let (validation, count) = texel_normals(&world.raster, MESH_VALIDATION);
-        let choice = auto::choose(&world.studio, 0.01, &validation, count)?;
-        let relit = relume_render::relight_texture(
-            &world.raster,
-            &solution.albedo,
-            None,
-            choice.irradiance.as_ref(),
-            8,
-        )?;
-        Ok((relit, choice))
-    })?;
-    let views = stages.run("render", "camera views: raw capture, relit, ground truth", || {
-        views(&world, &captured, &solution.albedo, choice_b.irradiance.as_ref())
-    })?;
+    let (paper_mean, paper_p95) = albedo_error(&paper, &world.truth, &card);
+    let (relit, truth_relit, choice_b) =
+        stages.run("relight", "relighting under the studio, with its shadows", || {
+            relight(&world, &solution, (&validation, count))
+        })?;
+    let views = stages.run(
+        "render",
+        "camera views: raw capture, the paper's, with visibility, ground truth",
+        || {
+            let frames =
+                Frames { captured: &captured, paper: &paper.albedo, relit: &relit, truth: &truth_relit };
+            views(&world, &frames, choice_b.irradiance.as_ref())
+        },
+    )?;
     stages.run("write", "writing", || -> Result<()> {
         write_images(out, &outputs, &world, &solution, [&captured, &relit, &views.panel])?;
         write_session(out, &outputs, &world, &captured)
     })?;
-    let errors = Errors { mean: mean_error, p95: p95_error, view: views.view_error };
+    let errors =
+        Errors { mean: mean_error, p95: p95_error, paper: (paper_mean, paper_p95), view: views.view_error };
     let report = report(&world, &solution, (&choice_a, &choice_b), &errors, views.raw_gain, stages.finish());
     outputs.write_json(&out.join("report.json"), &report)?;
     outputs.commit()?;
     println!("relume demo: wrote {}/", out.display());
     println!(
-        "  delit from a mirror ball with {}: albedo error {:.2}% mean, {:.2}% p95; exposure {:.3} recovered as {:.3}",
+        "  delit from a mirror ball with {}: albedo error {:.2}% mean, {:.2}% p95 with visibility ({:.2}% and {:.2}% without); exposure {:.3} recovered as {:.3}",
         choice_a.chosen.method.label(),
         100.0 * mean_error,
         100.0 * p95_error,
+        100.0 * paper_mean,
+        100.0 * paper_p95,
         EXPOSURE,
         1.0 / solution.scale
     );
@@ -343,7 +411,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         100.0 * views.view_error
     );
     println!(
-        "  panel.png: raw capture | relit | ground truth; report.json; session/ for the README's walkthrough; {:.0} ms in all",
+        "  panel.png: raw capture | relit without visibility | with it | ground truth; report.json; session/ for the README's walkthrough; {:.0} ms in all",
         report.timings_ms.get("total").unwrap_or(0.0)
     );
     Ok(())
@@ -353,6 +421,8 @@ pub fn run(args: &DemoArgs) -> Result<()> {
 struct Errors {
     mean: f64,
     p95: f64,
+    /// The same without visibility: the paper's model.
+    paper: (f64, f64),
     view: f64,
 }
 

@@ -69,6 +69,8 @@ struct Delight {
     recovered_exposure: f32,
     texels: Texels,
     albedo_error_vs_truth: AlbedoError,
+    /// The paper's model on the same capture: the mesh's shadows left in the albedo.
+    albedo_error_without_visibility: AlbedoError,
 }
 
 #[derive(Serialize)]
@@ -90,7 +92,7 @@ pub struct DemoReport {
     capture: Capture,
     delight: Delight,
     relight: Relight,
-    panel: [&'static str; 3],
+    panel: [&'static str; 4],
     raw_capture_display_gain: f32,
     /// Per stage, then the total.
     pub timings_ms: Timings,
@@ -133,13 +135,22 @@ pub fn report(
                 filled: c.filled,
             },
             albedo_error_vs_truth: AlbedoError { mean_rel: errors.mean, p95_rel: errors.p95 },
+            albedo_error_without_visibility: AlbedoError {
+                mean_rel: errors.paper.0,
+                p95_rel: errors.paper.1,
+            },
         },
         relight: Relight {
             method: choices.1.chosen.method.label(),
             estimated_error: Estimate::of(choices.1),
             view_error_vs_truth: ViewError { mean_rel: errors.view },
         },
-        panel: ["raw capture (exposure-matched) in the studio", "relit diffuse map", "ground truth"],
+        panel: [
+            "raw capture (exposure-matched) in the studio",
+            "relit diffuse map without visibility (the paper's model)",
+            "relit diffuse map with visibility",
+            "ground truth",
+        ],
         raw_capture_display_gain: raw_gain,
         timings_ms: timings,
     }

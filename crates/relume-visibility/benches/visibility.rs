@@ -1,0 +1,84 @@
+//! Occlusion rays per second on Spot and on a generated 1M-triangle mesh, and the whole
+//! visibility pass of Spot at 1024² under a real probe.
+//!
+//! `cargo bench -p relume-visibility`; the shared data is read from `../shared/data`.
+
+use glam::Vec3;
+use relume_probe::io::{ReadOptions, read_image};
+use relume_probe::{Mapping, Probe, Rotation};
+use relume_raster::{LoadOptions, Mesh, RasterOptions, UvRange, load, rasterize, uv_sphere};
+use relume_visibility::{Lights, Mode, Occluders, texel_visibility};
+
+fn main() {
+    divan::main();
+}
+
+fn spot() -> Option<Mesh> {
+    let path = relume_testkit::shared("meshes/spot/spot_triangulated.obj")?;
+    Some(load(&path, &LoadOptions::default()).unwrap())
+}
+
+/// A sphere of about a million triangles, crumpled so that it shades itself.
+fn million() -> Mesh {
+    let mut m = uv_sphere(707, 708);
+    for p in &mut m.positions {
+        let (theta, phi) = (p.y.clamp(-1.0, 1.0).acos(), p.z.atan2(p.x));
+        *p *= 1.0 + 0.2 * (9.0 * theta).sin() * (7.0 * phi).cos();
+    }
+    m
+}
+
+/// Rays from points on the mesh toward fixed directions above each face.
+fn rays(mesh: &Mesh, occluders: &Occluders, count: usize) -> u64 {
+    let mut escaped = 0u64;
+    for k in 0..count {
+        let f = (k * 7919) % mesh.triangles.len();
+        let [a, b, c] = mesh.triangles[f].map(|i| mesh.positions[i as usize]);
+        let g = occluders.normal(f as u32);
+        if g == Vec3::ZERO {
+            continue;
+        }
+        let phi = k as f32 * 2.399_963;
+        let z = ((k % 97) as f32 + 0.5) / 97.0;
+        let (u, v) = g.any_orthonormal_pair();
+        let d =
+            (u * phi.cos() * (1.0 - z * z).sqrt() + v * phi.sin() * (1.0 - z * z).sqrt() + g * z).normalize();
+        escaped += u64::from(occluders.escapes((a + b + c) / 3.0, g, d));
+    }
+    escaped
+}
+
+#[divan::bench(args = [100_000])]
+fn spot_rays(bencher: divan::Bencher, count: usize) {
+    let Some(mesh) = spot() else { return };
+    let occluders = Occluders::new(&mesh).unwrap();
+    bencher.counter(divan::counter::ItemsCount::new(count)).bench(|| rays(&mesh, &occluders, count));
+}
+
+#[divan::bench(args = [100_000], sample_count = 5)]
+fn million_triangle_rays(bencher: divan::Bencher, count: usize) {
+    let mesh = million();
+    let occluders = Occluders::new(&mesh).unwrap();
+    bencher.counter(divan::counter::ItemsCount::new(count)).bench(|| rays(&mesh, &occluders, count));
+}
+
+#[divan::bench(sample_count = 3)]
+fn spot_1024_under_kiara(bencher: divan::Bencher) {
+    let (Some(mesh), Some(path)) =
+        (spot(), relume_testkit::shared("probes/polyhaven_1k/kiara_1_dawn_1k.hdr"))
+    else {
+        return;
+    };
+    let raster =
+        rasterize(&mesh, &RasterOptions { uv_range: UvRange::Wrap, ..RasterOptions::new(1024, 1024) })
+            .unwrap();
+    let image = read_image(&path, &ReadOptions::default()).unwrap().image;
+    let probe = Probe::new(image, Mapping::LatLong, Rotation::IDENTITY).unwrap();
+    let lights = Lights::from_probe(&probe).unwrap();
+    bencher.bench(|| {
+        let occluders = Occluders::new(&mesh).unwrap();
+        let stats = texel_visibility(&occluders, &mesh, &raster, &lights, Mode::On).stats;
+        eprintln!("{stats:?}");
+        stats
+    });
+}

@@ -1,0 +1,211 @@
+//! The mesh as occluders: its triangles in two BVHs from `obvhs`, a compressed wide one for
+//! occlusion rays and a binary one whose boxes the classification walks.
+
+use std::time::{Duration, Instant};
+
+use glam::{Vec3, Vec3A};
+use obvhs::BvhBuildParams;
+use obvhs::bvh2::Bvh2;
+use obvhs::cwbvh::CwBvh;
+use obvhs::ray::Ray;
+use obvhs::triangle::Triangle;
+use relume_raster::Mesh;
+
+use crate::{Error, ErrorKind};
+
+/// A mesh ready for occlusion queries.
+pub struct Occluders {
+    /// The non-degenerate triangles.
+    triangles: Vec<Triangle>,
+    /// Each mesh triangle's unit geometric normal, by its winding; zero when degenerate.
+    normals: Vec<Vec3>,
+    rays: CwBvh,
+    boxes: Bvh2,
+    /// The least a ray's origin leaves the surface, along the geometric normal.
+    offset: f32,
+    /// Heights above a plane smaller than this are the plane itself (coplanar neighbours).
+    flat: f32,
+    /// Triangles skipped as degenerate (zero area).
+    pub degenerate: usize,
+    /// Time spent building both BVHs.
+    pub build_time: Duration,
+}
+
+/// A ray leaves the surface by 1e-5 of its origin's largest coordinate (as Mitsuba offsets by
+/// its position's magnitude), and at least by 1e-7 of the mesh's diagonal: a hundred times the
+/// float rounding of a position, and far below any feature a texel resolves.
+const OFFSET: f32 = 1e-5;
+const MIN_OFFSET: f32 = 1e-7;
+
+/// A vertex less than 1e-5 of the diagonal above a triangle's plane lies in it.
+const FLAT: f32 = 1e-5;
+
+impl Occluders {
+    /// Builds the occluders of `mesh`: refuses non-finite positions, skips degenerate triangles.
+    pub fn new(mesh: &Mesh) -> Result<Occluders, Error> {
+        if let Some(i) = mesh.positions.iter().position(|p| !p.is_finite()) {
+            return Err(Error::new(
+                "the mesh",
+                ErrorKind::Invalid,
+                format!("vertex {i} is not finite: {:?}", mesh.positions[i]),
+            ));
+        }
+        let start = Instant::now();
+        let mut normals = Vec::with_capacity(mesh.triangles.len());
+        let mut triangles = Vec::new();
+        for t in &mesh.triangles {
+            let [a, b, c] = t.map(|i| mesh.positions[i as usize]);
+            let n = (b - a).cross(c - a).normalize_or_zero();
+            normals.push(n);
+            if n != Vec3::ZERO {
+                triangles.push(Triangle { v0: a.into(), v1: b.into(), v2: c.into() });
+            }
+        }
+        if triangles.is_empty() {
+            return Err(Error::new("the mesh", ErrorKind::Invalid, "it has no triangle of non-zero area"));
+        }
+        let (lo, hi) = mesh
+            .positions
+            .iter()
+            .fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), p| {
+                (lo.min(*p), hi.max(*p))
+            });
+        let diagonal = (hi - lo).length().max(f32::MIN_POSITIVE);
+        let mut unused = Duration::ZERO;
+        let rays = obvhs::cwbvh::builder::build_cwbvh_from_tris(
+            &triangles,
+            BvhBuildParams::medium_build(),
+            &mut unused,
+        );
+        let boxes =
+            obvhs::bvh2::builder::build_bvh2_from_tris(&triangles, BvhBuildParams::fast_build(), &mut unused);
+        Ok(Occluders {
+            degenerate: mesh.triangles.len() - triangles.len(),
+            triangles,
+            normals,
+            rays,
+            boxes,
+            offset: MIN_OFFSET * diagonal,
+            flat: FLAT * diagonal,
+            build_time: start.elapsed(),
+        })
+    }
+
+    /// Mesh triangle `face`'s unit geometric normal; zero when degenerate.
+    pub fn normal(&self, face: u32) -> Vec3 {
+        self.normals.get(face as usize).copied().unwrap_or(Vec3::ZERO)
+    }
+
+    /// Triangles in the BVH.
+    pub fn len(&self) -> usize {
+        self.triangles.len()
+    }
+
+    /// Whether the BVH is empty (never: [`Occluders::new`] refuses such a mesh).
+    pub fn is_empty(&self) -> bool {
+        self.triangles.is_empty()
+    }
+
+    /// Whether a ray from `point` on a triangle with geometric normal `g` toward unit
+    /// `direction` (above that triangle's plane) leaves the mesh.
+    pub fn escapes(&self, point: Vec3, g: Vec3, direction: Vec3) -> bool {
+        let offset = (OFFSET * point.abs().max_element()).max(self.offset);
+        let origin = Vec3A::from(point + g * offset);
+        let ray = Ray::new_inf(origin, direction.into());
+        self.rays.ray_traverse_miss(ray, |ray, id| {
+            self.triangles[self.rays.primitive_indices[id] as usize].intersect(ray)
+        })
+    }
+
+    /// An upper bound on the sine of the elevation, above mesh triangle `face`'s plane, of any
+    /// geometry seen from any point of it: 0 when nothing stands above the plane (the triangle
+    /// is open), 1 when something touches it from above. For each triangle above the plane it
+    /// takes the height of its highest vertex over the gap between the two triangles' boxes.
+    pub fn elevation_bound(&self, face: u32, corners: [Vec3; 3]) -> f32 {
+        let g = self.normal(face);
+        if g == Vec3::ZERO {
+            return 0.0;
+        }
+        let (p0, flat) = (corners[0], self.flat);
+        let (lo, hi) =
+            (corners[0].min(corners[1]).min(corners[2]), corners[0].max(corners[1]).max(corners[2]));
+        let height = |v: Vec3A| g.dot(Vec3::from(v) - p0);
+        let box_height = |min: Vec3A, max: Vec3A| {
+            // The corner furthest along g.
+            let far = Vec3::select(g.cmpge(Vec3::ZERO), max.into(), min.into());
+            g.dot(far - p0)
+        };
+        let mut bound = 0.0f32;
+        let nodes = &self.boxes.nodes;
+        let mut stack = vec![0usize];
+        while let Some(k) = stack.pop() {
+            let node = &nodes[k];
+            if box_height(node.aabb.min, node.aabb.max) <= flat {
+                continue;
+            }
+            if !node.is_leaf() {
+                stack.extend([node.first_index as usize, node.first_index as usize + 1]);
+                continue;
+            }
+            for slot in node.first_index..node.first_index + node.prim_count {
+                let t = &self.triangles[self.boxes.primitive_indices[slot as usize] as usize];
+                let top = height(t.v0).max(height(t.v1)).max(height(t.v2));
+                if top <= flat {
+                    continue;
+                }
+                let gap =
+                    box_gap((lo, hi), (t.v0.min(t.v1).min(t.v2).into(), t.v0.max(t.v1).max(t.v2).into()));
+                bound = bound.max(if gap > 0.0 { (top / gap).min(1.0) } else { 1.0 });
+                if bound >= 1.0 {
+                    return 1.0;
+                }
+            }
+        }
+        bound
+    }
+}
+
+/// Edges that only one triangle uses, with vertices welded by position (UV seams split
+/// vertices, not the surface): the holes of a mesh that is not closed. Degenerate triangles
+/// count like any other.
+pub fn boundary_edges(mesh: &Mesh) -> usize {
+    let mut ids = std::collections::HashMap::new();
+    let welded: Vec<u32> = mesh
+        .positions
+        .iter()
+        .map(|p| {
+            let next = ids.len() as u32;
+            *ids.entry(p.to_array().map(f32::to_bits)).or_insert(next)
+        })
+        .collect();
+    let mut uses: std::collections::HashMap<(u32, u32), u32> = std::collections::HashMap::new();
+    for t in &mesh.triangles {
+        let v = t.map(|i| welded[i as usize]);
+        for (a, b) in [(v[0], v[1]), (v[1], v[2]), (v[2], v[0])] {
+            if a != b {
+                *uses.entry((a.min(b), a.max(b))).or_insert(0) += 1;
+            }
+        }
+    }
+    uses.values().filter(|n| **n == 1).count()
+}
+
+/// The distance between two boxes; 0 when they touch or overlap.
+fn box_gap((a_lo, a_hi): (Vec3, Vec3), (b_lo, b_hi): (Vec3, Vec3)) -> f32 {
+    let d = (b_lo - a_hi).max(a_lo - b_hi).max(Vec3::ZERO);
+    d.length()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::box_gap;
+    use glam::Vec3;
+
+    #[test]
+    fn box_gaps_are_euclidean_and_zero_when_touching() {
+        let unit = (Vec3::ZERO, Vec3::ONE);
+        assert_eq!(box_gap(unit, (Vec3::new(4.0, 5.0, 0.5), Vec3::new(5.0, 6.0, 0.7))), 5.0);
+        assert_eq!(box_gap(unit, (Vec3::ONE, Vec3::splat(2.0))), 0.0);
+        assert_eq!(box_gap(unit, (Vec3::splat(0.2), Vec3::splat(0.4))), 0.0);
+    }
+}

@@ -1,0 +1,245 @@
+//! The mesh's own shadows through the CLI: `relume visibility`'s maps, relighting and a camera
+//! view of Spot against Mitsuba's shadowed bake, `auto` on a convex flat mesh (bit-identical to
+//! `off`, no ray), and meshes with holes.
+
+#[path = "support/run.rs"]
+mod run;
+
+use std::path::Path;
+
+use relume_probe::HdrImage;
+use relume_probe::io::{self, ReadOptions, WriteOptions};
+use run::{assert_fails, read_json, relume, s, scratch, stderr};
+
+fn read(path: &Path) -> HdrImage {
+    io::read_image(path, &ReadOptions::default()).unwrap_or_else(|e| panic!("{e}")).image
+}
+
+fn write(path: &Path, image: &HdrImage) {
+    io::write_image(path, image, &WriteOptions::default()).unwrap();
+}
+
+/// Mean |a − b| / b over the channels where `weight` is positive and `b` above `least`.
+fn mean_relative(a: &HdrImage, b: &HdrImage, weight: &[f32], least: f32) -> (f64, usize) {
+    let (mut sum, mut n) = (0.0, 0);
+    for i in 0..weight.len() {
+        if weight[i] <= 0.0 {
+            continue;
+        }
+        for c in 0..3 {
+            let (x, y) = (a.pixels()[i][c], b.pixels()[i][c]);
+            if y > least {
+                sum += ((x - y) / y).abs() as f64;
+                n += 1;
+            }
+        }
+    }
+    (sum / n.max(1) as f64, n)
+}
+
+#[test]
+fn relighting_the_true_albedo_with_visibility_reproduces_mitsubas_shadowed_bake() {
+    let (Some(dir), Some(probe)) = (
+        relume_testkit::shared("refs/bake/spot"),
+        relume_testkit::shared("probes/polyhaven_1k/kiara_1_dawn_1k.hdr"),
+    ) else {
+        return;
+    };
+    let work = scratch("relight-bake");
+    let relit = work.join("relit.exr");
+    let o = relume(&[
+        "relight",
+        "--mesh",
+        s(&dir.join("mesh_used.obj")),
+        "--normals",
+        "file",
+        "--albedo",
+        s(&dir.join("texel_albedo.exr")),
+        "--probe",
+        s(&probe),
+        "--visibility",
+        "on",
+        "--gutter",
+        "0",
+        "-o",
+        s(&relit),
+        "--report",
+        s(&work.join("report.json")),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mask: Vec<f32> = read(&dir.join("texel_mask.exr"))
+        .pixels()
+        .iter()
+        .map(|p| if p[0] > 0.999 { 1.0 } else { 0.0 })
+        .collect();
+    let bake = read(&dir.join("kiara_1_dawn_vis_L.exr"));
+    let (mean, n) = mean_relative(&read(&relit), &bake, &mask, 1e-3);
+    let (paper, _) = {
+        let (flat, mesh, albedo) =
+            (work.join("paper.exr"), dir.join("mesh_used.obj"), dir.join("texel_albedo.exr"));
+        let args = [
+            "relight",
+            "--mesh",
+            s(&mesh),
+            "--normals",
+            "file",
+            "--albedo",
+            s(&albedo),
+            "--probe",
+            s(&probe),
+        ];
+        let o = relume(&[&args[..], &["--visibility", "off", "--gutter", "0", "-o", s(&flat)]].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+        mean_relative(&read(&flat), &bake, &mask, 1e-3)
+    };
+    eprintln!(
+        "relit Spot against Mitsuba's shadowed bake: {mean:.4} mean over {n} values ({paper:.4} without visibility)"
+    );
+    // Issue 14's bar: 2% mean. Measured 1.0%; the paper's model is off by 11%.
+    assert!(mean < 0.02 && n > 300_000, "{mean} over {n}");
+    assert!(paper > 3.0 * mean, "{paper} vs {mean}");
+    let report = read_json(&work.join("report.json"));
+    assert_eq!(report["visibility"]["mode"], "on");
+    assert!(report["visibility"]["rays"].as_u64().unwrap() > 0);
+}
+
+#[test]
+fn a_camera_view_with_visibility_matches_mitsubas_bake_seen_through_the_same_camera() {
+    // The golden of tests/render.rs is a ray tracer without shadows; with them, the reference
+    // is Mitsuba's shadowed bake shown as a texture through relume's camera, which carries no
+    // lighting of its own, against the true albedo relit with visibility.
+    let (Some(dir), Some(probe)) = (
+        relume_testkit::shared("refs/bake/spot"),
+        relume_testkit::shared("probes/polyhaven_1k/kiara_1_dawn_1k.hdr"),
+    ) else {
+        return;
+    };
+    let work = scratch("render-bake");
+    let camera = [
+        "--eye",
+        "2.2,0.8,1.6",
+        "--target",
+        "0,0,0.15",
+        "--size",
+        "160",
+        "--spp",
+        "4",
+        "--background",
+        "black",
+    ];
+    let mesh = dir.join("mesh_used.obj");
+    let view = |surface: &[&str], name: &str| {
+        let exr = work.join(format!("{name}.exr"));
+        let args = ["render", "--mesh", s(&mesh), "--normals", "file", "--probe", s(&probe)];
+        let o = relume(
+            &[&args[..], surface, &camera, &["-o", s(&work.join(format!("{name}.png"))), "--exr", s(&exr)]]
+                .concat(),
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        read(&exr)
+    };
+    let mitsuba = view(&["--texture", s(&dir.join("kiara_1_dawn_vis_L.exr"))], "mitsuba");
+    let ours = view(&["--albedo", s(&dir.join("texel_albedo.exr")), "--visibility", "on"], "ours");
+    let paper = view(&["--albedo", s(&dir.join("texel_albedo.exr")), "--visibility", "off"], "paper");
+    let lit: Vec<f32> = mitsuba.pixels().iter().map(|p| if p[1] > 1e-3 { 1.0 } else { 0.0 }).collect();
+    let (mean, n) = mean_relative(&ours, &mitsuba, &lit, 1e-3);
+    let (without, _) = mean_relative(&paper, &mitsuba, &lit, 1e-3);
+    eprintln!(
+        "Spot's view against Mitsuba's bake: {mean:.4} mean over {n} values ({without:.4} without visibility)"
+    );
+    // Texture-space agreement (1%) plus the camera's filtering of both textures: 3%.
+    assert!(mean < 0.03 && n > 10_000, "{mean} over {n}");
+    assert!(without > 2.0 * mean, "{without} vs {mean}");
+}
+
+#[test]
+fn auto_on_a_convex_flat_mesh_traces_nothing_and_matches_off_bit_for_bit() {
+    let dir = scratch("convex-flat");
+    let mesh = dir.join("sphere.obj");
+    run::write_obj(&mesh, &relume_raster::uv_sphere(16, 32));
+    let (texture, sky) = (dir.join("capture.exr"), dir.join("sky.pfm"));
+    write(&texture, &HdrImage::filled(64, 32, [0.4, 0.3, 0.2]));
+    let g = relume_probe::Geometry::new(relume_probe::Mapping::LatLong, 64, 32).unwrap();
+    write(
+        &sky,
+        &HdrImage::from_fn(64, 32, |x, y| [1.0 + 4.0 * g.pixel_direction(x, y).unwrap().y().max(0.0); 3]),
+    );
+    let run = |visibility: &str| {
+        let (out, report) =
+            (dir.join(format!("albedo_{visibility}.exr")), dir.join(format!("{visibility}.json")));
+        let args = [
+            "delight",
+            "--mesh",
+            s(&mesh),
+            "--normals",
+            "flat",
+            "--radiance",
+            s(&texture),
+            "--probe",
+            s(&sky),
+        ];
+        let o = relume(
+            &[&args[..], &["--visibility", visibility, "-o", s(&out), "--report", s(&report)]].concat(),
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        (std::fs::read(&out).unwrap(), read_json(&report))
+    };
+    let ((auto, report), (off, _)) = (run("auto"), run("off"));
+    assert!(auto == off, "auto changed the albedo of a convex flat mesh");
+    let v = &report["visibility"];
+    assert_eq!(v["rays"], 0);
+    assert_eq!(v["texels"]["traced"], 0);
+    assert_eq!(v["verdict"], "no texel is shaded: visibility not needed");
+}
+
+#[test]
+fn the_visibility_command_writes_its_maps_and_counts_holes() {
+    let Some(obj) = relume_testkit::shared("meshes/spot/spot_triangulated.obj") else { return };
+    let dir = scratch("visibility-maps");
+    let out = dir.join("maps");
+    let o = relume(&["visibility", "--mesh", s(&obj), "--size", "128", "-o", s(&out)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in ["visibility_class.png", "ambient_occlusion.exr", "bent_normal.exr", "report.json"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    let report = read_json(&out.join("report.json"));
+    let (ao, bent) = (read(&out.join("ambient_occlusion.exr")), read(&out.join("bent_normal.exr")));
+    // Spot is closed: nothing escapes through holes; its creases keep AO well below 1.
+    assert_eq!(report["visibility"]["boundary_edges"], 0);
+    let mean = report["ambient"]["mean_occlusion"].as_f64().unwrap();
+    assert!((0.6..0.97).contains(&mean), "{mean}");
+    for (a, b) in ao.pixels().iter().zip(bent.pixels()) {
+        let length = (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]).sqrt();
+        assert!((0.0..=1.0).contains(&a[0]));
+        assert!(length == 0.0 || (length - 1.0).abs() < 1e-3, "{b:?}");
+    }
+    // A lone quad: open on every side, with four boundary edges, and nothing above it.
+    let quad = dir.join("quad.obj");
+    let mesh = relume_raster::Mesh {
+        positions: vec![
+            glam::Vec3::ZERO,
+            glam::Vec3::X,
+            glam::Vec3::new(1.0, 0.0, -1.0),
+            glam::Vec3::new(0.0, 0.0, -1.0),
+        ],
+        uvs: vec![
+            glam::Vec2::new(0.0, 1.0),
+            glam::Vec2::new(1.0, 1.0),
+            glam::Vec2::new(1.0, 0.0),
+            glam::Vec2::ZERO,
+        ],
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        ..Default::default()
+    };
+    run::write_obj(&quad, &mesh);
+    let o = relume(&["visibility", "--mesh", s(&quad), "--size", "16", "-o", s(&dir.join("quad"))]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("not closed: 4 boundary edges"), "{}", stderr(&o));
+    let ao = read(&dir.join("quad/ambient_occlusion.exr"));
+    assert!(ao.pixels().iter().all(|p| p[0] == 1.0), "a lone quad sees the whole sky");
+    // Past --max-triangles: refused before any work.
+    let o =
+        relume(&["visibility", "--mesh", s(&obj), "--max-triangles", "100", "-o", s(&dir.join("refused"))]);
+    assert_fails(&o, "spot_triangulated.obj", "more than the limit of 100");
+    assert!(!dir.join("refused/report.json").exists());
+}
