@@ -202,6 +202,13 @@ impl Mesh {
         if let Some(t) = self.triangles.iter().find(|t| t.iter().any(|&i| i as usize >= n)) {
             return Err(Error::invalid("mesh", format!("triangle {t:?} indexes past {n} vertices")));
         }
+        let finite = |i: usize| {
+            self.positions[i].is_finite() && self.normals[i].is_finite() && self.uvs[i].is_finite()
+        };
+        if let Some(i) = (0..n).find(|&i| !finite(i)) {
+            let (p, t) = (self.positions[i], self.uvs[i]);
+            return Err(Error::invalid("mesh", format!("vertex {i} is not finite: position {p}, UV {t}")));
+        }
         Ok(())
     }
 }
