@@ -337,9 +337,14 @@ fn bad_inputs_are_clear_errors_and_leave_no_output() {
     assert_fails(&o, "bad_probe.pfm", "Inf");
 }
 
-/// Mean and 95th percentile of the relative albedo error of `relume delight --visibility V`
-/// on one of Mitsuba's bakes of Spot, over interior texels (mask 1) with true albedo above 0.05.
-fn delight_bake(radiance: &str, visibility: &str, name: &str) -> Option<(f64, f64)> {
+/// Mean and 95th percentile of the relative albedo error of `relume delight --visibility V
+/// --interreflection I` on one of Mitsuba's bakes of Spot, over interior texels (mask 1) with
+/// true albedo above 0.05.
+fn delight_bake(
+    radiance: &str,
+    (visibility, interreflection): (&str, &str),
+    name: &str,
+) -> Option<(f64, f64)> {
     let dir = relume_testkit::shared("refs/bake/spot")?;
     let probe = relume_testkit::shared("probes/polyhaven_1k/kiara_1_dawn_1k.hdr")?;
     let work = scratch(name);
@@ -362,6 +367,8 @@ fn delight_bake(radiance: &str, visibility: &str, name: &str) -> Option<(f64, f6
         s(&work.join("report.json")),
         "--visibility",
         visibility,
+        "--interreflection",
+        interreflection,
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let (albedo, truth, mask) =
@@ -377,8 +384,8 @@ fn delight_bake(radiance: &str, visibility: &str, name: &str) -> Option<(f64, f6
     let (mean, p95) = (errors.iter().sum::<f64>() / errors.len() as f64, errors[errors.len() * 95 / 100]);
     let report = read_json(&work.join("report.json"));
     eprintln!(
-        "{radiance} --visibility {visibility}: {} — albedo error mean {mean:.4}, p95 {p95:.4}; {}",
-        report["label"], report["visibility"]["verdict"]
+        "{radiance} --visibility {visibility} --interreflection {interreflection}: {} — albedo error mean {mean:.4}, p95 {p95:.4}; {}; {}",
+        report["label"], report["visibility"]["verdict"], report["interreflection"]["verdict"]
     );
     Some((mean, p95))
 }
@@ -404,28 +411,57 @@ fn relative_errors(albedo: &HdrImage, weight: &HdrImage, truth: &HdrImage) -> Ve
 #[test]
 fn delighting_mitsubas_unshadowed_bake_recovers_the_true_albedo() {
     // The bake has the paper's model: no shadows, so no visibility.
-    let Some((mean, _)) = delight_bake("kiara_1_dawn_novis_L.exr", "off", "bake-novis") else { return };
+    let Some((mean, _)) = delight_bake("kiara_1_dawn_novis_L.exr", ("off", "off"), "bake-novis") else {
+        return;
+    };
     // The issue's bar; the bake's own noise is about 0.5%.
     assert!(mean < 0.015, "{mean}");
 }
 
 #[test]
 fn delighting_the_shadowed_bake_measures_what_the_no_shadow_assumption_costs() {
-    let Some((clean, _)) = delight_bake("kiara_1_dawn_novis_L.exr", "off", "bake-clean") else { return };
-    let Some((shadowed, _)) = delight_bake("kiara_1_dawn_vis_L.exr", "off", "bake-vis") else { return };
+    let Some((clean, _)) = delight_bake("kiara_1_dawn_novis_L.exr", ("off", "off"), "bake-clean") else {
+        return;
+    };
+    let Some((shadowed, _)) = delight_bake("kiara_1_dawn_vis_L.exr", ("off", "off"), "bake-vis") else {
+        return;
+    };
     eprintln!("self-shadowing ignored: albedo mean error {shadowed:.4} against {clean:.4} without shadows");
     assert!(shadowed > 3.0 * clean, "{shadowed} vs {clean}");
 }
 
 #[test]
 fn delighting_the_shadowed_bake_with_visibility_recovers_the_true_albedo() {
-    let Some((mean, p95)) = delight_bake("kiara_1_dawn_vis_L.exr", "on", "bake-vis-on") else { return };
+    // The bake has direct light only: no interreflection.
+    let Some((mean, p95)) = delight_bake("kiara_1_dawn_vis_L.exr", ("on", "off"), "bake-vis-on") else {
+        return;
+    };
     // Issue 14's bars against Mitsuba's shadowed bake: 2% mean and 5% p95 (the paper's model
     // is off by about 10% and 45%). Measured: 1.1% and 3.7%.
     assert!(mean < 0.02 && p95 < 0.05, "mean {mean}, p95 {p95}");
     // auto decides the same texels by bound or rays, and meets the same bars.
-    let Some((mean, p95)) = delight_bake("kiara_1_dawn_vis_L.exr", "auto", "bake-vis-auto") else { return };
+    let Some((mean, p95)) = delight_bake("kiara_1_dawn_vis_L.exr", ("auto", "off"), "bake-vis-auto") else {
+        return;
+    };
     assert!(mean < 0.02 && p95 < 0.05, "auto: mean {mean}, p95 {p95}");
+}
+
+#[test]
+fn delighting_the_bake_with_all_bounces_recovers_the_albedo_only_with_the_captured_interreflection() {
+    let gi = "kiara_1_dawn_gi_L.exr";
+    let Some((mean, p95)) = delight_bake(gi, ("on", "captured"), "bake-gi") else { return };
+    // Issue 15's bars against Mitsuba's bake with all bounces: 2% mean and 5% p95. Measured
+    // 1.0% and 3.6%.
+    assert!(mean < 0.02 && p95 < 0.05, "mean {mean}, p95 {p95}");
+    // Without it the creases come out too bright: measured 15% mean and 46% p95.
+    let Some((off, off_p95)) = delight_bake(gi, ("on", "off"), "bake-gi-off") else { return };
+    assert!(off > 5.0 * mean && off_p95 > 5.0 * p95, "off: {off} {off_p95}");
+    // The direct-only bake has no bounced light to take away: captured interreflection now
+    // underestimates the creases, as the physics says (measured 6.9% mean).
+    let Some((vis, _)) = delight_bake("kiara_1_dawn_vis_L.exr", ("on", "captured"), "bake-vis-gi") else {
+        return;
+    };
+    assert!(vis > 3.0 * mean, "{vis} vs {mean}");
 }
 
 /// Spot with its own texture as the true albedo, forward-rendered under `probe` at 512².

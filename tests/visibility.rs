@@ -59,6 +59,8 @@ fn relighting_the_true_albedo_with_visibility_reproduces_mitsubas_shadowed_bake(
         s(&probe),
         "--visibility",
         "on",
+        "--bounces",
+        "0",
         "--gutter",
         "0",
         "-o",
@@ -104,6 +106,57 @@ fn relighting_the_true_albedo_with_visibility_reproduces_mitsubas_shadowed_bake(
 }
 
 #[test]
+fn relighting_the_true_albedo_with_bounces_reproduces_mitsubas_bake_with_all_bounces() {
+    let (Some(dir), Some(probe)) = (
+        relume_testkit::shared("refs/bake/spot"),
+        relume_testkit::shared("probes/polyhaven_1k/kiara_1_dawn_1k.hdr"),
+    ) else {
+        return;
+    };
+    let work = scratch("relight-bake-gi");
+    let (relit, report) = (work.join("relit.exr"), work.join("report.json"));
+    let o = relume(&[
+        "relight",
+        "--mesh",
+        s(&dir.join("mesh_used.obj")),
+        "--normals",
+        "file",
+        "--albedo",
+        s(&dir.join("texel_albedo.exr")),
+        "--probe",
+        s(&probe),
+        "--visibility",
+        "on",
+        "--gutter",
+        "0",
+        "-o",
+        s(&relit),
+        "--report",
+        s(&report),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mask: Vec<f32> = read(&dir.join("texel_mask.exr"))
+        .pixels()
+        .iter()
+        .map(|p| if p[0] > 0.999 { 1.0 } else { 0.0 })
+        .collect();
+    let (gi, vis) = (read(&dir.join("kiara_1_dawn_gi_L.exr")), read(&dir.join("kiara_1_dawn_vis_L.exr")));
+    let (mean, n) = mean_relative(&read(&relit), &gi, &mask, 1e-3);
+    let (direct_only, _) = mean_relative(&vis, &gi, &mask, 1e-3);
+    let r = read_json(&report);
+    eprintln!(
+        "relit Spot with bounces against Mitsuba's bake with all bounces: {mean:.4} mean over {n} values ({direct_only:.4} for its direct-only bake); {}",
+        r["interreflection"]["verdict"]
+    );
+    // Issue 15's bar: 2% mean. Measured 1.0%; direct light alone is 7.6% off.
+    assert!(mean < 0.02 && n > 300_000, "{mean} over {n}");
+    assert!(direct_only > 3.0 * mean, "{direct_only} vs {mean}");
+    assert_eq!(r["interreflection"]["mode"], "auto");
+    let residual = r["interreflection"]["residual"].as_f64().unwrap();
+    assert!(residual < 1e-3 && r["interreflection"]["bounces"].as_u64().unwrap() <= 16, "{residual}");
+}
+
+#[test]
 fn a_camera_view_with_visibility_matches_mitsubas_bake_seen_through_the_same_camera() {
     // The golden of tests/render.rs is a ray tracer without shadows; with them, the reference
     // is Mitsuba's shadowed bake shown as a texture through relume's camera, which carries no
@@ -138,18 +191,25 @@ fn a_camera_view_with_visibility_matches_mitsubas_bake_seen_through_the_same_cam
         assert!(o.status.success(), "{}", stderr(&o));
         read(&exr)
     };
+    let albedo = dir.join("texel_albedo.exr");
     let mitsuba = view(&["--texture", s(&dir.join("kiara_1_dawn_vis_L.exr"))], "mitsuba");
-    let ours = view(&["--albedo", s(&dir.join("texel_albedo.exr")), "--visibility", "on"], "ours");
-    let paper = view(&["--albedo", s(&dir.join("texel_albedo.exr")), "--visibility", "off"], "paper");
+    let ours = view(&["--albedo", s(&albedo), "--visibility", "on", "--bounces", "0"], "ours");
+    let paper = view(&["--albedo", s(&albedo), "--visibility", "off"], "paper");
     let lit: Vec<f32> = mitsuba.pixels().iter().map(|p| if p[1] > 1e-3 { 1.0 } else { 0.0 }).collect();
     let (mean, n) = mean_relative(&ours, &mitsuba, &lit, 1e-3);
     let (without, _) = mean_relative(&paper, &mitsuba, &lit, 1e-3);
+    // With all bounces, against the bake with all bounces.
+    let mitsuba_gi = view(&["--texture", s(&dir.join("kiara_1_dawn_gi_L.exr"))], "mitsuba-gi");
+    let ours_gi = view(&["--albedo", s(&albedo), "--visibility", "on"], "ours-gi");
+    let (gi, _) = mean_relative(&ours_gi, &mitsuba_gi, &lit, 1e-3);
+    let (direct_only, _) = mean_relative(&ours, &mitsuba_gi, &lit, 1e-3);
     eprintln!(
-        "Spot's view against Mitsuba's bake: {mean:.4} mean over {n} values ({without:.4} without visibility)"
+        "Spot's view against Mitsuba's bake: {mean:.4} mean over {n} values ({without:.4} without visibility); with all bounces {gi:.4} ({direct_only:.4} with direct light only)"
     );
     // Texture-space agreement (1%) plus the camera's filtering of both textures: 3%.
     assert!(mean < 0.03 && n > 10_000, "{mean} over {n}");
     assert!(without > 2.0 * mean, "{without} vs {mean}");
+    assert!(gi < 0.03 && direct_only > 2.0 * gi, "{gi} vs {direct_only}");
 }
 
 #[test]

@@ -2,9 +2,10 @@
 //!
 //! - Each builds with no default features and with each feature alone; all features together
 //!   are the default set, which clippy and the tests build.
-//! - Each example runs and prints the lines it promises. The albedo and render examples print
-//!   the same bytes whether built with rayon (`parallel`) or serially; they run the serial
-//!   probe, prefilter and raster code too.
+//! - Each example runs and prints the lines it promises. The albedo, render and visibility
+//!   examples print the same bytes whether built with rayon (`parallel`) or serially; they run
+//!   the serial probe, prefilter and raster code too. The parallel builds are the workspace's,
+//!   which the tests made already, so that no dependency builds twice for them.
 //! - Nothing depends on the CLI, the prefilter crate pulls in no mesh loaders, and neither the
 //!   raster, albedo nor render crate depends on the visibility crate or its BVH.
 
@@ -39,6 +40,69 @@ const EXAMPLES: &[(&str, &str, &str, bool)] = &[
     ),
 ];
 
+/// The `cargo check` runs, each with what it checks: every crate with no default feature in
+/// one run (no crate's dependency on another asks for a feature), every `parallel` feature in
+/// one run (each turns on its dependencies' own, so together they are what each is alone), and
+/// each format feature alone.
+fn feature_sets() -> Vec<(String, Vec<String>)> {
+    let all: Vec<String> = CRATES.iter().flat_map(|(k, _)| ["-p".to_string(), k.to_string()]).collect();
+    let check = |rest: Vec<String>| -> Vec<String> {
+        ["check", "-q", "--no-default-features"].iter().map(|s| s.to_string()).chain(rest).collect()
+    };
+    let parallel: Vec<String> = CRATES.iter().map(|(k, _)| format!("{k}/parallel")).collect();
+    let mut sets = vec![
+        ("no default features".to_string(), check(all.clone())),
+        ("parallel".to_string(), check([all, vec!["--features".into(), parallel.join(",")]].concat())),
+    ];
+    for (krate, features) in CRATES {
+        for f in features.iter().filter(|f| **f != "parallel") {
+            let args = ["-p", krate, "--features", f].map(String::from).to_vec();
+            sets.push((format!("{krate}: {f}"), check(args)));
+        }
+    }
+    sets
+}
+
+/// Runs `f` on `args`, saying how long it took when `RELUME_TIMINGS` is set.
+fn timed<T>(args: &[&str], f: fn(&[&str]) -> Result<T>) -> Result<T> {
+    let start = std::time::Instant::now();
+    let out = f(args)?;
+    if std::env::var_os("RELUME_TIMINGS").is_some() {
+        eprintln!("xtask: modular: {:.1} s for cargo {}", start.elapsed().as_secs_f64(), args.join(" "));
+    }
+    Ok(out)
+}
+
+/// Each example's executable, by name, from `cargo build --message-format=json` output.
+fn executables(messages: &str) -> Result<std::collections::HashMap<String, std::path::PathBuf>> {
+    let mut out = std::collections::HashMap::new();
+    for line in messages.lines() {
+        let v: serde_json::Value = serde_json::from_str(line).context("reading cargo's messages")?;
+        let is_example = v["target"]["kind"].as_array().is_some_and(|k| k.iter().any(|k| k == "example"));
+        if let (true, Some(name), Some(exe)) =
+            (is_example, v["target"]["name"].as_str(), v["executable"].as_str())
+        {
+            out.insert(name.to_string(), exe.into());
+        }
+    }
+    Ok(out)
+}
+
+/// What example `name` prints.
+fn run_example(
+    executables: &std::collections::HashMap<String, std::path::PathBuf>,
+    name: &str,
+) -> Result<String> {
+    let exe = executables.get(name).with_context(|| format!("cargo built no example {name}"))?;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let out =
+        Command::new(exe).current_dir(root).output().with_context(|| format!("running {}", exe.display()))?;
+    if !out.status.success() {
+        bail!("example {name} failed:\n{}", String::from_utf8_lossy(&out.stderr));
+    }
+    Ok(String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
 fn cargo_output(args: &[&str]) -> Result<String> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
@@ -54,31 +118,37 @@ fn cargo_output(args: &[&str]) -> Result<String> {
 }
 
 pub fn run() -> Result<()> {
-    let bar = indicatif::ProgressBar::new(
-        CRATES.iter().map(|(_, f)| f.len() as u64 + 2).sum::<u64>() + EXAMPLES.len() as u64 + 1,
-    );
-    for (krate, features) in CRATES {
-        bar.set_message(format!("{krate}: feature sets"));
-        cargo_output(&["check", "-q", "-p", krate, "--no-default-features"])?;
-        bar.inc(1);
-        for f in *features {
-            cargo_output(&["check", "-q", "-p", krate, "--no-default-features", "--features", f])?;
-            bar.inc(1);
-        }
-        // All features are the default set, which clippy and the tests have built already.
+    let bar = indicatif::ProgressBar::new(feature_sets().len() as u64 + EXAMPLES.len() as u64 + 1);
+    for (what, args) in feature_sets() {
+        bar.set_message(what);
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        timed(&args, cargo_output)?;
         bar.inc(1);
     }
+    bar.set_message("examples");
+    // The tests built every example with the workspace's features already; the serial ones
+    // build together, as their dev-dependencies ask for the same features.
+    let parallel =
+        timed(&["build", "-q", "--workspace", "--examples", "--message-format=json"], cargo_output)?;
+    let mut serial_build =
+        vec!["build", "-q", "--no-default-features", "--examples", "--message-format=json"];
+    for (krate, _, _, compare_serial) in EXAMPLES {
+        if *compare_serial {
+            serial_build.extend(["-p", krate]);
+        }
+    }
+    let serial = timed(&serial_build, cargo_output)?;
+    let (parallel, serial) = (executables(&parallel)?, executables(&serial)?);
     for (krate, example, expected, compare_serial) in EXAMPLES {
         bar.set_message(format!("{krate}: example {example}"));
-        let parallel = cargo_output(&["run", "-q", "-p", krate, "--example", example])?;
-        if !parallel.contains(expected) {
-            bail!("{krate} example {example} should print {expected:?}; it printed:\n{parallel}");
+        let printed = run_example(&parallel, example)?;
+        if !printed.contains(expected) {
+            bail!("{krate} example {example} should print {expected:?}; it printed:\n{printed}");
         }
         if *compare_serial {
-            let serial =
-                cargo_output(&["run", "-q", "-p", krate, "--no-default-features", "--example", example])?;
-            if parallel != serial {
-                bail!("{krate} example {example} prints differently in serial:\n{parallel}\n---\n{serial}");
+            let alone = run_example(&serial, example)?;
+            if printed != alone {
+                bail!("{krate} example {example} prints differently in serial:\n{printed}\n---\n{alone}");
             }
         }
         bar.inc(1);

@@ -32,7 +32,7 @@ mod solve;
 
 pub use crate::fill::{Fill, dilate_gutter, fill, push_pull};
 pub use crate::solve::{
-    AboveOne, AlbedoStats, Calibration, Captured, Counts, DEFAULT_FLOOR, RIM_RELIABILITY, Solution,
+    AboveOne, AlbedoStats, Calibration, Captured, Counts, DEFAULT_FLOOR, Indirect, RIM_RELIABILITY, Solution,
     SolveOptions, TexelStatus, classify, solve,
 };
 

@@ -64,11 +64,30 @@ pub struct SolveOptions<'a> {
     /// The E/π the mesh takes from each texel by shading itself (`relume-visibility`'s
     /// blocked light), the raster's size: E_vis = E(n) − blocked. `None` is the paper's model.
     pub blocked: Option<&'a [Rgb<f32>]>,
+    /// The light the mesh throws on itself. `None` is the paper's model.
+    pub indirect: Option<Indirect<'a>>,
+}
+
+/// The light other points of the mesh send each texel, from their captured radiance
+/// (`relume-visibility`'s transport), the raster's size: E = E_vis + E_ind.
+#[derive(Clone, Copy, Debug)]
+pub struct Indirect<'a> {
+    /// E_ind/π per texel.
+    pub light: &'a [Rgb<f32>],
+    /// Per texel, the share of E_ind read from texels that cannot be trusted (clipped, or
+    /// filled where nothing covers): the texel's confidence drops by that share of its light.
+    pub untrusted: &'a [f32],
 }
 
 impl Default for SolveOptions<'_> {
     fn default() -> Self {
-        SolveOptions { floor: DEFAULT_FLOOR, above_one: AboveOne::Flag, calibration: None, blocked: None }
+        SolveOptions {
+            floor: DEFAULT_FLOOR,
+            above_one: AboveOne::Flag,
+            calibration: None,
+            blocked: None,
+            indirect: None,
+        }
     }
 }
 
@@ -219,6 +238,20 @@ fn validate(raster: &UvRaster, captured: &Captured, options: &SolveOptions) -> R
         let detail = format!("{} texels, but the texture has {w}x{h}", blocked.len());
         return Err(Error::new("the blocked light", ErrorKind::SizeMismatch, detail));
     }
+    if let Some(indirect) = options.indirect {
+        for (what, len) in
+            [("the indirect light", indirect.light.len()), ("its untrusted share", indirect.untrusted.len())]
+        {
+            if len != w * h {
+                let detail = format!("{len} texels, but the texture has {w}x{h}");
+                return Err(Error::new(what, ErrorKind::SizeMismatch, detail));
+            }
+        }
+        if indirect.light.iter().flatten().chain(indirect.untrusted).any(|v| !v.is_finite() || *v < 0.0) {
+            let detail = "a value is negative or not finite";
+            return Err(Error::new("the indirect light", ErrorKind::Invalid, detail));
+        }
+    }
     Ok(())
 }
 
@@ -232,11 +265,14 @@ struct Lighting {
     floor: Rgb<f32>,
 }
 
+/// The indirect light and the scale that brings it into the probe's units.
+type ScaledIndirect<'a> = (Indirect<'a>, f32);
+
 fn light_texels(
     raster: &UvRaster,
     irradiance: &dyn Irradiance,
     probe: &Probe,
-    (floor, blocked): (f32, Option<&[Rgb<f32>]>),
+    (floor, blocked, indirect): (f32, Option<&[Rgb<f32>]>, Option<ScaledIndirect>),
 ) -> Result<Lighting, Error> {
     let covered: Vec<usize> =
         (0..raster.triangle.len()).filter(|&i| raster.triangle[i] != NO_TRIANGLE).collect();
@@ -244,12 +280,12 @@ fn light_texels(
         covered.par_iter().map(|&i| Direction::new(glam::Vec3::from(raster.normal[i]))).collect();
     let usable: Vec<Direction> = normals.iter().flatten().copied().collect();
     let mut e = irradiance.eval_batch(&usable);
-    if let Some(blocked) = blocked {
-        // The usable normals' texels, in order: E_vis = E(n) − blocked, never below 0.
-        let texels = covered.iter().zip(&normals).filter(|(_, n)| n.is_some()).map(|(i, _)| *i);
-        for (v, i) in e.iter_mut().zip(texels) {
-            *v = [0, 1, 2].map(|c| (v[c] - blocked[i][c]).max(0.0));
-        }
+    // The usable normals' texels, in order: E = max(0, E(n) − blocked) + E_ind.
+    let texels = covered.iter().zip(&normals).filter(|(_, n)| n.is_some()).map(|(i, _)| *i);
+    for (v, i) in e.iter_mut().zip(texels) {
+        let lost = blocked.map_or([0.0; 3], |b| b[i]);
+        let thrown = indirect.map_or([0.0; 3], |(d, scale)| d.light[i].map(|v| v * scale));
+        *v = [0, 1, 2].map(|c| (v[c] - lost[c]).max(0.0) + thrown[c]);
     }
     let rim = unreliable_share(probe, RIM_RELIABILITY, &usable, &e)?;
     let mut max = [0.0f32; 3];
@@ -326,6 +362,10 @@ fn statistics(albedo: &[Rgb<f32>], status: &[TexelStatus]) -> AlbedoStats {
 /// A texel is valid when some triangle covers it, its normal is usable, the capture did not
 /// clip, and E/π is at least the floor in every channel ([`classify`]). Invalid texels stay
 /// black with confidence 0; [`crate::fill`] fills them from their neighbours.
+///
+/// With a calibration, the captured radiance is in unknown units, and so is the indirect light
+/// gathered from it, while the probe's is not: the solve is repeated with the indirect light
+/// in the calibrated units until the calibration scale settles.
 pub fn solve(
     raster: &UvRaster,
     captured: &Captured,
@@ -334,8 +374,40 @@ pub fn solve(
     options: &SolveOptions,
 ) -> Result<Solution, Error> {
     validate(raster, captured, options)?;
+    let mut solution = solve_once(raster, captured, (irradiance, probe), options, 1.0)?;
+    if options.indirect.is_none() || options.calibration.is_none() {
+        return Ok(solution);
+    }
+    for _ in 0..CALIBRATION_ROUNDS {
+        let previous = solution.scale;
+        // Each round's calibration scales the captured radiance itself: the next round's
+        // indirect light takes that scale.
+        solution = solve_once(raster, captured, (irradiance, probe), options, previous)?;
+        if (solution.scale / previous - 1.0).abs() < CALIBRATION_SETTLED {
+            break;
+        }
+    }
+    Ok(solution)
+}
+
+/// Rounds of the calibrated solve with indirect light, at most: each shrinks the scale's change
+/// by the indirect share of the card's light.
+const CALIBRATION_ROUNDS: usize = 8;
+
+/// The calibration scale has settled when a round changes it by less than this.
+const CALIBRATION_SETTLED: f32 = 1e-5;
+
+/// One solve, the indirect light scaled by `indirect_scale` into the probe's units.
+fn solve_once(
+    raster: &UvRaster,
+    captured: &Captured,
+    (irradiance, probe): (&dyn Irradiance, &Probe),
+    options: &SolveOptions,
+    indirect_scale: f32,
+) -> Result<Solution, Error> {
     let (w, h) = (raster.width, raster.height);
-    let lighting = light_texels(raster, irradiance, probe, (options.floor, options.blocked))?;
+    let indirect = options.indirect.map(|d| (d, indirect_scale));
+    let lighting = light_texels(raster, irradiance, probe, (options.floor, options.blocked, indirect))?;
     let floor = lighting.floor;
     let floor_lum = luminance(floor);
     let mut status = vec![TexelStatus::Empty; w * h];
@@ -368,7 +440,12 @@ pub fn solve(
                 let le = captured.emission.map_or([0.0; 3], |img| img.pixels()[i]);
                 albedo[i] = divide(captured.radiance.pixels()[i], le, e, &mut counts.negative_radiance);
                 counts.valid += 1;
-                confidences[i] = confidence(e, floor_lum, raster.coverage[i], raster.overlap[i], share);
+                let untrusted = options.indirect.map_or(0.0, |d| {
+                    let thrown = luminance(d.light[i]) * indirect_scale;
+                    (d.untrusted[i] * thrown / luminance(e).max(f32::MIN_POSITIVE)).min(1.0)
+                });
+                confidences[i] = confidence(e, floor_lum, raster.coverage[i], raster.overlap[i], share)
+                    * (1.0 - untrusted);
             }
         }
     }

@@ -3,8 +3,8 @@
 
 use glam::{Vec2, Vec3};
 use relume_albedo::{
-    AboveOne, Calibration, Captured, ErrorKind, Fill, Solution, SolveOptions, TexelStatus, classify,
-    dilate_gutter, fill, push_pull, solve,
+    AboveOne, Calibration, Captured, ErrorKind, Fill, Indirect, Solution, SolveOptions, TexelStatus,
+    classify, dilate_gutter, fill, push_pull, solve,
 };
 use relume_prefilter::{Method, Window, auto, build};
 use relume_probe::{Direction, HdrImage, Mapping, Probe, Rotation};
@@ -273,6 +273,51 @@ fn calibration_against_a_grey_card_recovers_an_unknown_exposure() {
     let bad =
         SolveOptions { calibration: Some(Calibration { value: 0.18, mask: &none }), ..Default::default() };
     assert!(solve(&raster, &captured(&radiance), e.as_ref(), &probe, &bad).is_err());
+}
+
+#[test]
+fn indirect_light_in_the_captures_units_is_calibrated_with_it_and_its_untrusted_share_lowers_confidence() {
+    let probe = sky(0.0);
+    let raster = sphere_raster();
+    let truth = |x: usize, y: usize| if x < W / 3 { [0.18; 3] } else { true_albedo(x, y) };
+    // The mesh's own light on each texel, E_ind/π: any positive field, here a ramp in u.
+    let thrown: Vec<[f32; 3]> = (0..W * H).map(|i| [0.1 + 0.4 * (i % W) as f32 / W as f32; 3]).collect();
+    let direct = forward(&raster, &probe, truth);
+    let gain = 0.37;
+    let radiance = HdrImage::from_fn(W, H, |x, y| {
+        let (i, rho) = (y * W + x, truth(x, y));
+        [0, 1, 2].map(|c| gain * (direct.get(x, y)[c] + rho[c] * thrown[i][c]))
+    });
+    // Gathered from the capture, the indirect light carries the capture's unknown gain too.
+    let light: Vec<[f32; 3]> = thrown.iter().map(|v| v.map(|x| x * gain)).collect();
+    let mask: Vec<bool> = (0..W * H).map(|i| i % W < W / 3).collect();
+    let e = build(&probe, &Method::Exact { level: 0 }).unwrap();
+    let solve_with = |untrusted: &[f32]| {
+        let options = SolveOptions {
+            calibration: Some(Calibration { value: 0.18, mask: &mask }),
+            indirect: Some(Indirect { light: &light, untrusted }),
+            ..Default::default()
+        };
+        solve(&raster, &captured(&radiance), e.as_ref(), &probe, &options).unwrap()
+    };
+    let trusted = solve_with(&vec![0.0; W * H]);
+    assert!((trusted.scale - 1.0 / gain).abs() < 1e-3 * trusted.scale, "scale {}", trusted.scale);
+    let (max, _) = albedo_error(&trusted, truth);
+    assert!(max < 2e-3, "{max}");
+    // Half of every texel's indirect light read from untrusted texels: confidence drops by half
+    // the indirect share of its light.
+    let half = solve_with(&vec![0.5; W * H]);
+    let mut checked = 0;
+    for i in 0..W * H {
+        if trusted.status[i] != TexelStatus::Valid || trusted.confidence[i] == 0.0 {
+            continue;
+        }
+        let share = thrown[i][1] / relume_probe::luminance(trusted.irradiance[i]);
+        let expect = trusted.confidence[i] * (1.0 - 0.5 * share);
+        assert!((half.confidence[i] - expect).abs() < 1e-3, "texel {i}: {} vs {expect}", half.confidence[i]);
+        checked += 1;
+    }
+    assert!(checked > 1000, "{checked}");
 }
 
 #[test]

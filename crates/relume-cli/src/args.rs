@@ -275,6 +275,36 @@ pub struct VisibilityOption {
     pub visibility: VisibilityArg,
 }
 
+/// The light the mesh throws on itself, when delighting.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Default)]
+pub enum InterreflectionArg {
+    /// Add to each texel's light what the captured texture sends it from the mesh's other points.
+    #[default]
+    Captured,
+    /// The mesh throws no light on itself (as the previous release solved it).
+    Off,
+}
+
+/// Interreflection, when delighting.
+#[derive(Args, Debug, Clone)]
+#[command(next_help_heading = "Visibility")]
+pub struct InterreflectionOption {
+    /// The light the mesh throws on itself: captured (read from the captured texture where
+    /// the blocked rays land; needs --visibility auto or on) or off.
+    #[arg(long, value_enum, default_value_t)]
+    pub interreflection: InterreflectionArg,
+}
+
+/// Interreflection, when relighting.
+#[derive(Args, Debug, Clone)]
+#[command(next_help_heading = "Visibility")]
+pub struct BouncesOption {
+    /// Bounces of the mesh's own light: auto (until no texel changes by 0.1%, at most 16) or
+    /// N; 0 is direct light only. Needs --visibility auto or on.
+    #[arg(long, value_name = "N|auto", default_value = "auto", value_parser = values::bounces)]
+    pub bounces: relume_visibility::Bounces,
+}
+
 /// How a linear image becomes a PNG preview.
 #[derive(Args, Debug, Clone)]
 #[command(next_help_heading = "Preview")]
@@ -665,6 +695,9 @@ pub struct DelightArgs {
     /// Self-shadowing.
     #[command(flatten)]
     pub visibility: VisibilityOption,
+    /// The light the mesh throws on itself.
+    #[command(flatten)]
+    pub interreflection: InterreflectionOption,
     /// Texels with E below this fraction of the largest E over the mesh are invalid.
     #[arg(long, value_name = "F", default_value_t = relume_albedo::DEFAULT_FLOOR, value_parser = values::fraction, allow_negative_numbers = true, help_heading = "Solve")]
     pub irradiance_floor: f32,
@@ -739,6 +772,9 @@ pub struct RelightArgs {
     /// Self-shadowing under the new probe.
     #[command(flatten)]
     pub visibility: VisibilityOption,
+    /// The light the mesh throws on itself.
+    #[command(flatten)]
+    pub bounces: BouncesOption,
     /// Input image rules.
     #[command(flatten)]
     pub images: ImageInput,
@@ -816,6 +852,9 @@ pub struct RenderArgs {
     /// Self-shadowing under the new probe (with --albedo).
     #[command(flatten)]
     pub visibility: VisibilityOption,
+    /// The light the mesh throws on itself (with --albedo).
+    #[command(flatten)]
+    pub bounces: BouncesOption,
     /// Input image rules.
     #[command(flatten)]
     pub images: ImageInput,

@@ -170,6 +170,15 @@ pub const SOLVE_PER_TEXEL: u64 = (1 + 12 + 4 + 12) + (8 + 16 + 12 + 12);
 /// samples (80 bytes for about 600 samples, kept for a quarter of them to lend) and answers.
 pub const VISIBILITY_PER_TEXEL: u64 = 17 + 28 + 20 + 40;
 
+/// Delighting's interreflection per texel: the transport's texels between gather points with
+/// their four corners (36), and while it is built each traced texel's corners (40); then the
+/// gathered light, its untrusted share and the clipped texels' light (32) once those are gone.
+pub const INTERREFLECTION_PER_TEXEL: u64 = 36 + 40;
+
+/// Relighting's bounces per texel: the transport as above (36), and the direct, current, next
+/// and gathered radiance (48) once its construction's corners are gone.
+pub const BOUNCES_PER_TEXEL: u64 = 36 + 48;
+
 /// Relighting per texel: the relit texture and the covered texels' irradiance.
 pub const RELIGHT_PER_TEXEL: u64 = 12 + 12;
 

@@ -223,6 +223,18 @@ pub fn clip_level(text: &str) -> Result<ClipLevel, String> {
     }
 }
 
+/// `--bounces N|auto`: how many times relighting passes the mesh's light back onto itself.
+pub fn bounces(text: &str) -> Result<relume_visibility::Bounces, String> {
+    let max = relume_visibility::MAX_BOUNCES;
+    match text.trim() {
+        "auto" => Ok(relume_visibility::Bounces::Auto),
+        other => match other.parse::<u32>() {
+            Ok(n) if n <= max => Ok(relume_visibility::Bounces::Fixed(n)),
+            _ => Err(format!("expected auto or a count from 0 to {max}")),
+        },
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -231,6 +243,12 @@ mod tests {
     #[test]
     fn values_parse_or_say_why_not() {
         assert_eq!(size("512"), Ok(Size::Side(512)));
+        assert_eq!(bounces("auto"), Ok(relume_visibility::Bounces::Auto));
+        assert_eq!(bounces("0"), Ok(relume_visibility::Bounces::Fixed(0)));
+        assert_eq!(bounces("16"), Ok(relume_visibility::Bounces::Fixed(16)));
+        for bad in ["17", "-1", "many"] {
+            assert!(bounces(bad).unwrap_err().starts_with("expected auto or a count"), "{bad}");
+        }
         assert_eq!(size("128x64"), Ok(Size::Exact(128, 64)));
         assert_eq!(size("128X64"), Ok(Size::Exact(128, 64)));
         for bad in ["0", "0x16", "65537", "12x", "x", "-5", "big"] {

@@ -2,9 +2,14 @@
 //! what every report says about it.
 
 use anyhow::Result;
+use relume_prefilter::{Irradiance, Rgb};
 use relume_probe::Probe;
+use relume_probe::{HdrImage, luminance};
 use relume_raster::{Mesh, UvRaster};
-use relume_visibility::{Correction, Lights, Mode, Occluders, Visibility, texel_visibility};
+use relume_render::relight_texture;
+use relume_visibility::{
+    Bounced, Bounces, Correction, Lights, Mode, Occluders, Transport, Visibility, bounce, texel_visibility,
+};
 use serde::Serialize;
 
 use crate::args::VisibilityArg;
@@ -15,6 +20,8 @@ const HORIZON_SHARE_OF_TOLERANCE: f32 = 0.5;
 
 /// A visibility pass and its report.
 pub struct Shadows {
+    /// The mesh's triangles, for the rays that follow.
+    pub occluders: Occluders,
     /// Per texel, what the mesh blocks.
     pub visibility: Visibility,
     /// What the report says.
@@ -81,19 +88,19 @@ pub fn shadows(
         VisibilityArg::Auto => Mode::Auto { tolerance: tolerance as f32 * HORIZON_SHARE_OF_TOLERANCE },
     };
     let lights = Lights::from_probe(probe)?;
-    Ok(Some(pass(&Occluders::new(mesh)?, (mesh, raster), &lights, mode)))
+    Ok(Some(pass(Occluders::new(mesh)?, (mesh, raster), &lights, mode)))
 }
 
 /// The visibility of `raster` (rasterised from `mesh`) under `lights`, with its report.
 pub fn pass(
-    occluders: &Occluders,
+    occluders: Occluders,
     (mesh, raster): (&Mesh, &UvRaster),
     lights: &Lights,
     mode: Mode,
 ) -> Shadows {
-    let visibility = texel_visibility(occluders, mesh, raster, lights, mode);
-    let report = report(&visibility, occluders, mesh, mode);
-    Shadows { visibility, report }
+    let visibility = texel_visibility(&occluders, mesh, raster, lights, mode);
+    let report = report(&visibility, &occluders, mesh, mode);
+    Shadows { occluders, visibility, report }
 }
 
 fn report(v: &Visibility, occluders: &Occluders, mesh: &Mesh, mode: Mode) -> VisibilityReport {
@@ -162,4 +169,163 @@ pub fn warnings(report: &VisibilityReport) -> Vec<String> {
         out.push(format!("{} degenerate triangles block no light", report.degenerate_triangles));
     }
     out
+}
+
+/// The `interreflection` part of a report: how the mesh's light on itself was gathered, what
+/// share of the light it is, and for relighting, how the bounces converged.
+#[derive(Serialize)]
+pub struct InterreflectionReport {
+    /// `captured` when delighting; `auto` or the count asked for when relighting.
+    mode: String,
+    /// Texels that cast their own closest-hit rays, and texels read between them.
+    gather_points: usize,
+    interpolated_texels: usize,
+    rays: u64,
+    /// Of the light's directions (cosine-weighted) that meet the mesh, the share that see the
+    /// back of a face (or the surface itself, below its face plane): they bring no light.
+    back_hit_share: f64,
+    /// Front hits with no covered texel near: they bring no light.
+    lost_hits: u64,
+    gather_ms: f64,
+    /// E_ind/E over covered texels, by luminance.
+    indirect_share_mean: f64,
+    indirect_share_p95: f64,
+    /// The share of covered texels whose indirect share passes 5%.
+    above_5_percent_share: f64,
+    /// Relighting: the bounces taken and the last one's largest relative change.
+    bounces: Option<u32>,
+    residual: Option<f32>,
+    /// After each bounce, its largest relative change.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    residuals: Vec<f32>,
+    /// One line for the terminal.
+    pub verdict: String,
+}
+
+/// The report of `transport`, with per texel the indirect light and the whole light (E/π).
+fn interreflection_report(
+    mode: String,
+    transport: &Transport,
+    (indirect, total): (&[Rgb<f32>], &[Rgb<f32>]),
+    bounced: Option<&Bounced>,
+) -> InterreflectionReport {
+    let s = &transport.stats;
+    let mut shares: Vec<f64> = (0..total.len())
+        .filter(|&i| luminance(total[i]) > 0.0)
+        .map(|i| (luminance(indirect[i]) / luminance(total[i])).clamp(0.0, 1.0) as f64)
+        .collect();
+    shares.sort_by(f64::total_cmp);
+    let n = shares.len().max(1) as f64;
+    let mean = shares.iter().sum::<f64>() / n;
+    let p95 =
+        shares.get((shares.len() * 95 / 100).min(shares.len().saturating_sub(1))).copied().unwrap_or(0.0);
+    let above = shares.iter().filter(|v| **v > 0.05).count() as f64 / n;
+    let (bounces, residual) = (bounced.map(|b| b.bounces), bounced.and_then(|b| b.residuals.last().copied()));
+    let mut verdict = format!(
+        "the mesh's own light is {:.1}% of the light on average, {:.1}% at the 95th percentile, above 5% on {:.1}% of texels",
+        100.0 * mean,
+        100.0 * p95,
+        100.0 * above
+    );
+    if let Some(b) = bounced {
+        verdict += &format!("; {} bounces, last change {:.3}%", b.bounces, 100.0 * residual.unwrap_or(0.0));
+    }
+    InterreflectionReport {
+        mode,
+        gather_points: s.points,
+        interpolated_texels: s.interpolated,
+        rays: s.rays,
+        back_hit_share: s.back_weight / (s.back_weight + s.front_weight).max(f64::MIN_POSITIVE),
+        lost_hits: s.lost_hits,
+        gather_ms: s.time.as_secs_f64() * 1e3,
+        indirect_share_mean: mean,
+        indirect_share_p95: p95,
+        above_5_percent_share: above,
+        bounces,
+        residual,
+        residuals: bounced.map(|b| b.residuals.clone()).unwrap_or_default(),
+        verdict,
+    }
+}
+
+/// The light the mesh throws on itself from its captured radiance, per texel E_ind/π and the
+/// share of it read from texels that cannot be trusted (clipped or uncovered).
+pub struct CapturedLight {
+    pub light: Vec<Rgb<f32>>,
+    pub untrusted: Vec<f32>,
+    pub transport: Transport,
+}
+
+/// Gathers `radiance` (the captured texture, per texel) over the mesh, `clipped` marking
+/// texels whose capture clipped.
+pub fn captured_light(
+    shadows: &Shadows,
+    (mesh, raster): (&Mesh, &UvRaster),
+    radiance: &[Rgb<f32>],
+    clipped: Option<&[bool]>,
+) -> CapturedLight {
+    let transport = Transport::new(&shadows.occluders, mesh, raster, &shadows.visibility);
+    let light = transport.gather(radiance);
+    let clipped_light = clipped.map(|c| {
+        let masked: Vec<Rgb<f32>> =
+            radiance.iter().zip(c).map(|(l, clip)| if *clip { *l } else { [0.0; 3] }).collect();
+        transport.gather(&masked)
+    });
+    let filled = transport.filled_share();
+    let untrusted = (0..light.len())
+        .map(|i| {
+            let all = luminance(light[i]);
+            let clipped = clipped_light.as_ref().map_or(0.0, |c| luminance(c[i]));
+            if all > 0.0 { (clipped / all + filled[i]).min(1.0) } else { 0.0 }
+        })
+        .collect();
+    CapturedLight { light, untrusted, transport }
+}
+
+/// The report of a delight's captured interreflection, `total` being the solve's E/π.
+pub fn captured_report(captured: &CapturedLight, total: &[Rgb<f32>]) -> InterreflectionReport {
+    interreflection_report("captured".into(), &captured.transport, (&captured.light, total), None)
+}
+
+/// Relit radiance `direct` (ρ·E_vis/π + Le per texel) with the bounces of the mesh's own light,
+/// and the report; `indirect` of the result is what to add to E_vis/π.
+pub fn bounced(
+    shadows: &Shadows,
+    (mesh, raster): (&Mesh, &UvRaster),
+    (albedo, direct): (&[Rgb<f32>], &[Rgb<f32>]),
+    bounces: Bounces,
+) -> (Bounced, InterreflectionReport) {
+    let transport = Transport::new(&shadows.occluders, mesh, raster, &shadows.visibility);
+    let lit = bounce(&transport, albedo, direct, bounces);
+    // The share of each texel's radiance that came back from the mesh: ρ·E_ind/π over L.
+    let ind: Vec<Rgb<f32>> =
+        (0..direct.len()).map(|i| [0, 1, 2].map(|c| albedo[i][c] * lit.indirect[i][c])).collect();
+    let mode = match bounces {
+        Bounces::Auto => "auto".to_string(),
+        Bounces::Fixed(n) => n.to_string(),
+    };
+    let report = interreflection_report(mode, &transport, (&ind, &lit.radiance), Some(&lit));
+    (lit, report)
+}
+
+/// The texture `albedo` relit under `irradiance` with the mesh's shadows, when given, and,
+/// unless `bounces` is 0, the light it throws on itself (with its report); plus the optional
+/// emission, grown `gutter` texels.
+pub fn relit(
+    (mesh, raster): (&Mesh, &UvRaster),
+    (albedo, emission): (&HdrImage, Option<&HdrImage>),
+    (irradiance, shadows): (&dyn Irradiance, Option<&Shadows>),
+    (bounces, gutter): (Bounces, usize),
+) -> Result<(HdrImage, Option<InterreflectionReport>)> {
+    let Some(shadows) = shadows else {
+        return Ok((relight_texture(raster, albedo, emission, (irradiance, None, None), gutter)?, None));
+    };
+    let blocked = Some(shadows.visibility.blocked.as_slice());
+    if bounces == Bounces::Fixed(0) {
+        return Ok((relight_texture(raster, albedo, emission, (irradiance, blocked, None), gutter)?, None));
+    }
+    let direct = relight_texture(raster, albedo, emission, (irradiance, blocked, None), 0)?;
+    let (lit, report) = bounced(shadows, (mesh, raster), (albedo.pixels(), direct.pixels()), bounces);
+    let lighting = (irradiance, blocked, Some(lit.indirect.as_slice()));
+    Ok((relight_texture(raster, albedo, emission, lighting, gutter)?, Some(report)))
 }

@@ -48,5 +48,5 @@ fn spot_relight_texture_2048(b: divan::Bencher) {
     )
     .unwrap();
     let albedo = HdrImage::filled(2048, 2048, [0.5; 3]);
-    b.bench(|| relight_texture(&raster, &albedo, None, (irradiance.as_ref(), None), 8).unwrap());
+    b.bench(|| relight_texture(&raster, &albedo, None, (irradiance.as_ref(), None, None), 8).unwrap());
 }

@@ -187,7 +187,7 @@ fn texture_space_relighting_of_a_constant_albedo_is_rho_times_l_and_grows_a_gutt
     let raster =
         rasterize(&uv_sphere(16, 32), &RasterOptions { gutter: 0, ..RasterOptions::new(64, 32) }).unwrap();
     let albedo = HdrImage::filled(64, 32, rho);
-    let relit = relight_texture(&raster, &albedo, None, (e.as_ref(), None), 4).unwrap();
+    let relit = relight_texture(&raster, &albedo, None, (e.as_ref(), None, None), 4).unwrap();
     for (i, p) in relit.pixels().iter().enumerate() {
         if raster.triangle[i] != relume_raster::NO_TRIANGLE {
             for k in 0..3 {
@@ -198,9 +198,11 @@ fn texture_space_relighting_of_a_constant_albedo_is_rho_times_l_and_grows_a_gutt
     }
     // Emission adds; a wrong-sized albedo is refused.
     let glow = HdrImage::filled(64, 32, [0.1; 3]);
-    let lit = relight_texture(&raster, &albedo, Some(&glow), (e.as_ref(), None), 0).unwrap();
+    let lit = relight_texture(&raster, &albedo, Some(&glow), (e.as_ref(), None, None), 0).unwrap();
     assert!((lit.get(32, 16)[0] - (0.5 + 0.1)).abs() < 5e-3);
-    assert!(relight_texture(&raster, &HdrImage::filled(32, 32, rho), None, (e.as_ref(), None), 0).is_err());
+    assert!(
+        relight_texture(&raster, &HdrImage::filled(32, 32, rho), None, (e.as_ref(), None, None), 0).is_err()
+    );
 }
 
 #[test]

@@ -1,5 +1,6 @@
-//! Occlusion rays per second on Spot and on a generated 1M-triangle mesh, and the whole
-//! visibility pass of Spot at 1024² under a real probe.
+//! Occlusion rays per second on Spot and on a generated 1M-triangle mesh, the whole
+//! visibility pass of Spot at 1024² under a real probe, and the light Spot throws on itself:
+//! the transport's closest-hit rays and one gather (what each bounce costs).
 //!
 //! `cargo bench -p relume-visibility`; the shared data is read from `../shared/data`.
 
@@ -7,7 +8,7 @@ use glam::Vec3;
 use relume_probe::io::{ReadOptions, read_image};
 use relume_probe::{Mapping, Probe, Rotation};
 use relume_raster::{LoadOptions, Mesh, RasterOptions, UvRange, load, rasterize, uv_sphere};
-use relume_visibility::{Lights, Mode, Occluders, texel_visibility};
+use relume_visibility::{Lights, Mode, Occluders, Transport, texel_visibility};
 
 fn main() {
     divan::main();
@@ -81,4 +82,34 @@ fn spot_1024_under_kiara(bencher: divan::Bencher) {
         eprintln!("{stats:?}");
         stats
     });
+}
+
+/// The light Spot throws on itself at 1024²: building the transport (the closest-hit rays),
+/// then one gather of a radiance texture, which each bounce of relighting repeats.
+#[divan::bench(sample_count = 3)]
+fn spot_1024_transport(bencher: divan::Bencher) {
+    let Some(mesh) = spot() else { return };
+    let raster =
+        rasterize(&mesh, &RasterOptions { uv_range: UvRange::Wrap, ..RasterOptions::new(1024, 1024) })
+            .unwrap();
+    let occluders = Occluders::new(&mesh).unwrap();
+    let visibility = texel_visibility(&occluders, &mesh, &raster, &Lights::uniform().unwrap(), Mode::On);
+    bencher.bench(|| {
+        let transport = Transport::new(&occluders, &mesh, &raster, &visibility);
+        eprintln!("{:?}", transport.stats);
+        transport.stats.rays
+    });
+}
+
+#[divan::bench(sample_count = 5)]
+fn spot_1024_gather(bencher: divan::Bencher) {
+    let Some(mesh) = spot() else { return };
+    let raster =
+        rasterize(&mesh, &RasterOptions { uv_range: UvRange::Wrap, ..RasterOptions::new(1024, 1024) })
+            .unwrap();
+    let occluders = Occluders::new(&mesh).unwrap();
+    let visibility = texel_visibility(&occluders, &mesh, &raster, &Lights::uniform().unwrap(), Mode::On);
+    let transport = Transport::new(&occluders, &mesh, &raster, &visibility);
+    let radiance = vec![[0.5f32; 3]; raster.triangle.len()];
+    bencher.bench(|| transport.gather(&radiance));
 }

@@ -1,4 +1,5 @@
-//! Where a mesh shades itself: for every texel of a UV raster, the light its own mesh blocks.
+//! Where a mesh shades itself and lights itself: for every texel of a UV raster, the light its
+//! own mesh blocks, and the light the mesh's own surface sends it.
 //!
 //! The paper assumes an object casts no shadow on itself. With visibility V(x, ω),
 //! E_vis(x) = Σ_ω L(ω) V(x, ω) max(0, n·ω) dΩ, written here as E_vis = E(n) − E_blocked(x):
@@ -17,6 +18,11 @@
 //! sun's shadow keeps its edge; the rest of the probe is tested in coarse cells whose radiance
 //! moments are exact.
 //!
+//! The light the mesh throws on itself ([`Transport`]) is fixed once, by closest-hit rays from
+//! gather points, as a sparse linear map from a radiance texture to E_ind/π: delighting applies
+//! it to the captured texture, and relighting ([`bounce`]) once per bounce, so that bounces cost
+//! texture reads, not rays.
+//!
 //! ```
 //! use relume_raster::{RasterOptions, rasterize, uv_sphere};
 //! use relume_visibility::{Lights, Mode, Occluders, texel_visibility};
@@ -34,11 +40,15 @@ mod lights;
 mod maps;
 mod occluders;
 mod texels;
+mod transport;
 
 pub use crate::lights::{Lights, REMAINDER_CELLS};
 pub use crate::maps::{AmbientMaps, ambient_maps};
-pub use crate::occluders::{Occluders, boundary_edges};
+pub use crate::occluders::{Hit, Occluders, boundary_edges};
 pub use crate::texels::{Class, Correction, Mode, Stats, Visibility, texel_visibility};
+pub use crate::transport::{
+    Bounced, Bounces, CONVERGED, GATHER_DIRECTIONS, MAX_BOUNCES, Transport, TransportStats, bounce,
+};
 
 /// The error every relume library returns: what it is about, a kind to match on, the facts.
 pub use relume_probe::{Error, ErrorKind};

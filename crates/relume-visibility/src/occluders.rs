@@ -7,7 +7,7 @@ use glam::{Vec3, Vec3A};
 use obvhs::BvhBuildParams;
 use obvhs::bvh2::Bvh2;
 use obvhs::cwbvh::CwBvh;
-use obvhs::ray::Ray;
+use obvhs::ray::{Ray, RayHit};
 use obvhs::triangle::Triangle;
 use relume_raster::Mesh;
 
@@ -17,6 +17,8 @@ use crate::{Error, ErrorKind};
 pub struct Occluders {
     /// The non-degenerate triangles.
     triangles: Vec<Triangle>,
+    /// The mesh triangle each of them is.
+    faces: Vec<u32>,
     /// Each mesh triangle's unit geometric normal, by its winding; zero when degenerate.
     normals: Vec<Vec3>,
     rays: CwBvh,
@@ -29,6 +31,17 @@ pub struct Occluders {
     pub degenerate: usize,
     /// Time spent building both BVHs.
     pub build_time: Duration,
+}
+
+/// Where a ray first meets the mesh.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    /// The mesh triangle.
+    pub face: u32,
+    /// The point on it.
+    pub point: Vec3,
+    /// Whether the ray meets the side its winding's normal faces.
+    pub front: bool,
 }
 
 /// A ray leaves the surface by 1e-5 of its origin's largest coordinate (as Mitsuba offsets by
@@ -52,13 +65,14 @@ impl Occluders {
         }
         let start = Instant::now();
         let mut normals = Vec::with_capacity(mesh.triangles.len());
-        let mut triangles = Vec::new();
-        for t in &mesh.triangles {
+        let (mut triangles, mut faces) = (Vec::new(), Vec::new());
+        for (face, t) in mesh.triangles.iter().enumerate() {
             let [a, b, c] = t.map(|i| mesh.positions[i as usize]);
             let n = (b - a).cross(c - a).normalize_or_zero();
             normals.push(n);
             if n != Vec3::ZERO {
                 triangles.push(Triangle { v0: a.into(), v1: b.into(), v2: c.into() });
+                faces.push(face as u32);
             }
         }
         if triangles.is_empty() {
@@ -82,6 +96,7 @@ impl Occluders {
         Ok(Occluders {
             degenerate: mesh.triangles.len() - triangles.len(),
             triangles,
+            faces,
             normals,
             rays,
             boxes,
@@ -115,6 +130,23 @@ impl Occluders {
         self.rays.ray_traverse_miss(ray, |ray, id| {
             self.triangles[self.rays.primitive_indices[id] as usize].intersect(ray)
         })
+    }
+
+    /// The first surface a ray from `point` on a triangle with geometric normal `g` toward
+    /// unit `direction` (above that triangle's plane) meets, if any.
+    pub fn closest(&self, point: Vec3, g: Vec3, direction: Vec3) -> Option<Hit> {
+        let offset = (OFFSET * point.abs().max_element()).max(self.offset);
+        let origin = point + g * offset;
+        let ray = Ray::new_inf(origin.into(), direction.into());
+        let mut hit = RayHit::none();
+        let found = self.rays.ray_traverse(ray, &mut hit, |ray, id| {
+            self.triangles[self.rays.primitive_indices[id] as usize].intersect(ray)
+        });
+        if !found {
+            return None;
+        }
+        let face = self.faces[self.rays.primitive_indices[hit.primitive_id as usize] as usize];
+        Some(Hit { face, point: origin + direction * hit.t, front: self.normal(face).dot(direction) < 0.0 })
     }
 
     /// An upper bound on the sine of the elevation, above mesh triangle `face`'s plane, of any

@@ -51,6 +51,9 @@ pub struct Visibility {
     /// Per texel, the luminance of E/π before blocking, summed over the same samples; 0 where
     /// nothing was blocked.
     pub unblocked: Vec<f32>,
+    /// Per mesh triangle, an upper bound on the sine of the elevation above its plane that
+    /// any geometry reaches ([`Occluders::elevation_bound`]).
+    pub face_bound: Vec<f32>,
     /// What it took.
     pub stats: Stats,
 }
@@ -165,7 +168,7 @@ pub fn texel_visibility(
     let class = answers.iter().map(|a| a.class).collect();
     let blocked = answers.iter().map(|a| a.blocked).collect();
     let unblocked = answers.iter().map(|a| a.unblocked).collect();
-    Visibility { class, blocked, unblocked, stats }
+    Visibility { class, blocked, unblocked, face_bound: tops, stats }
 }
 
 /// Masks that texels on the coarser grids lend to finer levels: `slot` per texel into `masks`.

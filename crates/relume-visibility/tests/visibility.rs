@@ -1,10 +1,13 @@
 //! Visibility against closed forms (a wedge, a quad with tilted normals, a box's shadow), a
-//! fact of the shared bake, reuse against every texel's own rays, and thread counts.
+//! fact of the shared bake, reuse against every texel's own rays, and thread counts (for the
+//! shadows and for the light the mesh throws on itself).
 
 use glam::{Vec2, Vec3};
 use relume_probe::{HdrImage, Mapping, Probe, Rotation, luminance};
 use relume_raster::{Mesh, NO_TRIANGLE, RasterOptions, UvRaster, rasterize, uv_sphere};
-use relume_visibility::{Class, Lights, Mode, Occluders, Visibility, texel_visibility};
+use relume_visibility::{
+    Bounces, Class, Lights, Mode, Occluders, Transport, Visibility, bounce, texel_visibility,
+};
 
 /// A mesh of quads, each `[corner, edge u, edge v]` with its UV rectangle `[u0, v0, u1, v1]`,
 /// shading normals the face's unless `normal` says otherwise.
@@ -291,8 +294,21 @@ fn visibility_is_bit_identical_at_one_and_two_threads() {
     let (one, two) = (run(1), run(2));
     assert!(one.stats.rays > 0);
     assert_eq!(one.class, two.class);
-    let bits = |v: &Visibility| v.blocked.iter().flat_map(|b| b.map(f32::to_bits)).collect::<Vec<_>>();
-    assert_eq!(bits(&one), bits(&two));
+    let bits = |v: &[[f32; 3]]| v.iter().flat_map(|b| b.map(f32::to_bits)).collect::<Vec<_>>();
+    assert_eq!(bits(&one.blocked), bits(&two.blocked));
+    // The light Spot throws on itself, gathered and bounced, is the same at any thread count.
+    let albedo = vec![[0.8f32, 0.6, 0.4]; r.triangle.len()];
+    let bounced = |threads: usize, v: &Visibility| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let transport = Transport::new(&Occluders::new(&mesh).unwrap(), &mesh, &r, v);
+            let direct: Vec<[f32; 3]> = v.blocked.iter().map(|b| b.map(|x| 1.0 - x)).collect();
+            (transport.stats.front_hits, bounce(&transport, &albedo, &direct, Bounces::Fixed(3)))
+        })
+    };
+    let ((hits, one), (_, two)) = (bounced(1, &one), bounced(2, &two));
+    assert!(hits > 0);
+    assert_eq!(bits(&one.radiance), bits(&two.radiance));
 }
 
 #[test]

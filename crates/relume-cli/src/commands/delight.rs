@@ -1,20 +1,22 @@
 //! `relume delight`: the diffuse map from a mesh, its captured radiance texture and a probe.
 
 use anyhow::{Result, bail};
-use relume_albedo::{AboveOne, Calibration, Captured, Counts, Fill, Solution, SolveOptions, TexelStatus};
+use relume_albedo::{
+    AboveOne, Calibration, Captured, Counts, Fill, Indirect, Solution, SolveOptions, TexelStatus,
+};
 use relume_probe::io::WriteOptions;
 use relume_probe::{HdrImage, color::Tonemap};
 use relume_raster::Mesh;
 use serde::Serialize;
 
-use crate::args::DelightArgs;
+use crate::args::{DelightArgs, InterreflectionArg};
 use crate::inputs::{self, BadPixelPolicy, LoadedProbe, ProbePixels, Texture};
 use crate::lighting::{self, Selection};
 use crate::memory;
 use crate::outputs::{Kind, Outputs};
 use crate::report::{MethodReport, show_warnings};
 use crate::stages::{Stages, Timings};
-use crate::visibility::{self, Shadows, VisibilityReport};
+use crate::visibility::{self, CapturedLight, InterreflectionReport, Shadows, VisibilityReport};
 
 /// Everything `delight` reads.
 struct Inputs {
@@ -61,7 +63,7 @@ fn solve(
     args: &DelightArgs,
     inputs: &Inputs,
     raster: &relume_raster::UvRaster,
-    (selection, shadows): (&Selection, Option<&Shadows>),
+    (selection, shadows, thrown): (&Selection, Option<&Shadows>, Option<&CapturedLight>),
 ) -> Result<Solution> {
     let captured = Captured {
         radiance: &inputs.texture.image,
@@ -76,9 +78,28 @@ fn solve(
             _ => None,
         },
         blocked: shadows.map(|s| s.visibility.blocked.as_slice()),
+        indirect: thrown.map(|t| Indirect { light: &t.light, untrusted: &t.untrusted }),
     };
     let probe = &inputs.probe.probe;
     Ok(relume_albedo::solve(raster, &captured, selection.irradiance.as_ref(), probe, &options)?)
+}
+
+/// The light the mesh throws on itself from the captured texture, unless `--interreflection
+/// off` or there is no visibility pass.
+fn captured_light(
+    args: &DelightArgs,
+    inputs: &Inputs,
+    raster: &relume_raster::UvRaster,
+    shadows: Option<&Shadows>,
+) -> Option<CapturedLight> {
+    let shadows = shadows.filter(|_| args.interreflection.interreflection == InterreflectionArg::Captured)?;
+    let radiance = inputs.texture.image.pixels();
+    Some(visibility::captured_light(
+        shadows,
+        (&inputs.mesh, raster),
+        radiance,
+        inputs.texture.clipped.as_deref(),
+    ))
 }
 
 /// Plans the albedo, its PNG, the confidence map and the report.
@@ -105,10 +126,10 @@ fn memory_estimate(args: &DelightArgs) -> Result<memory::Estimate> {
     let texels = memory::pixels(&args.radiance);
     // The mesh, texture and probe are read side by side.
     let inputs = memory::mesh(&args.mesh) + probe + images;
-    let shadows = if args.visibility.visibility == crate::args::VisibilityArg::Off {
-        0
-    } else {
-        memory::VISIBILITY_PER_TEXEL
+    let shadows = match (args.visibility.visibility, args.interreflection.interreflection) {
+        (crate::args::VisibilityArg::Off, _) => 0,
+        (_, InterreflectionArg::Off) => memory::VISIBILITY_PER_TEXEL,
+        (_, InterreflectionArg::Captured) => memory::VISIBILITY_PER_TEXEL + memory::INTERREFLECTION_PER_TEXEL,
     };
     let per_texel = memory::RASTER_PER_TEXEL + memory::SOLVE_PER_TEXEL + shadows;
     let side = memory::side_that_fits(args.resources.limit(), inputs, per_texel + memory::IMAGE_PER_PIXEL);
@@ -262,6 +283,9 @@ struct DelightReport {
     /// The mesh's own shadows, unless `--visibility off`.
     #[serde(skip_serializing_if = "Option::is_none")]
     visibility: Option<VisibilityReport>,
+    /// The light the mesh throws on itself, unless `--interreflection off` or `--visibility off`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    interreflection: Option<InterreflectionReport>,
     memory: memory::MemoryReport,
     timings_ms: Timings,
     warnings: Vec<String>,
@@ -281,7 +305,8 @@ fn rim_share(solution: &Solution) -> Option<RimShare> {
 
 fn report(
     args: &DelightArgs,
-    (pixels, selection, visibility): (&ProbePixels, &Selection, Option<VisibilityReport>),
+    (pixels, selection): (&ProbePixels, &Selection),
+    (visibility, interreflection): (Option<VisibilityReport>, Option<InterreflectionReport>),
     solution: &Solution,
     (timings, memory): (Timings, memory::MemoryReport),
     warnings: Vec<String>,
@@ -302,6 +327,7 @@ fn report(
         texture_gain: args.units.gain(),
         mirror_ball_rim: rim_share(solution),
         visibility,
+        interreflection,
         memory,
         timings_ms: timings,
         warnings,
@@ -313,7 +339,7 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     let outputs = plan(args)?;
     let estimate = memory_estimate(args)?;
     estimate.check(args.resources.limit())?;
-    let stages = Stages::new(7);
+    let stages = Stages::new(8);
     let inputs = stages.run("load", "loading", || read_inputs(args))?;
     let size = (inputs.texture.image.width(), inputs.texture.image.height());
     let raster = stages.run("raster", "rasterising", || {
@@ -326,8 +352,13 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     let shadows = stages.run("visibility", "tracing the mesh's own shadows", || {
         visibility::shadows(args.visibility.visibility, &inputs.mesh, &raster, probe, args.method.tolerance)
     })?;
-    let mut solution =
-        stages.run("solve", "solving", || solve(args, &inputs, &raster, (&selection, shadows.as_ref())))?;
+    let thrown = stages.run("interreflection", "gathering the light the mesh throws on itself", || {
+        captured_light(args, &inputs, &raster, shadows.as_ref())
+    });
+    let mut solution = stages.run("solve", "solving", || {
+        solve(args, &inputs, &raster, (&selection, shadows.as_ref(), thrown.as_ref()))
+    })?;
+    let interreflection = thrown.as_ref().map(|t| visibility::captured_report(t, &solution.irradiance));
     stages.run("fill", "filling", || {
         relume_albedo::fill(&mut solution, if args.no_fill { Fill::Black } else { Fill::PushPull });
         relume_albedo::dilate_gutter(&mut solution, args.gutter.gutter);
@@ -343,6 +374,9 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     show_warnings(&warnings);
     if let Some(s) = &shadows {
         eprintln!("relume: visibility: {}", s.report.verdict);
+    }
+    if let Some(r) = &interreflection {
+        eprintln!("relume: interreflection: {}", r.verdict);
     }
     let c = solution.counts;
     let m = solution.stats.mean;
@@ -368,7 +402,8 @@ pub fn run(args: &DelightArgs) -> Result<()> {
         let visibility = shadows.map(|s| s.report);
         let report = report(
             args,
-            (&inputs.probe.pixels, &selection, visibility),
+            (&inputs.probe.pixels, &selection),
+            (visibility, interreflection),
             &solution,
             (timings, memory),
             warnings,

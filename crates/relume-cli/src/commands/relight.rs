@@ -1,11 +1,13 @@
 //! `relume relight`: a diffuse map relit in texture space under a new probe.
 
 use anyhow::Result;
+use relume_probe::HdrImage;
 use relume_probe::io::WriteOptions;
+use relume_raster::Mesh;
 use serde::Serialize;
 
 use crate::args::RelightArgs;
-use crate::inputs::{self, BadPixelPolicy, ProbePixels};
+use crate::inputs::{self, BadPixelPolicy, LoadedProbe, ProbePixels};
 use crate::lighting;
 use crate::memory;
 use crate::outputs::{Kind, Outputs};
@@ -13,7 +15,7 @@ use crate::preview;
 use crate::report::{MethodReport, show_warnings};
 use crate::stages::{Stages, Timings};
 use crate::values::ClipLevel;
-use crate::visibility::{self, VisibilityReport};
+use crate::visibility::{self, InterreflectionReport, VisibilityReport};
 
 /// The `--report` of `relume relight`.
 #[derive(Serialize)]
@@ -33,6 +35,9 @@ struct RelightReport {
     /// The mesh's own shadows under the new probe, unless `--visibility off`.
     #[serde(skip_serializing_if = "Option::is_none")]
     visibility: Option<VisibilityReport>,
+    /// The bounces of the mesh's own light, unless `--bounces 0` or `--visibility off`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    interreflection: Option<InterreflectionReport>,
     memory: memory::MemoryReport,
     timings_ms: Timings,
     warnings: Vec<String>,
@@ -59,10 +64,10 @@ fn memory_estimate(args: &RelightArgs) -> Result<memory::Estimate> {
         [Some(&args.albedo), args.emission.as_ref()].into_iter().flatten().map(|p| memory::image(p)).sum();
     let texels = memory::pixels(&args.albedo);
     let inputs = memory::mesh(&args.mesh) + probe + images;
-    let shadows = if args.visibility.visibility == crate::args::VisibilityArg::Off {
-        0
-    } else {
-        memory::VISIBILITY_PER_TEXEL
+    let shadows = match (args.visibility.visibility, args.bounces.bounces) {
+        (crate::args::VisibilityArg::Off, _) => 0,
+        (_, relume_visibility::Bounces::Fixed(0)) => memory::VISIBILITY_PER_TEXEL,
+        _ => memory::VISIBILITY_PER_TEXEL + memory::BOUNCES_PER_TEXEL,
     };
     let per_texel = memory::RASTER_PER_TEXEL + memory::RELIGHT_PER_TEXEL + shadows;
     let side = memory::side_that_fits(args.resources.limit(), inputs, per_texel + memory::IMAGE_PER_PIXEL);
@@ -88,25 +93,28 @@ fn write(args: &RelightArgs, relit: &relume_probe::HdrImage, exposure: f32, outp
     Ok(())
 }
 
+/// The mesh, the albedo, the optional emission and the probe.
+fn load(args: &RelightArgs) -> Result<(Mesh, HdrImage, Option<HdrImage>, LoadedProbe)> {
+    let mesh = inputs::mesh(&args.mesh, &args.mesh_input)?;
+    let albedo = inputs::texture(&args.albedo, &args.images, 1.0, ClipLevel(None))?.image;
+    let size = (albedo.width(), albedo.height());
+    let emission = args
+        .emission
+        .as_ref()
+        .map(|p| inputs::texture_of_size(p, &args.images, 1.0, size, "emission").map(|t| t.image))
+        .transpose()?;
+    let l = &args.lighting;
+    let probe = inputs::probe(&l.probe, &l.probe_input, &args.images, BadPixelPolicy::Refuse)?;
+    Ok((mesh, albedo, emission, probe))
+}
+
 /// `relume relight`
 pub fn run(args: &RelightArgs) -> Result<()> {
     let outputs = plan(args)?;
     let estimate = memory_estimate(args)?;
     estimate.check(args.resources.limit())?;
     let stages = Stages::new(6);
-    let (mesh, albedo, emission, probe) = stages.run("load", "loading", || -> Result<_> {
-        let mesh = inputs::mesh(&args.mesh, &args.mesh_input)?;
-        let albedo = inputs::texture(&args.albedo, &args.images, 1.0, ClipLevel(None))?.image;
-        let size = (albedo.width(), albedo.height());
-        let emission = args
-            .emission
-            .as_ref()
-            .map(|p| inputs::texture_of_size(p, &args.images, 1.0, size, "emission").map(|t| t.image))
-            .transpose()?;
-        let l = &args.lighting;
-        let probe = inputs::probe(&l.probe, &l.probe_input, &args.images, BadPixelPolicy::Refuse)?;
-        Ok((mesh, albedo, emission, probe))
-    })?;
+    let (mesh, albedo, emission, probe) = stages.run("load", "loading", || load(args))?;
     let size = (albedo.width(), albedo.height());
     let raster = stages
         .run("raster", "rasterising", || inputs::raster(&mesh, &args.mesh, &args.mesh_input, size, 0))?;
@@ -122,10 +130,10 @@ pub fn run(args: &RelightArgs) -> Result<()> {
             args.lighting.method.tolerance,
         )
     })?;
-    let relit = stages.run("relight", "relighting", || {
-        let lighting =
-            (selection.irradiance.as_ref(), shadows.as_ref().map(|s| s.visibility.blocked.as_slice()));
-        relume_render::relight_texture(&raster, &albedo, emission.as_ref(), lighting, args.gutter.gutter)
+    let (relit, interreflection) = stages.run("relight", "relighting", || {
+        let light = (selection.irradiance.as_ref(), shadows.as_ref());
+        let textures = (&albedo, emission.as_ref());
+        visibility::relit((&mesh, &raster), textures, light, (args.bounces.bounces, args.gutter.gutter))
     })?;
     let exposure = preview::stops(args.preview.exposure, &relit);
     stages.run("write", "writing", || write(args, &relit, exposure, &outputs))?;
@@ -137,6 +145,9 @@ pub fn run(args: &RelightArgs) -> Result<()> {
     show_warnings(&warnings);
     if let Some(s) = &shadows {
         eprintln!("relume: visibility: {}", s.report.verdict);
+    }
+    if let Some(r) = &interreflection {
+        eprintln!("relume: interreflection: {}", r.verdict);
     }
     eprintln!(
         "relume: relit {}x{} under {} with {} (estimated max relative error {:.4}) -> {}",
@@ -158,6 +169,7 @@ pub fn run(args: &RelightArgs) -> Result<()> {
         method: MethodReport::new(&selection, args.lighting.method.tolerance),
         preview_exposure: args.png.as_ref().map(|_| exposure),
         visibility: shadows.map(|s| s.report),
+        interreflection,
         memory: memory::MemoryReport::now(estimate.bytes, args.resources.limit()),
         timings_ms: stages.finish(),
         warnings,

@@ -20,7 +20,7 @@ use crate::report::{MethodReport, Normals, show_warnings};
 use crate::stages::{Stages, Timings};
 use crate::values::Background;
 use crate::values::ClipLevel;
-use crate::visibility::{self, VisibilityReport};
+use crate::visibility::{self, InterreflectionReport, VisibilityReport};
 
 /// Everything `render` reads.
 struct Inputs {
@@ -103,11 +103,7 @@ fn select(args: &RenderArgs, inputs: &Inputs, (w, h): (usize, usize)) -> Result<
 
 /// With `--visibility` and an albedo: the mesh's shadows under the probe, and the relit texture
 /// that carries them when any texel is shaded (`None` keeps the per-pixel relighting, unchanged).
-fn shadowed(
-    args: &RenderArgs,
-    inputs: &Inputs,
-    selection: Option<&Selection>,
-) -> Result<Option<(Option<HdrImage>, VisibilityReport)>> {
+fn shadowed(args: &RenderArgs, inputs: &Inputs, selection: Option<&Selection>) -> Result<Option<Shaded>> {
     let (Some(albedo), Some(selection)) = (&inputs.albedo, selection) else { return Ok(None) };
     let size = (albedo.width(), albedo.height());
     let raster = inputs::raster(&inputs.mesh, &args.mesh, &args.mesh_input, size, 0)?;
@@ -124,12 +120,23 @@ fn shadowed(
     };
     let blocked = &shadows.visibility.blocked;
     if blocked.iter().all(|b| *b == [0.0; 3]) {
-        return Ok(Some((None, shadows.report)));
+        return Ok(Some((None, shadows.report, None)));
     }
-    let lighting = (selection.irradiance.as_ref(), Some(blocked.as_slice()));
-    let relit = relume_render::relight_texture(&raster, albedo, None, lighting, RELIT_GUTTER)?;
-    Ok(Some((Some(relit), shadows.report)))
+    let (relit, bounced) = visibility::relit(
+        (&inputs.mesh, &raster),
+        (albedo, None),
+        (selection.irradiance.as_ref(), Some(&shadows)),
+        (args.bounces.bounces, RELIT_GUTTER),
+    )?;
+    if let Some(r) = &bounced {
+        eprintln!("relume: interreflection: {}", r.verdict);
+    }
+    Ok(Some((Some(relit), shadows.report, bounced)))
 }
+
+/// The relit texture with the mesh's shadows and light on itself (`None` where no texel is
+/// shaded), and what the visibility pass and the bounces report.
+type Shaded = (Option<HdrImage>, VisibilityReport, Option<InterreflectionReport>);
 
 /// Texels of gutter around the shadowed texture's islands, so that mip-mapped reads at
 /// silhouettes stay on surface.
@@ -305,11 +312,19 @@ fn memory_estimate(args: &RenderArgs) -> Result<memory::Estimate> {
     let per_pixel = panels * (memory::FILM_PER_PIXEL + 4 * args.turntable.unwrap_or(0) as u64);
     let inputs = memory::mesh(&args.mesh) + probe + textures;
     let side = memory::side_that_fits(args.resources.limit(), inputs, per_pixel);
-    // With visibility, the albedo's raster, the pass and the shadowed texture and its mip map.
+    // With visibility, the albedo's raster, the pass, the bounces and the shadowed texture and
+    // its mip map.
     let shadows = match (&args.albedo, args.visibility.visibility) {
         (Some(albedo), VisibilityArg::Auto | VisibilityArg::On) => {
-            let per_texel =
-                memory::RASTER_PER_TEXEL + memory::VISIBILITY_PER_TEXEL + memory::RELIGHT_PER_TEXEL + 16;
+            let bounces = match args.bounces.bounces {
+                relume_visibility::Bounces::Fixed(0) => 0,
+                _ => memory::BOUNCES_PER_TEXEL,
+            };
+            let per_texel = memory::RASTER_PER_TEXEL
+                + memory::VISIBILITY_PER_TEXEL
+                + memory::RELIGHT_PER_TEXEL
+                + bounces
+                + 16;
             per_texel * memory::pixels(albedo)
         }
         _ => 0,
@@ -359,6 +374,9 @@ struct RenderReport {
     /// The mesh's own shadows under the probe, with --albedo unless `--visibility off`.
     #[serde(skip_serializing_if = "Option::is_none")]
     visibility: Option<VisibilityReport>,
+    /// The bounces of the mesh's own light, with --albedo unless `--bounces 0` or `--visibility off`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    interreflection: Option<InterreflectionReport>,
     memory: memory::MemoryReport,
     timings_ms: Timings,
     warnings: Vec<String>,
@@ -400,8 +418,11 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let shadows = stages.run("visibility", "tracing the mesh's own shadows", || {
         shadowed(args, &inputs, selection.as_ref())
     })?;
-    let (shadowed, visibility) = shadows.unzip();
-    let views = Views::new(args, &inputs, (selection.as_ref(), shadowed.flatten()), (w, h));
+    let (shadowed, visibility, interreflection) = match shadows {
+        Some((texture, visibility, bounced)) => (texture, Some(visibility), bounced),
+        None => (None, None, None),
+    };
+    let views = Views::new(args, &inputs, (selection.as_ref(), shadowed), (w, h));
     let image = stages
         .run("render", "rendering", || views.render(&camera))
         .with_context(|| format!("{}: rendering", args.mesh.display()))?;
@@ -444,6 +465,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         method: selection.as_ref().map(|s| MethodReport::new(s, args.lighting.method.tolerance)),
         preview_exposure: look.options.exposure,
         visibility,
+        interreflection,
         memory: memory::MemoryReport::now(estimate.bytes, args.resources.limit()),
         timings_ms: stages.finish(),
         warnings,

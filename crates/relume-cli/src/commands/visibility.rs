@@ -151,8 +151,9 @@ pub fn run(args: &VisibilityArgs) -> Result<()> {
         };
         let occluders = Occluders::new(&mesh)?;
         let shadows =
-            visibility::pass(&occluders, (&mesh, &raster), &lights, Mode::Auto { tolerance: args.tolerance });
-        Ok((shadows, ambient_maps(&occluders, &raster, &Lights::uniform()?)))
+            visibility::pass(occluders, (&mesh, &raster), &lights, Mode::Auto { tolerance: args.tolerance });
+        let maps = ambient_maps(&shadows.occluders, &raster, &Lights::uniform()?);
+        Ok((shadows, maps))
     })?;
     stages.run("write", "writing", || {
         write_maps(args, &raster, &shadows.visibility.class, &ambient, &outputs)

@@ -1,11 +1,11 @@
 //! `relume demo`: the whole method on a generated world, so that a newcomer needs no files.
 //!
 //! 1. A "captured" radiance texture of a bumpy sphere under probe A (a Preetham sky with a sun),
-//!    its valleys shading its slopes, with 1% sensor noise and an exposure the solver is not
-//!    told.
+//!    its valleys shading its slopes and lighting each other, with 1% sensor noise and an
+//!    exposure the solver is not told.
 //! 2. Probe A as the paper's input: a mirror ball.
-//! 3. The diffuse map from the capture and the ball, calibrated on a grey card in the texture,
-//!    once with the paper's no-shadow model and once with the mesh's own visibility.
+//! 3. The diffuse map from the capture and the ball, calibrated on a grey card in the texture:
+//!    with the paper's model, with the mesh's own shadows, and with its light on itself too.
 //! 4. Relit under probe B (a studio), in texture space and from a camera, beside the raw
 //!    capture and the ground truth: the paper's fig. 3 with one frame more, as `panel.png`.
 
@@ -16,13 +16,13 @@ mod session;
 use std::path::{Path, PathBuf};
 
 use anyhow::Result;
-use relume_albedo::{Calibration, Captured, Fill, Solution, SolveOptions, TexelStatus};
+use relume_albedo::{Calibration, Captured, Fill, Indirect, Solution, SolveOptions, TexelStatus};
 use relume_prefilter::{Irradiance, Method, auto, build};
 use relume_probe::io::WriteOptions;
 use relume_probe::{HdrImage, Mapping, Probe, Rotation, color::Tonemap};
 use relume_raster::RasterOptions;
 use relume_render::{Background, Camera, MipMap, RenderOptions, Surface};
-use relume_visibility::{Lights, Mode, Occluders, texel_visibility};
+use relume_visibility::{Bounces, Lights, Mode, Occluders, Transport, Visibility, bounce, texel_visibility};
 
 use self::report::report;
 use crate::args::DemoArgs;
@@ -61,14 +61,31 @@ struct World {
     mesh: relume_raster::Mesh,
     raster: relume_raster::UvRaster,
     occluders: Occluders,
+    /// Where the mesh sends its light on itself: every shaded texel traced, as for the truth.
+    transport: Transport,
     truth: HdrImage,
 }
 
-/// The light the mesh takes from each texel under `probe`: every shaded texel traced for the
-/// world's truth, `auto` for what the solver does.
-fn blocked(world: &World, probe: &Probe, mode: Mode) -> Result<Vec<[f32; 3]>> {
+/// The mesh's shadows under `probe`: every shaded texel traced for the world's truth, `auto`
+/// for what the solver does.
+fn shadows(world: &World, probe: &Probe, mode: Mode) -> Result<Visibility> {
     let lights = Lights::from_probe(probe)?;
-    Ok(texel_visibility(&world.occluders, &world.mesh, &world.raster, &lights, mode).blocked)
+    Ok(texel_visibility(&world.occluders, &world.mesh, &world.raster, &lights, mode))
+}
+
+/// `albedo` relit in texture space under `lighting` with the mesh's shadows `blocked` and every
+/// bounce of its light on itself, until converged.
+fn relit_with_bounces(
+    world: &World,
+    albedo: &HdrImage,
+    (lighting, blocked): (&dyn Irradiance, &[[f32; 3]]),
+    gutter: usize,
+) -> Result<HdrImage> {
+    let direct =
+        relume_render::relight_texture(&world.raster, albedo, None, (lighting, Some(blocked), None), 0)?;
+    let lit = bounce(&world.transport, albedo.pixels(), direct.pixels(), Bounces::Auto);
+    let shading = (lighting, Some(blocked), Some(lit.indirect.as_slice()));
+    Ok(relume_render::relight_texture(&world.raster, albedo, None, shading, gutter)?)
 }
 
 /// What the solver's visibility runs as.
@@ -98,18 +115,11 @@ fn geometry() -> Result<(relume_raster::Mesh, relume_raster::UvRaster, HdrImage)
 }
 
 /// The world the camera saw: the lat-long sky integrated by a fine exact table (not by the
-/// method the solver will choose), less what the mesh shades, with noise and an exposure the
-/// solver is not told.
-fn capture(world: &World) -> Result<HdrImage> {
+/// method the solver will choose), less what the mesh shades, plus every bounce of the light
+/// it throws on itself, with noise and an exposure the solver is not told.
+fn capture(world: &World, sky_shadows: &Visibility) -> Result<HdrImage> {
     let lighting = build(&world.sky, &WORLD_LIGHTING)?;
-    let shade = blocked(world, &world.sky, Mode::On)?;
-    let mut captured = relume_render::relight_texture(
-        &world.raster,
-        &world.truth,
-        None,
-        (lighting.as_ref(), Some(&shade)),
-        0,
-    )?;
+    let mut captured = relit_with_bounces(world, &world.truth, (lighting.as_ref(), &sky_shadows.blocked), 0)?;
     for (i, p) in captured.pixels_mut().iter_mut().enumerate() {
         for c in 0..3 {
             p[c] = (p[c] * EXPOSURE * (1.0 + NOISE * noise(i, c))).max(0.0);
@@ -133,16 +143,18 @@ fn card() -> Vec<bool> {
 }
 
 /// The paper's method on the capture: auto irradiance from the mirror ball, the solve
-/// calibrated on the grey card, filled and grown; less the light the mesh blocks, when given.
+/// calibrated on the grey card, filled and grown; less the light the mesh blocks and plus the
+/// light it throws on itself, when given.
 fn delight(
     world: &World,
     captured: &HdrImage,
     card: &[bool],
-    (choice, shade): (&auto::Choice, Option<&[[f32; 3]]>),
+    (choice, shade, indirect): (&auto::Choice, Option<&[[f32; 3]]>, Option<Indirect>),
 ) -> Result<Solution> {
     let options = SolveOptions {
         calibration: Some(Calibration { value: 0.18, mask: card }),
         blocked: shade,
+        indirect,
         ..Default::default()
     };
     let capture = Captured { radiance: captured, emission: None, clipped: None };
@@ -151,6 +163,25 @@ fn delight(
     relume_albedo::fill(&mut solution, Fill::PushPull);
     relume_albedo::dilate_gutter(&mut solution, 8);
     Ok(solution)
+}
+
+/// The capture delit with the paper's model, with the mesh's shadows as the solver traces them,
+/// and with the light the mesh throws on itself too.
+fn delight_three_ways(
+    world: &World,
+    captured: &HdrImage,
+    card: &[bool],
+    choice: &auto::Choice,
+) -> Result<(Solution, Solution, Solution)> {
+    let vis = shadows(world, &world.ball, SOLVER_VISIBILITY)?;
+    let paper = delight(world, captured, card, (choice, None, None))?;
+    let shadowed = delight(world, captured, card, (choice, Some(&vis.blocked), None))?;
+    let transport = Transport::new(&world.occluders, &world.mesh, &world.raster, &vis);
+    let light = transport.gather(captured.pixels());
+    let untrusted = transport.filled_share();
+    let indirect = Indirect { light: &light, untrusted: &untrusted };
+    let full = delight(world, captured, card, (choice, Some(&vis.blocked), Some(indirect)))?;
+    Ok((paper, shadowed, full))
 }
 
 /// Mean and 95th percentile of the relative albedo error over valid texels off the card.
@@ -337,12 +368,10 @@ fn relight(
 ) -> Result<(HdrImage, HdrImage, auto::Choice)> {
     let choice = auto::choose(&world.studio, 0.01, validation, count)?;
     // One pass serves both: the studio's shadows are the same on either albedo.
-    let shade = blocked(world, &world.studio, Mode::On)?;
-    let lighting = (choice.irradiance.as_ref(), Some(shade.as_slice()));
-    let relit = relume_render::relight_texture(&world.raster, &solution.albedo, None, lighting, 8)?;
+    let shade = shadows(world, &world.studio, Mode::On)?.blocked;
+    let relit = relit_with_bounces(world, &solution.albedo, (choice.irradiance.as_ref(), &shade), 8)?;
     let truth_lighting = build(&world.studio, &WORLD_LIGHTING)?;
-    let truth_shaded = (truth_lighting.as_ref(), Some(shade.as_slice()));
-    let truth = relume_render::relight_texture(&world.raster, &world.truth, None, truth_shaded, 8)?;
+    let truth = relit_with_bounces(world, &world.truth, (truth_lighting.as_ref(), &shade), 8)?;
     Ok((relit, truth, choice))
 }
 
@@ -355,23 +384,24 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         stages.run("probes", "probes: a Preetham sky, a studio, and the sky as a mirror ball", probes)?;
     let (mesh, raster, truth) = stages.run("raster", "mesh, UV raster and the true albedo", geometry)?;
     let occluders = Occluders::new(&mesh)?;
-    let world = World { sky, studio, ball, mesh, raster, occluders, truth };
+    let sky_shadows = texel_visibility(&occluders, &mesh, &raster, &Lights::from_probe(&sky)?, Mode::On);
+    let transport = Transport::new(&occluders, &mesh, &raster, &sky_shadows);
+    let world = World { sky, studio, ball, mesh, raster, occluders, transport, truth };
     let captured =
-        stages.run("capture", "capturing the texture under the sky, with its shadows", || capture(&world))?;
+        stages.run("capture", "capturing the texture under the sky, with its shadows and bounces", || {
+            capture(&world, &sky_shadows)
+        })?;
     let card = card();
     let (validation, count) = texel_normals(&world.raster, MESH_VALIDATION);
     let choice_a = auto::choose(&world.ball, 0.01, &validation, count)?;
-    let (paper, solution) = stages.run(
+    let (paper, shadowed, solution) = stages.run(
         "delight",
-        "delighting from the mirror ball, without and with visibility",
-        || -> Result<_> {
-            let shade = blocked(&world, &world.ball, SOLVER_VISIBILITY)?;
-            let paper = delight(&world, &captured, &card, (&choice_a, None))?;
-            Ok((paper, delight(&world, &captured, &card, (&choice_a, Some(&shade)))?))
-        },
+        "delighting from the mirror ball: the paper's model, with shadows, and with interreflection",
+        || delight_three_ways(&world, &captured, &card, &choice_a),
     )?;
     let (mean_error, p95_error) = albedo_error(&solution, &world.truth, &card);
     let (paper_mean, paper_p95) = albedo_error(&paper, &world.truth, &card);
+    let (shadowed_mean, shadowed_p95) = albedo_error(&shadowed, &world.truth, &card);
     let (relit, truth_relit, choice_b) =
         stages.run("relight", "relighting under the studio, with its shadows", || {
             relight(&world, &solution, (&validation, count))
@@ -389,17 +419,24 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         write_images(out, &outputs, &world, &solution, [&captured, &relit, &views.panel])?;
         write_session(out, &outputs, &world, &captured)
     })?;
-    let errors =
-        Errors { mean: mean_error, p95: p95_error, paper: (paper_mean, paper_p95), view: views.view_error };
+    let errors = Errors {
+        mean: mean_error,
+        p95: p95_error,
+        paper: (paper_mean, paper_p95),
+        shadowed: (shadowed_mean, shadowed_p95),
+        view: views.view_error,
+    };
     let report = report(&world, &solution, (&choice_a, &choice_b), &errors, views.raw_gain, stages.finish());
     outputs.write_json(&out.join("report.json"), &report)?;
     outputs.commit()?;
     println!("relume demo: wrote {}/", out.display());
     println!(
-        "  delit from a mirror ball with {}: albedo error {:.2}% mean, {:.2}% p95 with visibility ({:.2}% and {:.2}% without); exposure {:.3} recovered as {:.3}",
+        "  delit from a mirror ball with {}: albedo error {:.2}% mean, {:.2}% p95 with shadows and interreflection ({:.2}% and {:.2}% with shadows only, {:.2}% and {:.2}% with neither); exposure {:.3} recovered as {:.3}",
         choice_a.chosen.method.label(),
         100.0 * mean_error,
         100.0 * p95_error,
+        100.0 * shadowed_mean,
+        100.0 * shadowed_p95,
         100.0 * paper_mean,
         100.0 * paper_p95,
         EXPOSURE,
@@ -423,6 +460,8 @@ struct Errors {
     p95: f64,
     /// The same without visibility: the paper's model.
     paper: (f64, f64),
+    /// The same with shadows but no interreflection.
+    shadowed: (f64, f64),
     view: f64,
 }
 

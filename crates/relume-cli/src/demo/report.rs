@@ -71,6 +71,8 @@ struct Delight {
     albedo_error_vs_truth: AlbedoError,
     /// The paper's model on the same capture: the mesh's shadows left in the albedo.
     albedo_error_without_visibility: AlbedoError,
+    /// Shadows but no interreflection: the light the mesh throws on itself left in the albedo.
+    albedo_error_without_interreflection: AlbedoError,
 }
 
 #[derive(Serialize)]
@@ -135,6 +137,10 @@ pub fn report(
                 filled: c.filled,
             },
             albedo_error_vs_truth: AlbedoError { mean_rel: errors.mean, p95_rel: errors.p95 },
+            albedo_error_without_interreflection: AlbedoError {
+                mean_rel: errors.shadowed.0,
+                p95_rel: errors.shadowed.1,
+            },
             albedo_error_without_visibility: AlbedoError {
                 mean_rel: errors.paper.0,
                 p95_rel: errors.paper.1,
