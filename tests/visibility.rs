@@ -5,7 +5,7 @@
 #[path = "support/run.rs"]
 mod run;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use relume_probe::HdrImage;
 use relume_probe::io::{self, ReadOptions, WriteOptions};
@@ -37,113 +37,56 @@ fn mean_relative(a: &HdrImage, b: &HdrImage, weight: &[f32], least: f32) -> (f64
     (sum / n.max(1) as f64, n)
 }
 
-#[test]
-fn relighting_the_true_albedo_with_visibility_reproduces_mitsubas_shadowed_bake() {
-    let (Some(dir), Some(probe)) = (
-        relume_testkit::shared("refs/bake/spot"),
-        relume_testkit::shared("probes/polyhaven_1k/kiara_1_dawn_1k.hdr"),
-    ) else {
-        return;
-    };
-    let work = scratch("relight-bake");
-    let relit = work.join("relit.exr");
-    let o = relume(&[
-        "relight",
-        "--mesh",
-        s(&dir.join("mesh_used.obj")),
-        "--normals",
-        "file",
-        "--albedo",
-        s(&dir.join("texel_albedo.exr")),
-        "--probe",
-        s(&probe),
-        "--visibility",
-        "on",
-        "--bounces",
-        "0",
-        "--gutter",
-        "0",
-        "-o",
-        s(&relit),
-        "--report",
-        s(&work.join("report.json")),
-    ]);
+/// Spot's true albedo relit under the bake's probe by `relume relight` with `flags`, no gutter:
+/// the relit texture, its report, and the bake's folder with its interior mask (1 inside).
+fn relight_bake(name: &str, flags: &[&str]) -> Option<(HdrImage, serde_json::Value, PathBuf, Vec<f32>)> {
+    let dir = relume_testkit::shared("refs/bake/spot")?;
+    let probe = relume_testkit::shared("probes/polyhaven_1k/kiara_1_dawn_1k.hdr")?;
+    let work = scratch(name);
+    let (relit, report) = (work.join("relit.exr"), work.join("report.json"));
+    let (mesh, albedo) = (dir.join("mesh_used.obj"), dir.join("texel_albedo.exr"));
+    let args =
+        ["relight", "--mesh", s(&mesh), "--normals", "file", "--albedo", s(&albedo), "--probe", s(&probe)];
+    let out = ["--gutter", "0", "-o", s(&relit), "--report", s(&report)];
+    let o = relume(&[&args[..], flags, &out].concat());
     assert!(o.status.success(), "{}", stderr(&o));
-    let mask: Vec<f32> = read(&dir.join("texel_mask.exr"))
+    let mask = read(&dir.join("texel_mask.exr"))
         .pixels()
         .iter()
         .map(|p| if p[0] > 0.999 { 1.0 } else { 0.0 })
         .collect();
-    let bake = read(&dir.join("kiara_1_dawn_vis_L.exr"));
-    let (mean, n) = mean_relative(&read(&relit), &bake, &mask, 1e-3);
-    let (paper, _) = {
-        let (flat, mesh, albedo) =
-            (work.join("paper.exr"), dir.join("mesh_used.obj"), dir.join("texel_albedo.exr"));
-        let args = [
-            "relight",
-            "--mesh",
-            s(&mesh),
-            "--normals",
-            "file",
-            "--albedo",
-            s(&albedo),
-            "--probe",
-            s(&probe),
-        ];
-        let o = relume(&[&args[..], &["--visibility", "off", "--gutter", "0", "-o", s(&flat)]].concat());
-        assert!(o.status.success(), "{}", stderr(&o));
-        mean_relative(&read(&flat), &bake, &mask, 1e-3)
+    Some((read(&relit), read_json(&report), dir, mask))
+}
+
+#[test]
+fn relighting_the_true_albedo_with_visibility_reproduces_mitsubas_shadowed_bake() {
+    let Some((relit, report, dir, mask)) =
+        relight_bake("relight-bake", &["--visibility", "on", "--bounces", "0"])
+    else {
+        return;
     };
+    let bake = read(&dir.join("kiara_1_dawn_vis_L.exr"));
+    let (mean, n) = mean_relative(&relit, &bake, &mask, 1e-3);
+    let (flat, _, _, _) = relight_bake("relight-bake-paper", &["--visibility", "off"]).unwrap();
+    let (paper, _) = mean_relative(&flat, &bake, &mask, 1e-3);
     eprintln!(
         "relit Spot against Mitsuba's shadowed bake: {mean:.4} mean over {n} values ({paper:.4} without visibility)"
     );
     // Issue 14's bar: 2% mean. Measured 1.0%; the paper's model is off by 11%.
     assert!(mean < 0.02 && n > 300_000, "{mean} over {n}");
     assert!(paper > 3.0 * mean, "{paper} vs {mean}");
-    let report = read_json(&work.join("report.json"));
     assert_eq!(report["visibility"]["mode"], "on");
     assert!(report["visibility"]["rays"].as_u64().unwrap() > 0);
 }
 
 #[test]
 fn relighting_the_true_albedo_with_bounces_reproduces_mitsubas_bake_with_all_bounces() {
-    let (Some(dir), Some(probe)) = (
-        relume_testkit::shared("refs/bake/spot"),
-        relume_testkit::shared("probes/polyhaven_1k/kiara_1_dawn_1k.hdr"),
-    ) else {
+    let Some((relit, r, dir, mask)) = relight_bake("relight-bake-gi", &["--visibility", "on"]) else {
         return;
     };
-    let work = scratch("relight-bake-gi");
-    let (relit, report) = (work.join("relit.exr"), work.join("report.json"));
-    let o = relume(&[
-        "relight",
-        "--mesh",
-        s(&dir.join("mesh_used.obj")),
-        "--normals",
-        "file",
-        "--albedo",
-        s(&dir.join("texel_albedo.exr")),
-        "--probe",
-        s(&probe),
-        "--visibility",
-        "on",
-        "--gutter",
-        "0",
-        "-o",
-        s(&relit),
-        "--report",
-        s(&report),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let mask: Vec<f32> = read(&dir.join("texel_mask.exr"))
-        .pixels()
-        .iter()
-        .map(|p| if p[0] > 0.999 { 1.0 } else { 0.0 })
-        .collect();
     let (gi, vis) = (read(&dir.join("kiara_1_dawn_gi_L.exr")), read(&dir.join("kiara_1_dawn_vis_L.exr")));
-    let (mean, n) = mean_relative(&read(&relit), &gi, &mask, 1e-3);
+    let (mean, n) = mean_relative(&relit, &gi, &mask, 1e-3);
     let (direct_only, _) = mean_relative(&vis, &gi, &mask, 1e-3);
-    let r = read_json(&report);
     eprintln!(
         "relit Spot with bounces against Mitsuba's bake with all bounces: {mean:.4} mean over {n} values ({direct_only:.4} for its direct-only bake); {}",
         r["interreflection"]["verdict"]

@@ -282,9 +282,14 @@ pub fn captured_light(
     CapturedLight { light, untrusted, transport }
 }
 
-/// The report of a delight's captured interreflection, `total` being the solve's E/π.
-pub fn captured_report(captured: &CapturedLight, total: &[Rgb<f32>]) -> InterreflectionReport {
-    interreflection_report("captured".into(), &captured.transport, (&captured.light, total), None)
+/// The report of a delight's captured interreflection, `total` being the solve's E/π and
+/// `scale` its calibration, which brought the captured light into the probe's units.
+pub fn captured_report(
+    captured: &CapturedLight,
+    (total, scale): (&[Rgb<f32>], f32),
+) -> InterreflectionReport {
+    let light: Vec<Rgb<f32>> = captured.light.iter().map(|v| v.map(|x| x * scale)).collect();
+    interreflection_report("captured".into(), &captured.transport, (&light, total), None)
 }
 
 /// Relit radiance `direct` (ρ·E_vis/π + Le per texel) with the bounces of the mesh's own light,

@@ -84,16 +84,22 @@ fn spot_1024_under_kiara(bencher: divan::Bencher) {
     });
 }
 
-/// The light Spot throws on itself at 1024²: building the transport (the closest-hit rays),
-/// then one gather of a radiance texture, which each bounce of relighting repeats.
-#[divan::bench(sample_count = 3)]
-fn spot_1024_transport(bencher: divan::Bencher) {
-    let Some(mesh) = spot() else { return };
+/// Spot at 1024², its occluders, and its visibility under a white sky: what the transport needs.
+fn spot_1024() -> Option<(Mesh, relume_raster::UvRaster, Occluders, relume_visibility::Visibility)> {
+    let mesh = spot()?;
     let raster =
         rasterize(&mesh, &RasterOptions { uv_range: UvRange::Wrap, ..RasterOptions::new(1024, 1024) })
             .unwrap();
     let occluders = Occluders::new(&mesh).unwrap();
     let visibility = texel_visibility(&occluders, &mesh, &raster, &Lights::uniform().unwrap(), Mode::On);
+    Some((mesh, raster, occluders, visibility))
+}
+
+/// The light Spot throws on itself at 1024²: building the transport (the closest-hit rays),
+/// then one gather of a radiance texture, which each bounce of relighting repeats.
+#[divan::bench(sample_count = 3)]
+fn spot_1024_transport(bencher: divan::Bencher) {
+    let Some((mesh, raster, occluders, visibility)) = spot_1024() else { return };
     bencher.bench(|| {
         let transport = Transport::new(&occluders, &mesh, &raster, &visibility);
         eprintln!("{:?}", transport.stats);
@@ -103,12 +109,7 @@ fn spot_1024_transport(bencher: divan::Bencher) {
 
 #[divan::bench(sample_count = 5)]
 fn spot_1024_gather(bencher: divan::Bencher) {
-    let Some(mesh) = spot() else { return };
-    let raster =
-        rasterize(&mesh, &RasterOptions { uv_range: UvRange::Wrap, ..RasterOptions::new(1024, 1024) })
-            .unwrap();
-    let occluders = Occluders::new(&mesh).unwrap();
-    let visibility = texel_visibility(&occluders, &mesh, &raster, &Lights::uniform().unwrap(), Mode::On);
+    let Some((mesh, raster, occluders, visibility)) = spot_1024() else { return };
     let transport = Transport::new(&occluders, &mesh, &raster, &visibility);
     let radiance = vec![[0.5f32; 3]; raster.triangle.len()];
     bencher.bench(|| transport.gather(&radiance));

@@ -162,8 +162,10 @@ impl Transport {
             TransportStats { points: points.len(), interpolated: between.len(), ..Default::default() };
         let (mut offsets, mut taps, mut filled) = (vec![0u32], Vec::new(), Vec::with_capacity(points.len()));
         for g in gathered {
-            (stats.rays, stats.front_hits) = (stats.rays + g.rays, stats.front_hits + g.front);
-            (stats.back_hits, stats.lost_hits) = (stats.back_hits + g.back, stats.lost_hits + g.lost);
+            stats.rays += g.rays;
+            stats.front_hits += g.front;
+            stats.back_hits += g.back;
+            stats.lost_hits += g.lost;
             stats.front_weight += g.front_weight as f64;
             stats.back_weight += g.back_weight as f64;
             taps.extend(g.taps);

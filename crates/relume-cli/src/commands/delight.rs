@@ -358,7 +358,8 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     let mut solution = stages.run("solve", "solving", || {
         solve(args, &inputs, &raster, (&selection, shadows.as_ref(), thrown.as_ref()))
     })?;
-    let interreflection = thrown.as_ref().map(|t| visibility::captured_report(t, &solution.irradiance));
+    let interreflection =
+        thrown.as_ref().map(|t| visibility::captured_report(t, (&solution.irradiance, solution.scale)));
     stages.run("fill", "filling", || {
         relume_albedo::fill(&mut solution, if args.no_fill { Fill::Black } else { Fill::PushPull });
         relume_albedo::dilate_gutter(&mut solution, args.gutter.gutter);
