@@ -375,6 +375,20 @@ fn prefilter_of_a_constant_probe_writes_its_radiance() {
 }
 
 #[test]
+fn estimate_off_skips_the_reference_and_the_report_says_there_is_no_estimate() {
+    let dir = scratch("prefilter-no-estimate");
+    let src = dir.join("const.exr");
+    write(&src, &HdrImage::filled(256, 128, [0.5, 1.0, 2.0]));
+    let report = dir.join("r.json");
+    let o = relume(&["prefilter", s(&src), "--method", "sh", "--estimate", "off", "--report", s(&report)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no error estimate"), "{}", stderr(&o));
+    let r = read_json(&report);
+    assert!(r["estimated_error"].is_null() && r["reference"].is_null(), "{r}");
+    assert!(r["timings_ms"]["prefilter"].as_f64().is_some());
+}
+
+#[test]
 fn prefilter_writes_ramamoorthi_hanrahan_sh_json() {
     let dir = scratch("prefilter-sh");
     let src = dir.join("const.exr");
@@ -423,6 +437,7 @@ fn prefilter_refuses_absurd_parameters() {
         (vec!["--method", "mc", "--samples", "0"], "samples"),
         (vec!["--method", "exact", "--level", "20"], "level"),
         (vec!["--method", "auto", "--tolerance", "0"], "tolerance"),
+        (vec!["--method", "auto", "--estimate", "off"], "--estimate off"),
     ] {
         let mut all = vec!["prefilter", s(&src)];
         all.extend(args);

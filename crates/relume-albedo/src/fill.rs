@@ -99,8 +99,11 @@ pub fn push_pull(values: &[[f32; 3]], known: &[bool], width: usize, height: usiz
 }
 
 /// Fills every covered texel that is not valid, as `fill` says; confidence stays 0 there.
+/// With none to fill, the pyramid is not built.
 pub fn fill(solution: &mut Solution, fill: Fill) {
-    if fill == Fill::Black {
+    let needed = solution.status.iter().any(|s| !matches!(s, TexelStatus::Valid | TexelStatus::Empty));
+    if fill == Fill::Black || !needed {
+        solution.counts.filled = 0;
         return;
     }
     let (w, h) = (solution.albedo.width(), solution.albedo.height());

@@ -275,7 +275,7 @@ fn light_texels(
     (floor, blocked, indirect): (f32, Option<&[Rgb<f32>]>, Option<ScaledIndirect>),
 ) -> Result<Lighting, Error> {
     let covered: Vec<usize> =
-        (0..raster.triangle.len()).filter(|&i| raster.triangle[i] != NO_TRIANGLE).collect();
+        (0..raster.triangle.len()).into_par_iter().filter(|&i| raster.triangle[i] != NO_TRIANGLE).collect();
     let normals: Vec<Option<Direction>> =
         covered.par_iter().map(|&i| Direction::new(glam::Vec3::from(raster.normal[i]))).collect();
     let usable: Vec<Direction> = normals.iter().flatten().copied().collect();
@@ -341,18 +341,41 @@ fn calibrate(c: &Calibration, albedo: &mut [Rgb<f32>], status: &[TexelStatus]) -
     Ok(scale)
 }
 
-/// Per-channel mean and percentiles of the valid texels.
+/// The 1st and 99th percentiles (nearest rank) of `values`, reordered in place: the second
+/// selection runs only over what lies above the first.
+fn low_and_high(values: &mut [f32]) -> (f32, f32) {
+    let rank = |q: f64| ((values.len() - 1) as f64 * q).round() as usize;
+    let (k01, k99) = (rank(0.01), rank(0.99));
+    let (_, low, above) = values.select_nth_unstable_by(k01, f32::total_cmp);
+    let low = *low;
+    if k99 == k01 {
+        return (low, low);
+    }
+    let (_, high, _) = above.select_nth_unstable_by(k99 - k01 - 1, f32::total_cmp);
+    (low, *high)
+}
+
+/// Per-channel mean and percentiles of the valid texels, the three channels side by side; each
+/// mean is summed in texel order, so it does not depend on the thread count.
 fn statistics(albedo: &[Rgb<f32>], status: &[TexelStatus]) -> AlbedoStats {
+    let channels: Vec<(f32, f32, f32)> = (0..3usize)
+        .into_par_iter()
+        .map(|c| {
+            let mut values: Vec<f32> = (0..albedo.len())
+                .filter(|&i| status[i] == TexelStatus::Valid)
+                .map(|i| albedo[i][c])
+                .collect();
+            if values.is_empty() {
+                return (0.0, 0.0, 0.0);
+            }
+            let mean = (values.iter().map(|v| *v as f64).sum::<f64>() / values.len() as f64) as f32;
+            let (p01, p99) = low_and_high(&mut values);
+            (mean, p01, p99)
+        })
+        .collect();
     let mut stats = AlbedoStats::default();
-    for c in 0..3 {
-        let mut values: Vec<f32> =
-            (0..albedo.len()).filter(|&i| status[i] == TexelStatus::Valid).map(|i| albedo[i][c]).collect();
-        if values.is_empty() {
-            continue;
-        }
-        stats.mean[c] = (values.iter().map(|v| *v as f64).sum::<f64>() / values.len() as f64) as f32;
-        stats.p01[c] = percentile(&mut values, 0.01);
-        stats.p99[c] = percentile(&mut values, 0.99);
+    for (c, (mean, p01, p99)) in channels.into_iter().enumerate() {
+        (stats.mean[c], stats.p01[c], stats.p99[c]) = (mean, p01, p99);
     }
     stats
 }
@@ -409,13 +432,13 @@ fn solve_once(
     let indirect = options.indirect.map(|d| (d, indirect_scale));
     let lighting = light_texels(raster, irradiance, probe, (options.floor, options.blocked, indirect))?;
     let floor = lighting.floor;
-    let floor_lum = luminance(floor);
     let mut status = vec![TexelStatus::Empty; w * h];
     let mut albedo = vec![[0.0f32; 3]; w * h];
     let mut confidences = vec![0.0f32; w * h];
     let mut e_texel = vec![[0.0f32; 3]; w * h];
     let mut rim_texel = lighting.rim.as_ref().map(|_| vec![0.0f32; w * h]);
     let mut counts = Counts { covered: lighting.covered.len(), ..Counts::default() };
+    let floor_lum = luminance(floor);
     let mut usable = lighting.e.iter().zip(0..);
     for (&i, n) in lighting.covered.iter().zip(&lighting.normals) {
         counts.overlapping += usize::from(raster.overlap[i]);
@@ -449,6 +472,7 @@ fn solve_once(
             }
         }
     }
+    drop(lighting);
     let scale = match &options.calibration {
         Some(c) => calibrate(c, &mut albedo, &status)?,
         None => 1.0,
@@ -473,4 +497,16 @@ fn solve_once(
         scale,
         stats,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_percentiles_are_the_nearest_ranks_whatever_the_order() {
+        // 0..=100 in a scrambled order: ranks 1 and 99 of 101 values.
+        let mut values: Vec<f32> = (0..=100).map(|k| ((k * 37) % 101) as f32).collect();
+        assert_eq!(super::low_and_high(&mut values), (1.0, 99.0));
+        assert_eq!(super::low_and_high(&mut [7.0]), (7.0, 7.0));
+        assert_eq!(super::low_and_high(&mut [3.0, 1.0]), (1.0, 3.0));
+    }
 }

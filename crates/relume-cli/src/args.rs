@@ -253,6 +253,16 @@ pub struct GutterOption {
     pub gutter: usize,
 }
 
+/// Whether the error of a named method is measured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Default)]
+pub enum EstimateArg {
+    /// Against the reference, on the validation normals.
+    #[default]
+    On,
+    /// Not at all: the report has no estimate.
+    Off,
+}
+
 /// How much of the mesh's own shadowing to model.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Default)]
 pub enum VisibilityArg {
@@ -448,6 +458,10 @@ pub struct MethodArgs {
     /// Maximum relative error for auto, and the bar the report holds every method to.
     #[arg(long, default_value_t = 0.01, value_parser = values::positive_f64, allow_negative_numbers = true)]
     pub tolerance: f64,
+    /// Measure the method's error against the reference (on), or skip the reference and report
+    /// no estimate (off; not with --method auto, which chooses by it).
+    #[arg(long, value_enum, default_value_t)]
+    pub estimate: EstimateArg,
     /// SH order (sh; the remainder of hybrid; the --sh-json output).
     #[arg(long, default_value_t = 2, help_heading = "Spherical harmonics (sh, hybrid)")]
     pub order: usize,

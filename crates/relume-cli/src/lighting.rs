@@ -11,7 +11,7 @@ use relume_prefilter::{
 use relume_probe::{Direction, Probe};
 use relume_raster::{NO_TRIANGLE, UvRaster};
 
-use crate::args::{LookupArg, MethodArg, MethodArgs, RemainderArg, SamplingArg, WindowArg};
+use crate::args::{EstimateArg, LookupArg, MethodArg, MethodArgs, RemainderArg, SamplingArg, WindowArg};
 use crate::report::{ErrorEstimate, Normals, Reference, Trial, params};
 
 /// Normals taken from a mesh to validate `auto`: enough for a stable maximum.
@@ -59,10 +59,10 @@ pub struct Selection {
     pub method: Method,
     /// Its evaluator.
     pub irradiance: Box<dyn Irradiance>,
-    /// Its error on the validation normals.
-    pub error: ErrorEstimate,
+    /// Its error on the validation normals; `None` with `--estimate off`.
+    pub error: Option<ErrorEstimate>,
     /// What the error was measured against.
-    pub reference: Reference,
+    pub reference: Option<Reference>,
     /// With auto: every candidate tried.
     pub tried: Option<Vec<Trial>>,
     /// Missed tolerances.
@@ -79,9 +79,22 @@ pub fn select(
     expected_normals: usize,
 ) -> Result<Selection> {
     let Some(method) = method_from_args(args) else {
+        if args.estimate == EstimateArg::Off {
+            bail!("--estimate off leaves --method auto nothing to choose by; name a --method");
+        }
         return select_auto(probe, args.tolerance, validation, normals, expected_normals);
     };
     let irradiance = build(probe, &method)?;
+    if args.estimate == EstimateArg::Off {
+        return Ok(Selection {
+            method,
+            irradiance,
+            error: None,
+            reference: None,
+            tried: None,
+            warnings: vec![],
+        });
+    }
     let t = Instant::now();
     let values = auto::reference(probe)?.eval_batch(validation);
     let reference = Reference::new(auto::reference_level(probe), t.elapsed().as_secs_f64());
@@ -96,8 +109,8 @@ pub fn select(
             error.rel_rms
         ));
     }
-    let error = ErrorEstimate::new(&error, normals);
-    Ok(Selection { method, irradiance, error, reference, tried: None, warnings })
+    let error = Some(ErrorEstimate::new(&error, normals));
+    Ok(Selection { method, irradiance, error, reference: Some(reference), tried: None, warnings })
 }
 
 /// `auto`'s choice within `tolerance`, with everything it tried.
@@ -131,8 +144,8 @@ fn select_auto(
     Ok(Selection {
         method: choice.chosen.method.clone(),
         irradiance: choice.irradiance,
-        error: ErrorEstimate::new(&choice.chosen.error, normals),
-        reference: Reference::new(choice.reference_level, choice.reference_seconds),
+        error: Some(ErrorEstimate::new(&choice.chosen.error, normals)),
+        reference: Some(Reference::new(choice.reference_level, choice.reference_seconds)),
         tried: Some(tried),
         warnings,
     })

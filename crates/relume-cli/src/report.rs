@@ -136,10 +136,10 @@ pub struct MethodReport {
     pub label: String,
     /// The tolerance asked for.
     pub tolerance: f64,
-    /// The estimated error.
-    pub estimated_error: ErrorEstimate,
-    /// What the estimate was measured against.
-    pub reference: Reference,
+    /// The estimated error; `null` with `--estimate off`.
+    pub estimated_error: Option<ErrorEstimate>,
+    /// What the estimate was measured against; `null` with `--estimate off`.
+    pub reference: Option<Reference>,
     /// With auto: every candidate in the order tried.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tried: Option<Vec<Trial>>,
@@ -150,6 +150,14 @@ pub struct MethodReport {
     /// probe whose negative pixels outweigh the light for some normal. Taken when the report is
     /// built, after the work.
     pub clamped_evaluations: u64,
+}
+
+/// "estimated max relative error 0.0082", or "no error estimate" with `--estimate off`.
+pub fn error_phrase(selection: &Selection) -> String {
+    match &selection.error {
+        Some(e) => format!("estimated max relative error {:.4}", e.stats.rel_max),
+        None => "no error estimate".into(),
+    }
 }
 
 impl MethodReport {

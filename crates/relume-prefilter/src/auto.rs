@@ -113,15 +113,25 @@ pub fn estimated_seconds(method: &Method, pixels: usize, normals: usize) -> f64 
     }
 }
 
-/// The level of the exact quadrature behind the reference for `probe`: 2 for probes of 2^18
-/// pixels or more, 1 from 2^16, 0 below.
+/// The level of the exact quadrature behind the reference for `probe`: the coarsest that keeps
+/// at least [`REFERENCE_CELLS`] cells (and divides a cube face), so 2 for a 1024 × 512 probe,
+/// 1 from 2^16 pixels, 0 below, and 4 for a 4096 × 2048 one.
 pub fn reference_level(probe: &Probe) -> u32 {
-    match probe.image().pixels().len() {
-        p if p >= 1 << 18 => 2,
-        p if p >= 1 << 16 => 1,
-        _ => 0,
+    let pixels = probe.image().pixels().len();
+    let face = probe.geometry().face_size();
+    let fits = |level: u32| (pixels >> (2 * level)) >= REFERENCE_CELLS;
+    let divides = |level: u32| face.is_none_or(|f| f % (1usize << level) == 0);
+    let mut level = 0;
+    while level < 12 && fits(level + 1) && divides(level + 1) {
+        level += 1;
     }
+    level
 }
+
+/// The reference averages the probe into no fewer cells than this: 4 × 4 blocks of a 1024 × 512
+/// lat-long, blocks of about 1.4°. A larger probe gets larger blocks of the same angular size,
+/// so that the reference costs the same at 4k as at 1k.
+pub const REFERENCE_CELLS: usize = 1 << 14;
 
 /// The reference every error estimate is measured against: the compact bright sources
 /// integrated exactly at sub-pixel resolution, and the rest by exact quadrature at

@@ -1,5 +1,6 @@
 //! The reference: brute-force quadrature over every probe pixel with its exact solid angle.
 
+use relume_probe::par::prelude::*;
 use relume_probe::{Direction, Probe};
 
 use crate::samples::PixelSource;
@@ -111,29 +112,60 @@ impl ExactIrradiance {
 
     /// Σ L_i max(0, n·V_i) per channel: E, not E/π.
     pub(crate) fn sum(&self, n: Direction) -> Rgb<f64> {
-        let n = n.vec().to_array();
-        let mut total = [0.0f64; 3];
-        let mut lanes = [[0.0f32; LANES]; 3];
-        let mut pending = 0;
+        self.sum_block(&[n])[0]
+    }
+
+    /// [`ExactIrradiance::sum`] for each of `normals` (at most [`NORMAL_BLOCK`] of them), each
+    /// summed in exactly the order it would be alone: a bucket is read once for all of them.
+    fn sum_block(&self, normals: &[Direction]) -> Vec<Rgb<f64>> {
+        let mut sums: Vec<Sum> = normals.iter().map(|n| Sum::new(n.vec().to_array())).collect();
         for bucket in &self.buckets {
-            // The margin keeps rounding from skipping a source that grazes the horizon.
-            if dot(n, bucket.axis) < -(bucket.sin_half + 1e-4) {
-                continue;
-            }
-            let mut start = bucket.start;
-            while start < bucket.end {
-                let end = (start + BLOCK - pending).min(bucket.end);
-                accumulate(&mut lanes, &self.vector, &self.channels, start..end, n);
-                pending += end - start;
-                if pending >= BLOCK {
-                    flush(&mut lanes, &mut total);
-                    pending = 0;
+            for sum in &mut sums {
+                // The margin keeps rounding from skipping a source that grazes the horizon.
+                if dot(sum.n, bucket.axis) >= -(bucket.sin_half + 1e-4) {
+                    sum.add(self, bucket.start..bucket.end);
                 }
-                start = end;
             }
         }
-        flush(&mut lanes, &mut total);
-        total
+        sums.into_iter().map(Sum::finish).collect()
+    }
+}
+
+/// Normals summed together: each bucket's few hundred sources then come from cache for all but
+/// the first, where one normal at a time streamed the whole probe from memory.
+const NORMAL_BLOCK: usize = 8;
+
+/// One normal's running sum: f32 lanes, the sources they hold, and the f64 total.
+struct Sum {
+    n: [f32; 3],
+    lanes: [[f32; LANES]; 3],
+    pending: usize,
+    total: [f64; 3],
+}
+
+impl Sum {
+    fn new(n: [f32; 3]) -> Sum {
+        Sum { n, lanes: [[0.0; LANES]; 3], pending: 0, total: [0.0; 3] }
+    }
+
+    /// Adds the sources in `range`, flushing the lanes every [`BLOCK`] sources.
+    fn add(&mut self, exact: &ExactIrradiance, range: std::ops::Range<usize>) {
+        let mut start = range.start;
+        while start < range.end {
+            let end = (start + BLOCK - self.pending).min(range.end);
+            accumulate(&mut self.lanes, &exact.vector, &exact.channels, start..end, self.n);
+            self.pending += end - start;
+            if self.pending >= BLOCK {
+                flush(&mut self.lanes, &mut self.total);
+                self.pending = 0;
+            }
+            start = end;
+        }
+    }
+
+    fn finish(mut self) -> Rgb<f64> {
+        flush(&mut self.lanes, &mut self.total);
+        self.total
     }
 }
 
@@ -186,6 +218,19 @@ impl Irradiance for ExactIrradiance {
     /// is negative (and counted).
     fn eval(&self, n: Direction) -> Rgb<f32> {
         crate::sh::clamp_counted(self.sum(n).map(|e| e / std::f64::consts::PI), &self.clamped)
+    }
+
+    /// In blocks of eight normals, each the same bits as [`Irradiance::eval`].
+    fn eval_batch(&self, normals: &[Direction]) -> Vec<Rgb<f32>> {
+        let per_block: Vec<Vec<Rgb<f32>>> = normals
+            .par_chunks(NORMAL_BLOCK)
+            .map(|block| {
+                let sums = self.sum_block(block);
+                let scaled = sums.into_iter().map(|s| s.map(|e| e / std::f64::consts::PI));
+                scaled.map(|e| crate::sh::clamp_counted(e, &self.clamped)).collect()
+            })
+            .collect();
+        per_block.concat()
     }
 
     fn clamp_count(&self) -> u64 {

@@ -330,3 +330,37 @@ fn ringing_beside_a_sun_integrates_out_from_raw_pixels_and_not_once_clamped() {
     assert!(raw.rel_max < 0.01, "raw: {raw:?}");
     assert!(zeroed.rel_max > 0.05, "clamped: {zeroed:?}");
 }
+
+#[test]
+fn the_reference_of_a_large_probe_keeps_its_blocks_angular_size_and_its_accuracy() {
+    // A 2048 × 1024 sky with a 0.5° sun: the reference averages 8 × 8 blocks (level 3), the
+    // angular size of a 1k probe's 4 × 4, and keeps the sun exact.
+    let sun = Direction::new(glam::Vec3::new(0.3, 0.5, 0.8)).unwrap();
+    let probe = latlong(2048, |d| {
+        let sky = 0.4 + 0.6 * d.y().max(0.0);
+        let s = if d.angle_to(sun) < 0.5f32.to_radians() { 4000.0 } else { 0.0 };
+        [sky + s, sky + 0.9 * s, 1.2 * sky + 0.8 * s]
+    });
+    assert_eq!(auto::reference_level(&probe), 3);
+    assert_eq!(auto::reference_level(&latlong(1024, |_| [1.0; 3])), 2);
+    let normals = fibonacci(512);
+    let truth = ExactIrradiance::new(&probe, 0).unwrap().eval_batch(&normals);
+    let e = compare(&auto::reference(&probe).unwrap().eval_batch(&normals), &truth);
+    eprintln!("the 2k reference against every pixel: {:.5} max, {:.5} rms", e.rel_max, e.rel_rms);
+    // The 1k references measure 0.02% (Venice) and 0.06% (kiara_1_dawn) against every pixel.
+    assert!(e.rel_max < 1e-3, "{e:?}");
+}
+
+#[test]
+fn exact_quadrature_gives_the_same_bits_for_a_normal_alone_and_in_a_block() {
+    // Blocks of normals share each bucket's reads; every normal is still summed in its own order.
+    let sun = Direction::new(glam::Vec3::new(-0.2, 0.3, 0.9)).unwrap();
+    let probe = latlong(256, |d| {
+        let s = if d.angle_to(sun) < 0.05 { 500.0 } else { 0.0 };
+        [0.2 + d.x().abs() + s, 0.3 + 0.5 * d.y().max(0.0) + s, 0.1 + s]
+    });
+    let exact = ExactIrradiance::new(&probe, 0).unwrap();
+    let normals = fibonacci(203);
+    let alone: Vec<[f32; 3]> = normals.iter().map(|n| exact.eval(*n)).collect();
+    assert_eq!(exact.eval_batch(&normals), alone);
+}

@@ -3,7 +3,7 @@
 //! writes disjoint outputs or collects in order, and sums in fixed chunks, so both builds give
 //! bit-identical results. Crates built on this one import [`prelude`] instead of rayon's.
 
-/// `par_iter`, `par_iter_mut`, `par_chunks_mut`, `into_par_iter`, `with_min_len` and
+/// `par_iter`, `par_iter_mut`, `par_chunks`, `par_chunks_mut`, `into_par_iter`, `with_min_len` and
 /// `flat_map_iter`, parallel or serial.
 pub mod prelude {
     #[cfg(feature = "parallel")]
@@ -33,6 +33,8 @@ mod serial {
         fn par_iter_mut(&mut self) -> std::slice::IterMut<'_, T>;
         /// `chunks_mut`.
         fn par_chunks_mut(&mut self, size: usize) -> std::slice::ChunksMut<'_, T>;
+        /// `chunks`.
+        fn par_chunks(&self, size: usize) -> std::slice::Chunks<'_, T>;
     }
 
     impl<T> ParallelSliceSerial<T> for [T] {
@@ -44,6 +46,9 @@ mod serial {
         }
         fn par_chunks_mut(&mut self, size: usize) -> std::slice::ChunksMut<'_, T> {
             self.chunks_mut(size)
+        }
+        fn par_chunks(&self, size: usize) -> std::slice::Chunks<'_, T> {
+            self.chunks(size)
         }
     }
 

@@ -387,9 +387,9 @@ pub fn run(args: &DelightArgs) -> Result<()> {
         String::new()
     };
     eprintln!(
-        "relume: {} (estimated max relative error {:.4}); {} of {} texels valid, {} filled; albedo mean {:.3} {:.3} {:.3}{calibrated} -> {}",
+        "relume: {} ({}); {} of {} texels valid, {} filled; albedo mean {:.3} {:.3} {:.3}{calibrated} -> {}",
         selection.method.label(),
-        selection.error.stats.rel_max,
+        crate::report::error_phrase(&selection),
         c.valid,
         c.covered,
         c.filled,

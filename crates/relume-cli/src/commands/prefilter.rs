@@ -73,7 +73,7 @@ fn ringing(
             100.0 * neg.negative_fraction,
             neg.min
         ));
-    } else if undershoot > tolerance && selection.error.stats.rel_max > tolerance {
+    } else if undershoot > tolerance && selection.error.as_ref().is_none_or(|e| e.stats.rel_max > tolerance) {
         warnings.push(format!(
             "{name} rings: its minimum E/π undershoots the exact minimum by {:.1}%, a sign of compact bright sources (try --method hybrid)",
             100.0 * undershoot
@@ -156,12 +156,11 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
     }
     let timings = stages.finish();
     show_warnings(&warnings);
-    let e = &selection.error.stats;
+    let rms = selection.error.as_ref().map(|e| format!(" (rms {:.4})", e.stats.rel_rms)).unwrap_or_default();
     eprintln!(
-        "relume: {} — estimated max relative error {:.4} (rms {:.4}) in {:.1} ms",
+        "relume: {} — {}{rms} in {:.1} ms",
         selection.method.label(),
-        e.rel_max,
-        e.rel_rms,
+        crate::report::error_phrase(&selection),
         timings.get("prefilter").unwrap_or(0.0)
     );
     let report = PrefilterReport {

@@ -150,12 +150,12 @@ pub fn run(args: &RelightArgs) -> Result<()> {
         eprintln!("relume: interreflection: {}", r.verdict);
     }
     eprintln!(
-        "relume: relit {}x{} under {} with {} (estimated max relative error {:.4}) -> {}",
+        "relume: relit {}x{} under {} with {} ({}) -> {}",
         size.0,
         size.1,
         args.lighting.probe.display(),
         selection.method.label(),
-        selection.error.stats.rel_max,
+        crate::report::error_phrase(&selection),
         args.output.display()
     );
     let report = RelightReport {
