@@ -105,6 +105,10 @@ fn select(args: &RenderArgs, inputs: &Inputs, (w, h): (usize, usize)) -> Result<
 /// that carries them when any texel is shaded (`None` keeps the per-pixel relighting, unchanged).
 fn shadowed(args: &RenderArgs, inputs: &Inputs, selection: Option<&Selection>) -> Result<Option<Shaded>> {
     let (Some(albedo), Some(selection)) = (&inputs.albedo, selection) else { return Ok(None) };
+    // Without visibility the albedo's raster is not needed at all.
+    if args.visibility.visibility == VisibilityArg::Off {
+        return Ok(None);
+    }
     let size = (albedo.width(), albedo.height());
     let raster = inputs::raster(&inputs.mesh, &args.mesh, &args.mesh_input, size, 0)?;
     let tolerance = args.lighting.method.tolerance;
