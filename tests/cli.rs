@@ -584,16 +584,18 @@ fn the_demo_runs_without_input_files() {
     // The demo knows its true albedo and exposure; the solver was told neither.
     let d = &r["delight"];
     let error = d["albedo_error_vs_truth"]["mean_rel"].as_f64().unwrap();
-    // 1% sensor noise, auto's 1% irradiance tolerance, and the mesh's own shadows in the
-    // capture, solved with visibility: measured 1.37%.
-    assert!(error < 0.02, "albedo error {error}");
+    // 1% sensor noise, auto's 1% irradiance tolerance, the mesh's own shadows in the capture,
+    // solved with visibility, and the ball merged from five 8-bit shots (1.7% off the rendered
+    // ball): measured 2.23% (1.19% from the rendered ball).
+    assert!(error < 0.03, "albedo error {error}");
     // The paper's model leaves those shadows in the albedo: measured 7.8% mean, 70% p95.
     let paper = d["albedo_error_without_visibility"]["mean_rel"].as_f64().unwrap();
     assert!(paper > 3.0 * error, "without visibility {paper}, with {error}");
     let exposure = d["recovered_exposure"].as_f64().unwrap();
     assert!((exposure - 0.43).abs() < 0.01, "exposure {exposure}");
     let view = r["relight"]["view_error_vs_truth"]["mean_rel"].as_f64().unwrap();
-    assert!(view < 0.02, "view error {view}");
+    // Measured 2.49% with the merged ball.
+    assert!(view < 0.03, "view error {view}");
     expect_test::expect_file!["snapshots/demo.json"].assert_eq(&run::redacted(&r, &dir));
     for f in ["panel.png", "albedo.exr", "albedo_truth.exr", "probe_a_mirrorball.exr", "relit_studio.exr"] {
         assert!(dir.join(f).exists(), "{f}");

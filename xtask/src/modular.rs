@@ -21,6 +21,7 @@ const CRATES: &[(&str, &[&str])] = &[
     ("relume-albedo", &["parallel"]),
     ("relume-render", &["parallel"]),
     ("relume-visibility", &["parallel"]),
+    ("relume-capture", &["decode", "exif", "serde", "parallel"]),
 ];
 
 /// Each crate's example, a line its output must contain (the values are deterministic), and

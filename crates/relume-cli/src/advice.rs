@@ -19,6 +19,7 @@ fn hint(kind: ErrorKind) -> Option<&'static str> {
         ErrorKind::NoNormals => Some("--normals smooth or --normals flat computes them"),
         ErrorKind::CameraInside => Some("move --eye outside the mesh"),
         ErrorKind::BadCamera => Some("check --eye, --target, --up and --fov"),
+        ErrorKind::NotFound => Some("give the ball's square with --ball-crop X,Y,W,H"),
         _ => None,
     }
 }

@@ -36,8 +36,61 @@ pub enum Command {
     Render(Box<RenderArgs>),
     /// Where the mesh shades itself: visibility classes, ambient occlusion and bent normals.
     Visibility(Box<VisibilityArgs>),
+    /// Make HDR images from photos.
+    #[command(subcommand)]
+    Hdr(HdrCommand),
     /// Run the pipeline on generated inputs; needs no files.
     Demo(DemoArgs),
+}
+
+/// `relume hdr ...`
+#[derive(Subcommand, Debug)]
+pub enum HdrCommand {
+    /// Merge bracketed photos (JPEG, PNG, TIFF) into one HDR image.
+    Merge(Box<HdrMergeArgs>),
+}
+
+/// `relume hdr merge`
+#[derive(Args, Debug)]
+pub struct HdrMergeArgs {
+    /// The bracketed photos of one scene, in any order.
+    #[arg(required = true, num_args = 1..)]
+    pub photos: Vec<PathBuf>,
+    /// The HDR output: .exr or .hdr (.pfm too).
+    #[arg(short = 'o', long = "output")]
+    pub output: PathBuf,
+    /// The camera's response: srgb, linear, recover (solve it from these photos), or a JSON
+    /// file saved by --save-response; default, recover for 8-bit photos and linear for 16-bit.
+    #[arg(long, value_name = "srgb|linear|recover|FILE", value_parser = values::response)]
+    pub response: Option<values::ResponseArg>,
+    /// Exposure times in seconds, one per photo in order, when their EXIF has none.
+    #[arg(long, value_name = "T1,T2,...", value_parser = values::times)]
+    pub exposures: Option<values::Times>,
+    /// Save the response as JSON, to reuse with --response for every shoot with this camera.
+    #[arg(long, value_name = "FILE")]
+    pub save_response: Option<PathBuf>,
+    /// Smoothness weight λ of the response recovery.
+    #[arg(long, value_name = "L", default_value_t = relume_capture::response::DEFAULT_LAMBDA, value_parser = values::positive_f64)]
+    pub lambda: f64,
+    /// Patches of pixels sampled for the recovery.
+    #[arg(long, value_name = "N", default_value_t = relume_capture::DEFAULT_SAMPLES)]
+    pub samples: usize,
+    /// Skip aligning hand-held photos (on by default: Ward's median threshold bitmaps, up to
+    /// 63 pixels of shift).
+    #[arg(long)]
+    pub no_align: bool,
+    /// Accept pixels clipped in every photo without the warning.
+    #[arg(long)]
+    pub allow_clipped: bool,
+    /// EXR sample type of the output; float, since a sun can exceed half's 65504.
+    #[arg(long, value_enum, default_value = "float")]
+    pub pixel_type: PixelTypeArg,
+    /// Input image rules.
+    #[command(flatten)]
+    pub images: ImageInput,
+    /// The report.
+    #[command(flatten)]
+    pub report: ReportOutput,
 }
 
 /// `relume probe ...`
@@ -47,6 +100,62 @@ pub enum ProbeCommand {
     Info(Box<InfoArgs>),
     /// Resample a probe into another mapping or size.
     Convert(Box<ConvertArgs>),
+    /// Find a mirror ball in a photo: its circle, and the square --ball-crop takes.
+    FindBall(Box<FindBallArgs>),
+    /// Merge two photos of one mirror ball, taken from directions apart, into a lat-long probe.
+    MergeBalls(Box<MergeBallsArgs>),
+}
+
+/// `relume probe find-ball`
+#[derive(Args, Debug)]
+pub struct FindBallArgs {
+    /// The photo (HDR or LDR).
+    pub photo: PathBuf,
+    /// Input image rules.
+    #[command(flatten)]
+    pub images: ImageInput,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `relume probe merge-balls`
+#[derive(Args, Debug)]
+pub struct MergeBallsArgs {
+    /// View A: its camera's direction becomes the probe's +Z.
+    pub a: PathBuf,
+    /// View B: taken from A's camera direction turned by --angle about +Y.
+    pub b: PathBuf,
+    /// Degrees from view A's camera to view B's about +Y (right-hand rule: at 90, B stands
+    /// where A's +X points).
+    #[arg(long, value_name = "DEG", value_parser = values::finite, allow_negative_numbers = true)]
+    pub angle: f32,
+    /// Search this many degrees either side of --angle for the angle where the views agree
+    /// best.
+    #[arg(long, value_name = "DEG", default_value_t = 0.0, value_parser = values::finite)]
+    pub refine_angle: f32,
+    /// Each view's ball square: once for both, or twice (A's, then B's); X,Y,W,H or auto.
+    #[arg(long, value_name = "X,Y,W,H|auto", value_parser = values::crop, num_args = 1, action = clap::ArgAction::Append)]
+    pub ball_crop: Vec<Crop>,
+    /// The lat-long output's width; default, about the balls' own resolution.
+    #[arg(long, value_name = "N")]
+    pub size: Option<usize>,
+    /// Degrees about each view's camera that the view leaves to the other: the camera and the
+    /// photographer stand there.
+    #[arg(long, value_name = "DEG", default_value_t = 20.0, value_parser = values::positive)]
+    pub camera_cone: f32,
+    /// The probe: .exr, .hdr, .pfm.
+    #[arg(short = 'o', long = "output")]
+    pub output: PathBuf,
+    /// EXR sample type of the output.
+    #[arg(long, value_enum, default_value = "float")]
+    pub pixel_type: PixelTypeArg,
+    /// Input image rules.
+    #[command(flatten)]
+    pub images: ImageInput,
+    /// The report.
+    #[command(flatten)]
+    pub report: ReportOutput,
 }
 
 /// Mapping names on the command line.
@@ -177,8 +286,9 @@ pub struct ProbeInput {
     /// Multiply the probe's radiance by S, to bring it to the texture's units.
     #[arg(long, value_name = "S", default_value_t = 1.0, value_parser = values::positive, allow_negative_numbers = true)]
     pub probe_scale: f32,
-    /// Cut the ball out of a larger photo first: X,Y,W,H in pixels.
-    #[arg(long, value_name = "X,Y,W,H", value_parser = values::crop)]
+    /// Cut the ball out of a larger photo first: X,Y,W,H in pixels (fractions allowed, as
+    /// `probe find-ball` prints them), or auto to find it.
+    #[arg(long, value_name = "X,Y,W,H|auto", value_parser = values::crop)]
     pub ball_crop: Option<Crop>,
     /// EXR chromaticities: keep the stored RGB or convert to Rec.709.
     #[arg(long, value_enum, default_value_t)]

@@ -9,7 +9,7 @@ use relume_probe::{BadPixels, HdrImage, LatLongConvention, Mapping, Probe, Rotat
 use relume_raster::{LoadOptions, Mesh, NormalSource, RasterOptions, UvRange, UvRaster};
 
 use crate::args::{ChromaticitiesArg, ImageInput, MeshInput, NegativesArg, NormalsArg, ProbeInput};
-use crate::values::ClipLevel;
+use crate::values::{ClipLevel, Crop};
 
 /// A probe read from the command line, with what the file said about itself.
 pub struct LoadedProbe {
@@ -97,8 +97,7 @@ pub fn probe(
         (io::read_image(file, &options)?, vec![file.to_path_buf()])
     };
     if let Some(c) = args.ball_crop {
-        let cropped = loaded.image.crop(c.x, c.y, c.w, c.h);
-        loaded.image = cropped.map_err(|e| e.about(format!("{}: --ball-crop", file.display())))?;
+        loaded.image = ball_crop(&loaded.image, c, file)?;
     }
     let mapping = match asked.or(loaded.envmap) {
         Some(m) => m,
@@ -121,6 +120,15 @@ pub fn probe(
         probe = apply_negatives(probe, &mut pixels, file, &mut warnings)?;
     }
     Ok(LoadedProbe { probe, format, chromaticities, warnings, bad, pixels, files })
+}
+
+/// The ball's square of a photo: as `--ball-crop` gives it, or found.
+pub fn ball_crop(photo: &HdrImage, crop: Crop, file: &Path) -> Result<HdrImage> {
+    let [x, y, w, h] = match crop {
+        Crop::Rect(r) => r,
+        Crop::Auto => relume_capture::find_ball(photo, &file.display().to_string())?.circle.square(),
+    };
+    Ok(photo.crop_fractional(x, y, w, h).map_err(|e| e.about(format!("{}: --ball-crop", file.display())))?)
 }
 
 /// The probe's negative light, as its statistics give it.

@@ -18,7 +18,7 @@ mod visibility;
 
 use clap::Parser;
 
-use crate::args::{Command, ProbeCommand};
+use crate::args::{Command, HdrCommand, ProbeCommand};
 
 /// The exit status of a run stopped by Ctrl-C or SIGTERM, as shells report SIGINT.
 const INTERRUPTED: i32 = 130;
@@ -30,6 +30,9 @@ fn main() {
     let result = match cli.command {
         Command::Probe(ProbeCommand::Info(a)) => commands::probe::info(&a),
         Command::Probe(ProbeCommand::Convert(a)) => commands::probe::convert(&a),
+        Command::Probe(ProbeCommand::FindBall(a)) => commands::balls::find(&a),
+        Command::Probe(ProbeCommand::MergeBalls(a)) => commands::balls::merge(&a),
+        Command::Hdr(HdrCommand::Merge(a)) => commands::hdr::merge(&a),
         Command::Prefilter(a) => commands::prefilter::run(&a),
         Command::Raster(a) => commands::raster::run(&a),
         Command::Delight(a) => commands::delight::run(&a),

@@ -71,31 +71,73 @@ pub fn triple(text: &str) -> Result<Vec3, String> {
     }
 }
 
-/// A pixel rectangle `X,Y,W,H`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Crop {
-    /// Left column.
-    pub x: usize,
-    /// Top row.
-    pub y: usize,
-    /// Width.
-    pub w: usize,
-    /// Height.
-    pub h: usize,
+/// `--ball-crop`: a rectangle in pixels (fractions allowed, as `probe find-ball` prints them),
+/// or `auto` to find the ball.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Crop {
+    /// Find the ball's circle in the photo.
+    Auto,
+    /// Left, top, width, height.
+    Rect([f64; 4]),
 }
 
-/// Parses `--ball-crop X,Y,W,H`.
+/// Parses `--ball-crop X,Y,W,H|auto`.
 pub fn crop(text: &str) -> Result<Crop, String> {
-    let parts: Vec<usize> = text
-        .split(',')
-        .map(|p| p.trim().parse::<usize>())
-        .collect::<Result<_, _>>()
-        .map_err(|_| "expected X,Y,W,H as whole numbers".to_string())?;
-    match parts.as_slice() {
-        [x, y, w, h] if *w > 0 && *h > 0 => Ok(Crop { x: *x, y: *y, w: *w, h: *h }),
-        [_, _, _, _] => Err("the crop's width and height must be positive".into()),
-        _ => Err("expected four numbers X,Y,W,H".into()),
+    if text.trim() == "auto" {
+        return Ok(Crop::Auto);
     }
+    let parts: Vec<f64> = text
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| "expected X,Y,W,H in pixels, or auto".to_string())?;
+    match parts.as_slice() {
+        [x, y, w, h] if parts.iter().all(|v| v.is_finite()) && *w > 0.0 && *h > 0.0 => {
+            Ok(Crop::Rect([*x, *y, *w, *h]))
+        }
+        [_, _, _, _] => Err("the crop's width and height must be positive".into()),
+        _ => Err("expected four numbers X,Y,W,H, or auto".into()),
+    }
+}
+
+/// `--response`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ResponseArg {
+    /// The sRGB curve.
+    Srgb,
+    /// Codes proportional to light.
+    Linear,
+    /// Debevec–Malik from the photos.
+    Recover,
+    /// A curve saved by `--save-response`.
+    File(std::path::PathBuf),
+}
+
+/// Parses `--response srgb|linear|recover|FILE`.
+pub fn response(text: &str) -> Result<ResponseArg, String> {
+    Ok(match text.trim() {
+        "srgb" => ResponseArg::Srgb,
+        "linear" => ResponseArg::Linear,
+        "recover" => ResponseArg::Recover,
+        "" => return Err("expected srgb, linear, recover or a response file".into()),
+        file => ResponseArg::File(file.into()),
+    })
+}
+
+/// Exposure times in seconds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Times(pub Vec<f64>);
+
+/// Parses `--exposures T1,T2,...`: positive seconds, or fractions such as 1/250.
+pub fn times(text: &str) -> Result<Times, String> {
+    let one = |p: &str| -> Result<f64, String> {
+        let v = match p.split_once('/') {
+            Some((n, d)) => number(n.trim())? / number(d.trim())?,
+            None => number(p.trim())?,
+        };
+        if v.is_finite() && v > 0.0 { Ok(v) } else { Err(format!("{p}: an exposure time must be positive")) }
+    };
+    Ok(Times(text.split(',').map(one).collect::<Result<_, _>>()?))
 }
 
 /// What camera pixels that miss the mesh show.
@@ -256,7 +298,14 @@ mod tests {
         }
         assert_eq!(triple("1,-2.5,3"), Ok(Vec3::new(1.0, -2.5, 3.0)));
         assert!(triple("1,2").is_err() && triple("1,2,inf").is_err() && triple("a,b,c").is_err());
-        assert_eq!(crop("4,5,6,7"), Ok(Crop { x: 4, y: 5, w: 6, h: 7 }));
+        assert_eq!(crop("4,5,6,7"), Ok(Crop::Rect([4.0, 5.0, 6.0, 7.0])));
+        assert_eq!(times("1/4, 0.5,2"), Ok(Times(vec![0.25, 0.5, 2.0])));
+        assert!(times("1,0").is_err() && times("a").is_err());
+        assert_eq!(response("r.json"), Ok(ResponseArg::File("r.json".into())));
+        assert_eq!(
+            (crop("auto"), crop("0.5,1,2,2.5")),
+            (Ok(Crop::Auto), Ok(Crop::Rect([0.5, 1.0, 2.0, 2.5])))
+        );
         assert!(crop("4,5,0,7").unwrap_err().contains("positive"));
         assert_eq!(background("black"), Ok(Background::Color([0.0; 3])));
         assert_eq!(background("probe"), Ok(Background::Probe));

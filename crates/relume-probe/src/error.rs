@@ -54,6 +54,11 @@ pub enum ErrorKind {
     BadCamera,
     /// The camera is inside the mesh.
     CameraInside,
+
+    // Capture.
+    /// What was looked for is not in the input, or not unambiguously: no mirror ball in a
+    /// photo, or two.
+    NotFound,
 }
 
 /// Every failure of this crate.

@@ -122,6 +122,46 @@ impl HdrImage {
         Ok(HdrImage { width: w, height: h, pixels })
     }
 
+    /// The rectangle at fractional `(x, y, w, h)` (pixel edges, the image's top-left corner at
+    /// 0), resampled bilinearly to `w × h` rounded: a circle found to a fraction of a pixel
+    /// keeps its centre. Whole numbers give [`HdrImage::crop`]'s exact copy.
+    pub fn crop_fractional(&self, x: f64, y: f64, w: f64, h: f64) -> Result<HdrImage> {
+        let whole = |v: f64| v.fract() == 0.0 && v >= 0.0;
+        if [x, y, w, h].iter().all(|v| whole(*v)) {
+            return self.crop(x as usize, y as usize, w as usize, h as usize);
+        }
+        let (ow, oh) = (w.round() as usize, h.round() as usize);
+        let fits =
+            x >= -0.5 && y >= -0.5 && x + w <= self.width as f64 + 0.5 && y + h <= self.height as f64 + 0.5;
+        if ow == 0 || oh == 0 || !fits || ![x, y, w, h].iter().all(|v| v.is_finite()) {
+            return Err(Error::invalid(
+                "crop",
+                format!(
+                    "{w:.2}x{h:.2}+{x:.2}+{y:.2} does not fit inside the {}x{} image",
+                    self.width, self.height
+                ),
+            ));
+        }
+        let (sx, sy) = (w / ow as f64, h / oh as f64);
+        Ok(HdrImage::from_fn(ow, oh, |i, j| {
+            let (px, py) = (x + (i as f64 + 0.5) * sx - 0.5, y + (j as f64 + 0.5) * sy - 0.5);
+            self.bilinear(px, py)
+        }))
+    }
+
+    /// Bilinear at pixel-centre coordinates (pixel (0, 0)'s centre is 0), clamped to the edge.
+    fn bilinear(&self, px: f64, py: f64) -> [f32; 3] {
+        let fx = px.clamp(0.0, (self.width - 1) as f64);
+        let fy = py.clamp(0.0, (self.height - 1) as f64);
+        let (x0, y0) = (fx as usize, fy as usize);
+        let (x1, y1) = ((x0 + 1).min(self.width - 1), (y0 + 1).min(self.height - 1));
+        let (wx, wy) = ((fx - x0 as f64) as f32, (fy - y0 as f64) as f32);
+        let (a, b, c, d) = (self.get(x0, y0), self.get(x1, y0), self.get(x0, y1), self.get(x1, y1));
+        std::array::from_fn(|k| {
+            (a[k] * (1.0 - wx) + b[k] * wx) * (1.0 - wy) + (c[k] * (1.0 - wx) + d[k] * wx) * wy
+        })
+    }
+
     /// Counts NaN, infinite and negative pixels.
     pub fn bad_pixels(&self) -> BadPixels {
         let mut report = BadPixels::default();

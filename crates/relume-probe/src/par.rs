@@ -13,6 +13,14 @@ pub mod prelude {
     pub use super::serial::{IntoParallelIterator, ParallelIteratorSerial, ParallelSliceSerial};
 }
 
+/// Runs `a` and `b`, side by side under `parallel`, one after the other without it.
+pub fn join<A: Send, B: Send>(a: impl FnOnce() -> A + Send, b: impl FnOnce() -> B + Send) -> (A, B) {
+    #[cfg(feature = "parallel")]
+    return rayon::join(a, b);
+    #[cfg(not(feature = "parallel"))]
+    (a(), b())
+}
+
 #[cfg(not(feature = "parallel"))]
 mod serial {
     /// `into_par_iter` as `into_iter`.

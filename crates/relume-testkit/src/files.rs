@@ -105,6 +105,53 @@ pub fn exr_layout(width: usize, height: usize) -> ExrLayout {
     ExrLayout { header: out, chunks, total: first + height as u64 * line }
 }
 
+/// EXIF as a camera writes it, TIFF-structured and little-endian, from IFD0's header on (what
+/// follows `Exif\0\0` in a JPEG's APP1): IFD0 points to an Exif IFD holding ExposureTime
+/// (`seconds` as numerator/denominator), FNumber (tenths) and ISO, each `None` left out.
+pub fn exif(seconds: Option<(u32, u32)>, f_number_tenths: Option<u32>, iso: Option<u16>) -> Vec<u8> {
+    let mut entries: Vec<(u16, u16, u32, u32)> = Vec::new();
+    let mut rationals: Vec<(u32, u32)> = Vec::new();
+    // Tag, type (5 RATIONAL, 3 SHORT), count, and the value or the index of its rational.
+    if let Some(t) = seconds {
+        entries.push((0x829a, 5, 1, rationals.len() as u32));
+        rationals.push(t);
+    }
+    if let Some(n) = f_number_tenths {
+        entries.push((0x829d, 5, 1, rationals.len() as u32));
+        rationals.push((n, 10));
+    }
+    if let Some(i) = iso {
+        entries.push((0x8827, 3, 1, u32::from(i)));
+    }
+    let ifd0_len = 2 + 12 + 4;
+    let exif_at = 8 + ifd0_len;
+    let rationals_at = exif_at + 2 + 12 * entries.len() + 4;
+    let mut out = b"II*\0".to_vec();
+    out.extend_from_slice(&8u32.to_le_bytes());
+    // IFD0: one entry, the ExifIFDPointer.
+    out.extend_from_slice(&1u16.to_le_bytes());
+    for v in [0x8769u16, 4] {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+    out.extend_from_slice(&1u32.to_le_bytes());
+    out.extend_from_slice(&(exif_at as u32).to_le_bytes());
+    out.extend_from_slice(&0u32.to_le_bytes());
+    out.extend_from_slice(&(entries.len() as u16).to_le_bytes());
+    for (tag, kind, count, value) in &entries {
+        out.extend_from_slice(&tag.to_le_bytes());
+        out.extend_from_slice(&kind.to_le_bytes());
+        out.extend_from_slice(&count.to_le_bytes());
+        let stored = if *kind == 5 { (rationals_at + 8 * *value as usize) as u32 } else { *value };
+        out.extend_from_slice(&stored.to_le_bytes());
+    }
+    out.extend_from_slice(&0u32.to_le_bytes());
+    for (n, d) in rationals {
+        out.extend_from_slice(&n.to_le_bytes());
+        out.extend_from_slice(&d.to_le_bytes());
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     #[test]

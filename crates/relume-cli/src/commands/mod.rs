@@ -1,7 +1,9 @@
 //! One module per command: each reads like the pipeline it runs, over the shared parts
 //! (`inputs`, `lighting`, `outputs`, `stages`, `report`).
 
+pub mod balls;
 pub mod delight;
+pub mod hdr;
 pub mod prefilter;
 pub mod probe;
 pub mod raster;

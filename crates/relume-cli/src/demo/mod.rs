@@ -9,6 +9,7 @@
 //! 4. Relit under probe B (a studio), in texture space and from a camera, beside the raw
 //!    capture and the ground truth: the paper's fig. 3 with one frame more, as `panel.png`.
 
+mod bracket;
 mod report;
 mod scene;
 mod session;
@@ -96,11 +97,14 @@ fn uv(x: usize, y: usize) -> (f32, f32) {
     ((x as f32 + 0.5) / TEXTURE.0 as f32, (y as f32 + 0.5) / TEXTURE.1 as f32)
 }
 
-fn probes() -> Result<(Probe, Probe, Probe)> {
+/// The sky, the studio, and the sky as a mirror ball photographed at five exposures and
+/// merged back.
+fn probes() -> Result<(Probe, Probe, Probe, bracket::BallCapture)> {
     let sky = Probe::new(scene::sky(512), Mapping::LatLong, Rotation::IDENTITY)?;
     let studio = Probe::new(scene::studio(512), Mapping::LatLong, Rotation::IDENTITY)?;
-    let ball = sky.resample(Mapping::MirrorBall, 384, 384, Rotation::IDENTITY)?;
-    Ok((sky, studio, ball))
+    let rendered = sky.resample(Mapping::MirrorBall, 384, 384, Rotation::IDENTITY)?;
+    let (ball, capture) = bracket::photographed(&rendered)?;
+    Ok((sky, studio, ball, capture))
 }
 
 fn geometry() -> Result<(relume_raster::Mesh, relume_raster::UvRaster, HdrImage)> {
@@ -380,8 +384,11 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     let out = &args.output;
     let outputs = plan(out)?;
     let stages = Stages::new(7);
-    let (sky, studio, ball) =
-        stages.run("probes", "probes: a Preetham sky, a studio, and the sky as a mirror ball", probes)?;
+    let (sky, studio, ball, ball_capture) = stages.run(
+        "probes",
+        "probes: a Preetham sky, a studio, and the sky's mirror ball shot at five exposures and merged",
+        probes,
+    )?;
     let (mesh, raster, truth) = stages.run("raster", "mesh, UV raster and the true albedo", geometry)?;
     let occluders = Occluders::new(&mesh)?;
     let sky_shadows = texel_visibility(&occluders, &mesh, &raster, &Lights::from_probe(&sky)?, Mode::On);
@@ -426,10 +433,19 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         shadowed: (shadowed_mean, shadowed_p95),
         view: views.view_error,
     };
-    let report = report(&world, &solution, (&choice_a, &choice_b), &errors, views.raw_gain, stages.finish());
+    let mut report =
+        report(&world, &solution, (&choice_a, &choice_b), &errors, views.raw_gain, stages.finish());
+    report.ball_capture = Some(ball_capture);
     outputs.write_json(&out.join("report.json"), &report)?;
     outputs.commit()?;
     println!("relume demo: wrote {}/", out.display());
+    println!(
+        "  the mirror ball shot at {} exposures {} stops apart and merged with a recovered response: {:.2}% mean error, {} pixels clipped in every shot",
+        ball_capture.photos,
+        ball_capture.stops_apart,
+        100.0 * ball_capture.merge_error,
+        ball_capture.clipped_pixels
+    );
     println!(
         "  delit from a mirror ball with {}: albedo error {:.2}% mean, {:.2}% p95 with shadows and interreflection ({:.2}% and {:.2}% with shadows only, {:.2}% and {:.2}% with neither); exposure {:.3} recovered as {:.3}",
         choice_a.chosen.method.label(),

@@ -90,6 +90,8 @@ struct Relight {
 /// The demo's report.
 #[derive(Serialize)]
 pub struct DemoReport {
+    /// The mirror ball's bracket, merged back.
+    pub ball_capture: Option<super::bracket::BallCapture>,
     probes: Probes,
     capture: Capture,
     delight: Delight,
@@ -111,6 +113,7 @@ pub fn report(
 ) -> DemoReport {
     let c = solution.counts;
     DemoReport {
+        ball_capture: None,
         probes: Probes {
             a: Sky {
                 model: "Preetham 1999, turbidity 3, sun 35° up",

@@ -1,0 +1,245 @@
+//! The capture commands as a black box: `hdr merge` on generated brackets and on each kind of
+//! bad bracket, `probe find-ball` on a rendered ball, `--ball-crop auto`, and
+//! `probe merge-balls`. Every failure names its file and writes nothing.
+
+#[path = "support/run.rs"]
+mod run;
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+use relume_probe::color::linear_to_srgb;
+use relume_probe::io::{ReadOptions, WriteOptions, read_image, write_image};
+use relume_probe::{Direction, HdrImage, Mapping, Probe, Rotation};
+use run::{assert_fails, read_json, relume, s, scratch, stderr};
+
+/// The scene's light at a pixel: a smooth ramp over 8 stops with some texture.
+fn scene(x: usize, y: usize) -> [f32; 3] {
+    let t = (x as f32 / 96.0) * 8.0 - 5.0;
+    let v = t.exp2() * (1.0 + 0.2 * ((y as f32) * 0.3).sin());
+    [v, 0.8 * v, 0.6 * v]
+}
+
+/// An sRGB photo of the scene at exposure `t`, `bits` deep, as PNG.
+fn shoot(path: &Path, t: f32, bits: u8, size: (u32, u32)) {
+    let (w, h) = size;
+    let code = |v: f32, max: f32| (max * linear_to_srgb((v * t).clamp(0.0, 1.0))).round();
+    if bits == 8 {
+        let img = image::RgbImage::from_fn(w, h, |x, y| {
+            image::Rgb(scene(x as usize, y as usize).map(|v| code(v, 255.0) as u8))
+        });
+        img.save(path).unwrap();
+    } else {
+        let img = image::ImageBuffer::<image::Rgb<u16>, _>::from_fn(w, h, |x, y| {
+            image::Rgb(scene(x as usize, y as usize).map(|v| code(v, 65535.0) as u16))
+        });
+        img.save(path).unwrap();
+    }
+}
+
+/// Three photos two stops apart.
+fn bracket(dir: &Path, bits: u8) -> Vec<PathBuf> {
+    [0.25f32, 1.0, 4.0]
+        .iter()
+        .enumerate()
+        .map(|(j, &t)| {
+            let p = dir.join(format!("shot{bits}_{j}.png"));
+            shoot(&p, t, bits, (96, 64));
+            p
+        })
+        .collect()
+}
+
+fn merge_args<'a>(photos: &'a [PathBuf], out: &'a Path, rest: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec!["hdr", "merge"];
+    args.extend(photos.iter().map(|p| s(p)));
+    args.extend(["-o", s(out)]);
+    args.extend(rest);
+    args
+}
+
+#[test]
+fn hdr_merge_returns_the_scene_and_reuses_its_saved_response() {
+    let dir = scratch("hdr-merge");
+    let photos = bracket(&dir, 8);
+    let (out, response, report) = (dir.join("merged.exr"), dir.join("camera.json"), dir.join("report.json"));
+    // The stripes repeat every 21 rows, which no alignment can tell apart: --no-align.
+    let rest = [
+        "--exposures",
+        "1/4,1,4",
+        "--response",
+        "srgb",
+        "--no-align",
+        "--save-response",
+        s(&response),
+        "--report",
+        s(&report),
+    ];
+    let o = relume(&merge_args(&photos, &out, &rest));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let merged = read_image(&out, &ReadOptions::default()).unwrap().image;
+    // In the longest exposure's value per second: the scene times 4 s over 4 s. Past column
+    // 83 the shortest photo clips too.
+    let mut worst = 0.0f32;
+    for y in 0..64 {
+        for x in 0..83 {
+            let (m, t) = (merged.get(x, y)[1], scene(x, y)[1]);
+            worst = worst.max((m - t).abs() / t);
+        }
+    }
+    assert!(worst < 0.03, "worst {worst}");
+    let r = read_json(&report);
+    assert_eq!(r["photos"].as_array().unwrap().len(), 3);
+    assert_eq!(r["response"]["origin"], "srgb");
+    // The saved curve, read back, gives the same image.
+    let again = dir.join("again.exr");
+    let o = relume(&merge_args(
+        &photos,
+        &again,
+        &["--exposures", "1/4,1,4", "--no-align", "--response", s(&response)],
+    ));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(read_image(&again, &ReadOptions::default()).unwrap().image, merged);
+}
+
+#[test]
+fn bad_brackets_are_refused_by_name_and_write_nothing() {
+    let dir = scratch("hdr-bad");
+    let photos = bracket(&dir, 8);
+    let deep = bracket(&dir, 16);
+    let out = dir.join("out.exr");
+    let small = dir.join("small.png");
+    shoot(&small, 1.0, 8, (48, 32));
+    let copy = dir.join("copy.png");
+    std::fs::copy(&photos[1], &copy).unwrap();
+    let saved = dir.join("camera8.json");
+    let o = relume(&merge_args(
+        &photos,
+        &dir.join("ok.exr"),
+        &["--exposures", "1/4,1,4", "--save-response", s(&saved)],
+    ));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let sizes = vec![photos[0].clone(), small.clone()];
+    let one = vec![photos[0].clone()];
+    let same = vec![photos[1].clone(), copy.clone()];
+    let cases: Vec<(Vec<PathBuf>, Vec<&str>, &str, &str)> = vec![
+        (sizes, vec!["--exposures", "1,4"], "shot8_0.png", "middle exposure is 48x32"),
+        (one, vec!["--exposures", "1"], "bracket", "two exposures or more"),
+        (photos.clone(), vec![], "shot8_0.png", "no exposure time in its EXIF; give --exposures"),
+        (same, vec!["--exposures", "1,4"], "copy.png", "same pixels"),
+        (photos.clone(), vec!["--exposures", "1,1,1"], "bracket", "same exposure"),
+        (
+            deep,
+            vec!["--exposures", "1/4,1,4", "--response", s(&saved)],
+            "camera8.json",
+            "for 8-bit codes; these photos are 16-bit",
+        ),
+    ];
+    for (inputs, rest, file, problem) in &cases {
+        let o = relume(&merge_args(inputs, &out, rest));
+        assert_fails(&o, file, problem);
+        assert!(!out.exists(), "{problem}: an output was written");
+    }
+}
+
+/// A sky that brightens upward, with a warm sun-like spot: enough structure for a ball.
+fn sky() -> Probe {
+    let image = HdrImage::from_fn(128, 64, |x, y| {
+        let up = 1.0 - y as f32 / 64.0;
+        let spot = if (x as i32 - 80).abs() < 6 && (y as i32 - 20).abs() < 4 { 6.0 } else { 0.0 };
+        [0.3 + up + spot, 0.35 + up, 0.5 + 1.2 * up]
+    });
+    Probe::new(image, Mapping::LatLong, Rotation::IDENTITY).unwrap()
+}
+
+/// The ball at `(cx, cy)`, radius `r`, in a striped room, 4×4 samples a pixel.
+fn ball_photo(sky: &Probe, (cx, cy, r): (f64, f64, f64)) -> HdrImage {
+    HdrImage::from_fn(320, 240, |x, y| {
+        let mut sum = [0.0f32; 3];
+        for k in 0..16 {
+            let (sx, sy) = (x as f64 + (k % 4) as f64 / 4.0 + 0.125, y as f64 + (k / 4) as f64 / 4.0 + 0.125);
+            let (a, b) = ((sx - cx) / r, (cy - sy) / r);
+            let v = if a * a + b * b <= 1.0 {
+                let c = (1.0 - a * a - b * b).sqrt();
+                let d = Vec3::new((2.0 * c * a) as f32, (2.0 * c * b) as f32, (2.0 * c * c - 1.0) as f32);
+                sky.radiance(Direction::new(d).unwrap())
+            } else {
+                [0.1 + 0.05 * ((sx * 0.4).sin() as f32); 3]
+            };
+            for c in 0..3 {
+                sum[c] += v[c] / 16.0;
+            }
+        }
+        sum
+    })
+}
+
+#[test]
+fn find_ball_prints_the_crop_that_ball_crop_auto_uses() {
+    let dir = scratch("find-ball");
+    let photo = dir.join("photo.exr");
+    write_image(&photo, &ball_photo(&sky(), (170.4, 118.7, 61.3)), &WriteOptions::default()).unwrap();
+    let o = relume(&["probe", "find-ball", s(&photo), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let (x, y, radius) =
+        (r["centre"][0].as_f64().unwrap(), r["centre"][1].as_f64().unwrap(), r["radius"].as_f64().unwrap());
+    assert!((x - 170.4).hypot(y - 118.7) < 0.5 && (radius / 61.3 - 1.0).abs() < 0.005, "{r}");
+    let o = relume(&["probe", "info", s(&photo), "--ball-crop", "auto", "--mapping", "mirrorball", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let info: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(info["width"], 123, "{info}");
+    let wall = dir.join("wall.exr");
+    write_image(
+        &wall,
+        &HdrImage::from_fn(160, 120, |x, _| [0.1 + 0.05 * (x as f32 * 0.4).sin(); 3]),
+        &WriteOptions::default(),
+    )
+    .unwrap();
+    let o = relume(&["probe", "find-ball", s(&wall)]);
+    assert_fails(&o, "wall.exr", "no mirror ball");
+    assert!(stderr(&o).contains("--ball-crop X,Y,W,H"), "{}", stderr(&o));
+}
+
+#[test]
+fn merge_balls_writes_a_lat_long_probe_and_its_report() {
+    let dir = scratch("merge-balls");
+    let sky = sky();
+    let (a, b, out, report) =
+        (dir.join("a.exr"), dir.join("b.exr"), dir.join("probe.exr"), dir.join("r.json"));
+    for (path, yaw) in [(&a, 0.0), (&b, 90.0)] {
+        let ball = sky.resample(Mapping::MirrorBall, 96, 96, Rotation::yaw_degrees(yaw)).unwrap();
+        write_image(path, ball.image(), &WriteOptions::default()).unwrap();
+    }
+    let o = relume(&[
+        "probe",
+        "merge-balls",
+        s(&a),
+        s(&b),
+        "--angle",
+        "90",
+        "--mapping",
+        "-o",
+        s(&out),
+        "--report",
+        s(&report),
+    ]);
+    assert!(!o.status.success(), "an unknown flag is refused");
+    let o = relume(&[
+        "probe",
+        "merge-balls",
+        s(&a),
+        s(&b),
+        "--angle",
+        "90",
+        "-o",
+        s(&out),
+        "--report",
+        s(&report),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let merged = read_image(&out, &ReadOptions::default()).unwrap().image;
+    assert_eq!((merged.width(), merged.height()), (192, 96));
+    let r = read_json(&report);
+    assert!(r["disagreement_share"].as_f64().unwrap() < 0.01, "{r}");
+}
