@@ -191,6 +191,10 @@ fn good_inputs(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
     run::write_obj(&m, &mesh);
     std::fs::write(&p, pfm(64, 32, &[[1.0; 3]; 64 * 32])).unwrap();
     std::fs::write(&t, pfm(64, 32, &[[0.5; 3]; 64 * 32])).unwrap();
+    // The other photo of a two-photo bracket.
+    image::RgbImage::from_fn(64, 32, |x, _| image::Rgb([(x * 4) as u8; 3]))
+        .save(good.join("photo.png"))
+        .unwrap();
     (m, p, t)
 }
 
@@ -206,6 +210,7 @@ fn every_subcommand_refuses_every_hostile_input_cleanly() {
         let out = out_dir.join(format!("{name}.out.exr"));
         let (i, m, p, t, o) = (s(&input), s(&mesh), s(&probe), s(&texture), s(&out));
         let raster_out = out_dir.join(format!("{name}.raster"));
+        let photo = mesh.parent().unwrap().join("photo.png");
         let commands: Vec<Vec<&str>> = match role {
             Role::Probe => vec![
                 vec!["probe", "info", i],
@@ -214,8 +219,11 @@ fn every_subcommand_refuses_every_hostile_input_cleanly() {
                 vec!["delight", "--mesh", m, "--radiance", t, "--probe", i, "-o", o],
                 vec!["relight", "--mesh", m, "--albedo", t, "--probe", i, "-o", o],
                 vec!["render", "--mesh", m, "--albedo", t, "--probe", i, "--size", "16", "-o", o],
+                vec!["probe", "find-ball", i],
+                vec!["probe", "merge-balls", i, p, "--angle", "90", "--ball-crop", "auto", "-o", o],
             ],
             Role::Texture => vec![
+                vec!["hdr", "merge", i, s(&photo), "--exposures", "1,4", "-o", o],
                 vec!["delight", "--mesh", m, "--radiance", i, "--probe", p, "-o", o],
                 vec!["relight", "--mesh", m, "--albedo", i, "--probe", p, "-o", o],
                 vec!["render", "--mesh", m, "--albedo", i, "--probe", p, "--size", "16", "-o", o],

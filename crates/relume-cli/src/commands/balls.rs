@@ -39,6 +39,7 @@ fn crop_text(square: [f64; 4]) -> String {
 /// `relume probe find-ball`
 pub fn find(args: &FindBallArgs) -> Result<()> {
     let photo = read_photo(&args.photo, &args.images)?;
+    photo.check_finite(&args.photo.display().to_string())?;
     let found = relume_capture::find_ball(&photo, &args.photo.display().to_string())?;
     let c = found.circle;
     let report = BallReport {
