@@ -58,7 +58,10 @@ fn noise(i: usize, c: usize) -> f32 {
 struct World {
     sky: Probe,
     studio: Probe,
+    /// The mirror ball merged from its five shots: what the solver sees.
     ball: Probe,
+    /// The mirror ball as rendered, before the shots: the walkthrough's photo.
+    rendered_ball: Probe,
     mesh: relume_raster::Mesh,
     raster: relume_raster::UvRaster,
     occluders: Occluders,
@@ -99,12 +102,12 @@ fn uv(x: usize, y: usize) -> (f32, f32) {
 
 /// The sky, the studio, and the sky as a mirror ball photographed at five exposures and
 /// merged back.
-fn probes() -> Result<(Probe, Probe, Probe, bracket::BallCapture)> {
+fn probes() -> Result<(Probe, Probe, [Probe; 2], bracket::BallCapture)> {
     let sky = Probe::new(scene::sky(512), Mapping::LatLong, Rotation::IDENTITY)?;
     let studio = Probe::new(scene::studio(512), Mapping::LatLong, Rotation::IDENTITY)?;
     let rendered = sky.resample(Mapping::MirrorBall, 384, 384, Rotation::IDENTITY)?;
     let (ball, capture) = bracket::photographed(&rendered)?;
-    Ok((sky, studio, ball, capture))
+    Ok((sky, studio, [ball, rendered], capture))
 }
 
 fn geometry() -> Result<(relume_raster::Mesh, relume_raster::UvRaster, HdrImage)> {
@@ -354,7 +357,7 @@ fn write_session(out: &Path, outputs: &Outputs, world: &World, captured: &HdrIma
     let dir = out.join("session");
     outputs.write_image(
         &dir.join("room_ball.exr"),
-        &session::ball_photo(world.ball.image()),
+        &session::ball_photo(world.rendered_ball.image()),
         &WriteOptions::default(),
     )?;
     outputs.write_with(&dir.join("scan.obj"), |f| session::obj(&world.mesh, f))?;
@@ -384,7 +387,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     let out = &args.output;
     let outputs = plan(out)?;
     let stages = Stages::new(7);
-    let (sky, studio, ball, ball_capture) = stages.run(
+    let (sky, studio, [ball, rendered_ball], ball_capture) = stages.run(
         "probes",
         "probes: a Preetham sky, a studio, and the sky's mirror ball shot at five exposures and merged",
         probes,
@@ -393,7 +396,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     let occluders = Occluders::new(&mesh)?;
     let sky_shadows = texel_visibility(&occluders, &mesh, &raster, &Lights::from_probe(&sky)?, Mode::On);
     let transport = Transport::new(&occluders, &mesh, &raster, &sky_shadows);
-    let world = World { sky, studio, ball, mesh, raster, occluders, transport, truth };
+    let world = World { sky, studio, ball, rendered_ball, mesh, raster, occluders, transport, truth };
     let captured =
         stages.run("capture", "capturing the texture under the sky, with its shadows and bounces", || {
             capture(&world, &sky_shadows)
