@@ -4,7 +4,7 @@ test scores relume: mean relative error over the pixels well exposed in at least
 after the median scale, and the response's largest error over codes 10-245 after the best
 scale. Outside CI (needs opencv-python-headless and numpy).
 
-    RELUME_BRACKETS_OUT=/tmp/brackets cargo test -p relume-capture --test brackets
+    RELUME_BRACKETS_OUT=/tmp/brackets cargo test -p relume-capture --test capture brackets
     python3 tools/peer_opencv.py /tmp/brackets
 """
 import json, sys

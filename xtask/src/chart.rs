@@ -5,7 +5,6 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use plotters::prelude::*;
 use relume_prefilter::metrics::{compare, fibonacci};
 use relume_prefilter::{
     ExactIrradiance, HybridParams, Irradiance, McLookup, McParams, McSampling, Method, Remainder, Window,
@@ -134,60 +133,22 @@ pub fn run(root: &Path) -> Result<()> {
     });
     let docs = root.join("docs");
     std::fs::write(docs.join("speed-accuracy.json"), serde_json::to_string_pretty(&doc)?)?;
-    plot(&rows, &docs.join("speed-accuracy.svg"))?;
+    replot(root)?;
     eprintln!("xtask chart: wrote docs/speed-accuracy.svg and docs/speed-accuracy.json");
     Ok(())
 }
 
-fn plot(rows: &[Value], path: &Path) -> Result<()> {
-    let families = [
-        ("exact", RGBColor(40, 40, 40)),
-        ("sh", BLUE),
-        ("mc", RGBColor(220, 120, 0)),
-        ("hybrid", RGBColor(0, 150, 60)),
-        ("auto", RED),
-    ];
-    let get = |r: &Value, k: &str| r[k].as_f64().unwrap_or(f64::NAN);
-    let floor = 1e-5;
-    let (mut tmin, mut tmax) = (f64::INFINITY, 0.0f64);
-    for r in rows {
-        tmin = tmin.min(get(r, "time_ms"));
-        tmax = tmax.max(get(r, "time_ms"));
-    }
-    let root = SVGBackend::new(path, (1000, 700)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption("relume prefilter: time against max relative error (filled = sun probe)", ("sans-serif", 22))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(70)
-        .build_cartesian_2d((tmin * 0.7..tmax * 1.5).log_scale(), (floor..10.0f64).log_scale())?;
-    chart
-        .configure_mesh()
-        .x_desc("time for build + 2048 normals (ms, log)")
-        .y_desc("max relative error (log)")
-        .draw()?;
-    for (family, color) in families {
-        let pts: Vec<(f64, f64, bool)> = rows
-            .iter()
-            .filter(|r| r["method"] == family)
-            .map(|r| (get(r, "time_ms"), get(r, "rel_max").max(floor), r["sun"].as_bool().unwrap_or(false)))
-            .collect();
-        chart
-            .draw_series(
-                pts.iter().filter(|p| !p.2).map(|&(t, e, _)| Circle::new((t, e), 4, color.stroke_width(1))),
-            )?
-            .label(family)
-            .legend(move |(x, y)| Circle::new((x, y), 4, color.filled()));
-        chart.draw_series(
-            pts.iter().filter(|p| p.2).map(|&(t, e, _)| Circle::new((t, e), 5, color.filled())),
-        )?;
-    }
-    chart
-        .draw_series(LineSeries::new(vec![(tmin * 0.7, 0.01), (tmax * 1.5, 0.01)], BLACK.mix(0.4)))?
-        .label("tolerance 0.01")
-        .legend(|(x, y)| PathElement::new(vec![(x - 8, y), (x + 8, y)], BLACK.mix(0.4)));
-    chart.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.9)).draw()?;
-    root.present()?;
-    Ok(())
+/// Draws `docs/speed-accuracy.svg` from the measured `docs/speed-accuracy.json` and the peers
+/// of `docs/peers.json`, measuring nothing (`cargo xtask chart --replot`).
+pub fn replot(root: &Path) -> Result<()> {
+    let docs = root.join("docs");
+    let read = |name: &str| -> Result<Value> {
+        let path = docs.join(name);
+        let text = std::fs::read_to_string(&path).with_context(|| path.display().to_string())?;
+        Ok(serde_json::from_str(&text)?)
+    };
+    let (measured, peers) = (read("speed-accuracy.json")?, read("peers.json")?);
+    let rows = measured["results"].as_array().context("speed-accuracy.json: no results")?;
+    let peers = peers["peers"].as_array().context("peers.json: no peers")?;
+    crate::speed_plot::plot(rows, peers, &docs.join("speed-accuracy.svg"))
 }

@@ -4,27 +4,34 @@
 //! - `regress [--bless]`: the end-to-end image comparisons of `tests/scenes/*.toml`.
 //! - `modular`: every crate alone: each feature set builds, each example prints what it should,
 //!   serial and parallel builds agree, and the dependency direction holds.
-//! - `chart`: the prefilter speed–accuracy chart, `docs/speed-accuracy.{svg,json}`.
+//! - `chart [--replot]`: the prefilter speed–accuracy chart, `docs/speed-accuracy.{svg,json}`;
+//!   `--replot` draws it again from the measured JSON and `docs/peers.json`.
+//! - `delight-chart`: delight's time and peak memory against texture size,
+//!   `docs/delight-scaling.{svg,json}`.
 
 use std::process::Command;
 
 use anyhow::{Context, Result, bail};
 
 mod chart;
+mod delight_chart;
 mod modular;
 mod regress;
+mod speed_plot;
 
 fn main() -> Result<()> {
     let task = std::env::args().nth(1).unwrap_or_default();
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     match task.as_str() {
         "ci" => ci(),
+        "chart" if std::env::args().any(|a| a == "--replot") => chart::replot(&root),
         "chart" => chart::run(&root),
+        "delight-chart" => delight_chart::run(&root),
         "regress" => regress::run(&root, std::env::args().any(|a| a == "--bless")),
         "modular" => modular::run(),
         _ => {
             eprintln!(
-                "usage: cargo xtask <task>\n\ntasks:\n  ci                 fmt --check, clippy -D warnings, test, doc, regress\n  regress [--bless]  end-to-end image comparisons (tests/scenes)\n  modular            feature sets, examples, dependency direction\n  chart              docs/speed-accuracy.svg"
+                "usage: cargo xtask <task>\n\ntasks:\n  ci                 fmt --check, clippy -D warnings, test, doc, regress\n  regress [--bless]  end-to-end image comparisons (tests/scenes)\n  modular            feature sets, examples, dependency direction\n  chart [--replot]   docs/speed-accuracy.svg (--replot: from the measured .json, measuring nothing)\n  delight-chart      docs/delight-scaling.svg: delight time and memory, 512² to 8192²"
             );
             bail!("unknown task {task:?}")
         }

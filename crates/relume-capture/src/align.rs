@@ -6,6 +6,8 @@ use relume_probe::par::prelude::*;
 
 /// Grey levels within this of the median are left out of the comparison (Ward's 4).
 const EXCLUSION: u8 = 4;
+/// The eight shifts around the centre.
+const NEIGHBOURS: [(i32, i32); 8] = [(-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)];
 /// The coarsest level stays at least this many pixels on its short side.
 const SMALLEST: usize = 16;
 
@@ -27,15 +29,12 @@ impl Bitmaps {
     /// The pyramid of a grey image, with at most `levels` levels (the largest shift found is
     /// 2^levels − 1 pixels).
     pub fn new(grey: &[u8], width: usize, height: usize, levels: usize) -> Bitmaps {
-        let mut out = Vec::new();
-        let mut current = (grey.to_vec(), width, height);
-        loop {
-            let (g, w, h) = &current;
-            out.push(threshold(g, *w, *h));
-            if out.len() >= levels.max(1) || w.min(h) / 2 < SMALLEST {
-                break;
-            }
-            current = halve(g, *w, *h);
+        let mut out = vec![threshold(grey, width, height)];
+        let mut current = (Vec::new(), width, height);
+        while out.len() < levels.max(1) && current.1.min(current.2) / 2 >= SMALLEST {
+            let source: &[u8] = if out.len() == 1 { grey } else { &current.0 };
+            current = halve(source, current.1, current.2);
+            out.push(threshold(&current.0, current.1, current.2));
         }
         Bitmaps { levels: out }
     }
@@ -53,14 +52,14 @@ impl Bitmaps {
         for l in (0..levels).rev() {
             let (a, b) = (&self.levels[l], &other.levels[l]);
             let base = (shift.0 * 2, shift.1 * 2);
-            let mut best = (f64::INFINITY, base);
-            for dy in -1..=1 {
-                for dx in -1..=1 {
-                    let s = (base.0 + dx, base.1 + dy);
-                    let e = mismatch(a, b, s);
-                    if e < best.0 {
-                        best = (e, s);
-                    }
+            // The centre first, and a neighbour only where it is strictly better: bitmaps with
+            // nothing to compare (an exposure clipped nearly everywhere) leave the shift alone.
+            let mut best = (mismatch(a, b, base), base);
+            for (dx, dy) in NEIGHBOURS {
+                let s = (base.0 + dx, base.1 + dy);
+                let e = mismatch(a, b, s);
+                if e < best.0 {
+                    best = (e, s);
                 }
             }
             shift = best.1;
@@ -71,10 +70,24 @@ impl Bitmaps {
 
 /// The bitmaps of one level: above the median, and away from it.
 fn threshold(grey: &[u8], width: usize, height: usize) -> Level {
-    let mut histogram = [0usize; 256];
-    for &g in grey {
-        histogram[g as usize] += 1;
-    }
+    // Per-chunk histograms, summed: integer counts, the same at any thread count.
+    let histogram = grey
+        .par_chunks(1 << 16)
+        .map(|chunk| {
+            let mut h = [0usize; 256];
+            for &g in chunk {
+                h[g as usize] += 1;
+            }
+            h
+        })
+        .collect::<Vec<_>>()
+        .into_iter()
+        .fold([0usize; 256], |mut a, h| {
+            for (x, y) in a.iter_mut().zip(h) {
+                *x += y;
+            }
+            a
+        });
     let half = grey.len() / 2;
     let mut seen = 0;
     let median = histogram
@@ -158,5 +171,13 @@ mod tests {
             let b = Bitmaps::new(&scene(w, h, shift, 0.6), w, h, 5);
             assert_eq!(a.shift_of(&b), (-shift.0, -shift.1), "shift {shift:?}");
         }
+    }
+
+    #[test]
+    fn an_exposure_clipped_nearly_everywhere_is_left_where_it_is() {
+        let (w, h) = (200, 150);
+        let a = Bitmaps::new(&scene(w, h, (0, 0), 1.0), w, h, 5);
+        let white = Bitmaps::new(&scene(w, h, (0, 0), 40.0), w, h, 5);
+        assert_eq!(a.shift_of(&white), (0, 0));
     }
 }

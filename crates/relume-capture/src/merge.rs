@@ -129,16 +129,17 @@ pub fn merge(bracket: &Bracket<'_>, options: &MergeOptions) -> Result<Merged> {
         (options.align_levels > 0).then(|| Bitmaps::new(&first.grey(), width, height, options.align_levels));
     let frame = Frame { width, height, bits, bitmaps, reference };
     let mut digests = vec![0u64; relative.len()];
-    let (response, samples, kept) = match &choice {
-        ResponseChoice::Known(r) => (r.clone(), 0, Some(first)),
+    let (response, samples, kept, known) = match &choice {
+        ResponseChoice::Known(r) => (r.clone(), 0, Some(first), None),
         ResponseChoice::Recover { lambda, samples } | ResponseChoice::ByDepth { lambda, samples } => {
             let found = sample_bracket(bracket, &frame, first, &relative, *samples, &mut digests)?;
             let response = response::recover(&found.codes, &relative, *lambda)?;
-            (response, found.codes.len(), None)
+            (response, found.codes.len(), None, Some(found.shifts))
         }
     };
     let mut merge = Accumulator::new(width, height);
-    let shifts = accumulate_all(bracket, &frame, kept, &relative, &response, &mut merge, &mut digests)?;
+    let photos = Photos { kept, shifts: known };
+    let shifts = accumulate_all(bracket, &frame, photos, (&relative, &response), &mut merge, &mut digests)?;
     check_distinct(bracket, &digests)?;
     let (image, clipping) = merge.finish()?;
     Ok(Merged { image, response, relative, reference, shifts, samples, clipping })
@@ -245,13 +246,19 @@ fn each_photo(
     Ok(())
 }
 
-/// Accumulates every photo; `kept` is the reference when it is still in memory.
+/// What the first pass left for the merge: the reference photo, when no recovery needed a
+/// first pass, or every photo's shift, when one did.
+struct Photos {
+    kept: Option<Photo>,
+    shifts: Option<Vec<(i32, i32)>>,
+}
+
+/// Accumulates every photo.
 fn accumulate_all(
     bracket: &Bracket<'_>,
     frame: &Frame,
-    kept: Option<Photo>,
-    relative: &[f64],
-    response: &Response,
+    Photos { kept, shifts: known }: Photos,
+    (relative, response): (&[f64], &Response),
     merge: &mut Accumulator,
     digests: &mut [u64],
 ) -> Result<Vec<(i32, i32)>> {
@@ -260,8 +267,14 @@ fn accumulate_all(
     let mut shifts = vec![(0, 0); relative.len()];
     let mut add = |i: usize, photo: Photo| -> Result<()> {
         frame.check(&photo, &bracket.names[i])?;
-        digests[i] = photo.digest();
-        shifts[i] = frame.shift(&photo, i);
+        // The first pass, where there was one, found these already.
+        shifts[i] = match &known {
+            Some(k) => k[i],
+            None => {
+                digests[i] = photo.digest();
+                frame.shift(&photo, i)
+            }
+        };
         // Light per second of the longest exposure: its own value over its own time.
         let divisor = (relative[i] / longest * seconds) as f32;
         merge.add(&photo, shifts[i], response, divisor);
@@ -278,6 +291,8 @@ fn accumulate_all(
 /// Pixels chosen for the recovery, with their codes in every photo.
 struct Samples {
     codes: Vec<Vec<[f32; 3]>>,
+    /// Every photo's shift, found on the way.
+    shifts: Vec<(i32, i32)>,
 }
 
 /// Samples the bracket for the recovery: candidate pixels on a grid where the reference is
@@ -294,10 +309,12 @@ fn sample_bracket(
     let candidates = candidates(&first, count * 40);
     let n = relative.len();
     let mut patches = vec![vec![Patch { mean: [f32::NAN; 3], spread: 0 }; n]; candidates.len()];
+    let mut shifts = vec![(0, 0); n];
     let mut read = |i: usize, photo: Photo| -> Result<()> {
         frame.check(&photo, &bracket.names[i])?;
         digests[i] = photo.digest();
         let shift = frame.shift(&photo, i);
+        shifts[i] = shift;
         for (k, &at) in candidates.iter().enumerate() {
             // A patch the shift takes outside this photo is dropped below.
             if let Some(p) = patch_mean(&photo, at, shift) {
@@ -313,7 +330,7 @@ fn sample_bracket(
         .filter(|c| c.iter().all(|p| !p.mean[0].is_nan()) && flat_where_best_exposed(c))
         .map(|c| c.iter().map(|p| p.mean).collect())
         .collect();
-    Ok(Samples { codes: choose_evenly(codes, relative, count) })
+    Ok(Samples { codes: choose_evenly(codes, relative, count), shifts })
 }
 
 /// Half the side of the patches the recovery averages.

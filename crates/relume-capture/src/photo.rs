@@ -58,9 +58,10 @@ impl Photo {
 
     /// An 8-bit grey value per pixel (Ward's weights 54, 183, 19 over 256), for alignment.
     pub fn grey(&self) -> Vec<u8> {
+        use relume_probe::par::prelude::*;
         let shift = self.bits - 8;
         self.codes
-            .chunks_exact(3)
+            .par_chunks(3)
             .map(|p| {
                 let [r, g, b] = [p[0] >> shift, p[1] >> shift, p[2] >> shift].map(u32::from);
                 ((54 * r + 183 * g + 19 * b) >> 8) as u8

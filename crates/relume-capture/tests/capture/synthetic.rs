@@ -3,8 +3,6 @@
 //! EXIF carries the times. The truth is the scene itself, so nothing here comes from the code
 //! under test.
 
-#![allow(dead_code)]
-
 use std::path::{Path, PathBuf};
 
 use image::ImageEncoder;

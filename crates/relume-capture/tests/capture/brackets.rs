@@ -1,9 +1,7 @@
 //! Brackets made from a real probe, merged back: the scene must return up to one global scale,
 //! and the recovered response must be the camera's.
 
-mod synthetic;
-
-use synthetic::Format;
+use crate::synthetic::{self, Format};
 
 use std::path::PathBuf;
 
