@@ -14,6 +14,15 @@ use serde_json::{Value, json};
 const SIZES: [usize; 5] = [512, 1024, 2048, 4096, 8192];
 const MODES: [&str; 2] = ["off", "auto"];
 
+/// Draws `docs/delight-scaling.svg` again from its JSON, measuring nothing.
+pub fn replot(root: &Path) -> Result<()> {
+    let docs = root.join("docs");
+    let text = std::fs::read_to_string(docs.join("delight-scaling.json"))?;
+    let doc: Value = serde_json::from_str(&text)?;
+    let rows = doc["results"].as_array().context("delight-scaling.json: no results")?;
+    plot(rows, &docs.join("delight-scaling.svg"))
+}
+
 pub fn run(root: &Path) -> Result<()> {
     let data = root.join("../shared/data");
     let (mesh, probe) =
@@ -100,9 +109,22 @@ fn plot(rows: &[Value], path: &Path) -> Result<()> {
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(60)
-            .build_cartesian_2d((400.0f64..10000.0).log_scale(), ((lo * 0.7)..(hi * 1.4)).log_scale())?;
-        chart.configure_mesh().x_desc("texture side, texels (log)").y_desc(what).draw()?;
-        for (mode, colour) in [("off", BLUE), ("auto", RED)] {
+            .build_cartesian_2d(
+                (362.0f64..11585.0).log_scale().with_key_points(SIZES.iter().map(|&n| n as f64).collect()),
+                ((lo * 0.7)..(hi * 1.4)).log_scale(),
+            )?;
+        // Only the measured sizes are labelled; the log scale's own ticks crowd at the top.
+        let side = |v: &f64| {
+            SIZES
+                .iter()
+                .find(|&&n| (v / n as f64 - 1.0).abs() < 0.02)
+                .map_or(String::new(), |n| format!("{n}²"))
+        };
+        chart.configure_mesh().x_desc("texture size (log)").y_desc(what).x_label_formatter(&side).draw()?;
+        for (mode, colour, name) in [
+            ("off", BLUE, "--visibility off (the paper's model)"),
+            ("auto", RED, "--visibility auto, interreflection captured (the defaults)"),
+        ] {
             let xy: Vec<(f64, f64)> = rows
                 .iter()
                 .filter(|r| r["visibility"] == mode)
@@ -110,7 +132,7 @@ fn plot(rows: &[Value], path: &Path) -> Result<()> {
                 .collect();
             chart
                 .draw_series(LineSeries::new(xy.clone(), colour.stroke_width(2)))?
-                .label(format!("--visibility {mode}"))
+                .label(name)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
             chart.draw_series(xy.iter().map(|&p| Circle::new(p, 3, colour.filled())))?;
         }

@@ -26,12 +26,13 @@ fn main() -> Result<()> {
         "ci" => ci(),
         "chart" if std::env::args().any(|a| a == "--replot") => chart::replot(&root),
         "chart" => chart::run(&root),
+        "delight-chart" if std::env::args().any(|a| a == "--replot") => delight_chart::replot(&root),
         "delight-chart" => delight_chart::run(&root),
         "regress" => regress::run(&root, std::env::args().any(|a| a == "--bless")),
         "modular" => modular::run(),
         _ => {
             eprintln!(
-                "usage: cargo xtask <task>\n\ntasks:\n  ci                 fmt --check, clippy -D warnings, test, doc, regress\n  regress [--bless]  end-to-end image comparisons (tests/scenes)\n  modular            feature sets, examples, dependency direction\n  chart [--replot]   docs/speed-accuracy.svg (--replot: from the measured .json, measuring nothing)\n  delight-chart      docs/delight-scaling.svg: delight time and memory, 512² to 8192²"
+                "usage: cargo xtask <task>\n\ntasks:\n  ci                 fmt --check, clippy -D warnings, test, doc, regress\n  regress [--bless]  end-to-end image comparisons (tests/scenes)\n  modular            feature sets, examples, dependency direction\n  chart [--replot]   docs/speed-accuracy.svg (--replot: from the measured .json, measuring nothing)\n  delight-chart [--replot]  docs/delight-scaling.svg: delight time and memory, 512² to 8192²"
             );
             bail!("unknown task {task:?}")
         }
