@@ -135,7 +135,7 @@ fn jpeg_brackets_of_a_real_probe_merge_back_to_it() {
     let Some((error, curve)) = merged_set(Format::Jpeg, exif) else { return };
     // The bound on the merge: 3% mean over the well-exposed pixels. JPEG's own error
     // (about a code, worst in the darkest codes) leaves the response at 4–8% there, not the
-    // issue's 2% (measured: 7.3%); 10% catches a broken recovery (sRGB assumed: 40%).
+    // issue's 2% (measured: 7.3%); 10% catches a broken recovery (sRGB assumed instead: 299%, 5.5% mean).
     assert!(error < 0.03, "mean error {error}");
     assert!(curve < 0.10, "response error {curve}");
 }
