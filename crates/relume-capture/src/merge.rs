@@ -133,6 +133,8 @@ pub fn merge(bracket: &Bracket<'_>, options: &MergeOptions) -> Result<Merged> {
         ResponseChoice::Known(r) => (r.clone(), 0, Some(first), None),
         ResponseChoice::Recover { lambda, samples } | ResponseChoice::ByDepth { lambda, samples } => {
             let found = sample_bracket(bracket, &frame, first, &relative, *samples, &mut digests)?;
+            // Copies of one photo determine no response: say so, not that the solve failed.
+            check_distinct(bracket, &digests)?;
             let response = response::recover(&found.codes, &relative, *lambda)?;
             (response, found.codes.len(), None, Some(found.shifts))
         }
