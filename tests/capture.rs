@@ -103,6 +103,39 @@ fn hdr_merge_returns_the_scene_and_reuses_its_saved_response() {
 }
 
 #[test]
+fn linear_16_bit_tiffs_merge_with_the_default_linear_response() {
+    let dir = scratch("hdr-tiff");
+    // A raw converter's linear TIFFs: codes proportional to light, 16 bits.
+    let photos: Vec<PathBuf> = [0.25f32, 1.0, 4.0]
+        .iter()
+        .enumerate()
+        .map(|(j, &t)| {
+            let p = dir.join(format!("raw_{j}.tif"));
+            let img = image::ImageBuffer::<image::Rgb<u16>, _>::from_fn(96, 64, |x, y| {
+                image::Rgb(
+                    scene(x as usize, y as usize).map(|v| (65535.0 * (v * t).clamp(0.0, 1.0)).round() as u16),
+                )
+            });
+            img.save(&p).unwrap();
+            p
+        })
+        .collect();
+    let (out, report) = (dir.join("merged.exr"), dir.join("report.json"));
+    let o =
+        relume(&merge_args(&photos, &out, &["--exposures", "1/4,1,4", "--no-align", "--report", s(&report)]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(read_json(&report)["response"]["origin"], "linear");
+    let merged = read_image(&out, &ReadOptions::default()).unwrap().image;
+    let worst = (0..64)
+        .flat_map(|y| (0..83).map(move |x| (x, y)))
+        .map(|(x, y)| (merged.get(x, y)[1] / scene(x, y)[1] - 1.0).abs())
+        .fold(0.0f32, f32::max);
+    // 16-bit codes: the darkest pixel is an eighth of white in the longest photo, 8000 codes,
+    // so rounding is far below this bound.
+    assert!(worst < 0.002, "worst {worst}");
+}
+
+#[test]
 fn bad_brackets_are_refused_by_name_and_write_nothing() {
     let dir = scratch("hdr-bad");
     let photos = bracket(&dir, 8);
