@@ -125,20 +125,23 @@ pub fn merge(bracket: &Bracket<'_>, options: &MergeOptions) -> Result<Merged> {
             "recovering the response needs 8-bit photos; 16-bit ones are usually linear or sRGB",
         ));
     }
+    // The reference's grey serves its bitmaps and the recovery's patch candidates.
+    let grey = first.grey();
     let bitmaps =
-        (options.align_levels > 0).then(|| Bitmaps::new(&first.grey(), width, height, options.align_levels));
+        (options.align_levels > 0).then(|| Bitmaps::new(&grey, width, height, options.align_levels));
     let frame = Frame { width, height, bits, bitmaps, reference };
     let mut digests = vec![0u64; relative.len()];
     let (response, samples, kept, known) = match &choice {
         ResponseChoice::Known(r) => (r.clone(), 0, Some(first), None),
         ResponseChoice::Recover { lambda, samples } | ResponseChoice::ByDepth { lambda, samples } => {
-            let found = sample_bracket(bracket, &frame, first, &relative, *samples, &mut digests)?;
+            let found = sample_bracket(bracket, &frame, (first, &grey), &relative, *samples, &mut digests)?;
             // Copies of one photo determine no response: say so, not that the solve failed.
             check_distinct(bracket, &digests)?;
             let response = response::recover(&found.codes, &relative, *lambda)?;
             (response, found.codes.len(), None, Some(found.shifts))
         }
     };
+    drop(grey);
     let mut merge = Accumulator::new(width, height);
     let photos = Photos { kept, shifts: known };
     let shifts = accumulate_all(bracket, &frame, photos, (&relative, &response), &mut merge, &mut digests)?;
@@ -303,12 +306,12 @@ struct Samples {
 fn sample_bracket(
     bracket: &Bracket<'_>,
     frame: &Frame,
-    first: Photo,
+    (first, grey): (Photo, &[u8]),
     relative: &[f64],
     count: usize,
     digests: &mut [u64],
 ) -> Result<Samples> {
-    let candidates = candidates(&first, count * 40);
+    let candidates = candidates(grey, (first.width(), first.height()), count * 40);
     let n = relative.len();
     let mut patches = vec![vec![Patch { mean: [f32::NAN; 3], spread: 0 }; n]; candidates.len()];
     let mut shifts = vec![(0, 0); n];
@@ -394,9 +397,7 @@ fn flat_where_best_exposed(patch: &[Patch]) -> bool {
 
 /// Grid pixels whose 5×5 neighbourhood in the reference varies by at most 4% of the range,
 /// so that a pixel's shift error barely changes its codes.
-fn candidates(photo: &Photo, wanted: usize) -> Vec<(usize, usize)> {
-    let (w, h) = (photo.width(), photo.height());
-    let grey = photo.grey();
+fn candidates(grey: &[u8], (w, h): (usize, usize), wanted: usize) -> Vec<(usize, usize)> {
     let step = (((w * h) as f64 / wanted.max(1) as f64).sqrt() as usize).max(1);
     let mut out = Vec::new();
     for y in (2 + step / 2..h.saturating_sub(2)).step_by(step) {
