@@ -358,9 +358,14 @@ fn a_killed_run_leaves_no_output_and_the_next_run_clears_what_it_left() {
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    // SIGKILL once the PNG is staged and before the EXR is: no handler runs.
+    // SIGKILL once the PNG is staged and before the EXR is: no handler runs. Planning makes
+    // and removes a file of the same name to test the folder, before it takes the locks; only
+    // a temporary file seen beside the lock is the staged PNG.
     let start = Instant::now();
-    while !listing(&dir).iter().any(|n| n.starts_with(".view.png.tmp-")) {
+    let staged = |names: &[String]| {
+        names.iter().any(|n| n == ".view.png.lock") && names.iter().any(|n| n.starts_with(".view.png.tmp-"))
+    };
+    while !staged(&listing(&dir)) {
         assert!(child.try_wait().unwrap().is_none(), "the render ended before it staged its PNG");
         assert!(start.elapsed() < Duration::from_secs(60));
         std::thread::sleep(Duration::from_millis(1));
