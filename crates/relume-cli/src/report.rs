@@ -91,7 +91,7 @@ impl Reference {
         Reference {
             method: "hybrid",
             remainder: format!("exact{level}"),
-            sources: "exact, 4x4 sub-pixel",
+            sources: "exact, up to 4x4 sub-pixels",
             ms: seconds * 1e3,
         }
     }

@@ -3,12 +3,14 @@
 
 use std::time::Instant;
 
-use relume_probe::{Direction, Probe};
+use relume_probe::{Direction, Geometry, Probe};
 
-use crate::metrics::{ErrorStats, measure};
+use crate::hybrid::RemainderIrradiance;
+use crate::metrics::{ErrorStats, compare, measure};
+use crate::samples::Cells;
 use crate::{
     Error, ExactIrradiance, HybridIrradiance, HybridParams, Irradiance, McLookup, McParams, McSampling,
-    Method, Remainder, Window, build,
+    Method, Remainder, ShIrradiance, Split, TableIrradiance, Window, build, split,
 };
 
 /// One candidate that `auto` built and measured.
@@ -18,7 +20,8 @@ pub struct Trial {
     pub method: Method,
     /// Its error against the reference on the validation normals.
     pub error: ErrorStats,
-    /// Time to build it, in seconds.
+    /// Time to build it, in seconds; a hybrid's split, shared with the reference, is counted in
+    /// [`Choice::reference_seconds`].
     pub build_seconds: f64,
     /// Time per evaluated normal, in seconds.
     pub eval_seconds_per_normal: f64,
@@ -53,15 +56,19 @@ pub struct Choice {
 /// with the square of the face size. `auto` tries faces from 32 to 64.
 pub const TABLE_FACE: usize = 32;
 
-/// Every method `auto` considers.
-pub fn candidates() -> Vec<Method> {
+/// Every method `auto` considers for a probe whose reference is exact quadrature at
+/// `reference_level`: exact quadrature and its tables at the reference's level and the two
+/// coarser ones, so that a 4k probe gets the same angular resolutions as a 1k one.
+pub fn candidates(reference_level: u32) -> Vec<Method> {
+    let (finer, coarser) = (reference_level + 1, reference_level + 2);
     let mut out = Vec::new();
     for (order, window) in
         [(1, Window::None), (2, Window::None), (2, Window::Hann), (3, Window::Hann), (4, Window::Hann)]
     {
         out.push(Method::Sh { order, window });
     }
-    for remainder in [Remainder::Sh(2), Remainder::Sh(4), Remainder::Exact(4), Remainder::Exact(3)] {
+    let remainders = [Remainder::Sh(2), Remainder::Sh(4), Remainder::Exact(coarser), Remainder::Exact(finer)];
+    for remainder in remainders {
         out.push(Method::Hybrid(HybridParams { remainder, ..HybridParams::default() }));
     }
     for (order, window) in [(6, Window::Hann), (8, Window::Hann)] {
@@ -76,10 +83,13 @@ pub fn candidates() -> Vec<Method> {
         }));
     }
     // The interpolation error falls with the square of the face, so faces grow in small steps.
-    for (level, face) in [(3, 32), (3, 40), (3, 48), (3, 64), (2, 64), (1, 64)] {
-        out.push(Method::Table { level, face });
+    for face in [32, 40, 48, 64] {
+        out.push(Method::Table { level: finer, face });
     }
-    for level in [4, 3, 2, 1] {
+    for level in [reference_level, reference_level.saturating_sub(1)] {
+        out.push(Method::Table { level, face: 64 });
+    }
+    for level in [coarser, finer] {
         out.push(Method::Exact { level });
     }
     out
@@ -140,10 +150,93 @@ pub const REFERENCE_CELLS: usize = 1 << 14;
 /// Fibonacci normals: 0.02% (Venice) and 0.06% (kiara_1_dawn) at level 2; 0.5% on a 384² mirror
 /// ball of a sky with a 1.5° sun, where exact level 1 alone is 1.5% off.
 pub fn reference(probe: &Probe) -> Result<HybridIrradiance, Error> {
-    HybridIrradiance::new(
-        probe,
-        &HybridParams { remainder: Remainder::Exact(reference_level(probe)), ..HybridParams::default() },
-    )
+    reference_from_split(probe, &split(probe, &HybridParams::default())?)
+}
+
+/// [`reference()`] over the probe's split by the default hybrid parameters.
+fn reference_from_split(probe: &Probe, split: &Split) -> Result<HybridIrradiance, Error> {
+    HybridIrradiance::from_split(split, Remainder::Exact(reference_level(probe)))
+}
+
+/// The candidates worth trying on a probe, cheapest estimate first. Two kinds are left out
+/// because they cannot win: hybrids when the probe has no compact source (they equal the plain
+/// method), and a table with more than a quarter as many texels as there are normals to
+/// evaluate (each texel is an exact evaluation, so it saves little and adds its interpolation
+/// error).
+pub fn plan(probe: &Probe, has_sources: bool, expected_normals: usize) -> Vec<Method> {
+    let pixels = probe.image().pixels().len();
+    let worth = |m: &Method| match m {
+        Method::Hybrid(_) => has_sources,
+        Method::Table { face, .. } => 4 * 6 * face * face <= expected_normals,
+        _ => true,
+    };
+    let mut ordered: Vec<Method> = candidates(reference_level(probe)).into_iter().filter(worth).collect();
+    let cost = |m: &Method| estimated_seconds(m, pixels, expected_normals);
+    ordered.sort_by(|a, b| cost(a).total_cmp(&cost(b)));
+    ordered
+}
+
+/// What every trial shares: the probe's split, and the probe and its remainder, each read once
+/// into cells at the reference level. Exact candidates are coarser sums of those cells and SH
+/// candidates are projected from them, so that no trial reads the probe's pixels again.
+struct Shared {
+    split: Split,
+    cells: Cells,
+    rest: Cells,
+    geometry: Geometry,
+}
+
+impl Shared {
+    fn new(probe: &Probe) -> Result<Shared, Error> {
+        let split = split(probe, &HybridParams::default())?;
+        let level = reference_level(probe);
+        let (cells, rest) = relume_probe::par::join(
+            || Cells::from_probe(probe, level),
+            || Cells::from_probe(&split.remainder, level),
+        );
+        Ok(Shared { cells: cells?, rest: rest?, split, geometry: *probe.geometry() })
+    }
+
+    /// [`reference()`], from the shared cells.
+    fn reference(&self) -> HybridIrradiance {
+        let exact = ExactIrradiance::from_source(self.rest.source().clone());
+        HybridIrradiance::from_parts(&self.split, RemainderIrradiance::Exact(exact))
+    }
+
+    fn exact(&self, cells: &Cells, level: u32) -> Result<ExactIrradiance, Error> {
+        Ok(ExactIrradiance::from_source(cells.coarsen(level, &self.geometry)?.into_source()))
+    }
+
+    /// `method`, from the shared parts where it can be; a method they cannot give (Monte
+    /// Carlo, a level finer than the cells) is built from the probe.
+    fn build(&self, probe: &Probe, method: &Method) -> Result<Box<dyn Irradiance>, Error> {
+        let level = self.cells.level();
+        let sh = |cells: &Cells, order: usize, window: Window| {
+            ShIrradiance::new(&crate::sh::project(cells.source(), order), order, window)
+        };
+        Ok(match method {
+            Method::Exact { level: l } if *l >= level => Box::new(self.exact(&self.cells, *l)?),
+            Method::Table { level: l, face } if *l >= level => {
+                Box::new(TableIrradiance::new(&self.exact(&self.cells, *l)?, *face)?)
+            }
+            Method::Sh { order, window } if *order <= crate::sh::MAX_ORDER => {
+                Box::new(sh(&self.cells, *order, *window))
+            }
+            Method::Hybrid(h) if *h == HybridParams { remainder: h.remainder, ..HybridParams::default() } => {
+                let remainder = match h.remainder {
+                    Remainder::Exact(l) if l >= level => {
+                        RemainderIrradiance::Exact(self.exact(&self.rest, l)?)
+                    }
+                    Remainder::Sh(order) if order <= crate::sh::MAX_ORDER => {
+                        RemainderIrradiance::Sh(sh(&self.rest, order, Window::None))
+                    }
+                    _ => return Ok(Box::new(HybridIrradiance::from_split(&self.split, h.remainder)?)),
+                };
+                Box::new(HybridIrradiance::from_parts(&self.split, remainder))
+            }
+            _ => build(probe, method)?,
+        })
+    }
 }
 
 /// Tries [`candidates`] from the cheapest estimate up, for `expected_normals` normals, and
@@ -166,32 +259,26 @@ pub fn choose(
         return Err(Error::parameter("validation", "auto needs at least one validation normal"));
     }
     let t0 = Instant::now();
-    let pixels = probe.image().pixels().len();
-    let level = reference_level(probe);
-    let reference = reference(probe)?.eval_batch(validation);
+    let shared = Shared::new(probe)?;
+    let exact_reference = shared.reference();
+    let reference = exact_reference.eval_batch(validation);
     let reference_seconds = t0.elapsed().as_secs_f64();
     let mut tried = Vec::new();
     let mut best: Option<(Trial, Box<dyn Irradiance>)> = None;
     // Candidates come cheapest first, so the first that meets the tolerance wins.
-    // An exact candidate no coarser than the reference would be measured against itself.
-    let mut ordered: Vec<Method> = candidates()
-        .into_iter()
-        .filter(|m| !matches!(m, Method::Exact { level: l } if *l <= level))
-        .collect();
-    ordered.sort_by(|a, b| {
-        estimated_seconds(a, pixels, expected_normals).total_cmp(&estimated_seconds(
-            b,
-            pixels,
-            expected_normals,
-        ))
-    });
-    for method in ordered {
+    for method in plan(probe, !shared.split.sources.is_empty(), expected_normals) {
         let t = Instant::now();
-        let irradiance = build(probe, &method)?;
+        let irradiance = shared.build(probe, &method)?;
         let build_seconds = t.elapsed().as_secs_f64();
         let t = Instant::now();
-        let error = measure(irradiance.as_ref(), validation, &reference);
+        let values = irradiance.eval_batch(validation);
         let eval_seconds_per_normal = t.elapsed().as_secs_f64() / validation.len() as f64;
+        let mut error = compare(&values, &reference);
+        if error.rel_max <= tolerance {
+            // Passing the screen is not enough: the error can peak between its normals.
+            let screen = Screen { normals: validation, values: &values, reference: &reference };
+            error = confirm(&shared.split, &exact_reference, irradiance.as_ref(), &screen);
+        }
         let trial = Trial { method, error, build_seconds, eval_seconds_per_normal };
         tried.push(trial.clone());
         if error.rel_max <= tolerance {
@@ -217,5 +304,68 @@ pub fn choose(
             (trial, irradiance, meets)
         }
     };
-    Ok(Choice { irradiance, chosen, meets_tolerance, tried, reference_seconds, reference_level: level })
+    let reference_level = reference_level(probe);
+    Ok(Choice { irradiance, chosen, meets_tolerance, tried, reference_seconds, reference_level })
+}
+
+/// A candidate's values on the validation normals, and the reference's there.
+#[derive(Clone, Copy)]
+struct Screen<'a> {
+    normals: &'a [Direction],
+    values: &'a [crate::Rgb<f32>],
+    reference: &'a [crate::Rgb<f32>],
+}
+
+/// The screen's worst normals whose neighbourhoods the confirmation searches.
+const WORST: usize = 8;
+
+/// Normals on each ring about a worst normal, and on each ring about a source's terminator.
+const RING: usize = 8;
+const TERMINATOR: usize = 32;
+
+/// The error of a candidate that passed the screen, over the screen and the normals where its
+/// error can peak between the screen's: rings about the screen's [`WORST`] normals, a third and
+/// two thirds of the screen's spacing out, and each compact source's terminator, where E changes
+/// fastest, with rings 1.5° to either side. On the shared 512 × 256 night probe, 256 normals
+/// alone estimated 0.98% where the error over a 128 × 64 grid of normals is 3.2%.
+fn confirm(
+    split: &Split,
+    reference: &HybridIrradiance,
+    candidate: &dyn Irradiance,
+    screen: &Screen,
+) -> ErrorStats {
+    let Screen { normals: screen, values, reference: screen_reference } = *screen;
+    let spacing = (4.0 * std::f32::consts::PI / screen.len() as f32).sqrt();
+    let mut worst: Vec<(f64, Direction)> = screen
+        .iter()
+        .zip(values.iter().zip(screen_reference))
+        .map(|(n, (v, r))| {
+            let (v, r) = (relume_probe::luminance(*v) as f64, relume_probe::luminance(*r) as f64);
+            ((v - r).abs() / r.max(1e-30), *n)
+        })
+        .collect();
+    worst.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut extra = Vec::new();
+    for (_, n) in worst.iter().take(WORST) {
+        for radius in [spacing / 3.0, 2.0 * spacing / 3.0] {
+            extra.extend(ring(n.vec(), radius.cos(), RING));
+        }
+    }
+    for source in &split.info {
+        for offset in [-1.5f32, 0.0, 1.5] {
+            extra.extend(ring(source.direction.vec(), offset.to_radians().sin(), TERMINATOR));
+        }
+    }
+    let truth = [screen_reference, &reference.eval_batch(&extra)].concat();
+    compare(&[values, &candidate.eval_batch(&extra)].concat(), &truth)
+}
+
+/// `count` directions d with d·axis = `cos`, evenly spaced about `axis`.
+fn ring(axis: glam::Vec3, cos: f32, count: usize) -> impl Iterator<Item = Direction> {
+    let (u, v) = axis.any_orthonormal_pair();
+    let sin = (1.0 - cos * cos).max(0.0).sqrt();
+    (0..count).filter_map(move |k| {
+        let phi = std::f32::consts::TAU * k as f32 / count as f32;
+        Direction::new(axis * cos + (u * phi.cos() + v * phi.sin()) * sin)
+    })
 }

@@ -1,6 +1,7 @@
 //! The fix for the sun: the few brightest compact sources integrated exactly, per normal, and
 //! the smooth remainder in low-order spherical harmonics.
 
+use relume_probe::par::prelude::*;
 use relume_probe::{Direction, HdrImage, Probe, luminance};
 
 use crate::ExactIrradiance;
@@ -66,14 +67,25 @@ pub struct HybridIrradiance {
     clamped: std::sync::atomic::AtomicU64,
 }
 
-enum RemainderIrradiance {
+/// How the remainder is evaluated.
+pub(crate) enum RemainderIrradiance {
     Sh(ShIrradiance),
     Exact(ExactIrradiance),
 }
 
-/// Each source pixel is split into this many sub-pixels per axis, so that a source straddling
-/// a normal's horizon is clipped at sub-pixel resolution.
+/// A compact source's pixels are split into this many sub-pixels per axis, so that a source
+/// straddling a normal's horizon is clipped at sub-pixel resolution.
 const SUBDIVISION: usize = 4;
+
+/// A source of more pixels than this is clipped finely enough by its own pixels, and is not
+/// split: splitting the 14 500-pixel sky of adams_place_bridge 4 × 4 made 232 000 parts and
+/// tripled the cost of the reference.
+const SPLIT_PIXELS: usize = 1024;
+
+/// Sub-pixels per axis for a source of `pixels` pixels.
+fn subdivision(pixels: usize) -> usize {
+    if pixels <= SPLIT_PIXELS { SUBDIVISION } else { 1 }
+}
 
 /// A probe split into its compact bright sources and the rest, as [`split`] gives it.
 pub struct Split {
@@ -111,23 +123,32 @@ pub fn split(probe: &Probe, params: &HybridParams) -> Result<Split, Error> {
 impl HybridIrradiance {
     /// Extracts the sources of `probe` and projects the remainder.
     pub fn new(probe: &Probe, params: &HybridParams) -> Result<HybridIrradiance, Error> {
-        let Split { sources, info, remainder: rest } = split(probe, params)?;
-        let remainder = match params.remainder {
-            Remainder::Sh(order) => {
-                RemainderIrradiance::Sh(crate::sh_from_probe(&rest, order, Window::None)?)
-            }
-            Remainder::Exact(level) => RemainderIrradiance::Exact(ExactIrradiance::new(&rest, level)?),
+        HybridIrradiance::from_split(&split(probe, params)?, params.remainder)
+    }
+
+    /// The hybrid over a split already made: `auto` splits a probe once for the reference and
+    /// every hybrid candidate.
+    pub fn from_split(split: &Split, remainder: Remainder) -> Result<HybridIrradiance, Error> {
+        let rest = &split.remainder;
+        let remainder = match remainder {
+            Remainder::Sh(order) => RemainderIrradiance::Sh(crate::sh_from_probe(rest, order, Window::None)?),
+            Remainder::Exact(level) => RemainderIrradiance::Exact(ExactIrradiance::new(rest, level)?),
         };
+        Ok(HybridIrradiance::from_parts(split, remainder))
+    }
+
+    /// The split's sources and a remainder built by the caller.
+    pub(crate) fn from_parts(split: &Split, remainder: RemainderIrradiance) -> HybridIrradiance {
         let mut all = PixelSource::default();
-        for one in sources {
-            all.extend(one);
+        for one in &split.sources {
+            all.extend(one.clone());
         }
-        Ok(HybridIrradiance {
+        HybridIrradiance {
             sources: ExactIrradiance::from_source(all),
             remainder,
-            info,
+            info: split.info.clone(),
             clamped: Default::default(),
-        })
+        }
     }
 
     /// The extracted sources, most powerful first.
@@ -142,23 +163,34 @@ fn find_clusters(probe: &Probe, omega: &[f64], params: &HybridParams) -> (Vec<Ve
     let g = probe.geometry();
     let (w, h) = (g.width(), g.height());
     let image = probe.image();
-    let mut lum_power = 0.0f64;
-    let mut total_omega = 0.0f64;
-    for i in 0..w * h {
-        if g.is_valid(i % w, i / w) {
-            lum_power += luminance(image.pixels()[i]).max(0.0) as f64 * omega[i];
-            total_omega += omega[i];
-        }
-    }
+    // Row sums, added in row order so that the mean does not depend on the thread count.
+    let rows: Vec<[f64; 2]> = (0..h)
+        .into_par_iter()
+        .map(|y| {
+            let mut sum = [0.0f64; 2];
+            for x in (0..w).filter(|&x| g.is_valid(x, y)) {
+                let i = y * w + x;
+                sum[0] += luminance(image.pixels()[i]).max(0.0) as f64 * omega[i];
+                sum[1] += omega[i];
+            }
+            sum
+        })
+        .collect();
+    let (lum_power, total_omega) = rows.iter().fold((0.0, 0.0), |(p, o), r| (p + r[0], o + r[1]));
     let mean = lum_power / total_omega.max(1e-30);
     let cut = (params.threshold as f64 * mean).max(f64::MIN_POSITIVE);
-    let candidate: Vec<bool> =
-        (0..w * h).map(|i| g.is_valid(i % w, i / w) && luminance(image.pixels()[i]) as f64 >= cut).collect();
+    let candidate: Vec<bool> = (0..w * h)
+        .into_par_iter()
+        .with_min_len(4096)
+        .map(|i| luminance(image.pixels()[i]) as f64 >= cut && g.is_valid(i % w, i / w))
+        .collect();
     let wraps = g.mapping() == relume_probe::Mapping::LatLong;
-    let mut clusters = components(&candidate, w, h, wraps);
+    let clusters = components(&candidate, w, h, wraps);
     let power_of =
         |c: &Vec<usize>| c.iter().map(|&i| luminance(image.pixels()[i]) as f64 * omega[i]).sum::<f64>();
-    clusters.sort_by(|a, b| power_of(b).total_cmp(&power_of(a)));
+    let mut ranked: Vec<(f64, Vec<usize>)> = clusters.into_iter().map(|c| (power_of(&c), c)).collect();
+    ranked.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut clusters: Vec<Vec<usize>> = ranked.into_iter().map(|(_, c)| c).collect();
     clusters.truncate(params.max_sources);
     (clusters, candidate)
 }
@@ -182,14 +214,15 @@ fn take_source(
     let mut power = [0.0f64; 3];
     let mut dir = glam::DVec3::ZERO;
     let mut cluster_omega = 0.0;
-    let k = SUBDIVISION as f32;
+    let parts = subdivision(cluster.len());
+    let k = parts as f32;
     for &i in cluster {
         let (x, y) = (i % w, i / w);
         let l = image.pixels()[i];
         let excess = [0, 1, 2].map(|c| (l[c] - background[c]).max(0.0));
         remainder.set(x, y, [0, 1, 2].map(|c| l[c] - excess[c]));
-        for sy in 0..SUBDIVISION {
-            for sx in 0..SUBDIVISION {
+        for sy in 0..parts {
+            for sx in 0..parts {
                 let px = x as f32 + (sx as f32 + 0.5) / k;
                 let py = y as f32 + (sy as f32 + 0.5) / k;
                 let Some((d, density)) = g.direction_and_density(px, py) else { continue };
@@ -218,22 +251,22 @@ fn take_source(
 
 /// 8-connected components of the marked pixels; lat-long maps wrap around in x.
 fn components(marked: &[bool], w: usize, h: usize, wraps: bool) -> Vec<Vec<usize>> {
-    let mut label = vec![usize::MAX; marked.len()];
+    // A pixel leaves `open` when it joins a component.
+    let mut open = marked.to_vec();
     let mut out = Vec::new();
     for start in 0..marked.len() {
-        if !marked[start] || label[start] != usize::MAX {
+        if !open[start] {
             continue;
         }
-        let id = out.len();
         let mut members = vec![start];
-        label[start] = id;
+        open[start] = false;
         let mut next = 0;
         while next < members.len() {
             let i = members[next];
             next += 1;
             for j in neighbours(i, w, h, wraps) {
-                if marked[j] && label[j] == usize::MAX {
-                    label[j] = id;
+                if open[j] {
+                    open[j] = false;
                     members.push(j);
                 }
             }

@@ -39,25 +39,7 @@ impl PixelSource {
     /// The probe's valid pixels, averaged over 2^`level` × 2^`level` blocks (weighted by solid
     /// angle, so total power is preserved).
     pub fn from_probe(probe: &Probe, level: u32) -> Result<PixelSource, Error> {
-        if level > 12 {
-            return Err(Error::parameter("level", format!("level {level} is more than 12")));
-        }
-        let g = *probe.geometry();
-        let block = 1usize << level;
-        if let Some(face) = g.face_size().filter(|face| block > 1 && face % block != 0) {
-            return Err(Error::parameter(
-                "level",
-                format!("level {level}: the cube face size {face} is not a multiple of {block}"),
-            ));
-        }
-        let rotation = probe.world_from_probe().matrix();
-        // Lat-long pixels have closed-form vector solid angles, separable into row and column
-        // factors; tabulating them keeps trigonometry out of the per-pixel loop.
-        let tables = (g.mapping() == Mapping::LatLong).then(|| LatLongTables::new(g.width(), g.height()));
-        if level == 0 {
-            return Ok(Self::pixels(&g, probe.image(), tables.as_ref(), rotation));
-        }
-        Ok(Self::blocks(&g, probe.image(), tables.as_ref(), rotation, block))
+        Ok(Cells::from_probe(probe, level)?.source)
     }
 
     /// Appends `other`'s sources.
@@ -71,21 +53,24 @@ impl PixelSource {
     }
 
     /// One source per `block × block` block of valid pixels: their summed vector solid angle and
-    /// solid angle, and their power over that solid angle.
+    /// solid angle, and their power over that solid angle; with each source's block index,
+    /// row-major in the grid of blocks.
     fn blocks(
         g: &Geometry,
         image: &HdrImage,
         tables: Option<&LatLongTables>,
         rotation: glam::Mat3,
         block: usize,
-    ) -> PixelSource {
+    ) -> (PixelSource, Vec<u32>) {
         let (w, h) = (g.width(), g.height());
+        let columns = w.div_ceil(block);
         // One row of blocks at a time; each block sums its valid pixels.
-        let rows: Vec<PixelSource> = (0..h.div_ceil(block))
+        let rows: Vec<(PixelSource, Vec<u32>)> = (0..h.div_ceil(block))
             .into_par_iter()
             .map(|by| {
                 let mut out = PixelSource::default();
-                for bx in 0..w.div_ceil(block) {
+                let mut index = Vec::new();
+                for bx in 0..columns {
                     let mut v = [0.0f64; 3];
                     let mut omega = 0.0f64;
                     let mut power = [0.0f64; 3];
@@ -113,15 +98,121 @@ impl PixelSource {
                         out.vector[c].push(vw[c]);
                     }
                     out.radiance.push(power.map(|p| (p / omega) as f32));
+                    index.push((by * columns + bx) as u32);
                 }
-                out
+                (out, index)
             })
             .collect();
         let mut all = PixelSource::default();
-        for r in rows {
+        let mut index = Vec::new();
+        for (r, i) in rows {
             all.extend(r);
+            index.extend(i);
         }
-        all
+        (all, index)
+    }
+}
+
+/// A probe averaged into 2^`level` × 2^`level` blocks that know their place in the grid of
+/// blocks, so that a coarser level is a sum of this one: `auto` reads the probe's pixels once
+/// and derives every level it tries from that.
+#[derive(Clone, Debug)]
+pub struct Cells {
+    level: u32,
+    /// Blocks per row and rows of blocks.
+    grid: (usize, usize),
+    /// Each source's block, row-major.
+    index: Vec<u32>,
+    source: PixelSource,
+}
+
+impl Cells {
+    /// The probe's valid pixels averaged over 2^`level` × 2^`level` blocks (weighted by solid
+    /// angle, so total power is preserved).
+    pub fn from_probe(probe: &Probe, level: u32) -> Result<Cells, Error> {
+        if level > 12 {
+            return Err(Error::parameter("level", format!("level {level} is more than 12")));
+        }
+        let g = *probe.geometry();
+        let block = 1usize << level;
+        check_face(&g, level)?;
+        let rotation = probe.world_from_probe().matrix();
+        // Lat-long pixels have closed-form vector solid angles, separable into row and column
+        // factors; tabulating them keeps trigonometry out of the per-pixel loop.
+        let tables = (g.mapping() == Mapping::LatLong).then(|| LatLongTables::new(g.width(), g.height()));
+        let (source, index) = if level == 0 {
+            PixelSource::pixels(&g, probe.image(), tables.as_ref(), rotation)
+        } else {
+            PixelSource::blocks(&g, probe.image(), tables.as_ref(), rotation, block)
+        };
+        let grid = (g.width().div_ceil(block), g.height().div_ceil(block));
+        Ok(Cells { level, grid, index, source })
+    }
+
+    /// The level: blocks of 2^level pixels a side.
+    pub fn level(&self) -> u32 {
+        self.level
+    }
+
+    /// The sources.
+    pub fn source(&self) -> &PixelSource {
+        &self.source
+    }
+
+    /// The sources, without their places.
+    pub fn into_source(self) -> PixelSource {
+        self.source
+    }
+
+    /// The same probe at the coarser `level`: each block the sum of the 2^(level − self.level)
+    /// blocks a side it covers, as [`Cells::from_probe`] would make it up to rounding.
+    pub fn coarsen(&self, level: u32, probe_geometry: &Geometry) -> Result<Cells, Error> {
+        if level < self.level || level > 12 {
+            return Err(Error::parameter(
+                "level",
+                format!("cannot coarsen level {} to level {level}", self.level),
+            ));
+        }
+        check_face(probe_geometry, level)?;
+        let shift = level - self.level;
+        let (columns, rows) = (self.grid.0.div_ceil(1 << shift), self.grid.1.div_ceil(1 << shift));
+        // Vector solid angle, solid angle and power per coarse block, summed in f64.
+        let mut sums = vec![[0.0f64; 7]; columns * rows];
+        for (k, &i) in self.index.iter().enumerate() {
+            let (x, y) = (i as usize % self.grid.0, i as usize / self.grid.0);
+            let sum = &mut sums[(y >> shift) * columns + (x >> shift)];
+            let omega = self.source.solid_angle[k] as f64;
+            for c in 0..3 {
+                sum[c] += self.source.vector[c][k] as f64;
+                sum[3 + c] += self.source.radiance[k][c] as f64 * omega;
+            }
+            sum[6] += omega;
+        }
+        let mut source = PixelSource::default();
+        let mut index = Vec::new();
+        for (i, sum) in sums.iter().enumerate().filter(|(_, s)| s[6] > 0.0) {
+            let v = glam::Vec3::new(sum[0] as f32, sum[1] as f32, sum[2] as f32);
+            source.direction.push(v.normalize_or_zero().to_array());
+            source.solid_angle.push(sum[6] as f32);
+            for c in 0..3 {
+                source.vector[c].push(v[c]);
+            }
+            source.radiance.push([3, 4, 5].map(|c| (sum[c] / sum[6]) as f32));
+            index.push(i as u32);
+        }
+        Ok(Cells { level, grid: (columns, rows), index, source })
+    }
+}
+
+/// Refuses a level whose blocks would straddle two faces of a cube map.
+fn check_face(g: &Geometry, level: u32) -> Result<(), Error> {
+    let block = 1usize << level;
+    match g.face_size().filter(|face| block > 1 && face % block != 0) {
+        Some(face) => Err(Error::parameter(
+            "level",
+            format!("level {level}: the cube face size {face} is not a multiple of {block}"),
+        )),
+        None => Ok(()),
     }
 }
 
@@ -134,13 +225,14 @@ fn pixel_integrals(g: &Geometry, tables: Option<&LatLongTables>, x: usize, y: us
 }
 
 impl PixelSource {
-    /// Level 0: one source per valid pixel, written row by row into preallocated arrays.
+    /// Level 0: one source per valid pixel, written row by row into preallocated arrays; with
+    /// each source's pixel index.
     fn pixels(
         g: &Geometry,
         image: &HdrImage,
         tables: Option<&LatLongTables>,
         rotation: glam::Mat3,
-    ) -> PixelSource {
+    ) -> (PixelSource, Vec<u32>) {
         let (w, h) = (g.width(), g.height());
         let n = w * h;
         let mut direction = vec![[0.0f32; 3]; n];
@@ -169,12 +261,13 @@ impl PixelSource {
             });
         let keep: Vec<usize> = (0..n).filter(|&i| solid_angle[i] > 0.0).collect();
         let pick = |i: &usize| vector[*i];
-        PixelSource {
+        let source = PixelSource {
             direction: keep.iter().map(|&i| direction[i]).collect(),
             solid_angle: keep.iter().map(|&i| solid_angle[i]).collect(),
             vector: [0, 1, 2].map(|c| keep.iter().map(|i| pick(i)[c]).collect()),
             radiance: keep.iter().map(|&i| image.pixels()[i]).collect(),
-        }
+        };
+        (source, keep.iter().map(|&i| i as u32).collect())
     }
 }
 
@@ -228,4 +321,36 @@ fn gauss_vector(g: &relume_probe::Geometry, x: usize, y: usize) -> ([f64; 3], f6
         }
     }
     (v, g.solid_angle(x, y))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use relume_probe::Rotation;
+
+    /// A coarsened level matches the same level read from the pixels, which sums each block's
+    /// pixels directly: lat-long, a cube strip and a mirror ball, whose invalid corners leave
+    /// holes in the grid of blocks.
+    #[test]
+    fn a_coarsened_level_is_the_level_read_from_the_pixels() {
+        for (mapping, w, h) in
+            [(Mapping::LatLong, 256, 128), (Mapping::CubeStrip, 32, 192), (Mapping::MirrorBall, 96, 96)]
+        {
+            let image = HdrImage::from_fn(w, h, |x, y| {
+                [1.0 + (x % 7) as f32, 0.5 + (y % 5) as f32, 0.1 * (x + y) as f32]
+            });
+            let probe = Probe::new(image, mapping, Rotation::euler_xyz_degrees(10.0, 20.0, 30.0)).unwrap();
+            let fine = Cells::from_probe(&probe, 1).unwrap();
+            let coarse = fine.coarsen(3, probe.geometry()).unwrap();
+            let direct = Cells::from_probe(&probe, 3).unwrap();
+            assert_eq!(coarse.index, direct.index, "{mapping:?}");
+            let (a, b) = (coarse.source(), direct.source());
+            for i in 0..a.len() {
+                let close = |x: f32, y: f32| (x - y).abs() <= 1e-5 * y.abs().max(1e-3);
+                assert!(close(a.solid_angle[i], b.solid_angle[i]), "{mapping:?} {i}");
+                assert!((0..3).all(|c| close(a.radiance[i][c], b.radiance[i][c])), "{mapping:?} {i}");
+                assert!((0..3).all(|c| close(a.vector[c][i], b.vector[c][i])), "{mapping:?} {i}");
+            }
+        }
+    }
 }
