@@ -84,20 +84,23 @@ pub fn select(
         }
         return select_auto(probe, args.tolerance, validation, normals, expected_normals);
     };
-    let irradiance = build(probe, &method)?;
     if args.estimate == EstimateArg::Off {
         return Ok(Selection {
+            irradiance: build(probe, &method)?,
             method,
-            irradiance,
             error: None,
             reference: None,
             tried: None,
             warnings: vec![],
         });
     }
+    // The reference first, and dropped before the method is built: the peak memory is the
+    // larger of the two, not their sum (a 4k probe's exact quadrature holds 24 B per pixel,
+    // the reference's split 21).
     let t = Instant::now();
     let values = auto::reference(probe)?.eval_batch(validation);
     let reference = Reference::new(auto::reference_level(probe), t.elapsed().as_secs_f64());
+    let irradiance = build(probe, &method)?;
     let error = measure(irradiance.as_ref(), validation, &values);
     let mut warnings = Vec::new();
     if error.rel_max > args.tolerance {

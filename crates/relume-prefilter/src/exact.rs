@@ -24,12 +24,17 @@ pub struct ExactIrradiance {
 const LANES: usize = 4;
 const BLOCK: usize = 1024;
 
-/// Sources per bucket to aim for: enough that a bucket's cone test costs little beside its sum.
+/// Sources per bucket to aim for: enough that a bucket's cone test costs little beside its sum,
+/// few enough that the buckets the horizon cuts hold a small share of the sources.
 const BUCKET_SOURCES: usize = 64;
 
-/// A run of sources inside a cone: when the whole cone lies below the horizon of n, every
-/// term max(0, n·V_i) is 0 and the run is skipped, about a third of the sources for a typical
-/// normal.
+/// Cube-map cells per face edge at most: 6 · 64² buckets, 1.4° cells, for the largest probes.
+const MAX_CELLS: usize = 64;
+
+/// A run of sources inside a cone. When the whole cone lies below the horizon of n, every term
+/// max(0, n·V_i) is 0 and the run is skipped. When it lies wholly above, every term is n·V_i,
+/// so the run's sum is n·Σ L_i V_i, one product with its moment. Only the runs the horizon
+/// cuts are summed source by source: a band of a few degrees about the horizon.
 struct Bucket {
     /// Its range in the arrays, a whole number of lanes long.
     start: usize,
@@ -37,6 +42,8 @@ struct Bucket {
     axis: [f32; 3],
     /// sin of the cone's half-angle; 2 for cones wider than a hemisphere, which never skip.
     sin_half: f32,
+    /// Σ L_i V_i per channel.
+    moment: [[f64; 3]; 3],
 }
 
 /// The cube-map cell (face, row, column) of a direction, in `cells`² cells per face.
@@ -60,6 +67,25 @@ fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
+/// The cell of a source that has none: an invalid pixel.
+const NO_CELL: u16 = u16::MAX;
+
+/// The bucket of the `size` sources from `start`: their cone and their moment.
+fn bucket(vector: &[Vec<f32>; 3], channels: &[Vec<f32>; 3], start: usize, size: usize) -> Bucket {
+    let members: Vec<[f32; 3]> = (start..start + size).map(|i| [0, 1, 2].map(|c| vector[c][i])).collect();
+    let (axis, sin_half) = cone(&members);
+    let mut moment = [[0.0f64; 3]; 3];
+    for (i, v) in (start..start + size).zip(&members) {
+        for (c, m) in moment.iter_mut().enumerate() {
+            for (mk, vk) in m.iter_mut().zip(v) {
+                *mk += channels[c][i] as f64 * *vk as f64;
+            }
+        }
+    }
+    let end = start + size.next_multiple_of(LANES);
+    Bucket { start, end, axis, sin_half, moment }
+}
+
 /// The cone around `members`' directions: its axis and the sine of its half-angle.
 fn cone(members: &[[f32; 3]]) -> ([f32; 3], f32) {
     let units: Vec<[f32; 3]> = members.iter().filter_map(|v| unit(*v)).collect();
@@ -74,39 +100,62 @@ fn cone(members: &[[f32; 3]]) -> ([f32; 3], f32) {
 impl ExactIrradiance {
     /// The exact evaluator over the probe averaged down by 2^`level` (0: every pixel).
     pub fn new(probe: &Probe, level: u32) -> Result<ExactIrradiance, Error> {
-        Ok(ExactIrradiance::from_source(PixelSource::from_probe(probe, level)?))
+        if level > 0 {
+            return Ok(ExactIrradiance::from_source(PixelSource::from_probe(probe, level)?));
+        }
+        // Every pixel goes straight into the buckets: no list of pixel sources is held beside
+        // them, which would more than double the memory of a 4k probe.
+        let pixels = crate::samples::PixelIntegrals::new(probe);
+        Ok(ExactIrradiance::bucketed(pixels.len(), |i| pixels.get(i)))
     }
 
     /// The exact evaluator over given sources.
     pub fn from_source(source: PixelSource) -> ExactIrradiance {
-        let count = source.len();
-        let cells = ((count / (6 * BUCKET_SOURCES)) as f64).sqrt().clamp(1.0, 8.0) as usize;
         let v = |i: usize| [source.vector[0][i], source.vector[1][i], source.vector[2][i]];
-        let keys: Vec<usize> = (0..count).map(|i| cell_of(v(i), cells)).collect();
-        let mut order: Vec<usize> = (0..count).collect();
-        order.sort_by_key(|&i| keys[i]);
-        let mut vector: [Vec<f32>; 3] = Default::default();
-        let mut channels: [Vec<f32>; 3] = Default::default();
-        let mut buckets = Vec::new();
-        for run in order.chunk_by(|&a, &b| keys[a] == keys[b]) {
-            let start = vector[0].len();
-            for &i in run {
-                for c in 0..3 {
-                    vector[c].push(source.vector[c][i]);
-                    channels[c].push(source.radiance[i][c]);
-                }
-            }
-            // Zero sources pad the run to whole lanes: they add exactly nothing.
-            while !vector[0].len().is_multiple_of(LANES) {
-                for c in 0..3 {
-                    vector[c].push(0.0);
-                    channels[c].push(0.0);
-                }
-            }
-            let members: Vec<[f32; 3]> = run.iter().map(|&i| v(i)).collect();
-            let (axis, sin_half) = cone(&members);
-            buckets.push(Bucket { start, end: vector[0].len(), axis, sin_half });
+        ExactIrradiance::bucketed(source.len(), |i| Some((v(i), source.radiance[i])))
+    }
+
+    /// The evaluator over the `count` sources that `source(i)` gives as (V, L), or `None` for
+    /// none. Each source is asked for twice: once for its cell, once to place it in its
+    /// bucket, so that nothing but the bucketed arrays and a 2-byte cell per source is held.
+    fn bucketed(
+        count: usize,
+        source: impl Fn(usize) -> Option<([f32; 3], Rgb<f32>)> + Sync,
+    ) -> ExactIrradiance {
+        let cells = ((count / (6 * BUCKET_SOURCES)) as f64).sqrt().clamp(1.0, MAX_CELLS as f64) as usize;
+        let keys: Vec<u16> = (0..count)
+            .into_par_iter()
+            .with_min_len(4096)
+            .map(|i| source(i).map_or(NO_CELL, |(v, _)| cell_of(v, cells) as u16))
+            .collect();
+        let mut sizes = vec![0usize; 6 * cells * cells];
+        for &k in keys.iter().filter(|&&k| k != NO_CELL) {
+            sizes[k as usize] += 1;
         }
+        // Each bucket starts on a whole lane; zero sources pad it and add exactly nothing.
+        let mut starts = Vec::with_capacity(sizes.len());
+        let mut total = 0;
+        for &n in &sizes {
+            starts.push(total);
+            total += n.next_multiple_of(LANES);
+        }
+        let mut vector: [Vec<f32>; 3] = std::array::from_fn(|_| vec![0.0; total]);
+        let mut channels: [Vec<f32>; 3] = std::array::from_fn(|_| vec![0.0; total]);
+        let mut cursor = starts.clone();
+        for (i, &k) in keys.iter().enumerate().filter(|(_, k)| **k != NO_CELL) {
+            let Some((v, l)) = source(i) else { continue };
+            let at = cursor[k as usize];
+            cursor[k as usize] += 1;
+            for c in 0..3 {
+                vector[c][at] = v[c];
+                channels[c][at] = l[c];
+            }
+        }
+        drop(keys);
+        let buckets = (0..sizes.len())
+            .filter(|&k| sizes[k] > 0)
+            .map(|k| bucket(&vector, &channels, starts[k], sizes[k]))
+            .collect();
         ExactIrradiance { vector, channels, buckets, clamped: Default::default() }
     }
 
@@ -121,8 +170,11 @@ impl ExactIrradiance {
         let mut sums: Vec<Sum> = normals.iter().map(|n| Sum::new(n.vec().to_array())).collect();
         for bucket in &self.buckets {
             for sum in &mut sums {
-                // The margin keeps rounding from skipping a source that grazes the horizon.
-                if dot(sum.n, bucket.axis) >= -(bucket.sin_half + 1e-4) {
+                // The margins keep rounding from misjudging a source that grazes the horizon.
+                let height = dot(sum.n, bucket.axis);
+                if height >= bucket.sin_half + 1e-4 {
+                    sum.add_moment(&bucket.moment);
+                } else if height >= -(bucket.sin_half + 1e-4) {
                     sum.add(self, bucket.start..bucket.end);
                 }
             }
@@ -160,6 +212,14 @@ impl Sum {
                 self.pending = 0;
             }
             start = end;
+        }
+    }
+
+    /// Adds n·M per channel: a bucket wholly above the horizon.
+    fn add_moment(&mut self, moment: &[[f64; 3]; 3]) {
+        let n = self.n.map(|c| c as f64);
+        for (t, m) in self.total.iter_mut().zip(moment) {
+            *t += n[0] * m[0] + n[1] * m[1] + n[2] * m[2];
         }
     }
 

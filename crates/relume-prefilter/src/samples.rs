@@ -216,6 +216,52 @@ fn check_face(g: &Geometry, level: u32) -> Result<(), Error> {
     }
 }
 
+/// Each pixel's world-space vector solid angle and radiance, computed when asked: what exact
+/// quadrature over every pixel reads, without holding a list of them.
+pub(crate) struct PixelIntegrals<'a> {
+    geometry: Geometry,
+    image: &'a HdrImage,
+    tables: Option<LatLongTables>,
+    rotation: Option<glam::Mat3>,
+}
+
+impl<'a> PixelIntegrals<'a> {
+    pub(crate) fn new(probe: &'a Probe) -> PixelIntegrals<'a> {
+        let g = *probe.geometry();
+        let rotation = probe.world_from_probe().matrix();
+        PixelIntegrals {
+            tables: (g.mapping() == Mapping::LatLong).then(|| LatLongTables::new(g.width(), g.height())),
+            geometry: g,
+            image: probe.image(),
+            rotation: (rotation != glam::Mat3::IDENTITY).then_some(rotation),
+        }
+    }
+
+    /// Pixels, row-major, valid or not.
+    pub(crate) fn len(&self) -> usize {
+        self.geometry.len()
+    }
+
+    /// Pixel `i`'s vector solid angle and radiance, or `None` where it is not part of the
+    /// sphere: the same values, in the same order, as level 0 of [`PixelSource::from_probe`].
+    pub(crate) fn get(&self, i: usize) -> Option<([f32; 3], Rgb<f32>)> {
+        let w = self.geometry.width();
+        let (x, y) = (i % w, i / w);
+        if !self.geometry.is_valid(x, y) {
+            return None;
+        }
+        let (v, omega) = pixel_integrals(&self.geometry, self.tables.as_ref(), x, y);
+        if (omega as f32) <= 0.0 {
+            return None;
+        }
+        let mut v = glam::Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32);
+        if let Some(r) = self.rotation {
+            v = r * v;
+        }
+        Some((v.to_array(), self.image.pixels()[i]))
+    }
+}
+
 /// A pixel's vector solid angle and exact solid angle: from the lat-long tables when given.
 fn pixel_integrals(g: &Geometry, tables: Option<&LatLongTables>, x: usize, y: usize) -> ([f64; 3], f64) {
     match tables {
