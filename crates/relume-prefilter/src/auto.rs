@@ -190,11 +190,18 @@ impl Shared {
     fn new(probe: &Probe) -> Result<Shared, Error> {
         let split = split(probe, &HybridParams::default())?;
         let level = reference_level(probe);
-        let (cells, rest) = relume_probe::par::join(
-            || Cells::from_probe(probe, level),
-            || Cells::from_probe(&split.remainder, level),
-        );
-        Ok(Shared { cells: cells?, rest: rest?, split, geometry: *probe.geometry() })
+        let (cells, rest) = if split.sources.is_empty() {
+            // Nothing was taken out: the remainder is the probe.
+            let cells = Cells::from_probe(probe, level)?;
+            (cells.clone(), cells)
+        } else {
+            let (cells, rest) = relume_probe::par::join(
+                || Cells::from_probe(probe, level),
+                || Cells::from_probe(&split.remainder, level),
+            );
+            (cells?, rest?)
+        };
+        Ok(Shared { cells, rest, split, geometry: *probe.geometry() })
     }
 
     /// [`reference()`], from the shared cells.
@@ -267,6 +274,9 @@ pub fn choose(
     let mut best: Option<(Trial, Box<dyn Irradiance>)> = None;
     // Candidates come cheapest first, so the first that meets the tolerance wins.
     for method in plan(probe, !shared.split.sources.is_empty(), expected_normals) {
+        if sh_out_of_reach(&method, &tried, tolerance) {
+            continue;
+        }
         let t = Instant::now();
         let irradiance = shared.build(probe, &method)?;
         let build_seconds = t.elapsed().as_secs_f64();
@@ -314,6 +324,24 @@ struct Screen<'a> {
     normals: &'a [Direction],
     values: &'a [crate::Rgb<f32>],
     reference: &'a [crate::Rgb<f32>],
+}
+
+/// The most that doubling an SH order has cut `auto`'s measured error on the shared probes
+/// (1.6–2.5× from order 2 to 4 and from 4 to 8, with the same window).
+const SH_DOUBLING_GAIN: f64 = 2.5;
+
+/// Whether `method` is SH of an order that cannot meet `tolerance`, judged by a lower order
+/// with the same window already tried: its error divided by twice [`SH_DOUBLING_GAIN`] per
+/// doubling of the order is still above the tolerance.
+fn sh_out_of_reach(method: &Method, tried: &[Trial], tolerance: f64) -> bool {
+    let Method::Sh { order, window } = *method else { return false };
+    tried.iter().any(|t| match t.method {
+        Method::Sh { order: lower, window: w } if w == window && (2..order).contains(&lower) => {
+            let doublings = (order as f64 / lower as f64).log2();
+            t.error.rel_max / (2.0 * SH_DOUBLING_GAIN).powf(doublings) > tolerance
+        }
+        _ => false,
+    })
 }
 
 /// The screen's worst normals whose neighbourhoods the confirmation searches.

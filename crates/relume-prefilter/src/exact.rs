@@ -166,7 +166,7 @@ impl ExactIrradiance {
 
     /// [`ExactIrradiance::sum`] for each of `normals` (at most [`NORMAL_BLOCK`] of them), each
     /// summed in exactly the order it would be alone: a bucket is read once for all of them.
-    fn sum_block(&self, normals: &[Direction]) -> Vec<Rgb<f64>> {
+    pub(crate) fn sum_block(&self, normals: &[Direction]) -> Vec<Rgb<f64>> {
         let mut sums: Vec<Sum> = normals.iter().map(|n| Sum::new(n.vec().to_array())).collect();
         for bucket in &self.buckets {
             for sum in &mut sums {
@@ -185,7 +185,7 @@ impl ExactIrradiance {
 
 /// Normals summed together: each bucket's few hundred sources then come from cache for all but
 /// the first, where one normal at a time streamed the whole probe from memory.
-const NORMAL_BLOCK: usize = 8;
+pub(crate) const NORMAL_BLOCK: usize = 8;
 
 /// One normal's running sum: f32 lanes, the sources they hold, and the f64 total.
 struct Sum {

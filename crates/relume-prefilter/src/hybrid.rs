@@ -324,12 +324,32 @@ impl Irradiance for HybridIrradiance {
         crate::sh::clamp_counted(self.eval_unclamped(n), &self.clamped)
     }
 
+    /// In blocks of normals, each the same bits as [`Irradiance::eval`]: the exact parts read
+    /// each bucket once per block.
+    fn eval_batch(&self, normals: &[Direction]) -> Vec<Rgb<f32>> {
+        let per_block: Vec<Vec<Rgb<f32>>> = normals
+            .par_chunks(crate::exact::NORMAL_BLOCK)
+            .map(|block| {
+                let values = self.unclamped_block(block);
+                values.into_iter().map(|e| crate::sh::clamp_counted(e, &self.clamped)).collect()
+            })
+            .collect();
+        per_block.concat()
+    }
+
     fn clamp_count(&self) -> u64 {
         self.clamped.load(std::sync::atomic::Ordering::Relaxed)
     }
 
+    /// Only an SH remainder rings: with an exact one, E is a sum of non-negative terms wherever
+    /// the probe's pixels are non-negative, as for exact quadrature.
     fn negativity(&self, directions: &[Direction]) -> Option<crate::sh::Negativity> {
-        Some(crate::sh::Negativity::of(directions.iter().map(|d| self.eval_unclamped(*d))))
+        if matches!(self.remainder, RemainderIrradiance::Exact(_)) {
+            return None;
+        }
+        let values: Vec<Vec<Rgb<f64>>> =
+            directions.par_chunks(crate::exact::NORMAL_BLOCK).map(|b| self.unclamped_block(b)).collect();
+        Some(crate::sh::Negativity::of(values.into_iter().flatten()))
     }
 
     fn sources(&self) -> &[SourceInfo] {
@@ -338,13 +358,21 @@ impl Irradiance for HybridIrradiance {
 }
 
 impl HybridIrradiance {
+    /// [`HybridIrradiance::eval_unclamped`] for a block of normals, each the same bits as alone.
+    fn unclamped_block(&self, normals: &[Direction]) -> Vec<Rgb<f64>> {
+        use std::f64::consts::PI;
+        let smooth: Vec<Rgb<f64>> = match &self.remainder {
+            RemainderIrradiance::Sh(sh) => normals.iter().map(|n| sh.eval_unclamped(*n)).collect(),
+            RemainderIrradiance::Exact(exact) => {
+                exact.sum_block(normals).into_iter().map(|e| e.map(|c| c / PI)).collect()
+            }
+        };
+        let direct = self.sources.sum_block(normals);
+        smooth.into_iter().zip(direct).map(|(s, d)| [0, 1, 2].map(|c| s[c] + d[c] / PI)).collect()
+    }
+
     /// E/π before clamping.
     pub fn eval_unclamped(&self, n: Direction) -> Rgb<f64> {
-        let smooth = match &self.remainder {
-            RemainderIrradiance::Sh(sh) => sh.eval_unclamped(n),
-            RemainderIrradiance::Exact(exact) => exact.sum(n).map(|e| e / std::f64::consts::PI),
-        };
-        let direct = self.sources.sum(n);
-        [0, 1, 2].map(|c| smooth[c] + direct[c] / std::f64::consts::PI)
+        self.unclamped_block(&[n])[0]
     }
 }

@@ -58,7 +58,7 @@ impl PixelSource {
     fn blocks(
         g: &Geometry,
         image: &HdrImage,
-        tables: Option<&LatLongTables>,
+        tables: &PixelTables,
         rotation: glam::Mat3,
         block: usize,
     ) -> (PixelSource, Vec<u32>) {
@@ -79,7 +79,7 @@ impl PixelSource {
                             if !g.is_valid(x, y) {
                                 continue;
                             }
-                            let (pv, po) = pixel_integrals(g, tables, x, y);
+                            let (pv, po) = tables.pixel(g, x, y);
                             let l = image.get(x, y);
                             for c in 0..3 {
                                 v[c] += pv[c];
@@ -139,11 +139,11 @@ impl Cells {
         let rotation = probe.world_from_probe().matrix();
         // Lat-long pixels have closed-form vector solid angles, separable into row and column
         // factors; tabulating them keeps trigonometry out of the per-pixel loop.
-        let tables = (g.mapping() == Mapping::LatLong).then(|| LatLongTables::new(g.width(), g.height()));
+        let tables = PixelTables::new(&g);
         let (source, index) = if level == 0 {
-            PixelSource::pixels(&g, probe.image(), tables.as_ref(), rotation)
+            PixelSource::pixels(&g, probe.image(), &tables, rotation)
         } else {
-            PixelSource::blocks(&g, probe.image(), tables.as_ref(), rotation, block)
+            PixelSource::blocks(&g, probe.image(), &tables, rotation, block)
         };
         let grid = (g.width().div_ceil(block), g.height().div_ceil(block));
         Ok(Cells { level, grid, index, source })
@@ -221,7 +221,7 @@ fn check_face(g: &Geometry, level: u32) -> Result<(), Error> {
 pub(crate) struct PixelIntegrals<'a> {
     geometry: Geometry,
     image: &'a HdrImage,
-    tables: Option<LatLongTables>,
+    tables: PixelTables,
     rotation: Option<glam::Mat3>,
 }
 
@@ -230,7 +230,7 @@ impl<'a> PixelIntegrals<'a> {
         let g = *probe.geometry();
         let rotation = probe.world_from_probe().matrix();
         PixelIntegrals {
-            tables: (g.mapping() == Mapping::LatLong).then(|| LatLongTables::new(g.width(), g.height())),
+            tables: PixelTables::new(&g),
             geometry: g,
             image: probe.image(),
             rotation: (rotation != glam::Mat3::IDENTITY).then_some(rotation),
@@ -250,7 +250,7 @@ impl<'a> PixelIntegrals<'a> {
         if !self.geometry.is_valid(x, y) {
             return None;
         }
-        let (v, omega) = pixel_integrals(&self.geometry, self.tables.as_ref(), x, y);
+        let (v, omega) = self.tables.pixel(&self.geometry, x, y);
         if (omega as f32) <= 0.0 {
             return None;
         }
@@ -262,11 +262,67 @@ impl<'a> PixelIntegrals<'a> {
     }
 }
 
-/// A pixel's vector solid angle and exact solid angle: from the lat-long tables when given.
-fn pixel_integrals(g: &Geometry, tables: Option<&LatLongTables>, x: usize, y: usize) -> ([f64; 3], f64) {
-    match tables {
-        Some(t) => t.pixel(x, y),
-        None => gauss_vector(g, x, y),
+/// What makes pixels' integrals cheap: lat-long ones are separable into row and column factors,
+/// and a cube map's are the same on every face, so a table of one face serves all six.
+pub(crate) enum PixelTables {
+    LatLong(LatLongTables),
+    Cube(CubeTables),
+    /// Mirror balls and angular maps: each pixel by quadrature.
+    None,
+}
+
+impl PixelTables {
+    pub(crate) fn new(g: &Geometry) -> PixelTables {
+        match (g.mapping(), g.face_size()) {
+            (Mapping::LatLong, _) => PixelTables::LatLong(LatLongTables::new(g.width(), g.height())),
+            (_, Some(_)) => PixelTables::Cube(CubeTables::new(g)),
+            _ => PixelTables::None,
+        }
+    }
+
+    /// Pixel `(x, y)`'s vector solid angle and exact solid angle.
+    pub(crate) fn pixel(&self, g: &Geometry, x: usize, y: usize) -> ([f64; 3], f64) {
+        match self {
+            PixelTables::LatLong(t) => t.pixel(x, y),
+            PixelTables::Cube(t) => t.pixel(g, x, y),
+            PixelTables::None => gauss_vector(g, x, y),
+        }
+    }
+}
+
+/// One cube face's pixels' vector solid angles in the face's frame (along S, T and the axis)
+/// and their solid angles, row-major: measured on the first face that holds each position.
+pub(crate) struct CubeTables {
+    size: usize,
+    local: Vec<[f64; 4]>,
+}
+
+impl CubeTables {
+    fn new(g: &Geometry) -> CubeTables {
+        let size = g.face_size().unwrap_or(1);
+        // The first face's corner pixel: its tile is the size × size block from there.
+        let corner = (0..g.len())
+            .map(|i| (i % g.width(), i / g.width()))
+            .find(|&(x, y)| g.face_pixel(x, y).is_some_and(|f| f.column == 0 && f.row == 0));
+        let Some((x0, y0)) = corner else { return CubeTables { size, local: vec![[0.0; 4]; size * size] } };
+        let local = (0..size * size)
+            .into_par_iter()
+            .map(|k| {
+                let (x, y) = (x0 + k % size, y0 + k / size);
+                let Some(f) = g.face_pixel(x, y) else { return [0.0; 4] };
+                let (v, omega) = gauss_vector(g, x, y);
+                let v = glam::DVec3::from(v);
+                [v.dot(f.s.as_dvec3()), v.dot(f.t.as_dvec3()), v.dot(f.axis.as_dvec3()), omega]
+            })
+            .collect();
+        CubeTables { size, local }
+    }
+
+    fn pixel(&self, g: &Geometry, x: usize, y: usize) -> ([f64; 3], f64) {
+        let Some(f) = g.face_pixel(x, y) else { return ([0.0; 3], 0.0) };
+        let [s, t, a, omega] = self.local[f.row * self.size + f.column];
+        let v = f.s.as_dvec3() * s + f.t.as_dvec3() * t + f.axis.as_dvec3() * a;
+        (v.to_array(), omega)
     }
 }
 
@@ -276,7 +332,7 @@ impl PixelSource {
     fn pixels(
         g: &Geometry,
         image: &HdrImage,
-        tables: Option<&LatLongTables>,
+        tables: &PixelTables,
         rotation: glam::Mat3,
     ) -> (PixelSource, Vec<u32>) {
         let (w, h) = (g.width(), g.height());
@@ -295,7 +351,7 @@ impl PixelSource {
                     if !g.is_valid(x, y) {
                         continue;
                     }
-                    let (v, omega) = pixel_integrals(g, tables, x, y);
+                    let (v, omega) = tables.pixel(g, x, y);
                     let mut v = glam::Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32);
                     if !identity {
                         v = rotation * v;
@@ -373,6 +429,32 @@ fn gauss_vector(g: &relume_probe::Geometry, x: usize, y: usize) -> ([f64; 3], f6
 mod tests {
     use super::*;
     use relume_probe::Rotation;
+
+    /// Every face of every cube layout holds the same patch of its face at each pixel position,
+    /// so one face's table gives each pixel's own quadrature.
+    #[test]
+    fn one_face_table_gives_every_cube_pixel_its_own_integrals() {
+        let layouts = [
+            (Mapping::CubeStrip, 8, 48),
+            (Mapping::CubeCrossH, 32, 24),
+            (Mapping::CubeCrossV, 24, 32),
+            (Mapping::CubeRow, 48, 8),
+        ];
+        for (mapping, w, h) in layouts {
+            let g = Geometry::new(mapping, w, h).unwrap();
+            let tables = PixelTables::new(&g);
+            assert!(matches!(tables, PixelTables::Cube(_)));
+            for (x, y) in (0..h).flat_map(|y| (0..w).map(move |x| (x, y))) {
+                let (v, omega) = tables.pixel(&g, x, y);
+                let (expected_v, _) = gauss_vector(&g, x, y);
+                assert!((omega - g.solid_angle(x, y)).abs() < 1e-12, "{mapping:?} ({x}, {y})");
+                assert!(
+                    (0..3).all(|c| (v[c] - expected_v[c]).abs() < 1e-7),
+                    "{mapping:?} ({x}, {y}): {v:?} {expected_v:?}"
+                );
+            }
+        }
+    }
 
     /// A coarsened level matches the same level read from the pixels, which sums each block's
     /// pixels directly: lat-long, a cube strip and a mirror ball, whose invalid corners leave

@@ -38,5 +38,5 @@ mod probe;
 pub use crate::direction::{Direction, Rotation};
 pub use crate::error::{Error, ErrorKind, Result};
 pub use crate::image::{BadPixels, HdrImage};
-pub use crate::mapping::{Geometry, Mapping};
+pub use crate::mapping::{FacePixel, Geometry, Mapping};
 pub use crate::probe::{LatLongConvention, Probe, ProbeStats, luminance};

@@ -179,6 +179,13 @@ impl Cube {
         self.tile_at(x as f32 + 0.5, y as f32 + 0.5).is_some()
     }
 
+    /// Pixel `(x, y)` within its face, and the face's axis, S and T.
+    pub(crate) fn face_pixel(&self, x: usize, y: usize) -> Option<super::FacePixel> {
+        let (f, _, _) = self.tile_at(x as f32 + 0.5, y as f32 + 0.5)?;
+        let n = self.face_size;
+        Some(super::FacePixel { column: x % n, row: y % n, axis: f.axis, s: f.s, t: f.t })
+    }
+
     pub(crate) fn density_toward(&self, v: Vec3) -> f32 {
         // 1 + s² + t² = 1/major², so the cube's dΩ/dA = (2/N)² · |major|³.
         let m = v.abs().max_element();
@@ -191,8 +198,28 @@ impl Cube {
         if !self.is_valid(x, y) {
             return 0.0;
         }
-        let (i, j) = ((x % n) as f64, (y % n) as f64);
-        let nf = n as f64;
+        self.face_solid_angle(x % n, y % n)
+    }
+
+    /// Every pixel's solid angle, row-major: one face's, computed once, serves all six.
+    pub(crate) fn solid_angles(&self, width: usize, height: usize) -> Vec<f64> {
+        let n = self.face_size;
+        use crate::par::prelude::*;
+        let face: Vec<f64> =
+            (0..n * n).into_par_iter().map(|k| self.face_solid_angle(k % n, k / n)).collect();
+        (0..width * height)
+            .into_par_iter()
+            .map(|k| {
+                let (x, y) = (k % width, k / width);
+                if self.is_valid(x, y) { face[(y % n) * n + x % n] } else { 0.0 }
+            })
+            .collect()
+    }
+
+    /// The solid angle of the pixel at column `i` and row `j` of any face.
+    fn face_solid_angle(&self, i: usize, j: usize) -> f64 {
+        let (i, j) = (i as f64, j as f64);
+        let nf = self.face_size as f64;
         let (s0, s1) = (2.0 * i / nf - 1.0, 2.0 * (i + 1.0) / nf - 1.0);
         let (t0, t1) = (2.0 * j / nf - 1.0, 2.0 * (j + 1.0) / nf - 1.0);
         let area = |s: f64, t: f64| (s * t).atan2((s * s + t * t + 1.0).sqrt());

@@ -143,6 +143,22 @@ pub struct Geometry {
     layout: Layout,
 }
 
+/// A cube map pixel within its face: `axis + s·S + t·T` is the face's direction at (s, t) in
+/// [−1, 1]², with s growing with `column` and t with `row`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FacePixel {
+    /// Column within the face.
+    pub column: usize,
+    /// Row within the face.
+    pub row: usize,
+    /// The face's axis.
+    pub axis: glam::Vec3,
+    /// The direction of increasing column.
+    pub s: glam::Vec3,
+    /// The direction of increasing row.
+    pub t: glam::Vec3,
+}
+
 /// The three families of mappings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Layout {
@@ -198,6 +214,17 @@ impl Geometry {
     pub fn is_empty(&self) -> bool {
         false
     }
+    /// A cube map pixel's place in its face, with the face's frame: every face's pixel
+    /// `(column, row)` covers the same patch of its face, so solid angles and other integrals
+    /// over pixels can be computed once per face position. `None` for other mappings and for a
+    /// cross's empty tiles.
+    pub fn face_pixel(&self, x: usize, y: usize) -> Option<FacePixel> {
+        match &self.layout {
+            Layout::Cube(c) => c.face_pixel(x, y),
+            Layout::LatLong(_) | Layout::Radial(_) => None,
+        }
+    }
+
     /// The side of a cube face in pixels; `None` for the other mappings.
     pub fn face_size(&self) -> Option<usize> {
         match &self.layout {
@@ -298,6 +325,9 @@ impl Geometry {
             // Lat-long solid angles depend on the row only: one value per row, no per-pixel trig.
             let rows: Vec<f64> = (0..self.height).map(|y| l.solid_angle(0, y)).collect();
             return rows.iter().flat_map(|&omega| std::iter::repeat_n(omega, self.width)).collect();
+        }
+        if let Layout::Cube(c) = &self.layout {
+            return c.solid_angles(self.width, self.height);
         }
         (0..self.len()).into_par_iter().map(|i| self.solid_angle(i % self.width, i / self.width)).collect()
     }
