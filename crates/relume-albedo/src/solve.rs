@@ -1,6 +1,6 @@
 //! The per-texel solve: ρ = (L − Le) / (E/π), with every reason a texel cannot be trusted.
 
-use relume_prefilter::{Irradiance, Rgb, unreliable_share};
+use relume_prefilter::{Irradiance, Rgb, share_of, unreliable_part};
 use relume_probe::par::prelude::*;
 use relume_probe::{Direction, HdrImage, Probe, luminance};
 use relume_raster::{NO_TRIANGLE, UvRaster};
@@ -131,6 +131,24 @@ pub struct Counts {
     pub gutter: usize,
 }
 
+impl Counts {
+    /// Both sets of counts together: rows counted apart are summed.
+    fn add(self, other: Counts) -> Counts {
+        Counts {
+            covered: self.covered + other.covered,
+            valid: self.valid + other.valid,
+            below_floor: self.below_floor + other.below_floor,
+            clipped: self.clipped + other.clipped,
+            no_normal: self.no_normal + other.no_normal,
+            overlapping: self.overlapping + other.overlapping,
+            albedo_above_one: self.albedo_above_one + other.albedo_above_one,
+            negative_radiance: self.negative_radiance + other.negative_radiance,
+            filled: self.filled + other.filled,
+            gutter: self.gutter + other.gutter,
+        }
+    }
+}
+
 /// Per-channel statistics of the valid texels' albedo.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct AlbedoStats {
@@ -255,46 +273,64 @@ fn validate(raster: &UvRaster, captured: &Captured, options: &SolveOptions) -> R
     Ok(())
 }
 
-/// Each covered texel's normal and irradiance (`None` where the normal vanished), the share
-/// of it from the probe's unreliable rim, and the per-channel floor.
-struct Lighting {
-    covered: Vec<usize>,
-    normals: Vec<Option<Direction>>,
-    e: Vec<Rgb<f32>>,
-    rim: Option<Vec<f32>>,
-    floor: Rgb<f32>,
-}
-
 /// The indirect light and the scale that brings it into the probe's units.
 type ScaledIndirect<'a> = (Indirect<'a>, f32);
 
+/// Rows of texels lit, and then solved, as one task: enough texels that a task's irradiance
+/// batch keeps both threads busy, few enough that its normals stay small beside the texture.
+const ROWS_PER_TASK: usize = 16;
+
+/// Each texel's E/π — max(0, E(n) − blocked) + E_ind, 0 where no triangle covers it or its
+/// normal vanished — and, for a mirror ball, the share of it from the probe's unreliable rim.
+/// Written row by row in place: no list of covered texels or of their normals is kept.
 fn light_texels(
     raster: &UvRaster,
     irradiance: &dyn Irradiance,
     probe: &Probe,
-    (floor, blocked, indirect): (f32, Option<&[Rgb<f32>]>, Option<ScaledIndirect>),
-) -> Result<Lighting, Error> {
-    let covered: Vec<usize> =
-        (0..raster.triangle.len()).into_par_iter().filter(|&i| raster.triangle[i] != NO_TRIANGLE).collect();
-    let normals: Vec<Option<Direction>> =
-        covered.par_iter().map(|&i| Direction::new(glam::Vec3::from(raster.normal[i]))).collect();
-    let usable: Vec<Direction> = normals.iter().flatten().copied().collect();
-    let mut e = irradiance.eval_batch(&usable);
-    // The usable normals' texels, in order: E = max(0, E(n) − blocked) + E_ind.
-    let texels = covered.iter().zip(&normals).filter(|(_, n)| n.is_some()).map(|(i, _)| *i);
-    for (v, i) in e.iter_mut().zip(texels) {
-        let lost = blocked.map_or([0.0; 3], |b| b[i]);
-        let thrown = indirect.map_or([0.0; 3], |(d, scale)| d.light[i].map(|v| v * scale));
-        *v = [0, 1, 2].map(|c| (v[c] - lost[c]).max(0.0) + thrown[c]);
-    }
-    let rim = unreliable_share(probe, RIM_RELIABILITY, &usable, &e)?;
-    let mut max = [0.0f32; 3];
-    for v in &e {
-        for c in 0..3 {
-            max[c] = max[c].max(v[c]);
+    (blocked, indirect): (Option<&[Rgb<f32>]>, Option<ScaledIndirect>),
+) -> Result<Lit, Error> {
+    let w = raster.width;
+    let texels = raster.triangle.len();
+    let part = unreliable_part(probe, RIM_RELIABILITY)?;
+    let mut e = vec![[0.0f32; 3]; texels];
+    let mut rim = part.as_ref().map(|_| vec![0.0f32; texels]);
+    let task = ROWS_PER_TASK * w;
+    let rims: Vec<Option<&mut [f32]>> = match rim.as_deref_mut() {
+        Some(r) => r.chunks_mut(task).map(Some).collect(),
+        None => (0..texels.div_ceil(task)).map(|_| None).collect(),
+    };
+    e.par_chunks_mut(task).zip(rims).enumerate().for_each(|(k, (e, rim))| {
+        let start = k * task;
+        let (lit, normals): (Vec<usize>, Vec<Direction>) =
+            (start..start + e.len()).filter_map(|i| normal_of(raster, i).map(|n| (i, n))).unzip();
+        let values = irradiance.eval_batch(&normals);
+        for (&i, v) in lit.iter().zip(values) {
+            let lost = blocked.map_or([0.0; 3], |b| b[i]);
+            let thrown = indirect.map_or([0.0; 3], |(d, scale)| d.light[i].map(|v| v * scale));
+            e[i - start] = [0, 1, 2].map(|c| (v[c] - lost[c]).max(0.0) + thrown[c]);
         }
+        if let (Some(rim), Some(part)) = (rim, &part) {
+            for (&i, n) in lit.iter().zip(&normals) {
+                rim[i - start] = share_of(part.eval(*n), e[i - start]);
+            }
+        }
+    });
+    Ok(Lit { e, rim })
+}
+
+/// Every texel's E/π, and the rim's share of it for a mirror ball.
+struct Lit {
+    e: Vec<Rgb<f32>>,
+    rim: Option<Vec<f32>>,
+}
+
+/// The usable normal of covered texel `i`: `None` where no triangle covers it or its
+/// interpolated normal vanished.
+fn normal_of(raster: &UvRaster, i: usize) -> Option<Direction> {
+    if raster.triangle[i] == NO_TRIANGLE {
+        return None;
     }
-    Ok(Lighting { covered, normals, e, rim, floor: max.map(|m| m * floor) })
+    Direction::new(glam::Vec3::from(raster.normal[i]))
 }
 
 /// ρ = (L − Le)/(E/π) per channel, negative reflected radiance clamped to 0 and counted.
@@ -430,49 +466,28 @@ fn solve_once(
 ) -> Result<Solution, Error> {
     let (w, h) = (raster.width, raster.height);
     let indirect = options.indirect.map(|d| (d, indirect_scale));
-    let lighting = light_texels(raster, irradiance, probe, (options.floor, options.blocked, indirect))?;
-    let floor = lighting.floor;
+    let Lit { e: e_texel, rim: rim_texel } =
+        light_texels(raster, irradiance, probe, (options.blocked, indirect))?;
+    let max = e_texel
+        .par_iter()
+        .with_min_len(4096)
+        .copied()
+        .reduce(|| [0.0f32; 3], |a, b| [0, 1, 2].map(|c| a[c].max(b[c])));
+    let floor = max.map(|m| m * options.floor);
     let mut status = vec![TexelStatus::Empty; w * h];
     let mut albedo = vec![[0.0f32; 3]; w * h];
     let mut confidences = vec![0.0f32; w * h];
-    let mut e_texel = vec![[0.0f32; 3]; w * h];
-    let mut rim_texel = lighting.rim.as_ref().map(|_| vec![0.0f32; w * h]);
-    let mut counts = Counts { covered: lighting.covered.len(), ..Counts::default() };
-    let floor_lum = luminance(floor);
-    let mut usable = lighting.e.iter().zip(0..);
-    for (&i, n) in lighting.covered.iter().zip(&lighting.normals) {
-        counts.overlapping += usize::from(raster.overlap[i]);
-        let (e, share) = match n {
-            Some(_) => {
-                let (e, k) = usable.next().map_or(([0.0; 3], 0), |(e, k)| (*e, k));
-                (e, lighting.rim.as_ref().map_or(0.0, |r| r[k]))
-            }
-            None => ([0.0; 3], 0.0),
-        };
-        e_texel[i] = e;
-        if let Some(r) = &mut rim_texel {
-            r[i] = share;
-        }
-        status[i] = classify(*n, captured.clipped.is_some_and(|c| c[i]), e, floor);
-        match status[i] {
-            TexelStatus::NoNormal => counts.no_normal += 1,
-            TexelStatus::Clipped => counts.clipped += 1,
-            TexelStatus::BelowFloor => counts.below_floor += 1,
-            TexelStatus::Empty => {}
-            TexelStatus::Valid => {
-                let le = captured.emission.map_or([0.0; 3], |img| img.pixels()[i]);
-                albedo[i] = divide(captured.radiance.pixels()[i], le, e, &mut counts.negative_radiance);
-                counts.valid += 1;
-                let untrusted = options.indirect.map_or(0.0, |d| {
-                    let thrown = luminance(d.light[i]) * indirect_scale;
-                    (d.untrusted[i] * thrown / luminance(e).max(f32::MIN_POSITIVE)).min(1.0)
-                });
-                confidences[i] = confidence(e, floor_lum, raster.coverage[i], raster.overlap[i], share)
-                    * (1.0 - untrusted);
-            }
-        }
-    }
-    drop(lighting);
+    let task = ROWS_PER_TASK * w;
+    let texel =
+        Texels { raster, captured, options, e: &e_texel, rim: rim_texel.as_deref(), floor, indirect_scale };
+    let counts: Vec<Counts> = status
+        .par_chunks_mut(task)
+        .zip(albedo.par_chunks_mut(task))
+        .zip(confidences.par_chunks_mut(task))
+        .enumerate()
+        .map(|(k, ((status, albedo), confidence))| texel.solve_rows(k * task, status, albedo, confidence))
+        .collect();
+    let mut counts = counts.into_iter().fold(Counts::default(), Counts::add);
     let scale = match &options.calibration {
         Some(c) => calibrate(c, &mut albedo, &status)?,
         None => 1.0,
@@ -497,6 +512,72 @@ fn solve_once(
         scale,
         stats,
     })
+}
+
+/// What every texel of one solve reads.
+struct Texels<'a> {
+    raster: &'a UvRaster,
+    captured: &'a Captured<'a>,
+    options: &'a SolveOptions<'a>,
+    e: &'a [Rgb<f32>],
+    rim: Option<&'a [f32]>,
+    floor: Rgb<f32>,
+    indirect_scale: f32,
+}
+
+impl Texels<'_> {
+    /// Classifies and solves the texels from `start`, one slot of each output per texel, and
+    /// counts them.
+    fn solve_rows(
+        &self,
+        start: usize,
+        status: &mut [TexelStatus],
+        albedo: &mut [Rgb<f32>],
+        confidence: &mut [f32],
+    ) -> Counts {
+        let mut counts = Counts::default();
+        for k in 0..status.len() {
+            let i = start + k;
+            if self.raster.triangle[i] == NO_TRIANGLE {
+                continue;
+            }
+            counts.covered += 1;
+            counts.overlapping += usize::from(self.raster.overlap[i]);
+            let e = self.e[i];
+            status[k] = classify(
+                normal_of(self.raster, i),
+                self.captured.clipped.is_some_and(|c| c[i]),
+                e,
+                self.floor,
+            );
+            match status[k] {
+                TexelStatus::NoNormal => counts.no_normal += 1,
+                TexelStatus::Clipped => counts.clipped += 1,
+                TexelStatus::BelowFloor => counts.below_floor += 1,
+                TexelStatus::Empty => {}
+                TexelStatus::Valid => {
+                    let le = self.captured.emission.map_or([0.0; 3], |img| img.pixels()[i]);
+                    albedo[k] =
+                        divide(self.captured.radiance.pixels()[i], le, e, &mut counts.negative_radiance);
+                    counts.valid += 1;
+                    confidence[k] = self.confidence(i, e);
+                }
+            }
+        }
+        counts
+    }
+
+    /// A valid texel's confidence, less the share of its light the interreflection cannot vouch
+    /// for.
+    fn confidence(&self, i: usize, e: Rgb<f32>) -> f32 {
+        let untrusted = self.options.indirect.map_or(0.0, |d| {
+            let thrown = luminance(d.light[i]) * self.indirect_scale;
+            (d.untrusted[i] * thrown / luminance(e).max(f32::MIN_POSITIVE)).min(1.0)
+        });
+        let share = self.rim.map_or(0.0, |r| r[i]);
+        confidence(e, luminance(self.floor), self.raster.coverage[i], self.raster.overlap[i], share)
+            * (1.0 - untrusted)
+    }
 }
 
 #[cfg(test)]

@@ -159,11 +159,10 @@ pub const RASTER_PER_TEXEL: u64 = 4 + 4 + 12 + 12 + 1 + 1;
 /// The gutter's frontier copies of position and normal, and its flags, while it grows.
 pub const GUTTER_PER_TEXEL: u64 = 24 + 2;
 
-/// The albedo solve per texel: status, albedo, confidence and irradiance, and while it runs
-/// the covered texels' indices, their normals as given and as unit directions, and their
-/// irradiance. Checked against the measured peak in
-/// `the_delight_memory_estimate_is_within_a_quarter_of_the_measured_peak`.
-pub const SOLVE_PER_TEXEL: u64 = (1 + 12 + 4 + 12) + (8 + 16 + 12 + 12);
+/// The albedo solve per texel: status, albedo, confidence and irradiance, and at its end the
+/// statistics' copies of the valid texels' albedo, three channels at once. Checked against the
+/// measured peak in `the_delight_memory_estimate_is_within_a_quarter_of_the_measured_peak`.
+pub const SOLVE_PER_TEXEL: u64 = (1 + 12 + 4 + 12) + 12;
 
 /// The visibility pass per texel: class, blocked light and unblocked luminance kept (17), the
 /// classification's answers while it runs (28), and for traced texels their masks of blocked

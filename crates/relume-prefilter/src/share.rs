@@ -3,7 +3,7 @@
 use relume_probe::par::prelude::*;
 use relume_probe::{Direction, Probe, luminance};
 
-use crate::{Error, Irradiance, Rgb, Window, sh_from_probe};
+use crate::{Error, Irradiance, Rgb, ShIrradiance, Window, sh_from_probe};
 
 /// For each normal, the share of its E/π (in luminance) that comes from probe directions whose
 /// reliability is below `below` — for a mirror ball, its badly sampled rim — or `None` when no
@@ -16,6 +16,15 @@ pub fn unreliable_share(
     normals: &[Direction],
     irradiance: &[Rgb<f32>],
 ) -> Result<Option<Vec<f32>>, Error> {
+    let Some(part) = unreliable_part(probe, below)? else { return Ok(None) };
+    let part_e = part.eval_batch(normals);
+    Ok(Some(part_e.par_iter().zip(irradiance).map(|(r, e)| share_of(*r, *e)).collect()))
+}
+
+/// The E/π of the probe's directions whose reliability is below `below`, as
+/// [`unreliable_share`] estimates it, for a caller that takes shares one normal at a time;
+/// `None` when no direction is that unreliable.
+pub fn unreliable_part(probe: &Probe, below: f32) -> Result<Option<ShIrradiance>, Error> {
     let g = probe.geometry();
     let (w, h) = (g.width(), g.height());
     let mut part = probe.image().clone();
@@ -33,15 +42,11 @@ pub fn unreliable_share(
         return Ok(None);
     }
     let part = Probe::new(part, probe.mapping(), probe.world_from_probe())?;
-    let part_e = sh_from_probe(&part, 2, Window::Hann)?.eval_batch(normals);
-    Ok(Some(
-        part_e
-            .par_iter()
-            .zip(irradiance)
-            .map(|(r, e)| {
-                let total = luminance(*e);
-                if total > 0.0 { (luminance(*r) / total).clamp(0.0, 1.0) } else { 1.0 }
-            })
-            .collect(),
-    ))
+    Ok(Some(sh_from_probe(&part, 2, Window::Hann)?))
+}
+
+/// The share of `total`'s luminance that `part` holds, in [0, 1]; all of it when there is none.
+pub fn share_of(part: Rgb<f32>, total: Rgb<f32>) -> f32 {
+    let total = luminance(total);
+    if total > 0.0 { (luminance(part) / total).clamp(0.0, 1.0) } else { 1.0 }
 }
