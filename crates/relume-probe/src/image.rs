@@ -165,8 +165,12 @@ impl HdrImage {
     /// Counts NaN, infinite and negative pixels.
     pub fn bad_pixels(&self) -> BadPixels {
         let mut report = BadPixels::default();
-        // The common case, a clean image, in one branch-free pass (NaN fails both comparisons).
-        let clean = self.pixels.iter().flatten().fold(true, |ok, c| ok & (0.0..f32::INFINITY).contains(c));
+        // The common case, a clean image, in one parallel pass (NaN fails both comparisons).
+        let clean = {
+            use crate::par::prelude::*;
+            let ok = |c: f32| (0.0..f32::INFINITY).contains(&c);
+            self.pixels.par_iter().with_min_len(1 << 14).all(|p| ok(p[0]) & ok(p[1]) & ok(p[2]))
+        };
         if clean {
             return report;
         }

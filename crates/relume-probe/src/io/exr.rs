@@ -161,7 +161,7 @@ fn layer_pixels(
     let get = |name: &str| channel(layer, prefix, name).map(|c| &c.sample_data);
     let at = |s: &FlatSamples, i: usize| s.value_by_flat_index(i).to_f32();
     let pixels: Vec<[f32; 3]> = if let (Some(r), Some(g), Some(b)) = (get("R"), get("G"), get("B")) {
-        (0..w * h).map(|i| [at(r, i), at(g, i), at(b, i)]).collect()
+        interleave([r, g, b])
     } else if let Some(y) = get("Y") {
         match (get("RY"), get("BY")) {
             (Some(ry), Some(by)) => {
@@ -174,6 +174,27 @@ fn layer_pixels(
         return Err(Error::not_supported(what, "the layer has no R, G, B or Y channels"));
     };
     HdrImage::new(w, h, pixels).map_err(|e| e.about(what))
+}
+
+/// Three planar channels as RGB pixels. Float and half channels are read as slices in
+/// parallel: per-sample dispatch on the sample type cost as much as the decompression.
+fn interleave(channels: [&FlatSamples; 3]) -> Vec<[f32; 3]> {
+    use crate::par::prelude::*;
+    match channels {
+        [FlatSamples::F32(r), FlatSamples::F32(g), FlatSamples::F32(b)] => {
+            r.par_iter().zip(g.par_iter()).zip(b.par_iter()).map(|((r, g), b)| [*r, *g, *b]).collect()
+        }
+        [FlatSamples::F16(r), FlatSamples::F16(g), FlatSamples::F16(b)] => r
+            .par_iter()
+            .zip(g.par_iter())
+            .zip(b.par_iter())
+            .map(|((r, g), b)| [r.to_f32(), g.to_f32(), b.to_f32()])
+            .collect(),
+        [r, g, b] => {
+            let at = |s: &FlatSamples, i: usize| s.value_by_flat_index(i).to_f32();
+            (0..r.len()).map(|i| [at(r, i), at(g, i), at(b, i)]).collect()
+        }
+    }
 }
 
 /// The luminance weights of RGB under `chroma` (Rec.709 without): Y's row of RGB → XYZ.

@@ -473,7 +473,10 @@ pub fn writable_format(path: &Path, image: &HdrImage, options: &WriteOptions) ->
     }
     if format == Format::Exr && options.pixel_type == PixelType::F16 {
         // Half overflows to infinity above its largest value; a sun can be brighter than that.
-        let over = image.pixels().iter().filter(|p| p.iter().any(|c| c.abs() > HALF_MAX)).count();
+        use crate::par::prelude::*;
+        let above =
+            |p: &[f32; 3]| (p[0].abs() > HALF_MAX) | (p[1].abs() > HALF_MAX) | (p[2].abs() > HALF_MAX);
+        let over = image.pixels().par_iter().with_min_len(1 << 14).filter(|p| above(p)).count();
         if over > 0 {
             return Err(Error::invalid(
                 &what,
