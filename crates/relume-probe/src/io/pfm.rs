@@ -4,6 +4,7 @@ use std::io::Write;
 
 use crate::error::{Error, ErrorKind, Result};
 use crate::image::HdrImage;
+use crate::par::prelude::*;
 
 /// A PFM header: channels, width, height, whether little-endian, and where the data starts.
 struct Header {
@@ -81,15 +82,14 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<HdrImage> {
         if little { f32::from_le_bytes(b) } else { f32::from_be_bytes(b) }
     };
     let mut pixels = vec![[0.0f32; 3]; w * h];
-    for row in 0..h {
-        // The first stored row is the bottom of the image.
-        let y = h - 1 - row;
-        for x in 0..w {
+    // Rows in parallel; the first stored row is the bottom of the image.
+    pixels.par_chunks_mut(w).enumerate().for_each(|(y, out)| {
+        let row = h - 1 - y;
+        for (x, p) in out.iter_mut().enumerate() {
             let i = (row * w + x) * channels;
-            pixels[y * w + x] =
-                if channels == 3 { [read(i), read(i + 1), read(i + 2)] } else { [read(i); 3] };
+            *p = if channels == 3 { [read(i), read(i + 1), read(i + 2)] } else { [read(i); 3] };
         }
-    }
+    });
     HdrImage::new(w, h, pixels)
 }
 
