@@ -7,7 +7,7 @@
 
 use std::path::PathBuf;
 
-use relume_prefilter::{Method, Window, auto, bake, build, metrics::fibonacci, sh};
+use relume_prefilter::{Irradiance, Method, Window, auto, bake, build, metrics::fibonacci, sh};
 use relume_probe::io::{self, ReadOptions, WriteOptions};
 use relume_probe::{Mapping, Probe, Rotation};
 
@@ -77,4 +77,28 @@ fn auto_venice_t001_in_all(b: divan::Bencher) {
 fn sh8_hann_from_1024x512(b: divan::Bencher) {
     let Some(p) = venice() else { return };
     b.bench(|| build(divan::black_box(&p), &Method::Sh { order: 8, window: Window::Hann }).unwrap());
+}
+
+/// The pieces of the error reference that `--method sh` builds (issue 17: the reference should
+/// cost no more than a fifth of the prefilter stage): the split into sources and remainder, the
+/// remainder's exact quadrature, and its evaluation on the 256 validation normals.
+#[divan::bench]
+fn reference_split_1024x512(b: divan::Bencher) {
+    let Some(p) = venice() else { return };
+    b.bench(|| relume_prefilter::split(divan::black_box(&p), &Default::default()).unwrap());
+}
+
+#[divan::bench]
+fn reference_remainder_1024x512(b: divan::Bencher) {
+    let Some(p) = venice() else { return };
+    let split = relume_prefilter::split(&p, &Default::default()).unwrap();
+    let level = auto::reference_level(&p);
+    b.bench(|| relume_prefilter::ExactIrradiance::new(divan::black_box(&split.remainder), level).unwrap());
+}
+
+#[divan::bench]
+fn reference_whole_1024x512(b: divan::Bencher) {
+    let Some(p) = venice() else { return };
+    let validation = fibonacci(256);
+    b.bench(|| auto::reference(divan::black_box(&p)).unwrap().eval_batch(&validation));
 }
