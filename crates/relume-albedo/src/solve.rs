@@ -468,11 +468,13 @@ fn solve_once(
     let indirect = options.indirect.map(|d| (d, indirect_scale));
     let Lit { e: e_texel, rim: rim_texel } =
         light_texels(raster, irradiance, probe, (options.blocked, indirect))?;
+    let larger = |a: [f32; 3], b: &[f32; 3]| [0, 1, 2].map(|c| a[c].max(b[c]));
     let max = e_texel
-        .par_iter()
-        .with_min_len(4096)
-        .copied()
-        .reduce(|| [0.0f32; 3], |a, b| [0, 1, 2].map(|c| a[c].max(b[c])));
+        .par_chunks(1 << 16)
+        .map(|chunk| chunk.iter().fold([0.0f32; 3], larger))
+        .collect::<Vec<_>>()
+        .iter()
+        .fold([0.0f32; 3], larger);
     let floor = max.map(|m| m * options.floor);
     let mut status = vec![TexelStatus::Empty; w * h];
     let mut albedo = vec![[0.0f32; 3]; w * h];
