@@ -413,20 +413,20 @@ fn clamped_barycentrics(uv: [Vec2; 3], p: Vec2, range: UvRange) -> [f32; 3] {
 /// Grows the raster's position and normal into the gutter; see [`crate::dilate`].
 fn dilate(raster: &mut UvRaster, passes: usize) {
     let (w, h) = (raster.width, raster.height);
-    let mut filled: Vec<bool> = (0..w * h).into_par_iter().map(|i| raster.has_data(i)).collect();
-    let mut surface: Vec<(Vec3, Vec3)> = raster
-        .position
-        .par_iter()
-        .zip(&raster.normal)
-        .map(|(p, n)| (Vec3::from(*p), Vec3::from(*n)))
-        .collect();
-    let grown = crate::dilate::dilate(&mut surface, &mut filled, w, h, passes, |around| {
-        let (pos, nrm) = around.iter().fold((Vec3::ZERO, Vec3::ZERO), |(p, n), (q, m)| (p + *q, n + *m));
-        (pos / around.len().max(1) as f32, nrm.normalize_or_zero())
+    // Positions and normals grow in two passes over the same start, in place: the frontier
+    // depends only on which texels hold data, so both fill the same texels, and no copy of
+    // the two arrays (24 B per texel) is made.
+    let start: Vec<bool> = (0..w * h).into_par_iter().map(|i| raster.has_data(i)).collect();
+    let mut filled = start.clone();
+    let grown = crate::dilate::dilate(&mut raster.position, &mut filled, w, h, passes, |around| {
+        let sum = around.iter().fold(Vec3::ZERO, |s, p| s + Vec3::from(*p));
+        (sum / around.len().max(1) as f32).to_array()
+    });
+    let mut filled = start;
+    crate::dilate::dilate(&mut raster.normal, &mut filled, w, h, passes, |around| {
+        around.iter().fold(Vec3::ZERO, |s, n| s + Vec3::from(*n)).normalize_or_zero().to_array()
     });
     for &i in &grown {
-        raster.position[i] = surface[i].0.to_array();
-        raster.normal[i] = surface[i].1.to_array();
         raster.gutter[i] = true;
     }
     raster.stats.texels_gutter = raster.gutter.iter().filter(|g| **g).count();
