@@ -181,6 +181,8 @@ pub fn plan(probe: &Probe, has_sources: bool, expected_normals: usize) -> Vec<Me
 /// candidates are projected from them, so that no trial reads the probe's pixels again.
 struct Shared {
     split: Split,
+    /// The split's sources' evaluator, for the reference and every hybrid.
+    sources: std::sync::Arc<ExactIrradiance>,
     cells: Cells,
     rest: Cells,
     geometry: Geometry,
@@ -190,24 +192,22 @@ impl Shared {
     fn new(probe: &Probe) -> Result<Shared, Error> {
         let split = split(probe, &HybridParams::default())?;
         let level = reference_level(probe);
-        let (cells, rest) = if split.sources.is_empty() {
-            // Nothing was taken out: the remainder is the probe.
-            let cells = Cells::from_probe(probe, level)?;
-            (cells.clone(), cells)
+        let cells = Cells::from_probe(probe, level)?;
+        // The remainder differs from the probe only where the sources were: only those
+        // blocks are summed again.
+        let rest = if split.sources.is_empty() {
+            cells.clone()
         } else {
-            let (cells, rest) = relume_probe::par::join(
-                || Cells::from_probe(probe, level),
-                || Cells::from_probe(&split.remainder, level),
-            );
-            (cells?, rest?)
+            cells.with_changes(probe, &split.remainder)?
         };
-        Ok(Shared { cells, rest, split, geometry: *probe.geometry() })
+        let sources = crate::hybrid::sources_irradiance(&split);
+        Ok(Shared { cells, rest, split, sources, geometry: *probe.geometry() })
     }
 
     /// [`reference()`], from the shared cells.
     fn reference(&self) -> HybridIrradiance {
         let exact = ExactIrradiance::from_source(self.rest.source().clone());
-        HybridIrradiance::from_parts(&self.split, RemainderIrradiance::Exact(exact))
+        HybridIrradiance::from_parts(&self.split, self.sources.clone(), RemainderIrradiance::Exact(exact))
     }
 
     fn exact(&self, cells: &Cells, level: u32) -> Result<ExactIrradiance, Error> {
@@ -239,7 +239,7 @@ impl Shared {
                     }
                     _ => return Ok(Box::new(HybridIrradiance::from_split(&self.split, h.remainder)?)),
                 };
-                Box::new(HybridIrradiance::from_parts(&self.split, remainder))
+                Box::new(HybridIrradiance::from_parts(&self.split, self.sources.clone(), remainder))
             }
             _ => build(probe, method)?,
         })
@@ -272,6 +272,7 @@ pub fn choose(
     let reference_seconds = t0.elapsed().as_secs_f64();
     let mut tried = Vec::new();
     let mut best: Option<(Trial, Box<dyn Irradiance>)> = None;
+    let mut terminators = None;
     // Candidates come cheapest first, so the first that meets the tolerance wins.
     for method in plan(probe, !shared.split.sources.is_empty(), expected_normals) {
         if sh_out_of_reach(&method, &tried, tolerance) {
@@ -287,7 +288,8 @@ pub fn choose(
         if error.rel_max <= tolerance {
             // Passing the screen is not enough: the error can peak between its normals.
             let screen = Screen { normals: validation, values: &values, reference: &reference };
-            error = confirm(&shared.split, &exact_reference, irradiance.as_ref(), &screen);
+            let rings = terminators.get_or_insert_with(|| Terminators::new(&shared.split, &exact_reference));
+            error = confirm(rings, &exact_reference, irradiance.as_ref(), &screen);
         }
         let trial = Trial { method, error, build_seconds, eval_seconds_per_normal };
         tried.push(trial.clone());
@@ -357,7 +359,7 @@ const TERMINATOR: usize = 32;
 /// fastest, with rings 1.5° to either side. On the shared 512 × 256 night probe, 256 normals
 /// alone estimated 0.98% where the error over a 128 × 64 grid of normals is 3.2%.
 fn confirm(
-    split: &Split,
+    terminators: &Terminators,
     reference: &HybridIrradiance,
     candidate: &dyn Irradiance,
     screen: &Screen,
@@ -379,13 +381,32 @@ fn confirm(
             extra.extend(ring(n.vec(), radius.cos(), RING));
         }
     }
-    for source in &split.info {
-        for offset in [-1.5f32, 0.0, 1.5] {
-            extra.extend(ring(source.direction.vec(), offset.to_radians().sin(), TERMINATOR));
-        }
+    let truth = [screen_reference, &reference.eval_batch(&extra), &terminators.reference].concat();
+    let at_terminators = candidate.eval_batch(&terminators.normals);
+    compare(&[values, &candidate.eval_batch(&extra), &at_terminators].concat(), &truth)
+}
+
+/// Each compact source's terminator and the rings 1.5° to either side, with the reference's
+/// values there: the same for every candidate, so evaluated once.
+struct Terminators {
+    normals: Vec<Direction>,
+    reference: Vec<crate::Rgb<f32>>,
+}
+
+impl Terminators {
+    fn new(split: &Split, reference: &HybridIrradiance) -> Terminators {
+        let normals: Vec<Direction> = split
+            .info
+            .iter()
+            .flat_map(|source| {
+                [-1.5f32, 0.0, 1.5]
+                    .map(|offset| ring(source.direction.vec(), offset.to_radians().sin(), TERMINATOR))
+            })
+            .flatten()
+            .collect();
+        let reference = reference.eval_batch(&normals);
+        Terminators { normals, reference }
     }
-    let truth = [screen_reference, &reference.eval_batch(&extra)].concat();
-    compare(&[values, &candidate.eval_batch(&extra)].concat(), &truth)
 }
 
 /// `count` directions d with d·axis = `cos`, evenly spaced about `axis`.

@@ -61,7 +61,8 @@ pub struct SourceInfo {
 
 /// Exact compact sources plus SH for the rest.
 pub struct HybridIrradiance {
-    sources: ExactIrradiance,
+    /// Shared, because `auto` builds one for all its hybrid candidates and its reference.
+    sources: std::sync::Arc<ExactIrradiance>,
     remainder: RemainderIrradiance,
     info: Vec<SourceInfo>,
     clamped: std::sync::atomic::AtomicU64,
@@ -104,17 +105,23 @@ pub struct Split {
 pub fn split(probe: &Probe, params: &HybridParams) -> Result<Split, Error> {
     let omega = probe.geometry().solid_angles();
     let (clusters, candidate) = find_clusters(probe, &omega, params);
-    let mut remainder = probe.image().clone();
-    let mut sources = Vec::with_capacity(clusters.len());
-    let info = clusters
-        .iter()
-        .map(|cluster| {
-            let mut one = PixelSource::default();
-            let info = take_source(probe, &omega, cluster, &candidate, &mut remainder, &mut one);
-            sources.push(one);
-            info
-        })
-        .collect();
+    // Each source reads only the probe, so the sources are taken side by side, and beside
+    // the copy of the probe that becomes the remainder.
+    let (mut remainder, taken) = relume_probe::par::join(
+        || probe.image().clone(),
+        || -> Vec<Taken> {
+            clusters.par_iter().map(|cluster| take_source(probe, &omega, cluster, &candidate)).collect()
+        },
+    );
+    let mut sources = Vec::with_capacity(taken.len());
+    let mut info = Vec::with_capacity(taken.len());
+    for one in taken {
+        for (i, left) in one.left {
+            remainder.set(i % remainder.width(), i / remainder.width(), left);
+        }
+        sources.push(one.source);
+        info.push(one.info);
+    }
     let g = probe.geometry();
     let remainder = Probe::new(remainder, g.mapping(), probe.world_from_probe())?;
     Ok(Split { sources, info, remainder })
@@ -134,27 +141,31 @@ impl HybridIrradiance {
             Remainder::Sh(order) => RemainderIrradiance::Sh(crate::sh_from_probe(rest, order, Window::None)?),
             Remainder::Exact(level) => RemainderIrradiance::Exact(ExactIrradiance::new(rest, level)?),
         };
-        Ok(HybridIrradiance::from_parts(split, remainder))
+        Ok(HybridIrradiance::from_parts(split, sources_irradiance(split), remainder))
     }
 
-    /// The split's sources and a remainder built by the caller.
-    pub(crate) fn from_parts(split: &Split, remainder: RemainderIrradiance) -> HybridIrradiance {
-        let mut all = PixelSource::default();
-        for one in &split.sources {
-            all.extend(one.clone());
-        }
-        HybridIrradiance {
-            sources: ExactIrradiance::from_source(all),
-            remainder,
-            info: split.info.clone(),
-            clamped: Default::default(),
-        }
+    /// The split's sources, their evaluator, and a remainder built by the caller.
+    pub(crate) fn from_parts(
+        split: &Split,
+        sources: std::sync::Arc<ExactIrradiance>,
+        remainder: RemainderIrradiance,
+    ) -> HybridIrradiance {
+        HybridIrradiance { sources, remainder, info: split.info.clone(), clamped: Default::default() }
     }
 
     /// The extracted sources, most powerful first.
     pub fn sources(&self) -> &[SourceInfo] {
         &self.info
     }
+}
+
+/// The exact evaluator of all of `split`'s sources.
+pub(crate) fn sources_irradiance(split: &Split) -> std::sync::Arc<ExactIrradiance> {
+    let mut all = PixelSource::default();
+    for one in &split.sources {
+        all.extend(one.clone());
+    }
+    std::sync::Arc::new(ExactIrradiance::from_source(all))
 }
 
 /// The compact bright clusters of `probe`, most powerful first and at most `max_sources`, and
@@ -195,16 +206,18 @@ fn find_clusters(probe: &Probe, omega: &[f64], params: &HybridParams) -> (Vec<Ve
     (clusters, candidate)
 }
 
-/// Moves one cluster's excess over its ring background out of `remainder` and into `sources`,
-/// split into sub-pixels so that a normal's horizon clips it finely; returns its report.
-fn take_source(
-    probe: &Probe,
-    omega: &[f64],
-    cluster: &[usize],
-    candidate: &[bool],
-    remainder: &mut HdrImage,
-    sources: &mut PixelSource,
-) -> SourceInfo {
+/// One cluster taken out of the probe.
+struct Taken {
+    /// Its excess over its ring background, in sub-pixels.
+    source: PixelSource,
+    /// What is left at each of its pixels.
+    left: Vec<(usize, Rgb<f32>)>,
+    info: SourceInfo,
+}
+
+/// One cluster's excess over its ring background, split into sub-pixels so that a normal's
+/// horizon clips it finely, what it leaves at its pixels, and its report.
+fn take_source(probe: &Probe, omega: &[f64], cluster: &[usize], candidate: &[bool]) -> Taken {
     let g = probe.geometry();
     let (w, h) = (g.width(), g.height());
     let image = probe.image();
@@ -216,11 +229,13 @@ fn take_source(
     let mut cluster_omega = 0.0;
     let parts = subdivision(cluster.len());
     let k = parts as f32;
+    let mut sources = PixelSource::default();
+    let mut left = Vec::with_capacity(cluster.len());
     for &i in cluster {
         let (x, y) = (i % w, i / w);
         let l = image.pixels()[i];
         let excess = [0, 1, 2].map(|c| (l[c] - background[c]).max(0.0));
-        remainder.set(x, y, [0, 1, 2].map(|c| l[c] - excess[c]));
+        left.push((i, [0, 1, 2].map(|c| l[c] - excess[c])));
         for sy in 0..parts {
             for sx in 0..parts {
                 let px = x as f32 + (sx as f32 + 0.5) / k;
@@ -246,7 +261,8 @@ fn take_source(
         cluster_omega += omega[i];
     }
     let direction = Direction::new(dir.as_vec3()).unwrap_or(Direction::Y);
-    SourceInfo { direction, solid_angle: cluster_omega, power, pixels: cluster.len() }
+    let info = SourceInfo { direction, solid_angle: cluster_omega, power, pixels: cluster.len() };
+    Taken { source: sources, left, info }
 }
 
 /// 8-connected components of the marked pixels; lat-long maps wrap around in x.

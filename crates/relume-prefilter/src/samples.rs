@@ -71,23 +71,7 @@ impl PixelSource {
                 let mut out = PixelSource::default();
                 let mut index = Vec::new();
                 for bx in 0..columns {
-                    let mut v = [0.0f64; 3];
-                    let mut omega = 0.0f64;
-                    let mut power = [0.0f64; 3];
-                    for y in by * block..((by + 1) * block).min(h) {
-                        for x in bx * block..((bx + 1) * block).min(w) {
-                            if !g.is_valid(x, y) {
-                                continue;
-                            }
-                            let (pv, po) = tables.pixel(g, x, y);
-                            let l = image.get(x, y);
-                            for c in 0..3 {
-                                v[c] += pv[c];
-                                power[c] += l[c] as f64 * po;
-                            }
-                            omega += po;
-                        }
-                    }
+                    let BlockSum { v, omega, power } = BlockSum::of(g, image, tables, block, (bx, by));
                     if omega <= 0.0 {
                         continue;
                     }
@@ -110,6 +94,42 @@ impl PixelSource {
             index.extend(i);
         }
         (all, index)
+    }
+}
+
+/// One block's summed vector solid angle, solid angle and power, over its valid pixels.
+struct BlockSum {
+    v: [f64; 3],
+    omega: f64,
+    power: [f64; 3],
+}
+
+impl BlockSum {
+    /// The sums of the `block × block` block at (`bx`, `by`), in row order.
+    fn of(
+        g: &Geometry,
+        image: &HdrImage,
+        tables: &PixelTables,
+        block: usize,
+        (bx, by): (usize, usize),
+    ) -> BlockSum {
+        let (w, h) = (g.width(), g.height());
+        let mut sum = BlockSum { v: [0.0; 3], omega: 0.0, power: [0.0; 3] };
+        for y in by * block..((by + 1) * block).min(h) {
+            for x in bx * block..((bx + 1) * block).min(w) {
+                if !g.is_valid(x, y) {
+                    continue;
+                }
+                let (pv, po) = tables.pixel(g, x, y);
+                let l = image.get(x, y);
+                for c in 0..3 {
+                    sum.v[c] += pv[c];
+                    sum.power[c] += l[c] as f64 * po;
+                }
+                sum.omega += po;
+            }
+        }
+        sum
     }
 }
 
@@ -147,6 +167,37 @@ impl Cells {
         };
         let grid = (g.width().div_ceil(block), g.height().div_ceil(block));
         Ok(Cells { level, grid, index, source })
+    }
+
+    /// The cells of `after`, a probe that differs from `before` (the probe these cells were
+    /// made from) only in some pixels' radiance, as the split leaves its remainder: the blocks
+    /// that hold a changed pixel are summed again, the rest are kept. Equal to
+    /// [`Cells::from_probe`] of `after`, at the cost of comparing the two images.
+    pub fn with_changes(&self, before: &Probe, after: &Probe) -> Result<Cells, Error> {
+        let g = *after.geometry();
+        let same = *before.geometry() == g && before.world_from_probe() == after.world_from_probe();
+        if self.level == 0 || !same {
+            return Cells::from_probe(after, self.level);
+        }
+        let (old, new) = (before.image().pixels(), after.image().pixels());
+        let (block, w) = (1usize << self.level, g.width());
+        let changed = |bx: usize, by: usize| {
+            (by * block..((by + 1) * block).min(g.height())).any(|y| {
+                let row = y * w + bx * block..y * w + ((bx + 1) * block).min(w);
+                old[row.clone()] != new[row]
+            })
+        };
+        let tables = PixelTables::new(&g);
+        let mut cells = self.clone();
+        let columns = self.grid.0;
+        cells.source.radiance.par_iter_mut().zip(&self.index).for_each(|(radiance, &i)| {
+            let (bx, by) = (i as usize % columns, i as usize / columns);
+            if changed(bx, by) {
+                let BlockSum { omega, power, .. } = BlockSum::of(&g, after.image(), &tables, block, (bx, by));
+                *radiance = power.map(|p| (p / omega) as f32);
+            }
+        });
+        Ok(cells)
     }
 
     /// The level: blocks of 2^level pixels a side.
@@ -479,6 +530,33 @@ mod tests {
                 assert!((0..3).all(|c| close(a.radiance[i][c], b.radiance[i][c])), "{mapping:?} {i}");
                 assert!((0..3).all(|c| close(a.vector[c][i], b.vector[c][i])), "{mapping:?} {i}");
             }
+        }
+    }
+
+    /// The remainder's cells made from the probe's by summing again only the changed blocks
+    /// are, bit for bit, the cells read from the remainder's pixels; and they do differ from
+    /// the probe's, so the test sees a block that was not summed again.
+    #[test]
+    fn cells_with_changes_are_the_cells_of_the_changed_probe() {
+        for (mapping, w, h) in [(Mapping::LatLong, 256, 128), (Mapping::MirrorBall, 96, 96)] {
+            let image = HdrImage::from_fn(w, h, |x, y| {
+                // A sky with a three-pixel-wide sun across a block edge.
+                let sun = (w / 3 - 1..w / 3 + 2).contains(&x) && (h / 3 - 1..h / 3 + 2).contains(&y);
+                if sun {
+                    [5e3, 4e3, 3e3]
+                } else {
+                    [0.5 + (x % 7) as f32 * 0.1, 0.4, 0.3 + (y % 5) as f32 * 0.1]
+                }
+            });
+            let probe = Probe::new(image, mapping, Rotation::euler_xyz_degrees(10.0, 20.0, 30.0)).unwrap();
+            let split = crate::split(&probe, &Default::default()).unwrap();
+            assert!(!split.sources.is_empty(), "{mapping:?}: the sun was not found");
+            let cells = Cells::from_probe(&probe, 2).unwrap();
+            let changed = cells.with_changes(&probe, &split.remainder).unwrap();
+            let direct = Cells::from_probe(&split.remainder, 2).unwrap();
+            assert_eq!(changed.index, direct.index, "{mapping:?}");
+            assert_eq!(changed.source().radiance, direct.source().radiance, "{mapping:?}");
+            assert_ne!(changed.source().radiance, cells.source().radiance, "{mapping:?}");
         }
     }
 }
