@@ -382,12 +382,12 @@ fn an_800_mb_exr_is_refused_from_its_header_within_50_mb() {
 fn a_16384_raster_is_refused_under_max_memory_before_it_allocates() {
     let sc = scene("raster-memory", [1.0; 3]);
     let out = sc.dir.join("raster");
-    // 16384² texels at 72 bytes each is 18 GB; the refusal says so and what would fit.
+    // 16384² texels at 58 bytes each is 14.5 GiB; the refusal says so and what would fit.
     let o = relume_within(
         SMALL,
         &["raster", s(&sc.mesh), "--size", "16384", "--max-memory", "2G", "-o", s(&out)],
     );
-    assert_fails(&o, "16384x16384", "needs about 18.0 GB of memory, more than --max-memory 2.0 GB");
+    assert_fails(&o, "16384x16384", "needs about 14.5 GB of memory, more than --max-memory 2.0 GB");
     assert!(stderr(&o).contains("--size would fit (4096 or less)"), "{}", stderr(&o));
     assert!(!out.exists(), "the raster's folder was created");
 }

@@ -32,8 +32,8 @@ mod solve;
 
 pub use crate::fill::{Fill, dilate_gutter, fill, push_pull};
 pub use crate::solve::{
-    AboveOne, AlbedoStats, Calibration, Captured, Counts, DEFAULT_FLOOR, Indirect, RIM_RELIABILITY, Solution,
-    SolveOptions, TexelStatus, classify, solve,
+    AboveOne, AlbedoStats, Calibration, Captured, Counts, DEFAULT_FLOOR, Indirect, KeepIrradiance,
+    RIM_RELIABILITY, Solution, SolveOptions, TexelStatus, classify, solve,
 };
 
 /// The error every relume library returns: what it is about, a kind to match on, the facts.

@@ -66,6 +66,18 @@ pub struct SolveOptions<'a> {
     pub blocked: Option<&'a [Rgb<f32>]>,
     /// The light the mesh throws on itself. `None` is the paper's model.
     pub indirect: Option<Indirect<'a>>,
+    /// Whether the solution keeps each texel's E/π, a full-size array beside the albedo.
+    pub irradiance: KeepIrradiance,
+}
+
+/// Whether [`Solution::irradiance`] is kept.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum KeepIrradiance {
+    /// The albedo is solved in the array E/π was written to, and no E/π is kept.
+    #[default]
+    Discard,
+    /// E/π per texel is copied before the solve and kept.
+    Keep,
 }
 
 /// The light other points of the mesh send each texel, from their captured radiance
@@ -87,6 +99,7 @@ impl Default for SolveOptions<'_> {
             calibration: None,
             blocked: None,
             indirect: None,
+            irradiance: KeepIrradiance::Discard,
         }
     }
 }
@@ -169,8 +182,8 @@ pub struct Solution {
     pub confidence: Vec<f32>,
     /// Status per texel.
     pub status: Vec<TexelStatus>,
-    /// E/π per texel (black where empty).
-    pub irradiance: Vec<Rgb<f32>>,
+    /// E/π per texel (black where empty), with [`KeepIrradiance::Keep`].
+    pub irradiance: Option<Vec<Rgb<f32>>>,
     /// The share of E from the mirror ball's rim per texel, for mirror-ball probes.
     pub rim_share: Option<Vec<f32>>,
     /// The counts.
@@ -288,11 +301,11 @@ fn light_texels(
     irradiance: &dyn Irradiance,
     probe: &Probe,
     (blocked, indirect): (Option<&[Rgb<f32>]>, Option<ScaledIndirect>),
-) -> Result<Lit, Error> {
+    e: &mut [Rgb<f32>],
+) -> Result<Option<Vec<f32>>, Error> {
     let w = raster.width;
     let texels = raster.triangle.len();
     let part = unreliable_part(probe, RIM_RELIABILITY)?;
-    let mut e = vec![[0.0f32; 3]; texels];
     let mut rim = part.as_ref().map(|_| vec![0.0f32; texels]);
     let task = ROWS_PER_TASK * w;
     let rims: Vec<Option<&mut [f32]>> = match rim.as_deref_mut() {
@@ -315,13 +328,7 @@ fn light_texels(
             }
         }
     });
-    Ok(Lit { e, rim })
-}
-
-/// Every texel's E/π, and the rim's share of it for a mirror ball.
-struct Lit {
-    e: Vec<Rgb<f32>>,
-    rim: Option<Vec<f32>>,
+    Ok(rim)
 }
 
 /// The usable normal of covered texel `i`: `None` where no triangle covers it or its
@@ -466,10 +473,11 @@ fn solve_once(
 ) -> Result<Solution, Error> {
     let (w, h) = (raster.width, raster.height);
     let indirect = options.indirect.map(|d| (d, indirect_scale));
-    let Lit { e: e_texel, rim: rim_texel } =
-        light_texels(raster, irradiance, probe, (options.blocked, indirect))?;
+    // E/π goes into the albedo's array, and each texel's albedo replaces its E/π.
+    let mut albedo = vec![[0.0f32; 3]; w * h];
+    let rim_texel = light_texels(raster, irradiance, probe, (options.blocked, indirect), &mut albedo)?;
     let larger = |a: [f32; 3], b: &[f32; 3]| [0, 1, 2].map(|c| a[c].max(b[c]));
-    let max = e_texel
+    let max = albedo
         .par_chunks(1 << 16)
         .map(|chunk| chunk.iter().fold([0.0f32; 3], larger))
         .collect::<Vec<_>>()
@@ -477,11 +485,10 @@ fn solve_once(
         .fold([0.0f32; 3], larger);
     let floor = max.map(|m| m * options.floor);
     let mut status = vec![TexelStatus::Empty; w * h];
-    let mut albedo = vec![[0.0f32; 3]; w * h];
+    let kept = (options.irradiance == KeepIrradiance::Keep).then(|| albedo.clone());
     let mut confidences = vec![0.0f32; w * h];
     let task = ROWS_PER_TASK * w;
-    let texel =
-        Texels { raster, captured, options, e: &e_texel, rim: rim_texel.as_deref(), floor, indirect_scale };
+    let texel = Texels { raster, captured, options, rim: rim_texel.as_deref(), floor, indirect_scale };
     let counts: Vec<Counts> = status
         .par_chunks_mut(task)
         .zip(albedo.par_chunks_mut(task))
@@ -507,7 +514,7 @@ fn solve_once(
         albedo: HdrImage::new(w, h, albedo)?,
         confidence: confidences,
         status,
-        irradiance: e_texel,
+        irradiance: kept,
         rim_share: rim_texel,
         counts,
         floor,
@@ -521,7 +528,6 @@ struct Texels<'a> {
     raster: &'a UvRaster,
     captured: &'a Captured<'a>,
     options: &'a SolveOptions<'a>,
-    e: &'a [Rgb<f32>],
     rim: Option<&'a [f32]>,
     floor: Rgb<f32>,
     indirect_scale: f32,
@@ -529,7 +535,7 @@ struct Texels<'a> {
 
 impl Texels<'_> {
     /// Classifies and solves the texels from `start`, one slot of each output per texel, and
-    /// counts them.
+    /// counts them. `albedo` holds each texel's E/π on entry.
     fn solve_rows(
         &self,
         start: usize,
@@ -545,7 +551,7 @@ impl Texels<'_> {
             }
             counts.covered += 1;
             counts.overlapping += usize::from(self.raster.overlap[i]);
-            let e = self.e[i];
+            let e = std::mem::replace(&mut albedo[k], [0.0; 3]);
             status[k] = classify(
                 normal_of(self.raster, i),
                 self.captured.clipped.is_some_and(|c| c[i]),

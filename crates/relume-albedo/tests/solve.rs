@@ -3,8 +3,8 @@
 
 use glam::{Vec2, Vec3};
 use relume_albedo::{
-    AboveOne, Calibration, Captured, ErrorKind, Fill, Indirect, Solution, SolveOptions, TexelStatus,
-    classify, dilate_gutter, fill, push_pull, solve,
+    AboveOne, Calibration, Captured, ErrorKind, Fill, Indirect, KeepIrradiance, Solution, SolveOptions,
+    TexelStatus, classify, dilate_gutter, fill, push_pull, solve,
 };
 use relume_prefilter::{Method, Window, auto, build};
 use relume_probe::{Direction, HdrImage, Mapping, Probe, Rotation};
@@ -108,6 +108,33 @@ fn order_two_sh_is_exact_enough_for_a_smooth_probe() {
     // Order 2 captures a clamped cosine's convolution to within 3% for any probe (Ramamoorthi and
     // Hanrahan 2001), and far better for a two-tone sky.
     assert!(max < 0.03, "max {max}");
+}
+
+/// The irradiance kept beside the albedo is the brute-force renderer's E/π (its radiance over
+/// the true albedo), and by default none is kept: the albedo is solved where E/π was written.
+#[test]
+fn the_kept_irradiance_is_the_forward_renderers() {
+    let probe = sky(0.0);
+    let raster = sphere_raster();
+    let radiance = forward(&raster, &probe, true_albedo);
+    let exact = build(&probe, &Method::Exact { level: 0 }).unwrap();
+    let keep = SolveOptions { irradiance: KeepIrradiance::Keep, ..Default::default() };
+    let kept = solve(&raster, &captured(&radiance), exact.as_ref(), &probe, &keep).unwrap();
+    let e = kept.irradiance.as_ref().unwrap();
+    let mut checked = 0;
+    for (i, status) in kept.status.iter().enumerate() {
+        if *status == TexelStatus::Valid {
+            let (x, y) = (i % W, i / W);
+            let expect = radiance.get(x, y)[1] / true_albedo(x, y)[1];
+            assert!((e[i][1] - expect).abs() <= 2e-3 * expect, "texel {i}: {} vs {expect}", e[i][1]);
+            checked += 1;
+        }
+    }
+    assert!(checked > 1000, "{checked}");
+    let discarded =
+        solve(&raster, &captured(&radiance), exact.as_ref(), &probe, &SolveOptions::default()).unwrap();
+    assert!(discarded.irradiance.is_none());
+    assert_eq!(discarded.albedo.pixels(), kept.albedo.pixels());
 }
 
 /// Light from above only: the bottom of the sphere gets no irradiance at all.
@@ -296,6 +323,7 @@ fn indirect_light_in_the_captures_units_is_calibrated_with_it_and_its_untrusted_
         let options = SolveOptions {
             calibration: Some(Calibration { value: 0.18, mask: &mask }),
             indirect: Some(Indirect { light: &light, untrusted }),
+            irradiance: KeepIrradiance::Keep,
             ..Default::default()
         };
         solve(&raster, &captured(&radiance), e.as_ref(), &probe, &options).unwrap()
@@ -312,7 +340,7 @@ fn indirect_light_in_the_captures_units_is_calibrated_with_it_and_its_untrusted_
         if trusted.status[i] != TexelStatus::Valid || trusted.confidence[i] == 0.0 {
             continue;
         }
-        let share = thrown[i][1] / relume_probe::luminance(trusted.irradiance[i]);
+        let share = thrown[i][1] / relume_probe::luminance(trusted.irradiance.as_ref().unwrap()[i]);
         let expect = trusted.confidence[i] * (1.0 - 0.5 * share);
         assert!((half.confidence[i] - expect).abs() < 1e-3, "texel {i}: {} vs {expect}", half.confidence[i]);
         checked += 1;

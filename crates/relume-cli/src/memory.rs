@@ -156,13 +156,17 @@ pub fn mesh(path: &Path) -> Cost {
 /// flags.
 pub const RASTER_PER_TEXEL: u64 = 4 + 4 + 12 + 12 + 1 + 1;
 
-/// The gutter's frontier copies of position and normal, and its flags, while it grows.
-pub const GUTTER_PER_TEXEL: u64 = 24 + 2;
+/// The gutter's flags while it grows: where it started, what is filled, what is queued.
+pub const GUTTER_PER_TEXEL: u64 = 3;
 
-/// The albedo solve per texel: status, albedo, confidence and irradiance, and at its end the
-/// statistics' copies of the valid texels' albedo, three channels at once. Checked against the
-/// measured peak in `the_delight_memory_estimate_is_within_a_quarter_of_the_measured_peak`.
-pub const SOLVE_PER_TEXEL: u64 = (1 + 12 + 4 + 12) + 12;
+/// The albedo solve per texel: status, albedo (which holds E/π until the albedo replaces it)
+/// and confidence, and at its end the statistics' copies of the valid texels' albedo, three
+/// channels at once. A kept E/π (with the captured interreflection) is 12 more. Checked against
+/// the measured peak in `the_delight_memory_estimate_is_within_a_quarter_of_the_measured_peak`.
+pub const SOLVE_PER_TEXEL: u64 = (1 + 12 + 4) + 12;
+
+/// E/π per texel, kept beside the albedo when the captured interreflection is reported.
+pub const KEPT_IRRADIANCE_PER_TEXEL: u64 = 12;
 
 /// The visibility pass per texel: class, blocked light and unblocked luminance kept (17), the
 /// classification's answers while it runs (28), and for traced texels their masks of blocked

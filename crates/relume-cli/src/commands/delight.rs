@@ -2,7 +2,8 @@
 
 use anyhow::{Result, bail};
 use relume_albedo::{
-    AboveOne, Calibration, Captured, Counts, Fill, Indirect, Solution, SolveOptions, TexelStatus,
+    AboveOne, Calibration, Captured, Counts, Fill, Indirect, KeepIrradiance, Solution, SolveOptions,
+    TexelStatus,
 };
 use relume_probe::io::WriteOptions;
 use relume_probe::{HdrImage, color::Tonemap};
@@ -79,6 +80,8 @@ fn solve(
         },
         blocked: shadows.map(|s| s.visibility.blocked.as_slice()),
         indirect: thrown.map(|t| Indirect { light: &t.light, untrusted: &t.untrusted }),
+        // The report of the captured light compares it with the total.
+        irradiance: if thrown.is_some() { KeepIrradiance::Keep } else { KeepIrradiance::Discard },
     };
     let probe = &inputs.probe.probe;
     Ok(relume_albedo::solve(raster, &captured, selection.irradiance.as_ref(), probe, &options)?)
@@ -129,7 +132,11 @@ fn memory_estimate(args: &DelightArgs) -> Result<memory::Estimate> {
     let shadows = match (args.visibility.visibility, args.interreflection.interreflection) {
         (crate::args::VisibilityArg::Off, _) => 0,
         (_, InterreflectionArg::Off) => memory::VISIBILITY_PER_TEXEL,
-        (_, InterreflectionArg::Captured) => memory::VISIBILITY_PER_TEXEL + memory::INTERREFLECTION_PER_TEXEL,
+        (_, InterreflectionArg::Captured) => {
+            memory::VISIBILITY_PER_TEXEL
+                + memory::INTERREFLECTION_PER_TEXEL
+                + memory::KEPT_IRRADIANCE_PER_TEXEL
+        }
     };
     let per_texel = memory::RASTER_PER_TEXEL + memory::SOLVE_PER_TEXEL + shadows;
     let side = memory::side_that_fits(args.resources.limit(), inputs, per_texel + memory::IMAGE_PER_PIXEL);
@@ -358,8 +365,10 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     let mut solution = stages.run("solve", "solving", || {
         solve(args, &inputs, &raster, (&selection, shadows.as_ref(), thrown.as_ref()))
     })?;
-    let interreflection =
-        thrown.as_ref().map(|t| visibility::captured_report(t, (&solution.irradiance, solution.scale)));
+    let interreflection = thrown
+        .as_ref()
+        .zip(solution.irradiance.as_deref())
+        .map(|(t, total)| visibility::captured_report(t, (total, solution.scale)));
     stages.run("fill", "filling", || {
         relume_albedo::fill(&mut solution, if args.no_fill { Fill::Black } else { Fill::PushPull });
         relume_albedo::dilate_gutter(&mut solution, args.gutter.gutter);

@@ -72,10 +72,12 @@ fn write_images(r: &UvRaster, out: &std::path::Path, outputs: &Outputs) -> Resul
     Ok(())
 }
 
-/// What rasterising needs at its peak: the mesh, the raster and one image being written.
+/// What rasterising needs at its peak: the mesh, the raster and one image being written, which
+/// is the image and the encoder's copy of it (the gutter's flags are less). Spot at 4096²:
+/// 1.05 GiB measured, 0.91 GiB estimated.
 fn estimate(mesh_path: &std::path::Path, (w, h): (usize, usize), limit: memory::Bytes) -> memory::Estimate {
     let texels = (w * h) as u64;
-    let per_texel = memory::RASTER_PER_TEXEL + memory::GUTTER_PER_TEXEL + memory::IMAGE_PER_PIXEL;
+    let per_texel = memory::RASTER_PER_TEXEL + 2 * memory::IMAGE_PER_PIXEL;
     let mesh = memory::mesh(mesh_path);
     let side = memory::side_that_fits(limit, mesh, per_texel);
     memory::Estimate::new(
