@@ -485,7 +485,7 @@ fn solve_once(
         .fold([0.0f32; 3], larger);
     let floor = max.map(|m| m * options.floor);
     let mut status = vec![TexelStatus::Empty; w * h];
-    let kept = (options.irradiance == KeepIrradiance::Keep).then(|| albedo.clone());
+    let kept = (options.irradiance == KeepIrradiance::Keep).then(|| sparse_copy(&albedo));
     let mut confidences = vec![0.0f32; w * h];
     let task = ROWS_PER_TASK * w;
     let texel = Texels { raster, captured, options, rim: rim_texel.as_deref(), floor, indirect_scale };
@@ -521,6 +521,18 @@ fn solve_once(
         scale,
         stats,
     })
+}
+
+/// A copy of `values` that writes only the non-zero ones, so that the pages of the texture's
+/// empty part stay untouched (and unallocated) in the copy as in the original.
+fn sparse_copy(values: &[Rgb<f32>]) -> Vec<Rgb<f32>> {
+    let mut copy = vec![[0.0f32; 3]; values.len()];
+    copy.par_chunks_mut(1 << 14).zip(values.par_chunks(1 << 14)).for_each(|(to, from)| {
+        for (t, f) in to.iter_mut().zip(from).filter(|(_, f)| **f != [0.0; 3]) {
+            *t = *f;
+        }
+    });
+    copy
 }
 
 /// What every texel of one solve reads.
