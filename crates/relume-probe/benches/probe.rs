@@ -44,22 +44,9 @@ fn decode_exr_relume(b: divan::Bencher) {
 
 #[divan::bench]
 fn decode_exr_raw(b: divan::Bencher) {
-    use exr::prelude::*;
     let Some(path) = shared(EXR) else { return };
     let bytes = std::fs::read(&path).unwrap();
-    b.bench(|| {
-        read()
-            .no_deep_data()
-            .largest_resolution_level()
-            .rgb_channels(
-                |res, _| vec![[0f32; 3]; res.width() * res.height()],
-                |v: &mut Vec<[f32; 3]>, p, (r, g, bl): (f32, f32, f32)| v[p.y() * 1024 + p.x()] = [r, g, bl],
-            )
-            .first_valid_layer()
-            .all_attributes()
-            .from_buffered(std::io::Cursor::new(divan::black_box(&bytes)))
-            .unwrap()
-    });
+    b.bench(|| exr_crate_rgb(divan::black_box(&bytes)));
 }
 
 fn sky() -> Probe {
@@ -127,21 +114,27 @@ fn exr_4096_read_float_relume(b: divan::Bencher) {
 
 #[divan::bench(sample_count = 5)]
 fn exr_4096_read_float_exr_crate(b: divan::Bencher) {
-    use exr::prelude::*;
     let bytes = big_exr();
-    b.bench(|| {
-        read()
-            .no_deep_data()
-            .largest_resolution_level()
-            .rgb_channels(
-                |res, _| vec![[0f32; 3]; res.width() * res.height()],
-                |v: &mut Vec<[f32; 3]>, p, (r, g, bl): (f32, f32, f32)| v[p.y() * 4096 + p.x()] = [r, g, bl],
-            )
-            .first_valid_layer()
-            .all_attributes()
-            .from_buffered(std::io::Cursor::new(divan::black_box(bytes)))
-            .unwrap()
-    });
+    b.bench(|| exr_crate_rgb(divan::black_box(bytes)));
+}
+
+/// The `exr` crate's own read of an RGB file into interleaved pixels, the comparator.
+fn exr_crate_rgb(bytes: &[u8]) -> Vec<[f32; 3]> {
+    use exr::prelude::*;
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .rgb_channels(
+            |res, _| (res.width(), vec![[0f32; 3]; res.width() * res.height()]),
+            |(w, v): &mut (usize, Vec<[f32; 3]>), p, (r, g, bl): (f32, f32, f32)| {
+                v[p.y() * *w + p.x()] = [r, g, bl]
+            },
+        )
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(std::io::Cursor::new(bytes))
+        .unwrap();
+    image.layer_data.channel_data.pixels.1
 }
 
 /// relume's whole write to a file: its checks, the encoding, then the temporary file synced
