@@ -398,11 +398,10 @@ fn low_and_high(values: &mut [f32]) -> (f32, f32) {
     (low, *high)
 }
 
-/// Per-channel mean and percentiles of the valid texels, the three channels side by side; each
-/// mean is summed in texel order, so it does not depend on the thread count.
+/// Per-channel mean and percentiles of the valid texels, one channel at a time, so that one
+/// copy of a channel is held at the solve's peak; each mean is summed in texel order.
 fn statistics(albedo: &[Rgb<f32>], status: &[TexelStatus]) -> AlbedoStats {
     let channels: Vec<(f32, f32, f32)> = (0..3usize)
-        .into_par_iter()
         .map(|c| {
             let mut values: Vec<f32> = (0..albedo.len())
                 .filter(|&i| status[i] == TexelStatus::Valid)

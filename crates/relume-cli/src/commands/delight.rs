@@ -138,7 +138,8 @@ fn memory_estimate(args: &DelightArgs) -> Result<memory::Estimate> {
                 + memory::KEPT_IRRADIANCE_PER_TEXEL
         }
     };
-    let per_texel = memory::RASTER_PER_TEXEL + memory::SOLVE_PER_TEXEL + shadows;
+    // The positions go before the solve's arrays come.
+    let per_texel = memory::RASTER_PER_TEXEL - memory::POSITION_PER_TEXEL + memory::SOLVE_PER_TEXEL + shadows;
     let side = memory::side_that_fits(args.resources.limit(), inputs, per_texel + memory::IMAGE_PER_PIXEL);
     Ok(memory::Estimate::new(
         inputs,
@@ -349,7 +350,7 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     let stages = Stages::new(8);
     let inputs = stages.run("load", "loading", || read_inputs(args))?;
     let size = (inputs.texture.image.width(), inputs.texture.image.height());
-    let raster = stages.run("raster", "rasterising", || {
+    let mut raster = stages.run("raster", "rasterising", || {
         inputs::raster(&inputs.mesh, &args.mesh, &args.mesh_input, size, 0)
     })?;
     let probe = &inputs.probe.probe;
@@ -362,6 +363,9 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     let thrown = stages.run("interreflection", "gathering the light the mesh throws on itself", || {
         captured_light(args, &inputs, &raster, shadows.as_ref())
     });
+    // Only visibility and the captured light need the texels' positions: they go before the
+    // solve allocates the albedo (12 bytes per covered texel at the peak).
+    drop(std::mem::take(&mut raster.position));
     let mut solution = stages.run("solve", "solving", || {
         solve(args, &inputs, &raster, (&selection, shadows.as_ref(), thrown.as_ref()))
     })?;
