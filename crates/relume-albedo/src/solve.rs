@@ -384,35 +384,73 @@ fn calibrate(c: &Calibration, albedo: &mut [Rgb<f32>], status: &[TexelStatus]) -
     Ok(scale)
 }
 
-/// The 1st and 99th percentiles (nearest rank) of `values`, reordered in place: the second
-/// selection runs only over what lies above the first.
-fn low_and_high(values: &mut [f32]) -> (f32, f32) {
-    let rank = |q: f64| ((values.len() - 1) as f64 * q).round() as usize;
-    let (k01, k99) = (rank(0.01), rank(0.99));
-    let (_, low, above) = values.select_nth_unstable_by(k01, f32::total_cmp);
-    let low = *low;
-    if k99 == k01 {
-        return (low, low);
-    }
-    let (_, high, _) = above.select_nth_unstable_by(k99 - k01 - 1, f32::total_cmp);
-    (low, *high)
+/// `v`'s bits mapped so that their unsigned order is [`f32::total_cmp`]'s order.
+fn order_key(v: f32) -> u32 {
+    let bits = v.to_bits();
+    if bits >> 31 == 1 { !bits } else { bits | 1 << 31 }
 }
 
-/// Per-channel mean and percentiles of the valid texels, one channel at a time, so that one
-/// copy of a channel is held at the solve's peak; each mean is summed in texel order.
+/// The inverse of [`order_key`].
+fn from_order_key(key: u32) -> f32 {
+    f32::from_bits(if key >> 31 == 1 { key & !(1 << 31) } else { !key })
+}
+
+/// The bucket of a 16-bit histogram that holds the `rank`-th value (from 0), and the rank
+/// within it.
+fn bucket_of(histogram: &[u32], mut rank: usize) -> (u32, usize) {
+    for (bucket, &n) in histogram.iter().enumerate() {
+        if rank < n as usize {
+            return (bucket as u32, rank);
+        }
+        rank -= n as usize;
+    }
+    (u16::MAX as u32, 0)
+}
+
+/// The 1st and 99th percentiles (nearest rank, in [`f32::total_cmp`]'s order) of the values
+/// `values` yields, without a copy of them: one counting pass over the high 16 bits of their
+/// order keys finds each rank's bucket, a second over the low 16 bits within that bucket.
+fn low_and_high<I: Iterator<Item = f32>>(values: impl Fn() -> I) -> (f32, f32) {
+    let mut high = vec![0u32; 1 << 16];
+    let mut count = 0usize;
+    for v in values() {
+        high[(order_key(v) >> 16) as usize] += 1;
+        count += 1;
+    }
+    if count == 0 {
+        return (0.0, 0.0);
+    }
+    let rank = |q: f64| ((count - 1) as f64 * q).round() as usize;
+    let [(b01, r01), (b99, r99)] = [rank(0.01), rank(0.99)].map(|r| bucket_of(&high, r));
+    let (mut low01, mut low99) = (vec![0u32; 1 << 16], vec![0u32; 1 << 16]);
+    for key in values().map(order_key) {
+        let (bucket, low) = (key >> 16, (key & 0xFFFF) as usize);
+        if bucket == b01 {
+            low01[low] += 1;
+        }
+        if bucket == b99 {
+            low99[low] += 1;
+        }
+    }
+    let value = |bucket: u32, low: &[u32], rank: usize| from_order_key(bucket << 16 | bucket_of(low, rank).0);
+    (value(b01, &low01, r01), value(b99, &low99, r99))
+}
+
+/// Per-channel mean and percentiles of the valid texels, read in place; each mean is summed
+/// in texel order, so it does not depend on the thread count.
 fn statistics(albedo: &[Rgb<f32>], status: &[TexelStatus]) -> AlbedoStats {
     let channels: Vec<(f32, f32, f32)> = (0..3usize)
+        .into_par_iter()
         .map(|c| {
-            let mut values: Vec<f32> = (0..albedo.len())
-                .filter(|&i| status[i] == TexelStatus::Valid)
-                .map(|i| albedo[i][c])
-                .collect();
-            if values.is_empty() {
+            let values = || {
+                albedo.iter().zip(status).filter(|(_, s)| **s == TexelStatus::Valid).map(move |(a, _)| a[c])
+            };
+            let (sum, count) = values().fold((0.0f64, 0usize), |(s, n), v| (s + v as f64, n + 1));
+            if count == 0 {
                 return (0.0, 0.0, 0.0);
             }
-            let mean = (values.iter().map(|v| *v as f64).sum::<f64>() / values.len() as f64) as f32;
-            let (p01, p99) = low_and_high(&mut values);
-            (mean, p01, p99)
+            let (p01, p99) = low_and_high(values);
+            ((sum / count as f64) as f32, p01, p99)
         })
         .collect();
     let mut stats = AlbedoStats::default();
@@ -601,12 +639,39 @@ impl Texels<'_> {
 
 #[cfg(test)]
 mod tests {
+    /// The percentiles equal the values a sort puts at the nearest ranks, for values of any
+    /// sign and size, many of them equal and many sharing the high 16 bits of their keys.
+    #[test]
+    fn the_percentiles_are_the_sorted_values_at_the_nearest_ranks() {
+        let mut seed = 12345u64;
+        for len in [1usize, 2, 3, 99, 100, 101, 1000, 4099] {
+            let values: Vec<f32> = (0..len)
+                .map(|_| {
+                    seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                    let u = (seed >> 40) as f32 / (1u64 << 24) as f32;
+                    match seed % 4 {
+                        0 => -u * 3.0,
+                        1 => 1.0 + u * 1e-6,
+                        2 => (u * 8.0).floor() / 8.0,
+                        _ => u * 1e3,
+                    }
+                })
+                .collect();
+            let mut sorted = values.clone();
+            sorted.sort_by(f32::total_cmp);
+            let rank = |q: f64| ((len - 1) as f64 * q).round() as usize;
+            let expect = (sorted[rank(0.01)], sorted[rank(0.99)]);
+            assert_eq!(super::low_and_high(|| values.iter().copied()), expect, "{len} values");
+        }
+    }
+
     #[test]
     fn the_percentiles_are_the_nearest_ranks_whatever_the_order() {
         // 0..=100 in a scrambled order: ranks 1 and 99 of 101 values.
-        let mut values: Vec<f32> = (0..=100).map(|k| ((k * 37) % 101) as f32).collect();
-        assert_eq!(super::low_and_high(&mut values), (1.0, 99.0));
-        assert_eq!(super::low_and_high(&mut [7.0]), (7.0, 7.0));
-        assert_eq!(super::low_and_high(&mut [3.0, 1.0]), (1.0, 3.0));
+        let values: Vec<f32> = (0..=100).map(|k| ((k * 37) % 101) as f32).collect();
+        let of = |v: &[f32]| super::low_and_high(|| v.iter().copied());
+        assert_eq!(of(&values), (1.0, 99.0));
+        assert_eq!(of(&[7.0]), (7.0, 7.0));
+        assert_eq!(of(&[3.0, 1.0]), (1.0, 3.0));
     }
 }

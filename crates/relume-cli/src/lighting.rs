@@ -156,18 +156,26 @@ fn select_auto(
 
 /// Up to `n` normals of covered texels, spread over the texture, and how many there are.
 pub fn texel_normals(raster: &UvRaster, n: usize) -> (Vec<Direction>, usize) {
-    let normals: Vec<Direction> = (0..raster.triangle.len())
-        .filter(|&i| raster.triangle[i] != NO_TRIANGLE)
-        .filter_map(|i| Direction::new(glam::Vec3::from(raster.normal[i])))
-        .collect();
-    let count = normals.len();
-    (spread(normals, n), count)
+    // Counted first and picked in a second pass, as `spread` would pick them from the whole
+    // list, so that no list of every texel's normal is made.
+    let normals = || {
+        (0..raster.triangle.len())
+            .filter(|&i| raster.triangle[i] != NO_TRIANGLE)
+            .filter_map(|i| Direction::new(glam::Vec3::from(raster.normal[i])))
+    };
+    let count = normals().count();
+    (normals().step_by(spread_step(count, n)).collect(), count)
 }
 
 /// Up to `n` of `all`, evenly spaced.
 pub fn spread(all: Vec<Direction>, n: usize) -> Vec<Direction> {
-    let step = all.len().div_ceil(n.max(1)).max(1);
+    let step = spread_step(all.len(), n);
     all.into_iter().step_by(step).collect()
+}
+
+/// The step that takes up to `n` of `len` items, evenly spaced.
+fn spread_step(len: usize, n: usize) -> usize {
+    len.div_ceil(n.max(1)).max(1)
 }
 
 /// The method for this probe and this mesh's texels, as `relume prefilter` chooses one.

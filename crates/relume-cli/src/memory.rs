@@ -160,10 +160,10 @@ pub const RASTER_PER_TEXEL: u64 = 4 + 4 + 12 + 12 + 1 + 1;
 pub const GUTTER_PER_TEXEL: u64 = 3;
 
 /// The albedo solve per texel: status, albedo (which holds E/π until the albedo replaces it)
-/// and confidence, and at its end the statistics' copy of one channel of the valid texels'
-/// albedo. A kept E/π (with the captured interreflection) is 12 more. Checked against the
-/// measured peak in `the_delight_memory_estimate_is_within_a_quarter_of_the_measured_peak`.
-pub const SOLVE_PER_TEXEL: u64 = (1 + 12 + 4) + 4;
+/// and confidence; the statistics read the albedo in place. A kept E/π (with the captured
+/// interreflection) is 12 more. Checked against the measured peak in
+/// `the_delight_memory_estimate_is_within_a_quarter_of_the_measured_peak`.
+pub const SOLVE_PER_TEXEL: u64 = 1 + 12 + 4;
 
 /// The raster's positions, which delight frees before the solve.
 pub const POSITION_PER_TEXEL: u64 = 12;

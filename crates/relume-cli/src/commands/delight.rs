@@ -369,6 +369,8 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     let mut solution = stages.run("solve", "solving", || {
         solve(args, &inputs, &raster, (&selection, shadows.as_ref(), thrown.as_ref()))
     })?;
+    // The capture is solved: its texture goes before the fill and the write allocate.
+    drop(inputs.texture);
     let interreflection = thrown
         .as_ref()
         .zip(solution.irradiance.as_deref())
@@ -392,25 +394,7 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     if let Some(r) = &interreflection {
         eprintln!("relume: interreflection: {}", r.verdict);
     }
-    let c = solution.counts;
-    let m = solution.stats.mean;
-    let calibrated = if solution.scale != 1.0 {
-        format!(", calibration scale {:.4}", solution.scale)
-    } else {
-        String::new()
-    };
-    eprintln!(
-        "relume: {} ({}); {} of {} texels valid, {} filled; albedo mean {:.3} {:.3} {:.3}{calibrated} -> {}",
-        selection.method.label(),
-        crate::report::error_phrase(&selection),
-        c.valid,
-        c.covered,
-        c.filled,
-        m[0],
-        m[1],
-        m[2],
-        args.output.display()
-    );
+    print_summary(args, &selection, &solution);
     if let Some(path) = &args.report.report {
         let memory = memory::MemoryReport::now(estimate.bytes, args.resources.limit());
         let visibility = shadows.map(|s| s.report);
@@ -425,4 +409,27 @@ pub fn run(args: &DelightArgs) -> Result<()> {
         outputs.write_json(path, &report)?;
     }
     outputs.commit()
+}
+
+/// The one line that says what the run did.
+fn print_summary(args: &DelightArgs, selection: &Selection, solution: &Solution) {
+    let c = solution.counts;
+    let m = solution.stats.mean;
+    let calibrated = if solution.scale != 1.0 {
+        format!(", calibration scale {:.4}", solution.scale)
+    } else {
+        String::new()
+    };
+    eprintln!(
+        "relume: {} ({}); {} of {} texels valid, {} filled; albedo mean {:.3} {:.3} {:.3}{calibrated} -> {}",
+        selection.method.label(),
+        crate::report::error_phrase(selection),
+        c.valid,
+        c.covered,
+        c.filled,
+        m[0],
+        m[1],
+        m[2],
+        args.output.display()
+    );
 }
