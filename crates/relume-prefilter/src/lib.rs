@@ -46,7 +46,7 @@ pub use crate::exact::ExactIrradiance;
 pub use crate::hybrid::{HybridIrradiance, HybridParams, Remainder, SourceInfo, Split, split};
 pub use crate::mc::{McIrradiance, McLookup, McParams, McSampling};
 pub use crate::sh::{ShIrradiance, Window};
-pub use crate::share::{share_of, unreliable_part, unreliable_share};
+pub use crate::share::{share_of, unreliable_part};
 pub use crate::table::TableIrradiance;
 
 /// An RGB triple.

@@ -1,29 +1,14 @@
 //! How much of each normal's irradiance comes from the part of a probe that is least trusted.
 
-use relume_probe::par::prelude::*;
-use relume_probe::{Direction, Probe, luminance};
+use relume_probe::{Probe, luminance};
 
-use crate::{Error, Irradiance, Rgb, ShIrradiance, Window, sh_from_probe};
+use crate::{Error, Rgb, ShIrradiance, Window, sh_from_probe};
 
-/// For each normal, the share of its E/π (in luminance) that comes from probe directions whose
-/// reliability is below `below` — for a mirror ball, its badly sampled rim — or `None` when no
-/// direction is that unreliable (every mapping but the mirror ball). `irradiance` holds each
-/// normal's full E/π. The estimate is smooth, SH order 2 with a Hann window so that a sun on
-/// the rim does not ring: it weighs a confidence, it is not itself an irradiance.
-pub fn unreliable_share(
-    probe: &Probe,
-    below: f32,
-    normals: &[Direction],
-    irradiance: &[Rgb<f32>],
-) -> Result<Option<Vec<f32>>, Error> {
-    let Some(part) = unreliable_part(probe, below)? else { return Ok(None) };
-    let part_e = part.eval_batch(normals);
-    Ok(Some(part_e.par_iter().zip(irradiance).map(|(r, e)| share_of(*r, *e)).collect()))
-}
-
-/// The E/π of the probe's directions whose reliability is below `below`, as
-/// [`unreliable_share`] estimates it, for a caller that takes shares one normal at a time;
-/// `None` when no direction is that unreliable.
+/// The E/π of the probe's directions whose reliability is below `below` — for a mirror ball,
+/// its badly sampled rim — or `None` when no direction is that unreliable (every mapping but
+/// the mirror ball); [`share_of`] turns it and a normal's full E/π into that normal's share.
+/// The estimate is smooth, SH order 2 with a Hann window so that a sun on the rim does not
+/// ring: it weighs a confidence, it is not itself an irradiance.
 pub fn unreliable_part(probe: &Probe, below: f32) -> Result<Option<ShIrradiance>, Error> {
     let g = probe.geometry();
     let (w, h) = (g.width(), g.height());
