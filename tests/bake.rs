@@ -10,7 +10,7 @@ use std::path::Path;
 use relume_prefilter::{ExactIrradiance, Irradiance};
 use relume_probe::io::{self, ReadOptions};
 use relume_probe::{Direction, Mapping, Probe, Rotation};
-use relume_raster::{LoadOptions, NO_TRIANGLE, NormalSource, RasterOptions, UvRange, load, rasterize};
+use relume_raster::{LoadOptions, NormalSource, RasterOptions, UvRange, load, rasterize};
 
 fn image(path: &Path) -> relume_probe::HdrImage {
     io::read_image(path, &ReadOptions::default()).unwrap_or_else(|e| panic!("{e}")).image
@@ -39,7 +39,7 @@ fn albedo_error(radiance: &str) -> Option<(f64, f64)> {
     let exact = ExactIrradiance::new(&probe, 3).unwrap();
     let (mut texels, mut normals) = (Vec::new(), Vec::new());
     for i in 0..512 * 512 {
-        if raster.triangle[i] == NO_TRIANGLE || raster.coverage[i] < 1.0 || mask.pixels()[i][0] < 0.999 {
+        if !raster.is_covered(i) || raster.coverage[i] < 1.0 || mask.pixels()[i][0] < 0.999 {
             continue;
         }
         if let Some(n) = Direction::new(glam::Vec3::from(raster.normal[i])) {

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use glam::Vec3;
 use relume_probe::io::{self, ReadOptions, WriteOptions};
 use relume_probe::{Direction, Geometry, HdrImage, Mapping};
-use relume_raster::{LoadOptions, NO_TRIANGLE, NormalSource, RasterOptions, UvRange, UvRaster, rasterize};
+use relume_raster::{LoadOptions, NormalSource, RasterOptions, UvRange, UvRaster, rasterize};
 use run::{assert_fails, read_json, relume, s, scratch, stderr, write_obj};
 
 fn read(path: &Path) -> HdrImage {
@@ -35,8 +35,8 @@ fn sky() -> HdrImage {
 fn forward(raster: &UvRaster, probe: &HdrImage, factor: usize, albedo: &HdrImage) -> HdrImage {
     let (pixels, w, h) =
         relume_testkit::box_downsample(probe.pixels(), probe.width(), probe.height(), factor);
-    let normals: Vec<Option<[f32; 3]>> = (0..raster.triangle.len())
-        .map(|i| (raster.triangle[i] != NO_TRIANGLE).then_some(raster.normal[i]).filter(|n| *n != [0.0; 3]))
+    let normals: Vec<Option<[f32; 3]>> = (0..raster.texels())
+        .map(|i| (raster.is_covered(i)).then_some(raster.normal[i]).filter(|n| *n != [0.0; 3]))
         .collect();
     let lit = relume_testkit::brute_force::forward(albedo.pixels(), &normals, (&pixels, w, h));
     HdrImage::new(raster.width, raster.height, lit).unwrap()

@@ -10,7 +10,7 @@ use relume_albedo::{Captured, Fill, SolveOptions, dilate_gutter, fill, solve};
 use relume_prefilter::auto;
 use relume_probe::io::{ReadOptions, read_image};
 use relume_probe::{Direction, HdrImage, Mapping, Probe, Rotation};
-use relume_raster::{LoadOptions, NO_TRIANGLE, RasterOptions, UvRange, load, rasterize};
+use relume_raster::{LoadOptions, RasterOptions, UvRange, load, rasterize};
 
 fn main() {
     divan::main();
@@ -36,8 +36,8 @@ fn pipeline(mesh: &Path, probe: &Path, radiance: Option<&Path>, size: usize) {
         &RasterOptions { gutter: 0, uv_range: UvRange::Wrap, ..RasterOptions::new(size, size) },
     )
     .unwrap();
-    let normals: Vec<Direction> = (0..raster.triangle.len())
-        .filter(|&i| raster.triangle[i] != NO_TRIANGLE)
+    let normals: Vec<Direction> = (0..raster.texels())
+        .filter(|&i| raster.is_covered(i))
         .filter_map(|i| Direction::new(glam::Vec3::from(raster.normal[i])))
         .collect();
     let step = normals.len().div_ceil(1024).max(1);

@@ -3,7 +3,7 @@
 use relume_prefilter::{Irradiance, Rgb, share_of, unreliable_part};
 use relume_probe::par::prelude::*;
 use relume_probe::{Direction, HdrImage, Probe, luminance};
-use relume_raster::{NO_TRIANGLE, UvRaster};
+use relume_raster::UvRaster;
 
 use crate::{Error, ErrorKind};
 
@@ -304,7 +304,7 @@ fn light_texels(
     e: &mut [Rgb<f32>],
 ) -> Result<Option<Vec<f32>>, Error> {
     let w = raster.width;
-    let texels = raster.triangle.len();
+    let texels = raster.texels();
     let part = unreliable_part(probe, RIM_RELIABILITY)?;
     let mut rim = part.as_ref().map(|_| vec![0.0f32; texels]);
     let task = ROWS_PER_TASK * w;
@@ -334,7 +334,7 @@ fn light_texels(
 /// The usable normal of covered texel `i`: `None` where no triangle covers it or its
 /// interpolated normal vanished.
 fn normal_of(raster: &UvRaster, i: usize) -> Option<Direction> {
-    if raster.triangle[i] == NO_TRIANGLE {
+    if !raster.is_covered(i) {
         return None;
     }
     Direction::new(glam::Vec3::from(raster.normal[i]))
@@ -595,7 +595,7 @@ impl Texels<'_> {
         let mut counts = Counts::default();
         for k in 0..status.len() {
             let i = start + k;
-            if self.raster.triangle[i] == NO_TRIANGLE {
+            if !self.raster.is_covered(i) {
                 continue;
             }
             counts.covered += 1;

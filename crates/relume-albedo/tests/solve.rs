@@ -43,7 +43,7 @@ fn forward(raster: &UvRaster, probe: &Probe, albedo: impl Fn(usize, usize) -> [f
     let rho: Vec<[f32; 3]> = (0..w * h).map(|i| albedo(i % w, i / w)).collect();
     let normals: Vec<Option<[f32; 3]>> = (0..w * h)
         .map(|i| {
-            let covered = raster.triangle[i] != relume_raster::NO_TRIANGLE;
+            let covered = raster.is_covered(i);
             Direction::new(Vec3::from(raster.normal[i])).filter(|_| covered).map(|n| n.vec().to_array())
         })
         .collect();
@@ -216,7 +216,7 @@ fn clipped_texels_are_invalid_and_filled_from_their_neighbours() {
     let probe = sky(0.0);
     let raster = sphere_raster();
     let radiance = forward(&raster, &probe, |_, _| [0.4; 3]);
-    let clipped: Vec<bool> = (0..W * H).map(|i| (i % W) / 8 == 5 && raster.triangle[i] != u32::MAX).collect();
+    let clipped: Vec<bool> = (0..W * H).map(|i| (i % W) / 8 == 5 && raster.is_covered(i)).collect();
     let sh = build(&probe, &Method::Exact { level: 0 }).unwrap();
     let c = Captured { radiance: &radiance, emission: None, clipped: Some(&clipped) };
     let mut solution = solve(&raster, &c, sh.as_ref(), &probe, &SolveOptions::default()).unwrap();

@@ -9,7 +9,7 @@ use relume_prefilter::{
     HybridParams, Irradiance, McLookup, McParams, McSampling, Method, Remainder, Window, auto, build,
 };
 use relume_probe::{Direction, Probe};
-use relume_raster::{NO_TRIANGLE, UvRaster};
+use relume_raster::UvRaster;
 
 use crate::args::{EstimateArg, LookupArg, MethodArg, MethodArgs, RemainderArg, SamplingArg, WindowArg};
 use crate::report::{ErrorEstimate, Normals, Reference, Trial, params};
@@ -159,8 +159,8 @@ pub fn texel_normals(raster: &UvRaster, n: usize) -> (Vec<Direction>, usize) {
     // Counted first and picked in a second pass, as `spread` would pick them from the whole
     // list, so that no list of every texel's normal is made.
     let normals = || {
-        (0..raster.triangle.len())
-            .filter(|&i| raster.triangle[i] != NO_TRIANGLE)
+        (0..raster.texels())
+            .filter(|&i| raster.is_covered(i))
             .filter_map(|i| Direction::new(glam::Vec3::from(raster.normal[i])))
     };
     let count = normals().count();

@@ -1,5 +1,7 @@
 //! UV-space rasterisation: for every texel of the texture, the surface point and normal.
 
+use std::num::NonZeroU32;
+
 use glam::{Vec2, Vec3};
 use relume_probe::par::prelude::*;
 
@@ -7,7 +9,8 @@ use crate::mesh::Mesh;
 use crate::setup::{CENTRE, Setup, sample_point};
 use crate::{Error, ErrorKind};
 
-/// No triangle.
+/// No triangle: a texel of a camera raster that nothing covers, and the rasterisers' working
+/// value.
 pub const NO_TRIANGLE: u32 = u32::MAX;
 
 /// What to do with UVs outside [0, 1].
@@ -79,8 +82,10 @@ pub struct UvRaster {
     pub height: usize,
     /// Covered fraction of each texel, from the coverage sub-samples.
     pub coverage: Vec<f32>,
-    /// The triangle that owns each texel, or [`NO_TRIANGLE`].
-    pub triangle: Vec<u32>,
+    /// The triangle that owns each texel, plus one; `None` where nothing covers it. The empty
+    /// texels are all-zero bytes, so their pages are never written (read it through
+    /// [`UvRaster::triangle`]).
+    owner: Vec<Option<NonZeroU32>>,
     /// World position (zero where nothing covers; gutter texels copy their neighbours).
     /// Plain arrays, so that the empty part of a texture costs no writes at all.
     pub position: Vec<[f32; 3]>,
@@ -95,9 +100,25 @@ pub struct UvRaster {
 }
 
 impl UvRaster {
+    /// The triangle that owns texel `i`: the one over its centre, or for a texel covered in
+    /// part, the one with the most coverage samples.
+    pub fn triangle(&self, i: usize) -> Option<u32> {
+        self.owner[i].map(|t| t.get() - 1)
+    }
+
+    /// Whether a triangle covers texel `i`, wholly or in part.
+    pub fn is_covered(&self, i: usize) -> bool {
+        self.owner[i].is_some()
+    }
+
     /// Whether texel `i` holds surface data (covered, partly covered, or gutter).
     pub fn has_data(&self, i: usize) -> bool {
-        self.triangle[i] != NO_TRIANGLE || self.gutter[i]
+        self.is_covered(i) || self.gutter[i]
+    }
+
+    /// The number of texels, `width × height`.
+    pub fn texels(&self) -> usize {
+        self.owner.len()
     }
 }
 
@@ -160,7 +181,7 @@ pub fn rasterize(mesh: &Mesh, options: &RasterOptions) -> Result<UvRaster, Error
         width: w,
         height: h,
         coverage: vec![0.0; w * h],
-        triangle: vec![NO_TRIANGLE; w * h],
+        owner: vec![None; w * h],
         position: vec![[0.0; 3]; w * h],
         normal: vec![[0.0; 3]; w * h],
         overlap: vec![false; w * h],
@@ -228,12 +249,12 @@ fn rasterize_bands(mesh: &Mesh, options: &RasterOptions, setups: &[(u32, Setup)]
     let counts: Vec<[usize; 3]> = raster
         .coverage
         .par_chunks_mut(BAND * w)
-        .zip(raster.triangle.par_chunks_mut(BAND * w))
+        .zip(raster.owner.par_chunks_mut(BAND * w))
         .zip(raster.position.par_chunks_mut(BAND * w))
         .zip(raster.normal.par_chunks_mut(BAND * w))
         .zip(raster.overlap.par_chunks_mut(BAND * w))
         .enumerate()
-        .map(|(band, ((((coverage, triangle), position), normal), overlap))| {
+        .map(|(band, ((((coverage, owner), position), normal), overlap))| {
             let y0 = band * BAND;
             let rows = coverage.len() / w;
             let mut texels = vec![EMPTY; rows * w];
@@ -241,7 +262,7 @@ fn rasterize_bands(mesh: &Mesh, options: &RasterOptions, setups: &[(u32, Setup)]
                 let (id, st) = &setups[k];
                 rasterize_band(st, *id, y0, rows, w, s, 256 / s as i64, &mut texels);
             }
-            let out = BandOut { coverage, triangle, position, normal, overlap };
+            let out = BandOut { coverage, owner, position, normal, overlap };
             resolve_band(mesh, options, y0, &texels, out)
         })
         .collect();
@@ -255,7 +276,7 @@ fn rasterize_bands(mesh: &Mesh, options: &RasterOptions, setups: &[(u32, Setup)]
 /// One band's rows of the output arrays.
 struct BandOut<'a> {
     coverage: &'a mut [f32],
-    triangle: &'a mut [u32],
+    owner: &'a mut [Option<NonZeroU32>],
     position: &'a mut [[f32; 3]],
     normal: &'a mut [[f32; 3]],
     overlap: &'a mut [bool],
@@ -279,9 +300,12 @@ fn resolve_band(
             continue;
         }
         out.coverage[i] = (t.hits as f32 / per_texel).min(1.0);
-        out.overlap[i] = t.centre_count > 1;
+        // Only the few overlapping texels are written, so the flags' pages stay unwritten.
+        if t.centre_count > 1 {
+            out.overlap[i] = true;
+        }
         let id = if t.centre != NO_TRIANGLE { t.centre } else { t.best };
-        out.triangle[i] = id;
+        out.owner[i] = (id != NO_TRIANGLE).then(|| NonZeroU32::MIN.saturating_add(id));
         counts[0] += usize::from(t.centre != NO_TRIANGLE);
         counts[1] += usize::from(t.centre == NO_TRIANGLE && t.best != NO_TRIANGLE);
         counts[2] += usize::from(t.centre_count > 1);

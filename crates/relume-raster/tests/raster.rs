@@ -51,7 +51,7 @@ fn worst_normal_error(mesh: &Mesh, w: usize, h: usize, band: f32) -> f32 {
     let mut worst = 0.0f32;
     for i in 0..r.normal.len() {
         let (u, v) = (((i % w) as f32 + 0.5) / w as f32, ((i / w) as f32 + 0.5) / h as f32);
-        if r.triangle[i] == NO_TRIANGLE || (v - 0.5).abs() > band {
+        if !r.is_covered(i) || (v - 0.5).abs() > band {
             continue;
         }
         let (theta, phi) = (std::f32::consts::PI * v, std::f32::consts::TAU * u);
@@ -94,7 +94,10 @@ fn mirrored_uvs_are_reported_as_overlaps_and_the_lowest_triangle_wins() {
     mesh.triangles.extend(b.triangles.iter().map(|t| t.map(|i| i + base)));
     let r = rasterize(&mesh, &RasterOptions { gutter: 0, ..RasterOptions::new(16, 16) }).unwrap();
     assert_eq!(r.stats.texels_overlapping, 256);
-    assert!(r.triangle.iter().all(|&t| t < 2), "the first quad's triangles own every texel");
+    assert!(
+        (0..r.texels()).all(|i| r.triangle(i).is_some_and(|t| t < 2)),
+        "the first quad's triangles own every texel"
+    );
     assert!(r.position.iter().all(|p| p[2] == 0.0));
 }
 
@@ -339,7 +342,7 @@ fn spot_matches_the_independent_bake_mask() {
     let theirs = read_exr_first_channel(&mask);
     let (mut agree, mut total) = (0usize, 0usize);
     for i in 0..512 * 512 {
-        let ours = r.triangle[i] != NO_TRIANGLE && r.coverage[i] >= 0.5;
+        let ours = r.is_covered(i) && r.coverage[i] >= 0.5;
         let t = theirs[i] >= 0.5;
         agree += usize::from(ours == t);
         total += 1;
@@ -401,7 +404,7 @@ fn spot_matches_the_independent_bake_geometry() {
     let (mut worst_angle, mut worst_offset, mut n) = (0.0f32, 0.0f32, 0);
     for i in 0..512 * 512 {
         // Interior texels: fully covered here and fully inside the mask there.
-        if r.triangle[i] == NO_TRIANGLE || r.coverage[i] < 1.0 || mask[i] < 0.999 {
+        if !r.is_covered(i) || r.coverage[i] < 1.0 || mask[i] < 0.999 {
             continue;
         }
         worst_angle = worst_angle.max(Vec3::from(r.normal[i]).angle_between(Vec3::from(normals[i])));

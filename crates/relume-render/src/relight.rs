@@ -3,7 +3,7 @@
 use relume_prefilter::{Irradiance, Rgb};
 use relume_probe::par::prelude::*;
 use relume_probe::{Direction, HdrImage};
-use relume_raster::{NO_TRIANGLE, UvRaster};
+use relume_raster::UvRaster;
 
 use crate::{Error, ErrorKind};
 
@@ -44,9 +44,9 @@ pub fn relight_texture(
         }
     }
     let mut out = vec![[0.0f32; 3]; w * h];
-    let mut filled: Vec<bool> = raster.triangle.iter().map(|t| *t != NO_TRIANGLE).collect();
+    let mut filled: Vec<bool> = (0..raster.texels()).map(|i| raster.is_covered(i)).collect();
     out.par_iter_mut().enumerate().for_each(|(i, px)| {
-        if raster.triangle[i] == NO_TRIANGLE {
+        if !raster.is_covered(i) {
             return;
         }
         let rho = albedo.pixels()[i];

@@ -189,7 +189,7 @@ fn texture_space_relighting_of_a_constant_albedo_is_rho_times_l_and_grows_a_gutt
     let albedo = HdrImage::filled(64, 32, rho);
     let relit = relight_texture(&raster, &albedo, None, (e.as_ref(), None, None), 4).unwrap();
     for (i, p) in relit.pixels().iter().enumerate() {
-        if raster.triangle[i] != relume_raster::NO_TRIANGLE {
+        if raster.is_covered(i) {
             for k in 0..3 {
                 // Exact quadrature over a 64 × 32 probe: its horizon cuts pixels, 0.5% at worst.
                 assert!((p[k] - rho[k] * l[k]).abs() < 5e-3 * l[k], "{p:?}");

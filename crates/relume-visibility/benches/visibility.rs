@@ -111,6 +111,6 @@ fn spot_1024_transport(bencher: divan::Bencher) {
 fn spot_1024_gather(bencher: divan::Bencher) {
     let Some((mesh, raster, occluders, visibility)) = spot_1024() else { return };
     let transport = Transport::new(&occluders, &mesh, &raster, &visibility);
-    let radiance = vec![[0.5f32; 3]; raster.triangle.len()];
+    let radiance = vec![[0.5f32; 3]; raster.texels()];
     bencher.bench(|| transport.gather(&radiance));
 }

@@ -3,7 +3,7 @@
 
 use glam::{Vec2, Vec3};
 use relume_probe::{Geometry, HdrImage, Mapping, Probe, Rotation};
-use relume_raster::{Mesh, NO_TRIANGLE, RasterOptions, rasterize};
+use relume_raster::{Mesh, RasterOptions, rasterize};
 use relume_visibility::{Lights, Mode, Occluders, texel_visibility};
 
 /// A quad from `corner` along `a` and `b` (outward normal a × b), in UV rectangle `uv`.
@@ -46,7 +46,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let line: String = (0..32)
             .map(|col| {
                 let i = row * 64 + col;
-                if raster.triangle[i] == NO_TRIANGLE || raster.triangle[i] >= 2 {
+                if raster.triangle(i).is_none_or(|t| t >= 2) {
                     return ' ';
                 }
                 let lost = relume_probe::luminance(v.blocked[i]) / v.unblocked[i].max(1e-9);

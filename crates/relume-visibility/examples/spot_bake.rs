@@ -51,10 +51,7 @@ fn main() {
     {
         let mut errors = Vec::new();
         for i in 0..512 * 512 {
-            if raster.triangle[i] == relume_raster::NO_TRIANGLE
-                || raster.coverage[i] < 1.0
-                || mask.pixels()[i][0] < 0.999
-            {
+            if !raster.is_covered(i) || raster.coverage[i] < 1.0 || mask.pixels()[i][0] < 0.999 {
                 continue;
             }
             let Some(n) = Direction::new(Vec3::from(raster.normal[i])) else { continue };

@@ -4,7 +4,7 @@
 
 use glam::Vec3;
 use relume_probe::par::prelude::*;
-use relume_raster::{NO_TRIANGLE, UvRaster};
+use relume_raster::UvRaster;
 
 use crate::{Lights, Occluders};
 
@@ -24,15 +24,14 @@ pub struct AmbientMaps {
 /// Unlike [`crate::texel_visibility`] this traces every direction above the face plane: the
 /// bent normal needs the open ones too.
 pub fn ambient_maps(occluders: &Occluders, raster: &UvRaster, lights: &Lights) -> AmbientMaps {
-    let per_texel: Vec<(f32, [f32; 3], u64)> = (0..raster.triangle.len())
+    let per_texel: Vec<(f32, [f32; 3], u64)> = (0..raster.texels())
         .into_par_iter()
         .with_min_len(64)
         .map(|i| {
-            let face = raster.triangle[i];
             let n = Vec3::from(raster.normal[i]).normalize_or_zero();
-            if face == NO_TRIANGLE || n == Vec3::ZERO {
+            let Some(face) = raster.triangle(i).filter(|_| n != Vec3::ZERO) else {
                 return (0.0, [0.0; 3], 0);
-            }
+            };
             let (g, point) = (occluders.normal(face), Vec3::from(raster.position[i]));
             let (mut seen, mut all, mut bent, mut rays) = (0.0f32, 0.0f32, Vec3::ZERO, 0u64);
             for (d, m) in lights.directions.iter().zip(&lights.moments) {

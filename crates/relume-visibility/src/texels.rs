@@ -7,7 +7,7 @@ use glam::Vec3;
 use relume_prefilter::Rgb;
 use relume_probe::luminance;
 use relume_probe::par::prelude::*;
-use relume_raster::{Mesh, NO_TRIANGLE, UvRaster};
+use relume_raster::{Mesh, UvRaster};
 
 use crate::{Lights, Occluders};
 
@@ -130,15 +130,14 @@ pub fn texel_visibility(
         .map(|f| occluders.elevation_bound(f as u32, mesh.triangles[f].map(|i| mesh.positions[i as usize])))
         .collect();
     let texel = |i: usize| {
-        let face = raster.triangle[i];
-        (face != NO_TRIANGLE).then(|| Texel {
+        raster.triangle(i).map(|face| Texel {
             point: Vec3::from(raster.position[i]),
             n: Vec3::from(raster.normal[i]).normalize_or_zero(),
             g: occluders.normal(face),
             sin_top: tops[face as usize],
         })
     };
-    let mut answers: Vec<Answer> = (0..raster.triangle.len())
+    let mut answers: Vec<Answer> = (0..raster.texels())
         .into_par_iter()
         .with_min_len(256)
         .map(|i| texel(i).map_or(EMPTY, |t| classify(lights, &t, mode)))

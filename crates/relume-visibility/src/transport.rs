@@ -148,7 +148,8 @@ impl Transport {
             .par_iter()
             .map(|&i| {
                 let i = i as usize;
-                let face = raster.triangle[i];
+                // Every gather point is a traced texel, which a triangle covers.
+                let face = raster.triangle(i).unwrap_or(NO_TRIANGLE);
                 let point = Point {
                     position: Vec3::from(raster.position[i]),
                     n: Vec3::from(raster.normal[i]).normalize_or_zero(),
@@ -252,7 +253,7 @@ fn corners(
             continue;
         }
         let j = cy * w + cx;
-        let same = raster.triangle[j] != NO_TRIANGLE
+        let same = raster.is_covered(j)
             && Vec3::from(raster.normal[j]).dot(n) >= SAME_SURFACE_COS
             && Vec3::from(raster.position[j]).distance(p) <= reach;
         if same {
@@ -427,7 +428,7 @@ fn footprint(raster: &UvRaster, uv: Vec2, near: &Near) -> Option<([Option<Tap>; 
         (at(x0 + 1, y0 + 1), tx * ty),
     ];
     let usable = |i: usize, reach: f32| {
-        raster.triangle[i] != NO_TRIANGLE && Vec3::from(raster.position[i]).distance(near.point) <= reach
+        raster.is_covered(i) && Vec3::from(raster.position[i]).distance(near.point) <= reach
     };
     let kept: f32 = corners.iter().filter(|(i, _)| usable(*i, near.reach)).map(|(_, wt)| wt).sum();
     if kept > 0.0 {

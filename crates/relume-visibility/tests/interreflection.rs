@@ -3,7 +3,7 @@
 //! and near its fold the closed form ρ·s/(1 − ρ(1 − s)), the sum of the bounces' series.
 
 use glam::{Vec2, Vec3};
-use relume_raster::{Mesh, NO_TRIANGLE, RasterOptions, UvRaster, rasterize};
+use relume_raster::{Mesh, RasterOptions, UvRaster, rasterize};
 use relume_visibility::{Bounces, Lights, Mode, Occluders, Transport, Visibility, bounce, texel_visibility};
 
 /// Half the groove's length; its faces are 1 wide, so texels in the middle half see its ends
@@ -87,8 +87,8 @@ fn scene(phi: f32, size: usize) -> Scene {
 
 /// The texels in the middle half of the groove, with their distance from the fold.
 fn middle(s: &Scene) -> Vec<(usize, f64)> {
-    (0..s.raster.triangle.len())
-        .filter(|&i| s.raster.triangle[i] != NO_TRIANGLE)
+    (0..s.raster.texels())
+        .filter(|&i| s.raster.is_covered(i))
         .filter_map(|i| {
             let p = Vec3::from(s.raster.position[i]);
             (p.z.abs() < 0.5 * HALF_LENGTH).then(|| (i, Vec2::new(p.x, p.y).length() as f64))
@@ -99,7 +99,7 @@ fn middle(s: &Scene) -> Vec<(usize, f64)> {
 /// Direct light under the white sky: ρ·E_vis/π, with E(n)/π = 1.
 fn direct(s: &Scene, rho: f32) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
     let albedo: Vec<[f32; 3]> =
-        s.raster.triangle.iter().map(|t| if *t == NO_TRIANGLE { [0.0; 3] } else { [rho; 3] }).collect();
+        (0..s.raster.texels()).map(|i| if s.raster.is_covered(i) { [rho; 3] } else { [0.0; 3] }).collect();
     let direct = (0..albedo.len())
         .map(|i| [0, 1, 2].map(|c| albedo[i][c] * (1.0 - s.visibility.blocked[i][c])))
         .collect();
@@ -147,9 +147,9 @@ fn delighting_the_crossed_strings_radiance_gives_the_albedo_back() {
     let (degrees, rho) = (75.0f32, 0.7f32);
     let s = scene(degrees.to_radians(), 64);
     let reference = crossed_strings((degrees as f64).to_radians(), rho as f64, 512);
-    let mut radiance = vec![[0.0f32; 3]; s.raster.triangle.len()];
+    let mut radiance = vec![[0.0f32; 3]; s.raster.texels()];
     for i in 0..radiance.len() {
-        if s.raster.triangle[i] != NO_TRIANGLE {
+        if s.raster.is_covered(i) {
             let p = Vec3::from(s.raster.position[i]);
             radiance[i] = [at(&reference.0, Vec2::new(p.x, p.y).length() as f64) as f32; 3];
         }

@@ -4,7 +4,7 @@
 
 use glam::{Vec2, Vec3};
 use relume_probe::{HdrImage, Mapping, Probe, Rotation, luminance};
-use relume_raster::{Mesh, NO_TRIANGLE, RasterOptions, UvRaster, rasterize, uv_sphere};
+use relume_raster::{Mesh, RasterOptions, UvRaster, rasterize, uv_sphere};
 use relume_visibility::{
     Bounces, Class, Lights, Mode, Occluders, Transport, Visibility, bounce, texel_visibility,
 };
@@ -64,13 +64,9 @@ fn a_wedge_of_dihedral_angle_phi_keeps_one_minus_cos_phi_over_two() {
         let expect = (1.0 - phi.cos() as f64) / 2.0;
         // Texels at x from 5 to 60, mid-way along the edge.
         let mut checked = 0;
-        for i in 0..r.triangle.len() {
+        for i in 0..r.texels() {
             let p = Vec3::from(r.position[i]);
-            if r.triangle[i] == NO_TRIANGLE
-                || p.y.abs() > 1e-3
-                || !(5.0..60.0).contains(&p.x)
-                || p.z.abs() > 0.5 * l
-            {
+            if !r.is_covered(i) || p.y.abs() > 1e-3 || !(5.0..60.0).contains(&p.x) || p.z.abs() > 0.5 * l {
                 continue;
             }
             let got = visible(&v, i);
@@ -102,7 +98,7 @@ fn a_quad_with_shading_normals_tilted_by_delta_keeps_one_plus_cos_delta_over_two
         );
         assert_eq!(v.stats.rays, 0, "nothing stands above a lone quad");
         let expect = (1.0 + delta.cos() as f64) / 2.0;
-        for i in (0..64).filter(|&i| r.triangle[i] != NO_TRIANGLE) {
+        for i in (0..64).filter(|&i| r.is_covered(i)) {
             assert_eq!(v.class[i], Class::Open);
             let got = visible(&v, i);
             assert!((got - expect).abs() < 0.005, "δ = {degrees}°: {got} against {expect}");
@@ -170,9 +166,9 @@ fn a_box_on_a_plane_under_one_source_takes_exactly_its_light_inside_the_shadow_a
         (sun * radius.cos() + (u * a.cos() + w * a.sin()) * radius.sin()).normalize()
     }));
     let (mut inside, mut outside) = (0, 0);
-    for i in 0..r.triangle.len() {
+    for i in 0..r.texels() {
         let p = Vec3::from(r.position[i]);
-        if r.triangle[i] >= 2 || r.triangle[i] == NO_TRIANGLE || v.unblocked[i] == 0.0 {
+        if r.triangle(i).is_none_or(|t| t >= 2) || v.unblocked[i] == 0.0 {
             continue;
         }
         // Rays from the texel's four corners toward the disc's centre and eight points of its rim.
@@ -253,7 +249,7 @@ fn reusing_agreeing_neighbours_changes_the_irradiance_by_a_fifth_of_a_percent() 
     let (occluders, lights) = (Occluders::new(&mesh).unwrap(), Lights::from_probe(&probe).unwrap());
     let reused = texel_visibility(&occluders, &mesh, &r, &lights, Mode::On);
     let every = texel_visibility(&occluders, &mesh, &r, &lights, Mode::Every);
-    let mut changes: Vec<f64> = (0..r.triangle.len())
+    let mut changes: Vec<f64> = (0..r.texels())
         .filter(|&i| every.unblocked[i] > 0.0)
         .map(|i| (visible(&reused, i) - visible(&every, i)).abs())
         .collect();
@@ -297,7 +293,7 @@ fn visibility_is_bit_identical_at_one_and_two_threads() {
     let bits = |v: &[[f32; 3]]| v.iter().flat_map(|b| b.map(f32::to_bits)).collect::<Vec<_>>();
     assert_eq!(bits(&one.blocked), bits(&two.blocked));
     // The light Spot throws on itself, gathered and bounced, is the same at any thread count.
-    let albedo = vec![[0.8f32, 0.6, 0.4]; r.triangle.len()];
+    let albedo = vec![[0.8f32, 0.6, 0.4]; r.texels()];
     let bounced = |threads: usize, v: &Visibility| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {

@@ -3,7 +3,7 @@
 use anyhow::Result;
 use relume_probe::io::WriteOptions;
 use relume_probe::{HdrImage, color::Tonemap};
-use relume_raster::{NO_TRIANGLE, RasterStats, UvRaster};
+use relume_raster::{RasterStats, UvRaster};
 use serde::Serialize;
 
 use crate::args::RasterArgs;
@@ -64,8 +64,7 @@ fn write_images(r: &UvRaster, out: &std::path::Path, outputs: &Outputs) -> Resul
     outputs.write_image(&out.join("position.exr"), &image(w, h, |i| r.position[i]), &exr)?;
     outputs.write_image(&out.join("normal.exr"), &image(w, h, |i| r.normal[i]), &exr)?;
     outputs.write_image(&out.join("coverage.png"), &image(w, h, |i| [r.coverage[i]; 3]), &png)?;
-    let ids =
-        image(w, h, |i| if r.triangle[i] == NO_TRIANGLE { [0.0; 3] } else { false_colour(r.triangle[i]) });
+    let ids = image(w, h, |i| r.triangle(i).map_or([0.0; 3], false_colour));
     outputs.write_image(&out.join("triangle_id.png"), &ids, &png)?;
     let overlap = image(w, h, |i| [if r.overlap[i] { 1.0 } else { 0.0 }; 3]);
     outputs.write_image(&out.join("overlap.png"), &overlap, &png)?;

@@ -82,8 +82,8 @@ fn memory_estimate(args: &VisibilityArgs) -> Result<memory::Estimate> {
 
 /// An image from per-texel values, grown `gutter` texels beyond the islands.
 fn map(r: &UvRaster, gutter: usize, f: impl Fn(usize) -> [f32; 3]) -> Result<HdrImage> {
-    let mut values: Vec<[f32; 3]> = (0..r.triangle.len()).map(f).collect();
-    let mut filled: Vec<bool> = r.triangle.iter().map(|t| *t != relume_raster::NO_TRIANGLE).collect();
+    let mut values: Vec<[f32; 3]> = (0..r.texels()).map(f).collect();
+    let mut filled: Vec<bool> = (0..r.texels()).map(|i| r.is_covered(i)).collect();
     relume_raster::dilate(
         &mut values,
         &mut filled,
@@ -161,10 +161,8 @@ pub fn run(args: &VisibilityArgs) -> Result<()> {
     let mut warnings = inputs::mesh_warnings(&mesh, &args.mesh);
     warnings.extend(inputs::raster_warnings(&raster, &args.input));
     warnings.extend(visibility::warnings(&shadows.report));
-    let covered: Vec<f32> = (0..raster.triangle.len())
-        .filter(|&i| raster.triangle[i] != relume_raster::NO_TRIANGLE)
-        .map(|i| ambient.occlusion[i])
-        .collect();
+    let covered: Vec<f32> =
+        (0..raster.texels()).filter(|&i| raster.is_covered(i)).map(|i| ambient.occlusion[i]).collect();
     let mean_occlusion = covered.iter().map(|v| *v as f64).sum::<f64>() / covered.len().max(1) as f64;
     let verdict = shadows.report.verdict.clone();
     let report = Report {
