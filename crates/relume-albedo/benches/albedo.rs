@@ -45,7 +45,8 @@ fn pipeline(mesh: &Path, probe: &Path, radiance: Option<&Path>, size: usize) {
     let choice = auto::choose(&probe, 0.01, &validation, normals.len()).unwrap();
     let captured = Captured { radiance: &texture, emission: None, clipped: None };
     let mut solution =
-        solve(&raster, &captured, choice.irradiance.as_ref(), &probe, &SolveOptions::default()).unwrap();
+        solve(raster.clone(), &captured, choice.irradiance.as_ref(), &probe, &SolveOptions::default())
+            .unwrap();
     fill(&mut solution, Fill::PushPull);
     dilate_gutter(&mut solution, 8);
     divan::black_box(solution);

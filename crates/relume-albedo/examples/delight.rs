@@ -26,7 +26,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     });
     let sh = build(&probe, &Method::Sh { order: 2, window: Default::default() })?;
     let captured = Captured { radiance: &radiance, emission: None, clipped: None };
-    let mut solution = solve(&raster, &captured, sh.as_ref(), &probe, &SolveOptions::default())?;
+    let mut solution = solve(raster.clone(), &captured, sh.as_ref(), &probe, &SolveOptions::default())?;
     let c = solution.counts;
     println!("{} covered texels: {} valid, {} below the irradiance floor", c.covered, c.valid, c.below_floor);
     let mut worst = 0.0f32;

@@ -21,7 +21,7 @@
 //! let raster = rasterize(&uv_sphere(16, 32), &RasterOptions { gutter: 0, ..RasterOptions::new(64, 32) })?;
 //! let radiance = HdrImage::filled(64, 32, [1.0; 3]);
 //! let captured = Captured { radiance: &radiance, emission: None, clipped: None };
-//! let solution = solve(&raster, &captured, irradiance.as_ref(), &probe, &SolveOptions::default())?;
+//! let solution = solve(raster, &captured, irradiance.as_ref(), &probe, &SolveOptions::default())?;
 //! // Within the quadrature's error: 512 probe pixels cut by each texel's horizon.
 //! assert!((solution.stats.mean[0] - 0.5).abs() < 5e-3);
 //! # Ok::<(), Box<dyn std::error::Error>>(())

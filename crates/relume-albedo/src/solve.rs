@@ -210,9 +210,15 @@ fn check_size(what: &str, w: usize, h: usize, raster: &UvRaster) -> Result<(), E
 /// Why a covered texel cannot be trusted, if it cannot: its normal vanished, its capture
 /// clipped, or its irradiance `e` is under `floor` (or not positive) in some channel.
 pub fn classify(normal: Option<Direction>, clipped: bool, e: Rgb<f32>, floor: Rgb<f32>) -> TexelStatus {
-    if normal.is_none() {
-        TexelStatus::NoNormal
-    } else if clipped {
+    match normal {
+        None => TexelStatus::NoNormal,
+        Some(_) => classify_lit(clipped, e, floor),
+    }
+}
+
+/// [`classify`] for a texel whose normal is usable.
+fn classify_lit(clipped: bool, e: Rgb<f32>, floor: Rgb<f32>) -> TexelStatus {
+    if clipped {
         TexelStatus::Clipped
     } else if (0..3).any(|c| e[c] < floor[c] || e[c] <= 0.0) {
         TexelStatus::BelowFloor
@@ -286,58 +292,97 @@ fn validate(raster: &UvRaster, captured: &Captured, options: &SolveOptions) -> R
     Ok(())
 }
 
-/// The indirect light and the scale that brings it into the probe's units.
-type ScaledIndirect<'a> = (Indirect<'a>, f32);
-
 /// Rows of texels lit, and then solved, as one task: enough texels that a task's irradiance
 /// batch keeps both threads busy, few enough that its normals stay small beside the texture.
 const ROWS_PER_TASK: usize = 16;
 
-/// Each texel's E/π — max(0, E(n) − blocked) + E_ind, 0 where no triangle covers it or its
-/// normal vanished — and, for a mirror ball, the share of it from the probe's unreliable rim.
-/// Written row by row in place: no list of covered texels or of their normals is kept.
+/// What lighting the normals leaves for the solve: per texel, the direct E/π (written over the
+/// normal it came from), the luminance of its part from a mirror ball's rim, and whether it is
+/// empty, has no normal, or is lit ([`TexelStatus::Valid`] until it is classified).
+#[derive(Clone)]
+struct Lit {
+    direct: Vec<Rgb<f32>>,
+    rim_part: Option<Vec<f32>>,
+    status: Vec<TexelStatus>,
+}
+
+/// Lights every covered texel's normal in place: `normals` becomes each texel's direct
+/// E/π, max(0, E(n) − blocked), and 0 where no triangle covers it or its normal vanished. No
+/// list of covered texels or of their normals is kept beyond one task's rows.
 fn light_texels(
     raster: &UvRaster,
+    mut normals: Vec<[f32; 3]>,
     irradiance: &dyn Irradiance,
     probe: &Probe,
-    (blocked, indirect): (Option<&[Rgb<f32>]>, Option<ScaledIndirect>),
-    e: &mut [Rgb<f32>],
-) -> Result<Option<Vec<f32>>, Error> {
+    blocked: Option<&[Rgb<f32>]>,
+) -> Result<Lit, Error> {
     let w = raster.width;
     let texels = raster.texels();
     let part = unreliable_part(probe, RIM_RELIABILITY)?;
     let mut rim = part.as_ref().map(|_| vec![0.0f32; texels]);
+    let mut status = vec![TexelStatus::Empty; texels];
     let task = ROWS_PER_TASK * w;
     let rims: Vec<Option<&mut [f32]>> = match rim.as_deref_mut() {
         Some(r) => r.chunks_mut(task).map(Some).collect(),
         None => (0..texels.div_ceil(task)).map(|_| None).collect(),
     };
-    e.par_chunks_mut(task).zip(rims).enumerate().for_each(|(k, (e, rim))| {
-        let start = k * task;
-        let (lit, normals): (Vec<usize>, Vec<Direction>) =
-            (start..start + e.len()).filter_map(|i| normal_of(raster, i).map(|n| (i, n))).unzip();
-        let values = irradiance.eval_batch(&normals);
-        for (&i, v) in lit.iter().zip(values) {
-            let lost = blocked.map_or([0.0; 3], |b| b[i]);
-            let thrown = indirect.map_or([0.0; 3], |(d, scale)| d.light[i].map(|v| v * scale));
-            e[i - start] = [0, 1, 2].map(|c| (v[c] - lost[c]).max(0.0) + thrown[c]);
-        }
-        if let (Some(rim), Some(part)) = (rim, &part) {
-            for (&i, n) in lit.iter().zip(&normals) {
-                rim[i - start] = share_of(part.eval(*n), e[i - start]);
+    normals.par_chunks_mut(task).zip(status.par_chunks_mut(task)).zip(rims).enumerate().for_each(
+        |(k, ((e, status), rim))| {
+            let start = k * task;
+            let mut lit = Vec::new();
+            let mut directions = Vec::new();
+            for (j, n) in e.iter_mut().enumerate() {
+                let i = start + j;
+                match (raster.is_covered(i), Direction::new(glam::Vec3::from(*n))) {
+                    (true, Some(d)) => {
+                        lit.push(j);
+                        directions.push(d);
+                        status[j] = TexelStatus::Valid;
+                        continue;
+                    }
+                    (true, None) => status[j] = TexelStatus::NoNormal,
+                    (false, _) => {}
+                }
+                // Only a normal that is there is overwritten: the empty part stays unwritten.
+                if *n != [0.0; 3] {
+                    *n = [0.0; 3];
+                }
             }
-        }
-    });
-    Ok(rim)
+            let values = irradiance.eval_batch(&directions);
+            for (&j, v) in lit.iter().zip(values) {
+                let lost = blocked.map_or([0.0; 3], |b| b[start + j]);
+                e[j] = [0, 1, 2].map(|c| (v[c] - lost[c]).max(0.0));
+            }
+            if let (Some(rim), Some(part)) = (rim, &part) {
+                for (&j, n) in lit.iter().zip(&directions) {
+                    rim[j] = luminance(part.eval(*n));
+                }
+            }
+        },
+    );
+    Ok(Lit { direct: normals, rim_part: rim, status })
 }
 
-/// The usable normal of covered texel `i`: `None` where no triangle covers it or its
-/// interpolated normal vanished.
-fn normal_of(raster: &UvRaster, i: usize) -> Option<Direction> {
-    if !raster.is_covered(i) {
-        return None;
-    }
-    Direction::new(glam::Vec3::from(raster.normal[i]))
+/// Adds the indirect light, scaled by `indirect_scale` into the probe's units, to each lit
+/// texel's direct E/π, and turns its rim part into its share of the total.
+fn add_indirect(lit: &mut Lit, indirect: Option<Indirect>, indirect_scale: f32) {
+    let task = 1 << 14;
+    let rims: Vec<Option<&mut [f32]>> = match lit.rim_part.as_deref_mut() {
+        Some(r) => r.chunks_mut(task).map(Some).collect(),
+        None => (0..lit.status.len().div_ceil(task)).map(|_| None).collect(),
+    };
+    lit.direct.par_chunks_mut(task).zip(lit.status.par_chunks(task)).zip(rims).enumerate().for_each(
+        |(k, ((e, status), mut rim))| {
+            for j in (0..e.len()).filter(|&j| status[j] == TexelStatus::Valid) {
+                let i = k * task + j;
+                let thrown = indirect.map_or([0.0; 3], |d| d.light[i].map(|v| v * indirect_scale));
+                e[j] = [0, 1, 2].map(|c| e[j][c] + thrown[c]);
+                if let Some(rim) = rim.as_deref_mut() {
+                    rim[j] = share_of(rim[j], e[j]);
+                }
+            }
+        },
+    );
 }
 
 /// ρ = (L − Le)/(E/π) per channel, negative reflected radiance clamped to 0 and counted.
@@ -466,26 +511,41 @@ fn statistics(albedo: &[Rgb<f32>], status: &[TexelStatus]) -> AlbedoStats {
 /// clip, and E/π is at least the floor in every channel ([`classify`]). Invalid texels stay
 /// black with confidence 0; [`crate::fill`] fills them from their neighbours.
 ///
+/// The solve takes the raster: its normals become each texel's E/π and then its albedo, and its
+/// coverage becomes the confidence, each in place, so that the solve adds one byte per texel to
+/// what the raster held. Clone the raster to keep it.
+///
 /// With a calibration, the captured radiance is in unknown units, and so is the indirect light
 /// gathered from it, while the probe's is not: the solve is repeated with the indirect light
 /// in the calibrated units until the calibration scale settles.
 pub fn solve(
-    raster: &UvRaster,
+    mut raster: UvRaster,
     captured: &Captured,
     irradiance: &dyn Irradiance,
     probe: &Probe,
     options: &SolveOptions,
 ) -> Result<Solution, Error> {
-    validate(raster, captured, options)?;
-    let mut solution = solve_once(raster, captured, (irradiance, probe), options, 1.0)?;
-    if options.indirect.is_none() || options.calibration.is_none() {
+    validate(&raster, captured, options)?;
+    let normals = std::mem::take(&mut raster.normal);
+    let coverage = std::mem::take(&mut raster.coverage);
+    let lit = light_texels(&raster, normals, irradiance, probe, options.blocked)?;
+    let (w, h, overlap) = (raster.width, raster.height, std::mem::take(&mut raster.overlap));
+    // What is left of the raster (its owners, and positions a caller kept) goes before the
+    // albedo's statistics and the rounds.
+    drop(raster);
+    let surface = Surface { width: w, height: h, overlap: &overlap };
+    let rounds = options.indirect.is_some() && options.calibration.is_some();
+    // Each round starts again from the direct light and the coverage, which a round overwrites.
+    let again = rounds.then(|| (lit.clone(), coverage.clone()));
+    let mut solution = solve_once(&surface, captured, options, (lit, coverage), 1.0)?;
+    let Some((lit, coverage)) = again else {
         return Ok(solution);
-    }
+    };
     for _ in 0..CALIBRATION_ROUNDS {
         let previous = solution.scale;
         // Each round's calibration scales the captured radiance itself: the next round's
         // indirect light takes that scale.
-        solution = solve_once(raster, captured, (irradiance, probe), options, previous)?;
+        solution = solve_once(&surface, captured, options, (lit.clone(), coverage.clone()), previous)?;
         if (solution.scale / previous - 1.0).abs() < CALIBRATION_SETTLED {
             break;
         }
@@ -500,19 +560,26 @@ const CALIBRATION_ROUNDS: usize = 8;
 /// The calibration scale has settled when a round changes it by less than this.
 const CALIBRATION_SETTLED: f32 = 1e-5;
 
-/// One solve, the indirect light scaled by `indirect_scale` into the probe's units.
+/// What the solve keeps of the raster once its normals are lit.
+struct Surface<'a> {
+    width: usize,
+    height: usize,
+    overlap: &'a [bool],
+}
+
+/// One solve from the lit texels and their coverage, the indirect light scaled by
+/// `indirect_scale` into the probe's units.
 fn solve_once(
-    raster: &UvRaster,
+    surface: &Surface,
     captured: &Captured,
-    (irradiance, probe): (&dyn Irradiance, &Probe),
     options: &SolveOptions,
+    (mut lit, coverage): (Lit, Vec<f32>),
     indirect_scale: f32,
 ) -> Result<Solution, Error> {
-    let (w, h) = (raster.width, raster.height);
-    let indirect = options.indirect.map(|d| (d, indirect_scale));
-    // E/π goes into the albedo's array, and each texel's albedo replaces its E/π.
-    let mut albedo = vec![[0.0f32; 3]; w * h];
-    let rim_texel = light_texels(raster, irradiance, probe, (options.blocked, indirect), &mut albedo)?;
+    let (w, h) = (surface.width, surface.height);
+    add_indirect(&mut lit, options.indirect, indirect_scale);
+    let Lit { direct: mut albedo, rim_part: rim_texel, mut status } = lit;
+    // The albedo's array holds E/π until each texel's albedo replaces it.
     let larger = |a: [f32; 3], b: &[f32; 3]| [0, 1, 2].map(|c| a[c].max(b[c]));
     let max = albedo
         .par_chunks(1 << 16)
@@ -521,11 +588,11 @@ fn solve_once(
         .iter()
         .fold([0.0f32; 3], larger);
     let floor = max.map(|m| m * options.floor);
-    let mut status = vec![TexelStatus::Empty; w * h];
     let kept = (options.irradiance == KeepIrradiance::Keep).then(|| sparse_copy(&albedo));
-    let mut confidences = vec![0.0f32; w * h];
+    // The coverage's array becomes the confidence.
+    let mut confidences = coverage;
     let task = ROWS_PER_TASK * w;
-    let texel = Texels { raster, captured, options, rim: rim_texel.as_deref(), floor, indirect_scale };
+    let texel = Texels { surface, captured, options, rim: rim_texel.as_deref(), floor, indirect_scale };
     let counts: Vec<Counts> = status
         .par_chunks_mut(task)
         .zip(albedo.par_chunks_mut(task))
@@ -574,7 +641,7 @@ fn sparse_copy(values: &[Rgb<f32>]) -> Vec<Rgb<f32>> {
 
 /// What every texel of one solve reads.
 struct Texels<'a> {
-    raster: &'a UvRaster,
+    surface: &'a Surface<'a>,
     captured: &'a Captured<'a>,
     options: &'a SolveOptions<'a>,
     rim: Option<&'a [f32]>,
@@ -584,7 +651,8 @@ struct Texels<'a> {
 
 impl Texels<'_> {
     /// Classifies and solves the texels from `start`, one slot of each output per texel, and
-    /// counts them. `albedo` holds each texel's E/π on entry.
+    /// counts them. On entry `albedo` holds each texel's E/π, `confidence` its coverage, and
+    /// `status` whether it is empty, has no normal, or is lit.
     fn solve_rows(
         &self,
         start: usize,
@@ -595,18 +663,16 @@ impl Texels<'_> {
         let mut counts = Counts::default();
         for k in 0..status.len() {
             let i = start + k;
-            if !self.raster.is_covered(i) {
+            if status[k] == TexelStatus::Empty {
                 continue;
             }
             counts.covered += 1;
-            counts.overlapping += usize::from(self.raster.overlap[i]);
+            counts.overlapping += usize::from(self.surface.overlap[i]);
             let e = std::mem::replace(&mut albedo[k], [0.0; 3]);
-            status[k] = classify(
-                normal_of(self.raster, i),
-                self.captured.clipped.is_some_and(|c| c[i]),
-                e,
-                self.floor,
-            );
+            let coverage = std::mem::replace(&mut confidence[k], 0.0);
+            if status[k] == TexelStatus::Valid {
+                status[k] = classify_lit(self.captured.clipped.is_some_and(|c| c[i]), e, self.floor);
+            }
             match status[k] {
                 TexelStatus::NoNormal => counts.no_normal += 1,
                 TexelStatus::Clipped => counts.clipped += 1,
@@ -617,7 +683,7 @@ impl Texels<'_> {
                     albedo[k] =
                         divide(self.captured.radiance.pixels()[i], le, e, &mut counts.negative_radiance);
                     counts.valid += 1;
-                    confidence[k] = self.confidence(i, e);
+                    confidence[k] = self.confidence(i, e, coverage);
                 }
             }
         }
@@ -626,14 +692,13 @@ impl Texels<'_> {
 
     /// A valid texel's confidence, less the share of its light the interreflection cannot vouch
     /// for.
-    fn confidence(&self, i: usize, e: Rgb<f32>) -> f32 {
+    fn confidence(&self, i: usize, e: Rgb<f32>, coverage: f32) -> f32 {
         let untrusted = self.options.indirect.map_or(0.0, |d| {
             let thrown = luminance(d.light[i]) * self.indirect_scale;
             (d.untrusted[i] * thrown / luminance(e).max(f32::MIN_POSITIVE)).min(1.0)
         });
         let share = self.rim.map_or(0.0, |r| r[i]);
-        confidence(e, luminance(self.floor), self.raster.coverage[i], self.raster.overlap[i], share)
-            * (1.0 - untrusted)
+        confidence(e, luminance(self.floor), coverage, self.surface.overlap[i], share) * (1.0 - untrusted)
     }
 }
 

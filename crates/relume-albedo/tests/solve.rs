@@ -86,9 +86,14 @@ fn auto_at_one_percent_recovers_a_known_albedo_within_the_tolerance() {
     let radiance = forward(&raster, &probe, true_albedo);
     let normals = mesh_normals(&raster);
     let choice = auto::choose(&probe, 0.01, &normals, normals.len()).unwrap();
-    let solution =
-        solve(&raster, &captured(&radiance), choice.irradiance.as_ref(), &probe, &SolveOptions::default())
-            .unwrap();
+    let solution = solve(
+        raster.clone(),
+        &captured(&radiance),
+        choice.irradiance.as_ref(),
+        &probe,
+        &SolveOptions::default(),
+    )
+    .unwrap();
     let (max, mean) = albedo_error(&solution, true_albedo);
     eprintln!("auto chose {}: albedo error max {max:.4}, mean {mean:.5}", choice.chosen.method.label());
     assert!(solution.counts.valid > solution.counts.covered * 9 / 10);
@@ -103,7 +108,7 @@ fn order_two_sh_is_exact_enough_for_a_smooth_probe() {
     let radiance = forward(&raster, &probe, true_albedo);
     let sh = build(&probe, &Method::Sh { order: 2, window: Window::None }).unwrap();
     let solution =
-        solve(&raster, &captured(&radiance), sh.as_ref(), &probe, &SolveOptions::default()).unwrap();
+        solve(raster.clone(), &captured(&radiance), sh.as_ref(), &probe, &SolveOptions::default()).unwrap();
     let (max, _) = albedo_error(&solution, true_albedo);
     // Order 2 captures a clamped cosine's convolution to within 3% for any probe (Ramamoorthi and
     // Hanrahan 2001), and far better for a two-tone sky.
@@ -119,7 +124,7 @@ fn the_kept_irradiance_is_the_forward_renderers() {
     let radiance = forward(&raster, &probe, true_albedo);
     let exact = build(&probe, &Method::Exact { level: 0 }).unwrap();
     let keep = SolveOptions { irradiance: KeepIrradiance::Keep, ..Default::default() };
-    let kept = solve(&raster, &captured(&radiance), exact.as_ref(), &probe, &keep).unwrap();
+    let kept = solve(raster.clone(), &captured(&radiance), exact.as_ref(), &probe, &keep).unwrap();
     let e = kept.irradiance.as_ref().unwrap();
     let mut checked = 0;
     for (i, status) in kept.status.iter().enumerate() {
@@ -132,7 +137,8 @@ fn the_kept_irradiance_is_the_forward_renderers() {
     }
     assert!(checked > 1000, "{checked}");
     let discarded =
-        solve(&raster, &captured(&radiance), exact.as_ref(), &probe, &SolveOptions::default()).unwrap();
+        solve(raster.clone(), &captured(&radiance), exact.as_ref(), &probe, &SolveOptions::default())
+            .unwrap();
     assert!(discarded.irradiance.is_none());
     assert_eq!(discarded.albedo.pixels(), kept.albedo.pixels());
 }
@@ -153,7 +159,8 @@ fn normals_facing_away_from_all_light_are_invalid_never_divided_and_filled() {
     let radiance = forward(&raster, &probe, |_, _| [0.6; 3]);
     let exact = build(&probe, &Method::Exact { level: 0 }).unwrap();
     let mut solution =
-        solve(&raster, &captured(&radiance), exact.as_ref(), &probe, &SolveOptions::default()).unwrap();
+        solve(raster.clone(), &captured(&radiance), exact.as_ref(), &probe, &SolveOptions::default())
+            .unwrap();
     let below = solution.counts.below_floor;
     assert!(below > 1000, "{below} texels below the floor");
     for (i, s) in solution.status.iter().enumerate() {
@@ -188,7 +195,7 @@ fn a_higher_floor_invalidates_more_texels() {
     let exact = build(&probe, &Method::Exact { level: 0 }).unwrap();
     let at = |floor| {
         solve(
-            &raster,
+            raster.clone(),
             &captured(&radiance),
             exact.as_ref(),
             &probe,
@@ -201,7 +208,7 @@ fn a_higher_floor_invalidates_more_texels() {
     assert!(at(0.2) > at(0.01));
     assert!(
         solve(
-            &raster,
+            raster.clone(),
             &captured(&radiance),
             exact.as_ref(),
             &probe,
@@ -219,7 +226,7 @@ fn clipped_texels_are_invalid_and_filled_from_their_neighbours() {
     let clipped: Vec<bool> = (0..W * H).map(|i| (i % W) / 8 == 5 && raster.is_covered(i)).collect();
     let sh = build(&probe, &Method::Exact { level: 0 }).unwrap();
     let c = Captured { radiance: &radiance, emission: None, clipped: Some(&clipped) };
-    let mut solution = solve(&raster, &c, sh.as_ref(), &probe, &SolveOptions::default()).unwrap();
+    let mut solution = solve(raster.clone(), &c, sh.as_ref(), &probe, &SolveOptions::default()).unwrap();
     let n = clipped.iter().filter(|c| **c).count();
     assert_eq!(solution.counts.clipped, n);
     fill(&mut solution, Fill::PushPull);
@@ -229,7 +236,7 @@ fn clipped_texels_are_invalid_and_filled_from_their_neighbours() {
         assert!(solution.albedo.pixels()[i].iter().all(|v| (*v - 0.4).abs() < 1e-3));
     }
     // Without the fill they stay black.
-    let mut black = solve(&raster, &c, sh.as_ref(), &probe, &SolveOptions::default()).unwrap();
+    let mut black = solve(raster.clone(), &c, sh.as_ref(), &probe, &SolveOptions::default()).unwrap();
     fill(&mut black, Fill::Black);
     assert!(clipped.iter().zip(black.albedo.pixels()).all(|(c, a)| !c || *a == [0.0; 3]));
 }
@@ -260,11 +267,12 @@ fn a_wrong_exposure_is_flagged_above_one_and_clamped_only_when_asked() {
     let mut bright = radiance.clone();
     bright.scale([2.0; 3]);
     let e = build(&probe, &Method::Exact { level: 0 }).unwrap();
-    let flagged = solve(&raster, &captured(&bright), e.as_ref(), &probe, &SolveOptions::default()).unwrap();
+    let flagged =
+        solve(raster.clone(), &captured(&bright), e.as_ref(), &probe, &SolveOptions::default()).unwrap();
     assert_eq!(flagged.counts.albedo_above_one, flagged.counts.valid);
     assert!((flagged.stats.mean[0] - 1.8).abs() < 2e-3);
     let clamped = solve(
-        &raster,
+        raster.clone(),
         &captured(&bright),
         e.as_ref(),
         &probe,
@@ -287,7 +295,7 @@ fn calibration_against_a_grey_card_recovers_an_unknown_exposure() {
     let e = build(&probe, &Method::Exact { level: 0 }).unwrap();
     let options =
         SolveOptions { calibration: Some(Calibration { value: 0.18, mask: &mask }), ..Default::default() };
-    let solution = solve(&raster, &captured(&radiance), e.as_ref(), &probe, &options).unwrap();
+    let solution = solve(raster.clone(), &captured(&radiance), e.as_ref(), &probe, &options).unwrap();
     assert!((solution.scale - 1.0 / 0.37).abs() < 1e-3 * solution.scale, "scale {}", solution.scale);
     let (max, _) = albedo_error(&solution, truth);
     assert!(max < 1e-3, "{max}");
@@ -295,11 +303,11 @@ fn calibration_against_a_grey_card_recovers_an_unknown_exposure() {
     let short = vec![true; 10];
     let bad =
         SolveOptions { calibration: Some(Calibration { value: 0.18, mask: &short }), ..Default::default() };
-    assert!(solve(&raster, &captured(&radiance), e.as_ref(), &probe, &bad).is_err());
+    assert!(solve(raster.clone(), &captured(&radiance), e.as_ref(), &probe, &bad).is_err());
     let none = vec![false; W * H];
     let bad =
         SolveOptions { calibration: Some(Calibration { value: 0.18, mask: &none }), ..Default::default() };
-    assert!(solve(&raster, &captured(&radiance), e.as_ref(), &probe, &bad).is_err());
+    assert!(solve(raster.clone(), &captured(&radiance), e.as_ref(), &probe, &bad).is_err());
 }
 
 #[test]
@@ -326,7 +334,7 @@ fn indirect_light_in_the_captures_units_is_calibrated_with_it_and_its_untrusted_
             irradiance: KeepIrradiance::Keep,
             ..Default::default()
         };
-        solve(&raster, &captured(&radiance), e.as_ref(), &probe, &options).unwrap()
+        solve(raster.clone(), &captured(&radiance), e.as_ref(), &probe, &options).unwrap()
     };
     let trusted = solve_with(&vec![0.0; W * H]);
     assert!((trusted.scale - 1.0 / gain).abs() < 1e-3 * trusted.scale, "scale {}", trusted.scale);
@@ -360,12 +368,12 @@ fn emission_is_subtracted_and_negative_radiance_counted() {
     let emission = HdrImage::filled(W, H, [0.25; 3]);
     let e = build(&probe, &Method::Exact { level: 0 }).unwrap();
     let c = Captured { radiance: &glowing, emission: Some(&emission), clipped: None };
-    let solution = solve(&raster, &c, e.as_ref(), &probe, &SolveOptions::default()).unwrap();
+    let solution = solve(raster.clone(), &c, e.as_ref(), &probe, &SolveOptions::default()).unwrap();
     assert!((solution.stats.mean[1] - 0.5).abs() < 1e-3);
     assert_eq!(solution.counts.negative_radiance, 0);
     let too_much = HdrImage::filled(W, H, [100.0; 3]);
     let c = Captured { radiance: &glowing, emission: Some(&too_much), clipped: None };
-    let solution = solve(&raster, &c, e.as_ref(), &probe, &SolveOptions::default()).unwrap();
+    let solution = solve(raster.clone(), &c, e.as_ref(), &probe, &SolveOptions::default()).unwrap();
     assert_eq!(solution.counts.negative_radiance, 3 * solution.counts.valid);
     assert_eq!(solution.stats.mean, [0.0; 3]);
 }
@@ -395,7 +403,7 @@ fn overlapping_uv_islands_are_counted_and_trusted_less() {
     let radiance = HdrImage::filled(16, 16, [0.3; 3]);
     let e = build(&probe, &Method::Exact { level: 0 }).unwrap();
     let solution =
-        solve(&raster, &captured(&radiance), e.as_ref(), &probe, &SolveOptions::default()).unwrap();
+        solve(raster.clone(), &captured(&radiance), e.as_ref(), &probe, &SolveOptions::default()).unwrap();
     assert_eq!(solution.counts.overlapping, 256);
     assert!(solution.confidence.iter().all(|c| *c <= 0.5));
 }
@@ -408,7 +416,7 @@ fn a_mirror_ball_probe_gives_the_same_albedo_where_its_rim_does_not_light_the_te
     let radiance = forward(&raster, &latlong, true_albedo);
     let from = |probe: &Probe| {
         let e = build(probe, &Method::Exact { level: 0 }).unwrap();
-        solve(&raster, &captured(&radiance), e.as_ref(), probe, &SolveOptions::default()).unwrap()
+        solve(raster.clone(), &captured(&radiance), e.as_ref(), probe, &SolveOptions::default()).unwrap()
     };
     let (a, b) = (from(&latlong), from(&ball));
     assert!(a.rim_share.is_none());
@@ -440,17 +448,19 @@ fn bad_inputs_are_errors_not_panics() {
     let raster = sphere_raster();
     let e = build(&probe, &Method::Exact { level: 2 }).unwrap();
     let wrong = HdrImage::filled(W / 2, H, [0.5; 3]);
-    let err = solve(&raster, &captured(&wrong), e.as_ref(), &probe, &SolveOptions::default()).unwrap_err();
+    let err =
+        solve(raster.clone(), &captured(&wrong), e.as_ref(), &probe, &SolveOptions::default()).unwrap_err();
     assert_eq!(err.kind(), ErrorKind::SizeMismatch, "{err}");
     let mut nan = HdrImage::filled(W, H, [0.5; 3]);
     nan.set(3, 4, [f32::NAN, 0.0, 0.0]);
-    let err = solve(&raster, &captured(&nan), e.as_ref(), &probe, &SolveOptions::default()).unwrap_err();
+    let err =
+        solve(raster.clone(), &captured(&nan), e.as_ref(), &probe, &SolveOptions::default()).unwrap_err();
     assert_eq!(err.kind(), ErrorKind::BadPixels, "{err}");
     assert!(err.to_string().contains("x=3, y=4"), "{err}");
     // A floor of 1 would invalidate every texel; a reference albedo above 1 is no surface.
     let radiance = HdrImage::filled(W, H, [0.5; 3]);
     let floor = SolveOptions { floor: 1.0, ..SolveOptions::default() };
-    let err = solve(&raster, &captured(&radiance), e.as_ref(), &probe, &floor).unwrap_err();
+    let err = solve(raster.clone(), &captured(&radiance), e.as_ref(), &probe, &floor).unwrap_err();
     assert_eq!(err.kind(), ErrorKind::InvalidOption, "{err}");
 }
 
@@ -469,7 +479,7 @@ fn the_gutter_grows_the_map_beyond_the_islands() {
     let radiance = HdrImage::filled(64, 64, [0.5; 3]);
     let e = build(&probe, &Method::Exact { level: 2 }).unwrap();
     let mut solution =
-        solve(&raster, &captured(&radiance), e.as_ref(), &probe, &SolveOptions::default()).unwrap();
+        solve(raster.clone(), &captured(&radiance), e.as_ref(), &probe, &SolveOptions::default()).unwrap();
     fill(&mut solution, Fill::PushPull);
     dilate_gutter(&mut solution, 4);
     // The island is 32 × 32 texels; four passes add a ring 4 wide: 40² − 32² texels.
@@ -480,6 +490,36 @@ fn the_gutter_grows_the_map_beyond_the_islands() {
 }
 
 #[test]
+fn a_uniformly_lit_texel_is_trusted_as_far_as_it_is_covered() {
+    // Under a constant sky every normal gets the same E, far above the 1% floor, so the only
+    // doubt left is coverage. The quad's right edge, at u = 10.5/16, halves column 10: two of
+    // its four columns of coverage samples fall inside.
+    let probe = Probe::new(HdrImage::filled(32, 16, [1.0; 3]), Mapping::LatLong, Rotation::IDENTITY).unwrap();
+    let (u0, u1, v0, v1) = (4.0 / 16.0, 10.5 / 16.0, 4.0 / 16.0, 12.0 / 16.0);
+    let mesh = Mesh {
+        positions: vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 0.0, -1.0), Vec3::NEG_Z],
+        normals: vec![Vec3::Y; 4],
+        uvs: [[u0, v1], [u1, v1], [u1, v0], [u0, v0]].map(Vec2::from).to_vec(),
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        ..Mesh::default()
+    };
+    let raster = rasterize(&mesh, &RasterOptions { gutter: 0, ..RasterOptions::new(16, 16) }).unwrap();
+    let radiance = HdrImage::filled(16, 16, [0.5; 3]);
+    let e = build(&probe, &Method::Exact { level: 0 }).unwrap();
+    let solution = solve(raster, &captured(&radiance), e.as_ref(), &probe, &SolveOptions::default()).unwrap();
+    assert_eq!((solution.counts.covered, solution.counts.valid), (7 * 8, 7 * 8));
+    for (i, c) in solution.confidence.iter().enumerate() {
+        let (x, y) = (i % 16, i / 16);
+        let expect = match (x, y) {
+            (4..=9, 4..=11) => 1.0,
+            (10, 4..=11) => 0.5,
+            _ => 0.0,
+        };
+        assert_eq!(*c, expect, "texel ({x}, {y})");
+    }
+}
+
+#[test]
 fn a_black_probe_leaves_every_texel_unsolved_and_nothing_non_finite() {
     let probe = Probe::new(HdrImage::filled(64, 32, [0.0; 3]), Mapping::LatLong, Rotation::IDENTITY).unwrap();
     let raster = sphere_raster();
@@ -487,7 +527,8 @@ fn a_black_probe_leaves_every_texel_unsolved_and_nothing_non_finite() {
     for method in [Method::Exact { level: 0 }, Method::Sh { order: 2, window: Window::None }] {
         let e = build(&probe, &method).unwrap();
         let mut solution =
-            solve(&raster, &captured(&radiance), e.as_ref(), &probe, &SolveOptions::default()).unwrap();
+            solve(raster.clone(), &captured(&radiance), e.as_ref(), &probe, &SolveOptions::default())
+                .unwrap();
         assert_eq!(solution.counts.valid, 0);
         assert_eq!(solution.counts.below_floor, solution.counts.covered);
         fill(&mut solution, Fill::PushPull);

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Result, bail};
 use relume_probe::io::{self, ChromaticityPolicy, Loaded, ReadOptions};
 use relume_probe::{BadPixels, HdrImage, LatLongConvention, Mapping, Probe, Rotation, luminance};
-use relume_raster::{LoadOptions, Mesh, NormalSource, RasterOptions, UvRange, UvRaster};
+use relume_raster::{LoadOptions, Mesh, NormalSource, Positions, RasterOptions, UvRange, UvRaster};
 
 use crate::args::{ChromaticitiesArg, ImageInput, MeshInput, NegativesArg, NormalsArg, ProbeInput};
 use crate::values::{ClipLevel, Crop};
@@ -320,11 +320,12 @@ pub fn raster(
     path: &Path,
     input: &MeshInput,
     size: (usize, usize),
-    gutter: usize,
+    (gutter, positions): (usize, Positions),
 ) -> Result<UvRaster> {
     let options = RasterOptions {
         uv_range: if input.uv_wrap { UvRange::Wrap } else { input.uv_outside.into() },
         gutter,
+        positions,
         ..RasterOptions::new(size.0, size.1)
     };
     Ok(relume_raster::rasterize(mesh, &options).map_err(|e| e.about(path.display()))?)

@@ -159,13 +159,15 @@ pub const RASTER_PER_TEXEL: u64 = 4 + 4 + 12 + 12 + 1 + 1;
 /// The gutter's flags while it grows: where it started, what is filled, what is queued.
 pub const GUTTER_PER_TEXEL: u64 = 3;
 
-/// The albedo solve per texel: status, albedo (which holds E/π until the albedo replaces it)
-/// and confidence; the statistics read the albedo in place. A kept E/π (with the captured
-/// interreflection) is 12 more. Checked against the measured peak in
+/// The albedo solve per texel beyond the raster it takes: the status. The raster's normals
+/// become E/π and then the albedo, and its coverage the confidence, in place; a mirror ball's
+/// rim share adds 4 bytes, and a kept E/π (with the captured interreflection) 12. Checked
+/// against the measured peak in
 /// `the_delight_memory_estimate_is_within_a_quarter_of_the_measured_peak`.
-pub const SOLVE_PER_TEXEL: u64 = 1 + 12 + 4;
+pub const SOLVE_PER_TEXEL: u64 = 1;
 
-/// The raster's positions, which delight frees before the solve.
+/// The raster's positions, which delight makes only for the mesh's own shadows and light, and
+/// frees before the solve.
 pub const POSITION_PER_TEXEL: u64 = 12;
 
 /// E/π per texel, kept beside the albedo when the captured interreflection is reported.

@@ -36,7 +36,7 @@ mod uv;
 pub use crate::camera::{CameraRaster, rasterize_camera};
 pub use crate::dilate::dilate;
 pub use crate::mesh::{LoadOptions, Mesh, NormalSource, embedded_texture, load, smooth_normals, uv_sphere};
-pub use crate::uv::{NO_TRIANGLE, RasterOptions, RasterStats, UvRange, UvRaster, rasterize};
+pub use crate::uv::{NO_TRIANGLE, Positions, RasterOptions, RasterStats, UvRange, UvRaster, rasterize};
 
 /// The error every relume library returns: what it is about, a kind to match on, the facts.
 pub use relume_probe::{Error, ErrorKind};

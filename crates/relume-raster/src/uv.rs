@@ -39,13 +39,33 @@ pub struct RasterOptions {
     pub gutter: usize,
     /// Coverage sub-samples per axis (4: 16 per texel).
     pub samples_per_axis: usize,
+    /// Whether each texel's world position is kept.
+    pub positions: Positions,
+}
+
+/// Whether a raster keeps its texels' world positions: the mesh's own shadows and light need
+/// them, the albedo solve and relighting without visibility do not.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Positions {
+    /// Kept in [`UvRaster::position`].
+    #[default]
+    Keep,
+    /// Not computed: [`UvRaster::position`] is empty, 12 bytes per texel saved.
+    Skip,
 }
 
 impl RasterOptions {
     /// Defaults for a `width × height` texture: UVs wrap, an 8-texel gutter, 4 × 4 coverage
     /// samples.
     pub fn new(width: usize, height: usize) -> RasterOptions {
-        RasterOptions { width, height, uv_range: UvRange::Wrap, gutter: 8, samples_per_axis: 4 }
+        RasterOptions {
+            width,
+            height,
+            uv_range: UvRange::Wrap,
+            gutter: 8,
+            samples_per_axis: 4,
+            positions: Positions::Keep,
+        }
     }
 }
 
@@ -86,7 +106,8 @@ pub struct UvRaster {
     /// texels are all-zero bytes, so their pages are never written (read it through
     /// [`UvRaster::triangle`]).
     owner: Vec<Option<NonZeroU32>>,
-    /// World position (zero where nothing covers; gutter texels copy their neighbours).
+    /// World position (zero where nothing covers; gutter texels copy their neighbours); empty
+    /// when the raster was made with [`Positions::Skip`].
     /// Plain arrays, so that the empty part of a texture costs no writes at all.
     pub position: Vec<[f32; 3]>,
     /// Interpolated, normalised normal (zero where nothing covers).
@@ -182,7 +203,10 @@ pub fn rasterize(mesh: &Mesh, options: &RasterOptions) -> Result<UvRaster, Error
         height: h,
         coverage: vec![0.0; w * h],
         owner: vec![None; w * h],
-        position: vec![[0.0; 3]; w * h],
+        position: match options.positions {
+            Positions::Keep => vec![[0.0; 3]; w * h],
+            Positions::Skip => Vec::new(),
+        },
         normal: vec![[0.0; 3]; w * h],
         overlap: vec![false; w * h],
         gutter: vec![false; w * h],
@@ -246,11 +270,15 @@ fn rasterize_bands(mesh: &Mesh, options: &RasterOptions, setups: &[(u32, Setup)]
             bins[band].push(k);
         }
     }
+    let positions: Vec<Option<&mut [[f32; 3]]>> = match raster.position.is_empty() {
+        true => (0..options.height.div_ceil(BAND)).map(|_| None).collect(),
+        false => raster.position.chunks_mut(BAND * w).map(Some).collect(),
+    };
     let counts: Vec<[usize; 3]> = raster
         .coverage
         .par_chunks_mut(BAND * w)
         .zip(raster.owner.par_chunks_mut(BAND * w))
-        .zip(raster.position.par_chunks_mut(BAND * w))
+        .zip(positions)
         .zip(raster.normal.par_chunks_mut(BAND * w))
         .zip(raster.overlap.par_chunks_mut(BAND * w))
         .enumerate()
@@ -277,7 +305,7 @@ fn rasterize_bands(mesh: &Mesh, options: &RasterOptions, setups: &[(u32, Setup)]
 struct BandOut<'a> {
     coverage: &'a mut [f32],
     owner: &'a mut [Option<NonZeroU32>],
-    position: &'a mut [[f32; 3]],
+    position: Option<&'a mut [[f32; 3]]>,
     normal: &'a mut [[f32; 3]],
     overlap: &'a mut [bool],
 }
@@ -288,7 +316,7 @@ fn resolve_band(
     options: &RasterOptions,
     y0: usize,
     texels: &[Texel],
-    out: BandOut,
+    mut out: BandOut,
 ) -> [usize; 3] {
     let (w, h) = (options.width, options.height);
     let per_texel = (options.samples_per_axis.clamp(1, 16).pow(2)) as f32;
@@ -323,7 +351,9 @@ fn resolve_band(
         };
         let p = tri.map(|k| mesh.positions[k as usize]);
         let n = tri.map(|k| mesh.normals[k as usize]);
-        out.position[i] = (b[0] * p[0] + b[1] * p[1] + b[2] * p[2]).to_array();
+        if let Some(position) = out.position.as_deref_mut() {
+            position[i] = (b[0] * p[0] + b[1] * p[1] + b[2] * p[2]).to_array();
+        }
         out.normal[i] = (b[0] * n[0] + b[1] * n[1] + b[2] * n[2]).normalize_or_zero().to_array();
     }
     counts
@@ -440,15 +470,19 @@ fn dilate(raster: &mut UvRaster, passes: usize) {
     // Positions and normals grow in two passes over the same start, in place: the frontier
     // depends only on which texels hold data, so both fill the same texels, and no copy of
     // the two arrays (24 B per texel) is made.
+    if passes == 0 {
+        return;
+    }
     let start: Vec<bool> = (0..w * h).into_par_iter().map(|i| raster.has_data(i)).collect();
     let mut filled = start.clone();
-    let grown = crate::dilate::dilate(&mut raster.position, &mut filled, w, h, passes, |around| {
+    let grown = crate::dilate::dilate(&mut raster.normal, &mut filled, w, h, passes, |around| {
+        around.iter().fold(Vec3::ZERO, |s, n| s + Vec3::from(*n)).normalize_or_zero().to_array()
+    });
+    // Skipped positions are an empty array, which the dilation leaves alone.
+    let mut filled = start;
+    crate::dilate::dilate(&mut raster.position, &mut filled, w, h, passes, |around| {
         let sum = around.iter().fold(Vec3::ZERO, |s, p| s + Vec3::from(*p));
         (sum / around.len().max(1) as f32).to_array()
-    });
-    let mut filled = start;
-    crate::dilate::dilate(&mut raster.normal, &mut filled, w, h, passes, |around| {
-        around.iter().fold(Vec3::ZERO, |s, n| s + Vec3::from(*n)).normalize_or_zero().to_array()
     });
     for &i in &grown {
         raster.gutter[i] = true;

@@ -3,8 +3,8 @@
 use glam::{Mat4, Vec2, Vec3};
 use proptest::prelude::*;
 use relume_raster::{
-    LoadOptions, Mesh, NO_TRIANGLE, NormalSource, RasterOptions, UvRange, load, rasterize, rasterize_camera,
-    uv_sphere,
+    LoadOptions, Mesh, NO_TRIANGLE, NormalSource, Positions, RasterOptions, UvRange, load, rasterize,
+    rasterize_camera, uv_sphere,
 };
 
 fn quad(z: f32, uv0: Vec2, uv1: Vec2) -> Mesh {
@@ -99,6 +99,21 @@ fn mirrored_uvs_are_reported_as_overlaps_and_the_lowest_triangle_wins() {
         "the first quad's triangles own every texel"
     );
     assert!(r.position.iter().all(|p| p[2] == 0.0));
+}
+
+#[test]
+fn skipping_positions_changes_nothing_else() {
+    // A sphere's seam and poles give partial texels, and a gutter grown from them.
+    let mesh = uv_sphere(12, 24);
+    let keep = rasterize(&mesh, &RasterOptions { gutter: 3, ..RasterOptions::new(64, 32) }).unwrap();
+    let skip = RasterOptions { gutter: 3, positions: Positions::Skip, ..RasterOptions::new(64, 32) };
+    let skip = rasterize(&mesh, &skip).unwrap();
+    assert!(skip.position.is_empty() && keep.position.len() == 64 * 32);
+    assert!(keep.stats.texels_gutter > 0 && keep.stats.texels_partial > 0);
+    assert_eq!(skip.stats, keep.stats);
+    assert_eq!((&skip.coverage, &skip.normal), (&keep.coverage, &keep.normal));
+    assert_eq!((&skip.overlap, &skip.gutter), (&keep.overlap, &keep.gutter));
+    assert!((0..keep.texels()).all(|i| skip.triangle(i) == keep.triangle(i)));
 }
 
 #[test]

@@ -7,10 +7,10 @@ use relume_albedo::{
 };
 use relume_probe::io::WriteOptions;
 use relume_probe::{HdrImage, color::Tonemap};
-use relume_raster::Mesh;
+use relume_raster::{Mesh, Positions};
 use serde::Serialize;
 
-use crate::args::{DelightArgs, InterreflectionArg};
+use crate::args::{DelightArgs, InterreflectionArg, VisibilityArg};
 use crate::inputs::{self, BadPixelPolicy, LoadedProbe, ProbePixels, Texture};
 use crate::lighting::{self, Selection};
 use crate::memory;
@@ -63,7 +63,7 @@ fn read_inputs(args: &DelightArgs) -> Result<Inputs> {
 fn solve(
     args: &DelightArgs,
     inputs: &Inputs,
-    raster: &relume_raster::UvRaster,
+    raster: relume_raster::UvRaster,
     (selection, shadows, thrown): (&Selection, Option<&Shadows>, Option<&CapturedLight>),
 ) -> Result<Solution> {
     let captured = Captured {
@@ -129,16 +129,17 @@ fn memory_estimate(args: &DelightArgs) -> Result<memory::Estimate> {
     let texels = memory::pixels(&args.radiance);
     // The mesh, texture and probe are read side by side.
     let inputs = memory::mesh(&args.mesh) + probe + images;
+    // Visibility and the captured light need the raster's positions.
     let shadows = match (args.visibility.visibility, args.interreflection.interreflection) {
-        (crate::args::VisibilityArg::Off, _) => 0,
-        (_, InterreflectionArg::Off) => memory::VISIBILITY_PER_TEXEL,
+        (VisibilityArg::Off, _) => 0,
+        (_, InterreflectionArg::Off) => memory::POSITION_PER_TEXEL + memory::VISIBILITY_PER_TEXEL,
         (_, InterreflectionArg::Captured) => {
-            memory::VISIBILITY_PER_TEXEL
+            memory::POSITION_PER_TEXEL
+                + memory::VISIBILITY_PER_TEXEL
                 + memory::INTERREFLECTION_PER_TEXEL
                 + memory::KEPT_IRRADIANCE_PER_TEXEL
         }
     };
-    // The positions go before the solve's arrays come.
     let per_texel = memory::RASTER_PER_TEXEL - memory::POSITION_PER_TEXEL + memory::SOLVE_PER_TEXEL + shadows;
     let side = memory::side_that_fits(args.resources.limit(), inputs, per_texel + memory::IMAGE_PER_PIXEL);
     Ok(memory::Estimate::new(
@@ -350,8 +351,13 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     let stages = Stages::new(8);
     let inputs = stages.run("load", "loading", || read_inputs(args))?;
     let size = (inputs.texture.image.width(), inputs.texture.image.height());
+    // Only the mesh's own shadows and light need the texels' positions.
+    let positions = match args.visibility.visibility {
+        VisibilityArg::Off => Positions::Skip,
+        VisibilityArg::On | VisibilityArg::Auto => Positions::Keep,
+    };
     let mut raster = stages.run("raster", "rasterising", || {
-        inputs::raster(&inputs.mesh, &args.mesh, &args.mesh_input, size, 0)
+        inputs::raster(&inputs.mesh, &args.mesh, &args.mesh_input, size, (0, positions))
     })?;
     let probe = &inputs.probe.probe;
     let selection = stages.run("prefilter", "prefiltering", || {
@@ -363,11 +369,13 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     let thrown = stages.run("interreflection", "gathering the light the mesh throws on itself", || {
         captured_light(args, &inputs, &raster, shadows.as_ref())
     });
-    // Only visibility and the captured light need the texels' positions: they go before the
-    // solve allocates the albedo (12 bytes per covered texel at the peak).
+    // Visibility and the captured light are done with the positions.
     drop(std::mem::take(&mut raster.position));
+    let raster_warnings = inputs::raster_warnings(&raster, &args.mesh_input);
+    // The solve takes the raster: its normals become the albedo and its coverage the
+    // confidence, in place.
     let mut solution = stages.run("solve", "solving", || {
-        solve(args, &inputs, &raster, (&selection, shadows.as_ref(), thrown.as_ref()))
+        solve(args, &inputs, raster, (&selection, shadows.as_ref(), thrown.as_ref()))
     })?;
     // The capture is solved: its texture goes before the fill and the write allocate.
     drop(inputs.texture);
@@ -383,7 +391,7 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     let timings = stages.finish();
     let mut warnings = inputs::probe_warnings(&inputs.probe);
     warnings.extend(selection.warnings.iter().cloned());
-    warnings.extend(inputs::raster_warnings(&raster, &args.mesh_input));
+    warnings.extend(raster_warnings);
     warnings.extend(count_warnings(&solution, args.clamp, args.no_fill));
     warnings.extend(inputs::mesh_warnings(&inputs.mesh, &args.mesh));
     warnings.extend(shadows.iter().flat_map(|s| visibility::warnings(&s.report)));

@@ -3,7 +3,7 @@
 use anyhow::Result;
 use relume_probe::io::WriteOptions;
 use relume_probe::{HdrImage, color::Tonemap};
-use relume_raster::{RasterStats, UvRaster};
+use relume_raster::{Positions, RasterStats, UvRaster};
 use serde::Serialize;
 
 use crate::args::RasterArgs;
@@ -100,7 +100,7 @@ pub fn run(args: &RasterArgs) -> Result<()> {
     let stages = Stages::new(3);
     let mesh = stages.run("load", "loading", || inputs::mesh(&args.mesh, &args.input))?;
     let r = stages.run("raster", "rasterising", || {
-        inputs::raster(&mesh, &args.mesh, &args.input, size, args.gutter.gutter)
+        inputs::raster(&mesh, &args.mesh, &args.input, size, (args.gutter.gutter, Positions::Keep))
     })?;
     let mut warnings = inputs::mesh_warnings(&mesh, &args.mesh);
     warnings.extend(inputs::raster_warnings(&r, &args.input));

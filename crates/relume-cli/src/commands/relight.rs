@@ -3,7 +3,7 @@
 use anyhow::Result;
 use relume_probe::HdrImage;
 use relume_probe::io::WriteOptions;
-use relume_raster::Mesh;
+use relume_raster::{Mesh, Positions};
 use serde::Serialize;
 
 use crate::args::RelightArgs;
@@ -116,8 +116,9 @@ pub fn run(args: &RelightArgs) -> Result<()> {
     let stages = Stages::new(6);
     let (mesh, albedo, emission, probe) = stages.run("load", "loading", || load(args))?;
     let size = (albedo.width(), albedo.height());
-    let raster = stages
-        .run("raster", "rasterising", || inputs::raster(&mesh, &args.mesh, &args.mesh_input, size, 0))?;
+    let raster = stages.run("raster", "rasterising", || {
+        inputs::raster(&mesh, &args.mesh, &args.mesh_input, size, (0, Positions::Keep))
+    })?;
     let selection = stages.run("prefilter", "prefiltering", || {
         lighting::select_for_texels(&probe.probe, &args.lighting.method, &raster, &args.mesh)
     })?;

@@ -6,7 +6,7 @@ use anyhow::{Context, Result, bail};
 use glam::Vec3;
 use relume_probe::io::{self, WriteOptions};
 use relume_probe::{Direction, HdrImage, Probe, color};
-use relume_raster::Mesh;
+use relume_raster::{Mesh, Positions};
 use relume_render::{Camera, Film, MipMap, RenderOptions, Surface};
 use serde::Serialize;
 
@@ -110,7 +110,7 @@ fn shadowed(args: &RenderArgs, inputs: &Inputs, selection: Option<&Selection>) -
         return Ok(None);
     }
     let size = (albedo.width(), albedo.height());
-    let raster = inputs::raster(&inputs.mesh, &args.mesh, &args.mesh_input, size, 0)?;
+    let raster = inputs::raster(&inputs.mesh, &args.mesh, &args.mesh_input, size, (0, Positions::Keep))?;
     let tolerance = args.lighting.method.tolerance;
     let Some(shadows) = visibility::shadows(
         args.visibility.visibility,

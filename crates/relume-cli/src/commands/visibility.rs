@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 use relume_probe::io::WriteOptions;
 use relume_probe::{HdrImage, color::Tonemap};
-use relume_raster::UvRaster;
+use relume_raster::{Positions, UvRaster};
 use relume_visibility::{AmbientMaps, Class, Lights, Mode, Occluders, ambient_maps};
 use serde::Serialize;
 
@@ -142,8 +142,9 @@ pub fn run(args: &VisibilityArgs) -> Result<()> {
             .transpose()
     })?;
     let size = args.size.square_or_exact();
-    let raster =
-        stages.run("raster", "rasterising", || inputs::raster(&mesh, &args.mesh, &args.input, size, 0))?;
+    let raster = stages.run("raster", "rasterising", || {
+        inputs::raster(&mesh, &args.mesh, &args.input, size, (0, Positions::Keep))
+    })?;
     let (shadows, ambient) = stages.run("visibility", "tracing", || -> Result<_> {
         let lights = match &probe {
             Some(p) => Lights::from_probe(&p.probe)?,

@@ -165,8 +165,13 @@ fn delight(
         ..Default::default()
     };
     let capture = Captured { radiance: captured, emission: None, clipped: None };
-    let mut solution =
-        relume_albedo::solve(&world.raster, &capture, choice.irradiance.as_ref(), &world.ball, &options)?;
+    let mut solution = relume_albedo::solve(
+        world.raster.clone(),
+        &capture,
+        choice.irradiance.as_ref(),
+        &world.ball,
+        &options,
+    )?;
     relume_albedo::fill(&mut solution, Fill::PushPull);
     relume_albedo::dilate_gutter(&mut solution, 8);
     Ok(solution)
