@@ -322,10 +322,7 @@ fn light_texels(
     let mut rim = part.as_ref().map(|_| vec![0.0f32; texels]);
     let mut status = vec![TexelStatus::Empty; texels];
     let task = ROWS_PER_TASK * w;
-    let rims: Vec<Option<&mut [f32]>> = match rim.as_deref_mut() {
-        Some(r) => r.chunks_mut(task).map(Some).collect(),
-        None => (0..texels.div_ceil(task)).map(|_| None).collect(),
-    };
+    let rims = chunks_or_none(rim.as_deref_mut(), texels, task);
     normals.par_chunks_mut(task).zip(status.par_chunks_mut(task)).zip(rims).enumerate().for_each(
         |(k, ((e, status), rim))| {
             let start = k * task;
@@ -363,14 +360,19 @@ fn light_texels(
     Ok(Lit { direct: normals, rim_part: rim, status })
 }
 
+/// `values` in chunks of `task` texels, or one `None` per chunk of `texels` where there are none.
+fn chunks_or_none(values: Option<&mut [f32]>, texels: usize, task: usize) -> Vec<Option<&mut [f32]>> {
+    match values {
+        Some(v) => v.chunks_mut(task).map(Some).collect(),
+        None => (0..texels.div_ceil(task)).map(|_| None).collect(),
+    }
+}
+
 /// Adds the indirect light, scaled by `indirect_scale` into the probe's units, to each lit
 /// texel's direct E/π, and turns its rim part into its share of the total.
 fn add_indirect(lit: &mut Lit, indirect: Option<Indirect>, indirect_scale: f32) {
     let task = 1 << 14;
-    let rims: Vec<Option<&mut [f32]>> = match lit.rim_part.as_deref_mut() {
-        Some(r) => r.chunks_mut(task).map(Some).collect(),
-        None => (0..lit.status.len().div_ceil(task)).map(|_| None).collect(),
-    };
+    let rims = chunks_or_none(lit.rim_part.as_deref_mut(), lit.status.len(), task);
     lit.direct.par_chunks_mut(task).zip(lit.status.par_chunks(task)).zip(rims).enumerate().for_each(
         |(k, ((e, status), mut rim))| {
             for j in (0..e.len()).filter(|&j| status[j] == TexelStatus::Valid) {

@@ -50,7 +50,8 @@ pub enum Positions {
     /// Kept in [`UvRaster::position`].
     #[default]
     Keep,
-    /// Not computed: [`UvRaster::position`] is empty, 12 bytes per texel saved.
+    /// Not computed: [`UvRaster::position`] is empty, 12 bytes per texel saved. Such a raster
+    /// cannot be traced for visibility.
     Skip,
 }
 

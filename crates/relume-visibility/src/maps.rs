@@ -23,6 +23,9 @@ pub struct AmbientMaps {
 /// Ambient occlusion and bent normals of every covered texel, under [`Lights::uniform`] cells.
 /// Unlike [`crate::texel_visibility`] this traces every direction above the face plane: the
 /// bent normal needs the open ones too.
+///
+/// # Panics
+/// If `raster` was made without positions ([`relume_raster::Positions::Skip`]).
 pub fn ambient_maps(occluders: &Occluders, raster: &UvRaster, lights: &Lights) -> AmbientMaps {
     let per_texel: Vec<(f32, [f32; 3], u64)> = (0..raster.texels())
         .into_par_iter()

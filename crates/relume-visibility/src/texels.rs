@@ -117,6 +117,9 @@ const EMPTY: Answer = Answer { class: Class::Empty, blocked: [0.0; 3], unblocked
 type Mask = Vec<u64>;
 
 /// The visibility of every covered texel of `raster` (rasterised from `mesh`) under `lights`.
+///
+/// # Panics
+/// If `raster` was made without positions ([`relume_raster::Positions::Skip`]).
 pub fn texel_visibility(
     occluders: &Occluders,
     mesh: &Mesh,

@@ -116,6 +116,9 @@ struct Gathered {
 impl Transport {
     /// The transport of `raster` (rasterised from `mesh`) onto itself, for the texels that
     /// `visibility` traced; every other texel receives no light from the mesh.
+    ///
+    /// # Panics
+    /// If `raster` was made without positions ([`relume_raster::Positions::Skip`]).
     pub fn new(occluders: &Occluders, mesh: &Mesh, raster: &UvRaster, visibility: &Visibility) -> Transport {
         let start = Instant::now();
         let (w, h) = (raster.width, raster.height);
