@@ -101,7 +101,7 @@ pub fn push_pull(values: &[[f32; 3]], known: &[bool], width: usize, height: usiz
 /// Fills every covered texel that is not valid, as `fill` says; confidence stays 0 there.
 /// With none to fill, the pyramid is not built.
 pub fn fill(solution: &mut Solution, fill: Fill) {
-    let needed = solution.status.iter().any(|s| !matches!(s, TexelStatus::Valid | TexelStatus::Empty));
+    let needed = solution.status.par_iter().any(|s| !matches!(s, TexelStatus::Valid | TexelStatus::Empty));
     if fill == Fill::Black || !needed {
         solution.counts.filled = 0;
         return;
@@ -123,7 +123,7 @@ pub fn fill(solution: &mut Solution, fill: Fill) {
 /// seams reads surface, not background.
 pub fn dilate_gutter(solution: &mut Solution, passes: usize) {
     let (w, h) = (solution.albedo.width(), solution.albedo.height());
-    let mut filled: Vec<bool> = solution.status.iter().map(|s| *s != TexelStatus::Empty).collect();
+    let mut filled: Vec<bool> = solution.status.par_iter().map(|s| *s != TexelStatus::Empty).collect();
     let grown = relume_raster::dilate(
         solution.albedo.pixels_mut(),
         &mut filled,

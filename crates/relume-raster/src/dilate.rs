@@ -66,13 +66,16 @@ pub fn dilate<T: Copy + Send + Sync>(
             frontier
                 .par_iter()
                 .map(|&i| {
-                    let mut around = Vec::with_capacity(8);
+                    // Up to 8 neighbours on the stack: no allocation per frontier texel.
+                    let mut around = [values[i]; 8];
+                    let mut count = 0;
                     neighbours(i, w, h, &mut |j| {
                         if filled[j] {
-                            around.push(values[j]);
+                            around[count] = values[j];
+                            count += 1;
                         }
                     });
-                    (i, combine(&around))
+                    (i, combine(&around[..count]))
                 })
                 .collect()
         };
