@@ -329,16 +329,17 @@ fn light_texels(
             let mut lit = Vec::new();
             let mut directions = Vec::new();
             for (j, n) in e.iter_mut().enumerate() {
-                let i = start + j;
-                match (raster.is_covered(i), Direction::new(glam::Vec3::from(*n))) {
-                    (true, Some(d)) => {
+                // Only covered texels are turned into directions.
+                let direction = raster.is_covered(start + j).then(|| Direction::new(glam::Vec3::from(*n)));
+                match direction {
+                    Some(Some(d)) => {
                         lit.push(j);
                         directions.push(d);
                         status[j] = TexelStatus::Valid;
                         continue;
                     }
-                    (true, None) => status[j] = TexelStatus::NoNormal,
-                    (false, _) => {}
+                    Some(None) => status[j] = TexelStatus::NoNormal,
+                    None => {}
                 }
                 // Only a normal that is there is overwritten: the empty part stays unwritten.
                 if *n != [0.0; 3] {

@@ -6,7 +6,8 @@ use crate::{Error, Rgb, ShIrradiance, Window, sh_from_probe};
 
 /// The E/π of the probe's directions whose reliability is below `below` — for a mirror ball,
 /// its badly sampled rim — or `None` when no direction is that unreliable (every mapping but
-/// the mirror ball); [`share_of`] turns its luminance and a normal's full E/π into that normal's share.
+/// the mirror ball); [`share_of`] turns its luminance and a normal's full E/π into that
+/// normal's share.
 /// The estimate is smooth, SH order 2 with a Hann window so that a sun on the rim does not
 /// ring: it weighs a confidence, it is not itself an irradiance.
 pub fn unreliable_part(probe: &Probe, below: f32) -> Result<Option<ShIrradiance>, Error> {

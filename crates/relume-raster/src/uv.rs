@@ -271,9 +271,11 @@ fn rasterize_bands(mesh: &Mesh, options: &RasterOptions, setups: &[(u32, Setup)]
             bins[band].push(k);
         }
     }
-    let positions: Vec<Option<&mut [[f32; 3]]>> = match raster.position.is_empty() {
-        true => (0..options.height.div_ceil(BAND)).map(|_| None).collect(),
-        false => raster.position.chunks_mut(BAND * w).map(Some).collect(),
+    // Skipped positions are an empty array: each band then writes none.
+    let positions: Vec<Option<&mut [[f32; 3]]>> = if raster.position.is_empty() {
+        (0..options.height.div_ceil(BAND)).map(|_| None).collect()
+    } else {
+        raster.position.chunks_mut(BAND * w).map(Some).collect()
     };
     let counts: Vec<[usize; 3]> = raster
         .coverage
