@@ -102,3 +102,18 @@ fn reference_whole_1024x512(b: divan::Bencher) {
     let validation = fibonacci(256);
     b.bench(|| auto::reference(divan::black_box(&p)).unwrap().eval_batch(&validation));
 }
+
+/// A studio's compact lights, split into sub-pixels, crowd a few cube cells: baking the hybrid
+/// that auto picks for pmndrs studio onto the default 128×64 output (issue 17).
+#[divan::bench]
+fn hybrid_bake_studio_128x64(b: divan::Bencher) {
+    let Some(path) = relume_testkit::shared("probes/pmndrs_512/studio.exr") else { return };
+    let loaded = io::read_image(&path, &ReadOptions::default()).unwrap();
+    let p = Probe::new(loaded.image, Mapping::LatLong, Rotation::IDENTITY).unwrap();
+    let method = Method::Hybrid(relume_prefilter::HybridParams {
+        remainder: relume_prefilter::Remainder::Exact(2),
+        ..Default::default()
+    });
+    let hybrid = build(&p, &method).unwrap();
+    b.bench(|| bake(divan::black_box(hybrid.as_ref()), Mapping::LatLong, 128, 64).unwrap());
+}

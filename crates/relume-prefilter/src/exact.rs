@@ -70,6 +70,81 @@ fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
 /// The cell of a source that has none: an invalid pixel.
 const NO_CELL: u16 = u16::MAX;
 
+/// A cell holding more sources than this is cut into a finer grid of its own: compact bright
+/// sources, split into sub-pixels, put thousands of sources into one or two cells, which every
+/// normal whose horizon crosses them summed one by one.
+const CROWDED: usize = 4 * BUCKET_SOURCES;
+
+/// The finer grid over each crowded cell: `k × k` squares over the box its sources' face
+/// coordinates span. Buckets are numbered cell by cell, a crowded cell's squares in turn.
+struct Grids {
+    /// Per cell: its first bucket, and for a crowded one its box (s0, t0, s1, t1) and k.
+    first: Vec<usize>,
+    fine: Vec<Option<([f32; 4], usize)>>,
+    buckets: usize,
+}
+
+impl Grids {
+    fn new(
+        keys: &[u16],
+        sizes: &[usize],
+        source: &(impl Fn(usize) -> Option<([f32; 3], Rgb<f32>)> + Sync),
+    ) -> Grids {
+        let crowded = |k: u16| k != NO_CELL && sizes[k as usize] > CROWDED;
+        let mut boxes = vec![[f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY]; sizes.len()];
+        for (i, &k) in keys.iter().enumerate().filter(|(_, k)| crowded(**k)) {
+            let Some((v, _)) = source(i) else { continue };
+            let (_, s, t) = relume_probe::mapping::cube::face_coordinates(glam::Vec3::from(v));
+            let b = &mut boxes[k as usize];
+            *b = [b[0].min(s), b[1].min(t), b[2].max(s), b[3].max(t)];
+        }
+        let mut first = Vec::with_capacity(sizes.len());
+        let mut fine = Vec::with_capacity(sizes.len());
+        let mut buckets = 0;
+        for (k, &n) in sizes.iter().enumerate() {
+            first.push(buckets);
+            let side = (n as f64 / BUCKET_SOURCES as f64).sqrt().ceil() as usize;
+            let boxed = boxes[k][0] <= boxes[k][2];
+            let grid = (n > CROWDED && boxed).then_some((boxes[k], side));
+            buckets += grid.map_or(1, |(_, side)| side * side);
+            fine.push(grid);
+        }
+        Grids { first, fine, buckets }
+    }
+
+    /// Sources per bucket.
+    fn sizes(
+        &self,
+        keys: &[u16],
+        cell_sizes: &[usize],
+        source: &(impl Fn(usize) -> Option<([f32; 3], Rgb<f32>)> + Sync),
+    ) -> Vec<usize> {
+        let mut sizes = vec![0usize; self.buckets];
+        for (k, &n) in cell_sizes.iter().enumerate().filter(|(k, _)| self.fine[*k].is_none()) {
+            sizes[self.first[k]] = n;
+        }
+        for (i, &k) in keys.iter().enumerate().filter(|(_, k)| **k != NO_CELL) {
+            if self.fine[k as usize].is_some() {
+                let Some((v, _)) = source(i) else { continue };
+                sizes[self.bucket(k, v)] += 1;
+            }
+        }
+        sizes
+    }
+
+    /// The bucket of a source in cell `k` with vector `v`.
+    fn bucket(&self, k: u16, v: [f32; 3]) -> usize {
+        let k = k as usize;
+        let Some((b, side)) = self.fine[k] else { return self.first[k] };
+        let (_, s, t) = relume_probe::mapping::cube::face_coordinates(glam::Vec3::from(v));
+        let square = |c: f32, lo: f32, hi: f32| {
+            let at = if hi > lo { (c - lo) / (hi - lo) * side as f32 } else { 0.0 };
+            (at.max(0.0) as usize).min(side - 1)
+        };
+        self.first[k] + square(s, b[0], b[2]) * side + square(t, b[1], b[3])
+    }
+}
+
 /// The bucket of the `size` sources from `start`: their cone and their moment.
 fn bucket(vector: &[Vec<f32>; 3], channels: &[Vec<f32>; 3], start: usize, size: usize) -> Bucket {
     let members: Vec<[f32; 3]> = (start..start + size).map(|i| [0, 1, 2].map(|c| vector[c][i])).collect();
@@ -132,6 +207,8 @@ impl ExactIrradiance {
         for &k in keys.iter().filter(|&&k| k != NO_CELL) {
             sizes[k as usize] += 1;
         }
+        let grids = Grids::new(&keys, &sizes, &source);
+        let sizes = grids.sizes(&keys, &sizes, &source);
         // Each bucket starts on a whole lane; zero sources pad it and add exactly nothing.
         let mut starts = Vec::with_capacity(sizes.len());
         let mut total = 0;
@@ -144,8 +221,9 @@ impl ExactIrradiance {
         let mut cursor = starts.clone();
         for (i, &k) in keys.iter().enumerate().filter(|(_, k)| **k != NO_CELL) {
             let Some((v, l)) = source(i) else { continue };
-            let at = cursor[k as usize];
-            cursor[k as usize] += 1;
+            let slot = &mut cursor[grids.bucket(k, v)];
+            let at = *slot;
+            *slot += 1;
             for c in 0..3 {
                 vector[c][at] = v[c];
                 channels[c][at] = l[c];
