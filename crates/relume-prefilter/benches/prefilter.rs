@@ -92,8 +92,9 @@ fn reference_split_1024x512(b: divan::Bencher) {
 fn reference_remainder_1024x512(b: divan::Bencher) {
     let Some(p) = venice() else { return };
     let split = relume_prefilter::split(&p, &Default::default()).unwrap();
+    let remainder = split.remainder(&p).unwrap();
     let level = auto::reference_level(&p);
-    b.bench(|| relume_prefilter::ExactIrradiance::new(divan::black_box(&split.remainder), level).unwrap());
+    b.bench(|| relume_prefilter::ExactIrradiance::new(divan::black_box(&remainder), level).unwrap());
 }
 
 #[divan::bench]

@@ -155,7 +155,7 @@ pub fn reference(probe: &Probe) -> Result<HybridIrradiance, Error> {
 
 /// [`reference()`] over the probe's split by the default hybrid parameters.
 fn reference_from_split(probe: &Probe, split: &Split) -> Result<HybridIrradiance, Error> {
-    HybridIrradiance::from_split(split, Remainder::Exact(reference_level(probe)))
+    HybridIrradiance::from_split(probe, split, Remainder::Exact(reference_level(probe)))
 }
 
 /// The candidates worth trying on a probe, cheapest estimate first. Two kinds are left out
@@ -195,11 +195,7 @@ impl Shared {
         let cells = Cells::from_probe(probe, level)?;
         // The remainder differs from the probe only where the sources were: only those
         // blocks are summed again.
-        let rest = if split.sources.is_empty() {
-            cells.clone()
-        } else {
-            cells.with_changes(probe, &split.remainder)?
-        };
+        let rest = cells.with_changes(probe, &split.changes)?;
         let sources = crate::hybrid::sources_irradiance(&split);
         Ok(Shared { cells, rest, split, sources, geometry: *probe.geometry() })
     }
@@ -237,7 +233,7 @@ impl Shared {
                     Remainder::Sh(order) if order <= crate::sh::MAX_ORDER => {
                         RemainderIrradiance::Sh(sh(&self.rest, order, Window::None))
                     }
-                    _ => return Ok(Box::new(HybridIrradiance::from_split(&self.split, h.remainder)?)),
+                    _ => return Ok(Box::new(HybridIrradiance::from_split(probe, &self.split, h.remainder)?)),
                 };
                 Box::new(HybridIrradiance::from_parts(&self.split, self.sources.clone(), remainder))
             }

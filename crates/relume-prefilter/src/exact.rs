@@ -91,7 +91,8 @@ impl Grids {
         source: &(impl Fn(usize) -> Option<([f32; 3], Rgb<f32>)> + Sync),
     ) -> Grids {
         let crowded = |k: u16| k != NO_CELL && sizes[k as usize] > CROWDED;
-        let mut boxes = vec![[f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY]; sizes.len()];
+        let mut boxes =
+            vec![[f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY]; sizes.len()];
         for (i, &k) in keys.iter().enumerate().filter(|(_, k)| crowded(**k)) {
             let Some((v, _)) = source(i) else { continue };
             let (_, s, t) = relume_probe::mapping::cube::face_coordinates(glam::Vec3::from(v));

@@ -95,51 +95,88 @@ pub struct Split {
     pub sources: Vec<PixelSource>,
     /// What each source is.
     pub info: Vec<SourceInfo>,
-    /// The probe with the sources' excess taken out.
-    pub remainder: Probe,
+    /// The pixels the sources were taken from, by index, each with what is left there: the
+    /// remainder differs from the probe only in these.
+    pub changes: Vec<(usize, Rgb<f32>)>,
+}
+
+impl Split {
+    /// The probe with the sources' excess taken out: a copy of `probe`, the probe this split
+    /// was made from, with [`Split::changes`] applied.
+    pub fn remainder(&self, probe: &Probe) -> Result<Probe, Error> {
+        let mut image = probe.image().clone();
+        for &(i, left) in &self.changes {
+            image.set(i % image.width(), i / image.width(), left);
+        }
+        Probe::new(image, probe.geometry().mapping(), probe.world_from_probe())
+    }
 }
 
 /// Finds the compact bright sources of `probe` (at most `params.max_sources`, each brighter
 /// than `params.threshold` times the mean) and takes them out: the split the hybrid method
 /// integrates, and what visibility traces shadow rays toward.
 pub fn split(probe: &Probe, params: &HybridParams) -> Result<Split, Error> {
-    let omega = probe.geometry().solid_angles();
+    let omega = PixelOmega::of(probe.geometry());
     let (clusters, candidate) = find_clusters(probe, &omega, params);
-    // Each source reads only the probe, so the sources are taken side by side, and beside
-    // the copy of the probe that becomes the remainder.
-    let (mut remainder, taken) = relume_probe::par::join(
-        || probe.image().clone(),
-        || -> Vec<Taken> {
-            clusters.par_iter().map(|cluster| take_source(probe, &omega, cluster, &candidate)).collect()
-        },
-    );
-    let mut sources = Vec::with_capacity(taken.len());
-    let mut info = Vec::with_capacity(taken.len());
+    // Each source reads only the probe, so the sources are taken side by side.
+    let taken: Vec<Taken> =
+        clusters.par_iter().map(|cluster| take_source(probe, &omega, cluster, &candidate)).collect();
+    let mut split = Split { sources: Vec::new(), info: Vec::new(), changes: Vec::new() };
     for one in taken {
-        for (i, left) in one.left {
-            remainder.set(i % remainder.width(), i / remainder.width(), left);
-        }
-        sources.push(one.source);
-        info.push(one.info);
+        split.changes.extend(one.left);
+        split.sources.push(one.source);
+        split.info.push(one.info);
     }
-    let g = probe.geometry();
-    let remainder = Probe::new(remainder, g.mapping(), probe.world_from_probe())?;
-    Ok(Split { sources, info, remainder })
+    Ok(split)
+}
+
+/// Each pixel's exact solid angle, as [`relume_probe::Geometry::solid_angles`] gives it; a
+/// lat-long's rows share theirs, so it keeps one value per row rather than 8 bytes per pixel.
+enum PixelOmega {
+    Rows { width: usize, rows: Vec<f64> },
+    Pixels(Vec<f64>),
+}
+
+impl PixelOmega {
+    fn of(g: &relume_probe::Geometry) -> PixelOmega {
+        if g.mapping() == relume_probe::Mapping::LatLong {
+            let rows = (0..g.height()).map(|y| g.solid_angle(0, y)).collect();
+            return PixelOmega::Rows { width: g.width(), rows };
+        }
+        PixelOmega::Pixels(g.solid_angles())
+    }
+
+    fn at(&self, i: usize) -> f64 {
+        match self {
+            PixelOmega::Rows { width, rows } => rows[i / width],
+            PixelOmega::Pixels(all) => all[i],
+        }
+    }
 }
 
 impl HybridIrradiance {
     /// Extracts the sources of `probe` and projects the remainder.
     pub fn new(probe: &Probe, params: &HybridParams) -> Result<HybridIrradiance, Error> {
-        HybridIrradiance::from_split(&split(probe, params)?, params.remainder)
+        HybridIrradiance::from_split(probe, &split(probe, params)?, params.remainder)
     }
 
-    /// The hybrid over a split already made: `auto` splits a probe once for the reference and
-    /// every hybrid candidate.
-    pub fn from_split(split: &Split, remainder: Remainder) -> Result<HybridIrradiance, Error> {
-        let rest = &split.remainder;
+    /// The hybrid over a split of `probe` already made: `auto` splits a probe once for the
+    /// reference and every hybrid candidate.
+    pub fn from_split(probe: &Probe, split: &Split, remainder: Remainder) -> Result<HybridIrradiance, Error> {
         let remainder = match remainder {
-            Remainder::Sh(order) => RemainderIrradiance::Sh(crate::sh_from_probe(rest, order, Window::None)?),
-            Remainder::Exact(level) => RemainderIrradiance::Exact(ExactIrradiance::new(rest, level)?),
+            Remainder::Sh(order) => {
+                RemainderIrradiance::Sh(crate::sh_from_probe(&split.remainder(probe)?, order, Window::None)?)
+            }
+            // Averaged blocks need no copy of the probe: only the blocks the sources touched
+            // are summed again.
+            Remainder::Exact(level) if level > 0 => {
+                let cells =
+                    crate::samples::Cells::from_probe(probe, level)?.with_changes(probe, &split.changes)?;
+                RemainderIrradiance::Exact(ExactIrradiance::from_source(cells.into_source()))
+            }
+            Remainder::Exact(_) => {
+                RemainderIrradiance::Exact(ExactIrradiance::new(&split.remainder(probe)?, 0)?)
+            }
         };
         Ok(HybridIrradiance::from_parts(split, sources_irradiance(split), remainder))
     }
@@ -169,20 +206,23 @@ pub(crate) fn sources_irradiance(split: &Split) -> std::sync::Arc<ExactIrradianc
 }
 
 /// The compact bright clusters of `probe`, most powerful first and at most `max_sources`, and
-/// the mask of pixels bright enough to belong to one.
-fn find_clusters(probe: &Probe, omega: &[f64], params: &HybridParams) -> (Vec<Vec<usize>>, Vec<bool>) {
+/// the set of pixels bright enough to belong to one.
+fn find_clusters(probe: &Probe, omega: &PixelOmega, params: &HybridParams) -> (Vec<Vec<usize>>, Bright) {
     let g = probe.geometry();
     let (w, h) = (g.width(), g.height());
     let image = probe.image();
-    // Row sums, added in row order so that the mean does not depend on the thread count.
-    let rows: Vec<[f64; 2]> = (0..h)
+    // Row sums, added in row order so that the mean does not depend on the thread count, and
+    // each row's brightest pixel, so that only rows that can hold a source are searched.
+    let rows: Vec<[f64; 3]> = (0..h)
         .into_par_iter()
         .map(|y| {
-            let mut sum = [0.0f64; 2];
+            let mut sum = [0.0f64, 0.0, f64::NEG_INFINITY];
             for x in (0..w).filter(|&x| g.is_valid(x, y)) {
                 let i = y * w + x;
-                sum[0] += luminance(image.pixels()[i]).max(0.0) as f64 * omega[i];
-                sum[1] += omega[i];
+                let lum = luminance(image.pixels()[i]);
+                sum[0] += lum.max(0.0) as f64 * omega.at(i);
+                sum[1] += omega.at(i);
+                sum[2] = sum[2].max(lum as f64);
             }
             sum
         })
@@ -190,20 +230,31 @@ fn find_clusters(probe: &Probe, omega: &[f64], params: &HybridParams) -> (Vec<Ve
     let (lum_power, total_omega) = rows.iter().fold((0.0, 0.0), |(p, o), r| (p + r[0], o + r[1]));
     let mean = lum_power / total_omega.max(1e-30);
     let cut = (params.threshold as f64 * mean).max(f64::MIN_POSITIVE);
-    let candidate: Vec<bool> = (0..w * h)
-        .into_par_iter()
-        .with_min_len(4096)
-        .map(|i| luminance(image.pixels()[i]) as f64 >= cut && g.is_valid(i % w, i / w))
+    let candidates: Vec<usize> = (0..h)
+        .filter(|&y| rows[y][2] >= cut)
+        .flat_map(|y| (y * w..(y + 1) * w).filter(|&i| g.is_valid(i % w, i / w)))
+        .filter(|&i| luminance(image.pixels()[i]) as f64 >= cut)
         .collect();
+    let bright = Bright(candidates.iter().copied().collect());
     let wraps = g.mapping() == relume_probe::Mapping::LatLong;
-    let clusters = components(&candidate, w, h, wraps);
+    let clusters = components(&candidates, &bright, w, h, wraps);
     let power_of =
-        |c: &Vec<usize>| c.iter().map(|&i| luminance(image.pixels()[i]) as f64 * omega[i]).sum::<f64>();
+        |c: &Vec<usize>| c.iter().map(|&i| luminance(image.pixels()[i]) as f64 * omega.at(i)).sum::<f64>();
     let mut ranked: Vec<(f64, Vec<usize>)> = clusters.into_iter().map(|c| (power_of(&c), c)).collect();
     ranked.sort_by(|a, b| b.0.total_cmp(&a.0));
     let mut clusters: Vec<Vec<usize>> = ranked.into_iter().map(|(_, c)| c).collect();
     clusters.truncate(params.max_sources);
-    (clusters, candidate)
+    (clusters, bright)
+}
+
+/// The pixels bright enough to belong to a source: few, so a set rather than a mask over the
+/// whole probe.
+struct Bright(std::collections::HashSet<usize>);
+
+impl Bright {
+    fn contains(&self, i: usize) -> bool {
+        self.0.contains(&i)
+    }
 }
 
 /// One cluster taken out of the probe.
@@ -217,7 +268,7 @@ struct Taken {
 
 /// One cluster's excess over its ring background, split into sub-pixels so that a normal's
 /// horizon clips it finely, what it leaves at its pixels, and its report.
-fn take_source(probe: &Probe, omega: &[f64], cluster: &[usize], candidate: &[bool]) -> Taken {
+fn take_source(probe: &Probe, omega: &PixelOmega, cluster: &[usize], candidate: &Bright) -> Taken {
     let g = probe.geometry();
     let (w, h) = (g.width(), g.height());
     let image = probe.image();
@@ -252,37 +303,36 @@ fn take_source(probe: &Probe, omega: &[f64], cluster: &[usize], candidate: &[boo
             }
         }
         for c in 0..3 {
-            power[c] += excess[c] as f64 * omega[i];
+            power[c] += excess[c] as f64 * omega.at(i);
         }
         if let Some(d) = g.pixel_direction(x, y) {
             let d = d.rotated(&rotation).vec();
-            dir += glam::DVec3::new(d.x as f64, d.y as f64, d.z as f64) * omega[i];
+            dir += glam::DVec3::new(d.x as f64, d.y as f64, d.z as f64) * omega.at(i);
         }
-        cluster_omega += omega[i];
+        cluster_omega += omega.at(i);
     }
     let direction = Direction::new(dir.as_vec3()).unwrap_or(Direction::Y);
     let info = SourceInfo { direction, solid_angle: cluster_omega, power, pixels: cluster.len() };
     Taken { source: sources, left, info }
 }
 
-/// 8-connected components of the marked pixels; lat-long maps wrap around in x.
-fn components(marked: &[bool], w: usize, h: usize, wraps: bool) -> Vec<Vec<usize>> {
-    // A pixel leaves `open` when it joins a component.
-    let mut open = marked.to_vec();
+/// 8-connected components of the marked pixels, `marked` in ascending order, each found from
+/// its first pixel; lat-long maps wrap around in x.
+fn components(marked: &[usize], set: &Bright, w: usize, h: usize, wraps: bool) -> Vec<Vec<usize>> {
+    // A pixel is taken when it joins a component.
+    let mut taken = std::collections::HashSet::new();
     let mut out = Vec::new();
-    for start in 0..marked.len() {
-        if !open[start] {
+    for &start in marked {
+        if !taken.insert(start) {
             continue;
         }
         let mut members = vec![start];
-        open[start] = false;
         let mut next = 0;
         while next < members.len() {
             let i = members[next];
             next += 1;
             for j in neighbours(i, w, h, wraps) {
-                if open[j] {
-                    open[j] = false;
+                if set.contains(j) && taken.insert(j) {
                     members.push(j);
                 }
             }
@@ -309,7 +359,7 @@ fn neighbours(i: usize, w: usize, h: usize, wraps: bool) -> impl Iterator<Item =
 /// Mean radiance of the unmarked pixels touching the cluster: its local background.
 fn ring_mean(
     cluster: &[usize],
-    marked: &[bool],
+    marked: &Bright,
     image: &HdrImage,
     w: usize,
     h: usize,
@@ -320,7 +370,7 @@ fn ring_mean(
     let mut seen = std::collections::HashSet::new();
     for &i in cluster {
         for j in neighbours(i, w, h, wraps) {
-            if !marked[j] && seen.insert(j) {
+            if !marked.contains(j) && seen.insert(j) {
                 let p = image.pixels()[j];
                 for c in 0..3 {
                     sum[c] += p[c].max(0.0) as f64;

@@ -62,16 +62,19 @@ impl PixelSource {
         rotation: glam::Mat3,
         block: usize,
     ) -> (PixelSource, Vec<u32>) {
-        let (w, h) = (g.width(), g.height());
-        let columns = w.div_ceil(block);
-        // One row of blocks at a time; each block sums its valid pixels.
-        let rows: Vec<(PixelSource, Vec<u32>)> = (0..h.div_ceil(block))
+        let columns = g.width().div_ceil(block);
+        // One row of blocks at a time, read pixel row by pixel row: each block still sums its
+        // pixels in row order, as `BlockSum::of` does.
+        let rows: Vec<(PixelSource, Vec<u32>)> = (0..g.height().div_ceil(block))
             .into_par_iter()
             .map(|by| {
+                let sums = match tables {
+                    PixelTables::LatLong(t) => row_of_blocks(g, image, block, by, |x, y| t.pixel(x, y)),
+                    _ => row_of_blocks(g, image, block, by, |x, y| tables.pixel(g, x, y)),
+                };
                 let mut out = PixelSource::default();
                 let mut index = Vec::new();
-                for bx in 0..columns {
-                    let BlockSum { v, omega, power } = BlockSum::of(g, image, tables, block, (bx, by));
+                for (bx, BlockSum { v, omega, power }) in sums.into_iter().enumerate() {
                     if omega <= 0.0 {
                         continue;
                     }
@@ -97,6 +100,37 @@ impl PixelSource {
     }
 }
 
+/// The sums of every block in the row of blocks `by`, from `pixel`'s vector solid angles and
+/// solid angles.
+fn row_of_blocks(
+    g: &Geometry,
+    image: &HdrImage,
+    block: usize,
+    by: usize,
+    pixel: impl Fn(usize, usize) -> ([f64; 3], f64),
+) -> Vec<BlockSum> {
+    let w = g.width();
+    let mut sums: Vec<BlockSum> =
+        (0..w.div_ceil(block)).map(|_| BlockSum { v: [0.0; 3], omega: 0.0, power: [0.0; 3] }).collect();
+    for y in by * block..((by + 1) * block).min(g.height()) {
+        let row = &image.pixels()[y * w..(y + 1) * w];
+        for (x, l) in row.iter().enumerate() {
+            if !g.is_valid(x, y) {
+                continue;
+            }
+            let (pv, po) = pixel(x, y);
+            // Blocks are powers of two: a shift, where a division took a quarter of the time.
+            let sum = &mut sums[x >> block.trailing_zeros()];
+            for c in 0..3 {
+                sum.v[c] += pv[c];
+                sum.power[c] += l[c] as f64 * po;
+            }
+            sum.omega += po;
+        }
+    }
+    sums
+}
+
 /// One block's summed vector solid angle, solid angle and power, over its valid pixels.
 struct BlockSum {
     v: [f64; 3],
@@ -105,10 +139,11 @@ struct BlockSum {
 }
 
 impl BlockSum {
-    /// The sums of the `block × block` block at (`bx`, `by`), in row order.
+    /// The sums of the `block × block` block at (`bx`, `by`), in row order, of the radiance
+    /// `value` gives each pixel.
     fn of(
         g: &Geometry,
-        image: &HdrImage,
+        value: &impl Fn(usize, usize) -> Rgb<f32>,
         tables: &PixelTables,
         block: usize,
         (bx, by): (usize, usize),
@@ -121,7 +156,7 @@ impl BlockSum {
                     continue;
                 }
                 let (pv, po) = tables.pixel(g, x, y);
-                let l = image.get(x, y);
+                let l = value(x, y);
                 for c in 0..3 {
                     sum.v[c] += pv[c];
                     sum.power[c] += l[c] as f64 * po;
@@ -169,34 +204,40 @@ impl Cells {
         Ok(Cells { level, grid, index, source })
     }
 
-    /// The cells of `after`, a probe that differs from `before` (the probe these cells were
-    /// made from) only in some pixels' radiance, as the split leaves its remainder: the blocks
-    /// that hold a changed pixel are summed again, the rest are kept. Equal to
-    /// [`Cells::from_probe`] of `after`, at the cost of comparing the two images.
-    pub fn with_changes(&self, before: &Probe, after: &Probe) -> Result<Cells, Error> {
-        let g = *after.geometry();
-        let same = *before.geometry() == g && before.world_from_probe() == after.world_from_probe();
-        if self.level == 0 || !same {
-            return Cells::from_probe(after, self.level);
-        }
-        let (old, new) = (before.image().pixels(), after.image().pixels());
-        let (block, w) = (1usize << self.level, g.width());
-        let changed = |bx: usize, by: usize| {
-            (by * block..((by + 1) * block).min(g.height())).any(|y| {
-                let row = y * w + bx * block..y * w + ((bx + 1) * block).min(w);
-                old[row.clone()] != new[row]
-            })
-        };
-        let tables = PixelTables::new(&g);
+    /// The cells of `probe`, the probe these cells were made from, after `changes` (pixel
+    /// index and new radiance, as the split leaves its remainder): the blocks that hold a
+    /// changed pixel are summed again, the rest are kept. Equal, bit for bit, to
+    /// [`Cells::from_probe`] of the changed probe, without making it.
+    pub fn with_changes(&self, probe: &Probe, changes: &[(usize, Rgb<f32>)]) -> Result<Cells, Error> {
         let mut cells = self.clone();
-        let columns = self.grid.0;
-        cells.source.radiance.par_iter_mut().zip(&self.index).for_each(|(radiance, &i)| {
-            let (bx, by) = (i as usize % columns, i as usize / columns);
-            if changed(bx, by) {
-                let BlockSum { omega, power, .. } = BlockSum::of(&g, after.image(), &tables, block, (bx, by));
-                *radiance = power.map(|p| (p / omega) as f32);
+        let g = *probe.geometry();
+        let w = g.width();
+        let at = |block: usize| self.index.binary_search(&(block as u32)).ok();
+        if self.level == 0 {
+            // One cell per valid pixel, holding its radiance as it is.
+            for &(i, l) in changes {
+                if let Some(k) = at(i) {
+                    cells.source.radiance[k] = l;
+                }
             }
-        });
+            return Ok(cells);
+        }
+        let changed: std::collections::HashMap<usize, Rgb<f32>> = changes.iter().copied().collect();
+        let value =
+            |x: usize, y: usize| changed.get(&(y * w + x)).copied().unwrap_or(probe.image().get(x, y));
+        let mut blocks: Vec<usize> = changes
+            .iter()
+            .map(|&(i, _)| ((i / w) >> self.level) * self.grid.0 + ((i % w) >> self.level))
+            .collect();
+        blocks.sort_unstable();
+        blocks.dedup();
+        let tables = PixelTables::new(&g);
+        for block in blocks {
+            let Some(k) = at(block) else { continue };
+            let corner = (block % self.grid.0, block / self.grid.0);
+            let BlockSum { omega, power, .. } = BlockSum::of(&g, &value, &tables, 1 << self.level, corner);
+            cells.source.radiance[k] = power.map(|p| (p / omega) as f32);
+        }
         Ok(cells)
     }
 
@@ -552,8 +593,8 @@ mod tests {
             let split = crate::split(&probe, &Default::default()).unwrap();
             assert!(!split.sources.is_empty(), "{mapping:?}: the sun was not found");
             let cells = Cells::from_probe(&probe, 2).unwrap();
-            let changed = cells.with_changes(&probe, &split.remainder).unwrap();
-            let direct = Cells::from_probe(&split.remainder, 2).unwrap();
+            let changed = cells.with_changes(&probe, &split.changes).unwrap();
+            let direct = Cells::from_probe(&split.remainder(&probe).unwrap(), 2).unwrap();
             assert_eq!(changed.index, direct.index, "{mapping:?}");
             assert_eq!(changed.source().radiance, direct.source().radiance, "{mapping:?}");
             assert_ne!(changed.source().radiance, cells.source().radiance, "{mapping:?}");

@@ -284,6 +284,27 @@ fn sources_on_the_image_border_are_extracted() {
     }
 }
 
+#[test]
+fn a_source_just_over_the_threshold_is_found_whole_and_one_just_under_is_not() {
+    // A white sky of 1 with two 3 × 3 patches: 25 and 19, either side of the cut, which is 20
+    // times the solid-angle-weighted mean (1.002 here). The split searches only rows whose
+    // brightest pixel passes the cut, so a faint source tests that search.
+    let (w, h) = (256, 128);
+    let mut img = HdrImage::filled(w, h, [1.0; 3]);
+    for (x0, y0, l) in [(40, 60, 25.0), (180, 50, 19.0)] {
+        for (dx, dy) in (0..3).flat_map(|dy| (0..3).map(move |dx| (dx, dy))) {
+            img.set(x0 + dx, y0 + dy, [l; 3]);
+        }
+    }
+    let probe = Probe::new(img, Mapping::LatLong, Rotation::IDENTITY).unwrap();
+    let split = relume_prefilter::split(&probe, &HybridParams::default()).unwrap();
+    assert_eq!(split.info.len(), 1, "{:?}", split.info);
+    assert_eq!(split.info[0].pixels, 9);
+    // The ring around the patch is the sky: each pixel keeps 1 and gives up 24.
+    assert_eq!(split.changes.len(), 9);
+    assert!(split.changes.iter().all(|&(i, left)| i / w >= 60 && i / w < 63 && left == [1.0; 3]));
+}
+
 /// A lossy DCT codec's ringing beside a sun, as DWAB leaves it (−3400 beside a 22,000 sun in
 /// the shared pmndrs probes): in the sun's 8 × 8 block, a checkerboard that decays within two
 /// pixels of the sun, from ±15% of it, with no DC term — DCT quantisation keeps block means.

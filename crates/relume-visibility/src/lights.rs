@@ -38,7 +38,7 @@ impl Lights {
             lights.push_grouped(source);
         }
         lights.compact = lights.directions.len();
-        lights.push_each(&coarse(&parts.remainder)?);
+        lights.push_each(&coarse(&parts.remainder(probe)?)?);
         Ok(lights)
     }
 
