@@ -5,6 +5,7 @@ use std::time::Instant;
 
 use anyhow::{Result, bail};
 use relume_prefilter::metrics::measure;
+use relume_prefilter::samples::Cells;
 use relume_prefilter::{
     HybridParams, Irradiance, McLookup, McParams, McSampling, Method, Remainder, Window, auto, build,
 };
@@ -63,6 +64,9 @@ pub struct Selection {
     pub error: Option<ErrorEstimate>,
     /// What the error was measured against.
     pub reference: Option<Reference>,
+    /// The probe read into cells at the reference's level, where a named method's reference
+    /// read them: what the ringing check takes its exact minimum from.
+    pub cells: Option<Cells>,
     /// With auto: every candidate tried.
     pub tried: Option<Vec<Trial>>,
     /// Missed tolerances.
@@ -90,16 +94,20 @@ pub fn select(
             method,
             error: None,
             reference: None,
+            cells: None,
             tried: None,
             warnings: vec![],
         });
     }
     // The reference first, and dropped before the method is built: the peak memory is the
-    // larger of the two, not their sum (a 4k probe's exact quadrature holds 24 B per pixel,
-    // the reference's split 21).
+    // larger of the two, not their sum (a 4k probe's exact quadrature holds 24 B per pixel).
+    // The probe's cells stay: the ringing check reads its exact minimum from them.
     let t = Instant::now();
-    let values = auto::reference(probe)?.eval_batch(validation);
-    let reference = Reference::new(auto::reference_level(probe), t.elapsed().as_secs_f64());
+    let cells = Cells::from_probe(probe, auto::reference_level(probe))?;
+    let read_seconds = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let values = auto::reference_from_cells(probe, &cells)?.eval_batch(validation);
+    let reference = Reference::new(auto::reference_level(probe), t.elapsed().as_secs_f64(), read_seconds);
     let irradiance = build(probe, &method)?;
     let error = measure(irradiance.as_ref(), validation, &values);
     let mut warnings = Vec::new();
@@ -113,7 +121,15 @@ pub fn select(
         ));
     }
     let error = Some(ErrorEstimate::new(&error, normals));
-    Ok(Selection { method, irradiance, error, reference: Some(reference), tried: None, warnings })
+    Ok(Selection {
+        method,
+        irradiance,
+        error,
+        reference: Some(reference),
+        cells: Some(cells),
+        tried: None,
+        warnings,
+    })
 }
 
 /// `auto`'s choice within `tolerance`, with everything it tried.
@@ -148,7 +164,12 @@ fn select_auto(
         method: choice.chosen.method.clone(),
         irradiance: choice.irradiance,
         error: Some(ErrorEstimate::new(&choice.chosen.error, normals)),
-        reference: Some(Reference::new(choice.reference_level, choice.reference_seconds)),
+        reference: Some(Reference::new(
+            choice.reference_level,
+            choice.reference_seconds,
+            choice.read_seconds,
+        )),
+        cells: None,
         tried: Some(tried),
         warnings,
     })

@@ -81,18 +81,23 @@ pub struct Reference {
     pub remainder: String,
     /// How the compact sources are integrated.
     pub sources: &'static str,
-    /// Time to build and evaluate it.
+    /// Time to build and evaluate it from the probe's cells.
     pub ms: f64,
+    /// Time to read the probe into those cells, which other work shares: the ringing check
+    /// for a named method, every trial for auto.
+    pub read_ms: f64,
 }
 
 impl Reference {
-    /// The reference at exact `level`, which took `seconds`.
-    pub fn new(level: u32, seconds: f64) -> Reference {
+    /// The reference at exact `level`, which took `seconds` beyond `read_seconds` for reading
+    /// the probe into cells.
+    pub fn new(level: u32, seconds: f64, read_seconds: f64) -> Reference {
         Reference {
             method: "hybrid",
             remainder: format!("exact{level}"),
             sources: "exact, up to 4x4 sub-pixels",
             ms: seconds * 1e3,
+            read_ms: read_seconds * 1e3,
         }
     }
 }

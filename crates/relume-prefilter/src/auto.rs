@@ -10,7 +10,7 @@ use crate::metrics::{ErrorStats, compare, measure};
 use crate::samples::Cells;
 use crate::{
     Error, ExactIrradiance, HybridIrradiance, HybridParams, Irradiance, McLookup, McParams, McSampling,
-    Method, Remainder, ShIrradiance, Split, TableIrradiance, Window, build, split,
+    Method, Remainder, ShIrradiance, Split, TableIrradiance, Window, build, split_lit,
 };
 
 /// One candidate that `auto` built and measured.
@@ -45,8 +45,11 @@ pub struct Choice {
     pub meets_tolerance: bool,
     /// Every candidate in the order tried.
     pub tried: Vec<Trial>,
-    /// Seconds spent on the reference.
+    /// Seconds spent on the reference, beyond reading the probe into cells.
     pub reference_seconds: f64,
+    /// Seconds spent reading the probe into cells at the reference level, which the reference
+    /// and every candidate built from cells share.
+    pub read_seconds: f64,
     /// The level of the exact quadrature used as the reference.
     pub reference_level: u32,
 }
@@ -150,12 +153,23 @@ pub const REFERENCE_CELLS: usize = 1 << 14;
 /// Fibonacci normals: 0.02% (Venice) and 0.06% (kiara_1_dawn) at level 2; 0.5% on a 384² mirror
 /// ball of a sky with a 1.5° sun, where exact level 1 alone is 1.5% off.
 pub fn reference(probe: &Probe) -> Result<HybridIrradiance, Error> {
-    reference_from_split(probe, &split(probe, &HybridParams::default())?)
+    reference_from_cells(probe, &Cells::from_probe(probe, reference_level(probe))?)
 }
 
-/// [`reference()`] over the probe's split by the default hybrid parameters.
-fn reference_from_split(probe: &Probe, split: &Split) -> Result<HybridIrradiance, Error> {
-    HybridIrradiance::from_split(probe, split, Remainder::Exact(reference_level(probe)))
+/// [`reference()`] from `cells`, the probe read at [`reference_level`] by a caller that uses
+/// them for more (the CLI's ringing check): the pixels are read once for both.
+pub fn reference_from_cells(probe: &Probe, cells: &Cells) -> Result<HybridIrradiance, Error> {
+    if cells.level() != reference_level(probe) {
+        return Err(Error::parameter(
+            "cells",
+            format!("the reference reads cells at level {}, not {}", reference_level(probe), cells.level()),
+        ));
+    }
+    let split = split_lit(probe, &HybridParams::default(), cells.light())?;
+    let rest = cells.with_changes(probe, &split.changes)?;
+    let exact = ExactIrradiance::from_source(rest.into_source());
+    let sources = crate::hybrid::sources_irradiance(&split);
+    Ok(HybridIrradiance::from_parts(&split, sources, RemainderIrradiance::Exact(exact)))
 }
 
 /// The candidates worth trying on a probe, cheapest estimate first. Two kinds are left out
@@ -189,15 +203,18 @@ struct Shared {
 }
 
 impl Shared {
-    fn new(probe: &Probe) -> Result<Shared, Error> {
-        let split = split(probe, &HybridParams::default())?;
+    /// The shared parts, and the seconds spent reading the probe into cells.
+    fn new(probe: &Probe) -> Result<(Shared, f64), Error> {
         let level = reference_level(probe);
+        let t = Instant::now();
         let cells = Cells::from_probe(probe, level)?;
+        let read = t.elapsed().as_secs_f64();
+        let split = split_lit(probe, &HybridParams::default(), cells.light())?;
         // The remainder differs from the probe only where the sources were: only those
         // blocks are summed again.
         let rest = cells.with_changes(probe, &split.changes)?;
         let sources = crate::hybrid::sources_irradiance(&split);
-        Ok(Shared { cells, rest, split, sources, geometry: *probe.geometry() })
+        Ok((Shared { cells, rest, split, sources, geometry: *probe.geometry() }, read))
     }
 
     /// [`reference()`], from the shared cells.
@@ -262,10 +279,10 @@ pub fn choose(
         return Err(Error::parameter("validation", "auto needs at least one validation normal"));
     }
     let t0 = Instant::now();
-    let shared = Shared::new(probe)?;
+    let (shared, read_seconds) = Shared::new(probe)?;
     let exact_reference = shared.reference();
     let reference = exact_reference.eval_batch(validation);
-    let reference_seconds = t0.elapsed().as_secs_f64();
+    let reference_seconds = t0.elapsed().as_secs_f64() - read_seconds;
     let mut tried = Vec::new();
     let mut best: Option<(Trial, Box<dyn Irradiance>)> = None;
     let mut terminators = None;
@@ -313,7 +330,15 @@ pub fn choose(
         }
     };
     let reference_level = reference_level(probe);
-    Ok(Choice { irradiance, chosen, meets_tolerance, tried, reference_seconds, reference_level })
+    Ok(Choice {
+        irradiance,
+        chosen,
+        meets_tolerance,
+        tried,
+        reference_seconds,
+        read_seconds,
+        reference_level,
+    })
 }
 
 /// A candidate's values on the validation normals, and the reference's there.

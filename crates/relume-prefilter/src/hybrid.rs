@@ -117,10 +117,33 @@ impl Split {
 /// integrates, and what visibility traces shadow rays toward.
 pub fn split(probe: &Probe, params: &HybridParams) -> Result<Split, Error> {
     let omega = PixelOmega::of(probe.geometry());
-    let (clusters, candidate) = find_clusters(probe, &omega, params);
+    split_with(probe, params, &omega, &row_light(probe, &omega))
+}
+
+/// [`split`] with each pixel row's light already measured, as [`Cells::light`] gives it when
+/// the cells were read from `probe`: the split then reads only the rows that can hold a source.
+///
+/// [`Cells::light`]: crate::samples::Cells::light
+pub fn split_lit(probe: &Probe, params: &HybridParams, light: &[RowLight]) -> Result<Split, Error> {
+    if light.len() != probe.geometry().height() {
+        return Err(Error::parameter(
+            "light",
+            format!("{} rows of light for a probe of {} rows", light.len(), probe.geometry().height()),
+        ));
+    }
+    split_with(probe, params, &PixelOmega::of(probe.geometry()), light)
+}
+
+fn split_with(
+    probe: &Probe,
+    params: &HybridParams,
+    omega: &PixelOmega,
+    light: &[RowLight],
+) -> Result<Split, Error> {
+    let (clusters, candidate) = find_clusters(probe, omega, light, params);
     // Each source reads only the probe, so the sources are taken side by side.
     let taken: Vec<Taken> =
-        clusters.par_iter().map(|cluster| take_source(probe, &omega, cluster, &candidate)).collect();
+        clusters.par_iter().map(|cluster| take_source(probe, omega, cluster, &candidate)).collect();
     let mut split = Split { sources: Vec::new(), info: Vec::new(), changes: Vec::new() };
     for one in taken {
         split.changes.extend(one.left);
@@ -207,31 +230,21 @@ pub(crate) fn sources_irradiance(split: &Split) -> std::sync::Arc<ExactIrradianc
 
 /// The compact bright clusters of `probe`, most powerful first and at most `max_sources`, and
 /// the set of pixels bright enough to belong to one.
-fn find_clusters(probe: &Probe, omega: &PixelOmega, params: &HybridParams) -> (Vec<Vec<usize>>, Bright) {
+fn find_clusters(
+    probe: &Probe,
+    omega: &PixelOmega,
+    rows: &[RowLight],
+    params: &HybridParams,
+) -> (Vec<Vec<usize>>, Bright) {
     let g = probe.geometry();
     let (w, h) = (g.width(), g.height());
     let image = probe.image();
-    // Row sums, added in row order so that the mean does not depend on the thread count, and
-    // each row's brightest pixel, so that only rows that can hold a source are searched.
-    let rows: Vec<[f64; 3]> = (0..h)
-        .into_par_iter()
-        .map(|y| {
-            let mut sum = [0.0f64, 0.0, f64::NEG_INFINITY];
-            for x in (0..w).filter(|&x| g.is_valid(x, y)) {
-                let i = y * w + x;
-                let lum = luminance(image.pixels()[i]);
-                sum[0] += lum.max(0.0) as f64 * omega.at(i);
-                sum[1] += omega.at(i);
-                sum[2] = sum[2].max(lum as f64);
-            }
-            sum
-        })
-        .collect();
-    let (lum_power, total_omega) = rows.iter().fold((0.0, 0.0), |(p, o), r| (p + r[0], o + r[1]));
+    // Added in row order, so that the mean does not depend on the thread count.
+    let (lum_power, total_omega) = rows.iter().fold((0.0, 0.0), |(p, o), r| (p + r.power, o + r.omega));
     let mean = lum_power / total_omega.max(1e-30);
     let cut = (params.threshold as f64 * mean).max(f64::MIN_POSITIVE);
     let candidates: Vec<usize> = (0..h)
-        .filter(|&y| rows[y][2] >= cut)
+        .filter(|&y| rows[y].brightest >= cut)
         .flat_map(|y| (y * w..(y + 1) * w).filter(|&i| g.is_valid(i % w, i / w)))
         .filter(|&i| luminance(image.pixels()[i]) as f64 >= cut)
         .collect();
@@ -245,6 +258,78 @@ fn find_clusters(probe: &Probe, omega: &PixelOmega, params: &HybridParams) -> (V
     let mut clusters: Vec<Vec<usize>> = ranked.into_iter().map(|(_, c)| c).collect();
     clusters.truncate(params.max_sources);
     (clusters, bright)
+}
+
+/// Each pixel row's light: its sums, and its brightest pixel, so that only rows that can hold
+/// a source are searched.
+fn row_light(probe: &Probe, omega: &PixelOmega) -> Vec<RowLight> {
+    let g = probe.geometry();
+    let w = g.width();
+    (0..g.height())
+        .into_par_iter()
+        .map(|y| {
+            let row = &probe.image().pixels()[y * w..(y + 1) * w];
+            match omega {
+                PixelOmega::Rows { rows, .. } => RowLight::latlong(row, rows[y]),
+                PixelOmega::Pixels(all) => {
+                    let mut light = RowLight::default();
+                    for (x, (l, o)) in row.iter().zip(&all[y * w..(y + 1) * w]).enumerate() {
+                        if g.is_valid(x, y) {
+                            light.add(*l, *o);
+                        }
+                    }
+                    light
+                }
+            }
+        })
+        .collect()
+}
+
+/// One pixel row's light, as the split measures the probe: Σ max(0, Y) Ω over its valid
+/// pixels, their Ω, and its brightest luminance Y.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RowLight {
+    power: f64,
+    omega: f64,
+    brightest: f64,
+}
+
+impl Default for RowLight {
+    fn default() -> RowLight {
+        RowLight { power: 0.0, omega: 0.0, brightest: f64::NEG_INFINITY }
+    }
+}
+
+impl RowLight {
+    /// Adds a valid pixel of radiance `l` and solid angle `omega`.
+    pub(crate) fn add(&mut self, l: Rgb<f32>, omega: f64) {
+        let lum = luminance(l);
+        self.power += lum.max(0.0) as f64 * omega;
+        self.omega += omega;
+        self.brightest = self.brightest.max(lum as f64);
+    }
+
+    /// A lat-long row, whose pixels are all valid and share one solid angle `omega`: the
+    /// luminance summed in four f64 lanes, so that the loop vectorises, and scaled once.
+    pub(crate) fn latlong(row: &[Rgb<f32>], omega: f64) -> RowLight {
+        let mut lanes = [0.0f64; 4];
+        let mut brightest = f32::NEG_INFINITY;
+        let (chunks, rest) = row.as_chunks::<4>();
+        for chunk in chunks {
+            for (lane, l) in lanes.iter_mut().zip(chunk) {
+                let lum = luminance(*l);
+                *lane += lum.max(0.0) as f64;
+                brightest = brightest.max(lum);
+            }
+        }
+        for l in rest {
+            let lum = luminance(*l);
+            lanes[0] += lum.max(0.0) as f64;
+            brightest = brightest.max(lum);
+        }
+        let sum = (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]);
+        RowLight { power: sum * omega, omega: omega * row.len() as f64, brightest: brightest as f64 }
+    }
 }
 
 /// The pixels bright enough to belong to a source: few, so a set rather than a mask over the

@@ -43,7 +43,9 @@ use relume_probe::par::prelude::*;
 use relume_probe::{Direction, HdrImage, Mapping, Probe};
 
 pub use crate::exact::ExactIrradiance;
-pub use crate::hybrid::{HybridIrradiance, HybridParams, Remainder, SourceInfo, Split, split};
+pub use crate::hybrid::{
+    HybridIrradiance, HybridParams, Remainder, RowLight, SourceInfo, Split, split, split_lit,
+};
 pub use crate::mc::{McIrradiance, McLookup, McParams, McSampling};
 pub use crate::sh::{ShIrradiance, Window};
 pub use crate::share::{share_of, unreliable_part};

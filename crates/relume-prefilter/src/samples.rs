@@ -5,6 +5,7 @@ use relume_probe::mapping::latlong;
 use relume_probe::par::prelude::*;
 use relume_probe::{Geometry, HdrImage, Mapping, Probe};
 
+use crate::hybrid::RowLight;
 use crate::{Error, Rgb};
 
 /// Valid pixels of a probe (or 2^K × 2^K blocks of them), structure-of-arrays so that the
@@ -61,16 +62,19 @@ impl PixelSource {
         tables: &PixelTables,
         rotation: glam::Mat3,
         block: usize,
-    ) -> (PixelSource, Vec<u32>) {
+    ) -> (PixelSource, Vec<u32>, Vec<RowLight>) {
         let columns = g.width().div_ceil(block);
         // One row of blocks at a time, read pixel row by pixel row: each block still sums its
         // pixels in row order, as `BlockSum::of` does.
-        let rows: Vec<(PixelSource, Vec<u32>)> = (0..g.height().div_ceil(block))
+        let rows: Vec<(PixelSource, Vec<u32>, Vec<RowLight>)> = (0..g.height().div_ceil(block))
             .into_par_iter()
             .map(|by| {
-                let sums = match tables {
-                    PixelTables::LatLong(t) => row_of_blocks(g, image, block, by, |x, y| t.pixel(x, y)),
-                    _ => row_of_blocks(g, image, block, by, |x, y| tables.pixel(g, x, y)),
+                let (sums, light) = match tables {
+                    PixelTables::LatLong(t) => {
+                        let omega = |y: usize| t.rows[y][2];
+                        row_of_blocks(g, image, block, by, |x, y| t.pixel(x, y), Some(&omega))
+                    }
+                    _ => row_of_blocks(g, image, block, by, |x, y| tables.pixel(g, x, y), None),
                 };
                 let mut out = PixelSource::default();
                 let mut index = Vec::new();
@@ -87,16 +91,18 @@ impl PixelSource {
                     out.radiance.push(power.map(|p| (p / omega) as f32));
                     index.push((by * columns + bx) as u32);
                 }
-                (out, index)
+                (out, index, light)
             })
             .collect();
         let mut all = PixelSource::default();
         let mut index = Vec::new();
-        for (r, i) in rows {
+        let mut light = Vec::with_capacity(g.height());
+        for (r, i, l) in rows {
             all.extend(r);
             index.extend(i);
+            light.extend(l);
         }
-        (all, index)
+        (all, index, light)
     }
 }
 
@@ -108,17 +114,25 @@ fn row_of_blocks(
     block: usize,
     by: usize,
     pixel: impl Fn(usize, usize) -> ([f64; 3], f64),
-) -> Vec<BlockSum> {
+    latlong_omega: Option<&dyn Fn(usize) -> f64>,
+) -> (Vec<BlockSum>, Vec<RowLight>) {
     let w = g.width();
     let mut sums: Vec<BlockSum> =
         (0..w.div_ceil(block)).map(|_| BlockSum { v: [0.0; 3], omega: 0.0, power: [0.0; 3] }).collect();
+    let mut lights = Vec::with_capacity(block);
     for y in by * block..((by + 1) * block).min(g.height()) {
         let row = &image.pixels()[y * w..(y + 1) * w];
+        // The row's light for the split, while the row is in cache.
+        let mut light =
+            latlong_omega.map_or_else(RowLight::default, |omega| RowLight::latlong(row, omega(y)));
         for (x, l) in row.iter().enumerate() {
             if !g.is_valid(x, y) {
                 continue;
             }
             let (pv, po) = pixel(x, y);
+            if latlong_omega.is_none() {
+                light.add(*l, po);
+            }
             // Blocks are powers of two: a shift, where a division took a quarter of the time.
             let sum = &mut sums[x >> block.trailing_zeros()];
             for c in 0..3 {
@@ -127,8 +141,9 @@ fn row_of_blocks(
             }
             sum.omega += po;
         }
+        lights.push(light);
     }
-    sums
+    (sums, lights)
 }
 
 /// One block's summed vector solid angle, solid angle and power, over its valid pixels.
@@ -179,6 +194,8 @@ pub struct Cells {
     /// Each source's block, row-major.
     index: Vec<u32>,
     source: PixelSource,
+    /// Each pixel row's light, measured as the cells were read: what the split searches.
+    light: Vec<RowLight>,
 }
 
 impl Cells {
@@ -195,13 +212,13 @@ impl Cells {
         // Lat-long pixels have closed-form vector solid angles, separable into row and column
         // factors; tabulating them keeps trigonometry out of the per-pixel loop.
         let tables = PixelTables::new(&g);
-        let (source, index) = if level == 0 {
+        let (source, index, light) = if level == 0 {
             PixelSource::pixels(&g, probe.image(), &tables, rotation)
         } else {
             PixelSource::blocks(&g, probe.image(), &tables, rotation, block)
         };
         let grid = (g.width().div_ceil(block), g.height().div_ceil(block));
-        Ok(Cells { level, grid, index, source })
+        Ok(Cells { level, grid, index, source, light })
     }
 
     /// The cells of `probe`, the probe these cells were made from, after `changes` (pixel
@@ -244,6 +261,12 @@ impl Cells {
     /// The level: blocks of 2^level pixels a side.
     pub fn level(&self) -> u32 {
         self.level
+    }
+
+    /// Each pixel row's light in the probe these cells were read from, as
+    /// [`crate::split_lit`] takes it: the split then reads only the rows that can hold a source.
+    pub fn light(&self) -> &[RowLight] {
+        &self.light
     }
 
     /// The sources.
@@ -292,7 +315,7 @@ impl Cells {
             source.radiance.push([3, 4, 5].map(|c| (sum[c] / sum[6]) as f32));
             index.push(i as u32);
         }
-        Ok(Cells { level, grid: (columns, rows), index, source })
+        Ok(Cells { level, grid: (columns, rows), index, source, light: self.light.clone() })
     }
 }
 
@@ -426,7 +449,7 @@ impl PixelSource {
         image: &HdrImage,
         tables: &PixelTables,
         rotation: glam::Mat3,
-    ) -> (PixelSource, Vec<u32>) {
+    ) -> (PixelSource, Vec<u32>, Vec<RowLight>) {
         let (w, h) = (g.width(), g.height());
         let n = w * h;
         let mut direction = vec![[0.0f32; 3]; n];
@@ -461,8 +484,27 @@ impl PixelSource {
             vector: [0, 1, 2].map(|c| keep.iter().map(|i| pick(i)[c]).collect()),
             radiance: keep.iter().map(|&i| image.pixels()[i]).collect(),
         };
-        (source, keep.iter().map(|&i| i as u32).collect())
+        (source, keep.iter().map(|&i| i as u32).collect(), row_lights(g, image, tables))
     }
+}
+
+/// Each pixel row's light, as [`row_of_blocks`] measures it.
+fn row_lights(g: &Geometry, image: &HdrImage, tables: &PixelTables) -> Vec<RowLight> {
+    let w = g.width();
+    (0..g.height())
+        .into_par_iter()
+        .map(|y| {
+            let row = &image.pixels()[y * w..(y + 1) * w];
+            if let PixelTables::LatLong(t) = tables {
+                return RowLight::latlong(row, t.rows[y][2]);
+            }
+            let mut light = RowLight::default();
+            for (x, l) in row.iter().enumerate().filter(|&(x, _)| g.is_valid(x, y)) {
+                light.add(*l, tables.pixel(g, x, y).1);
+            }
+            light
+        })
+        .collect()
 }
 
 /// Row and column factors of the lat-long pixels' exact vector solid angles: the integral of

@@ -288,21 +288,40 @@ fn sources_on_the_image_border_are_extracted() {
 fn a_source_just_over_the_threshold_is_found_whole_and_one_just_under_is_not() {
     // A white sky of 1 with two 3 × 3 patches: 25 and 19, either side of the cut, which is 20
     // times the solid-angle-weighted mean (1.002 here). The split searches only rows whose
-    // brightest pixel passes the cut, so a faint source tests that search.
-    let (w, h) = (256, 128);
-    let mut img = HdrImage::filled(w, h, [1.0; 3]);
-    for (x0, y0, l) in [(40, 60, 25.0), (180, 50, 19.0)] {
-        for (dx, dy) in (0..3).flat_map(|dy| (0..3).map(move |dx| (dx, dy))) {
-            img.set(x0 + dx, y0 + dy, [l; 3]);
+    // brightest pixel passes the cut, so a faint source tests that search; it measures the rows
+    // itself, or takes them from cells read at any level.
+    for (mapping, w, h) in [(Mapping::LatLong, 256, 128), (Mapping::MirrorBall, 128, 128)] {
+        let mut img = HdrImage::filled(w, h, [1.0; 3]);
+        for (x0, y0, l) in [(40, 60, 25.0), (80, 50, 19.0)] {
+            for (dx, dy) in (0..3).flat_map(|dy| (0..3).map(move |dx| (dx, dy))) {
+                img.set(x0 + dx, y0 + dy, [l; 3]);
+            }
+        }
+        let probe = Probe::new(img, mapping, Rotation::IDENTITY).unwrap();
+        let cells = |level| relume_prefilter::samples::Cells::from_probe(&probe, level).unwrap();
+        let params = HybridParams::default();
+        let splits = [
+            relume_prefilter::split(&probe, &params).unwrap(),
+            relume_prefilter::split_lit(&probe, &params, cells(0).light()).unwrap(),
+            relume_prefilter::split_lit(&probe, &params, cells(2).light()).unwrap(),
+        ];
+        for split in splits {
+            assert_eq!(split.info.len(), 1, "{mapping:?}: {:?}", split.info);
+            assert_eq!(split.info[0].pixels, 9, "{mapping:?}");
+            // The ring around the patch is the sky: each pixel keeps 1 and gives up 24.
+            assert_eq!(split.changes.len(), 9, "{mapping:?}");
+            assert!(split.changes.iter().all(|&(i, left)| (60..63).contains(&(i / w)) && left == [1.0; 3]));
         }
     }
-    let probe = Probe::new(img, Mapping::LatLong, Rotation::IDENTITY).unwrap();
-    let split = relume_prefilter::split(&probe, &HybridParams::default()).unwrap();
-    assert_eq!(split.info.len(), 1, "{:?}", split.info);
-    assert_eq!(split.info[0].pixels, 9);
-    // The ring around the patch is the sky: each pixel keeps 1 and gives up 24.
-    assert_eq!(split.changes.len(), 9);
-    assert!(split.changes.iter().all(|&(i, left)| i / w >= 60 && i / w < 63 && left == [1.0; 3]));
+}
+
+#[test]
+fn the_reference_refuses_cells_at_another_level() {
+    let probe = latlong(512, |_| [1.0; 3]);
+    let cells = relume_prefilter::samples::Cells::from_probe(&probe, 3).unwrap();
+    assert_eq!(auto::reference_level(&probe), 1);
+    let e = auto::reference_from_cells(&probe, &cells).err().expect("level 3 cells for a level 1 reference");
+    assert_eq!(e.kind(), relume_probe::ErrorKind::InvalidParameter, "{e}");
 }
 
 /// A lossy DCT codec's ringing beside a sun, as DWAB leaves it (−3400 beside a 22,000 sun in

@@ -73,6 +73,7 @@ pub struct ProbeStats {
 const MAX_SUBSAMPLES: usize = 64;
 
 /// Rec.709 luminance.
+#[inline]
 pub fn luminance(p: [f32; 3]) -> f32 {
     0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]
 }

@@ -60,7 +60,14 @@ fn ringing(
 ) -> Result<Ringing> {
     let dirs = fibonacci(NEGATIVITY);
     let Some(neg) = selection.irradiance.negativity(&dirs) else { return Ok(Ringing::default()) };
-    let exact_min = ExactIrradiance::new(probe, auto::reference_level(probe).max(4))?
+    // The reference's cells, where it read them, coarsened: the probe is not read again.
+    let level = auto::reference_level(probe).max(4);
+    let exact = match &selection.cells {
+        Some(cells) if cells.level() == level => ExactIrradiance::from_source(cells.source().clone()),
+        Some(cells) => ExactIrradiance::from_source(cells.coarsen(level, probe.geometry())?.into_source()),
+        None => ExactIrradiance::new(probe, level)?,
+    };
+    let exact_min = exact
         .eval_batch(&dirs)
         .iter()
         .map(|e| relume_probe::luminance(*e) as f64)

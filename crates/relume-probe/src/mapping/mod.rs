@@ -256,6 +256,7 @@ impl Geometry {
     }
 
     /// Whether pixel `(x, y)` stores a direction.
+    #[inline]
     pub fn is_valid(&self, x: usize, y: usize) -> bool {
         match &self.layout {
             Layout::LatLong(_) => true,
