@@ -167,7 +167,7 @@ pub fn reference_from_cells(probe: &Probe, cells: &Cells) -> Result<HybridIrradi
     }
     let split = split_lit(probe, &HybridParams::default(), cells.light())?;
     let rest = cells.with_changes(probe, &split.changes)?;
-    let exact = ExactIrradiance::from_source(rest.into_source());
+    let exact = ExactIrradiance::from_cells(&rest);
     let sources = crate::hybrid::sources_irradiance(&split);
     Ok(HybridIrradiance::from_parts(&split, sources, RemainderIrradiance::Exact(exact)))
 }
@@ -219,12 +219,12 @@ impl Shared {
 
     /// [`reference()`], from the shared cells.
     fn reference(&self) -> HybridIrradiance {
-        let exact = ExactIrradiance::from_source(self.rest.source().clone());
+        let exact = ExactIrradiance::from_cells(&self.rest);
         HybridIrradiance::from_parts(&self.split, self.sources.clone(), RemainderIrradiance::Exact(exact))
     }
 
     fn exact(&self, cells: &Cells, level: u32) -> Result<ExactIrradiance, Error> {
-        Ok(ExactIrradiance::from_source(cells.coarsen(level, &self.geometry)?.into_source()))
+        Ok(ExactIrradiance::from_cells(&cells.coarsen(level, &self.geometry)?))
     }
 
     /// `method`, from the shared parts where it can be; a method they cannot give (Monte

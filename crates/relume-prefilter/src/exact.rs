@@ -3,7 +3,7 @@
 use relume_probe::par::prelude::*;
 use relume_probe::{Direction, Probe};
 
-use crate::samples::PixelSource;
+use crate::samples::{Cells, PixelSource};
 use crate::{Error, Irradiance, Rgb};
 
 /// E/π(n) = (1/π) Σ_i L_i max(0, n·V_i), with V_i the pixel's vector solid angle.
@@ -27,6 +27,9 @@ const BLOCK: usize = 1024;
 /// Sources per bucket to aim for: enough that a bucket's cone test costs little beside its sum,
 /// few enough that the buckets the horizon cuts hold a small share of the sources.
 const BUCKET_SOURCES: usize = 64;
+
+/// A lat-long's cells per bucket edge: 64 cells, as [`BUCKET_SOURCES`] aims for.
+const TILE: usize = 8;
 
 /// Cube-map cells per face edge at most: 6 · 64² buckets, 1.4° cells, for the largest probes.
 const MAX_CELLS: usize = 64;
@@ -177,7 +180,7 @@ impl ExactIrradiance {
     /// The exact evaluator over the probe averaged down by 2^`level` (0: every pixel).
     pub fn new(probe: &Probe, level: u32) -> Result<ExactIrradiance, Error> {
         if level > 0 {
-            return Ok(ExactIrradiance::from_source(PixelSource::from_probe(probe, level)?));
+            return Ok(ExactIrradiance::from_cells(&Cells::from_probe(probe, level)?));
         }
         // Every pixel goes straight into the buckets: no list of pixel sources is held beside
         // them, which would more than double the memory of a 4k probe.
@@ -189,6 +192,32 @@ impl ExactIrradiance {
     pub fn from_source(source: PixelSource) -> ExactIrradiance {
         let v = |i: usize| [source.vector[0][i], source.vector[1][i], source.vector[2][i]];
         ExactIrradiance::bucketed(source.len(), |i| Some((v(i), source.radiance[i])))
+    }
+
+    /// The exact evaluator over a probe's cells. A lat-long's cells are already laid out by
+    /// direction, so its buckets are [`TILE`] × [`TILE`] tiles of the grid of cells, with no
+    /// cube projection of each source; other mappings' cells are bucketed as any sources are.
+    pub fn from_cells(cells: &Cells) -> ExactIrradiance {
+        let source = cells.source();
+        let Some((columns, rows)) = cells.latlong_grid() else {
+            return ExactIrradiance::from_source(source.clone());
+        };
+        let across = columns.div_ceil(TILE);
+        let tile = |i: usize| {
+            let block = cells.block(i);
+            (block / columns / TILE) * across + (block % columns) / TILE
+        };
+        let mut sizes = vec![0usize; across * rows.div_ceil(TILE)];
+        for i in 0..source.len() {
+            sizes[tile(i)] += 1;
+        }
+        let v = |i: usize| [source.vector[0][i], source.vector[1][i], source.vector[2][i]];
+        ExactIrradiance::laid_out(
+            source.len(),
+            sizes,
+            |i, _| Some(tile(i)),
+            |i| Some((v(i), source.radiance[i])),
+        )
     }
 
     /// The evaluator over the `count` sources that `source(i)` gives as (V, L), or `None` for
@@ -210,6 +239,18 @@ impl ExactIrradiance {
         }
         let grids = Grids::new(&keys, &sizes, &source);
         let sizes = grids.sizes(&keys, &sizes, &source);
+        let bucket_of = |i: usize, v: [f32; 3]| (keys[i] != NO_CELL).then(|| grids.bucket(keys[i], v));
+        ExactIrradiance::laid_out(count, sizes, bucket_of, &source)
+    }
+
+    /// The evaluator with source `i` of vector `v` in bucket `bucket_of(i, v)` (`None`: left
+    /// out), `sizes` sources per bucket.
+    fn laid_out(
+        count: usize,
+        sizes: Vec<usize>,
+        bucket_of: impl Fn(usize, [f32; 3]) -> Option<usize>,
+        source: impl Fn(usize) -> Option<([f32; 3], Rgb<f32>)> + Sync,
+    ) -> ExactIrradiance {
         // Each bucket starts on a whole lane; zero sources pad it and add exactly nothing.
         let mut starts = Vec::with_capacity(sizes.len());
         let mut total = 0;
@@ -220,18 +261,19 @@ impl ExactIrradiance {
         let mut vector: [Vec<f32>; 3] = std::array::from_fn(|_| vec![0.0; total]);
         let mut channels: [Vec<f32>; 3] = std::array::from_fn(|_| vec![0.0; total]);
         let mut cursor = starts.clone();
-        for (i, &k) in keys.iter().enumerate().filter(|(_, k)| **k != NO_CELL) {
+        for i in 0..count {
             let Some((v, l)) = source(i) else { continue };
-            let slot = &mut cursor[grids.bucket(k, v)];
-            let at = *slot;
-            *slot += 1;
+            let Some(b) = bucket_of(i, v) else { continue };
+            let at = cursor[b];
+            cursor[b] += 1;
             for c in 0..3 {
                 vector[c][at] = v[c];
                 channels[c][at] = l[c];
             }
         }
-        drop(keys);
+        // The cones and moments of the buckets, side by side, in bucket order.
         let buckets = (0..sizes.len())
+            .into_par_iter()
             .filter(|&k| sizes[k] > 0)
             .map(|k| bucket(&vector, &channels, starts[k], sizes[k]))
             .collect();

@@ -195,7 +195,7 @@ impl HybridIrradiance {
             Remainder::Exact(level) if level > 0 => {
                 let cells =
                     crate::samples::Cells::from_probe(probe, level)?.with_changes(probe, &split.changes)?;
-                RemainderIrradiance::Exact(ExactIrradiance::from_source(cells.into_source()))
+                RemainderIrradiance::Exact(ExactIrradiance::from_cells(&cells))
             }
             Remainder::Exact(_) => {
                 RemainderIrradiance::Exact(ExactIrradiance::new(&split.remainder(probe)?, 0)?)

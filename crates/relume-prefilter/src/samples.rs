@@ -196,6 +196,8 @@ pub struct Cells {
     source: PixelSource,
     /// Each pixel row's light, measured as the cells were read: what the split searches.
     light: Vec<RowLight>,
+    /// Whether the probe is a lat-long, whose grid of blocks is laid out by direction.
+    latlong: bool,
 }
 
 impl Cells {
@@ -218,7 +220,7 @@ impl Cells {
             PixelSource::blocks(&g, probe.image(), &tables, rotation, block)
         };
         let grid = (g.width().div_ceil(block), g.height().div_ceil(block));
-        Ok(Cells { level, grid, index, source, light })
+        Ok(Cells { level, grid, index, source, light, latlong: g.mapping() == Mapping::LatLong })
     }
 
     /// The cells of `probe`, the probe these cells were made from, after `changes` (pixel
@@ -269,6 +271,16 @@ impl Cells {
         &self.light
     }
 
+    /// A lat-long's grid of blocks, as (columns, rows); `None` for other mappings.
+    pub fn latlong_grid(&self) -> Option<(usize, usize)> {
+        self.latlong.then_some(self.grid)
+    }
+
+    /// The block of source `i`, row-major in the grid of blocks.
+    pub fn block(&self, i: usize) -> usize {
+        self.index[i] as usize
+    }
+
     /// The sources.
     pub fn source(&self) -> &PixelSource {
         &self.source
@@ -315,7 +327,14 @@ impl Cells {
             source.radiance.push([3, 4, 5].map(|c| (sum[c] / sum[6]) as f32));
             index.push(i as u32);
         }
-        Ok(Cells { level, grid: (columns, rows), index, source, light: self.light.clone() })
+        Ok(Cells {
+            level,
+            grid: (columns, rows),
+            index,
+            source,
+            light: self.light.clone(),
+            latlong: self.latlong,
+        })
     }
 }
 

@@ -105,3 +105,46 @@ proptest! {
         }
     }
 }
+
+/// A lat-long sky with a sun of `radius` radians about `sun`, `w` pixels wide.
+fn sky_with_sun(w: usize, sun: glam::DVec3, radius: f64) -> relume_probe::Probe {
+    use relume_probe::{Geometry, HdrImage, Mapping, Probe, Rotation};
+    let g = Geometry::new(Mapping::LatLong, w, w / 2).unwrap();
+    let image = HdrImage::from_fn(w, w / 2, |x, y| {
+        let d = g.pixel_direction(x, y).unwrap().vec().as_dvec3();
+        let s = if d.angle_between(sun) < radius { 3000.0 } else { 0.0 };
+        [0.3 + 0.7 * d.y.max(0.0) as f32 + s, 0.4 + s, 0.5 + 0.2 * d.x.abs() as f32 + s]
+    });
+    Probe::new(image, Mapping::LatLong, Rotation::euler_xyz_degrees(5.0, 30.0, 0.0)).unwrap()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(12))]
+
+    /// A lat-long's cells are bucketed by tiles of their grid rather than by direction; the
+    /// sum is still over every cell once.
+    #[test]
+    fn a_latlong_s_cells_count_every_cell_once(
+        u in 0.0f64..1.0,
+        v in 0.0f64..1.0,
+        radius_degrees in 0.5f64..6.0,
+        level in 0u32..4,
+    ) {
+        let sun = on_sphere(u, v);
+        let probe = sky_with_sun(256, sun, radius_degrees.to_radians());
+        let cells = relume_prefilter::samples::Cells::from_probe(&probe, level).unwrap();
+        let exact = ExactIrradiance::from_cells(&cells);
+        let world_sun = probe.world_from_probe().matrix().as_dmat3() * sun;
+        for n in normals(world_sun) {
+            let want = direct(cells.source(), n);
+            let got = exact.eval(n);
+            for c in 0..3 {
+                let scale = want[c].abs().max(1e-3);
+                prop_assert!(
+                    (got[c] as f64 - want[c]).abs() <= 2e-5 * scale,
+                    "level {level}, n {:?} channel {c}: {} against {}", n.vec(), got[c], want[c]
+                );
+            }
+        }
+    }
+}

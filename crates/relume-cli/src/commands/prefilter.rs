@@ -63,8 +63,8 @@ fn ringing(
     // The reference's cells, where it read them, coarsened: the probe is not read again.
     let level = auto::reference_level(probe).max(4);
     let exact = match &selection.cells {
-        Some(cells) if cells.level() == level => ExactIrradiance::from_source(cells.source().clone()),
-        Some(cells) => ExactIrradiance::from_source(cells.coarsen(level, probe.geometry())?.into_source()),
+        Some(cells) if cells.level() == level => ExactIrradiance::from_cells(cells),
+        Some(cells) => ExactIrradiance::from_cells(&cells.coarsen(level, probe.geometry())?),
         None => ExactIrradiance::new(probe, level)?,
     };
     let exact_min = exact
