@@ -200,6 +200,16 @@ struct Shared {
     cells: Cells,
     rest: Cells,
     geometry: Geometry,
+    /// The latest SH projection of the cells and of the remainder's cells. A lower order is a
+    /// prefix of a higher one, bit for bit, so SH candidates of one order share one projection.
+    projections: [std::cell::RefCell<Vec<crate::Rgb<f64>>>; 2],
+}
+
+/// Which cells of [`Shared`] an SH candidate projects.
+#[derive(Clone, Copy)]
+enum Part {
+    Probe = 0,
+    Rest = 1,
 }
 
 impl Shared {
@@ -214,7 +224,8 @@ impl Shared {
         // blocks are summed again.
         let rest = cells.with_changes(probe, &split.changes)?;
         let sources = crate::hybrid::sources_irradiance(&split);
-        Ok((Shared { cells, rest, split, sources, geometry: *probe.geometry() }, read))
+        let projections = Default::default();
+        Ok((Shared { cells, rest, split, sources, geometry: *probe.geometry(), projections }, read))
     }
 
     /// [`reference()`], from the shared cells.
@@ -231,8 +242,16 @@ impl Shared {
     /// Carlo, a level finer than the cells) is built from the probe.
     fn build(&self, probe: &Probe, method: &Method) -> Result<Box<dyn Irradiance>, Error> {
         let level = self.cells.level();
-        let sh = |cells: &Cells, order: usize, window: Window| {
-            ShIrradiance::new(&crate::sh::project(cells.source(), order), order, window)
+        let sh = |part: Part, order: usize, window: Window| {
+            let cells = match part {
+                Part::Probe => &self.cells,
+                Part::Rest => &self.rest,
+            };
+            let mut projection = self.projections[part as usize].borrow_mut();
+            if projection.len() < crate::sh::coefficient_count(order) {
+                *projection = crate::sh::project(cells.source(), order);
+            }
+            ShIrradiance::new(&projection, order, window)
         };
         Ok(match method {
             Method::Exact { level: l } if *l >= level => Box::new(self.exact(&self.cells, *l)?),
@@ -240,7 +259,7 @@ impl Shared {
                 Box::new(TableIrradiance::new(&self.exact(&self.cells, *l)?, *face)?)
             }
             Method::Sh { order, window } if *order <= crate::sh::MAX_ORDER => {
-                Box::new(sh(&self.cells, *order, *window))
+                Box::new(sh(Part::Probe, *order, *window))
             }
             Method::Hybrid(h) if *h == HybridParams { remainder: h.remainder, ..HybridParams::default() } => {
                 let remainder = match h.remainder {
@@ -248,7 +267,7 @@ impl Shared {
                         RemainderIrradiance::Exact(self.exact(&self.rest, l)?)
                     }
                     Remainder::Sh(order) if order <= crate::sh::MAX_ORDER => {
-                        RemainderIrradiance::Sh(sh(&self.rest, order, Window::None))
+                        RemainderIrradiance::Sh(sh(Part::Rest, order, Window::None))
                     }
                     _ => return Ok(Box::new(HybridIrradiance::from_split(probe, &self.split, h.remainder)?)),
                 };

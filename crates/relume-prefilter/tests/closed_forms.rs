@@ -228,3 +228,18 @@ fn a_table_converges_to_exact_with_the_square_of_its_face() {
     assert!(coarse / fine > 3.0 && coarse / fine < 5.5, "{coarse} -> {fine}");
     assert!(fine < 2e-3, "{fine}");
 }
+
+#[test]
+fn a_lower_order_projection_is_the_start_of_a_higher_one_bit_for_bit() {
+    // auto projects once and gives every SH candidate up to that order the same coefficients:
+    // each basis function's value must not depend on the order it is computed up to.
+    let probe = probe_from(Mapping::MirrorBall, 64, |d| {
+        [1.0 + d.x() * d.y(), 0.5 + d.z().powi(3), (3.0 * d.x()).sin().abs() + d.y().max(0.0) * 9.0]
+    });
+    let source = relume_prefilter::samples::PixelSource::from_probe(&probe, 0).unwrap();
+    let high = sh::project(&source, sh::MAX_ORDER);
+    for order in 0..sh::MAX_ORDER {
+        let low = sh::project(&source, order);
+        assert_eq!(low[..], high[..low.len()], "order {order}");
+    }
+}
