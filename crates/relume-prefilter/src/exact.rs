@@ -195,7 +195,7 @@ impl ExactIrradiance {
     }
 
     /// The exact evaluator over a probe's cells. A lat-long's cells are already laid out by
-    /// direction, so its buckets are [`TILE`] × [`TILE`] tiles of the grid of cells, with no
+    /// direction, so its buckets are 8 × 8 tiles of the grid of cells, with no
     /// cube projection of each source; other mappings' cells are bucketed as any sources are.
     pub fn from_cells(cells: &Cells) -> ExactIrradiance {
         let source = cells.source();
