@@ -131,7 +131,8 @@ pub fn split_lit(probe: &Probe, params: &HybridParams, light: &[RowLight]) -> Re
             format!("{} rows of light for a probe of {} rows", light.len(), probe.geometry().height()),
         ));
     }
-    split_with(probe, params, &PixelOmega::of(probe.geometry()), light)
+    // Only the few pixels of the sources need their solid angle: none is tabulated.
+    split_with(probe, params, &PixelOmega::each(probe.geometry()), light)
 }
 
 fn split_with(
@@ -156,23 +157,40 @@ fn split_with(
 /// Each pixel's exact solid angle, as [`relume_probe::Geometry::solid_angles`] gives it; a
 /// lat-long's rows share theirs, so it keeps one value per row rather than 8 bytes per pixel.
 enum PixelOmega {
-    Rows { width: usize, rows: Vec<f64> },
+    Rows {
+        width: usize,
+        rows: Vec<f64>,
+    },
     Pixels(Vec<f64>),
+    /// Asked of the geometry pixel by pixel, where only a few pixels are.
+    Each(relume_probe::Geometry),
 }
 
 impl PixelOmega {
     fn of(g: &relume_probe::Geometry) -> PixelOmega {
-        if g.mapping() == relume_probe::Mapping::LatLong {
+        PixelOmega::of_rows(g).unwrap_or_else(|| PixelOmega::Pixels(g.solid_angles()))
+    }
+
+    fn of_rows(g: &relume_probe::Geometry) -> Option<PixelOmega> {
+        (g.mapping() == relume_probe::Mapping::LatLong).then(|| {
             let rows = (0..g.height()).map(|y| g.solid_angle(0, y)).collect();
-            return PixelOmega::Rows { width: g.width(), rows };
+            PixelOmega::Rows { width: g.width(), rows }
+        })
+    }
+
+    /// As [`PixelOmega::of`], but with nothing tabulated beyond a lat-long's rows.
+    fn each(g: &relume_probe::Geometry) -> PixelOmega {
+        match PixelOmega::of_rows(g) {
+            Some(rows) => rows,
+            None => PixelOmega::Each(*g),
         }
-        PixelOmega::Pixels(g.solid_angles())
     }
 
     fn at(&self, i: usize) -> f64 {
         match self {
             PixelOmega::Rows { width, rows } => rows[i / width],
             PixelOmega::Pixels(all) => all[i],
+            PixelOmega::Each(g) => g.solid_angle(i % g.width(), i / g.width()),
         }
     }
 }
@@ -271,12 +289,10 @@ fn row_light(probe: &Probe, omega: &PixelOmega) -> Vec<RowLight> {
             let row = &probe.image().pixels()[y * w..(y + 1) * w];
             match omega {
                 PixelOmega::Rows { rows, .. } => RowLight::latlong(row, rows[y]),
-                PixelOmega::Pixels(all) => {
+                _ => {
                     let mut light = RowLight::default();
-                    for (x, (l, o)) in row.iter().zip(&all[y * w..(y + 1) * w]).enumerate() {
-                        if g.is_valid(x, y) {
-                            light.add(*l, *o);
-                        }
+                    for (x, l) in row.iter().enumerate().filter(|&(x, _)| g.is_valid(x, y)) {
+                        light.add(*l, omega.at(y * w + x));
                     }
                     light
                 }

@@ -250,7 +250,7 @@ impl Cells {
             .collect();
         blocks.sort_unstable();
         blocks.dedup();
-        let tables = PixelTables::new(&g);
+        let tables = PixelTables::for_few(&g);
         for block in blocks {
             let Some(k) = at(block) else { continue };
             let corner = (block % self.grid.0, block / self.grid.0);
@@ -397,20 +397,33 @@ impl<'a> PixelIntegrals<'a> {
 }
 
 /// What makes pixels' integrals cheap: lat-long ones are separable into row and column factors,
-/// and a cube map's are the same on every face, so a table of one face serves all six.
+/// a cube map's are the same on every face, so a table of one face serves all six, and a
+/// radial map's are mirror images across its two axes, so a table of one quadrant serves four.
 pub(crate) enum PixelTables {
     LatLong(LatLongTables),
     Cube(CubeTables),
-    /// Mirror balls and angular maps: each pixel by quadrature.
-    None,
+    /// Mirror balls and angular maps: one quadrant's pixels by quadrature.
+    Radial(RadialTables),
 }
 
 impl PixelTables {
     pub(crate) fn new(g: &Geometry) -> PixelTables {
+        PixelTables::new_unless_radial(g).unwrap_or_else(|| PixelTables::Radial(RadialTables::new(g, true)))
+    }
+
+    /// The same integrals for a few pixels: a radial map's are not tabulated.
+    pub(crate) fn for_few(g: &Geometry) -> PixelTables {
+        match PixelTables::new_unless_radial(g) {
+            Some(tables) => tables,
+            None => PixelTables::Radial(RadialTables::new(g, false)),
+        }
+    }
+
+    fn new_unless_radial(g: &Geometry) -> Option<PixelTables> {
         match (g.mapping(), g.face_size()) {
-            (Mapping::LatLong, _) => PixelTables::LatLong(LatLongTables::new(g.width(), g.height())),
-            (_, Some(_)) => PixelTables::Cube(CubeTables::new(g)),
-            _ => PixelTables::None,
+            (Mapping::LatLong, _) => Some(PixelTables::LatLong(LatLongTables::new(g.width(), g.height()))),
+            (_, Some(_)) => Some(PixelTables::Cube(CubeTables::new(g))),
+            _ => None,
         }
     }
 
@@ -419,8 +432,42 @@ impl PixelTables {
         match self {
             PixelTables::LatLong(t) => t.pixel(x, y),
             PixelTables::Cube(t) => t.pixel(g, x, y),
-            PixelTables::None => gauss_vector(g, x, y),
+            PixelTables::Radial(t) => t.pixel(x, y),
         }
+    }
+}
+
+/// A radial map's top-left quadrant of pixels (with the middle row and column of an odd size):
+/// each pixel's vector solid angle and solid angle. The map is symmetric about its vertical axis
+/// (x → −x) and its horizontal one (y → −y), and so are its pixels' integrals.
+pub(crate) struct RadialTables {
+    geometry: Geometry,
+    half: (usize, usize),
+    /// The quadrant, row-major; `None` where only a few pixels are asked for, each of which
+    /// is then integrated from its mirror image in the quadrant, as the table would give it.
+    local: Option<Vec<([f64; 3], f64)>>,
+}
+
+impl RadialTables {
+    fn new(g: &Geometry, tabulate: bool) -> RadialTables {
+        let half = (g.width().div_ceil(2), g.height().div_ceil(2));
+        let local = tabulate.then(|| {
+            (0..half.0 * half.1).into_par_iter().map(|k| gauss_vector(g, k % half.0, k / half.0)).collect()
+        });
+        RadialTables { geometry: *g, half, local }
+    }
+
+    fn pixel(&self, x: usize, y: usize) -> ([f64; 3], f64) {
+        let (mx, my) = (self.geometry.width() - 1 - x, self.geometry.height() - 1 - y);
+        let (qx, qy) = (x.min(mx), y.min(my));
+        let ([vx, vy, vz], omega) = match &self.local {
+            Some(local) => local[qy * self.half.0 + qx],
+            None => gauss_vector(&self.geometry, qx, qy),
+        };
+        // Right of the axis x points the other way; below it, y does.
+        let vx = if x > mx { -vx } else { vx };
+        let vy = if y > my { -vy } else { vy };
+        ([vx, vy, vz], omega)
     }
 }
 
@@ -605,6 +652,35 @@ mod tests {
                     (0..3).all(|c| (v[c] - expected_v[c]).abs() < 1e-7),
                     "{mapping:?} ({x}, {y}): {v:?} {expected_v:?}"
                 );
+            }
+        }
+    }
+
+    /// A quadrant's table gives every pixel of a radial map its own integrals, odd sizes (with
+    /// a middle row and column) and even, from the table and without it.
+    #[test]
+    fn one_quadrant_gives_every_radial_pixel_its_own_integrals() {
+        for (mapping, w, h) in
+            [(Mapping::MirrorBall, 33, 33), (Mapping::MirrorBall, 40, 40), (Mapping::Angular, 31, 31)]
+        {
+            let g = Geometry::new(mapping, w, h).unwrap();
+            for tables in [PixelTables::new(&g), PixelTables::for_few(&g)] {
+                assert!(matches!(tables, PixelTables::Radial(_)));
+                for (x, y) in (0..h).flat_map(|y| (0..w).map(move |x| (x, y))) {
+                    let (v, omega) = tables.pixel(&g, x, y);
+                    let (expected_v, expected_omega) = gauss_vector(&g, x, y);
+                    // f32 rounding of the quadrature points, relative to a whole pixel's solid
+                    // angle: at the rim, where directions turn fastest, it reaches 1.4e-6.
+                    let tolerance = 1e-5 * 4.0 * std::f64::consts::PI / (w * h) as f64;
+                    assert!(
+                        (omega - expected_omega).abs() <= tolerance,
+                        "{mapping:?} ({x}, {y}): {omega} {expected_omega}"
+                    );
+                    assert!(
+                        (0..3).all(|c| (v[c] - expected_v[c]).abs() <= tolerance),
+                        "{mapping:?} ({x}, {y}): {v:?} {expected_v:?}"
+                    );
+                }
             }
         }
     }
