@@ -177,15 +177,31 @@ fn select_auto(
 
 /// Up to `n` normals of covered texels, spread over the texture, and how many there are.
 pub fn texel_normals(raster: &UvRaster, n: usize) -> (Vec<Direction>, usize) {
+    use relume_probe::par::prelude::*;
     // Counted first and picked in a second pass, as `spread` would pick them from the whole
-    // list, so that no list of every texel's normal is made.
-    let normals = || {
-        (0..raster.texels())
+    // list, so that no list of every texel's normal is made; both passes run over runs of
+    // texels side by side, each run starting its count where the runs before it ended.
+    const RUN: usize = 1 << 16;
+    let normals = |run: usize| {
+        (run * RUN..((run + 1) * RUN).min(raster.texels()))
             .filter(|&i| raster.is_covered(i))
             .filter_map(|i| Direction::new(glam::Vec3::from(raster.normal[i])))
     };
-    let count = normals().count();
-    (normals().step_by(spread_step(count, n)).collect(), count)
+    let runs = raster.texels().div_ceil(RUN);
+    let counts: Vec<usize> = (0..runs).into_par_iter().map(|run| normals(run).count()).collect();
+    let count = counts.iter().sum();
+    let step = spread_step(count, n);
+    let firsts: Vec<usize> =
+        counts.iter().scan(0, |seen, c| Some(std::mem::replace(seen, *seen + c))).collect();
+    let picked: Vec<Vec<Direction>> = (0..runs)
+        .into_par_iter()
+        .map(|run| {
+            // The first of this run's normals whose place in the whole list is a multiple of step.
+            let skip = (step - firsts[run] % step) % step;
+            normals(run).skip(skip).step_by(step).collect()
+        })
+        .collect();
+    (picked.concat(), count)
 }
 
 /// Up to `n` of `all`, evenly spaced.
@@ -211,4 +227,28 @@ pub fn select_for_texels(
         bail!("{}: no texel of the texture is covered by the mesh's UVs", mesh.display());
     }
     select(probe, args, &validation, Normals::Mesh, count)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The normals picked run by run are the ones `spread` picks from the whole list: the same
+    /// texels, in the same order, whatever the number asked for.
+    #[test]
+    fn texel_normals_picks_what_spread_picks_from_the_whole_list() {
+        let mesh = relume_raster::uv_sphere(24, 48);
+        // 301 × 283 texels: two runs and a part, none a multiple of a step.
+        let raster = relume_raster::rasterize(&mesh, &relume_raster::RasterOptions::new(301, 283)).unwrap();
+        let all: Vec<Direction> = (0..raster.texels())
+            .filter(|&i| raster.is_covered(i))
+            .filter_map(|i| Direction::new(glam::Vec3::from(raster.normal[i])))
+            .collect();
+        assert!(all.len() > 1 << 16, "{} normals: the test needs more than one run", all.len());
+        for n in [1, 7, 1024, 40_000, 1 << 20] {
+            let (picked, count) = texel_normals(&raster, n);
+            assert_eq!(count, all.len());
+            assert_eq!(picked, spread(all.clone(), n), "n = {n}");
+        }
+    }
 }
