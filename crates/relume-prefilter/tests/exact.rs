@@ -76,6 +76,17 @@ fn normals(centre: glam::DVec3) -> Vec<Direction> {
     out
 }
 
+/// The first normal where `exact` is further than 2e-5 (relative) from the direct sum over
+/// `source`, described.
+fn first_miss(exact: &ExactIrradiance, source: &PixelSource, normals: &[Direction]) -> Option<String> {
+    normals.iter().find_map(|&n| {
+        let (want, got) = (direct(source, n), exact.eval(n));
+        (0..3)
+            .find(|&c| (got[c] as f64 - want[c]).abs() > 2e-5 * want[c].abs().max(1e-3))
+            .map(|c| format!("n {:?} channel {c}: {} against {}", n.vec(), got[c], want[c]))
+    })
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(24))]
 
@@ -92,16 +103,8 @@ proptest! {
         let omega = std::f64::consts::PI * radius * radius / count as f64;
         let source = cluster(centre, radius, count, omega);
         let exact = ExactIrradiance::from_source(source.clone());
-        for n in normals(centre) {
-            let want = direct(&source, n);
-            let got = exact.eval(n);
-            for c in 0..3 {
-                let scale = want[c].abs().max(1e-3);
-                prop_assert!(
-                    (got[c] as f64 - want[c]).abs() <= 2e-5 * scale,
-                    "n {:?} channel {c}: {} against {}", n.vec(), got[c], want[c]
-                );
-            }
+        if let Some(miss) = first_miss(&exact, &source, &normals(centre)) {
+            prop_assert!(false, "{miss}");
         }
     }
 }
@@ -135,16 +138,8 @@ proptest! {
         let cells = relume_prefilter::samples::Cells::from_probe(&probe, level).unwrap();
         let exact = ExactIrradiance::from_cells(&cells);
         let world_sun = probe.world_from_probe().matrix().as_dmat3() * sun;
-        for n in normals(world_sun) {
-            let want = direct(cells.source(), n);
-            let got = exact.eval(n);
-            for c in 0..3 {
-                let scale = want[c].abs().max(1e-3);
-                prop_assert!(
-                    (got[c] as f64 - want[c]).abs() <= 2e-5 * scale,
-                    "level {level}, n {:?} channel {c}: {} against {}", n.vec(), got[c], want[c]
-                );
-            }
+        if let Some(miss) = first_miss(&exact, cells.source(), &normals(world_sun)) {
+            prop_assert!(false, "level {level}: {miss}");
         }
     }
 }
