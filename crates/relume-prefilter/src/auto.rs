@@ -165,11 +165,23 @@ pub fn reference_from_cells(probe: &Probe, cells: &Cells) -> Result<HybridIrradi
             format!("the reference reads cells at level {}, not {}", reference_level(probe), cells.level()),
         ));
     }
-    let split = split_lit(probe, &HybridParams::default(), cells.light())?;
-    let rest = cells.with_changes(probe, &split.changes)?;
+    let (split, rest, sources) = split_cells(probe, cells)?;
     let exact = ExactIrradiance::from_cells(&rest);
-    let sources = crate::hybrid::sources_irradiance(&split);
     Ok(HybridIrradiance::from_parts(&split, sources, RemainderIrradiance::Exact(exact)))
+}
+
+/// The probe's split by the default hybrid parameters, from its `cells`; the remainder's cells;
+/// and the sources' evaluator: what the reference and every hybrid candidate are made of.
+fn split_cells(
+    probe: &Probe,
+    cells: &Cells,
+) -> Result<(Split, Cells, std::sync::Arc<ExactIrradiance>), Error> {
+    let split = split_lit(probe, &HybridParams::default(), cells.light())?;
+    // The remainder differs from the probe only where the sources were: only those blocks
+    // are summed again.
+    let rest = cells.with_changes(probe, &split.changes)?;
+    let sources = crate::hybrid::sources_irradiance(&split);
+    Ok((split, rest, sources))
 }
 
 /// The candidates worth trying on a probe, cheapest estimate first. Two kinds are left out
@@ -219,11 +231,7 @@ impl Shared {
         let t = Instant::now();
         let cells = Cells::from_probe(probe, level)?;
         let read = t.elapsed().as_secs_f64();
-        let split = split_lit(probe, &HybridParams::default(), cells.light())?;
-        // The remainder differs from the probe only where the sources were: only those
-        // blocks are summed again.
-        let rest = cells.with_changes(probe, &split.changes)?;
-        let sources = crate::hybrid::sources_irradiance(&split);
+        let (split, rest, sources) = split_cells(probe, &cells)?;
         let projections = Default::default();
         Ok((Shared { cells, rest, split, sources, geometry: *probe.geometry(), projections }, read))
     }
