@@ -116,8 +116,9 @@ impl Split {
 /// than `params.threshold` times the mean) and takes them out: the split the hybrid method
 /// integrates, and what visibility traces shadow rays toward.
 pub fn split(probe: &Probe, params: &HybridParams) -> Result<Split, Error> {
-    let omega = PixelOmega::of(probe.geometry());
-    split_with(probe, params, &omega, &row_light(probe, &omega))
+    let g = probe.geometry();
+    let light = crate::samples::row_lights(g, probe.image(), &crate::samples::PixelTables::new(g));
+    split_with(probe, params, &PixelOmega::of(g), &light)
 }
 
 /// [`split`] with each pixel row's light already measured, as [`Cells::light`] gives it when
@@ -131,8 +132,7 @@ pub fn split_lit(probe: &Probe, params: &HybridParams, light: &[RowLight]) -> Re
             format!("{} rows of light for a probe of {} rows", light.len(), probe.geometry().height()),
         ));
     }
-    // Only the few pixels of the sources need their solid angle: none is tabulated.
-    split_with(probe, params, &PixelOmega::each(probe.geometry()), light)
+    split_with(probe, params, &PixelOmega::of(probe.geometry()), light)
 }
 
 fn split_with(
@@ -154,42 +154,25 @@ fn split_with(
     Ok(split)
 }
 
-/// Each pixel's exact solid angle, as [`relume_probe::Geometry::solid_angles`] gives it; a
-/// lat-long's rows share theirs, so it keeps one value per row rather than 8 bytes per pixel.
+/// The exact solid angle of the few pixels the sources hold: one value per row for a lat-long,
+/// whose rows share theirs, and asked of the geometry pixel by pixel otherwise.
 enum PixelOmega {
-    Rows {
-        width: usize,
-        rows: Vec<f64>,
-    },
-    Pixels(Vec<f64>),
-    /// Asked of the geometry pixel by pixel, where only a few pixels are.
+    Rows { width: usize, rows: Vec<f64> },
     Each(relume_probe::Geometry),
 }
 
 impl PixelOmega {
     fn of(g: &relume_probe::Geometry) -> PixelOmega {
-        PixelOmega::of_rows(g).unwrap_or_else(|| PixelOmega::Pixels(g.solid_angles()))
-    }
-
-    fn of_rows(g: &relume_probe::Geometry) -> Option<PixelOmega> {
-        (g.mapping() == relume_probe::Mapping::LatLong).then(|| {
+        if g.mapping() == relume_probe::Mapping::LatLong {
             let rows = (0..g.height()).map(|y| g.solid_angle(0, y)).collect();
-            PixelOmega::Rows { width: g.width(), rows }
-        })
-    }
-
-    /// As [`PixelOmega::of`], but with nothing tabulated beyond a lat-long's rows.
-    fn each(g: &relume_probe::Geometry) -> PixelOmega {
-        match PixelOmega::of_rows(g) {
-            Some(rows) => rows,
-            None => PixelOmega::Each(*g),
+            return PixelOmega::Rows { width: g.width(), rows };
         }
+        PixelOmega::Each(*g)
     }
 
     fn at(&self, i: usize) -> f64 {
         match self {
             PixelOmega::Rows { width, rows } => rows[i / width],
-            PixelOmega::Pixels(all) => all[i],
             PixelOmega::Each(g) => g.solid_angle(i % g.width(), i / g.width()),
         }
     }
@@ -276,29 +259,6 @@ fn find_clusters(
     let mut clusters: Vec<Vec<usize>> = ranked.into_iter().map(|(_, c)| c).collect();
     clusters.truncate(params.max_sources);
     (clusters, bright)
-}
-
-/// Each pixel row's light: its sums, and its brightest pixel, so that only rows that can hold
-/// a source are searched.
-fn row_light(probe: &Probe, omega: &PixelOmega) -> Vec<RowLight> {
-    let g = probe.geometry();
-    let w = g.width();
-    (0..g.height())
-        .into_par_iter()
-        .map(|y| {
-            let row = &probe.image().pixels()[y * w..(y + 1) * w];
-            match omega {
-                PixelOmega::Rows { rows, .. } => RowLight::latlong(row, rows[y]),
-                _ => {
-                    let mut light = RowLight::default();
-                    for (x, l) in row.iter().enumerate().filter(|&(x, _)| g.is_valid(x, y)) {
-                        light.add(*l, omega.at(y * w + x));
-                    }
-                    light
-                }
-            }
-        })
-        .collect()
 }
 
 /// One pixel row's light, as the split measures the probe: Σ max(0, Y) Ω over its valid

@@ -554,8 +554,8 @@ impl PixelSource {
     }
 }
 
-/// Each pixel row's light, as [`row_of_blocks`] measures it.
-fn row_lights(g: &Geometry, image: &HdrImage, tables: &PixelTables) -> Vec<RowLight> {
+/// Each pixel row's light, as [`row_of_blocks`] measures it while it reads the blocks.
+pub(crate) fn row_lights(g: &Geometry, image: &HdrImage, tables: &PixelTables) -> Vec<RowLight> {
     let w = g.width();
     (0..g.height())
         .into_par_iter()
