@@ -87,9 +87,11 @@ pub fn hat(z: u16, max: u16) -> f32 {
     z.min(m - z).max(0.0)
 }
 
-/// The default smoothness weight λ, in units of the hat weight (as OpenCV's, whose default is
-/// also 10): heavy enough to carry the curve over codes few pixels sample.
-pub const DEFAULT_LAMBDA: f64 = 10.0;
+/// The default smoothness weight λ, in units of the hat weight. The smoothness term (see
+/// [`recover`]) is zero on any gamma curve, so a heavy weight costs a camera's curve little and
+/// holds down the error the photos cannot see. On the capture test's brackets, 100 recovers the
+/// response within 0.5% from lossless photos, where 10 leaves 2.6% and 1000 2.1%.
+pub const DEFAULT_LAMBDA: f64 = 100.0;
 
 /// Recovers an 8-bit response from `samples`: for each chosen patch of pixels, its mean codes
 /// in every photo (`samples[i][j]`, channel by channel), with each photo's relative exposure.
@@ -97,6 +99,13 @@ pub const DEFAULT_LAMBDA: f64 = 10.0;
 /// codes constrains both, by linear interpolation, so that averaging a patch lowers the noise
 /// below one code. The patches' unknown log radiances couple with g only and are eliminated,
 /// so that the system stays 256×256 however many patches are sampled.
+///
+/// The smoothness term differs from theirs: it penalises g's bend against ln z (g″ + g′/z,
+/// which is zero for any gamma curve g = γ ln z + c), not g″. Where the exposures are evenly
+/// spaced in log, the photos cannot tell g from g plus any wave periodic in ln f⁻¹ with that
+/// spacing: it moves into the patches' radiances. Against g″ such a wave costs little, so noise
+/// grows it (to 17% at 1.5 codes of noise on the capture test, 0.5% here), and g″ also fights
+/// a gamma curve's own steep bend at dark codes.
 pub fn recover(samples: &[Vec<[f32; 3]>], exposures: &[f64], lambda: f64) -> Result<Response> {
     let photos = exposures.len();
     if samples.len() < 2 || samples.iter().any(|s| s.len() != photos) {
@@ -169,8 +178,10 @@ fn solve_channel(codes: &[Vec<f32>], log_t: &[f64], lambda: f64) -> Option<Vec<f
     // g(128) = 0 fixes the free constant.
     a[128 * N + 128] += 1.0;
     for z in 1..N - 1 {
+        // g(z−1) − 2g(z) + g(z+1) + (g(z+1) − g(z−1))/2z: the bend against ln z, over z².
         let s = lambda * f64::from(hat(z as u16, 255));
-        let row = [(z - 1, s), (z, -2.0 * s), (z + 1, s)];
+        let slope = 1.0 / (2.0 * z as f64);
+        let row = [(z - 1, s * (1.0 - slope)), (z, -2.0 * s), (z + 1, s * (1.0 + slope))];
         for &(i, vi) in &row {
             for &(j, vj) in &row {
                 a[i * N + j] += vi * vj;

@@ -24,15 +24,15 @@ fn temp_dir(name: &str) -> PathBuf {
     dir
 }
 
-/// The folder the brackets go in: `RELUME_BRACKETS_OUT` keeps the JPEG set (for the OpenCV
-/// peer run).
-fn bracket_dir(format: Format) -> PathBuf {
+/// The folder the brackets with `noise` go in (one per set, as the tests run side by side):
+/// `RELUME_BRACKETS_OUT` keeps the JPEG set (for the OpenCV peer run).
+fn bracket_dir(format: Format, noise: f64) -> PathBuf {
     match std::env::var_os("RELUME_BRACKETS_OUT") {
         Some(d) if format == Format::Jpeg => {
             std::fs::create_dir_all(&d).unwrap();
             PathBuf::from(d)
         }
-        _ => temp_dir(if format == Format::Jpeg { "jpeg" } else { "png" }),
+        _ => temp_dir(&format!("{}-{noise}", if format == Format::Jpeg { "jpeg" } else { "png" })),
     }
 }
 
@@ -92,13 +92,17 @@ fn response_error(response: &Response) -> f64 {
     worst
 }
 
-/// Merges a synthetic set and checks it against its scene; returns the merge's mean error
-/// and the response's largest error.
-fn merged_set(format: Format, exposures: impl Fn(&synthetic::Set) -> Vec<Exposure>) -> Option<(f64, f64)> {
+/// Merges a synthetic set with `noise` codes of noise and checks it against its scene; returns
+/// the merge's mean error and the response's largest error.
+fn merged_set(
+    format: Format,
+    noise: f64,
+    exposures: impl Fn(&synthetic::Set) -> Vec<Exposure>,
+) -> Option<(f64, f64)> {
     let scene = scene()?;
-    let dir = bracket_dir(format);
-    // Six photos over 10 stops, 0.6 codes of noise, up to 3 pixels of shake.
-    let set = synthetic::write(&dir, &scene, &synthetic::times(6, 10.0), (4, 0.6), format);
+    let dir = bracket_dir(format, noise);
+    // Six photos over 10 stops, up to 3 pixels of shake.
+    let set = synthetic::write(&dir, &scene, &synthetic::times(6, 10.0), (4, noise), format);
     let merged = merge_files(&set.files, &exposures(&set), &MergeOptions::default()).unwrap();
     // The shake the writer applied, seen from the reference photo.
     let reference = set.offsets[merged.reference];
@@ -132,21 +136,36 @@ fn jpeg_brackets_of_a_real_probe_merge_back_to_it() {
         }
         read
     };
-    let Some((error, curve)) = merged_set(Format::Jpeg, exif) else { return };
-    // The bound on the merge: 3% mean over the well-exposed pixels. JPEG's own error
-    // (about a code, worst in the darkest codes) leaves the response at 4–8% there, not the
-    // issue's 2% (measured: 7.3%); 10% catches a broken recovery (sRGB assumed instead: 299%, 5.5% mean).
+    let Some((error, curve)) = merged_set(Format::Jpeg, 0.6, exif) else { return };
+    // The bound on the merge: 3% mean over the well-exposed pixels (measured: 1.5%).
+    // The response misses the 2%: red and green are within 1%, blue is 6.0% low at
+    // code 10. JPEG stores 8-bit YCbCr, and blue, rebuilt as Y + 1.772 (Cb − 128), moves by
+    // 0.1–0.2 of a code at dark codes; each 2-stop link of the chain down from code 128 adds
+    // that. Without any sensor noise to dither the rounding, blue is 8.6% off. 8% still
+    // catches a broken recovery (sRGB assumed instead: 299%, 5.5% mean).
     assert!(error < 0.03, "mean error {error}");
-    assert!(curve < 0.10, "response error {curve}");
+    assert!(curve < 0.08, "response error {curve}");
+}
+
+/// The times the writer used, with the aperture and ISO its JPEGs state.
+fn given(set: &synthetic::Set) -> Vec<Exposure> {
+    set.times.iter().map(|&t| Exposure { seconds: t, f_number: Some(8.0), iso: Some(100.0) }).collect()
 }
 
 #[test]
 fn lossless_brackets_recover_the_response_within_two_percent() {
-    let given = |set: &synthetic::Set| -> Vec<Exposure> {
-        set.times.iter().map(|&t| Exposure { seconds: t, f_number: Some(8.0), iso: Some(100.0) }).collect()
-    };
-    let Some((error, curve)) = merged_set(Format::Png, given) else { return };
+    let Some((error, curve)) = merged_set(Format::Png, 0.6, given) else { return };
     // The bounds: 3% mean, and the response within 2% over codes 10–245.
+    assert!(error < 0.03, "mean error {error}");
+    assert!(curve < 0.02, "response error {curve}");
+}
+
+/// Twice the noise. Debevec–Malik's smoothness on g″ lets noise grow a wave in g that the
+/// photos cannot see (6.8% here, 17% at 1.5 codes); smoothness against ln z holds it down.
+#[test]
+fn noisier_brackets_still_recover_the_response_within_two_percent() {
+    let noise = 1.2;
+    let Some((error, curve)) = merged_set(Format::Png, noise, given) else { return };
     assert!(error < 0.03, "mean error {error}");
     assert!(curve < 0.02, "response error {curve}");
 }

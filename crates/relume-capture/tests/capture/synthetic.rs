@@ -5,8 +5,6 @@
 
 use std::path::{Path, PathBuf};
 
-use image::ImageEncoder;
-use image::codecs::jpeg::JpegEncoder;
 use relume_probe::{HdrImage, luminance};
 
 /// The camera's response: s = 1.15u / (1 + 0.15u) with u = E^(1/2.2), a gamma with a soft
@@ -124,14 +122,18 @@ pub fn write(
     set
 }
 
-/// A quality-100 JPEG with EXIF: the time as a fraction of seconds, f/8, ISO 100.
+/// A quality-100 JPEG with EXIF: the time as a fraction of seconds, f/8, ISO 100. It is
+/// written by `jpeg-encoder`, which quantises as libjpeg (and so most cameras) does, to the
+/// nearest step. `image`'s encoder truncates each coefficient toward zero before it rounds;
+/// on these brackets that alone put the recovered red and green 3% low at code 10.
 fn write_jpeg(path: &Path, codes: &[u8], (w, h): (usize, usize), seconds: f64) {
     let (num, den) =
         if seconds >= 1.0 { (seconds.round() as u32, 1) } else { (1, (1.0 / seconds).round() as u32) };
-    let file = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
-    let mut encoder = JpegEncoder::new_with_quality(file, 100);
-    encoder.set_exif_metadata(relume_testkit::files::exif(Some((num, den)), Some(80), Some(100))).unwrap();
-    encoder.write_image(codes, w as u32, h as u32, image::ExtendedColorType::Rgb8).unwrap();
+    let mut app1 = b"Exif\0\0".to_vec();
+    app1.extend_from_slice(&relume_testkit::files::exif(Some((num, den)), Some(80), Some(100)));
+    let mut encoder = jpeg_encoder::Encoder::new_file(path, 100).unwrap();
+    encoder.add_app_segment(1, app1).unwrap();
+    encoder.encode(codes, w as u16, h as u16, jpeg_encoder::ColorType::Rgb).unwrap();
 }
 
 /// The time a JPEG's EXIF says, as the writer rounded it.
