@@ -151,13 +151,13 @@ impl Grids {
 
 /// The bucket of the `size` sources from `start`: their cone and their moment.
 fn bucket(vector: &[Vec<f32>; 3], channels: &[Vec<f32>; 3], start: usize, size: usize) -> Bucket {
-    let members: Vec<[f32; 3]> = (start..start + size).map(|i| [0, 1, 2].map(|c| vector[c][i])).collect();
-    let (axis, sin_half) = cone(&members);
+    let members = || (start..start + size).map(|i| [vector[0][i], vector[1][i], vector[2][i]]);
+    let (axis, sin_half) = cone(members);
     let mut moment = [[0.0f64; 3]; 3];
-    for (i, v) in (start..start + size).zip(&members) {
+    for (i, v) in (start..start + size).zip(members()) {
         for (c, m) in moment.iter_mut().enumerate() {
             for (mk, vk) in m.iter_mut().zip(v) {
-                *mk += channels[c][i] as f64 * *vk as f64;
+                *mk += channels[c][i] as f64 * vk as f64;
             }
         }
     }
@@ -165,13 +165,14 @@ fn bucket(vector: &[Vec<f32>; 3], channels: &[Vec<f32>; 3], start: usize, size: 
     Bucket { start, end, axis, sin_half, moment }
 }
 
-/// The cone around `members`' directions: its axis and the sine of its half-angle.
-fn cone(members: &[[f32; 3]]) -> ([f32; 3], f32) {
-    let units: Vec<[f32; 3]> = members.iter().filter_map(|v| unit(*v)).collect();
-    let mean = units.iter().fold([0.0f32; 3], |m, u| [m[0] + u[0], m[1] + u[1], m[2] + u[2]]);
+/// The cone around the directions `members()` gives: its axis and the sine of its half-angle.
+/// They are read twice, for the axis and then the angle, rather than held.
+fn cone<I: Iterator<Item = [f32; 3]>>(members: impl Fn() -> I) -> ([f32; 3], f32) {
+    let units = || members().filter_map(unit);
+    let mean = units().fold([0.0f32; 3], |m, u| [m[0] + u[0], m[1] + u[1], m[2] + u[2]]);
     let Some(axis) = unit(mean) else { return ([0.0, 0.0, 1.0], 2.0) };
     // A zero vector contributes nothing whatever n is, so it does not widen the cone.
-    let min_cos = units.iter().map(|u| dot(axis, *u)).fold(1.0f32, f32::min);
+    let min_cos = units().map(|u| dot(axis, u)).fold(1.0f32, f32::min);
     let sin_half = if min_cos > 0.0 { (1.0 - min_cos * min_cos).max(0.0).sqrt() } else { 2.0 };
     (axis, sin_half)
 }

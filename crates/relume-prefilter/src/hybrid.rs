@@ -236,7 +236,7 @@ fn find_clusters(
     omega: &PixelOmega,
     rows: &[RowLight],
     params: &HybridParams,
-) -> (Vec<Vec<usize>>, Bright) {
+) -> (Vec<Vec<usize>>, Mask) {
     let g = probe.geometry();
     let (w, h) = (g.width(), g.height());
     let image = probe.image();
@@ -244,12 +244,16 @@ fn find_clusters(
     let (lum_power, total_omega) = rows.iter().fold((0.0, 0.0), |(p, o), r| (p + r.power, o + r.omega));
     let mean = lum_power / total_omega.max(1e-30);
     let cut = (params.threshold as f64 * mean).max(f64::MIN_POSITIVE);
-    let candidates: Vec<usize> = (0..h)
-        .filter(|&y| rows[y].brightest >= cut)
-        .flat_map(|y| (y * w..(y + 1) * w).filter(|&i| g.is_valid(i % w, i / w)))
+    let lit: Vec<usize> = (0..h).filter(|&y| rows[y].brightest >= cut).collect();
+    let candidates: Vec<usize> = lit
+        .iter()
+        .flat_map(|&y| (y * w..(y + 1) * w).filter(|&i| g.is_valid(i % w, i / w)))
         .filter(|&i| luminance(image.pixels()[i]) as f64 >= cut)
         .collect();
-    let bright = Bright(candidates.iter().copied().collect());
+    let mut bright = Mask::over_rows(&lit, w, h);
+    for &i in &candidates {
+        bright.insert(i);
+    }
     let wraps = g.mapping() == relume_probe::Mapping::LatLong;
     let clusters = components(&candidates, &bright, w, h, wraps);
     let power_of =
@@ -308,13 +312,49 @@ impl RowLight {
     }
 }
 
-/// The pixels bright enough to belong to a source: few, so a set rather than a mask over the
-/// whole probe.
-struct Bright(std::collections::HashSet<usize>);
+/// A set of pixels, all in a few rows: a bit per pixel of those rows only, so that a 4k probe
+/// with a small sun holds a few rows' worth rather than a mask over the whole probe.
+#[derive(Clone)]
+struct Mask {
+    width: usize,
+    /// Each row's place among the rows held, or `u32::MAX` for a row none of whose pixels
+    /// can be in the set.
+    slot: Vec<u32>,
+    bits: Vec<u64>,
+}
 
-impl Bright {
+impl Mask {
+    /// The empty set over pixel rows `rows` of a `w`×`h` image.
+    fn over_rows(rows: &[usize], w: usize, h: usize) -> Mask {
+        let mut slot = vec![u32::MAX; h];
+        for (k, &y) in rows.iter().enumerate() {
+            slot[y] = k as u32;
+        }
+        Mask { width: w, slot, bits: vec![0; (rows.len() * w).div_ceil(64)] }
+    }
+
+    /// The bit of pixel `i`, if its row is held.
+    fn place(&self, i: usize) -> Option<usize> {
+        let slot = self.slot[i / self.width];
+        (slot != u32::MAX).then(|| slot as usize * self.width + i % self.width)
+    }
+
     fn contains(&self, i: usize) -> bool {
-        self.0.contains(&i)
+        self.place(i).is_some_and(|b| self.bits[b / 64] & (1 << (b % 64)) != 0)
+    }
+
+    /// Adds pixel `i` (of a held row); true if it was not in the set.
+    fn insert(&mut self, i: usize) -> bool {
+        let b = self.place(i).expect("a pixel of a held row");
+        let (word, bit) = (b / 64, 1u64 << (b % 64));
+        let new = self.bits[word] & bit == 0;
+        self.bits[word] |= bit;
+        new
+    }
+
+    /// The empty set over the same rows.
+    fn cleared(&self) -> Mask {
+        Mask { width: self.width, slot: self.slot.clone(), bits: vec![0; self.bits.len()] }
     }
 }
 
@@ -329,7 +369,7 @@ struct Taken {
 
 /// One cluster's excess over its ring background, split into sub-pixels so that a normal's
 /// horizon clips it finely, what it leaves at its pixels, and its report.
-fn take_source(probe: &Probe, omega: &PixelOmega, cluster: &[usize], candidate: &Bright) -> Taken {
+fn take_source(probe: &Probe, omega: &PixelOmega, cluster: &[usize], candidate: &Mask) -> Taken {
     let g = probe.geometry();
     let (w, h) = (g.width(), g.height());
     let image = probe.image();
@@ -379,9 +419,9 @@ fn take_source(probe: &Probe, omega: &PixelOmega, cluster: &[usize], candidate: 
 
 /// 8-connected components of the marked pixels, `marked` in ascending order, each found from
 /// its first pixel; lat-long maps wrap around in x.
-fn components(marked: &[usize], set: &Bright, w: usize, h: usize, wraps: bool) -> Vec<Vec<usize>> {
-    // A pixel is taken when it joins a component.
-    let mut taken = std::collections::HashSet::new();
+fn components(marked: &[usize], set: &Mask, w: usize, h: usize, wraps: bool) -> Vec<Vec<usize>> {
+    // A pixel is taken when it joins a component; only marked pixels are, so the same rows hold.
+    let mut taken = set.cleared();
     let mut out = Vec::new();
     for &start in marked {
         if !taken.insert(start) {
@@ -420,7 +460,7 @@ fn neighbours(i: usize, w: usize, h: usize, wraps: bool) -> impl Iterator<Item =
 /// Mean radiance of the unmarked pixels touching the cluster: its local background.
 fn ring_mean(
     cluster: &[usize],
-    marked: &Bright,
+    marked: &Mask,
     image: &HdrImage,
     w: usize,
     h: usize,

@@ -153,11 +153,21 @@ fn latlong_moments(probe: &relume_probe::Probe) -> Moments {
     let per_row: Vec<Moments> = (0..h)
         .into_par_iter()
         .map(|y| {
-            let [r0, rs2, rc, rs3, rc2s, rs2c] = rows[y];
-            let mut acc = [[0.0f32; 10]; 3];
-            for (l, &[c0, cs, cc, css, ccc, csc]) in image.pixels()[y * w..(y + 1) * w].iter().zip(&cols) {
+            // Each moment is a row integral times a column integral: the row's light is summed
+            // against the six column integrals, and the row integrals applied once.
+            let mut by_column = [[0.0f32; 6]; 3];
+            for (l, col) in image.pixels()[y * w..(y + 1) * w].iter().zip(&cols) {
+                for c in 0..3 {
+                    for k in 0..6 {
+                        by_column[c][k] += l[c] * col[k];
+                    }
+                }
+            }
+            let [r0, rs2, rc, rs3, rc2s, rs2c] = rows[y].map(f64::from);
+            by_column.map(|s| {
+                let [c0, cs, cc, css, ccc, csc] = s.map(f64::from);
                 // x = sin φ sin θ, y = cos θ, z = −cos φ sin θ.
-                let m = [
+                [
                     r0 * c0,
                     rs2 * cs,
                     rc * c0,
@@ -168,14 +178,8 @@ fn latlong_moments(probe: &relume_probe::Probe) -> Moments {
                     rs2c * cs,
                     -rs2c * cc,
                     -rs3 * csc,
-                ];
-                for c in 0..3 {
-                    for k in 0..10 {
-                        acc[c][k] += l[c] * m[k];
-                    }
-                }
-            }
-            acc.map(|a| a.map(|v| v as f64))
+                ]
+            })
         })
         .collect();
     let mut total = [[0.0f64; 10]; 3];
