@@ -2,18 +2,21 @@
 
 use relume_probe::par::prelude::*;
 use relume_probe::{Direction, Probe};
+use wide::f32x4;
 
 use crate::samples::{Cells, PixelSource};
 use crate::{Error, Irradiance, Rgb};
 
 /// E/π(n) = (1/π) Σ_i L_i max(0, n·V_i), with V_i the pixel's vector solid angle.
 pub struct ExactIrradiance {
-    /// The sources' vector solid angles and radiance, one array per component, grouped by
-    /// bucket; each bucket is padded with zero sources to a whole number of lanes.
-    vector: [Vec<f32>; 3],
-    channels: [Vec<f32>; 3],
+    /// The sources' vector solid angles and radiance, grouped by bucket, a lane's worth of
+    /// sources to a pack; each bucket is padded with zero sources to whole packs.
+    packs: Vec<Pack>,
     /// Runs of sources whose directions share a cube-map cell.
     buckets: Vec<Bucket>,
+    /// Runs of consecutive buckets inside one cone: a group the horizon misses is settled
+    /// without testing its buckets.
+    groups: Vec<Group>,
     /// Evaluations whose sum came out negative (a probe with negative pixels) and were clamped.
     clamped: std::sync::atomic::AtomicU64,
 }
@@ -28,18 +31,35 @@ const BLOCK: usize = 1024;
 /// few enough that the buckets the horizon cuts hold a small share of the sources.
 const BUCKET_SOURCES: usize = 64;
 
-/// A lat-long's cells per bucket edge: 64 cells, as [`BUCKET_SOURCES`] aims for.
-const TILE: usize = 8;
+/// A lat-long's cells per bucket edge: 16 cells, and 2 × 2 buckets to a group, whose 64 cells
+/// are what [`BUCKET_SOURCES`] aims for: where the horizon cuts a group, only the buckets it
+/// cuts are summed cell by cell.
+const TILE: usize = 4;
 
 /// Cube-map cells per face edge at most: 6 · 64² buckets, 1.4° cells, for the largest probes.
 const MAX_CELLS: usize = 64;
+
+/// [`LANES`] sources: each component of their vectors and radiances side by side, so that one
+/// slice of packs feeds the lanes where six separate arrays each cost a bounds check per run.
+#[derive(Clone, Copy, Default)]
+struct Pack {
+    vector: [[f32; LANES]; 3],
+    radiance: [[f32; LANES]; 3],
+}
+
+/// The vector of source `i`.
+fn vector_of(packs: &[Pack], i: usize) -> [f32; 3] {
+    let p = &packs[i / LANES];
+    [0, 1, 2].map(|c| p.vector[c][i % LANES])
+}
 
 /// A run of sources inside a cone. When the whole cone lies below the horizon of n, every term
 /// max(0, n·V_i) is 0 and the run is skipped. When it lies wholly above, every term is n·V_i,
 /// so the run's sum is n·Σ L_i V_i, one product with its moment. Only the runs the horizon
 /// cuts are summed source by source: a band of a few degrees about the horizon.
+#[derive(Clone, Copy)]
 struct Bucket {
-    /// Its range in the arrays, a whole number of lanes long.
+    /// Its range of sources, a whole number of packs long.
     start: usize,
     end: usize,
     axis: [f32; 3],
@@ -47,6 +67,33 @@ struct Bucket {
     sin_half: f32,
     /// Σ L_i V_i per channel.
     moment: [[f64; 3]; 3],
+}
+
+/// Consecutive buckets, `buckets`, with the cone and moment of all their sources.
+struct Group {
+    buckets: std::ops::Range<usize>,
+    cone: Bucket,
+}
+
+/// Where a cone lies from a normal's horizon.
+enum Side {
+    Below,
+    Above,
+    Across,
+}
+
+impl Bucket {
+    fn side(&self, n: [f32; 3]) -> Side {
+        // The margins keep rounding from misjudging a source that grazes the horizon.
+        let height = dot(n, self.axis);
+        if height >= self.sin_half + 1e-4 {
+            Side::Above
+        } else if height >= -(self.sin_half + 1e-4) {
+            Side::Across
+        } else {
+            Side::Below
+        }
+    }
 }
 
 /// The cube-map cell (face, row, column) of a direction, in `cells`² cells per face.
@@ -150,19 +197,69 @@ impl Grids {
 }
 
 /// The bucket of the `size` sources from `start`: their cone and their moment.
-fn bucket(vector: &[Vec<f32>; 3], channels: &[Vec<f32>; 3], start: usize, size: usize) -> Bucket {
-    let members = || (start..start + size).map(|i| [vector[0][i], vector[1][i], vector[2][i]]);
+fn bucket(packs: &[Pack], start: usize, size: usize) -> Bucket {
+    let members = || (start..start + size).map(|i| vector_of(packs, i));
     let (axis, sin_half) = cone(members);
     let mut moment = [[0.0f64; 3]; 3];
     for (i, v) in (start..start + size).zip(members()) {
         for (c, m) in moment.iter_mut().enumerate() {
+            let l = packs[i / LANES].radiance[c][i % LANES];
             for (mk, vk) in m.iter_mut().zip(v) {
-                *mk += channels[c][i] as f64 * vk as f64;
+                *mk += l as f64 * vk as f64;
             }
         }
     }
     let end = start + size.next_multiple_of(LANES);
     Bucket { start, end, axis, sin_half, moment }
+}
+
+/// The groups of each `per_group` consecutive bucket numbers, of `sizes` sources each: the
+/// buckets they hold (empty ones are not kept), and the cone and moment of all their sources.
+fn groups(buckets: &[Bucket], sizes: &[usize], per_group: usize) -> Vec<Group> {
+    let mut groups = Vec::with_capacity(sizes.len().div_ceil(per_group));
+    let mut first = 0;
+    for numbers in sizes.chunks(per_group) {
+        let held = numbers.iter().filter(|&&n| n > 0).count();
+        if held == 0 {
+            continue;
+        }
+        let members = &buckets[first..first + held];
+        let cone = match members {
+            [one] => *one,
+            _ => {
+                let (start, end) = (members[0].start, members[held - 1].end);
+                let (axis, sin_half) = enclosing(members);
+                let mut moment = [[0.0f64; 3]; 3];
+                for b in members {
+                    for (m, bm) in moment.iter_mut().zip(&b.moment) {
+                        for (mk, bk) in m.iter_mut().zip(bm) {
+                            *mk += bk;
+                        }
+                    }
+                }
+                Bucket { start, end, axis, sin_half, moment }
+            }
+        };
+        groups.push(Group { buckets: first..first + held, cone });
+        first += held;
+    }
+    groups
+}
+
+/// The cone around `cones`: their mean axis, and the farthest any of them reaches from it.
+/// Looser than the cone around their sources, and far cheaper to find.
+fn enclosing(cones: &[Bucket]) -> ([f32; 3], f32) {
+    const WIDE: ([f32; 3], f32) = ([0.0, 0.0, 1.0], 2.0);
+    if cones.iter().any(|c| c.sin_half > 1.0) {
+        return WIDE;
+    }
+    let sum = cones.iter().fold([0.0f32; 3], |m, c| [m[0] + c.axis[0], m[1] + c.axis[1], m[2] + c.axis[2]]);
+    let Some(axis) = unit(sum) else { return WIDE };
+    let reach = cones
+        .iter()
+        .map(|c| dot(axis, c.axis).clamp(-1.0, 1.0).acos() + c.sin_half.asin())
+        .fold(0.0f32, f32::max);
+    if reach < std::f32::consts::FRAC_PI_2 { (axis, reach.sin()) } else { WIDE }
 }
 
 /// The cone around the directions `members()` gives: its axis and the sine of its half-angle.
@@ -196,27 +293,35 @@ impl ExactIrradiance {
     }
 
     /// The exact evaluator over a probe's cells. A lat-long's cells are already laid out by
-    /// direction, so its buckets are 8 × 8 tiles of the grid of cells, with no
+    /// direction, so its buckets are 4 × 4 tiles of the grid of cells, grouped 2 × 2, with no
     /// cube projection of each source; other mappings' cells are bucketed as any sources are.
     pub fn from_cells(cells: &Cells) -> ExactIrradiance {
         let source = cells.source();
         let Some((columns, rows)) = cells.latlong_grid() else {
             return ExactIrradiance::from_source(source.clone());
         };
-        let across = columns.div_ceil(TILE);
-        let tile = |i: usize| {
-            let block = cells.block(i);
-            (block / columns / TILE) * across + (block % columns) / TILE
-        };
-        let mut sizes = vec![0usize; across * rows.div_ceil(TILE)];
-        for i in 0..source.len() {
-            sizes[tile(i)] += 1;
+        // Buckets are numbered group by group, a group's 2 × 2 tiles in turn.
+        // Worked out once per cell, side by side: the division by the grid's width is the
+        // costly part, and placing a cell asks for its tile again.
+        let across = columns.div_ceil(2 * TILE);
+        let tiles: Vec<u32> = (0..source.len())
+            .into_par_iter()
+            .with_min_len(4096)
+            .map(|i| {
+                let block = cells.block(i);
+                let (row, column) = (block / columns / TILE, (block % columns) / TILE);
+                (((row / 2) * across + column / 2) * 4 + (row % 2) * 2 + column % 2) as u32
+            })
+            .collect();
+        let mut sizes = vec![0usize; 4 * across * rows.div_ceil(2 * TILE)];
+        for &t in &tiles {
+            sizes[t as usize] += 1;
         }
         let v = |i: usize| [source.vector[0][i], source.vector[1][i], source.vector[2][i]];
         ExactIrradiance::laid_out(
             source.len(),
-            sizes,
-            |i, _| Some(tile(i)),
+            (sizes, 4),
+            |i, _| Some(tiles[i] as usize),
             |i| Some((v(i), source.radiance[i])),
         )
     }
@@ -241,14 +346,14 @@ impl ExactIrradiance {
         let grids = Grids::new(&keys, &sizes, &source);
         let sizes = grids.sizes(&keys, &sizes, &source);
         let bucket_of = |i: usize, v: [f32; 3]| (keys[i] != NO_CELL).then(|| grids.bucket(keys[i], v));
-        ExactIrradiance::laid_out(count, sizes, bucket_of, &source)
+        ExactIrradiance::laid_out(count, (sizes, 1), bucket_of, &source)
     }
 
     /// The evaluator with source `i` of vector `v` in bucket `bucket_of(i, v)` (`None`: left
-    /// out), `sizes` sources per bucket.
+    /// out), `sizes` sources per bucket, and each `per_group` consecutive buckets a group.
     fn laid_out(
         count: usize,
-        sizes: Vec<usize>,
+        (sizes, per_group): (Vec<usize>, usize),
         bucket_of: impl Fn(usize, [f32; 3]) -> Option<usize>,
         source: impl Fn(usize) -> Option<([f32; 3], Rgb<f32>)> + Sync,
     ) -> ExactIrradiance {
@@ -259,26 +364,27 @@ impl ExactIrradiance {
             starts.push(total);
             total += n.next_multiple_of(LANES);
         }
-        let mut vector: [Vec<f32>; 3] = std::array::from_fn(|_| vec![0.0; total]);
-        let mut channels: [Vec<f32>; 3] = std::array::from_fn(|_| vec![0.0; total]);
+        let mut packs = vec![Pack::default(); total / LANES];
         let mut cursor = starts.clone();
         for i in 0..count {
             let Some((v, l)) = source(i) else { continue };
             let Some(b) = bucket_of(i, v) else { continue };
             let at = cursor[b];
             cursor[b] += 1;
+            let pack = &mut packs[at / LANES];
             for c in 0..3 {
-                vector[c][at] = v[c];
-                channels[c][at] = l[c];
+                pack.vector[c][at % LANES] = v[c];
+                pack.radiance[c][at % LANES] = l[c];
             }
         }
         // The cones and moments of the buckets, side by side, in bucket order.
-        let buckets = (0..sizes.len())
+        let buckets: Vec<Bucket> = (0..sizes.len())
             .into_par_iter()
             .filter(|&k| sizes[k] > 0)
-            .map(|k| bucket(&vector, &channels, starts[k], sizes[k]))
+            .map(|k| bucket(&packs, starts[k], sizes[k]))
             .collect();
-        ExactIrradiance { vector, channels, buckets, clamped: Default::default() }
+        let groups = groups(&buckets, &sizes, per_group);
+        ExactIrradiance { packs, buckets, groups, clamped: Default::default() }
     }
 
     /// Σ L_i max(0, n·V_i) per channel: E, not E/π.
@@ -290,14 +396,22 @@ impl ExactIrradiance {
     /// summed in exactly the order it would be alone: a bucket is read once for all of them.
     pub(crate) fn sum_block(&self, normals: &[Direction]) -> Vec<Rgb<f64>> {
         let mut sums: Vec<Sum> = normals.iter().map(|n| Sum::new(n.vec().to_array())).collect();
-        for bucket in &self.buckets {
+        for group in &self.groups {
+            let buckets = &self.buckets[group.buckets.clone()];
             for sum in &mut sums {
-                // The margins keep rounding from misjudging a source that grazes the horizon.
-                let height = dot(sum.n, bucket.axis);
-                if height >= bucket.sin_half + 1e-4 {
-                    sum.add_moment(&bucket.moment);
-                } else if height >= -(bucket.sin_half + 1e-4) {
-                    sum.add(self, bucket.start..bucket.end);
+                match (buckets.len(), group.cone.side(sum.n)) {
+                    (_, Side::Below) => {}
+                    (_, Side::Above) => sum.add_moment(&group.cone.moment),
+                    (1, Side::Across) => sum.add(self, buckets[0].start..buckets[0].end),
+                    (_, Side::Across) => {
+                        for bucket in buckets {
+                            match bucket.side(sum.n) {
+                                Side::Below => {}
+                                Side::Above => sum.add_moment(&bucket.moment),
+                                Side::Across => sum.add(self, bucket.start..bucket.end),
+                            }
+                        }
+                    }
                 }
             }
         }
@@ -312,14 +426,17 @@ pub(crate) const NORMAL_BLOCK: usize = 8;
 /// One normal's running sum: f32 lanes, the sources they hold, and the f64 total.
 struct Sum {
     n: [f32; 3],
-    lanes: [[f32; LANES]; 3],
+    /// n's components, one in every lane.
+    spread: [f32x4; 3],
+    lanes: [f32x4; 3],
     pending: usize,
     total: [f64; 3],
 }
 
 impl Sum {
     fn new(n: [f32; 3]) -> Sum {
-        Sum { n, lanes: [[0.0; LANES]; 3], pending: 0, total: [0.0; 3] }
+        let spread = n.map(f32x4::splat);
+        Sum { n, spread, lanes: [f32x4::ZERO; 3], pending: 0, total: [0.0; 3] }
     }
 
     /// Adds the sources in `range`, flushing the lanes every [`BLOCK`] sources.
@@ -327,7 +444,7 @@ impl Sum {
         let mut start = range.start;
         while start < range.end {
             let end = (start + BLOCK - self.pending).min(range.end);
-            accumulate(&mut self.lanes, &exact.vector, &exact.channels, start..end, self.n);
+            accumulate(&mut self.lanes, &exact.packs[start / LANES..end / LANES], self.spread);
             self.pending += end - start;
             if self.pending >= BLOCK {
                 flush(&mut self.lanes, &mut self.total);
@@ -351,47 +468,26 @@ impl Sum {
     }
 }
 
-/// Adds L_i max(0, n·V_i) for the sources in `range` (a whole number of lanes) to `lanes`.
-fn accumulate(
-    lanes: &mut [[f32; LANES]; 3],
-    vector: &[Vec<f32>; 3],
-    channels: &[Vec<f32>; 3],
-    range: std::ops::Range<usize>,
-    n: [f32; 3],
-) {
-    // Fixed-size chunks carry their length in the type: no bounds checks, so the lanes become
-    // SIMD registers.
-    let (cx, _) = vector[0][range.clone()].as_chunks::<LANES>();
-    let (cy, _) = vector[1][range.clone()].as_chunks::<LANES>();
-    let (cz, _) = vector[2][range.clone()].as_chunks::<LANES>();
-    let (cr, _) = channels[0][range.clone()].as_chunks::<LANES>();
-    let (cg, _) = channels[1][range.clone()].as_chunks::<LANES>();
-    let (cb, _) = channels[2][range].as_chunks::<LANES>();
+/// Adds L_i max(0, n·V_i) for the sources in `packs` to `lanes`, `n` spread over the lanes.
+/// Explicit vectors: left to itself, the compiler vectorised this loop well or badly as the
+/// code around it changed.
+fn accumulate(lanes: &mut [f32x4; 3], packs: &[Pack], [nx, ny, nz]: [f32x4; 3]) {
     let [mut ar, mut ag, mut ab] = *lanes;
-    for (((x, y), z), ((r, g), b)) in cx.iter().zip(cy).zip(cz).zip(cr.iter().zip(cg).zip(cb)) {
-        // One lane-wise step at a time, so that each becomes one vector instruction.
-        let mut t = [0.0f32; LANES];
-        for k in 0..LANES {
-            t[k] = n[0] * x[k] + n[1] * y[k] + n[2] * z[k];
-        }
-        // A select rather than f32::max, whose NaN rule blocks vectorising; both give 0 for NaN.
-        for v in &mut t {
-            *v = if *v > 0.0 { *v } else { 0.0 };
-        }
-        for k in 0..LANES {
-            ar[k] += t[k] * r[k];
-            ag[k] += t[k] * g[k];
-            ab[k] += t[k] * b[k];
-        }
+    for Pack { vector: [x, y, z], radiance: [r, g, b] } in packs {
+        // maxps gives 0 for a NaN product, as a select would.
+        let t = (nx * f32x4::new(*x) + ny * f32x4::new(*y) + nz * f32x4::new(*z)).fast_max(f32x4::ZERO);
+        ar += t * f32x4::new(*r);
+        ag += t * f32x4::new(*g);
+        ab += t * f32x4::new(*b);
     }
     *lanes = [ar, ag, ab];
 }
 
 /// Moves the lanes into the f64 total.
-fn flush(lanes: &mut [[f32; LANES]; 3], total: &mut [f64; 3]) {
+fn flush(lanes: &mut [f32x4; 3], total: &mut [f64; 3]) {
     for (t, lane) in total.iter_mut().zip(lanes.iter_mut()) {
-        *t += lane.iter().map(|&v| v as f64).sum::<f64>();
-        *lane = [0.0; LANES];
+        *t += lane.to_array().iter().map(|&v| v as f64).sum::<f64>();
+        *lane = f32x4::ZERO;
     }
 }
 
