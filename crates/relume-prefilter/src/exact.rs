@@ -213,12 +213,14 @@ fn bucket(packs: &[Pack], start: usize, size: usize) -> Bucket {
     Bucket { start, end, axis, sin_half, moment }
 }
 
-/// The groups of each `per_group` consecutive bucket numbers, of `sizes` sources each: the
-/// buckets they hold (empty ones are not kept), and the cone and moment of all their sources.
-fn groups(buckets: &[Bucket], sizes: &[usize], per_group: usize) -> Vec<Group> {
-    let mut groups = Vec::with_capacity(sizes.len().div_ceil(per_group));
+/// The groups of consecutive bucket numbers that start at `firsts` (ascending, from 0), of
+/// `sizes` sources each: the buckets they hold (empty ones are not kept), and the cone and
+/// moment of all their sources.
+fn groups(buckets: &[Bucket], sizes: &[usize], firsts: &[usize]) -> Vec<Group> {
+    let mut groups = Vec::with_capacity(firsts.len());
     let mut first = 0;
-    for numbers in sizes.chunks(per_group) {
+    let ends = firsts.iter().skip(1).copied().chain([sizes.len()]);
+    for numbers in firsts.iter().zip(ends).map(|(&a, b)| &sizes[a..b]) {
         let held = numbers.iter().filter(|&&n| n > 0).count();
         if held == 0 {
             continue;
@@ -317,10 +319,11 @@ impl ExactIrradiance {
         for &t in &tiles {
             sizes[t as usize] += 1;
         }
+        let firsts = (0..sizes.len()).step_by(4).collect();
         let v = |i: usize| [source.vector[0][i], source.vector[1][i], source.vector[2][i]];
         ExactIrradiance::laid_out(
             source.len(),
-            (sizes, 4),
+            (sizes, firsts),
             |i, _| Some(tiles[i] as usize),
             |i| Some((v(i), source.radiance[i])),
         )
@@ -346,14 +349,17 @@ impl ExactIrradiance {
         let grids = Grids::new(&keys, &sizes, &source);
         let sizes = grids.sizes(&keys, &sizes, &source);
         let bucket_of = |i: usize, v: [f32; 3]| (keys[i] != NO_CELL).then(|| grids.bucket(keys[i], v));
-        ExactIrradiance::laid_out(count, (sizes, 1), bucket_of, &source)
+        // A cube cell is a group: a crowded one's squares are settled at once where the horizon
+        // misses the cell.
+        ExactIrradiance::laid_out(count, (sizes, grids.first.clone()), bucket_of, &source)
     }
 
     /// The evaluator with source `i` of vector `v` in bucket `bucket_of(i, v)` (`None`: left
-    /// out), `sizes` sources per bucket, and each `per_group` consecutive buckets a group.
+    /// out), `sizes` sources per bucket, and groups of consecutive buckets from each of
+    /// `firsts`.
     fn laid_out(
         count: usize,
-        (sizes, per_group): (Vec<usize>, usize),
+        (sizes, firsts): (Vec<usize>, Vec<usize>),
         bucket_of: impl Fn(usize, [f32; 3]) -> Option<usize>,
         source: impl Fn(usize) -> Option<([f32; 3], Rgb<f32>)> + Sync,
     ) -> ExactIrradiance {
@@ -383,7 +389,7 @@ impl ExactIrradiance {
             .filter(|&k| sizes[k] > 0)
             .map(|k| bucket(&packs, starts[k], sizes[k]))
             .collect();
-        let groups = groups(&buckets, &sizes, per_group);
+        let groups = groups(&buckets, &sizes, &firsts);
         ExactIrradiance { packs, buckets, groups, clamped: Default::default() }
     }
 
