@@ -7,7 +7,7 @@ use relume_probe::{Direction, Geometry, Probe};
 
 use crate::hybrid::RemainderIrradiance;
 use crate::metrics::{ErrorStats, compare, measure};
-use crate::samples::Cells;
+use crate::samples::{Cells, PixelSource};
 use crate::{
     Error, ExactIrradiance, HybridIrradiance, HybridParams, Irradiance, McLookup, McParams, McSampling,
     Method, Remainder, ShIrradiance, Split, TableIrradiance, Window, build, split_lit,
@@ -213,8 +213,25 @@ struct Shared {
     rest: Cells,
     geometry: Geometry,
     /// The latest SH projection of the cells and of the remainder's cells. A lower order is a
-    /// prefix of a higher one, bit for bit, so SH candidates of one order share one projection.
+    /// prefix of a higher one, bit for bit, so SH candidates share one projection.
     projections: [std::cell::RefCell<Vec<crate::Rgb<f64>>>; 2],
+}
+
+/// The cells where `rest` differs from `cells`, as they are in each.
+fn touched(cells: &Cells, rest: &Cells) -> (PixelSource, PixelSource) {
+    let (a, b) = (cells.source(), rest.source());
+    let (mut before, mut after) = (PixelSource::default(), PixelSource::default());
+    for i in (0..a.len()).filter(|&i| a.radiance[i] != b.radiance[i]) {
+        for (out, l) in [(&mut before, a.radiance[i]), (&mut after, b.radiance[i])] {
+            out.direction.push(a.direction[i]);
+            out.solid_angle.push(a.solid_angle[i]);
+            for c in 0..3 {
+                out.vector[c].push(a.vector[c][i]);
+            }
+            out.radiance.push(l);
+        }
+    }
+    (before, after)
 }
 
 /// Which cells of [`Shared`] an SH candidate projects.
@@ -242,6 +259,29 @@ impl Shared {
         HybridIrradiance::from_parts(&self.split, self.sources.clone(), RemainderIrradiance::Exact(exact))
     }
 
+    /// The SH projection of `part` up to at least `order`. The remainder's is the probe's less
+    /// what the sources took from the few cells they touch, so that it reads no cells itself.
+    fn projection(&self, part: Part, order: usize) -> std::cell::Ref<'_, Vec<crate::Rgb<f64>>> {
+        let cache = &self.projections[part as usize];
+        if cache.borrow().len() < crate::sh::coefficient_count(order) {
+            // Order 2 at least: the candidate after order 1 needs it, for little more.
+            let order = order.max(2);
+            let projection = match part {
+                Part::Probe => crate::sh::project(self.cells.source(), order),
+                Part::Rest => {
+                    let whole = self.projection(Part::Probe, order);
+                    let (before, after) = touched(&self.cells, &self.rest);
+                    let (before, after) =
+                        (crate::sh::project(&before, order), crate::sh::project(&after, order));
+                    let n = crate::sh::coefficient_count(order);
+                    (0..n).map(|k| [0, 1, 2].map(|c| whole[k][c] - before[k][c] + after[k][c])).collect()
+                }
+            };
+            *cache.borrow_mut() = projection;
+        }
+        cache.borrow()
+    }
+
     fn exact(&self, cells: &Cells, level: u32) -> Result<ExactIrradiance, Error> {
         Ok(ExactIrradiance::from_cells(&cells.coarsen(level, &self.geometry)?))
     }
@@ -251,15 +291,7 @@ impl Shared {
     fn build(&self, probe: &Probe, method: &Method) -> Result<Box<dyn Irradiance>, Error> {
         let level = self.cells.level();
         let sh = |part: Part, order: usize, window: Window| {
-            let cells = match part {
-                Part::Probe => &self.cells,
-                Part::Rest => &self.rest,
-            };
-            let mut projection = self.projections[part as usize].borrow_mut();
-            if projection.len() < crate::sh::coefficient_count(order) {
-                *projection = crate::sh::project(cells.source(), order);
-            }
-            ShIrradiance::new(&projection, order, window)
+            ShIrradiance::new(&self.projection(part, order), order, window)
         };
         Ok(match method {
             Method::Exact { level: l } if *l >= level => Box::new(self.exact(&self.cells, *l)?),
@@ -465,4 +497,43 @@ fn ring(axis: glam::Vec3, cos: f32, count: usize) -> impl Iterator<Item = Direct
         let phi = std::f32::consts::TAU * k as f32 / count as f32;
         Direction::new(axis * cos + (u * phi.cos() + v * phi.sin()) * sin)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use relume_probe::{HdrImage, Mapping, Rotation};
+
+    /// A lat-long sky with a sun the split takes out.
+    fn sunny() -> Probe {
+        let g = Geometry::new(Mapping::LatLong, 128, 64).unwrap();
+        let sun = glam::Vec3::new(0.3, 0.8, -0.5).normalize();
+        let image = HdrImage::from_fn(128, 64, |x, y| {
+            let d = g.pixel_direction(x, y).unwrap().vec();
+            let s = if d.angle_between(sun) < 0.06 { 5000.0 } else { 0.0 };
+            [0.2 + 0.5 * d.y.max(0.0) + s, 0.3 + s, 0.4 + 0.1 * d.x.abs() + s]
+        });
+        Probe::new(image, Mapping::LatLong, Rotation::IDENTITY).unwrap()
+    }
+
+    /// The remainder's projection comes from the probe's, less what the sources took: it must be
+    /// the projection of the remainder's own cells.
+    #[test]
+    fn the_remainder_s_projection_is_that_of_its_cells() {
+        let (shared, _) = Shared::new(&sunny()).unwrap();
+        assert!(!shared.split.sources.is_empty(), "the sun is a source");
+        for order in [2, 4] {
+            let derived = shared.projection(Part::Rest, order).clone();
+            let direct = crate::sh::project(shared.rest.source(), order);
+            let scale = direct.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+            for (k, (a, b)) in derived.iter().zip(&direct).enumerate() {
+                for c in 0..3 {
+                    assert!(
+                        (a[c] - b[c]).abs() <= 1e-9 * scale,
+                        "order {order}, coefficient {k}: {a:?} against {b:?}"
+                    );
+                }
+            }
+        }
+    }
 }

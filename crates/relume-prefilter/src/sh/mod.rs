@@ -50,7 +50,7 @@ pub fn eval_basis(order: usize, x: f64, y: f64, z: f64, out: &mut [f64]) {
                 p_prev = p;
                 p = z * (2 * m + 1) as f64 * pmm;
             } else if l > m + 1 {
-                let next = ((2 * l - 1) as f64 * z * p - (l + m - 1) as f64 * p_prev) / (l - m) as f64;
+                let next = ((2 * l - 1) as f64 * z * p - (l + m - 1) as f64 * p_prev) * RECIPROCALS[l - m];
                 p_prev = p;
                 p = next;
             }
@@ -64,6 +64,18 @@ pub fn eval_basis(order: usize, x: f64, y: f64, z: f64, out: &mut [f64]) {
         }
     }
 }
+
+/// 1/k for k ≤ [`MAX_ORDER`]: the recurrence multiplies by them, as a division in its inner
+/// loop cost more than the rest of it.
+const RECIPROCALS: [f64; MAX_ORDER + 1] = {
+    let mut t = [0.0; MAX_ORDER + 1];
+    let mut k = 1;
+    while k <= MAX_ORDER {
+        t[k] = 1.0 / k as f64;
+        k += 1;
+    }
+    t
+};
 
 /// K_lm for every l, m ≤ [`MAX_ORDER`], with the √2 of the real m ≠ 0 functions folded in.
 fn normalisations() -> &'static [f64] {
