@@ -165,8 +165,10 @@ pub fn reference_from_cells(probe: &Probe, cells: &Cells) -> Result<HybridIrradi
             format!("the reference reads cells at level {}, not {}", reference_level(probe), cells.level()),
         ));
     }
-    let (split, rest, sources) = split_cells(probe, cells)?;
-    let exact = ExactIrradiance::from_cells(&rest);
+    let split = split_lit(probe, &HybridParams::default(), cells.light())?;
+    // The remainder's cells are read from the probe's with the changed ones replaced: no copy.
+    let exact = ExactIrradiance::from_changed_cells(cells, &cells.changed(probe, &split.changes)?);
+    let sources = crate::hybrid::sources_irradiance(&split);
     Ok(HybridIrradiance::from_parts(&split, sources, RemainderIrradiance::Exact(exact)))
 }
 

@@ -298,9 +298,29 @@ impl ExactIrradiance {
     /// direction, so its buckets are 4 × 4 tiles of the grid of cells, grouped 2 × 2, with no
     /// cube projection of each source; other mappings' cells are bucketed as any sources are.
     pub fn from_cells(cells: &Cells) -> ExactIrradiance {
+        ExactIrradiance::from_changed_cells(cells, &[])
+    }
+
+    /// [`ExactIrradiance::from_cells`] over `cells` with some radiances replaced: `changed` as
+    /// (cell, radiance) in ascending cell order, as [`Cells::changed`] gives them. The same as
+    /// over [`Cells::with_changes`], without a copy of every cell.
+    pub fn from_changed_cells(cells: &Cells, changed: &[(usize, Rgb<f32>)]) -> ExactIrradiance {
         let source = cells.source();
         let Some((columns, rows)) = cells.latlong_grid() else {
-            return ExactIrradiance::from_source(source.clone());
+            let mut source = source.clone();
+            for &(k, l) in changed {
+                source.radiance[k] = l;
+            }
+            return ExactIrradiance::from_source(source);
+        };
+        // A bit per cell finds the few changed ones without a search for every cell.
+        let mut flagged = vec![0u64; source.len().div_ceil(64)];
+        for &(k, _) in changed {
+            flagged[k / 64] |= 1 << (k % 64);
+        }
+        let radiance = |i: usize| match flagged[i / 64] & (1 << (i % 64)) {
+            0 => source.radiance[i],
+            _ => changed.binary_search_by_key(&i, |&(k, _)| k).map_or(source.radiance[i], |j| changed[j].1),
         };
         // Buckets are numbered group by group, a group's 2 × 2 tiles in turn.
         // Worked out once per cell, side by side: the division by the grid's width is the
@@ -325,7 +345,7 @@ impl ExactIrradiance {
             source.len(),
             (sizes, firsts),
             |i, _| Some(tiles[i] as usize),
-            |i| Some((v(i), source.radiance[i])),
+            |i| Some((v(i), radiance(i))),
         )
     }
 

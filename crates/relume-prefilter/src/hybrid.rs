@@ -191,12 +191,12 @@ impl HybridIrradiance {
             Remainder::Sh(order) => {
                 RemainderIrradiance::Sh(crate::sh_from_probe(&split.remainder(probe)?, order, Window::None)?)
             }
-            // Averaged blocks need no copy of the probe: only the blocks the sources touched
-            // are summed again.
+            // Averaged blocks need no copy of the probe, nor of its cells: only the blocks the
+            // sources touched are summed again.
             Remainder::Exact(level) if level > 0 => {
-                let cells =
-                    crate::samples::Cells::from_probe(probe, level)?.with_changes(probe, &split.changes)?;
-                RemainderIrradiance::Exact(ExactIrradiance::from_cells(&cells))
+                let cells = crate::samples::Cells::from_probe(probe, level)?;
+                let changed = cells.changed(probe, &split.changes)?;
+                RemainderIrradiance::Exact(ExactIrradiance::from_changed_cells(&cells, &changed))
             }
             Remainder::Exact(_) => {
                 RemainderIrradiance::Exact(ExactIrradiance::new(&split.remainder(probe)?, 0)?)

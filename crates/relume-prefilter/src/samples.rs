@@ -229,17 +229,31 @@ impl Cells {
     /// [`Cells::from_probe`] of the changed probe, without making it.
     pub fn with_changes(&self, probe: &Probe, changes: &[(usize, Rgb<f32>)]) -> Result<Cells, Error> {
         let mut cells = self.clone();
+        for (k, l) in self.changed(probe, changes)? {
+            cells.source.radiance[k] = l;
+        }
+        Ok(cells)
+    }
+
+    /// The cells that `changes` (pixel index, new radiance) alter, as (cell, new radiance), in
+    /// ascending cell order: what [`Cells::with_changes`] writes, without a copy of every cell.
+    pub fn changed(
+        &self,
+        probe: &Probe,
+        changes: &[(usize, Rgb<f32>)],
+    ) -> Result<Vec<(usize, Rgb<f32>)>, Error> {
         let g = *probe.geometry();
         let w = g.width();
         let at = |block: usize| self.index.binary_search(&(block as u32)).ok();
         if self.level == 0 {
-            // One cell per valid pixel, holding its radiance as it is.
-            for &(i, l) in changes {
-                if let Some(k) = at(i) {
-                    cells.source.radiance[k] = l;
-                }
-            }
-            return Ok(cells);
+            // One cell per valid pixel, holding its radiance as it is; the last change to a
+            // pixel holds, as it would written in turn.
+            let mut out: Vec<(usize, Rgb<f32>)> =
+                changes.iter().filter_map(|&(i, l)| Some((at(i)?, l))).collect();
+            out.reverse();
+            out.sort_by_key(|&(k, _)| k);
+            out.dedup_by_key(|&mut (k, _)| k);
+            return Ok(out);
         }
         let changed: std::collections::HashMap<usize, Rgb<f32>> = changes.iter().copied().collect();
         let value =
@@ -251,13 +265,14 @@ impl Cells {
         blocks.sort_unstable();
         blocks.dedup();
         let tables = PixelTables::for_few(&g);
+        let mut out = Vec::with_capacity(blocks.len());
         for block in blocks {
             let Some(k) = at(block) else { continue };
             let corner = (block % self.grid.0, block / self.grid.0);
             let BlockSum { omega, power, .. } = BlockSum::of(&g, &value, &tables, 1 << self.level, corner);
-            cells.source.radiance[k] = power.map(|p| (p / omega) as f32);
+            out.push((k, power.map(|p| (p / omega) as f32)));
         }
-        Ok(cells)
+        Ok(out)
     }
 
     /// The level: blocks of 2^level pixels a side.

@@ -143,3 +143,35 @@ proptest! {
         }
     }
 }
+
+/// The remainder read from the probe's cells with the changed ones replaced is the one read
+/// from a changed copy of them, bit for bit, on a lat-long and on a mirror ball.
+#[test]
+fn changed_cells_are_the_cells_with_changes() {
+    use relume_prefilter::samples::Cells;
+    let latlong = sky_with_sun(128, glam::DVec3::new(0.3, 0.8, -0.5).normalize(), 0.08);
+    let ball = {
+        let g = relume_probe::Geometry::new(relume_probe::Mapping::MirrorBall, 96, 96).unwrap();
+        let image = relume_probe::HdrImage::from_fn(96, 96, |x, y| match g.pixel_direction(x, y) {
+            Some(d) if d.vec().y > 0.95 => [4000.0; 3],
+            Some(d) => [0.2 + 0.3 * d.vec().x.abs(), 0.4, 0.5],
+            None => [0.0; 3],
+        });
+        relume_probe::Probe::new(image, relume_probe::Mapping::MirrorBall, relume_probe::Rotation::IDENTITY)
+            .unwrap()
+    };
+    for probe in [latlong, ball] {
+        let split = relume_prefilter::split(&probe, &Default::default()).unwrap();
+        assert!(!split.changes.is_empty(), "the sun is taken out");
+        for level in [0, 2] {
+            let cells = Cells::from_probe(&probe, level).unwrap();
+            let copied = ExactIrradiance::from_cells(&cells.with_changes(&probe, &split.changes).unwrap());
+            let changed = cells.changed(&probe, &split.changes).unwrap();
+            let read = ExactIrradiance::from_changed_cells(&cells, &changed);
+            let whole = ExactIrradiance::from_cells(&cells);
+            let n = fibonacci(64);
+            assert_eq!(copied.eval_batch(&n), read.eval_batch(&n), "level {level}");
+            assert_ne!(whole.eval_batch(&n), read.eval_batch(&n), "level {level}: the changes count");
+        }
+    }
+}
