@@ -165,26 +165,29 @@ pub fn reference_from_cells(probe: &Probe, cells: &Cells) -> Result<HybridIrradi
             format!("the reference reads cells at level {}, not {}", reference_level(probe), cells.level()),
         ));
     }
-    let split = split_lit(probe, &HybridParams::default(), cells.light())?;
+    let (split, changed, sources) = split_cells(probe, cells)?;
     // The remainder's cells are read from the probe's with the changed ones replaced: no copy.
-    let exact = ExactIrradiance::from_changed_cells(cells, &cells.changed(probe, &split.changes)?);
-    let sources = crate::hybrid::sources_irradiance(&split);
+    let exact = ExactIrradiance::from_changed_cells(cells, &changed);
     Ok(HybridIrradiance::from_parts(&split, sources, RemainderIrradiance::Exact(exact)))
 }
 
-/// The probe's split by the default hybrid parameters, from its `cells`; the remainder's cells;
-/// and the sources' evaluator: what the reference and every hybrid candidate are made of.
+/// The probe's split by the default hybrid parameters, from its `cells`; the cells the
+/// remainder changes, with their new radiance; and the sources' evaluator: what the reference
+/// and every hybrid candidate are made of.
 fn split_cells(
     probe: &Probe,
     cells: &Cells,
-) -> Result<(Split, Cells, std::sync::Arc<ExactIrradiance>), Error> {
+) -> Result<(Split, Changed, std::sync::Arc<ExactIrradiance>), Error> {
     let split = split_lit(probe, &HybridParams::default(), cells.light())?;
     // The remainder differs from the probe only where the sources were: only those blocks
     // are summed again.
-    let rest = cells.with_changes(probe, &split.changes)?;
+    let changed = cells.changed(probe, &split.changes)?;
     let sources = crate::hybrid::sources_irradiance(&split);
-    Ok((split, rest, sources))
+    Ok((split, changed, sources))
 }
+
+/// Cells and their new radiance, in ascending cell order.
+type Changed = Vec<(usize, crate::Rgb<f32>)>;
 
 /// The candidates worth trying on a probe, cheapest estimate first. Two kinds are left out
 /// because they cannot win: hybrids when the probe has no compact source (they equal the plain
@@ -250,7 +253,8 @@ impl Shared {
         let t = Instant::now();
         let cells = Cells::from_probe(probe, level)?;
         let read = t.elapsed().as_secs_f64();
-        let (split, rest, sources) = split_cells(probe, &cells)?;
+        let (split, changed, sources) = split_cells(probe, &cells)?;
+        let rest = cells.replaced(&changed);
         let projections = Default::default();
         Ok((Shared { cells, rest, split, sources, geometry: *probe.geometry(), projections }, read))
     }

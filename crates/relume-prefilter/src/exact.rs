@@ -12,7 +12,8 @@ pub struct ExactIrradiance {
     /// The sources' vector solid angles and radiance, grouped by bucket, a lane's worth of
     /// sources to a pack; each bucket is padded with zero sources to whole packs.
     packs: Vec<Pack>,
-    /// Runs of sources whose directions share a cube-map cell.
+    /// Runs of sources in one cone: a cube-map cell's, a square of a crowded cell's, or a
+    /// lat-long's tile of cells.
     buckets: Vec<Bucket>,
     /// Runs of consecutive buckets inside one cone: a group the horizon misses is settled
     /// without testing its buckets.

@@ -228,11 +228,17 @@ impl Cells {
     /// changed pixel are summed again, the rest are kept. Equal, bit for bit, to
     /// [`Cells::from_probe`] of the changed probe, without making it.
     pub fn with_changes(&self, probe: &Probe, changes: &[(usize, Rgb<f32>)]) -> Result<Cells, Error> {
+        Ok(self.replaced(&self.changed(probe, changes)?))
+    }
+
+    /// A copy with the radiance of cells replaced: `changed` as (cell, radiance), as
+    /// [`Cells::changed`] gives them.
+    pub fn replaced(&self, changed: &[(usize, Rgb<f32>)]) -> Cells {
         let mut cells = self.clone();
-        for (k, l) in self.changed(probe, changes)? {
+        for &(k, l) in changed {
             cells.source.radiance[k] = l;
         }
-        Ok(cells)
+        cells
     }
 
     /// The cells that `changes` (pixel index, new radiance) alter, as (cell, new radiance), in
