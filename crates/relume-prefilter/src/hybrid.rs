@@ -163,11 +163,10 @@ enum PixelOmega {
 
 impl PixelOmega {
     fn of(g: &relume_probe::Geometry) -> PixelOmega {
-        if g.mapping() == relume_probe::Mapping::LatLong {
-            let rows = (0..g.height()).map(|y| g.solid_angle(0, y)).collect();
-            return PixelOmega::Rows { width: g.width(), rows };
+        match g.row_solid_angles() {
+            Some(rows) => PixelOmega::Rows { width: g.width(), rows },
+            None => PixelOmega::Each(*g),
         }
-        PixelOmega::Each(*g)
     }
 
     fn at(&self, i: usize) -> f64 {

@@ -141,10 +141,8 @@ impl Probe {
         let (mut positive, mut negative) = ([0.0f64; 3], [0.0f64; 3]);
         let mut finite = 0usize;
         let mut brightest = (f32::NEG_INFINITY, 0usize);
-        // A lat-long pixel's solid angle depends on its row only: one evaluation a row, where
-        // one a pixel was most of the time it took to read a probe.
-        let rows: Option<Vec<f64>> =
-            (g.mapping() == Mapping::LatLong).then(|| (0..g.height()).map(|y| g.solid_angle(0, y)).collect());
+        // One solid angle a lat-long row: one a pixel was most of the time it took to read a probe.
+        let rows = g.row_solid_angles();
         for (i, p) in self.image.pixels().iter().enumerate() {
             let (x, y) = (i % w, i / w);
             if !g.is_valid(x, y) {

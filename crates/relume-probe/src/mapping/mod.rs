@@ -319,12 +319,19 @@ impl Geometry {
         }
     }
 
+    /// A lat-long's solid angle per pixel row, which every pixel of the row shares: one
+    /// evaluation a row, no per-pixel trigonometry. `None` for other mappings.
+    pub fn row_solid_angles(&self) -> Option<Vec<f64>> {
+        match &self.layout {
+            Layout::LatLong(l) => Some((0..self.height).map(|y| l.solid_angle(0, y)).collect()),
+            _ => None,
+        }
+    }
+
     /// The exact solid angle of every pixel, row-major.
     pub fn solid_angles(&self) -> Vec<f64> {
         use crate::par::prelude::*;
-        if let Layout::LatLong(l) = &self.layout {
-            // Lat-long solid angles depend on the row only: one value per row, no per-pixel trig.
-            let rows: Vec<f64> = (0..self.height).map(|y| l.solid_angle(0, y)).collect();
+        if let Some(rows) = self.row_solid_angles() {
             return rows.iter().flat_map(|&omega| std::iter::repeat_n(omega, self.width)).collect();
         }
         if let Layout::Cube(c) = &self.layout {
