@@ -414,22 +414,37 @@ struct Screen<'a> {
     reference: &'a [crate::Rgb<f32>],
 }
 
-/// The most that doubling an SH order has cut `auto`'s measured error on the shared probes
-/// (1.6–2.5× from order 2 to 4 and from 4 to 8, with the same window).
+/// The most that doubling an SH order has cut `auto`'s measured error on the shared probes:
+/// 1.6–2.5× from order 2 to 4 and from 4 to 8, with the same window, and 1.65–3.2× for a
+/// hybrid's SH remainder from order 2 to 4 (3.2× on the mirror ball, 2.5× or less on the rest).
 const SH_DOUBLING_GAIN: f64 = 2.5;
 
-/// Whether `method` is SH of an order that cannot meet `tolerance`, judged by a lower order
-/// with the same window already tried: its error divided by twice [`SH_DOUBLING_GAIN`] per
-/// doubling of the order is still above the tolerance.
+/// Whether `method` is SH, or a hybrid with an SH remainder, of an order that cannot meet
+/// `tolerance`, judged by a lower order of the same kind already tried: its error divided by
+/// twice [`SH_DOUBLING_GAIN`] per doubling of the order is still above the tolerance. A wrong
+/// skip costs only time: a dearer candidate meets the tolerance instead. Exact levels get no
+/// such rule: one level finer cut the error of a generated sky with a 1.7° sun 9.5×, as the
+/// cells came to resolve the sun.
 fn sh_out_of_reach(method: &Method, tried: &[Trial], tolerance: f64) -> bool {
-    let Method::Sh { order, window } = *method else { return false };
-    tried.iter().any(|t| match t.method {
-        Method::Sh { order: lower, window: w } if w == window && (2..order).contains(&lower) => {
+    let Some((kind, order)) = sh_series(method) else { return false };
+    tried.iter().any(|t| match sh_series(&t.method) {
+        Some((k, lower)) if k == kind && (2..order).contains(&lower) => {
             let doublings = (order as f64 / lower as f64).log2();
             t.error.rel_max / (2.0 * SH_DOUBLING_GAIN).powf(doublings) > tolerance
         }
         _ => false,
     })
+}
+
+/// `method`'s SH series, as the method with its order left out, and its order.
+fn sh_series(method: &Method) -> Option<(Method, usize)> {
+    match method {
+        Method::Sh { order, window } => Some((Method::Sh { order: 0, window: *window }, *order)),
+        Method::Hybrid(h @ HybridParams { remainder: Remainder::Sh(order), .. }) => {
+            Some((Method::Hybrid(HybridParams { remainder: Remainder::Sh(0), ..*h }), *order))
+        }
+        _ => None,
+    }
 }
 
 /// The screen's worst normals whose neighbourhoods the confirmation searches.
@@ -541,5 +556,32 @@ mod tests {
                 }
             }
         }
+    }
+
+    fn trial(method: Method, rel_max: f64) -> Trial {
+        let error = ErrorStats { rel_max, ..ErrorStats::default() };
+        Trial { method, error, build_seconds: 0.0, eval_seconds_per_normal: 0.0 }
+    }
+
+    /// An SH candidate is skipped only when a lower order of its own series missed the
+    /// tolerance by more than twice the most a doubling of the order has gained.
+    #[test]
+    fn an_sh_candidate_is_skipped_only_when_its_series_cannot_reach_the_tolerance() {
+        let hybrid = |remainder| Method::Hybrid(HybridParams { remainder, ..HybridParams::default() });
+        let sh = |order| Method::Sh { order, window: Window::Hann };
+        let skip = |method: &Method, tried: Trial| sh_out_of_reach(method, &[tried], 0.01);
+        // Doubling the order gains at most 2.5×, twice that is 5×.
+        assert!(skip(&hybrid(Remainder::Sh(4)), trial(hybrid(Remainder::Sh(2)), 0.051)));
+        assert!(!skip(&hybrid(Remainder::Sh(4)), trial(hybrid(Remainder::Sh(2)), 0.049)));
+        assert!(skip(&sh(4), trial(sh(2), 0.051)));
+        assert!(skip(&sh(8), trial(sh(2), 0.26)));
+        assert!(!skip(&sh(8), trial(sh(2), 0.24)));
+        assert!(!skip(&sh(2), trial(sh(4), 1.0)), "a higher order says nothing of a lower one");
+        assert!(!skip(&sh(4), trial(sh(1), 1.0)), "order 1 says little of order 2");
+        assert!(!skip(&sh(4), trial(Method::Sh { order: 2, window: Window::None }, 1.0)));
+        assert!(!skip(&hybrid(Remainder::Sh(4)), trial(sh(2), 1.0)), "plain SH is another series");
+        assert!(!skip(&sh(4), trial(hybrid(Remainder::Sh(2)), 1.0)));
+        assert!(!skip(&hybrid(Remainder::Exact(2)), trial(hybrid(Remainder::Exact(3)), 1.0)));
+        assert!(!skip(&Method::Exact { level: 2 }, trial(Method::Exact { level: 3 }, 1.0)));
     }
 }
