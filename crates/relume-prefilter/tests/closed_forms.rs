@@ -131,6 +131,38 @@ fn basis_matches_ramamoorthi_hanrahan_constants() {
     }
 }
 
+/// A unit vector from its polar angle about +Z and its azimuth.
+fn unit(theta: f64, phi: f64) -> [f64; 3] {
+    [theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos()]
+}
+
+proptest::proptest! {
+    /// The addition theorem: Σ_m Y_lm(a) Y_lm(b) = (2l + 1)/4π · P_l(a·b), band by band, for
+    /// the written-out orders ≤ 2 and the recurrence's above them alike.
+    #[test]
+    fn each_band_obeys_the_addition_theorem(
+        (ta, pa) in (0.0f64..std::f64::consts::PI, 0.0f64..std::f64::consts::TAU),
+        (tb, pb) in (0.0f64..std::f64::consts::PI, 0.0f64..std::f64::consts::TAU),
+    ) {
+        const ORDER: usize = 6;
+        let (a, b) = (unit(ta, pa), unit(tb, pb));
+        let (mut ya, mut yb) = ([0.0; 49], [0.0; 49]);
+        sh::eval_basis(ORDER, a[0], a[1], a[2], &mut ya);
+        sh::eval_basis(ORDER, b[0], b[1], b[2], &mut yb);
+        let t = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        // Legendre polynomials by Bonnet's recurrence.
+        let mut p = vec![1.0, t];
+        for l in 1..ORDER {
+            p.push(((2 * l + 1) as f64 * t * p[l] - l as f64 * p[l - 1]) / (l + 1) as f64);
+        }
+        for l in 0..=ORDER {
+            let band = (l * l..(l + 1) * (l + 1)).map(|k| ya[k] * yb[k]).sum::<f64>();
+            let want = (2 * l + 1) as f64 / (4.0 * std::f64::consts::PI) * p[l];
+            proptest::prop_assert!((band - want).abs() <= 1e-12, "band {}: {} against {}", l, band, want);
+        }
+    }
+}
+
 #[test]
 fn basis_is_orthonormal() {
     let order = 8;

@@ -27,6 +27,16 @@ pub const fn coefficient_count(order: usize) -> usize {
 /// Evaluates every Y_lm with l ≤ `order` at the unit vector (x, y, z) into `out`, which must hold
 /// at least `coefficient_count(order)` values.
 pub fn eval_basis(order: usize, x: f64, y: f64, z: f64, out: &mut [f64]) {
+    // Orders ≤ 2 are written out: the recurrence's loops and branches cost more than these
+    // nine products, and every projection `auto` makes starts at order 2. A higher order takes
+    // the same nine values, so that a lower order's values are the start of a higher one's,
+    // bit for bit.
+    let low = low_order_basis(x, y, z);
+    let n = coefficient_count(order.min(2));
+    out[..n].copy_from_slice(&low[..n]);
+    if order <= 2 {
+        return;
+    }
     // Scaled Legendre functions P̃_l^m = P_l^m / (1 − z²)^{m/2} (no Condon–Shortley phase), and
     // r^m cos mφ, r^m sin mφ by complex multiplication, so no trigonometry is needed.
     let mut c = [0.0f64; MAX_ORDER + 1];
@@ -54,6 +64,9 @@ pub fn eval_basis(order: usize, x: f64, y: f64, z: f64, out: &mut [f64]) {
                 p_prev = p;
                 p = next;
             }
+            if l <= 2 {
+                continue;
+            }
             let klm = k[l * (MAX_ORDER + 1) + m];
             if m == 0 {
                 out[l * (l + 1)] = klm * p;
@@ -63,6 +76,27 @@ pub fn eval_basis(order: usize, x: f64, y: f64, z: f64, out: &mut [f64]) {
             }
         }
     }
+}
+
+/// Y_lm for l ≤ 2 as Ramamoorthi and Hanrahan write them (2001, eq. 3).
+fn low_order_basis(x: f64, y: f64, z: f64) -> [f64; 9] {
+    // √(1/4π), √(3/4π), √(15/4π), √(5/16π), √(15/16π).
+    const K0: f64 = 0.282_094_791_773_878_14;
+    const K1: f64 = 0.488_602_511_902_919_9;
+    const K2: f64 = 1.092_548_430_592_079_2;
+    const K20: f64 = 0.315_391_565_252_520_05;
+    const K22: f64 = 0.546_274_215_296_039_6;
+    [
+        K0,
+        K1 * y,
+        K1 * z,
+        K1 * x,
+        K2 * x * y,
+        K2 * y * z,
+        K20 * (3.0 * z * z - 1.0),
+        K2 * x * z,
+        K22 * (x * x - y * y),
+    ]
 }
 
 /// 1/k for k ≤ [`MAX_ORDER`]: the recurrence multiplies by them, as a division in its inner
