@@ -244,9 +244,11 @@ fn find_clusters(
     let mean = lum_power / total_omega.max(1e-30);
     let cut = (params.threshold as f64 * mean).max(f64::MIN_POSITIVE);
     let lit: Vec<usize> = (0..h).filter(|&y| rows[y].brightest >= cut).collect();
+    // Every pixel of a lat-long is valid: the test per pixel, with its division, is skipped.
+    let every_valid = g.mapping() == relume_probe::Mapping::LatLong;
     let candidates: Vec<usize> = lit
         .iter()
-        .flat_map(|&y| (y * w..(y + 1) * w).filter(|&i| g.is_valid(i % w, i / w)))
+        .flat_map(|&y| (y * w..(y + 1) * w).filter(move |&i| every_valid || g.is_valid(i % w, i / w)))
         .filter(|&i| luminance(image.pixels()[i]) as f64 >= cut)
         .collect();
     let mut bright = Mask::over_rows(&lit, w, h);
@@ -332,19 +334,25 @@ impl Mask {
         Mask { width: w, slot, bits: vec![0; (rows.len() * w).div_ceil(64)] }
     }
 
-    /// The bit of pixel `i`, if its row is held.
-    fn place(&self, i: usize) -> Option<usize> {
-        let slot = self.slot[i / self.width];
-        (slot != u32::MAX).then(|| slot as usize * self.width + i % self.width)
+    /// The bit of pixel (`x`, `y`), if its row is held.
+    fn place_at(&self, x: usize, y: usize) -> Option<usize> {
+        let slot = self.slot[y];
+        (slot != u32::MAX).then(|| slot as usize * self.width + x)
     }
 
-    fn contains(&self, i: usize) -> bool {
-        self.place(i).is_some_and(|b| self.bits[b / 64] & (1 << (b % 64)) != 0)
+    fn contains_at(&self, (x, y): (usize, usize)) -> bool {
+        self.place_at(x, y).is_some_and(|b| self.bits[b / 64] & (1 << (b % 64)) != 0)
     }
 
     /// Adds pixel `i` (of a held row); true if it was not in the set.
     fn insert(&mut self, i: usize) -> bool {
-        let b = self.place(i).expect("a pixel of a held row");
+        // The searches, which know a pixel's place, ask by (x, y): no division.
+        self.insert_at((i % self.width, i / self.width))
+    }
+
+    /// Adds pixel (`x`, `y`) (of a held row); true if it was not in the set.
+    fn insert_at(&mut self, (x, y): (usize, usize)) -> bool {
+        let b = self.place_at(x, y).expect("a pixel of a held row");
         let (word, bit) = (b / 64, 1u64 << (b % 64));
         let new = self.bits[word] & bit == 0;
         self.bits[word] |= bit;
@@ -387,11 +395,18 @@ fn take_source(probe: &Probe, omega: &PixelOmega, cluster: &[usize], candidate: 
         let l = image.pixels()[i];
         let excess = [0, 1, 2].map(|c| (l[c] - background[c]).max(0.0));
         left.push((i, [0, 1, 2].map(|c| l[c] - excess[c])));
+        let centre = g.direction_and_density(x as f32 + 0.5, y as f32 + 0.5);
         for sy in 0..parts {
             for sx in 0..parts {
-                let px = x as f32 + (sx as f32 + 0.5) / k;
-                let py = y as f32 + (sy as f32 + 0.5) / k;
-                let Some((d, density)) = g.direction_and_density(px, py) else { continue };
+                // One part is the pixel itself: its centre, already found.
+                let at = match parts {
+                    1 => centre,
+                    _ => g.direction_and_density(
+                        x as f32 + (sx as f32 + 0.5) / k,
+                        y as f32 + (sy as f32 + 0.5) / k,
+                    ),
+                };
+                let Some((d, density)) = at else { continue };
                 let d = d.rotated(&rotation);
                 let sub_omega = density / (k * k);
                 sources.direction.push(d.vec().to_array());
@@ -405,7 +420,7 @@ fn take_source(probe: &Probe, omega: &PixelOmega, cluster: &[usize], candidate: 
         for c in 0..3 {
             power[c] += excess[c] as f64 * omega.at(i);
         }
-        if let Some(d) = g.pixel_direction(x, y) {
+        if let Some((d, _)) = centre {
             let d = d.rotated(&rotation).vec();
             dir += glam::DVec3::new(d.x as f64, d.y as f64, d.z as f64) * omega.at(i);
         }
@@ -431,9 +446,9 @@ fn components(marked: &[usize], set: &Mask, w: usize, h: usize, wraps: bool) -> 
         while next < members.len() {
             let i = members[next];
             next += 1;
-            for j in neighbours(i, w, h, wraps) {
-                if set.contains(j) && taken.insert(j) {
-                    members.push(j);
+            for at in neighbours(i, w, h, wraps) {
+                if set.contains_at(at) && taken.insert_at(at) {
+                    members.push(at.1 * w + at.0);
                 }
             }
         }
@@ -442,17 +457,17 @@ fn components(marked: &[usize], set: &Mask, w: usize, h: usize, wraps: bool) -> 
     out
 }
 
-fn neighbours(i: usize, w: usize, h: usize, wraps: bool) -> impl Iterator<Item = usize> {
-    let (x, y) = ((i % w) as i64, (i / w) as i64);
-    (-1i64..=1).flat_map(move |dy| (-1i64..=1).map(move |dx| (dx, dy))).filter_map(move |(dx, dy)| {
-        if dx == 0 && dy == 0 {
-            return None;
-        }
-        let (mut nx, ny) = (x + dx, y + dy);
-        if wraps {
-            nx = nx.rem_euclid(w as i64);
-        }
-        (nx >= 0 && ny >= 0 && nx < w as i64 && ny < h as i64).then(|| ny as usize * w + nx as usize)
+/// The 8 neighbours of pixel `i` as (x, y), row by row from the one above on the left;
+/// lat-long maps wrap around in x.
+fn neighbours(i: usize, w: usize, h: usize, wraps: bool) -> impl Iterator<Item = (usize, usize)> {
+    let (x, y) = (i % w, i / w);
+    let left = if x > 0 { Some(x - 1) } else { wraps.then(|| w - 1) };
+    let right = if x + 1 < w { Some(x + 1) } else { wraps.then_some(0) };
+    let rows = [y.checked_sub(1), Some(y), (y + 1 < h).then_some(y + 1)];
+    rows.into_iter().enumerate().flat_map(move |(k, row)| {
+        // The pixel itself is not its own neighbour.
+        let columns = [left, (k != 1).then_some(x), right];
+        columns.into_iter().filter_map(move |column| Some((column?, row?)))
     })
 }
 
@@ -467,11 +482,18 @@ fn ring_mean(
 ) -> Rgb<f32> {
     let mut sum = [0.0f64; 3];
     let mut count = 0usize;
-    let mut seen = std::collections::HashSet::new();
+    // A bit for each pixel of the rows about the cluster: every neighbour lies in them.
+    let mut near = vec![false; h];
     for &i in cluster {
-        for j in neighbours(i, w, h, wraps) {
-            if !marked.contains(j) && seen.insert(j) {
-                let p = image.pixels()[j];
+        let y = i / w;
+        near[y.saturating_sub(1)..=(y + 1).min(h - 1)].fill(true);
+    }
+    let rows: Vec<usize> = (0..h).filter(|&y| near[y]).collect();
+    let mut seen = Mask::over_rows(&rows, w, h);
+    for &i in cluster {
+        for at in neighbours(i, w, h, wraps) {
+            if !marked.contains_at(at) && seen.insert_at(at) {
+                let p = image.pixels()[at.1 * w + at.0];
                 for c in 0..3 {
                     sum[c] += p[c].max(0.0) as f64;
                 }

@@ -261,19 +261,24 @@ impl Cells {
             out.dedup_by_key(|&mut (k, _)| k);
             return Ok(out);
         }
-        let changed: std::collections::HashMap<usize, Rgb<f32>> = changes.iter().copied().collect();
-        let value =
-            |x: usize, y: usize| changed.get(&(y * w + x)).copied().unwrap_or(probe.image().get(x, y));
-        let mut blocks: Vec<usize> = changes
-            .iter()
-            .map(|&(i, _)| ((i / w) >> self.level) * self.grid.0 + ((i % w) >> self.level))
-            .collect();
-        blocks.sort_unstable();
-        blocks.dedup();
+        let block_of = |i: usize| ((i / w) >> self.level) * self.grid.0 + ((i % w) >> self.level);
+        // Sorted by block and pixel, stably, so that each block's changes lie together and
+        // the last change to a pixel comes last: it holds, as it would written in turn.
+        let mut sorted: Vec<(usize, usize, Rgb<f32>)> =
+            changes.iter().map(|&(i, l)| (block_of(i), i, l)).collect();
+        sorted.sort_by_key(|&(block, i, _)| (block, i));
         let tables = PixelTables::for_few(&g);
-        let mut out = Vec::with_capacity(blocks.len());
-        for block in blocks {
+        let mut out = Vec::new();
+        for run in sorted.chunk_by(|a, b| a.0 == b.0) {
+            let block = run[0].0;
             let Some(k) = at(block) else { continue };
+            let value = |x: usize, y: usize| {
+                let i = y * w + x;
+                match run.partition_point(|c| c.1 <= i) {
+                    j if j > 0 && run[j - 1].1 == i => run[j - 1].2,
+                    _ => probe.image().get(x, y),
+                }
+            };
             let corner = (block % self.grid.0, block / self.grid.0);
             let BlockSum { omega, power, .. } = BlockSum::of(&g, &value, &tables, 1 << self.level, corner);
             out.push((k, power.map(|p| (p / omega) as f32)));
