@@ -32,10 +32,13 @@ const BLOCK: usize = 1024;
 /// few enough that the buckets the horizon cuts hold a small share of the sources.
 const BUCKET_SOURCES: usize = 64;
 
-/// A lat-long's cells per bucket edge: 16 cells, and 2 × 2 buckets to a group, whose 64 cells
-/// are what [`BUCKET_SOURCES`] aims for: where the horizon cuts a group, only the buckets it
-/// cuts are summed cell by cell.
-const TILE: usize = 4;
+/// A lat-long's cells per bucket edge: 64 cells, and 2 × 2 buckets to a group, whose cone and
+/// moment settle its 256 cells where the horizon misses it; where it cuts a group, only the
+/// buckets it cuts are summed cell by cell. A lat-long's buckets need more cells than
+/// [`BUCKET_SOURCES`]: there a normal tested the cones of more groups and tiles than it summed
+/// cells. Baking 128 × 64 normals from 32 768 cells took 11–14 ms with 8 × 8 tiles and 15–19 ms
+/// with 4 × 4 (2 × 2: 39 ms; 16 × 16: 15 ms).
+const TILE: usize = 8;
 
 /// Cube-map cells per face edge at most: 6 · 64² buckets, 1.4° cells, for the largest probes.
 const MAX_CELLS: usize = 64;
@@ -296,7 +299,7 @@ impl ExactIrradiance {
     }
 
     /// The exact evaluator over a probe's cells. A lat-long's cells are already laid out by
-    /// direction, so its buckets are 4 × 4 tiles of the grid of cells, grouped 2 × 2, with no
+    /// direction, so its buckets are 8 × 8 tiles of the grid of cells, grouped 2 × 2, with no
     /// cube projection of each source; other mappings' cells are bucketed as any sources are.
     pub fn from_cells(cells: &Cells) -> ExactIrradiance {
         ExactIrradiance::from_changed_cells(cells, &[])
