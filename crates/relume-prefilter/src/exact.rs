@@ -29,14 +29,15 @@ const LANES: usize = 4;
 const BLOCK: usize = 1024;
 
 /// Sources per bucket to aim for: enough that a bucket's cone test costs little beside its sum,
-/// few enough that the buckets the horizon cuts hold a small share of the sources.
-const BUCKET_SOURCES: usize = 64;
+/// few enough that the buckets the horizon cuts hold a small share of the sources. With 64,
+/// exact quadrature over venice_sunset 1k's pixels took 227 ms, with 128 173 ms, and its
+/// buckets' cones and moments (104 B each) were 13 MiB of a 4k probe's peak rather than 6.5.
+const BUCKET_SOURCES: usize = 128;
 
 /// A lat-long's cells per bucket edge: 64 cells, and 2 × 2 buckets to a group, whose cone and
 /// moment settle its 256 cells where the horizon misses it; where it cuts a group, only the
-/// buckets it cuts are summed cell by cell. A lat-long's buckets need more cells than
-/// [`BUCKET_SOURCES`]: there a normal tested the cones of more groups and tiles than it summed
-/// cells. Baking 128 × 64 normals from 32 768 cells took 11–14 ms with 8 × 8 tiles and 15–19 ms
+/// buckets it cuts are summed cell by cell. With 4 × 4 tiles a normal tested the cones of more
+/// groups and tiles than it summed cells. Baking 128 × 64 normals from 32 768 cells took 11–14 ms with 8 × 8 tiles and 15–19 ms
 /// with 4 × 4 (2 × 2: 39 ms; 16 × 16: 15 ms).
 const TILE: usize = 8;
 
@@ -348,7 +349,7 @@ impl ExactIrradiance {
         ExactIrradiance::laid_out(
             source.len(),
             (sizes, firsts),
-            |i, _| Some(tiles[i] as usize),
+            move |i, _| Some(tiles[i] as usize),
             |i| Some((v(i), radiance(i))),
         )
     }
@@ -372,15 +373,18 @@ impl ExactIrradiance {
         }
         let grids = Grids::new(&keys, &sizes, &source);
         let sizes = grids.sizes(&keys, &sizes, &source);
-        let bucket_of = |i: usize, v: [f32; 3]| (keys[i] != NO_CELL).then(|| grids.bucket(keys[i], v));
+        let firsts = grids.first.clone();
+        // The keys go with the closure, so that they are freed once the sources are placed.
+        let bucket_of = move |i: usize, v: [f32; 3]| (keys[i] != NO_CELL).then(|| grids.bucket(keys[i], v));
         // A cube cell is a group: a crowded one's squares are settled at once where the horizon
         // misses the cell.
-        ExactIrradiance::laid_out(count, (sizes, grids.first.clone()), bucket_of, &source)
+        ExactIrradiance::laid_out(count, (sizes, firsts), bucket_of, &source)
     }
 
     /// The evaluator with source `i` of vector `v` in bucket `bucket_of(i, v)` (`None`: left
     /// out), `sizes` sources per bucket, and groups of consecutive buckets from each of
-    /// `firsts`.
+    /// `firsts`. `bucket_of` and what it holds are dropped once the sources are placed, before
+    /// the buckets' cones are found.
     fn laid_out(
         count: usize,
         (sizes, firsts): (Vec<usize>, Vec<usize>),
@@ -407,12 +411,12 @@ impl ExactIrradiance {
                 pack.radiance[c][at % LANES] = l[c];
             }
         }
-        // The cones and moments of the buckets, side by side, in bucket order.
-        let buckets: Vec<Bucket> = (0..sizes.len())
-            .into_par_iter()
-            .filter(|&k| sizes[k] > 0)
-            .map(|k| bucket(&packs, starts[k], sizes[k]))
-            .collect();
+        drop((bucket_of, cursor));
+        // The cones and moments of the buckets, side by side, in bucket order. The buckets held
+        // are listed first, so that the collection knows its length and writes each bucket in
+        // place: filtered, it gathered them in pieces and copied them, twice the memory.
+        let held: Vec<usize> = (0..sizes.len()).filter(|&k| sizes[k] > 0).collect();
+        let buckets: Vec<Bucket> = held.par_iter().map(|&k| bucket(&packs, starts[k], sizes[k])).collect();
         let groups = groups(&buckets, &sizes, &firsts);
         ExactIrradiance { packs, buckets, groups, clamped: Default::default() }
     }
