@@ -37,8 +37,8 @@ const BUCKET_SOURCES: usize = 128;
 /// A lat-long's cells per bucket edge: 64 cells, and 2 × 2 buckets to a group, whose cone and
 /// moment settle its 256 cells where the horizon misses it; where it cuts a group, only the
 /// buckets it cuts are summed cell by cell. With 4 × 4 tiles a normal tested the cones of more
-/// groups and tiles than it summed cells. Baking 128 × 64 normals from 32 768 cells took 11–14 ms with 8 × 8 tiles and 15–19 ms
-/// with 4 × 4 (2 × 2: 39 ms; 16 × 16: 15 ms).
+/// groups and tiles than it summed cells. Baking 128 × 64 normals from 32 768 cells took
+/// 11–14 ms with 8 × 8 tiles and 15–19 ms with 4 × 4 (2 × 2: 39 ms; 16 × 16: 15 ms).
 const TILE: usize = 8;
 
 /// Cube-map cells per face edge at most: 6 · 64² buckets, 1.4° cells, for the largest probes.

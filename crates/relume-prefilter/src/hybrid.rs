@@ -334,7 +334,8 @@ impl Mask {
         Mask { width: w, slot, bits: vec![0; (rows.len() * w).div_ceil(64)] }
     }
 
-    /// The bit of pixel (`x`, `y`), if its row is held.
+    /// The bit of pixel (`x`, `y`), if its row is held. The searches ask by (x, y), which they
+    /// know: no division per neighbour.
     fn place_at(&self, x: usize, y: usize) -> Option<usize> {
         let slot = self.slot[y];
         (slot != u32::MAX).then(|| slot as usize * self.width + x)
@@ -346,7 +347,6 @@ impl Mask {
 
     /// Adds pixel `i` (of a held row); true if it was not in the set.
     fn insert(&mut self, i: usize) -> bool {
-        // The searches, which know a pixel's place, ask by (x, y): no division.
         self.insert_at((i % self.width, i / self.width))
     }
 
