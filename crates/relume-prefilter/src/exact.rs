@@ -41,6 +41,12 @@ const BUCKET_SOURCES: usize = 128;
 /// 11–14 ms with 8 × 8 tiles and 15–19 ms with 4 × 4 (2 × 2: 39 ms; 16 × 16: 15 ms).
 const TILE: usize = 8;
 
+/// Sources found side by side before they are placed: 640 KiB of them.
+const PLACE_RUN: usize = 1 << 14;
+
+/// A source found and bucketed: its bucket, vector solid angle and radiance.
+type Placed = (usize, [f32; 3], Rgb<f32>);
+
 /// Cube-map cells per face edge at most: 6 · 64² buckets, 1.4° cells, for the largest probes.
 const MAX_CELLS: usize = 64;
 
@@ -356,7 +362,8 @@ impl ExactIrradiance {
 
     /// The evaluator over the `count` sources that `source(i)` gives as (V, L), or `None` for
     /// none. Each source is asked for twice: once for its cell, once to place it in its
-    /// bucket, so that nothing but the bucketed arrays and a 2-byte cell per source is held.
+    /// bucket, so that nothing but the bucketed arrays is held, and a 2-byte cell per source
+    /// until the buckets' sizes are known.
     fn bucketed(
         count: usize,
         source: impl Fn(usize) -> Option<([f32; 3], Rgb<f32>)> + Sync,
@@ -374,8 +381,10 @@ impl ExactIrradiance {
         let grids = Grids::new(&keys, &sizes, &source);
         let sizes = grids.sizes(&keys, &sizes, &source);
         let firsts = grids.first.clone();
-        // The keys go with the closure, so that they are freed once the sources are placed.
-        let bucket_of = move |i: usize, v: [f32; 3]| (keys[i] != NO_CELL).then(|| grids.bucket(keys[i], v));
+        // Each source's cell is found again as it is placed, side by side, rather than kept:
+        // the keys are freed before the buckets are filled, the peak.
+        drop(keys);
+        let bucket_of = move |_: usize, v: [f32; 3]| Some(grids.bucket(cell_of(v, cells) as u16, v));
         // A cube cell is a group: a crowded one's squares are settled at once where the horizon
         // misses the cell.
         ExactIrradiance::laid_out(count, (sizes, firsts), bucket_of, &source)
@@ -388,7 +397,7 @@ impl ExactIrradiance {
     fn laid_out(
         count: usize,
         (sizes, firsts): (Vec<usize>, Vec<usize>),
-        bucket_of: impl Fn(usize, [f32; 3]) -> Option<usize>,
+        bucket_of: impl Fn(usize, [f32; 3]) -> Option<usize> + Sync,
         source: impl Fn(usize) -> Option<([f32; 3], Rgb<f32>)> + Sync,
     ) -> ExactIrradiance {
         // Each bucket starts on a whole lane; zero sources pad it and add exactly nothing.
@@ -400,9 +409,16 @@ impl ExactIrradiance {
         }
         let mut packs = vec![Pack::default(); total / LANES];
         let mut cursor = starts.clone();
-        for i in 0..count {
-            let Some((v, l)) = source(i) else { continue };
-            let Some(b) = bucket_of(i, v) else { continue };
+        // A run of sources is found and bucketed side by side, then placed in order: each
+        // bucket fills from its start, so placing is serial, and the order is the sources'.
+        let placed = (0..count).step_by(PLACE_RUN).flat_map(|first| {
+            let run: Vec<Option<Placed>> = (first..(first + PLACE_RUN).min(count))
+                .into_par_iter()
+                .map(|i| source(i).and_then(|(v, l)| Some((bucket_of(i, v)?, v, l))))
+                .collect();
+            run.into_iter().flatten()
+        });
+        for (b, v, l) in placed {
             let at = cursor[b];
             cursor[b] += 1;
             let pack = &mut packs[at / LANES];
