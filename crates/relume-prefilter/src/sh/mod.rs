@@ -78,14 +78,17 @@ pub fn eval_basis(order: usize, x: f64, y: f64, z: f64, out: &mut [f64]) {
     }
 }
 
-/// Y_lm for l ≤ 2 as Ramamoorthi and Hanrahan write them (2001, eq. 3).
+/// Ramamoorthi and Hanrahan's factors of the functions with l ≤ 2 (2001, eq. 3): √(1/4π),
+/// √(3/4π), √(15/4π) for the products xy, yz, xz, √(5/16π) for 3z² − 1 and √(15/16π) for
+/// x² − y².
+pub(crate) const K0: f64 = 0.282_094_791_773_878_14;
+pub(crate) const K1: f64 = 0.488_602_511_902_919_9;
+pub(crate) const K2: f64 = 1.092_548_430_592_079_2;
+pub(crate) const K20: f64 = 0.315_391_565_252_520_05;
+pub(crate) const K22: f64 = 0.546_274_215_296_039_6;
+
+/// Y_lm for l ≤ 2 as Ramamoorthi and Hanrahan write them.
 fn low_order_basis(x: f64, y: f64, z: f64) -> [f64; 9] {
-    // √(1/4π), √(3/4π), √(15/4π), √(5/16π), √(15/16π).
-    const K0: f64 = 0.282_094_791_773_878_14;
-    const K1: f64 = 0.488_602_511_902_919_9;
-    const K2: f64 = 1.092_548_430_592_079_2;
-    const K20: f64 = 0.315_391_565_252_520_05;
-    const K22: f64 = 0.546_274_215_296_039_6;
     [
         K0,
         K1 * y,

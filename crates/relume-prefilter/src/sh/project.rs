@@ -4,7 +4,7 @@ use std::f64::consts::PI;
 
 use relume_probe::mapping::latlong;
 
-use super::{MAX_ORDER, coefficient_count, eval_basis};
+use super::{K0, K1, K2, K20, K22, MAX_ORDER, coefficient_count, eval_basis};
 use crate::Rgb;
 use crate::samples::PixelSource;
 
@@ -208,16 +208,17 @@ fn moments_to_sh(m: &Moments, rotation: glam::Mat3, order: usize) -> Vec<Rgb<f64
         let world = r * local * r.transpose();
         let (wxx, wyy, wzz) = (world.x_axis.x, world.y_axis.y, world.z_axis.z);
         let (wxy, wyz, wxz) = (world.y_axis.x, world.z_axis.y, world.z_axis.x);
+        // The basis functions of order ≤ 2, applied to the moments.
         let values = [
-            0.282_094_791_773_878_1 * s0,
-            0.488_602_511_902_919_9 * v.y,
-            0.488_602_511_902_919_9 * v.z,
-            0.488_602_511_902_919_9 * v.x,
-            1.092_548_430_592_079_2 * wxy,
-            1.092_548_430_592_079_2 * wyz,
-            0.315_391_565_252_52 * (3.0 * wzz - s0),
-            1.092_548_430_592_079_2 * wxz,
-            0.546_274_215_296_039_6 * (wxx - wyy),
+            K0 * s0,
+            K1 * v.y,
+            K1 * v.z,
+            K1 * v.x,
+            K2 * wxy,
+            K2 * wyz,
+            K20 * (3.0 * wzz - s0),
+            K2 * wxz,
+            K22 * (wxx - wyy),
         ];
         for (k, o) in out.iter_mut().enumerate() {
             o[c] = values[k];
