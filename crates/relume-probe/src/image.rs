@@ -204,7 +204,11 @@ impl HdrImage {
     /// Fails with the counts and the first position when any pixel is NaN or infinite;
     /// negative values pass.
     pub fn check_finite(&self, what: &str) -> Result<()> {
-        if self.pixels.iter().flatten().all(|c| c.is_finite()) {
+        let clean = {
+            use crate::par::prelude::*;
+            self.pixels.par_iter().with_min_len(1 << 14).all(|p| p.iter().all(|c| c.is_finite()))
+        };
+        if clean {
             return Ok(());
         }
         let bad = self.bad_pixels();

@@ -183,6 +183,88 @@ fn exr_round_trip_in_float_and_half_with_envmap() {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
+/// The file exr's own writer makes of `image` with relume's header: ZIP16 scanlines, the
+/// `envmap` attribute, relume as the software.
+fn exr_crate_file(image: &HdrImage, pixel_type: PixelType, envmap: bool) -> Vec<u8> {
+    use exr::prelude::*;
+    let attributes = LayerAttributes {
+        environment_map: envmap.then_some(exr::meta::attribute::EnvironmentMap::LatitudeLongitude),
+        software_name: Some(Text::from("relume")),
+        ..LayerAttributes::default()
+    };
+    let encoding = Encoding {
+        compression: Compression::ZIP16,
+        blocks: Blocks::ScanLines,
+        line_order: LineOrder::Increasing,
+    };
+    let size = (image.width(), image.height());
+    let mut out = Cursor::new(Vec::new());
+    let at = |pos: Vec2<usize>| image.get(pos.x(), pos.y());
+    match pixel_type {
+        PixelType::F32 => {
+            let channels = SpecificChannels::rgb(|pos| {
+                let p = at(pos);
+                (p[0], p[1], p[2])
+            });
+            Image::from_layer(Layer::new(size, attributes, encoding, channels)).write().to_buffered(&mut out)
+        }
+        PixelType::F16 => {
+            let channels = SpecificChannels::rgb(|pos| {
+                let p = at(pos);
+                (f16::from_f32(p[0]), f16::from_f32(p[1]), f16::from_f32(p[2]))
+            });
+            Image::from_layer(Layer::new(size, attributes, encoding, channels)).write().to_buffered(&mut out)
+        }
+    }
+    .unwrap();
+    out.into_inner()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+    /// relume lays out and compresses the blocks itself, in parallel: the file must be the
+    /// one the exr crate writes, byte for byte, at any size (a last block of fewer than 16
+    /// lines included) and in either sample type.
+    #[test]
+    fn exr_files_are_what_the_exr_crate_writes(w in 1usize..90, h in 1usize..70, half: bool, envmap: bool) {
+        let dir = temp_dir(&format!("exr_bytes_{w}_{h}_{half}_{envmap}"));
+        let image = gradient(w, h);
+        let pixel_type = if half { PixelType::F16 } else { PixelType::F32 };
+        let mapping = envmap.then_some(Mapping::LatLong);
+        let path = dir.join("out.exr");
+        io::write_image(&path, &image, &WriteOptions { pixel_type, mapping, ..WriteOptions::default() }).unwrap();
+        let ours = std::fs::read(&path).unwrap();
+        std::fs::remove_dir_all(dir).unwrap();
+        prop_assert!(ours == exr_crate_file(&image, pixel_type, envmap));
+    }
+}
+
+/// A probe tall enough for several groups of blocks.
+#[test]
+fn a_large_exr_is_what_the_exr_crate_writes() {
+    let dir = temp_dir("exr_bytes_large");
+    let image = gradient(1030, 1100);
+    for pixel_type in [PixelType::F32, PixelType::F16] {
+        let path = dir.join("out.exr");
+        io::write_image(&path, &image, &WriteOptions { pixel_type, ..WriteOptions::default() }).unwrap();
+        assert!(std::fs::read(&path).unwrap() == exr_crate_file(&image, pixel_type, false), "{pixel_type:?}");
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// A file of several 4 MiB pieces, which the reader reads side by side, reads back whole.
+#[test]
+fn a_large_file_reads_back_exactly() {
+    let dir = temp_dir("large_pfm");
+    let path = dir.join("large.pfm");
+    let image = gradient(1100, 1000);
+    io::write_image(&path, &image, &WriteOptions::default()).unwrap();
+    assert!(std::fs::metadata(&path).unwrap().len() > 3 << 22);
+    let loaded = io::read_image(&path, &ReadOptions::default()).unwrap().image;
+    assert!(loaded.pixels() == image.pixels());
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
 #[test]
 fn a_sun_brighter_than_half_can_hold_is_refused_not_written_as_infinity() {
     let dir = temp_dir("half_sun");

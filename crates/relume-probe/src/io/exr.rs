@@ -266,7 +266,10 @@ fn info_of(image: &ImageAttributes, layer: &LayerAttributes) -> ExrInfo {
 pub use super::PixelType;
 
 /// Writes `image` as ZIP-compressed RGB scanlines, tagging lat-long and cube-strip maps with the
-/// `envmap` attribute so that other tools know their layout.
+/// `envmap` attribute so that other tools know their layout. The header is the one exr's own
+/// writer infers, so the file is the same byte for byte; the blocks are laid out here, in
+/// parallel, since exr's writer lays out every block on the calling thread, and that alone
+/// kept a half-float write from gaining anything from a second thread.
 pub fn encode(
     image: &HdrImage,
     mapping: Option<Mapping>,
@@ -288,23 +291,85 @@ pub fn encode(
         line_order: LineOrder::Increasing,
     };
     let size = (image.width(), image.height());
-    let result = match pixel_type {
+    let headers = match pixel_type {
         PixelType::F32 => {
-            let channels = SpecificChannels::rgb(|pos: Vec2<usize>| {
-                let p = image.get(pos.x(), pos.y());
-                (p[0], p[1], p[2])
-            });
-            Image::from_layer(Layer::new(size, attributes, encoding, channels)).write().to_buffered(out)
+            let channels = SpecificChannels::rgb(|_: Vec2<usize>| (0.0f32, 0.0f32, 0.0f32));
+            Image::from_layer(Layer::new(size, attributes, encoding, channels)).write().infer_meta_data()
         }
         PixelType::F16 => {
-            let channels = SpecificChannels::rgb(|pos: Vec2<usize>| {
-                let p = image.get(pos.x(), pos.y());
-                (f16::from_f32(p[0]), f16::from_f32(p[1]), f16::from_f32(p[2]))
-            });
-            Image::from_layer(Layer::new(size, attributes, encoding, channels)).write().to_buffered(out)
+            let channels = SpecificChannels::rgb(|_: Vec2<usize>| (f16::ZERO, f16::ZERO, f16::ZERO));
+            Image::from_layer(Layer::new(size, attributes, encoding, channels)).write().infer_meta_data()
         }
     };
-    result.map_err(|e| e.to_string())
+    exr::block::write(out, headers, true, |meta, chunks| write_blocks(image, pixel_type, &meta, chunks))
+        .map_err(|e| e.to_string())
+}
+
+/// About this many pixels of blocks are laid out and compressed at once: enough to keep every
+/// thread busy, few enough that a group's compressed chunks stay small beside the image.
+const GROUP_PIXELS: usize = 1 << 20;
+
+/// Lays out and compresses the blocks a group at a time, in parallel, and writes each group's
+/// chunks in order.
+fn write_blocks(
+    image: &HdrImage,
+    pixel_type: PixelType,
+    meta: &exr::meta::MetaData,
+    chunks: &mut impl exr::block::writer::ChunksWriter,
+) -> exr::error::UnitResult {
+    use crate::par::prelude::*;
+    let header = &meta.headers[0];
+    // The header lists the channels by name, B before G before R.
+    let order: Vec<usize> = header
+        .channels
+        .list
+        .iter()
+        .map(|c| ["R", "G", "B"].iter().position(|n| c.name == **n))
+        .collect::<Option<_>>()
+        .ok_or_else(|| exr::error::Error::Invalid("channels other than R, G, B".into()))?;
+    let blocks: Vec<(usize, exr::block::BlockIndex)> =
+        meta.enumerate_ordered_header_block_indices().collect();
+    let per_block = header.max_block_pixel_size().area().max(1);
+    for group in blocks.chunks((GROUP_PIXELS / per_block).max(1)) {
+        let compressed: Vec<exr::error::Result<exr::block::chunk::Chunk>> = group
+            .par_iter()
+            .map(|(_, index)| {
+                let data = block_bytes(image, index, pixel_type, &order);
+                exr::block::UncompressedBlock { index: *index, data }.compress_to_chunk(&meta.headers)
+            })
+            .collect();
+        for ((i, _), chunk) in group.iter().zip(compressed) {
+            chunks.write_chunk(*i, chunk?)?;
+        }
+    }
+    Ok(())
+}
+
+/// A block's samples as exr lays them out: line by line, each line's channels one after
+/// another in the header's `order`, native-endian.
+fn block_bytes(
+    image: &HdrImage,
+    index: &exr::block::BlockIndex,
+    pixel_type: PixelType,
+    order: &[usize],
+) -> Vec<u8> {
+    let (x0, y0) = (index.pixel_position.x(), index.pixel_position.y());
+    let (w, h) = (index.pixel_size.width(), index.pixel_size.height());
+    let bytes = match pixel_type {
+        PixelType::F32 => 4,
+        PixelType::F16 => 2,
+    };
+    let mut data = Vec::with_capacity(w * h * order.len() * bytes);
+    for y in y0..y0 + h {
+        let row = &image.pixels()[y * image.width() + x0..][..w];
+        for &c in order {
+            match pixel_type {
+                PixelType::F32 => data.extend(row.iter().flat_map(|p| p[c].to_ne_bytes())),
+                PixelType::F16 => data.extend(row.iter().flat_map(|p| f16::from_f32(p[c]).to_ne_bytes())),
+            }
+        }
+    }
+    data
 }
 
 /// Reads only the header of an EXR file: its size and attributes.
