@@ -114,7 +114,7 @@ pub fn probe(
     }
     let Loaded { image, format, chromaticities, mut warnings, .. } = loaded;
     let mut probe = Probe::new(image, mapping, probe_rotation(args)).map_err(|e| e.about(file.display()))?;
-    let mut pixels = negative_light(&probe, args.negatives);
+    let mut pixels = negative_light(&probe, &bad, args.negatives);
     pixels.sanitized_channels = sanitized_channels;
     if policy == BadPixelPolicy::Refuse {
         probe = apply_negatives(probe, &mut pixels, file, &mut warnings)?;
@@ -131,13 +131,15 @@ pub fn ball_crop(photo: &HdrImage, crop: Crop, file: &Path) -> Result<HdrImage> 
     Ok(photo.crop_fractional(x, y, w, h).map_err(|e| e.about(format!("{}: --ball-crop", file.display())))?)
 }
 
-/// The probe's negative light, as its statistics give it.
-fn negative_light(probe: &Probe, policy: NegativesArg) -> ProbePixels {
-    let stats = probe.stats();
+/// The probe's negative light, as its statistics give it. The statistics are a serial pass
+/// over every pixel (5 ms of a 1k probe's auto prefilter): a probe the parallel check `bad`
+/// found no negative pixel in skips them.
+fn negative_light(probe: &Probe, bad: &BadPixels, policy: NegativesArg) -> ProbePixels {
+    let stats = (bad.negative > 0).then(|| probe.stats());
     ProbePixels {
-        negative_pixels: stats.negative,
-        most_negative: stats.most_negative,
-        negative_share: stats.negative_share,
+        negative_pixels: stats.as_ref().map_or(0, |s| s.negative),
+        most_negative: stats.as_ref().map_or(0.0, |s| s.most_negative),
+        negative_share: stats.as_ref().map_or([0.0; 3], |s| s.negative_share),
         negatives: match policy {
             NegativesArg::Keep => "keep",
             NegativesArg::Clamp => "clamp",
