@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use relume_probe::{Error, ErrorKind, Result};
+use relume_probe::{Error, Result};
 
 /// One photo's exposure settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -65,7 +65,7 @@ pub fn read_exif(path: &Path) -> Result<Option<Exposure>> {
         Err(exif::Error::NotFound(_)) | Err(exif::Error::BlankValue(_)) => return Ok(None),
         Err(exif::Error::Io(e)) => return Err(Error::io(path, &e)),
         Err(e) => {
-            return Err(Error::new(path.display(), ErrorKind::Invalid, format!("unreadable EXIF: {e}")));
+            return Err(Error::invalid(path.display(), format!("unreadable EXIF: {e}")));
         }
     };
     let number = |tag: exif::Tag| -> Option<f64> {

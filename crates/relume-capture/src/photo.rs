@@ -24,7 +24,13 @@ impl Photo {
             ));
         }
         let max = ((1u32 << bits) - 1) as u16;
-        if codes.iter().any(|&c| c > max) {
+        // The largest code, chunk by chunk in parallel: a max reduction vectorises, where a
+        // search that stops at the first bad code does not.
+        let largest = {
+            use relume_probe::par::prelude::*;
+            codes.par_chunks(1 << 16).map(|c| c.iter().fold(0, |m, &v| m.max(v))).max().unwrap_or(0)
+        };
+        if largest > max {
             return Err(Error::invalid("photo", format!("a code passes {max}, the largest of {bits} bits")));
         }
         Ok(Photo { width, height, bits, codes })
@@ -92,6 +98,20 @@ pub fn read(path: &std::path::Path, max_pixels: u64) -> Result<Photo> {
     if u64::from(w) * u64::from(h) > max_pixels {
         return Err(Error::too_large(what, u64::from(w), u64::from(h), max_pixels));
     }
+    if open()?.format() == Some(image::ImageFormat::Jpeg) {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
+        if !ends_its_scans(&bytes) {
+            // The decoders would fill the missing rows with grey and say nothing.
+            return Err(Error::new(
+                what,
+                relume_probe::ErrorKind::Truncated,
+                "the JPEG ends early: no end-of-image marker after its last scan",
+            ));
+        }
+        if let Some(photo) = read_ycbcr_jpeg(&bytes)? {
+            return Ok(photo);
+        }
+    }
     let mut reader = open()?;
     reader.no_limits();
     let image = reader.decode().map_err(|e| decode_error(path, &e))?;
@@ -106,6 +126,107 @@ pub fn read(path: &std::path::Path, max_pixels: u64) -> Result<Photo> {
         }
         other => {
             Err(Error::not_supported(what, format!("{other:?} pixels; brackets are 8- or 16-bit photos")))
+        }
+    }
+}
+
+/// A colour JPEG's codes from the Y, Cb and Cr it stores, converted to RGB with a dither of
+/// up to half a code before rounding; `None` for a JPEG that stores something else (grey,
+/// CMYK, RGB). Blue is Y + 1.772 (Cb − 128): from integer Y and Cb its fraction is fixed, and
+/// a decoder that rounds it the same way at every pixel of one colour (libjpeg does, and
+/// `image`) leaves a dark bluish sky's blue codes up to 0.4 of a code high. Dithered, each code
+/// is right on average, as the response recovery's patch means need: on the capture test's
+/// JPEG brackets, blue's recovered response 6.7% → 1.3% off at code 10. A file zune-jpeg
+/// refuses is left to `image`, which says what is wrong with it.
+#[cfg(feature = "decode")]
+fn read_ycbcr_jpeg(bytes: &[u8]) -> Result<Option<Photo>> {
+    use relume_probe::par::prelude::*;
+    use zune_core::{bytestream::ZCursor, colorspace::ColorSpace, options::DecoderOptions};
+    // As `image` sets it up, but for the colour space out.
+    let options = DecoderOptions::default()
+        .set_strict_mode(false)
+        .set_max_width(usize::MAX)
+        .set_max_height(usize::MAX)
+        .jpeg_set_out_colorspace(ColorSpace::YCbCr);
+    let mut decoder = zune_jpeg::JpegDecoder::new_with_options(ZCursor::new(bytes), options);
+    if decoder.decode_headers().is_err() || decoder.input_colorspace() != Some(ColorSpace::YCbCr) {
+        return Ok(None);
+    }
+    let Ok(ycbcr) = decoder.decode() else { return Ok(None) };
+    let Some((width, height)) = decoder.dimensions() else { return Ok(None) };
+    let stored_as_asked = decoder.output_colorspace() == Some(ColorSpace::YCbCr);
+    if !stored_as_asked || width == 0 || ycbcr.len() != width * height * 3 {
+        return Ok(None);
+    }
+    let tables = Conversion::new();
+    let mut codes = vec![0u16; ycbcr.len()];
+    let row = 3 * width;
+    codes.par_chunks_mut(row).zip(ycbcr.par_chunks(row)).enumerate().for_each(|(y, (out, stored))| {
+        tables.convert_row(stored, out, y * row);
+    });
+    Photo::new(width, height, 8, codes).map(Some)
+}
+
+/// Whether an end-of-image marker follows the JPEG's last start-of-scan. Bytes after it (a
+/// camera's trailer) are allowed; a thumbnail's markers come before the main image's scans.
+#[cfg(feature = "decode")]
+fn ends_its_scans(bytes: &[u8]) -> bool {
+    let last = |marker: u8| bytes.windows(2).rposition(|w| w == [0xff, marker]);
+    matches!((last(0xda), last(0xd9)), (Some(scan), Some(end)) if end > scan)
+}
+
+/// JFIF's full-range YCbCr to RGB in 16.16 fixed point, as libjpeg tabulates it, with a dither
+/// of up to half a code added before the rounding.
+#[cfg(feature = "decode")]
+struct Conversion {
+    r_cr: [i32; 256],
+    g_cb: [i32; 256],
+    g_cr: [i32; 256],
+    b_cb: [i32; 256],
+    dither: Vec<i32>,
+}
+
+/// The dither repeats every this many codes; not a multiple of 3, so the channels take turns.
+#[cfg(feature = "decode")]
+const DITHER_PERIOD: usize = 4096;
+
+#[cfg(feature = "decode")]
+impl Conversion {
+    fn new() -> Conversion {
+        let one = f64::from(1 << 16);
+        let table = |factor: f64| std::array::from_fn(|c| (factor * (c as f64 - 128.0) * one).round() as i32);
+        // The golden-ratio sequence frac(kφ) − 0.5, spread evenly over [−0.5, 0.5) and
+        // unrelated to any colour's fraction; its first two again at the end, so that a
+        // pixel's three never wrap.
+        let dither = (0..DITHER_PERIOD as u64 + 2)
+            .map(|k| k % DITHER_PERIOD as u64)
+            .map(|k| ((k.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 48) as i32) - (1 << 15))
+            .collect();
+        Conversion {
+            r_cr: table(1.402),
+            g_cb: table(-0.344_136),
+            g_cr: table(-0.714_136),
+            b_cb: table(1.772),
+            dither,
+        }
+    }
+
+    /// One row of Y, Cb, Cr as RGB codes; `first` is the row's first code's place in the photo.
+    fn convert_row(&self, stored: &[u8], out: &mut [u16], first: usize) {
+        let code = |v: i32| (v >> 16).clamp(0, 255) as u16;
+        let mut at = first % DITHER_PERIOD;
+        for (o, p) in out.chunks_exact_mut(3).zip(stored.chunks_exact(3)) {
+            // Half a code added here, so that the shift rounds.
+            let y = (i32::from(p[0]) << 16) + (1 << 15);
+            let (cb, cr) = (usize::from(p[1]), usize::from(p[2]));
+            let d = &self.dither[at..at + 3];
+            o[0] = code(y + self.r_cr[cr] + d[0]);
+            o[1] = code(y + self.g_cb[cb] + self.g_cr[cr] + d[1]);
+            o[2] = code(y + self.b_cb[cb] + d[2]);
+            at += 3;
+            if at >= DITHER_PERIOD {
+                at -= DITHER_PERIOD;
+            }
         }
     }
 }

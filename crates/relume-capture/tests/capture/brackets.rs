@@ -137,14 +137,12 @@ fn jpeg_brackets_of_a_real_probe_merge_back_to_it() {
         read
     };
     let Some((error, curve)) = merged_set(Format::Jpeg, 0.6, exif) else { return };
-    // The bound on the merge: 3% mean over the well-exposed pixels (measured: 1.5%).
-    // The response misses the 2%: red and green are within 1%, blue is 6.0% low at
-    // code 10. JPEG stores 8-bit YCbCr, and blue, rebuilt as Y + 1.772 (Cb − 128), moves by
-    // 0.1–0.2 of a code at dark codes; each 2-stop link of the chain down from code 128 adds
-    // that. Without any sensor noise to dither the rounding, blue is 8.6% off. 8% still
-    // catches a broken recovery (sRGB assumed instead: 299%, 5.5% mean).
+    // The bounds: 3% mean over the well-exposed pixels (measured 1.4%), and the
+    // response within 2% over codes 10–245 (measured 1.3%; 0.75–1.36% over seven offsets of the
+    // reader's dither). Rounding blue from Y + 1.772 (Cb − 128) instead, as libjpeg does, puts
+    // it 6.7% low at code 10.
     assert!(error < 0.03, "mean error {error}");
-    assert!(curve < 0.08, "response error {curve}");
+    assert!(curve < 0.02, "response error {curve}");
 }
 
 /// The times the writer used, with the aperture and ISO its JPEGs state.

@@ -4,4 +4,5 @@
 
 mod balls;
 mod brackets;
+mod jpeg;
 mod synthetic;

@@ -99,19 +99,19 @@ pub fn write(
                 for c in 0..3 {
                     let e = f64::from(p[c].max(0.0)) * gain * t;
                     let k = (((y * w + x) * 3 + c) as u64) * 16 + j as u64;
-                    let z = 255.0 * response(e) + sigma * noise(k);
-                    codes.push(z.round().clamp(0.0, 255.0) as u8);
+                    codes.push((255.0 * response(e) + sigma * noise(k)).clamp(0.0, 255.0));
                 }
             }
         }
         let path = match format {
             Format::Jpeg => {
                 let path = dir.join(format!("bracket_{j}.jpg"));
-                write_jpeg(&path, &codes, (w, h), t);
+                write_jpeg(&path, &ycbcr(&codes), (w, h), t);
                 path
             }
             Format::Png => {
                 let path = dir.join(format!("bracket_{j}.png"));
+                let codes = codes.iter().map(|z| z.round() as u8).collect();
                 image::RgbImage::from_raw(w as u32, h as u32, codes).unwrap().save(&path).unwrap();
                 path
             }
@@ -122,18 +122,35 @@ pub fn write(
     set
 }
 
+/// JFIF's full-range Y, Cb, Cr of the sensor's codes, each rounded once, as a camera's JPEG
+/// engine makes them from its higher-precision data. (An 8-bit RGB image saved as JPEG is
+/// rounded twice: its blue response comes back 2.3% off at code 10.)
+fn ycbcr(rgb: &[f64]) -> Vec<u8> {
+    let code = |v: f64| v.round().clamp(0.0, 255.0) as u8;
+    rgb.chunks(3)
+        .flat_map(|p| {
+            let (r, g, b) = (p[0], p[1], p[2]);
+            [
+                code(0.299 * r + 0.587 * g + 0.114 * b),
+                code(128.0 - 0.168_736 * r - 0.331_264 * g + 0.5 * b),
+                code(128.0 + 0.5 * r - 0.418_688 * g - 0.081_312 * b),
+            ]
+        })
+        .collect()
+}
+
 /// A quality-100 JPEG with EXIF: the time as a fraction of seconds, f/8, ISO 100. It is
 /// written by `jpeg-encoder`, which quantises as libjpeg (and so most cameras) does, to the
 /// nearest step. `image`'s encoder truncates each coefficient toward zero before it rounds;
 /// on these brackets that alone put the recovered red and green 3% low at code 10.
-fn write_jpeg(path: &Path, codes: &[u8], (w, h): (usize, usize), seconds: f64) {
+fn write_jpeg(path: &Path, ycbcr: &[u8], (w, h): (usize, usize), seconds: f64) {
     let (num, den) =
         if seconds >= 1.0 { (seconds.round() as u32, 1) } else { (1, (1.0 / seconds).round() as u32) };
     let mut app1 = b"Exif\0\0".to_vec();
     app1.extend_from_slice(&relume_testkit::files::exif(Some((num, den)), Some(80), Some(100)));
     let mut encoder = jpeg_encoder::Encoder::new_file(path, 100).unwrap();
     encoder.add_app_segment(1, app1).unwrap();
-    encoder.encode(codes, w as u16, h as u16, jpeg_encoder::ColorType::Rgb).unwrap();
+    encoder.encode(ycbcr, w as u16, h as u16, jpeg_encoder::ColorType::Ycbcr).unwrap();
 }
 
 /// The time a JPEG's EXIF says, as the writer rounded it.
