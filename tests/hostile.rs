@@ -20,6 +20,8 @@ use run::{relume, s, stderr};
 enum Role {
     Probe,
     Texture,
+    /// A texture only delighting refuses: one too small to solve, which a relight may use.
+    Radiance,
     Mesh,
     Mask,
 }
@@ -125,6 +127,13 @@ fn corpus(dir: &Path) -> Vec<(PathBuf, Role)> {
     let idat = png.windows(4).position(|w| w == b"IDAT").unwrap();
     png[idat + 6] ^= 0xff;
     add("png_bad_crc.png", Role::Texture, png.clone());
+    // A JPEG cut short: its decoder fills the missing rows with grey and says nothing.
+    let jpeg = dir.join("scratch_valid.jpg");
+    let texture = |x: u32, y: u32| image::Rgb([(x ^ y) as u8, (x * 7 + y * 3) as u8, (x * y) as u8]);
+    image::RgbImage::from_fn(256, 128, texture).save(&jpeg).unwrap();
+    let jpeg = std::fs::read(&jpeg).unwrap();
+    // Cut in the scan, past the headers, where the decoder carries on.
+    add("jpeg_truncated.jpg", Role::Texture, jpeg[..jpeg.len() * 4 / 5].to_vec());
     add("png_bad_crc_probe.png", Role::Probe, png);
     add("empty.hdr", Role::Probe, Vec::new());
     add("empty.exr", Role::Texture, Vec::new());
@@ -163,7 +172,7 @@ fn corpus(dir: &Path) -> Vec<(PathBuf, Role)> {
         *p = [-20.0, 1.0, 1.0];
     }
     add("probe_negative_broken.pfm", Role::Probe, pfm(64, 32, &negative));
-    add("texture_1x1.pfm", Role::Texture, pfm(1, 1, &[[0.5; 3]]));
+    add("texture_1x1.pfm", Role::Radiance, pfm(1, 1, &[[0.5; 3]]));
     add("mask_wrong_size.pfm", Role::Mask, pfm(8, 8, &[[1.0; 3]; 64]));
     let folder = dir.join("a_directory.exr");
     std::fs::create_dir_all(&folder).unwrap();
@@ -171,6 +180,7 @@ fn corpus(dir: &Path) -> Vec<(PathBuf, Role)> {
     out.push((folder, Role::Texture));
     let _ = std::fs::remove_file(dir.join("scratch_valid.exr"));
     let _ = std::fs::remove_file(dir.join("scratch_valid.png"));
+    let _ = std::fs::remove_file(dir.join("scratch_valid.jpg"));
     out
 }
 
@@ -202,7 +212,9 @@ fn good_inputs(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
 fn every_subcommand_refuses_every_hostile_input_cleanly() {
     let dir = corpus_dir();
     let (mesh, probe, texture) = good_inputs(&dir);
+    // The outputs' folder exists, so that a run fails on its input and not on where it writes.
     let out_dir = dir.join("outputs");
+    std::fs::create_dir_all(&out_dir).unwrap();
     let mut runs = 0;
     for (input, role) in corpus(&dir) {
         let before = checksum(&input);
@@ -229,6 +241,7 @@ fn every_subcommand_refuses_every_hostile_input_cleanly() {
                 vec!["render", "--mesh", m, "--albedo", i, "--probe", p, "--size", "16", "-o", o],
                 vec!["render", "--mesh", m, "--texture", i, "--probe", p, "--size", "16", "-o", o],
             ],
+            Role::Radiance => vec![vec!["delight", "--mesh", m, "--radiance", i, "--probe", p, "-o", o]],
             Role::Mesh => vec![
                 vec!["raster", i, "--size", "32", "-o", s(&raster_out)],
                 vec!["delight", "--mesh", i, "--radiance", t, "--probe", p, "-o", o],

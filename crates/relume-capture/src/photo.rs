@@ -100,13 +100,10 @@ pub fn read(path: &std::path::Path, max_pixels: u64) -> Result<Photo> {
     }
     if open()?.format() == Some(image::ImageFormat::Jpeg) {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
-        if !ends_its_scans(&bytes) {
+        if relume_probe::io::ldr::jpeg_is_cut_short(&bytes) {
             // The decoders would fill the missing rows with grey and say nothing.
-            return Err(Error::new(
-                what,
-                relume_probe::ErrorKind::Truncated,
-                "the JPEG ends early: no end-of-image marker after its last scan",
-            ));
+            let cut_short = relume_probe::io::ldr::JPEG_CUT_SHORT;
+            return Err(Error::new(what, relume_probe::ErrorKind::Truncated, cut_short));
         }
         if let Some(photo) = read_ycbcr_jpeg(&bytes)? {
             return Ok(photo);
@@ -165,14 +162,6 @@ fn read_ycbcr_jpeg(bytes: &[u8]) -> Result<Option<Photo>> {
         tables.convert_row(stored, out, y * row);
     });
     Photo::new(width, height, 8, codes).map(Some)
-}
-
-/// Whether an end-of-image marker follows the JPEG's last start-of-scan. Bytes after it (a
-/// camera's trailer) are allowed; a thumbnail's markers come before the main image's scans.
-#[cfg(feature = "decode")]
-fn ends_its_scans(bytes: &[u8]) -> bool {
-    let last = |marker: u8| bytes.windows(2).rposition(|w| w == [0xff, marker]);
-    matches!((last(0xda), last(0xd9)), (Some(scan), Some(end)) if end > scan)
 }
 
 /// JFIF's full-range YCbCr to RGB in 16.16 fixed point, as libjpeg tabulates it, with a dither

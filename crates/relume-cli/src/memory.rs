@@ -95,7 +95,7 @@ pub struct Cost {
 impl std::ops::Add for Cost {
     type Output = Cost;
     fn add(self, o: Cost) -> Cost {
-        Cost { reading: self.reading + o.reading, held: self.held + o.held }
+        Cost { reading: self.reading.saturating_add(o.reading), held: self.held.saturating_add(o.held) }
     }
 }
 
@@ -123,12 +123,16 @@ const PROBE_PER_PIXEL: u64 = IMAGE_PER_PIXEL + 28;
 pub fn image(path: &Path) -> Cost {
     let file = std::fs::metadata(path).map_or(0, |m| m.len());
     let px = pixels(path);
-    Cost { reading: file + DECODE_PER_PIXEL * px, held: IMAGE_PER_PIXEL * px }
+    // A header may claim 2·10⁹ × 2·10⁹ pixels: the cost saturates, and the check refuses it.
+    Cost {
+        reading: file.saturating_add(DECODE_PER_PIXEL.saturating_mul(px)),
+        held: IMAGE_PER_PIXEL.saturating_mul(px),
+    }
 }
 
 /// A probe's cost, over its files (six for cube faces).
 pub fn probe(files: &[PathBuf]) -> Cost {
-    files.iter().map(|f| Cost { held: PROBE_PER_PIXEL * pixels(f), ..image(f) }).sum()
+    files.iter().map(|f| Cost { held: PROBE_PER_PIXEL.saturating_mul(pixels(f)), ..image(f) }).sum()
 }
 
 /// An image's size from its header, in words for a message: "a.exr (4096x2048)".
@@ -137,6 +141,22 @@ pub fn named_size(path: &Path) -> String {
         Ok((_, w, h)) => format!("{} ({w}x{h})", path.display()),
         Err(_) => path.display().to_string(),
     }
+}
+
+/// Refuses any of `files` whose header states more than `max_pixels`, as reading it would: an
+/// estimate built on such a size would name another input as the one too large.
+pub fn refuse_oversized<'a>(
+    files: impl IntoIterator<Item = &'a PathBuf>,
+    max_pixels: u64,
+) -> anyhow::Result<()> {
+    for f in files {
+        if let Ok((_, w, h)) = relume_probe::io::read_dimensions(f)
+            && w.saturating_mul(h) > max_pixels
+        {
+            return Err(relume_probe::Error::too_large(f.display(), w, h, max_pixels).into());
+        }
+    }
+    Ok(())
 }
 
 /// Pixels of an image from its header; 0 when unreadable.
@@ -208,7 +228,11 @@ impl Estimate {
     /// A run that reads its inputs (`inputs.reading`, all at once at worst) and then works
     /// with what they hold and `working` bytes more: its peak is the larger, plus the process.
     pub fn new(inputs: Cost, working: u64, what: String, advice: String) -> Estimate {
-        Estimate { bytes: BASE + inputs.reading.max(inputs.held + working), what, advice }
+        Estimate {
+            bytes: BASE.saturating_add(inputs.reading.max(inputs.held.saturating_add(working))),
+            what,
+            advice,
+        }
     }
 
     /// Refuses the run when it would need more than `limit`.
@@ -229,7 +253,7 @@ impl Estimate {
 /// The texture side whose per-texel cost fits `limit` beside what `inputs` hold, rounded down
 /// to a power of two, for advice.
 pub fn side_that_fits(limit: Bytes, inputs: Cost, per_texel: u64) -> u64 {
-    let room = limit.0.saturating_sub(inputs.held + BASE) / per_texel.max(1);
+    let room = limit.0.saturating_sub(inputs.held.saturating_add(BASE)) / per_texel.max(1);
     let side = (room as f64).sqrt() as u64;
     if side < 2 { 0 } else { 1 << (63 - side.leading_zeros()) }
 }

@@ -120,12 +120,11 @@ fn plan(args: &DelightArgs) -> Result<Outputs> {
 /// What delighting needs at its peak, from the headers of its inputs: the mesh, the decoded
 /// images and probe, the probe's sources, and per texel the raster and the solve.
 fn memory_estimate(args: &DelightArgs) -> Result<memory::Estimate> {
-    let probe = memory::probe(&crate::inputs::probe_files(&args.probe, &args.probe_input)?);
-    let images: memory::Cost = [Some(&args.radiance), args.emission.as_ref(), args.reference_mask.as_ref()]
-        .into_iter()
-        .flatten()
-        .map(|p| memory::image(p))
-        .sum();
+    let probe_files = crate::inputs::probe_files(&args.probe, &args.probe_input)?;
+    let image_files = [Some(&args.radiance), args.emission.as_ref(), args.reference_mask.as_ref()];
+    memory::refuse_oversized(image_files.into_iter().flatten().chain(&probe_files), args.images.max_pixels)?;
+    let probe = memory::probe(&probe_files);
+    let images: memory::Cost = image_files.into_iter().flatten().map(|p| memory::image(p)).sum();
     let texels = memory::pixels(&args.radiance);
     // The mesh, texture and probe are read side by side.
     let inputs = memory::mesh(&args.mesh) + probe + images;

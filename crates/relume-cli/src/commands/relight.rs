@@ -59,9 +59,11 @@ fn plan(args: &RelightArgs) -> Result<Outputs> {
 /// probe's sources, and per texel the raster and the relit texture.
 fn memory_estimate(args: &RelightArgs) -> Result<memory::Estimate> {
     let l = &args.lighting;
-    let probe = memory::probe(&inputs::probe_files(&l.probe, &l.probe_input)?);
-    let images: memory::Cost =
-        [Some(&args.albedo), args.emission.as_ref()].into_iter().flatten().map(|p| memory::image(p)).sum();
+    let probe_files = inputs::probe_files(&l.probe, &l.probe_input)?;
+    let image_files = [Some(&args.albedo), args.emission.as_ref()];
+    memory::refuse_oversized(image_files.into_iter().flatten().chain(&probe_files), args.images.max_pixels)?;
+    let probe = memory::probe(&probe_files);
+    let images: memory::Cost = image_files.into_iter().flatten().map(|p| memory::image(p)).sum();
     let texels = memory::pixels(&args.albedo);
     let inputs = memory::mesh(&args.mesh) + probe + images;
     let shadows = match (args.visibility.visibility, args.bounces.bounces) {

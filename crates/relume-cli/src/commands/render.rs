@@ -306,7 +306,12 @@ fn plan(args: &RenderArgs) -> Result<Outputs> {
 /// its sources, the film of each panel, and the turntable's frames kept for the GIF.
 fn memory_estimate(args: &RenderArgs) -> Result<memory::Estimate> {
     let l = &args.lighting;
-    let probe = memory::probe(&inputs::probe_files(&l.probe, &l.probe_input)?);
+    let probe_files = inputs::probe_files(&l.probe, &l.probe_input)?;
+    memory::refuse_oversized(
+        args.albedo.iter().chain(&args.texture).chain(&probe_files),
+        args.images.max_pixels,
+    )?;
+    let probe = memory::probe(&probe_files);
     let textures: memory::Cost = args.albedo.iter().chain(&args.texture).map(|p| memory::image(p)).sum();
     // A mip map adds a third of its texture.
     let mips: u64 = args.albedo.iter().chain(&args.texture).map(|p| 16 * memory::pixels(p)).sum();

@@ -65,7 +65,11 @@ fn plan(args: &VisibilityArgs) -> Result<Outputs> {
 fn memory_estimate(args: &VisibilityArgs) -> Result<memory::Estimate> {
     let (w, h) = args.size.square_or_exact();
     let probe = match &args.probe {
-        Some(p) => memory::probe(&inputs::probe_files(p, &args.probe_input)?),
+        Some(p) => {
+            let files = inputs::probe_files(p, &args.probe_input)?;
+            memory::refuse_oversized(&files, args.images.max_pixels)?;
+            memory::probe(&files)
+        }
         None => memory::Cost::default(),
     };
     let inputs = memory::mesh(&args.mesh) + probe;

@@ -3,7 +3,7 @@
 use std::io::Cursor;
 
 use crate::color::{linear_to_srgb, srgb_to_linear};
-use crate::error::{Error, Result};
+use crate::error::{Error, ErrorKind, Result};
 use crate::image::HdrImage;
 
 /// A decoded LDR image and how many of its pixels had a channel at the format's maximum.
@@ -29,6 +29,10 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<Ldr> {
     let reader = image::ImageReader::new(Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| Error::invalid(what, e.to_string()))?;
+    if reader.format() == Some(image::ImageFormat::Jpeg) && jpeg_is_cut_short(bytes) {
+        // The decoder would fill the missing rows with grey and say nothing.
+        return Err(Error::new(what, ErrorKind::Truncated, JPEG_CUT_SHORT));
+    }
     let corrupt = |e: image::ImageError| Error::invalid(what, format!("corrupt image: {e}"));
     let mut decoder = reader.into_decoder().map_err(corrupt)?;
     // Cameras store a rotated photo as it was shot, with EXIF saying how to turn it upright.
@@ -59,6 +63,17 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<Ldr> {
             .collect()
     };
     Ok(Ldr { image: HdrImage::new(w, h, pixels)?, clipped, orientation })
+}
+
+/// What a JPEG cut short is refused with.
+pub const JPEG_CUT_SHORT: &str = "the JPEG ends early: no end-of-image marker after its last scan";
+
+/// Whether a JPEG's bytes lack an end-of-image marker after their last start-of-scan: the file
+/// was cut short. Bytes after the marker (a camera's trailer) are allowed, and a thumbnail's
+/// markers come before the main image's scans.
+pub fn jpeg_is_cut_short(bytes: &[u8]) -> bool {
+    let last = |marker: u8| bytes.windows(2).rposition(|w| w == [0xff, marker]);
+    !matches!((last(0xda), last(0xd9)), (Some(scan), Some(end)) if end > scan)
 }
 
 /// Encodes already tone-mapped linear values in [0, 1] as an sRGB 8-bit PNG.
