@@ -50,3 +50,18 @@ fn million_triangles_4096(b: divan::Bencher) {
     let options = RasterOptions::new(4096, 4096);
     b.bench(|| rasterize(divan::black_box(&mesh), &options).unwrap());
 }
+
+/// The gutter's growth alone: 8 passes of RGB around Spot's islands at 2048², as delight grows
+/// its albedo.
+#[divan::bench(sample_count = 20)]
+fn dilate_spot_2048(b: divan::Bencher) {
+    let Some(mesh) = spot() else { return };
+    let options = RasterOptions { uv_range: UvRange::Wrap, gutter: 0, ..RasterOptions::new(2048, 2048) };
+    let raster = rasterize(&mesh, &options).unwrap();
+    let covered: Vec<bool> = (0..raster.texels()).map(|i| raster.is_covered(i)).collect();
+    b.with_inputs(|| (vec![[0.5f32; 3]; raster.texels()], covered.clone())).bench_local_values(
+        |(mut values, mut filled)| {
+            relume_raster::dilate(&mut values, &mut filled, 2048, 2048, 8, relume_raster::dilate::mean_rgb)
+        },
+    );
+}

@@ -3,22 +3,32 @@
 
 use relume_probe::par::prelude::*;
 
-/// The 8 neighbours of texel `i` in a `w × h` grid, clipped to it.
-fn neighbours(i: usize, w: usize, h: usize, f: &mut dyn FnMut(usize)) {
+/// Rows of the grid that one task covers when a pass's values are put in place and the next
+/// frontier is found.
+const BAND_ROWS: usize = 32;
+
+/// The neighbours of texel `i` in a `w × h` grid, clipped to it, in index order: up to 8, and
+/// how many.
+#[inline]
+fn neighbours(i: usize, w: usize, h: usize) -> ([usize; 8], usize) {
     let (x, y) = (i % w, i / w);
+    let (mut around, mut count) = ([0; 8], 0);
     for ny in y.saturating_sub(1)..=(y + 1).min(h - 1) {
         for nx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
             if (nx, ny) != (x, y) {
-                f(ny * w + nx);
+                around[count] = ny * w + nx;
+                count += 1;
             }
         }
     }
+    (around, count)
 }
 
 /// Grows `values` outward by `passes` texels. Each pass fills every empty texel that touches a
 /// filled one with `combine` of those neighbours (up to 8, in row-major order), and marks it
 /// in `filled`. Only the frontier is visited, so the cost follows the gutter, not the texture.
-/// Returns the texels it filled, pass by pass. Mismatched lengths fill nothing.
+/// Returns the texels it filled, pass by pass, each pass in index order. Mismatched lengths
+/// fill nothing.
 pub fn dilate<T: Copy + Send + Sync>(
     values: &mut [T],
     filled: &mut [bool],
@@ -32,71 +42,115 @@ pub fn dilate<T: Copy + Send + Sync>(
     if passes == 0 || n == 0 || values.len() != n || filled.len() != n {
         return Vec::new();
     }
-    // Empty texels beside filled ones, in index order: per row, OR the three rows around it,
-    // then the three columns, in tight loops over bools.
-    let mut frontier: Vec<usize> = {
-        let filled = &*filled;
-        (0..h)
-            .into_par_iter()
-            .flat_map_iter(|y| {
-                let mut column = vec![false; w];
-                for ny in y.saturating_sub(1)..=(y + 1).min(h - 1) {
-                    for (c, f) in column.iter_mut().zip(&filled[ny * w..(ny + 1) * w]) {
-                        *c |= *f;
-                    }
-                }
-                (0..w).filter_map(move |x| {
-                    let near = column[x.saturating_sub(1)] | column[x] | column[(x + 1).min(w - 1)];
-                    (near && !filled[y * w + x]).then_some(y * w + x)
-                })
-            })
-            .collect()
-    };
-    let mut queued = vec![false; n];
-    for &i in &frontier {
-        queued[i] = true;
-    }
+    let mut frontier = first_frontier(filled, w, h);
     let mut grown = Vec::new();
     for _ in 0..passes {
         if frontier.is_empty() {
             break;
         }
-        let updates: Vec<(usize, T)> = {
+        // Each pass reads only the state before it, so the frontier's texels are independent.
+        let updates: Vec<T> = {
             let (values, filled) = (&*values, &*filled);
             frontier
                 .par_iter()
                 .map(|&i| {
                     // Up to 8 neighbours on the stack: no allocation per frontier texel.
                     let mut around = [values[i]; 8];
-                    let mut count = 0;
-                    neighbours(i, w, h, &mut |j| {
-                        if filled[j] {
-                            around[count] = values[j];
-                            count += 1;
-                        }
-                    });
-                    (i, combine(&around[..count]))
+                    let (near, count) = neighbours(i, w, h);
+                    let mut known = 0;
+                    for &j in near[..count].iter().filter(|&&j| filled[j]) {
+                        around[known] = values[j];
+                        known += 1;
+                    }
+                    combine(&around[..known])
                 })
                 .collect()
         };
-        for &(i, v) in &updates {
-            values[i] = v;
-            filled[i] = true;
-            grown.push(i);
-        }
-        // Each pass reads only the state before it, so the frontier's order does not matter.
-        let mut next = Vec::new();
-        for &(i, _) in &updates {
-            neighbours(i, w, h, &mut |j| {
-                if !filled[j] && !queued[j] {
-                    queued[j] = true;
-                    next.push(j);
-                }
-            });
-        }
+        place(values, filled, w, &frontier, &updates);
+        let next = beside(filled, w, h, &frontier);
+        grown.append(&mut frontier);
         frontier = next;
     }
     grown
+}
+
+/// Empty texels beside filled ones, in index order. Per row: OR the three rows around it, then
+/// spread that a texel sideways; each step a loop over bools the compiler vectorises, and runs
+/// of texels with no empty texel near a filled one are skipped a chunk at a time.
+fn first_frontier(filled: &[bool], w: usize, h: usize) -> Vec<usize> {
+    (0..h)
+        .into_par_iter()
+        .flat_map_iter(|y| {
+            let row = &filled[y * w..(y + 1) * w];
+            let mut column = row.to_vec();
+            for ny in [y.wrapping_sub(1), y + 1].into_iter().filter(|&ny| ny < h) {
+                for (c, f) in column.iter_mut().zip(&filled[ny * w..(ny + 1) * w]) {
+                    *c |= *f;
+                }
+            }
+            let mut near = column.clone();
+            for (n, c) in near[1..].iter_mut().zip(&column) {
+                *n |= *c;
+            }
+            for (n, c) in near.iter_mut().zip(&column[1..]) {
+                *n |= *c;
+            }
+            let mut found = Vec::new();
+            for (k, (near, row)) in near.chunks(64).zip(row.chunks(64)).enumerate() {
+                if near.iter().zip(row).fold(false, |any, (n, f)| any | (*n & !*f)) {
+                    let at = near.iter().zip(row).enumerate().filter(|(_, (n, f))| **n && !**f);
+                    found.extend(at.map(|(x, _)| y * w + k * 64 + x));
+                }
+            }
+            found
+        })
+        .collect()
+}
+
+/// The empty texels beside the sorted texels `at`, once each, in index order: a band of rows
+/// per task, each finding its own from the texels in and next to it.
+fn beside(filled: &[bool], w: usize, h: usize, at: &[usize]) -> Vec<usize> {
+    (0..h.div_ceil(BAND_ROWS))
+        .into_par_iter()
+        .flat_map_iter(|b| {
+            let band = b * BAND_ROWS * w..((b + 1) * BAND_ROWS).min(h) * w;
+            let from = at.partition_point(|&i| i + w < band.start);
+            let to = at.partition_point(|&i| i < band.end + w);
+            let mut found: Vec<usize> = at[from..to]
+                .iter()
+                .flat_map(|&i| {
+                    let (near, count) = neighbours(i, w, h);
+                    (0..count).map(move |k| near[k])
+                })
+                .filter(|j| band.contains(j) && !filled[*j])
+                .collect();
+            found.sort_unstable();
+            found.dedup();
+            found
+        })
+        .collect()
+}
+
+/// Writes `updates` at the sorted texels `at`, a band of rows per task.
+fn place<T: Copy + Send + Sync>(
+    values: &mut [T],
+    filled: &mut [bool],
+    w: usize,
+    at: &[usize],
+    updates: &[T],
+) {
+    let band = BAND_ROWS * w;
+    values.par_chunks_mut(band).zip(filled.par_chunks_mut(band)).enumerate().for_each(
+        |(b, (values, filled))| {
+            let start = b * band;
+            let from = at.partition_point(|&i| i < start);
+            let to = at.partition_point(|&i| i < start + values.len());
+            for (&i, v) in at[from..to].iter().zip(&updates[from..to]) {
+                values[i - start] = *v;
+                filled[i - start] = true;
+            }
+        },
+    );
 }
 
 /// The mean of RGB values, for [`dilate`].

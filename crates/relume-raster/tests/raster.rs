@@ -443,6 +443,67 @@ fn read_exr_rgb(path: &std::path::Path) -> Vec<[f32; 3]> {
     image.layer_data.channel_data.pixels
 }
 
+/// Dilation as its definition says, a whole grid per pass: every empty texel beside a filled
+/// one takes the mean of those (row-major order), all from the state before the pass. Returns
+/// each pass's texels in index order.
+fn dilate_by_definition(
+    values: &mut [[f32; 3]],
+    filled: &mut [bool],
+    w: usize,
+    h: usize,
+    passes: usize,
+) -> Vec<usize> {
+    let mut grown = Vec::new();
+    for _ in 0..passes {
+        let mut pass = Vec::new();
+        for i in (0..w * h).filter(|&i| !filled[i]) {
+            let (x, y) = (i % w, i / w);
+            let around: Vec<[f32; 3]> = (y.saturating_sub(1)..(y + 2).min(h))
+                .flat_map(|ny| (x.saturating_sub(1)..(x + 2).min(w)).map(move |nx| ny * w + nx))
+                .filter(|&j| j != i && filled[j])
+                .map(|j| values[j])
+                .collect();
+            if !around.is_empty() {
+                pass.push((i, relume_raster::dilate::mean_rgb(&around)));
+            }
+        }
+        for &(i, v) in &pass {
+            values[i] = v;
+            filled[i] = true;
+        }
+        grown.extend(pass.iter().map(|(i, _)| *i));
+    }
+    grown
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+    /// The frontier-following, banded dilation fills what a whole-grid pass does, bit for bit,
+    /// on grids narrow and tall enough to span several bands of rows, and reports the same
+    /// texels in the same order.
+    #[test]
+    fn dilation_matches_its_definition(
+        w in 1usize..40,
+        h in 1usize..90,
+        seeds in proptest::collection::vec((0usize..3600, 0.0f32..4.0), 0..12),
+        passes in 0usize..6,
+    ) {
+        let (mut values, mut filled) = (vec![[0.0f32; 3]; w * h], vec![false; w * h]);
+        for (k, (at, v)) in seeds.iter().enumerate() {
+            let i = at % (w * h);
+            values[i] = [*v, k as f32, v * v];
+            filled[i] = true;
+        }
+        let (mut expect_values, mut expect_filled) = (values.clone(), filled.clone());
+        let expect = dilate_by_definition(&mut expect_values, &mut expect_filled, w, h, passes);
+        let grown = relume_raster::dilate(&mut values, &mut filled, w, h, passes, relume_raster::dilate::mean_rgb);
+        prop_assert_eq!(grown, expect);
+        prop_assert_eq!(filled, expect_filled);
+        let bits = |v: &[[f32; 3]]| v.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>();
+        prop_assert_eq!(bits(&values), bits(&expect_values));
+    }
+}
+
 #[test]
 fn dilation_grows_one_texel_per_pass_into_a_square() {
     let (w, h) = (9, 9);
