@@ -455,49 +455,74 @@ fn bucket_of(histogram: &[u32], mut rank: usize) -> (u32, usize) {
     (u16::MAX as u32, 0)
 }
 
+/// Pieces that the albedo's statistics split each channel's texels into: few, so that the
+/// pieces' histograms (256 KiB each) stay small beside the texture, and enough, with three
+/// channels, to keep two threads busy.
+const STATISTICS_PIECES: usize = 4;
+
 /// The 1st and 99th percentiles (nearest rank, in [`f32::total_cmp`]'s order) of the values
-/// `values` yields, without a copy of them: one counting pass over the high 16 bits of their
-/// order keys finds each rank's bucket, a second over the low 16 bits within that bucket.
-fn low_and_high<I: Iterator<Item = f32>>(values: impl Fn() -> I) -> (f32, f32) {
-    let mut high = vec![0u32; 1 << 16];
-    let mut count = 0usize;
-    for v in values() {
-        high[(order_key(v) >> 16) as usize] += 1;
-        count += 1;
-    }
+/// `piece(0..pieces)` yields, without a copy of them: one counting pass over the high 16 bits of
+/// their order keys finds each rank's bucket, a second over the low 16 bits within that bucket.
+/// The pieces are counted side by side; counts are integers, so their sum does not depend on it.
+fn low_and_high<I: Iterator<Item = f32>>(pieces: usize, piece: impl Fn(usize) -> I + Sync) -> (f32, f32) {
+    let histogram = |bins: usize, count: &(dyn Fn(u32, &mut [u32]) + Sync)| -> Vec<u32> {
+        let each: Vec<Vec<u32>> = (0..pieces)
+            .into_par_iter()
+            .map(|k| {
+                let mut bin = vec![0u32; bins];
+                piece(k).for_each(|v| count(order_key(v), &mut bin));
+                bin
+            })
+            .collect();
+        each.into_iter().fold(vec![0u32; bins], |mut sum, bin| {
+            sum.iter_mut().zip(&bin).for_each(|(s, b)| *s += b);
+            sum
+        })
+    };
+    let high = histogram(1 << 16, &|key, bin| bin[(key >> 16) as usize] += 1);
+    let count = high.iter().map(|n| *n as usize).sum::<usize>();
     if count == 0 {
         return (0.0, 0.0);
     }
     let rank = |q: f64| ((count - 1) as f64 * q).round() as usize;
     let [(b01, r01), (b99, r99)] = [rank(0.01), rank(0.99)].map(|r| bucket_of(&high, r));
-    let (mut low01, mut low99) = (vec![0u32; 1 << 16], vec![0u32; 1 << 16]);
-    for key in values().map(order_key) {
+    // The low 16 bits of the 1st percentile's bucket, then of the 99th's, in one array.
+    let low = histogram(2 << 16, &|key, bin| {
         let (bucket, low) = (key >> 16, (key & 0xFFFF) as usize);
         if bucket == b01 {
-            low01[low] += 1;
+            bin[low] += 1;
         }
         if bucket == b99 {
-            low99[low] += 1;
+            bin[(1 << 16) + low] += 1;
         }
-    }
+    });
+    let (low01, low99) = low.split_at(1 << 16);
     let value = |bucket: u32, low: &[u32], rank: usize| from_order_key(bucket << 16 | bucket_of(low, rank).0);
-    (value(b01, &low01, r01), value(b99, &low99, r99))
+    (value(b01, low01, r01), value(b99, low99, r99))
 }
 
-/// Per-channel mean and percentiles of the valid texels, read in place; each mean is summed
-/// in texel order, so it does not depend on the thread count.
+/// Per-channel mean and percentiles of the valid texels, read in place, a few pieces at a time;
+/// each mean is summed in texel order within a piece and over the pieces in order, so it does
+/// not depend on the thread count.
 fn statistics(albedo: &[Rgb<f32>], status: &[TexelStatus]) -> AlbedoStats {
+    let size = albedo.len().div_ceil(STATISTICS_PIECES).max(1);
     let channels: Vec<(f32, f32, f32)> = (0..3usize)
         .into_par_iter()
         .map(|c| {
-            let values = || {
+            let piece = |k: usize| {
+                let range = (k * size).min(albedo.len())..((k + 1) * size).min(albedo.len());
+                let (albedo, status) = (&albedo[range.clone()], &status[range]);
                 albedo.iter().zip(status).filter(|(_, s)| **s == TexelStatus::Valid).map(move |(a, _)| a[c])
             };
-            let (sum, count) = values().fold((0.0f64, 0usize), |(s, n), v| (s + v as f64, n + 1));
+            let sums: Vec<(f64, usize)> = (0..STATISTICS_PIECES)
+                .into_par_iter()
+                .map(|k| piece(k).fold((0.0f64, 0usize), |(s, n), v| (s + v as f64, n + 1)))
+                .collect();
+            let (sum, count) = sums.into_iter().fold((0.0, 0), |(s, n), (ps, pn)| (s + ps, n + pn));
             if count == 0 {
                 return (0.0, 0.0, 0.0);
             }
-            let (p01, p99) = low_and_high(values);
+            let (p01, p99) = low_and_high(STATISTICS_PIECES, piece);
             ((sum / count as f64) as f32, p01, p99)
         })
         .collect();
@@ -608,14 +633,21 @@ fn solve_once(
         Some(c) => calibrate(c, &mut albedo, &status)?,
         None => 1.0,
     };
-    for (a, s) in albedo.iter_mut().zip(&status) {
-        if *s == TexelStatus::Valid && a.iter().any(|v| *v > 1.0) {
-            counts.albedo_above_one += 1;
-            if options.above_one == AboveOne::Clamp {
-                *a = a.map(|v| v.min(1.0));
+    counts.albedo_above_one = albedo
+        .par_chunks_mut(task)
+        .zip(status.par_chunks(task))
+        .map(|(albedo, status)| {
+            let mut above = 0;
+            let valid = albedo.iter_mut().zip(status).filter(|(_, s)| **s == TexelStatus::Valid);
+            for (a, _) in valid.filter(|(a, _)| a.iter().any(|v| *v > 1.0)) {
+                above += 1;
+                if options.above_one == AboveOne::Clamp {
+                    *a = a.map(|v| v.min(1.0));
+                }
             }
-        }
-    }
+            above
+        })
+        .sum();
     let stats = statistics(&albedo, &status);
     Ok(Solution {
         albedo: HdrImage::new(w, h, albedo)?,
@@ -729,7 +761,11 @@ mod tests {
             sorted.sort_by(f32::total_cmp);
             let rank = |q: f64| ((len - 1) as f64 * q).round() as usize;
             let expect = (sorted[rank(0.01)], sorted[rank(0.99)]);
-            assert_eq!(super::low_and_high(|| values.iter().copied()), expect, "{len} values");
+            // Whole, and in three pieces of any sizes.
+            assert_eq!(super::low_and_high(1, |_| values.iter().copied()), expect, "{len} values");
+            let cuts = [0, len / 7, len / 2, len];
+            let pieces = super::low_and_high(3, |k| values[cuts[k]..cuts[k + 1]].iter().copied());
+            assert_eq!(pieces, expect, "{len} values in pieces");
         }
     }
 
@@ -737,7 +773,7 @@ mod tests {
     fn the_percentiles_are_the_nearest_ranks_whatever_the_order() {
         // 0..=100 in a scrambled order: ranks 1 and 99 of 101 values.
         let values: Vec<f32> = (0..=100).map(|k| ((k * 37) % 101) as f32).collect();
-        let of = |v: &[f32]| super::low_and_high(|| v.iter().copied());
+        let of = |v: &[f32]| super::low_and_high(1, |_| v.iter().copied());
         assert_eq!(of(&values), (1.0, 99.0));
         assert_eq!(of(&[7.0]), (7.0, 7.0));
         assert_eq!(of(&[3.0, 1.0]), (1.0, 3.0));
