@@ -180,3 +180,24 @@ fn exr_4096_write_half_exr_crate(b: divan::Bencher) {
     });
     let _ = std::fs::remove_file(&path);
 }
+
+/// Bilinear lookups in a 32² cube strip, the size of the irradiance table delight and render
+/// read once per texel or sample: a million directions spread over the sphere.
+#[divan::bench(sample_count = 20)]
+fn cube_32_lookups(b: divan::Bencher) {
+    let n = 32;
+    let pixels = (0..n * 6 * n).map(|k| [k as f32, (k % 7) as f32, 1.0]).collect();
+    let probe =
+        Probe::new(HdrImage::new(n, 6 * n, pixels).unwrap(), Mapping::CubeStrip, Rotation::IDENTITY).unwrap();
+    // A Fibonacci lattice: every face, every part of it, edges included.
+    let count = 1 << 20;
+    let directions: Vec<relume_probe::Direction> = (0..count)
+        .filter_map(|k| {
+            let z = 1.0 - (2 * k + 1) as f32 / count as f32;
+            let phi = k as f32 * 2.399_963;
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            relume_probe::Direction::new(glam::Vec3::new(r * phi.cos(), z, r * phi.sin()))
+        })
+        .collect();
+    b.bench(|| directions.iter().map(|d| probe.radiance(*d)[0]).sum::<f32>());
+}

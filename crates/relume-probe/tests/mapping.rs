@@ -299,6 +299,23 @@ fn any_mapping() -> impl Strategy<Value = Mapping> {
 }
 
 proptest! {
+    /// Bilinear interpolation is exact on a linear field: on an image whose pixels hold their own
+    /// column and row, every cube lookup whose four taps lie on its face reads back the point
+    /// it looked at, less the half pixel to the first tap's centre.
+    #[test]
+    fn cube_lookups_inside_a_face_interpolate_the_pixel_grid(d in any_direction(), mapping in any_mapping()) {
+        let Some(n) = geometry(mapping, 12).face_size() else { return Ok(()) };
+        let g = geometry(mapping, 12);
+        let img = HdrImage::from_fn(g.width(), g.height(), |x, y| [x as f32, y as f32, 1.0]);
+        let (px, py) = g.point_of(d);
+        let inside = |p: f32| (1.0..n as f32 - 1.0).contains(&(p % n as f32));
+        prop_assume!(inside(px) && inside(py));
+        let got = g.sample(&img, d);
+        prop_assert!((got[0] - (px - 0.5)).abs() < 1e-4 && (got[1] - (py - 0.5)).abs() < 1e-4, "{:?} at {:?}", got, (px, py));
+    }
+}
+
+proptest! {
     #[test]
     fn pixel_to_direction_to_pixel_is_identity(mapping in any_mapping(), n in 1usize..300, fx in 0.0f64..1.0, fy in 0.0f64..1.0) {
         let g = geometry(mapping, n);

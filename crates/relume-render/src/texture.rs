@@ -42,10 +42,11 @@ impl MipMap {
         let (w, h) = (img.width() as i64, img.height() as i64);
         let fx = uv[0] * w as f32 - 0.5;
         let fy = uv[1] * h as f32 - 0.5;
-        let (x0, y0) = (fx.floor(), fy.floor());
+        let (x0, y0) = (floor(fx), floor(fy));
         let (tx, ty) = (fx - x0, fy - y0);
-        // Wrap once per axis; the neighbour wraps by a comparison, not a second division.
-        let (x0, y0) = ((x0 as i64).rem_euclid(w), (y0 as i64).rem_euclid(h));
+        // Wrap once per axis, dividing only off the texture; the neighbour wraps by a comparison.
+        let wrap = |v: i64, n: i64| if (0..n).contains(&v) { v } else { v.rem_euclid(n) };
+        let (x0, y0) = (wrap(x0 as i64, w), wrap(y0 as i64, h));
         let (x1, y1) = (if x0 + 1 == w { 0 } else { x0 + 1 }, if y0 + 1 == h { 0 } else { y0 + 1 });
         let at = |x: i64, y: i64| img.get(x as usize, y as usize);
         let (a, b, c, d) = (at(x0, y0), at(x1, y0), at(x0, y1), at(x1, y1));
@@ -72,5 +73,49 @@ impl MipMap {
         }
         let b = self.bilinear(l0 + 1, uv);
         [0, 1, 2].map(|k| a[k] + (b[k] - a[k]) * t)
+    }
+}
+
+/// `v.floor()` without the library call that `f32::floor` is on x86-64 without SSE 4.1:
+/// truncation, corrected below zero. From 2²³ up every f32 is an integer already.
+fn floor(v: f32) -> f32 {
+    if v.abs() >= 8_388_608.0 || v.is_nan() {
+        return v;
+    }
+    let t = v as i32 as f32;
+    if t > v { t - 1.0 } else { t }
+}
+
+#[cfg(test)]
+mod tests {
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The fast floor is std's for every f32, huge, tiny, negative and non-finite included.
+        #[test]
+        fn floor_is_std_floor(bits in any::<u32>()) {
+            let v = f32::from_bits(bits);
+            let (got, expect) = (super::floor(v), v.floor());
+            prop_assert!(got == expect || (got.is_nan() && expect.is_nan()), "{v}: {got} vs {expect}");
+        }
+    }
+
+    #[test]
+    fn floor_at_the_edges() {
+        for v in [
+            -0.5f32,
+            -1.0,
+            -1.5,
+            0.0,
+            -0.0,
+            0.999_999_94,
+            8_388_607.5,
+            -8_388_607.5,
+            8_388_608.0,
+            -1e30,
+            1e30,
+        ] {
+            assert_eq!(super::floor(v), v.floor(), "{v}");
+        }
     }
 }

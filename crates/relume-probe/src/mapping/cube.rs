@@ -235,6 +235,14 @@ impl Cube {
         let (fx, fy) = ((s + 1.0) * 0.5 * nf - 0.5, (t + 1.0) * 0.5 * nf - 0.5);
         let (x0, y0) = (floor(fx), floor(fy));
         let (wx, wy) = (fx - x0, fy - y0);
+        let (x0, y0) = (x0 as i64, y0 as i64);
+        if x0 >= 0 && y0 >= 0 && x0 + 1 < n as i64 && y0 + 1 < n as i64 {
+            // All four taps on the face, the common case: two pairs of neighbours in two rows.
+            let (w, pixels) = (image.width(), image.pixels());
+            let top = (f.row * n + y0 as usize) * w + f.col * n + x0 as usize;
+            let (row, next) = (&pixels[top..top + 2], &pixels[top + w..top + w + 2]);
+            return lerp4([row[0], row[1], next[0], next[1]], wx, wy);
+        }
         let tap = |i: i64, j: i64| -> [f32; 3] {
             if i >= 0 && j >= 0 && i < n as i64 && j < n as i64 {
                 return image.get(f.col * n + i as usize, f.row * n + j as usize);
@@ -246,7 +254,6 @@ impl Cube {
             let (x, y) = self.pixel_of(Direction::new(off).map_or(v, Direction::vec));
             image.get(x, y)
         };
-        let (x0, y0) = (x0 as i64, y0 as i64);
         lerp4([tap(x0, y0), tap(x0 + 1, y0), tap(x0, y0 + 1), tap(x0 + 1, y0 + 1)], wx, wy)
     }
 }
