@@ -395,6 +395,54 @@ fn bad_pixels_are_counted_with_the_first_position() {
     assert!(img.check_radiance("p.hdr").is_ok());
 }
 
+/// A PFM's bytes from the definition: stored value `k` (row-major from the bottom row, channel
+/// fastest) is `k / 2 + offset`, in either byte order.
+fn pfm_bytes(w: usize, h: usize, grey: bool, big: bool, offset: f32) -> Vec<u8> {
+    let channels = if grey { 1 } else { 3 };
+    let mut bytes =
+        format!("{}\n{w} {h}\n{}\n", if grey { "Pf" } else { "PF" }, if big { "1.0" } else { "-1.0" })
+            .into_bytes();
+    for k in 0..w * h * channels {
+        let v = k as f32 * 0.5 + offset;
+        bytes.extend_from_slice(&if big { v.to_be_bytes() } else { v.to_le_bytes() });
+    }
+    bytes
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+    /// A PFM file, colour or grey, either byte order, narrow or wide enough to be read in
+    /// several bands of rows, holds what its bytes say, its first stored row at the bottom; read
+    /// from memory or from its file alike, and a file cut short is refused by name.
+    #[test]
+    fn pfm_files_read_back_what_their_bytes_say(
+        w in prop_oneof![1usize..40, 2900usize..3100],
+        h in 1usize..100,
+        grey in any::<bool>(),
+        big in any::<bool>(),
+        offset in -1e3f32..1e3,
+    ) {
+        let bytes = pfm_bytes(w, h, grey, big, offset);
+        let channels = if grey { 1 } else { 3 };
+        let expect = HdrImage::from_fn(w, h, |x, y| {
+            let k = ((h - 1 - y) * w + x) * channels;
+            let v = |c: usize| (k + if grey { 0 } else { c }) as f32 * 0.5 + offset;
+            [v(0), v(1), v(2)]
+        });
+        let dir = temp_dir("pfm_files");
+        let path = dir.join(format!("{w}x{h}-{grey}-{big}.pfm"));
+        std::fs::write(&path, &bytes).unwrap();
+        let read = io::read_image(&path, &ReadOptions::default()).unwrap().image;
+        prop_assert!(read == expect, "from the file");
+        prop_assert!(decode(&bytes).unwrap() == expect, "from memory");
+        std::fs::write(&path, &bytes[..bytes.len() - 1]).unwrap();
+        let cut = io::read_image(&path, &ReadOptions::default()).unwrap_err();
+        prop_assert_eq!(cut.kind(), ErrorKind::Truncated);
+        prop_assert!(cut.to_string().contains(&path.display().to_string()), "{}", cut);
+        std::fs::remove_file(&path).unwrap();
+    }
+}
+
 proptest! {
     #[test]
     fn pfm_round_trips_exactly(w in 1usize..20, h in 1usize..20, seed in 0u32..1000) {

@@ -151,13 +151,34 @@ pub struct Loaded {
 /// Reads an image of any supported format, recognised by its first bytes.
 pub fn read_image(path: &Path, options: &ReadOptions) -> Result<Loaded> {
     let what = path.display().to_string();
-    let (_, w, h) = read_dimensions(path)?;
+    let (format, w, h) = read_dimensions(path)?;
     // From the header alone: an image too large is refused before its body is read.
     if w.saturating_mul(h) > options.max_pixels {
         return Err(Error::too_large(&what, w, h, options.max_pixels));
     }
+    if let Some(image) = read_streamed(path, format, &what, options) {
+        return Ok(Loaded {
+            image: image?,
+            format,
+            envmap: None,
+            chromaticities: None,
+            warnings: Vec::new(),
+        });
+    }
     let bytes = read_file(path).map_err(|e| Error::io(path, &e))?;
     decode_image(&bytes, &what, options)
+}
+
+/// A PFM read band by band from its file, where the platform reads at offsets from threads;
+/// `None` for other formats, which decode from the whole file's bytes.
+#[cfg(all(unix, feature = "parallel", feature = "pfm"))]
+fn read_streamed(path: &Path, format: Format, what: &str, options: &ReadOptions) -> Option<Result<HdrImage>> {
+    (format == Format::Pfm).then(|| pfm::read(path, what, options.max_pixels))
+}
+
+#[cfg(not(all(unix, feature = "parallel", feature = "pfm")))]
+fn read_streamed(_: &Path, _: Format, _: &str, _: &ReadOptions) -> Option<Result<HdrImage>> {
+    None
 }
 
 /// A whole file's bytes. A large one is read in pieces in parallel: reading a file the page

@@ -61,35 +61,87 @@ pub fn size(prefix: &[u8], what: &str) -> Result<(u64, u64)> {
     header(prefix, what).map(|h| (h.width, h.height))
 }
 
-/// Decodes a .pfm held in memory.
-pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<HdrImage> {
-    let Header { channels, width: w, height: h, little, data: pos } = header(bytes, what)?;
+/// Image rows per band that one task decodes: about a mebibyte of the file.
+fn band_rows(row_bytes: usize) -> usize {
+    ((1 << 20) / row_bytes.max(1)).max(1)
+}
+
+/// The checks of a header against the pixel limit and the data there is, and the image's
+/// width, height and bytes per stored row.
+fn layout(header: &Header, what: &str, max_pixels: u64, data_len: usize) -> Result<(usize, usize, usize)> {
+    let (w, h, channels) = (header.width, header.height, header.channels);
     if w.saturating_mul(h) > max_pixels {
         return Err(Error::too_large(what, w, h, max_pixels));
     }
     let (w, h) = (w as usize, h as usize);
     let need = w * h * channels * 4;
-    let data = bytes.get(pos..).unwrap_or(&[]);
-    if data.len() < need {
+    if data_len < need {
         return Err(Error::new(
             what,
             ErrorKind::Truncated,
-            format!("truncated: {w}x{h}x{channels} floats need {need} bytes, found {}", data.len()),
+            format!("truncated: {w}x{h}x{channels} floats need {need} bytes, found {data_len}"),
         ));
     }
-    let read = |i: usize| {
-        let b = [data[4 * i], data[4 * i + 1], data[4 * i + 2], data[4 * i + 3]];
+    Ok((w, h, w * channels * 4))
+}
+
+/// Decodes the stored rows in `data` into the image rows `out`, `width` pixels each. A PFM
+/// stores its rows bottom first, so `data`'s last row is `out`'s first.
+fn decode_rows(data: &[u8], out: &mut [[f32; 3]], width: usize, header: &Header) {
+    let (channels, little) = (header.channels, header.little);
+    let row_bytes = width * channels * 4;
+    let rows = out.len() / width.max(1);
+    let read = |b: &[u8]| {
+        let b = [b[0], b[1], b[2], b[3]];
         if little { f32::from_le_bytes(b) } else { f32::from_be_bytes(b) }
     };
-    let mut pixels = vec![[0.0f32; 3]; w * h];
-    // Rows in parallel; the first stored row is the bottom of the image.
-    pixels.par_chunks_mut(w).enumerate().for_each(|(y, out)| {
-        let row = h - 1 - y;
-        for (x, p) in out.iter_mut().enumerate() {
-            let i = (row * w + x) * channels;
-            *p = if channels == 3 { [read(i), read(i + 1), read(i + 2)] } else { [read(i); 3] };
+    for (k, row) in out.chunks_mut(width).enumerate() {
+        let stored = &data[(rows - 1 - k) * row_bytes..][..row_bytes];
+        for (p, v) in row.iter_mut().zip(stored.chunks_exact(4 * channels)) {
+            *p = if channels == 3 { [read(v), read(&v[4..]), read(&v[8..])] } else { [read(v); 3] };
         }
+    }
+}
+
+/// Decodes a .pfm held in memory.
+pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<HdrImage> {
+    let header = header(bytes, what)?;
+    let data = bytes.get(header.data..).unwrap_or(&[]);
+    let (w, h, row_bytes) = layout(&header, what, max_pixels, data.len())?;
+    let mut pixels = vec![[0.0f32; 3]; w * h];
+    let band = band_rows(row_bytes);
+    // Bands of rows in parallel; the band of image rows from `top` is stored from `h - top - n`.
+    pixels.par_chunks_mut(band * w).enumerate().for_each(|(b, out)| {
+        let n = out.len() / w;
+        let first = h - b * band - n;
+        decode_rows(&data[first * row_bytes..(first + n) * row_bytes], out, w, &header);
     });
+    HdrImage::new(w, h, pixels)
+}
+
+/// Reads a .pfm file straight into its image: each band of rows is read from the file into a
+/// buffer of its task's and decoded from there, so the file's bytes are never held whole (a
+/// 4096² float texture is 201 MB, as much again as its image). Errors as [`decode`]'s.
+#[cfg(all(unix, feature = "parallel"))]
+pub fn read(path: &std::path::Path, what: &str, max_pixels: u64) -> Result<HdrImage> {
+    use std::os::unix::fs::FileExt;
+    let io = |e: std::io::Error| Error::io(path, &e);
+    let file = std::fs::File::open(path).map_err(io)?;
+    let len = usize::try_from(file.metadata().map_err(io)?.len()).unwrap_or(usize::MAX);
+    let mut prefix = vec![0u8; len.min(super::HEADER_PREFIX)];
+    file.read_exact_at(&mut prefix, 0).map_err(io)?;
+    let header = header(&prefix, what)?;
+    let (w, h, row_bytes) = layout(&header, what, max_pixels, len.saturating_sub(header.data))?;
+    let mut pixels = vec![[0.0f32; 3]; w * h];
+    let band = band_rows(row_bytes);
+    pixels.par_chunks_mut(band * w).enumerate().try_for_each_init(Vec::new, |buffer, (b, out)| {
+        let n = out.len() / w;
+        let first = h - b * band - n;
+        buffer.resize(n * row_bytes, 0);
+        file.read_exact_at(buffer, (header.data + first * row_bytes) as u64).map_err(io)?;
+        decode_rows(buffer, out, w, &header);
+        Ok::<(), Error>(())
+    })?;
     HdrImage::new(w, h, pixels)
 }
 
