@@ -1,6 +1,7 @@
 //! How much of each normal's irradiance comes from the part of a probe that is least trusted.
 
-use relume_probe::{Probe, luminance};
+use relume_probe::par::prelude::*;
+use relume_probe::{HdrImage, Probe, luminance};
 
 use crate::{Error, Rgb, ShIrradiance, Window, sh_from_probe};
 
@@ -12,21 +13,20 @@ use crate::{Error, Rgb, ShIrradiance, Window, sh_from_probe};
 /// ring: it weighs a confidence, it is not itself an irradiance.
 pub fn unreliable_part(probe: &Probe, below: f32) -> Result<Option<ShIrradiance>, Error> {
     let g = probe.geometry();
-    let (w, h) = (g.width(), g.height());
-    let mut part = probe.image().clone();
-    let mut any = false;
-    for y in 0..h {
-        for x in 0..w {
-            let keep = g.pixel_direction(x, y).is_some_and(|d| g.reliability(d) < below);
-            any |= keep;
-            if !keep {
-                part.set(x, y, [0.0; 3]);
-            }
-        }
-    }
-    if !any {
+    // Most mappings trust every direction: no pass over their pixels.
+    if g.least_reliability() >= below {
         return Ok(None);
     }
+    let w = g.width();
+    let kept: Vec<bool> = (0..g.len())
+        .into_par_iter()
+        .map(|i| g.pixel_direction(i % w, i / w).is_some_and(|d| g.reliability(d) < below))
+        .collect();
+    if !kept.contains(&true) {
+        return Ok(None);
+    }
+    let pixels = probe.image().pixels().iter().zip(&kept).map(|(p, k)| if *k { *p } else { [0.0; 3] });
+    let part = HdrImage::new(w, g.height(), pixels.collect())?;
     let part = Probe::new(part, probe.mapping(), probe.world_from_probe())?;
     Ok(Some(sh_from_probe(&part, 2, Window::Hann)?))
 }

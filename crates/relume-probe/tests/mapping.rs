@@ -299,6 +299,31 @@ fn any_mapping() -> impl Strategy<Value = Mapping> {
 }
 
 proptest! {
+    /// `least_reliability` bounds every direction's reliability from below, and where it says
+    /// every direction is trusted (1), each one is.
+    #[test]
+    fn least_reliability_bounds_every_direction(d in any_direction(), mapping in any_mapping()) {
+        let g = geometry(mapping, 16);
+        prop_assert!(g.reliability(d) >= g.least_reliability(), "{:?} {:?}", mapping, d);
+        if g.least_reliability() == 1.0 {
+            prop_assert_eq!(g.reliability(d), 1.0);
+        }
+    }
+}
+
+#[test]
+fn only_the_mirror_ball_has_unreliable_directions() {
+    for mapping in Mapping::ALL {
+        let g = geometry(mapping, 16);
+        let ball = mapping == Mapping::MirrorBall;
+        assert_eq!(g.least_reliability(), if ball { 0.0 } else { 1.0 }, "{mapping:?}");
+    }
+    // Toward −Z the ball's reliability does fall to the bound.
+    let toward_back = dir(0.0, 0.01, -1.0);
+    assert!(geometry(Mapping::MirrorBall, 16).reliability(toward_back) < 0.01);
+}
+
+proptest! {
     /// Bilinear interpolation is exact on a linear field: on an image whose pixels hold their own
     /// column and row, every cube lookup whose four taps lie on its face reads back the point
     /// it looked at, less the half pixel to the first tap's centre.

@@ -353,6 +353,15 @@ impl Geometry {
         }
     }
 
+    /// A lower bound of [`Geometry::reliability`] over every direction: 0 for the mirror ball,
+    /// whose rim's reliability falls toward 0, and 1 for every other mapping.
+    pub fn least_reliability(&self) -> f32 {
+        match &self.layout {
+            Layout::Radial(r) => r.least_reliability(),
+            Layout::LatLong(_) | Layout::Cube(_) => 1.0,
+        }
+    }
+
     /// Bilinear radiance for direction `d`. Lat-long wraps in u, cube maps read across face
     /// edges, and the radial maps weight only taps inside the disc. An image of another size
     /// than this geometry's reads as black rather than out of bounds; [`crate::Probe`] never

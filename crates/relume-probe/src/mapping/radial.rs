@@ -109,6 +109,11 @@ impl Radial {
         if self.ball { ((1.0 + v.z) * 0.5).max(0.0).sqrt() } else { 1.0 }
     }
 
+    /// [`Radial::reliability`]'s lower bound: 0 toward the ball's rim, 1 for the angular map.
+    pub(crate) fn least_reliability(&self) -> f32 {
+        if self.ball { 0.0 } else { 1.0 }
+    }
+
     /// Bilinear over the taps inside the disc only; the nearest pixel where none is.
     pub(crate) fn sample(&self, image: &HdrImage, (px, py): (f32, f32)) -> [f32; 3] {
         let (fx, fy) = (px - 0.5, py - 0.5);
