@@ -114,3 +114,25 @@ fn spot_1024_gather(bencher: divan::Bencher) {
     let radiance = vec![[0.5f32; 3]; raster.texels()];
     bencher.bench(|| transport.gather(&radiance));
 }
+
+/// Every face's elevation bound (what decides which texels need rays at all), on Spot and on
+/// the crumpled sphere at a tenth of a million triangles.
+#[divan::bench(sample_count = 5)]
+fn elevation_bounds(bencher: divan::Bencher) {
+    let mut mesh = uv_sphere(223, 224);
+    for p in &mut mesh.positions {
+        let (theta, phi) = (p.y.clamp(-1.0, 1.0).acos(), p.z.atan2(p.x));
+        *p *= 1.0 + 0.2 * (9.0 * theta).sin() * (7.0 * phi).cos();
+    }
+    let meshes: Vec<Mesh> = spot().into_iter().chain([mesh]).collect();
+    let occluders: Vec<Occluders> = meshes.iter().map(|m| Occluders::new(m).unwrap()).collect();
+    bencher.bench(|| {
+        let mut sum = 0.0f32;
+        for (mesh, occluders) in meshes.iter().zip(&occluders) {
+            for (f, t) in mesh.triangles.iter().enumerate() {
+                sum += occluders.elevation_bound(f as u32, t.map(|i| mesh.positions[i as usize]));
+            }
+        }
+        sum
+    });
+}

@@ -167,16 +167,30 @@ impl Occluders {
             let far = Vec3::select(g.cmpge(Vec3::ZERO), max.into(), min.into());
             g.dot(far - p0)
         };
-        let mut bound = 0.0f32;
         let nodes = &self.boxes.nodes;
-        let mut stack = vec![0usize];
-        while let Some(k) = stack.pop() {
+        // What any triangle inside a node can reach: its box's height over the gap to it. A
+        // node that cannot raise the bound found so far is not opened, and the more promising
+        // of two children is opened first.
+        let reach = |k: usize| {
             let node = &nodes[k];
-            if box_height(node.aabb.min, node.aabb.max) <= flat {
+            let top = box_height(node.aabb.min, node.aabb.max);
+            if top <= flat {
+                return 0.0;
+            }
+            let gap = box_gap((lo, hi), (node.aabb.min.into(), node.aabb.max.into()));
+            if gap > 0.0 { (top / gap).min(1.0) } else { 1.0 }
+        };
+        let mut bound = 0.0f32;
+        let mut stack = vec![(0usize, reach(0))];
+        while let Some((k, can)) = stack.pop() {
+            if can <= bound {
                 continue;
             }
+            let node = &nodes[k];
             if !node.is_leaf() {
-                stack.extend([node.first_index as usize, node.first_index as usize + 1]);
+                let (a, b) = (node.first_index as usize, node.first_index as usize + 1);
+                let (ra, rb) = (reach(a), reach(b));
+                stack.extend(if ra < rb { [(a, ra), (b, rb)] } else { [(b, rb), (a, ra)] });
                 continue;
             }
             for slot in node.first_index..node.first_index + node.prim_count {
@@ -230,8 +244,56 @@ fn box_gap((a_lo, a_hi): (Vec3, Vec3), (b_lo, b_hi): (Vec3, Vec3)) -> f32 {
 
 #[cfg(test)]
 mod tests {
-    use super::box_gap;
+    use super::{Occluders, box_gap};
     use glam::Vec3;
+
+    /// The elevation bound by its definition: every triangle standing above the plane, no tree.
+    fn elevation_bound_of_every_triangle(o: &Occluders, face: u32, corners: [Vec3; 3]) -> f32 {
+        let g = o.normal(face);
+        if g == Vec3::ZERO {
+            return 0.0;
+        }
+        let (lo, hi) =
+            (corners[0].min(corners[1]).min(corners[2]), corners[0].max(corners[1]).max(corners[2]));
+        let height = |v: Vec3| g.dot(v - corners[0]);
+        let mut bound = 0.0f32;
+        for t in &o.triangles {
+            let [a, b, c] = [t.v0, t.v1, t.v2].map(Vec3::from);
+            let top = height(a).max(height(b)).max(height(c));
+            if top > o.flat {
+                let gap = box_gap((lo, hi), (a.min(b).min(c), a.max(b).max(c)));
+                bound = bound.max(if gap > 0.0 { (top / gap).min(1.0) } else { 1.0 });
+            }
+        }
+        bound
+    }
+
+    /// The tree's pruned search finds the same bound, bit for bit, as every triangle's, on every
+    /// face of a crumpled sphere and of a convex one.
+    #[test]
+    fn elevation_bounds_are_the_maxima_over_every_triangle() {
+        let mut crumpled = relume_raster::uv_sphere(31, 32);
+        for p in &mut crumpled.positions {
+            let (theta, phi) = (p.y.clamp(-1.0, 1.0).acos(), p.z.atan2(p.x));
+            *p *= 1.0 + 0.2 * (9.0 * theta).sin() * (7.0 * phi).cos();
+        }
+        // Bounds strictly between 0 and 1 the crumpled sphere must have, and the convex one
+        // may not: something above the plane, but not touching it.
+        for (mesh, least, most) in [(crumpled, 20, usize::MAX), (relume_raster::uv_sphere(12, 16), 0, 0)] {
+            let o = Occluders::new(&mesh).unwrap();
+            let mut between = 0;
+            for (f, t) in mesh.triangles.iter().enumerate() {
+                let corners = t.map(|i| mesh.positions[i as usize]);
+                let (got, expect) = (
+                    o.elevation_bound(f as u32, corners),
+                    elevation_bound_of_every_triangle(&o, f as u32, corners),
+                );
+                assert_eq!(got.to_bits(), expect.to_bits(), "face {f}: {got} against {expect}");
+                between += usize::from(got > 0.0 && got < 1.0);
+            }
+            assert!((least..=most).contains(&between), "{between} bounds in (0, 1)");
+        }
+    }
 
     #[test]
     fn box_gaps_are_euclidean_and_zero_when_touching() {
