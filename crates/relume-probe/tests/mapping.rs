@@ -299,6 +299,25 @@ fn any_mapping() -> impl Strategy<Value = Mapping> {
 }
 
 proptest! {
+    /// The fast floor is std's for every f32, huge, tiny, negative and non-finite included.
+    #[test]
+    fn floor_is_std_floor(bits in any::<u32>()) {
+        let v = f32::from_bits(bits);
+        let (got, expect) = (relume_probe::mapping::floor(v), v.floor());
+        prop_assert!(got == expect || (got.is_nan() && expect.is_nan()), "{v}: {got} vs {expect}");
+    }
+}
+
+#[test]
+fn floor_at_the_edges() {
+    for v in
+        [-0.5f32, -1.0, -1.5, 0.0, -0.0, 0.999_999_94, 8_388_607.5, -8_388_607.5, 8_388_608.0, -1e30, 1e30]
+    {
+        assert_eq!(relume_probe::mapping::floor(v), v.floor(), "{v}");
+    }
+}
+
+proptest! {
     /// `least_reliability` bounds every direction's reliability from below, and where it says
     /// every direction is trusted (1), each one is.
     #[test]

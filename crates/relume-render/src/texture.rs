@@ -42,7 +42,7 @@ impl MipMap {
         let (w, h) = (img.width() as i64, img.height() as i64);
         let fx = uv[0] * w as f32 - 0.5;
         let fy = uv[1] * h as f32 - 0.5;
-        let (x0, y0) = (floor(fx), floor(fy));
+        let (x0, y0) = (relume_probe::mapping::floor(fx), relume_probe::mapping::floor(fy));
         let (tx, ty) = (fx - x0, fy - y0);
         // Wrap once per axis, dividing only off the texture; the neighbour wraps by a comparison.
         let wrap = |v: i64, n: i64| if (0..n).contains(&v) { v } else { v.rem_euclid(n) };
@@ -73,49 +73,5 @@ impl MipMap {
         }
         let b = self.bilinear(l0 + 1, uv);
         [0, 1, 2].map(|k| a[k] + (b[k] - a[k]) * t)
-    }
-}
-
-/// `v.floor()` without the library call that `f32::floor` is on x86-64 without SSE 4.1:
-/// truncation, corrected below zero. From 2²³ up every f32 is an integer already.
-fn floor(v: f32) -> f32 {
-    if v.abs() >= 8_388_608.0 || v.is_nan() {
-        return v;
-    }
-    let t = v as i32 as f32;
-    if t > v { t - 1.0 } else { t }
-}
-
-#[cfg(test)]
-mod tests {
-    use proptest::prelude::*;
-
-    proptest! {
-        /// The fast floor is std's for every f32, huge, tiny, negative and non-finite included.
-        #[test]
-        fn floor_is_std_floor(bits in any::<u32>()) {
-            let v = f32::from_bits(bits);
-            let (got, expect) = (super::floor(v), v.floor());
-            prop_assert!(got == expect || (got.is_nan() && expect.is_nan()), "{v}: {got} vs {expect}");
-        }
-    }
-
-    #[test]
-    fn floor_at_the_edges() {
-        for v in [
-            -0.5f32,
-            -1.0,
-            -1.5,
-            0.0,
-            -0.0,
-            0.999_999_94,
-            8_388_607.5,
-            -8_388_607.5,
-            8_388_608.0,
-            -1e30,
-            1e30,
-        ] {
-            assert_eq!(super::floor(v), v.floor(), "{v}");
-        }
     }
 }

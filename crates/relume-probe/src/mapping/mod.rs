@@ -167,9 +167,13 @@ enum Layout {
     Cube(Cube),
 }
 
-/// `floor` for the values image coordinates take; baseline x86-64 has no floor instruction and
-/// libm's showed up in profiles.
-fn floor(v: f32) -> f32 {
+/// `v.floor()` without the library call that `f32::floor` is on baseline x86-64, which has no
+/// floor instruction (libm's showed up in profiles): truncation, corrected below zero. From 2²³
+/// up every f32 is an integer already, so it is std's floor for every f32.
+pub fn floor(v: f32) -> f32 {
+    if v.abs() >= 8_388_608.0 || v.is_nan() {
+        return v;
+    }
     let t = v as i32 as f32;
     if t > v { t - 1.0 } else { t }
 }
