@@ -8,6 +8,8 @@
 //!   which the tests made already, so that no dependency builds twice for them.
 //! - Nothing depends on the CLI, the prefilter crate pulls in no mesh loaders, and neither the
 //!   raster, albedo nor render crate depends on the visibility crate or its BVH.
+//! - Every dependency xtask shares with the workspace has the features the workspace's tests
+//!   give it, so that CI, which builds xtask first, compiles it once.
 
 use std::process::Command;
 
@@ -118,6 +120,23 @@ fn cargo_output(args: &[&str]) -> Result<String> {
     Ok(String::from_utf8_lossy(&out.stdout).into_owned())
 }
 
+/// Each package in xtask's build, with its features, that the workspace's test build does not
+/// build with the same features: `cargo tree` prints a package once per feature set it builds.
+fn features_apart() -> Result<Vec<String>> {
+    let tree = |selection: &[&str]| -> Result<String> {
+        let format = ["-q", "--prefix", "none", "-f", "{p} [{f}]"];
+        cargo_output(&[&["tree"], selection, &format[..]].concat())
+    };
+    let ours = tree(&["-p", "xtask", "-e", "normal,build"])?;
+    let tests = tree(&["--workspace", "-e", "normal,build,dev"])?;
+    let package = |line: &str| line.trim_end_matches(" (*)").to_string();
+    let built: std::collections::HashSet<String> = tests.lines().map(package).collect();
+    let mut apart: Vec<String> = ours.lines().map(package).filter(|l| !built.contains(l)).collect();
+    apart.sort();
+    apart.dedup();
+    Ok(apart)
+}
+
 pub fn run() -> Result<()> {
     let bar = indicatif::ProgressBar::new(feature_sets().len() as u64 + EXAMPLES.len() as u64 + 1);
     for (what, args) in feature_sets() {
@@ -176,10 +195,18 @@ pub fn run() -> Result<()> {
             }
         }
     }
+    let apart = features_apart()?;
+    if !apart.is_empty() {
+        bail!(
+            "xtask builds these with other features than the workspace's tests do, so CI compiles \
+             them twice; give them the same in xtask/Cargo.toml:\n{}",
+            apart.join("\n")
+        );
+    }
     bar.inc(1);
     bar.finish_and_clear();
     eprintln!(
-        "xtask: modular: {} crates in every feature set, {} examples, serial = parallel, dependency direction holds",
+        "xtask: modular: {} crates in every feature set, {} examples, serial = parallel, dependency direction holds, xtask shares the tests' features",
         CRATES.len(),
         EXAMPLES.len()
     );
