@@ -8,6 +8,8 @@
 //!   `--replot` draws it again from the measured JSON and `docs/peers.json`.
 //! - `delight-chart`: delight's time and peak memory against texture size,
 //!   `docs/delight-scaling.{svg,json}`.
+//! - `targets`: the whole-process speed targets, measured in interleaved rounds, with a verdict
+//!   each, `target/targets/report.md`.
 
 use std::process::Command;
 
@@ -18,6 +20,7 @@ mod delight_chart;
 mod modular;
 mod regress;
 mod speed_plot;
+mod targets;
 
 fn main() -> Result<()> {
     let task = std::env::args().nth(1).unwrap_or_default();
@@ -30,9 +33,10 @@ fn main() -> Result<()> {
         "delight-chart" => delight_chart::run(&root),
         "regress" => regress::run(&root, std::env::args().any(|a| a == "--bless")),
         "modular" => modular::run(),
+        "targets" => targets::run(&root),
         _ => {
             eprintln!(
-                "usage: cargo xtask <task>\n\ntasks:\n  ci                 fmt --check, clippy -D warnings, test, doc, regress\n  regress [--bless]  end-to-end image comparisons (tests/scenes)\n  modular            feature sets, examples, dependency direction\n  chart [--replot]   docs/speed-accuracy.svg (--replot: from the measured .json, measuring nothing)\n  delight-chart [--replot]  docs/delight-scaling.svg: delight time and memory, 512² to 8192²"
+                "usage: cargo xtask <task>\n\ntasks:\n  ci                 fmt --check, clippy -D warnings, test, doc, regress\n  regress [--bless]  end-to-end image comparisons (tests/scenes)\n  modular            feature sets, examples, dependency direction\n  chart [--replot]   docs/speed-accuracy.svg (--replot: from the measured .json, measuring nothing)\n  delight-chart [--replot]  docs/delight-scaling.svg: delight time and memory, 512² to 8192²\n  targets            the speed targets as whole processes, each with its verdict"
             );
             bail!("unknown task {task:?}")
         }

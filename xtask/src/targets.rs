@@ -1,0 +1,238 @@
+//! `cargo xtask targets`: the whole-process speed targets of issue 17, measured on this machine
+//! in interleaved rounds, each with its bound and whether the median meets it; into
+//! `target/targets/report.md`. Needs `../shared/data` and a release build of the CLI, which it
+//! makes. It measures and reports; it fails only when a run fails, since a shared machine's
+//! minute-to-minute speed is not the code's.
+//!
+//! Interleaving matters more than the number of rounds: the two sides of each ratio run back to
+//! back, so a slow stretch of the machine slows both.
+
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use relume_probe::HdrImage;
+use relume_probe::io::{WriteOptions, write_image};
+
+/// Rounds of `probe info` and `prefilter` per probe.
+const AUTO_ROUNDS: usize = 5;
+/// Rounds of delight at one and at two threads.
+const THREAD_ROUNDS: usize = 6;
+/// Runs of delight at 4096².
+const BIG_RUNS: usize = 3;
+
+/// One target: what it is, what was measured, the bound and the verdict.
+struct Row {
+    what: String,
+    measured: String,
+    bound: String,
+    met: bool,
+}
+
+pub fn run(root: &Path) -> Result<()> {
+    let data = root.join("../shared/data");
+    if !data.join("probes").is_dir() {
+        bail!("{} is not here: the targets are measured on the shared probes and Spot", data.display());
+    }
+    crate::cargo(&["build", "--release", "-q", "-p", "relume-cli"], &[])?;
+    let bin = root.join("target/release/relume");
+    let work = root.join("target/targets");
+    std::fs::create_dir_all(&work)?;
+    let mut rows = auto_cost(&bin, &data, &work)?;
+    rows.push(second_thread(&bin, &data, &work)?);
+    rows.extend(delight_4096(&bin, &data, &work)?);
+    let report = markdown(&rows);
+    std::fs::write(work.join("report.md"), &report)?;
+    eprint!("{report}");
+    eprintln!("xtask targets: wrote {}", work.join("report.md").display());
+    Ok(())
+}
+
+/// Every probe file in the shared data, with the flag its mapping needs.
+fn shared_probes(data: &Path) -> Result<Vec<(PathBuf, Vec<&'static str>)>> {
+    let mut out = Vec::new();
+    for folder in std::fs::read_dir(data.join("probes"))? {
+        let folder = folder?.path();
+        if !folder.is_dir() {
+            continue;
+        }
+        for file in std::fs::read_dir(&folder)? {
+            let path = file?.path();
+            let name = path.file_name().and_then(|n| n.to_str()).unwrap_or_default().to_string();
+            let is_probe = name.ends_with(".exr") || name.ends_with(".hdr");
+            // The mirror ball's coverage map sits beside it; it is a mask, not a probe.
+            if is_probe && !name.contains("_coverage") {
+                let ball = folder.ends_with("mirrorball");
+                out.push((path, if ball { vec!["--mapping", "mirrorball"] } else { vec![] }));
+            }
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+/// Issue 17: "`relume prefilter P -o irr.exr` (auto, tolerance 1%) takes ≤ 1.5× the time of
+/// `relume probe info P --json`, plus 20 ms, as a whole process", on every shared probe.
+fn auto_cost(bin: &Path, data: &Path, work: &Path) -> Result<Vec<Row>> {
+    let out = work.join("irr.exr");
+    let mut rows = Vec::new();
+    for (probe, flags) in shared_probes(data)? {
+        let (mut info, mut auto) = (Vec::new(), Vec::new());
+        for _ in 0..AUTO_ROUNDS {
+            info.push(wall(
+                Command::new(bin).args(["probe", "info"]).arg(&probe).args(&flags).arg("--json"),
+            )?);
+            let _ = std::fs::remove_file(&out);
+            auto.push(wall(Command::new(bin).arg("prefilter").arg(&probe).args(&flags).arg("-o").arg(&out))?);
+        }
+        let (info, auto) = (median(&mut info) * 1e3, median(&mut auto) * 1e3);
+        let bound = 1.5 * info + 20.0;
+        let name = probe.strip_prefix(data.join("probes")).unwrap_or(&probe).display().to_string();
+        rows.push(Row {
+            what: format!("auto prefilter, {name}"),
+            measured: format!("{auto:.1} ms (info {info:.1} ms)"),
+            bound: format!("≤ {bound:.1} ms"),
+            met: auto <= bound,
+        });
+    }
+    let _ = std::fs::remove_file(&out);
+    Ok(rows)
+}
+
+/// Issue 17: "2048² gets ≥ 1.7× from a second thread", delight of Spot whole process.
+fn second_thread(bin: &Path, data: &Path, work: &Path) -> Result<Row> {
+    let radiance = constant_texture(work, 2048)?;
+    let (mut one, mut two, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
+    let threads = |n: &str| {
+        let mut c = Command::new(bin);
+        c.args(delight(data, &radiance, work)).env("RAYON_NUM_THREADS", n);
+        c
+    };
+    for _ in 0..THREAD_ROUNDS {
+        let a = wall(&mut threads("1"))?;
+        let b = wall(&mut threads("2"))?;
+        one.push(a);
+        two.push(b);
+        ratios.push(a / b);
+    }
+    let _ = std::fs::remove_file(&radiance);
+    let (one, two, ratio) = (median(&mut one), median(&mut two), median(&mut ratios));
+    // `median` sorted the ratios.
+    let spread = format!("{:.2}–{:.2}", ratios[0], ratios[ratios.len() - 1]);
+    Ok(Row {
+        what: "delight Spot 2048², second thread".into(),
+        measured: format!(
+            "{ratio:.2}× (median of {THREAD_ROUNDS} rounds, {spread}; medians {:.0} / {:.0} ms)",
+            one * 1e3,
+            two * 1e3
+        ),
+        bound: "≥ 1.70×".into(),
+        met: ratio >= 1.7,
+    })
+}
+
+/// Issue 17: "Spot at 4096² in ≤ 2.5 s and ≤ 30 B per texel".
+fn delight_4096(bin: &Path, data: &Path, work: &Path) -> Result<Vec<Row>> {
+    let n = 4096;
+    let radiance = constant_texture(work, n)?;
+    let (mut seconds, mut peak_kib) = (Vec::new(), 0u64);
+    for _ in 0..BIG_RUNS {
+        let mut timed = Command::new("/usr/bin/time");
+        timed.args(["-f", "%M"]).arg(bin).args(delight(data, &radiance, work));
+        let start = Instant::now();
+        let o = timed.output().context("running /usr/bin/time")?;
+        seconds.push(start.elapsed().as_secs_f64());
+        let err = String::from_utf8_lossy(&o.stderr);
+        if !o.status.success() {
+            bail!("delight at {n}² failed: {err}");
+        }
+        let kib: u64 = err.lines().last().unwrap_or("").trim().parse().context("/usr/bin/time's %M")?;
+        peak_kib = peak_kib.max(kib);
+    }
+    let _ = std::fs::remove_file(&radiance);
+    let s = median(&mut seconds);
+    let per_texel = peak_kib as f64 * 1024.0 / (n * n) as f64;
+    Ok(vec![
+        Row {
+            what: format!("delight Spot {n}², time"),
+            measured: format!("{s:.2} s (median of {BIG_RUNS})"),
+            bound: "≤ 2.5 s".into(),
+            met: s <= 2.5,
+        },
+        Row {
+            what: format!("delight Spot {n}², peak memory"),
+            measured: format!(
+                "{per_texel:.1} B per texel ({:.0} MiB, the largest of {BIG_RUNS})",
+                peak_kib as f64 / 1024.0
+            ),
+            bound: "≤ 30 B per texel".into(),
+            met: per_texel <= 30.0,
+        },
+    ])
+}
+
+/// The arguments of `relume delight` of Spot under pmndrs apartment, without visibility, the
+/// texture given; any albedo left from the last run is removed first.
+fn delight(data: &Path, radiance: &Path, work: &Path) -> Vec<OsString> {
+    let out = work.join("albedo.exr");
+    let _ = std::fs::remove_file(&out);
+    let mut args: Vec<OsString> = vec!["delight".into(), "--mesh".into()];
+    args.push(data.join("meshes/spot/spot_triangulated.obj").into());
+    args.extend(["--radiance".into(), radiance.into(), "--probe".into()]);
+    args.push(data.join("probes/pmndrs_512/apartment.exr").into());
+    args.extend(["--visibility", "off", "--max-memory", "20G", "-o"].map(OsString::from));
+    args.push(out.into());
+    args
+}
+
+/// A PFM of one colour: delighting costs the same whatever the texture shows (as in
+/// `cargo xtask delight-chart`).
+fn constant_texture(work: &Path, n: usize) -> Result<PathBuf> {
+    let path = work.join(format!("radiance_{n}.pfm"));
+    write_image(&path, &HdrImage::filled(n, n, [0.4, 0.35, 0.3]), &WriteOptions::default())?;
+    Ok(path)
+}
+
+/// The wall seconds of `command`, which must succeed; its output is dropped.
+fn wall(command: &mut Command) -> Result<f64> {
+    let start = Instant::now();
+    let o = command.output().with_context(|| format!("running {:?}", command.get_program()))?;
+    let seconds = start.elapsed().as_secs_f64();
+    if !o.status.success() {
+        bail!("{command:?} failed: {}", String::from_utf8_lossy(&o.stderr));
+    }
+    Ok(seconds)
+}
+
+/// The median of `values`, which it sorts.
+fn median(values: &mut [f64]) -> f64 {
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    if n % 2 == 1 { values[n / 2] } else { 0.5 * (values[n / 2 - 1] + values[n / 2]) }
+}
+
+fn markdown(rows: &[Row]) -> String {
+    let met = rows.iter().filter(|r| r.met).count();
+    let mut s = format!(
+        "# Speed targets (issue 17), whole processes on this machine\n\n{met} of {} met.\n\n| target | measured | bound | |\n|---|---|---|---|\n",
+        rows.len()
+    );
+    for r in rows {
+        let verdict = if r.met { "met" } else { "**missed**" };
+        s += &format!("| {} | {} | {} | {verdict} |\n", r.what, r.measured, r.bound);
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_of_odd_and_even_counts() {
+        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&mut [4.0, 1.0, 3.0, 2.0]), 2.5);
+    }
+}
