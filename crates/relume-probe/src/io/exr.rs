@@ -40,8 +40,8 @@ fn exr_error(what: &str, e: exr::error::Error) -> Error {
 }
 
 /// Refuses a file whose data or display window holds more than `max_pixels`, from its
-/// headers alone, before any pixel is allocated.
-fn check_size(bytes: &[u8], what: &str, max_pixels: u64) -> Result<()> {
+/// headers alone, before any pixel is allocated; returns the headers.
+fn check_size(bytes: &[u8], what: &str, max_pixels: u64) -> Result<exr::meta::MetaData> {
     let meta =
         exr::meta::MetaData::read_from_buffered(Cursor::new(bytes), false).map_err(|e| exr_error(what, e))?;
     let first = meta.headers.first().ok_or_else(|| Error::invalid(what, "EXR has no layers"))?;
@@ -54,7 +54,7 @@ fn check_size(bytes: &[u8], what: &str, max_pixels: u64) -> Result<()> {
             return Err(Error::too_large(what, size.width() as u64, size.height() as u64, max_pixels));
         }
     }
-    Ok(())
+    Ok(meta)
 }
 
 /// Decodes one layer of an EXR held in memory, at its largest resolution level, placed in the
@@ -63,7 +63,10 @@ fn check_size(bytes: &[u8], what: &str, max_pixels: u64) -> Result<()> {
 /// Luminance-chroma (Y, RY, BY) becomes RGB. The size is checked against `max_pixels` before
 /// any pixel is allocated.
 pub fn decode(bytes: &[u8], what: &str, max_pixels: u64, layer: Option<&str>) -> Result<(HdrImage, ExrInfo)> {
-    check_size(bytes, what, max_pixels)?;
+    let meta = check_size(bytes, what, max_pixels)?;
+    if layer.is_none() && is_plain_rgb(&meta) {
+        return decode_plain_rgb(bytes, what);
+    }
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
@@ -82,7 +85,47 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64, layer: Option<&str>) ->
         info.warnings.push(format!("the file has layers {names:?}; read {read}"));
     }
     let data = layer_pixels(chosen, prefix.as_deref(), info.chromaticities, what)?;
-    let placed = place_in_display_window(data, chosen, &image.attributes.display_window, &mut info.warnings)?;
+    let origin = chosen.attributes.layer_position;
+    let placed = place_in_display_window(data, origin, &image.attributes.display_window, &mut info.warnings)?;
+    Ok((placed, info))
+}
+
+/// Whether the file is one part whose channels are R, G, B and perhaps A, all half or all
+/// float: the layer to read is then that part, and its pixels can go straight into place.
+fn is_plain_rgb(meta: &exr::meta::MetaData) -> bool {
+    let [header] = meta.headers.as_slice() else { return false };
+    let channels = &header.channels.list;
+    let names: Vec<String> = channels.iter().map(|c| c.name.to_string()).collect();
+    let has_rgb = ["R", "G", "B"].iter().all(|n| names.iter().any(|m| m == n));
+    let nothing_else = names.iter().all(|n| ["R", "G", "B", "A"].contains(&n.as_str()));
+    let one_type = channels.iter().all(|c| c.sample_type == channels[0].sample_type)
+        && matches!(channels[0].sample_type, SampleType::F16 | SampleType::F32);
+    has_rgb && nothing_else && one_type
+}
+
+/// A plain RGB file ([`is_plain_rgb`]) read into interleaved pixels as its blocks are
+/// decompressed, without the planar copy of every channel that the general path makes.
+fn decode_plain_rgb(bytes: &[u8], what: &str) -> Result<(HdrImage, ExrInfo)> {
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .rgb_channels(
+            |size, _| (size.width(), vec![[0f32; 3]; size.width() * size.height()]),
+            |(width, pixels): &mut (usize, Vec<[f32; 3]>), at, (r, g, b): (f32, f32, f32)| {
+                pixels[at.y() * *width + at.x()] = [r, g, b]
+            },
+        )
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(Cursor::new(bytes))
+        .map_err(|e| exr_error(what, e))?;
+    let (attributes, layer) = (image.attributes, image.layer_data);
+    let mut info = info_of(&attributes, &layer.attributes);
+    info.layer = layer.attributes.layer_name.as_ref().map(|n| n.to_string());
+    let (w, h) = (layer.size.width(), layer.size.height());
+    let data = HdrImage::new(w, h, layer.channel_data.pixels.1).map_err(|e| e.about(what))?;
+    let origin = layer.attributes.layer_position;
+    let placed = place_in_display_window(data, origin, &attributes.display_window, &mut info.warnings)?;
     Ok((placed, info))
 }
 
@@ -214,11 +257,10 @@ fn from_yca(y: f32, ry: f32, by: f32, w: [f32; 3]) -> [f32; 3] {
 /// it without data black, each said in a warning.
 fn place_in_display_window(
     data: HdrImage,
-    layer: &AnyLayer,
+    origin: Vec2<i32>,
     display: &IntegerBounds,
     warnings: &mut Vec<String>,
 ) -> Result<HdrImage> {
-    let origin = layer.attributes.layer_position;
     let (dx, dy) = (origin.x() - display.position.x(), origin.y() - display.position.y());
     let (dw, dh) = (display.size.width(), display.size.height());
     if (dx, dy, data.width(), data.height()) == (0, 0, dw, dh) {
