@@ -9,7 +9,7 @@
 
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Stdio};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
@@ -101,32 +101,41 @@ fn auto_cost(bin: &Path, data: &Path, work: &Path) -> Result<Vec<Row>> {
     Ok(rows)
 }
 
-/// Issue 17: "2048² gets ≥ 1.7× from a second thread", delight of Spot whole process.
+/// Issue 17: "2048² gets ≥ 1.7× from a second thread", delight of Spot whole process. Each
+/// round also runs two one-thread delights side by side: what they gain over one alone is the
+/// most that any program gets from this machine's second core at that moment, the ceiling
+/// against which the ratio is read.
 fn second_thread(bin: &Path, data: &Path, work: &Path) -> Result<Row> {
     let radiance = constant_texture(work, 2048)?;
-    let (mut one, mut two, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
-    let threads = |n: &str| {
+    let (mut one, mut two, mut ratios, mut ceilings) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let threads = |n: &str, out: &str| {
         let mut c = Command::new(bin);
-        c.args(delight(data, &radiance, work)).env("RAYON_NUM_THREADS", n);
+        c.args(delight(data, &radiance, &work.join(out))).env("RAYON_NUM_THREADS", n);
         c
     };
     for _ in 0..THREAD_ROUNDS {
-        let a = wall(&mut threads("1"))?;
-        let b = wall(&mut threads("2"))?;
+        let a = wall(&mut threads("1", "albedo.exr"))?;
+        let b = wall(&mut threads("2", "albedo.exr"))?;
+        let pair = side_by_side(&mut threads("1", "albedo.exr"), &mut threads("1", "albedo_2.exr"))?;
         one.push(a);
         two.push(b);
         ratios.push(a / b);
+        ceilings.push(2.0 * a / pair);
     }
     let _ = std::fs::remove_file(&radiance);
+    let _ = std::fs::remove_file(work.join("albedo_2.exr"));
     let (one, two, ratio) = (median(&mut one), median(&mut two), median(&mut ratios));
-    // `median` sorted the ratios.
-    let spread = format!("{:.2}–{:.2}", ratios[0], ratios[ratios.len() - 1]);
+    let ceiling = median(&mut ceilings);
+    // `median` sorted the ratios and the ceilings.
+    let spread = |v: &[f64]| format!("{:.2}–{:.2}", v[0], v[v.len() - 1]);
     Ok(Row {
         what: "delight Spot 2048², second thread".into(),
         measured: format!(
-            "{ratio:.2}× (median of {THREAD_ROUNDS} rounds, {spread}; medians {:.0} / {:.0} ms)",
+            "{ratio:.2}× (median of {THREAD_ROUNDS} rounds, {}; medians {:.0} / {:.0} ms); the machine's ceiling {ceiling:.2}× ({}: two one-thread runs side by side against one alone)",
+            spread(&ratios),
             one * 1e3,
-            two * 1e3
+            two * 1e3,
+            spread(&ceilings),
         ),
         bound: "≥ 1.70×".into(),
         met: ratio >= 1.7,
@@ -140,7 +149,7 @@ fn delight_4096(bin: &Path, data: &Path, work: &Path) -> Result<Vec<Row>> {
     let (mut seconds, mut peak_kib) = (Vec::new(), 0u64);
     for _ in 0..BIG_RUNS {
         let mut timed = Command::new("/usr/bin/time");
-        timed.args(["-f", "%M"]).arg(bin).args(delight(data, &radiance, work));
+        timed.args(["-f", "%M"]).arg(bin).args(delight(data, &radiance, &work.join("albedo.exr")));
         let start = Instant::now();
         let o = timed.output().context("running /usr/bin/time")?;
         seconds.push(start.elapsed().as_secs_f64());
@@ -174,10 +183,9 @@ fn delight_4096(bin: &Path, data: &Path, work: &Path) -> Result<Vec<Row>> {
 }
 
 /// The arguments of `relume delight` of Spot under pmndrs apartment, without visibility, the
-/// texture given; any albedo left from the last run is removed first.
-fn delight(data: &Path, radiance: &Path, work: &Path) -> Vec<OsString> {
-    let out = work.join("albedo.exr");
-    let _ = std::fs::remove_file(&out);
+/// texture given, into `out`; any albedo left there from the last run is removed first.
+fn delight(data: &Path, radiance: &Path, out: &Path) -> Vec<OsString> {
+    let _ = std::fs::remove_file(out);
     let mut args: Vec<OsString> = vec!["delight".into(), "--mesh".into()];
     args.push(data.join("meshes/spot/spot_triangulated.obj").into());
     args.extend(["--radiance".into(), radiance.into(), "--probe".into()]);
@@ -206,6 +214,20 @@ fn wall(command: &mut Command) -> Result<f64> {
     Ok(seconds)
 }
 
+/// The wall seconds until both `first` and `second`, started together, have finished; both
+/// must succeed.
+fn side_by_side(first: &mut Command, second: &mut Command) -> Result<f64> {
+    let start = Instant::now();
+    let spawn = |c: &mut Command| c.stdout(Stdio::null()).stderr(Stdio::piped()).spawn();
+    let (a, b) = (spawn(first)?, spawn(second)?);
+    let outputs = [a.wait_with_output()?, b.wait_with_output()?];
+    let seconds = start.elapsed().as_secs_f64();
+    if let Some(o) = outputs.iter().find(|o| !o.status.success()) {
+        bail!("a run side by side failed: {}", String::from_utf8_lossy(&o.stderr));
+    }
+    Ok(seconds)
+}
+
 /// The median of `values`, which it sorts.
 fn median(values: &mut [f64]) -> f64 {
     values.sort_by(f64::total_cmp);
@@ -229,6 +251,21 @@ fn markdown(rows: &[Row]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The two run at once, and either failing fails the pair. Sleeps, not work, so that a
+    /// busy machine cannot stretch them: one after the other would take 0.6 s.
+    #[test]
+    fn side_by_side_runs_both_at_once_and_needs_both_to_succeed() {
+        let sleep = || {
+            let mut c = Command::new("sleep");
+            c.arg("0.3");
+            c
+        };
+        let seconds = side_by_side(&mut sleep(), &mut sleep()).unwrap();
+        assert!((0.3..0.5).contains(&seconds), "{seconds} s for two 0.3 s sleeps");
+        assert!(side_by_side(&mut Command::new("true"), &mut Command::new("false")).is_err());
+        assert!(side_by_side(&mut Command::new("false"), &mut Command::new("true")).is_err());
+    }
 
     #[test]
     fn median_of_odd_and_even_counts() {
