@@ -43,6 +43,16 @@ impl PixelSource {
         Ok(Cells::from_probe(probe, level)?.source)
     }
 
+    /// No sources, with room for `n`.
+    fn with_capacity(n: usize) -> PixelSource {
+        PixelSource {
+            direction: Vec::with_capacity(n),
+            solid_angle: Vec::with_capacity(n),
+            vector: [(); 3].map(|_| Vec::with_capacity(n)),
+            radiance: Vec::with_capacity(n),
+        }
+    }
+
     /// Appends `other`'s sources.
     pub fn extend(&mut self, other: PixelSource) {
         self.direction.extend(other.direction);
@@ -64,20 +74,22 @@ impl PixelSource {
         block: usize,
     ) -> (PixelSource, Vec<u32>, Vec<RowLight>) {
         let columns = g.width().div_ceil(block);
+        // A lat-long block's column factors, summed once for every row of blocks.
+        let column_sums: Vec<[f64; 3]> = match tables {
+            PixelTables::LatLong(t) => t.column_sums(block),
+            _ => Vec::new(),
+        };
         // One row of blocks at a time, read pixel row by pixel row: each block still sums its
         // pixels in row order, as `BlockSum::of` does.
         let rows: Vec<(PixelSource, Vec<u32>, Vec<RowLight>)> = (0..g.height().div_ceil(block))
             .into_par_iter()
             .map(|by| {
                 let (sums, light) = match tables {
-                    PixelTables::LatLong(t) => {
-                        let omega = |y: usize| t.rows[y][2];
-                        row_of_blocks(g, image, block, by, |x, y| t.pixel(x, y), Some(&omega))
-                    }
-                    _ => row_of_blocks(g, image, block, by, |x, y| tables.pixel(g, x, y), None),
+                    PixelTables::LatLong(t) => latlong_row_of_blocks(t, image, block, by, &column_sums),
+                    _ => row_of_blocks(g, image, block, by, |x, y| tables.pixel(g, x, y)),
                 };
-                let mut out = PixelSource::default();
-                let mut index = Vec::new();
+                let mut out = PixelSource::with_capacity(sums.len());
+                let mut index = Vec::with_capacity(sums.len());
                 for (bx, BlockSum { v, omega, power }) in sums.into_iter().enumerate() {
                     if omega <= 0.0 {
                         continue;
@@ -94,8 +106,9 @@ impl PixelSource {
                 (out, index, light)
             })
             .collect();
-        let mut all = PixelSource::default();
-        let mut index = Vec::new();
+        let count = rows.iter().map(|(r, _, _)| r.len()).sum();
+        let mut all = PixelSource::with_capacity(count);
+        let mut index = Vec::with_capacity(count);
         let mut light = Vec::with_capacity(g.height());
         for (r, i, l) in rows {
             all.extend(r);
@@ -107,32 +120,27 @@ impl PixelSource {
 }
 
 /// The sums of every block in the row of blocks `by`, from `pixel`'s vector solid angles and
-/// solid angles.
+/// solid angles, and each pixel row's light.
 fn row_of_blocks(
     g: &Geometry,
     image: &HdrImage,
     block: usize,
     by: usize,
     pixel: impl Fn(usize, usize) -> ([f64; 3], f64),
-    latlong_omega: Option<&dyn Fn(usize) -> f64>,
 ) -> (Vec<BlockSum>, Vec<RowLight>) {
     let w = g.width();
-    let mut sums: Vec<BlockSum> =
-        (0..w.div_ceil(block)).map(|_| BlockSum { v: [0.0; 3], omega: 0.0, power: [0.0; 3] }).collect();
+    let mut sums: Vec<BlockSum> = (0..w.div_ceil(block)).map(|_| BlockSum::default()).collect();
     let mut lights = Vec::with_capacity(block);
     for y in by * block..((by + 1) * block).min(g.height()) {
         let row = &image.pixels()[y * w..(y + 1) * w];
         // The row's light for the split, while the row is in cache.
-        let mut light =
-            latlong_omega.map_or_else(RowLight::default, |omega| RowLight::latlong(row, omega(y)));
+        let mut light = RowLight::default();
         for (x, l) in row.iter().enumerate() {
             if !g.is_valid(x, y) {
                 continue;
             }
             let (pv, po) = pixel(x, y);
-            if latlong_omega.is_none() {
-                light.add(*l, po);
-            }
+            light.add(*l, po);
             // Blocks are powers of two: a shift, where a division took a quarter of the time.
             let sum = &mut sums[x >> block.trailing_zeros()];
             for c in 0..3 {
@@ -146,7 +154,38 @@ fn row_of_blocks(
     (sums, lights)
 }
 
+/// [`row_of_blocks`] for a lat-long, whose pixels are all valid and whose rows each share one
+/// solid angle: each block's run of a row is summed and then weighted once, and its vector
+/// solid angle, separable into row and column factors, is the product of their sums. Per
+/// pixel, three additions are left of what was a dozen operations.
+fn latlong_row_of_blocks(
+    t: &LatLongTables,
+    image: &HdrImage,
+    block: usize,
+    by: usize,
+    column_sums: &[[f64; 3]],
+) -> (Vec<BlockSum>, Vec<RowLight>) {
+    let (w, h) = (image.width(), image.height());
+    let rows = by * block..((by + 1) * block).min(h);
+    let row_sum = factor_sum(&t.rows[rows.clone()]);
+    let mut sums: Vec<BlockSum> = column_sums
+        .iter()
+        .map(|&columns| BlockSum { v: block_vector(row_sum, columns), ..Default::default() })
+        .collect();
+    let mut lights = Vec::with_capacity(block);
+    for y in rows {
+        let row = &image.pixels()[y * w..(y + 1) * w];
+        let omega = t.rows[y][2];
+        lights.push(RowLight::latlong(row, omega));
+        for (sum, run) in sums.iter_mut().zip(row.chunks(block)) {
+            sum.add_latlong_run(run.iter().copied(), omega);
+        }
+    }
+    (sums, lights)
+}
+
 /// One block's summed vector solid angle, solid angle and power, over its valid pixels.
+#[derive(Default)]
 struct BlockSum {
     v: [f64; 3],
     omega: f64,
@@ -154,6 +193,22 @@ struct BlockSum {
 }
 
 impl BlockSum {
+    /// Adds a run of one lat-long row's pixels, each of solid angle `omega`: their radiance
+    /// summed in order, then weighted.
+    fn add_latlong_run(&mut self, run: impl Iterator<Item = Rgb<f32>>, omega: f64) {
+        let (mut radiance, mut n) = ([0.0f64; 3], 0usize);
+        for l in run {
+            for c in 0..3 {
+                radiance[c] += l[c] as f64;
+            }
+            n += 1;
+        }
+        for c in 0..3 {
+            self.power[c] += radiance[c] * omega;
+        }
+        self.omega += omega * n as f64;
+    }
+
     /// The sums of the `block × block` block at (`bx`, `by`), in row order, of the radiance
     /// `value` gives each pixel.
     fn of(
@@ -164,9 +219,19 @@ impl BlockSum {
         (bx, by): (usize, usize),
     ) -> BlockSum {
         let (w, h) = (g.width(), g.height());
-        let mut sum = BlockSum { v: [0.0; 3], omega: 0.0, power: [0.0; 3] };
-        for y in by * block..((by + 1) * block).min(h) {
-            for x in bx * block..((bx + 1) * block).min(w) {
+        let (rows, columns) = (by * block..((by + 1) * block).min(h), bx * block..((bx + 1) * block).min(w));
+        // As `latlong_row_of_blocks` sums it, to the bit.
+        if let PixelTables::LatLong(t) = tables {
+            let v = block_vector(factor_sum(&t.rows[rows.clone()]), factor_sum(&t.cols[columns.clone()]));
+            let mut sum = BlockSum { v, ..Default::default() };
+            for y in rows {
+                sum.add_latlong_run(columns.clone().map(|x| value(x, y)), t.rows[y][2]);
+            }
+            return sum;
+        }
+        let mut sum = BlockSum::default();
+        for y in rows {
+            for x in columns.clone() {
                 if !g.is_valid(x, y) {
                     continue;
                 }
@@ -580,7 +645,8 @@ impl PixelSource {
     }
 }
 
-/// Each pixel row's light, as [`row_of_blocks`] measures it while it reads the blocks.
+/// Each pixel row's light, as [`row_of_blocks`] and [`latlong_row_of_blocks`] measure it while
+/// they read the blocks.
 pub(crate) fn row_lights(g: &Geometry, image: &HdrImage, tables: &PixelTables) -> Vec<RowLight> {
     let w = g.width();
     (0..g.height())
@@ -631,10 +697,26 @@ impl LatLongTables {
     }
 
     pub(crate) fn pixel(&self, x: usize, y: usize) -> ([f64; 3], f64) {
-        let [a, b, omega] = self.rows[y];
-        let [c, dphi, s] = self.cols[x];
-        ([a * c, b * dphi, -a * s], omega)
+        // One pixel is a block of one row and one column.
+        (block_vector(self.rows[y], self.cols[x]), self.rows[y][2])
     }
+
+    /// The column factors summed over each run of `block` columns.
+    fn column_sums(&self, block: usize) -> Vec<[f64; 3]> {
+        self.cols.chunks(block).map(factor_sum).collect()
+    }
+}
+
+/// Row or column factors summed, in order.
+fn factor_sum(factors: &[[f64; 3]]) -> [f64; 3] {
+    factors.iter().fold([0.0f64; 3], |s, f| [s[0] + f[0], s[1] + f[1], s[2] + f[2]])
+}
+
+/// The summed vector solid angle of a block of lat-long pixels from its row factors' sum and its
+/// column factors' sum: each component of a pixel's is a row factor times a column factor, so
+/// the block's is the product of their sums.
+fn block_vector([a, b, _]: [f64; 3], [c, dphi, s]: [f64; 3]) -> [f64; 3] {
+    [a * c, b * dphi, -a * s]
 }
 
 /// Vector solid angle by 2×2 Gauss–Legendre over the pixel, with its exact solid angle.
@@ -707,6 +789,55 @@ mod tests {
                         "{mapping:?} ({x}, {y}): {v:?} {expected_v:?}"
                     );
                 }
+            }
+        }
+    }
+
+    /// A lat-long's cells are closed forms over their blocks: the solid angle and the radiance
+    /// weighted by it, from the probe crate's pixel solid angles, and the vector solid angle,
+    /// the integral of (sin φ sin θ, cos θ, −cos φ sin θ) sin θ over the block's θ and φ (θ
+    /// from +Y, φ = 0 at −Z, so that u = 0.25 looks along +X and the centre along +Z).
+    #[test]
+    fn latlong_cells_are_closed_forms_over_their_blocks() {
+        use std::f64::consts::PI;
+        let (w, h, level) = (64, 32, 2);
+        let image = HdrImage::from_fn(w, h, |x, y| {
+            [1.0 + (x % 7) as f32, 0.5 + (y % 5) as f32, 0.1 * (x + y) as f32]
+        });
+        let probe = Probe::new(image.clone(), Mapping::LatLong, Rotation::IDENTITY).unwrap();
+        let g = *probe.geometry();
+        let cells = Cells::from_probe(&probe, level).unwrap();
+        let (b, columns) = (1usize << level, w >> level);
+        assert_eq!(cells.source().len(), (w * h) >> (2 * level));
+        let close = |x: f64, y: f64| (x - y).abs() <= 1e-5 * y.abs().max(1e-4);
+        for (k, &block) in cells.index.iter().enumerate() {
+            let (bx, by) = (block as usize % columns, block as usize / columns);
+            let pixels: Vec<(usize, usize)> =
+                (by * b..(by + 1) * b).flat_map(|y| (bx * b..(bx + 1) * b).map(move |x| (x, y))).collect();
+            let omega: f64 = pixels.iter().map(|&(x, y)| g.solid_angle(x, y)).sum();
+            let power = |c: usize| -> f64 {
+                pixels.iter().map(|&(x, y)| image.get(x, y)[c] as f64 * g.solid_angle(x, y)).sum()
+            };
+            let (t0, t1) = (PI * (by * b) as f64 / h as f64, PI * ((by + 1) * b) as f64 / h as f64);
+            let (p0, p1) =
+                (2.0 * PI * (bx * b) as f64 / w as f64, 2.0 * PI * ((bx + 1) * b) as f64 / w as f64);
+            let a = 0.5 * ((t1 - t1.sin() * t1.cos()) - (t0 - t0.sin() * t0.cos()));
+            let bb = 0.5 * (t1.sin().powi(2) - t0.sin().powi(2));
+            let v = [a * (p0.cos() - p1.cos()), bb * (p1 - p0), -a * (p1.sin() - p0.sin())];
+            let source = cells.source();
+            // The convention is the probe crate's: the cell looks toward its block's centre,
+            // within the pull of sin θ toward the equator, the most at the poles (0.063 rad
+            // in these 22.5° blocks; a sign flipped in φ puts it 0.45 rad away).
+            let (centre, _) =
+                g.direction_and_density(((bx * b) as f32) + 2.0, ((by * b) as f32) + 2.0).unwrap();
+            let angle = glam::Vec3::from(source.direction[k]).angle_between(centre.vec());
+            assert!(angle < 0.1, "cell {k}: {angle} rad from its block's centre");
+            assert!(close(source.solid_angle[k] as f64, omega), "cell {k}: solid angle");
+            for c in 0..3 {
+                let radiance = power(c) / omega;
+                assert!(close(source.radiance[k][c] as f64, radiance), "cell {k}, channel {c}: radiance");
+                let scale = omega.max(v[c].abs());
+                assert!((source.vector[c][k] as f64 - v[c]).abs() <= 1e-5 * scale, "cell {k}: vector {c}");
             }
         }
     }
