@@ -73,34 +73,29 @@ impl PixelSource {
         rotation: glam::Mat3,
         block: usize,
     ) -> (PixelSource, Vec<u32>, Vec<RowLight>) {
+        if let PixelTables::LatLong(t) = tables {
+            return PixelSource::latlong_blocks(t, image, rotation, block);
+        }
         let columns = g.width().div_ceil(block);
-        // A lat-long block's column factors, summed once for every row of blocks.
-        let column_sums: Vec<[f64; 3]> = match tables {
-            PixelTables::LatLong(t) => t.column_sums(block),
-            _ => Vec::new(),
-        };
         // One row of blocks at a time, read pixel row by pixel row: each block still sums its
         // pixels in row order, as `BlockSum::of` does.
         let rows: Vec<(PixelSource, Vec<u32>, Vec<RowLight>)> = (0..g.height().div_ceil(block))
             .into_par_iter()
             .map(|by| {
-                let (sums, light) = match tables {
-                    PixelTables::LatLong(t) => latlong_row_of_blocks(t, image, block, by, &column_sums),
-                    _ => row_of_blocks(g, image, block, by, |x, y| tables.pixel(g, x, y)),
-                };
+                let (sums, light) = row_of_blocks(g, image, block, by, |x, y| tables.pixel(g, x, y));
                 let mut out = PixelSource::with_capacity(sums.len());
                 let mut index = Vec::with_capacity(sums.len());
-                for (bx, BlockSum { v, omega, power }) in sums.into_iter().enumerate() {
-                    if omega <= 0.0 {
+                for (bx, sum) in sums.iter().enumerate() {
+                    if sum.omega <= 0.0 {
                         continue;
                     }
-                    let vw = rotation * glam::Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32);
-                    out.direction.push(vw.normalize_or_zero().to_array());
-                    out.solid_angle.push(omega as f32);
+                    let Cell { direction, solid_angle, vector, radiance } = sum.cell(rotation);
+                    out.direction.push(direction);
+                    out.solid_angle.push(solid_angle);
                     for c in 0..3 {
-                        out.vector[c].push(vw[c]);
+                        out.vector[c].push(vector[c]);
                     }
-                    out.radiance.push(power.map(|p| (p / omega) as f32));
+                    out.radiance.push(radiance);
                     index.push((by * columns + bx) as u32);
                 }
                 (out, index, light)
@@ -116,6 +111,79 @@ impl PixelSource {
             light.extend(l);
         }
         (all, index, light)
+    }
+
+    /// [`PixelSource::blocks`] of a lat-long, each of whose blocks holds pixels of positive
+    /// solid angle, so that every block is a cell and each row of blocks writes its cells in
+    /// place. Gathering rows and then copying them took as long as reading the pixels (1.0
+    /// against 0.9 ms for a 512 × 256 probe at two threads), and the copy was serial.
+    fn latlong_blocks(
+        t: &LatLongTables,
+        image: &HdrImage,
+        rotation: glam::Mat3,
+        block: usize,
+    ) -> (PixelSource, Vec<u32>, Vec<RowLight>) {
+        let (w, h) = (image.width(), image.height());
+        let columns = w.div_ceil(block);
+        let n = columns * h.div_ceil(block);
+        let mut all = PixelSource {
+            direction: vec![[0.0; 3]; n],
+            solid_angle: vec![0.0; n],
+            vector: [(); 3].map(|_| vec![0.0; n]),
+            radiance: vec![[0.0; 3]; n],
+        };
+        let mut light = vec![RowLight::default(); h];
+        let column_sums = t.column_sums(block);
+        let PixelSource { direction, solid_angle, vector: [x, y, z], radiance } = &mut all;
+        let rows: Vec<CellRow> = direction
+            .chunks_mut(columns)
+            .zip(solid_angle.chunks_mut(columns))
+            .zip(x.chunks_mut(columns).zip(y.chunks_mut(columns)).zip(z.chunks_mut(columns)))
+            .zip(radiance.chunks_mut(columns))
+            .map(|(((direction, solid_angle), ((x, y), z)), radiance)| CellRow {
+                direction,
+                solid_angle,
+                vector: [x, y, z],
+                radiance,
+            })
+            .collect();
+        rows.into_par_iter().zip(light.par_chunks_mut(block)).enumerate().for_each(
+            |(by, (mut row, lights))| {
+                let (sums, row_lights) = latlong_row_of_blocks(t, image, block, by, &column_sums);
+                lights.copy_from_slice(&row_lights);
+                for (bx, sum) in sums.iter().enumerate() {
+                    row.set(bx, sum.cell(rotation));
+                }
+            },
+        );
+        (all, (0..n as u32).collect(), light)
+    }
+}
+
+/// One cell as it is stored: the block's sums in the world frame, its radiance their mean.
+struct Cell {
+    direction: [f32; 3],
+    solid_angle: f32,
+    vector: [f32; 3],
+    radiance: Rgb<f32>,
+}
+
+/// One row of blocks' part of every array of a lat-long's cells.
+struct CellRow<'a> {
+    direction: &'a mut [[f32; 3]],
+    solid_angle: &'a mut [f32],
+    vector: [&'a mut [f32]; 3],
+    radiance: &'a mut [Rgb<f32>],
+}
+
+impl CellRow<'_> {
+    fn set(&mut self, k: usize, cell: Cell) {
+        self.direction[k] = cell.direction;
+        self.solid_angle[k] = cell.solid_angle;
+        for c in 0..3 {
+            self.vector[c][k] = cell.vector[c];
+        }
+        self.radiance[k] = cell.radiance;
     }
 }
 
@@ -193,6 +261,18 @@ struct BlockSum {
 }
 
 impl BlockSum {
+    /// The cell of a block of positive solid angle, its vector turned into the world frame.
+    fn cell(&self, rotation: glam::Mat3) -> Cell {
+        let v = self.v;
+        let vw = rotation * glam::Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32);
+        Cell {
+            direction: vw.normalize_or_zero().to_array(),
+            solid_angle: self.omega as f32,
+            vector: vw.to_array(),
+            radiance: self.power.map(|p| (p / self.omega) as f32),
+        }
+    }
+
     /// Adds a run of one lat-long row's pixels, each of solid angle `omega`: their radiance
     /// summed in order, then weighted.
     fn add_latlong_run(&mut self, run: impl Iterator<Item = Rgb<f32>>, omega: f64) {
@@ -799,28 +879,34 @@ mod tests {
     /// from +Y, φ = 0 at −Z, so that u = 0.25 looks along +X and the centre along +Z).
     #[test]
     fn latlong_cells_are_closed_forms_over_their_blocks() {
+        // 62 × 31 leaves a last column and row of blocks only partly filled.
+        for (w, h) in [(64, 32), (62, 31)] {
+            check_latlong_cells(w, h, 2);
+        }
+    }
+
+    fn check_latlong_cells(w: usize, h: usize, level: u32) {
         use std::f64::consts::PI;
-        let (w, h, level) = (64, 32, 2);
         let image = HdrImage::from_fn(w, h, |x, y| {
             [1.0 + (x % 7) as f32, 0.5 + (y % 5) as f32, 0.1 * (x + y) as f32]
         });
         let probe = Probe::new(image.clone(), Mapping::LatLong, Rotation::IDENTITY).unwrap();
         let g = *probe.geometry();
         let cells = Cells::from_probe(&probe, level).unwrap();
-        let (b, columns) = (1usize << level, w >> level);
-        assert_eq!(cells.source().len(), (w * h) >> (2 * level));
+        let (b, columns) = (1usize << level, w.div_ceil(1 << level));
+        assert_eq!(cells.source().len(), columns * h.div_ceil(b), "{w}x{h}");
         let close = |x: f64, y: f64| (x - y).abs() <= 1e-5 * y.abs().max(1e-4);
         for (k, &block) in cells.index.iter().enumerate() {
             let (bx, by) = (block as usize % columns, block as usize / columns);
+            let (x1, y1) = (((bx + 1) * b).min(w), ((by + 1) * b).min(h));
             let pixels: Vec<(usize, usize)> =
-                (by * b..(by + 1) * b).flat_map(|y| (bx * b..(bx + 1) * b).map(move |x| (x, y))).collect();
+                (by * b..y1).flat_map(|y| (bx * b..x1).map(move |x| (x, y))).collect();
             let omega: f64 = pixels.iter().map(|&(x, y)| g.solid_angle(x, y)).sum();
             let power = |c: usize| -> f64 {
                 pixels.iter().map(|&(x, y)| image.get(x, y)[c] as f64 * g.solid_angle(x, y)).sum()
             };
-            let (t0, t1) = (PI * (by * b) as f64 / h as f64, PI * ((by + 1) * b) as f64 / h as f64);
-            let (p0, p1) =
-                (2.0 * PI * (bx * b) as f64 / w as f64, 2.0 * PI * ((bx + 1) * b) as f64 / w as f64);
+            let (t0, t1) = (PI * (by * b) as f64 / h as f64, PI * y1 as f64 / h as f64);
+            let (p0, p1) = (2.0 * PI * (bx * b) as f64 / w as f64, 2.0 * PI * x1 as f64 / w as f64);
             let a = 0.5 * ((t1 - t1.sin() * t1.cos()) - (t0 - t0.sin() * t0.cos()));
             let bb = 0.5 * (t1.sin().powi(2) - t0.sin().powi(2));
             let v = [a * (p0.cos() - p1.cos()), bb * (p1 - p0), -a * (p1.sin() - p0.sin())];
@@ -828,16 +914,22 @@ mod tests {
             // The convention is the probe crate's: the cell looks toward its block's centre,
             // within the pull of sin θ toward the equator, the most at the poles (0.063 rad
             // in these 22.5° blocks; a sign flipped in φ puts it 0.45 rad away).
-            let (centre, _) =
-                g.direction_and_density(((bx * b) as f32) + 2.0, ((by * b) as f32) + 2.0).unwrap();
+            let centre = |lo: usize, hi: usize| (lo + hi) as f32 / 2.0;
+            let (centre, _) = g.direction_and_density(centre(bx * b, x1), centre(by * b, y1)).unwrap();
             let angle = glam::Vec3::from(source.direction[k]).angle_between(centre.vec());
-            assert!(angle < 0.1, "cell {k}: {angle} rad from its block's centre");
-            assert!(close(source.solid_angle[k] as f64, omega), "cell {k}: solid angle");
+            assert!(angle < 0.1, "{w}x{h} cell {k}: {angle} rad from its block's centre");
+            assert!(close(source.solid_angle[k] as f64, omega), "{w}x{h} cell {k}: solid angle");
             for c in 0..3 {
                 let radiance = power(c) / omega;
-                assert!(close(source.radiance[k][c] as f64, radiance), "cell {k}, channel {c}: radiance");
+                assert!(
+                    close(source.radiance[k][c] as f64, radiance),
+                    "{w}x{h} cell {k}, channel {c}: radiance"
+                );
                 let scale = omega.max(v[c].abs());
-                assert!((source.vector[c][k] as f64 - v[c]).abs() <= 1e-5 * scale, "cell {k}: vector {c}");
+                assert!(
+                    (source.vector[c][k] as f64 - v[c]).abs() <= 1e-5 * scale,
+                    "{w}x{h} cell {k}: vector {c}"
+                );
             }
         }
     }
