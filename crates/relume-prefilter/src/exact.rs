@@ -207,6 +207,46 @@ impl Grids {
     }
 }
 
+/// A lat-long's grid of cells cut into [`TILE`] × [`TILE`] tiles, each a bucket, numbered
+/// group by group: a group is 2 × 2 tiles, numbered row by row.
+struct LatLongTiles {
+    columns: usize,
+    rows: usize,
+    /// Groups per row of groups.
+    across: usize,
+}
+
+impl LatLongTiles {
+    fn new(columns: usize, rows: usize) -> LatLongTiles {
+        LatLongTiles { columns, rows, across: columns.div_ceil(2 * TILE) }
+    }
+
+    /// Buckets, the empty tiles past the grid's edge among them.
+    fn count(&self) -> usize {
+        4 * self.across * self.rows.div_ceil(2 * TILE)
+    }
+
+    /// The rows and columns of cells that tile `k` covers.
+    fn spans(&self, k: usize) -> (std::ops::Range<usize>, std::ops::Range<usize>) {
+        let (group, within) = (k / 4, k % 4);
+        let row = (group / self.across) * 2 + within / 2;
+        let column = (group % self.across) * 2 + within % 2;
+        let span = |t: usize, n: usize| (t * TILE).min(n)..((t + 1) * TILE).min(n);
+        (span(row, self.rows), span(column, self.columns))
+    }
+
+    fn size(&self, k: usize) -> usize {
+        let (rows, columns) = self.spans(k);
+        rows.len() * columns.len()
+    }
+
+    /// The cells of tile `k`, row by row: ascending.
+    fn cells(&self, k: usize) -> impl Iterator<Item = usize> + '_ {
+        let (rows, columns) = self.spans(k);
+        rows.flat_map(move |r| columns.clone().map(move |c| r * self.columns + c))
+    }
+}
+
 /// The bucket of the `size` sources from `start`: their cone and their moment.
 fn bucket(packs: &[Pack], start: usize, size: usize) -> Bucket {
     let members = || (start..start + size).map(|i| vector_of(packs, i));
@@ -317,7 +357,10 @@ impl ExactIrradiance {
     /// over [`Cells::with_changes`], without a copy of every cell.
     pub fn from_changed_cells(cells: &Cells, changed: &[(usize, Rgb<f32>)]) -> ExactIrradiance {
         let source = cells.source();
-        let Some((columns, rows)) = cells.latlong_grid() else {
+        // Every block of a lat-long is a cell, in grid order; were one missing, the cells
+        // would be bucketed as any sources are.
+        let grid = cells.latlong_grid().filter(|&(columns, rows)| columns * rows == source.len());
+        let Some((columns, rows)) = grid else {
             let mut source = source.clone();
             for &(k, l) in changed {
                 source.radiance[k] = l;
@@ -333,31 +376,50 @@ impl ExactIrradiance {
             0 => source.radiance[i],
             _ => changed.binary_search_by_key(&i, |&(k, _)| k).map_or(source.radiance[i], |j| changed[j].1),
         };
-        // Buckets are numbered group by group, a group's 2 × 2 tiles in turn.
-        // Worked out once per cell, side by side: the division by the grid's width is the
-        // costly part, and placing a cell asks for its tile again.
-        let across = columns.div_ceil(2 * TILE);
-        let tiles: Vec<u32> = (0..source.len())
+        let v = |i: usize| [0, 1, 2].map(|c| source.vector[c][i]);
+        ExactIrradiance::tiled(&LatLongTiles::new(columns, rows), |i| (v(i), radiance(i)))
+    }
+
+    /// The evaluator over a lat-long's cells, bucketed by `tiles`, cell `i` being `cell(i)` as
+    /// (V, L). Each tile gathers its cells, row by row, into its own packs and finds its cone
+    /// and moment while they are in cache: the order within a bucket is the cells', as placing
+    /// them one by one in cell order gave it, with no list of placements between (32 768 cells
+    /// at two threads: 1.1 ms placed, 0.2 ms more for the cones).
+    fn tiled(tiles: &LatLongTiles, cell: impl Fn(usize) -> ([f32; 3], Rgb<f32>) + Sync) -> ExactIrradiance {
+        let sizes: Vec<usize> = (0..tiles.count()).map(|k| tiles.size(k)).collect();
+        let mut packs = vec![Pack::default(); sizes.iter().map(|n| n.div_ceil(LANES)).sum()];
+        let mut rest = packs.as_mut_slice();
+        let mut jobs = Vec::with_capacity(sizes.len());
+        let mut start = 0;
+        for (k, &n) in sizes.iter().enumerate() {
+            let (mine, others) = rest.split_at_mut(n.div_ceil(LANES));
+            jobs.push((k, start, mine));
+            start += n.next_multiple_of(LANES);
+            rest = others;
+        }
+        let buckets: Vec<Option<Bucket>> = jobs
             .into_par_iter()
-            .with_min_len(4096)
-            .map(|i| {
-                let block = cells.block(i);
-                let (row, column) = (block / columns / TILE, (block % columns) / TILE);
-                (((row / 2) * across + column / 2) * 4 + (row % 2) * 2 + column % 2) as u32
+            .map(|(k, start, mine)| {
+                for (at, i) in tiles.cells(k).enumerate() {
+                    let (v, l) = cell(i);
+                    let pack = &mut mine[at / LANES];
+                    for c in 0..3 {
+                        pack.vector[c][at % LANES] = v[c];
+                        pack.radiance[c][at % LANES] = l[c];
+                    }
+                }
+                let n = sizes[k];
+                (n > 0).then(|| Bucket {
+                    start,
+                    end: start + n.next_multiple_of(LANES),
+                    ..bucket(mine, 0, n)
+                })
             })
             .collect();
-        let mut sizes = vec![0usize; 4 * across * rows.div_ceil(2 * TILE)];
-        for &t in &tiles {
-            sizes[t as usize] += 1;
-        }
-        let firsts = (0..sizes.len()).step_by(4).collect();
-        let v = |i: usize| [source.vector[0][i], source.vector[1][i], source.vector[2][i]];
-        ExactIrradiance::laid_out(
-            source.len(),
-            (sizes, firsts),
-            move |i, _| Some(tiles[i] as usize),
-            |i| Some((v(i), radiance(i))),
-        )
+        let buckets: Vec<Bucket> = buckets.into_iter().flatten().collect();
+        let firsts: Vec<usize> = (0..sizes.len()).step_by(4).collect();
+        let groups = groups(&buckets, &sizes, &firsts);
+        ExactIrradiance { packs, buckets, groups, clamped: Default::default() }
     }
 
     /// The evaluator over the `count` sources that `source(i)` gives as (V, L), or `None` for
@@ -563,5 +625,57 @@ impl Irradiance for ExactIrradiance {
 
     fn clamp_count(&self) -> u64 {
         self.clamped.load(std::sync::atomic::Ordering::Relaxed)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+    use relume_probe::{HdrImage, Mapping, Probe, Rotation};
+
+    proptest! {
+        /// Tiles cover every cell of any grid once, each tile a square of at most TILE × TILE
+        /// cells listed in ascending order, and a group's four tiles are the 2 × 2 around
+        /// the group's corner.
+        #[test]
+        fn latlong_tiles_cover_every_cell_once(columns in 1usize..70, rows in 1usize..40) {
+            let tiles = LatLongTiles::new(columns, rows);
+            let mut seen = vec![0u32; columns * rows];
+            for k in 0..tiles.count() {
+                let cells: Vec<usize> = tiles.cells(k).collect();
+                prop_assert_eq!(cells.len(), tiles.size(k));
+                prop_assert!(cells.windows(2).all(|w| w[0] < w[1]), "tile {} out of order", k);
+                let (group, within) = (k / 4, k % 4);
+                let corner = (
+                    (group / columns.div_ceil(2 * TILE)) * 2 * TILE,
+                    (group % columns.div_ceil(2 * TILE)) * 2 * TILE,
+                );
+                let origin = (corner.0 + (within / 2) * TILE, corner.1 + (within % 2) * TILE);
+                for &i in &cells {
+                    let (r, c) = (i / columns, i % columns);
+                    prop_assert!((origin.0..origin.0 + TILE).contains(&r), "tile {}: row {}", k, r);
+                    prop_assert!((origin.1..origin.1 + TILE).contains(&c), "tile {}: column {}", k, c);
+                    seen[i] += 1;
+                }
+            }
+            prop_assert!(seen.iter().all(|&n| n == 1));
+        }
+    }
+
+    /// A constant lat-long whose grid of cells leaves the last tiles of each row and column
+    /// partly filled (100 × 50 cells) still gives E = π L for every normal (closed form).
+    #[test]
+    fn partly_filled_tiles_keep_a_constant_probe_exact() {
+        let l = [0.5f32, 1.0, 2.0];
+        let probe = Probe::new(HdrImage::filled(200, 100, l), Mapping::LatLong, Rotation::IDENTITY).unwrap();
+        let exact = ExactIrradiance::from_cells(&Cells::from_probe(&probe, 1).unwrap());
+        for n in crate::metrics::fibonacci(64) {
+            let e = exact.sum(n);
+            for c in 0..3 {
+                let want = std::f64::consts::PI * l[c] as f64;
+                assert!((e[c] - want).abs() <= 1e-3 * want, "{n:?}: {e:?}");
+            }
+        }
     }
 }
