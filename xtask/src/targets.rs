@@ -22,6 +22,8 @@ const AUTO_ROUNDS: usize = 5;
 const THREAD_ROUNDS: usize = 6;
 /// Runs of delight at 4096².
 const BIG_RUNS: usize = 3;
+/// Runs of `prefilter --method sh` per probe size, for the reference's share.
+const SHARE_RUNS: usize = 5;
 
 /// One target: what it is, what was measured, the bound and the verdict.
 struct Row {
@@ -41,6 +43,7 @@ pub fn run(root: &Path) -> Result<()> {
     let work = root.join("target/targets");
     std::fs::create_dir_all(&work)?;
     let mut rows = auto_cost(&bin, &data, &work)?;
+    rows.extend(reference_share(&bin, &data, &work)?);
     rows.push(second_thread(&bin, &data, &work)?);
     rows.extend(delight_4096(&bin, &data, &work)?);
     let report = markdown(&rows);
@@ -99,6 +102,58 @@ fn auto_cost(bin: &Path, data: &Path, work: &Path) -> Result<Vec<Row>> {
     }
     let _ = std::fs::remove_file(&out);
     Ok(rows)
+}
+
+/// Issue 17: "The reference costs ≤ 20% of the prefilter stage for `--method sh`", at 1k
+/// (venice_sunset as stored) and at 4k (the same probe resampled to 4096 × 2048). What the
+/// reference costs is what the stage loses to it: the stage with the estimate less the stage
+/// with `--estimate off`, run back to back. Its read of the probe into cells is shared with the
+/// ringing check, which reads the probe itself when there is no reference.
+fn reference_share(bin: &Path, data: &Path, work: &Path) -> Result<Vec<Row>> {
+    let venice = data.join("probes/polyhaven_1k/venice_sunset_1k.hdr");
+    let big = work.join("venice_4k.exr");
+    let mut convert = Command::new(bin);
+    convert
+        .args(["probe", "convert"])
+        .arg(&venice)
+        .args(["--to", "latlong", "--size", "4096", "-o"])
+        .arg(&big);
+    let _ = std::fs::remove_file(&big);
+    wall(&mut convert)?;
+    let mut rows = Vec::new();
+    for (name, probe) in [("1k", &venice), ("4k", &big)] {
+        let (mut shares, mut with, mut without) = (Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..SHARE_RUNS {
+            let (on, off) = (sh_stage(bin, probe, work, "on")?, sh_stage(bin, probe, work, "off")?);
+            shares.push((on - off) / on);
+            with.push(on);
+            without.push(off);
+        }
+        let (share, on, off) = (median(&mut shares), median(&mut with), median(&mut without));
+        rows.push(Row {
+            what: format!("prefilter --method sh, {name}: the reference's share of the stage"),
+            measured: format!(
+                "{:.0}% (median of {SHARE_RUNS}; the stage {on:.1} ms, {off:.1} ms with --estimate off)",
+                share * 100.0
+            ),
+            bound: "≤ 20%".into(),
+            met: share <= 0.2,
+        });
+    }
+    let _ = std::fs::remove_file(&big);
+    Ok(rows)
+}
+
+/// The prefilter stage's milliseconds in one `prefilter --method sh --order 2` of `probe` with
+/// `--estimate` `estimate`, from the run's report.
+fn sh_stage(bin: &Path, probe: &Path, work: &Path, estimate: &str) -> Result<f64> {
+    let (out, report) = (work.join("irr.exr"), work.join("sh.json"));
+    let _ = std::fs::remove_file(&out);
+    let mut run = Command::new(bin);
+    run.arg("prefilter").arg(probe).args(["--method", "sh", "--order", "2", "--estimate", estimate, "-o"]);
+    wall(run.arg(&out).arg("--report").arg(&report))?;
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report)?)?;
+    json["timings_ms"]["prefilter"].as_f64().context("a report without the prefilter stage's time")
 }
 
 /// Issue 17: "2048² gets ≥ 1.7× from a second thread", delight of Spot whole process. Each
