@@ -447,11 +447,6 @@ impl Cells {
         self.latlong.then_some(self.grid)
     }
 
-    /// The block of source `i`, row-major in the grid of blocks.
-    pub fn block(&self, i: usize) -> usize {
-        self.index[i] as usize
-    }
-
     /// The sources.
     pub fn source(&self) -> &PixelSource {
         &self.source
