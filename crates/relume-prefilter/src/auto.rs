@@ -207,27 +207,32 @@ pub fn plan(probe: &Probe, has_sources: bool, expected_normals: usize) -> Vec<Me
     ordered
 }
 
-/// What every trial shares: the probe's split, and the probe and its remainder, each read once
-/// into cells at the reference level. Exact candidates are coarser sums of those cells and SH
-/// candidates are projected from them, so that no trial reads the probe's pixels again.
+/// What every trial shares: the probe's split, and the probe read once into cells at the
+/// reference level, with the cells its remainder changes. Exact candidates are coarser sums of
+/// those cells and SH candidates are projected from them, so that no trial reads the probe's
+/// pixels again.
 struct Shared {
     split: Split,
     /// The split's sources' evaluator, for the reference and every hybrid.
     sources: std::sync::Arc<ExactIrradiance>,
     cells: Cells,
-    rest: Cells,
+    /// The cells the remainder changes, with their new radiance.
+    changed: Changed,
+    /// The remainder's cells, made when an exact remainder first needs them: a copy of every
+    /// cell (0.9 ms for 32 768), which a probe that settles before then never makes.
+    rest: std::cell::OnceCell<Cells>,
     geometry: Geometry,
     /// The latest SH projection of the cells and of the remainder's cells. A lower order is a
     /// prefix of a higher one, bit for bit, so SH candidates share one projection.
     projections: [std::cell::RefCell<Vec<crate::Rgb<f64>>>; 2],
 }
 
-/// The cells where `rest` differs from `cells`, as they are in each.
-fn touched(cells: &Cells, rest: &Cells) -> (PixelSource, PixelSource) {
-    let (a, b) = (cells.source(), rest.source());
+/// The cells that `changed` alters, as they are in `cells` and as they are after the change.
+fn touched(cells: &Cells, changed: &[(usize, crate::Rgb<f32>)]) -> (PixelSource, PixelSource) {
+    let a = cells.source();
     let (mut before, mut after) = (PixelSource::default(), PixelSource::default());
-    for i in (0..a.len()).filter(|&i| a.radiance[i] != b.radiance[i]) {
-        for (out, l) in [(&mut before, a.radiance[i]), (&mut after, b.radiance[i])] {
+    for &(i, l) in changed.iter().filter(|&&(i, l)| a.radiance[i] != l) {
+        for (out, l) in [(&mut before, a.radiance[i]), (&mut after, l)] {
             out.direction.push(a.direction[i]);
             out.solid_angle.push(a.solid_angle[i]);
             for c in 0..3 {
@@ -254,14 +259,19 @@ impl Shared {
         let cells = Cells::from_probe(probe, level)?;
         let read = t.elapsed().as_secs_f64();
         let (split, changed, sources) = split_cells(probe, &cells)?;
-        let rest = cells.replaced(&changed);
-        let projections = Default::default();
-        Ok((Shared { cells, rest, split, sources, geometry: *probe.geometry(), projections }, read))
+        let (rest, projections) = Default::default();
+        let geometry = *probe.geometry();
+        Ok((Shared { cells, changed, rest, split, sources, geometry, projections }, read))
+    }
+
+    /// The remainder's cells.
+    fn rest(&self) -> &Cells {
+        self.rest.get_or_init(|| self.cells.replaced(&self.changed))
     }
 
     /// [`reference()`], from the shared cells.
     fn reference(&self) -> HybridIrradiance {
-        let exact = ExactIrradiance::from_cells(&self.rest);
+        let exact = ExactIrradiance::from_changed_cells(&self.cells, &self.changed);
         HybridIrradiance::from_parts(&self.split, self.sources.clone(), RemainderIrradiance::Exact(exact))
     }
 
@@ -276,7 +286,7 @@ impl Shared {
                 Part::Probe => crate::sh::project(self.cells.source(), order),
                 Part::Rest => {
                     let whole = self.projection(Part::Probe, order);
-                    let (before, after) = touched(&self.cells, &self.rest);
+                    let (before, after) = touched(&self.cells, &self.changed);
                     let (before, after) =
                         (crate::sh::project(&before, order), crate::sh::project(&after, order));
                     let n = crate::sh::coefficient_count(order);
@@ -310,7 +320,7 @@ impl Shared {
             Method::Hybrid(h) if *h == HybridParams { remainder: h.remainder, ..HybridParams::default() } => {
                 let remainder = match h.remainder {
                     Remainder::Exact(l) if l >= level => {
-                        RemainderIrradiance::Exact(self.exact(&self.rest, l)?)
+                        RemainderIrradiance::Exact(self.exact(self.rest(), l)?)
                     }
                     Remainder::Sh(order) if order <= crate::sh::MAX_ORDER => {
                         RemainderIrradiance::Sh(sh(Part::Rest, order, Window::None))
@@ -545,7 +555,7 @@ mod tests {
         assert!(!shared.split.sources.is_empty(), "the sun is a source");
         for order in [2, 4] {
             let derived = shared.projection(Part::Rest, order).clone();
-            let direct = crate::sh::project(shared.rest.source(), order);
+            let direct = crate::sh::project(shared.rest().source(), order);
             let scale = direct.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
             for (k, (a, b)) in derived.iter().zip(&direct).enumerate() {
                 for c in 0..3 {
