@@ -216,11 +216,9 @@ struct Shared {
     /// The split's sources' evaluator, for the reference and every hybrid.
     sources: std::sync::Arc<ExactIrradiance>,
     cells: Cells,
-    /// The cells the remainder changes, with their new radiance.
+    /// The cells the remainder changes, with their new radiance: the remainder's cells are the
+    /// probe's with these replaced, read through them rather than copied (0.9 ms for 32 768).
     changed: Changed,
-    /// The remainder's cells, made when an exact remainder first needs them: a copy of every
-    /// cell (0.9 ms for 32 768), which a probe that settles before then never makes.
-    rest: std::cell::OnceCell<Cells>,
     geometry: Geometry,
     /// The latest SH projection of the cells and of the remainder's cells. A lower order is a
     /// prefix of a higher one, bit for bit, so SH candidates share one projection.
@@ -259,14 +257,8 @@ impl Shared {
         let cells = Cells::from_probe(probe, level)?;
         let read = t.elapsed().as_secs_f64();
         let (split, changed, sources) = split_cells(probe, &cells)?;
-        let (rest, projections) = Default::default();
-        let geometry = *probe.geometry();
-        Ok((Shared { cells, changed, rest, split, sources, geometry, projections }, read))
-    }
-
-    /// The remainder's cells.
-    fn rest(&self) -> &Cells {
-        self.rest.get_or_init(|| self.cells.replaced(&self.changed))
+        let (projections, geometry) = (Default::default(), *probe.geometry());
+        Ok((Shared { cells, changed, split, sources, geometry, projections }, read))
     }
 
     /// [`reference()`], from the shared cells.
@@ -298,8 +290,9 @@ impl Shared {
         cache.borrow()
     }
 
-    fn exact(&self, cells: &Cells, level: u32) -> Result<ExactIrradiance, Error> {
-        Ok(ExactIrradiance::from_cells(&cells.coarsen(level, &self.geometry)?))
+    /// Exact quadrature at `level` over the probe's cells, with `changed` replaced.
+    fn exact(&self, changed: &[(usize, crate::Rgb<f32>)], level: u32) -> Result<ExactIrradiance, Error> {
+        Ok(ExactIrradiance::from_cells(&self.cells.coarsen_changed(changed, level, &self.geometry)?))
     }
 
     /// `method`, from the shared parts where it can be; a method they cannot give (Monte
@@ -310,9 +303,9 @@ impl Shared {
             ShIrradiance::new(&self.projection(part, order), order, window)
         };
         Ok(match method {
-            Method::Exact { level: l } if *l >= level => Box::new(self.exact(&self.cells, *l)?),
+            Method::Exact { level: l } if *l >= level => Box::new(self.exact(&[], *l)?),
             Method::Table { level: l, face } if *l >= level => {
-                Box::new(TableIrradiance::new(&self.exact(&self.cells, *l)?, *face)?)
+                Box::new(TableIrradiance::new(&self.exact(&[], *l)?, *face)?)
             }
             Method::Sh { order, window } if *order <= crate::sh::MAX_ORDER => {
                 Box::new(sh(Part::Probe, *order, *window))
@@ -320,7 +313,7 @@ impl Shared {
             Method::Hybrid(h) if *h == HybridParams { remainder: h.remainder, ..HybridParams::default() } => {
                 let remainder = match h.remainder {
                     Remainder::Exact(l) if l >= level => {
-                        RemainderIrradiance::Exact(self.exact(self.rest(), l)?)
+                        RemainderIrradiance::Exact(self.exact(&self.changed, l)?)
                     }
                     Remainder::Sh(order) if order <= crate::sh::MAX_ORDER => {
                         RemainderIrradiance::Sh(sh(Part::Rest, order, Window::None))
@@ -555,7 +548,7 @@ mod tests {
         assert!(!shared.split.sources.is_empty(), "the sun is a source");
         for order in [2, 4] {
             let derived = shared.projection(Part::Rest, order).clone();
-            let direct = crate::sh::project(shared.rest().source(), order);
+            let direct = crate::sh::project(shared.cells.replaced(&shared.changed).source(), order);
             let scale = direct.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
             for (k, (a, b)) in derived.iter().zip(&direct).enumerate() {
                 for c in 0..3 {

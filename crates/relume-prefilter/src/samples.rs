@@ -460,6 +460,18 @@ impl Cells {
     /// The same probe at the coarser `level`: each block the sum of the 2^(level − self.level)
     /// blocks a side it covers, as [`Cells::from_probe`] would make it up to rounding.
     pub fn coarsen(&self, level: u32, probe_geometry: &Geometry) -> Result<Cells, Error> {
+        self.coarsen_changed(&[], level, probe_geometry)
+    }
+
+    /// [`Cells::coarsen`] of these cells after `changed` (cell, radiance), in ascending cell
+    /// order as [`Cells::changed`] gives them: the same, bit for bit, as coarsening
+    /// [`Cells::replaced`], without a copy of every cell.
+    pub fn coarsen_changed(
+        &self,
+        changed: &[(usize, Rgb<f32>)],
+        level: u32,
+        probe_geometry: &Geometry,
+    ) -> Result<Cells, Error> {
         if level < self.level || level > 12 {
             return Err(Error::parameter(
                 "level",
@@ -471,13 +483,22 @@ impl Cells {
         let (columns, rows) = (self.grid.0.div_ceil(1 << shift), self.grid.1.div_ceil(1 << shift));
         // Vector solid angle, solid angle and power per coarse block, summed in f64.
         let mut sums = vec![[0.0f64; 7]; columns * rows];
+        let mut changes = changed.iter().peekable();
         for (k, &i) in self.index.iter().enumerate() {
             let (x, y) = (i as usize % self.grid.0, i as usize / self.grid.0);
             let sum = &mut sums[(y >> shift) * columns + (x >> shift)];
             let omega = self.source.solid_angle[k] as f64;
+            // The last change to a cell holds, as it would written in turn.
+            let mut radiance = self.source.radiance[k];
+            while let Some(&&(j, l)) = changes.peek().filter(|&&&(j, _)| j <= k) {
+                changes.next();
+                if j == k {
+                    radiance = l;
+                }
+            }
             for c in 0..3 {
                 sum[c] += self.source.vector[c][k] as f64;
-                sum[3 + c] += self.source.radiance[k][c] as f64 * omega;
+                sum[3 + c] += radiance[c] as f64 * omega;
             }
             sum[6] += omega;
         }
@@ -979,6 +1000,18 @@ mod tests {
             assert_eq!(changed.index, direct.index, "{mapping:?}");
             assert_eq!(changed.source().radiance, direct.source().radiance, "{mapping:?}");
             assert_ne!(changed.source().radiance, cells.source().radiance, "{mapping:?}");
+            // Coarsened through the list of changes, as the remainder's own cells coarsen.
+            let list = cells.changed(&probe, &split.changes).unwrap();
+            let coarse = cells.coarsen_changed(&list, 3, probe.geometry()).unwrap();
+            let direct = direct.coarsen(3, probe.geometry()).unwrap();
+            assert_eq!(coarse.index, direct.index, "{mapping:?}");
+            assert_eq!(coarse.source().radiance, direct.source().radiance, "{mapping:?}");
+            assert_eq!(coarse.source().solid_angle, direct.source().solid_angle, "{mapping:?}");
+            // Of two changes to one cell the last holds, as it would written in turn.
+            let (k, l) = list[0];
+            let twice = cells.coarsen_changed(&[(k, [1e3; 3]), (k, l)], 3, probe.geometry()).unwrap();
+            let once = cells.coarsen_changed(&[(k, l)], 3, probe.geometry()).unwrap();
+            assert_eq!(twice.source().radiance, once.source().radiance, "{mapping:?}");
         }
     }
 }
