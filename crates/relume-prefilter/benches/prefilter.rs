@@ -97,6 +97,15 @@ fn reference_remainder_1024x512(b: divan::Bencher) {
     b.bench(|| relume_prefilter::ExactIrradiance::new(divan::black_box(&remainder), level).unwrap());
 }
 
+/// The remainder's evaluator made from cells already read, as the reference makes it: each 8 × 8
+/// tile's cells gathered, and its cone and moment found.
+#[divan::bench]
+fn exact_from_cells_1024x512(b: divan::Bencher) {
+    let Some(p) = venice() else { return };
+    let cells = relume_prefilter::samples::Cells::from_probe(&p, auto::reference_level(&p)).unwrap();
+    b.bench(|| relume_prefilter::ExactIrradiance::from_cells(divan::black_box(&cells)));
+}
+
 #[divan::bench]
 fn reference_whole_1024x512(b: divan::Bencher) {
     let Some(p) = venice() else { return };

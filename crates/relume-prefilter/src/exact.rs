@@ -2,7 +2,7 @@
 
 use relume_probe::par::prelude::*;
 use relume_probe::{Direction, Probe};
-use wide::f32x4;
+use wide::{CmpGt, CmpLt, f32x4};
 
 use crate::samples::{Cells, PixelSource};
 use crate::{Error, Irradiance, Rgb};
@@ -56,12 +56,6 @@ const MAX_CELLS: usize = 64;
 struct Pack {
     vector: [[f32; LANES]; 3],
     radiance: [[f32; LANES]; 3],
-}
-
-/// The vector of source `i`.
-fn vector_of(packs: &[Pack], i: usize) -> [f32; 3] {
-    let p = &packs[i / LANES];
-    [0, 1, 2].map(|c| p.vector[c][i % LANES])
 }
 
 /// A run of sources inside a cone. When the whole cone lies below the horizon of n, every term
@@ -247,21 +241,59 @@ impl LatLongTiles {
     }
 }
 
-/// The bucket of the `size` sources from `start`: their cone and their moment.
+/// The bucket of the `size` sources from `start` (a whole pack): their cone and their moment.
+/// The cone's axis is the mean of the sources' unit directions; a zero vector has none, and
+/// contributes nothing whatever n is, so it does not widen the cone.
 fn bucket(packs: &[Pack], start: usize, size: usize) -> Bucket {
-    let members = || (start..start + size).map(|i| vector_of(packs, i));
-    let (axis, sin_half) = cone(members);
+    let packs = &packs[start / LANES..(start + size).div_ceil(LANES)];
+    // Each pack's unit directions, and its lanes that hold a source with one (the last pack
+    // may be part padding), kept for the cone's angle: the divisions cost the most.
+    let lanes = f32x4::new([0.0, 1.0, 2.0, 3.0]);
+    let units: Vec<([f32x4; 3], f32x4, usize)> = (packs.iter().enumerate())
+        .map(|(p, pack)| {
+            let (u, valid) = units(pack);
+            let held = (size - p * LANES).min(LANES);
+            (u, valid & lanes.cmp_lt(f32x4::splat(held as f32)), held)
+        })
+        .collect();
+    let mut mean = [0.0f32; 3];
     let mut moment = [[0.0f64; 3]; 3];
-    for (i, v) in (start..start + size).zip(members()) {
-        for (c, m) in moment.iter_mut().enumerate() {
-            let l = packs[i / LANES].radiance[c][i % LANES];
-            for (mk, vk) in m.iter_mut().zip(v) {
-                *mk += l as f64 * vk as f64;
+    // Source by source, in order, as they were summed one at a time.
+    for (pack, (u, valid, held)) in packs.iter().zip(&units) {
+        let (u, valid) = (u.map(f32x4::to_array), valid.move_mask());
+        for lane in 0..*held {
+            if valid & (1 << lane) != 0 {
+                mean = [0, 1, 2].map(|k| mean[k] + u[k][lane]);
+            }
+            for (m, l) in moment.iter_mut().zip(&pack.radiance) {
+                for (mk, v) in m.iter_mut().zip(&pack.vector) {
+                    *mk += l[lane] as f64 * v[lane] as f64;
+                }
             }
         }
     }
     let end = start + size.next_multiple_of(LANES);
+    let Some(axis) = unit(mean) else {
+        return Bucket { start, end, axis: [0.0, 0.0, 1.0], sin_half: 2.0, moment };
+    };
+    let spread = axis.map(f32x4::splat);
+    let mut min_cos = f32x4::ONE;
+    for ([x, y, z], valid, _) in units {
+        let cos = spread[0] * x + spread[1] * y + spread[2] * z;
+        min_cos = min_cos.fast_min(valid.blend(cos, f32x4::ONE));
+    }
+    let min_cos = min_cos.to_array().into_iter().fold(1.0f32, f32::min);
+    let sin_half = if min_cos > 0.0 { (1.0 - min_cos * min_cos).max(0.0).sqrt() } else { 2.0 };
     Bucket { start, end, axis, sin_half, moment }
+}
+
+/// The unit directions of a pack's four sources, and a mask of the lanes that have one: the
+/// bits [`unit`] gives, four at a time, since IEEE division and square root round alike.
+fn units(pack: &Pack) -> ([f32x4; 3], f32x4) {
+    let [x, y, z] = pack.vector.map(f32x4::new);
+    let len = (x * x + y * y + z * z).sqrt();
+    let valid = len.cmp_gt(f32x4::ZERO) & len.cmp_lt(f32x4::splat(f32::INFINITY));
+    ([x / len, y / len, z / len], valid)
 }
 
 /// The groups of consecutive bucket numbers that start at `firsts` (ascending, from 0), of
@@ -313,18 +345,6 @@ fn enclosing(cones: &[Bucket]) -> ([f32; 3], f32) {
         .map(|c| dot(axis, c.axis).clamp(-1.0, 1.0).acos() + c.sin_half.asin())
         .fold(0.0f32, f32::max);
     if reach < std::f32::consts::FRAC_PI_2 { (axis, reach.sin()) } else { WIDE }
-}
-
-/// The cone around the directions `members()` gives: its axis and the sine of its half-angle.
-/// They are read twice, for the axis and then the angle, rather than held.
-fn cone<I: Iterator<Item = [f32; 3]>>(members: impl Fn() -> I) -> ([f32; 3], f32) {
-    let units = || members().filter_map(unit);
-    let mean = units().fold([0.0f32; 3], |m, u| [m[0] + u[0], m[1] + u[1], m[2] + u[2]]);
-    let Some(axis) = unit(mean) else { return ([0.0, 0.0, 1.0], 2.0) };
-    // A zero vector contributes nothing whatever n is, so it does not widen the cone.
-    let min_cos = units().map(|u| dot(axis, u)).fold(1.0f32, f32::min);
-    let sin_half = if min_cos > 0.0 { (1.0 - min_cos * min_cos).max(0.0).sqrt() } else { 2.0 };
-    (axis, sin_half)
 }
 
 impl ExactIrradiance {
