@@ -481,27 +481,33 @@ impl Cells {
         check_face(probe_geometry, level)?;
         let shift = level - self.level;
         let (columns, rows) = (self.grid.0.div_ceil(1 << shift), self.grid.1.div_ceil(1 << shift));
-        // Vector solid angle, solid angle and power per coarse block, summed in f64.
+        // Vector solid angle, solid angle and power per coarse block, summed in f64. The cells
+        // are in ascending block order, so each row of coarse blocks sums its own run of them,
+        // in cell order, side by side with the others.
         let mut sums = vec![[0.0f64; 7]; columns * rows];
-        let mut changes = changed.iter().peekable();
-        for (k, &i) in self.index.iter().enumerate() {
-            let (x, y) = (i as usize % self.grid.0, i as usize / self.grid.0);
-            let sum = &mut sums[(y >> shift) * columns + (x >> shift)];
-            let omega = self.source.solid_angle[k] as f64;
-            // The last change to a cell holds, as it would written in turn.
-            let mut radiance = self.source.radiance[k];
-            while let Some(&&(j, l)) = changes.peek().filter(|&&&(j, _)| j <= k) {
-                changes.next();
-                if j == k {
-                    radiance = l;
+        let coarse_row = |i: u32| (i as usize / self.grid.0) >> shift;
+        sums.par_chunks_mut(columns).enumerate().for_each(|(row, sums)| {
+            let first = self.index.partition_point(|&i| coarse_row(i) < row);
+            let end = first + self.index[first..].partition_point(|&i| coarse_row(i) == row);
+            let mut changes = changed[changed.partition_point(|&(j, _)| j < first)..].iter().peekable();
+            for (k, &i) in self.index.iter().enumerate().take(end).skip(first) {
+                let sum = &mut sums[(i as usize % self.grid.0) >> shift];
+                let omega = self.source.solid_angle[k] as f64;
+                // The last change to a cell holds, as it would written in turn.
+                let mut radiance = self.source.radiance[k];
+                while let Some(&&(j, l)) = changes.peek().filter(|&&&(j, _)| j <= k) {
+                    changes.next();
+                    if j == k {
+                        radiance = l;
+                    }
                 }
+                for c in 0..3 {
+                    sum[c] += self.source.vector[c][k] as f64;
+                    sum[3 + c] += radiance[c] as f64 * omega;
+                }
+                sum[6] += omega;
             }
-            for c in 0..3 {
-                sum[c] += self.source.vector[c][k] as f64;
-                sum[3 + c] += radiance[c] as f64 * omega;
-            }
-            sum[6] += omega;
-        }
+        });
         let mut source = PixelSource::default();
         let mut index = Vec::new();
         for (i, sum) in sums.iter().enumerate().filter(|(_, s)| s[6] > 0.0) {
