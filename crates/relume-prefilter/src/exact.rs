@@ -58,6 +58,13 @@ struct Pack {
     radiance: [[f32; LANES]; 3],
 }
 
+/// `count` packs of zero sources, written side by side: a fresh page faults in as it is first
+/// written, and this machine took about 3 µs a page, which a serial fill paid on one thread
+/// (exact quadrature over a 4096 × 2048 probe's pixels: 200 MiB of packs, 0.15 s).
+fn zero_packs(count: usize) -> Vec<Pack> {
+    (0..count).into_par_iter().map(|_| Pack::default()).collect()
+}
+
 /// A run of sources inside a cone. When the whole cone lies below the horizon of n, every term
 /// max(0, n·V_i) is 0 and the run is skipped. When it lies wholly above, every term is n·V_i,
 /// so the run's sum is n·Σ L_i V_i, one product with its moment. Only the runs the horizon
@@ -407,7 +414,7 @@ impl ExactIrradiance {
     /// at two threads: 1.1 ms placed, 0.2 ms more for the cones).
     fn tiled(tiles: &LatLongTiles, cell: impl Fn(usize) -> ([f32; 3], Rgb<f32>) + Sync) -> ExactIrradiance {
         let sizes: Vec<usize> = (0..tiles.count()).map(|k| tiles.size(k)).collect();
-        let mut packs = vec![Pack::default(); sizes.iter().map(|n| n.div_ceil(LANES)).sum()];
+        let mut packs = zero_packs(sizes.iter().map(|n| n.div_ceil(LANES)).sum());
         let mut rest = packs.as_mut_slice();
         let mut jobs = Vec::with_capacity(sizes.len());
         let mut start = 0;
@@ -489,7 +496,7 @@ impl ExactIrradiance {
             starts.push(total);
             total += n.next_multiple_of(LANES);
         }
-        let mut packs = vec![Pack::default(); total / LANES];
+        let mut packs = zero_packs(total / LANES);
         let mut cursor = starts.clone();
         // A run of sources is found and bucketed side by side, then placed in order: each
         // bucket fills from its start, so placing is serial, and the order is the sources'.
