@@ -253,22 +253,15 @@ impl LatLongTiles {
 /// contributes nothing whatever n is, so it does not widen the cone.
 fn bucket(packs: &[Pack], start: usize, size: usize) -> Bucket {
     let packs = &packs[start / LANES..(start + size).div_ceil(LANES)];
-    // Each pack's unit directions, and its lanes that hold a source with one (the last pack
-    // may be part padding), kept for the cone's angle: the divisions cost the most.
-    let lanes = f32x4::new([0.0, 1.0, 2.0, 3.0]);
-    let units: Vec<([f32x4; 3], f32x4, usize)> = (packs.iter().enumerate())
-        .map(|(p, pack)| {
-            let (u, valid) = units(pack);
-            let held = (size - p * LANES).min(LANES);
-            (u, valid & lanes.cmp_lt(f32x4::splat(held as f32)), held)
-        })
-        .collect();
+    // Each pack's unit directions, kept for the cone's angle: the divisions cost the most. The
+    // padding of the last pack is zero vectors, which have none.
+    let units: Vec<([f32x4; 3], f32x4)> = packs.iter().map(units).collect();
     let mut mean = [0.0f32; 3];
     let mut moment = [[0.0f64; 3]; 3];
     // Source by source, in order, as they were summed one at a time.
-    for (pack, (u, valid, held)) in packs.iter().zip(&units) {
+    for (p, (pack, (u, valid))) in packs.iter().zip(&units).enumerate() {
         let (u, valid) = (u.map(f32x4::to_array), valid.move_mask());
-        for lane in 0..*held {
+        for lane in 0..(size - p * LANES).min(LANES) {
             if valid & (1 << lane) != 0 {
                 mean = [0, 1, 2].map(|k| mean[k] + u[k][lane]);
             }
@@ -285,7 +278,7 @@ fn bucket(packs: &[Pack], start: usize, size: usize) -> Bucket {
     };
     let spread = axis.map(f32x4::splat);
     let mut min_cos = f32x4::ONE;
-    for ([x, y, z], valid, _) in units {
+    for ([x, y, z], valid) in units {
         let cos = spread[0] * x + spread[1] * y + spread[2] * z;
         min_cos = min_cos.fast_min(valid.blend(cos, f32x4::ONE));
     }
