@@ -108,16 +108,32 @@ impl Bucket {
     }
 }
 
-/// The cube-map cell (face, row, column) of a direction, in `cells`² cells per face.
-fn cell_of(v: [f32; 3], cells: usize) -> usize {
-    let v = glam::Vec3::from(v);
-    let m = v.abs().max_element();
-    if !(m > 0.0 && m.is_finite()) {
-        return 0;
+/// Where a source falls on the cube: its cell (face, row, column) in `cells`² cells per face,
+/// and its face coordinates, which place it in a crowded cell's squares.
+#[derive(Clone, Copy)]
+struct Spot {
+    cell: u16,
+    s: f32,
+    t: f32,
+}
+
+impl Spot {
+    /// The spot of vector `v`; a zero or non-finite one is put in cell 0.
+    fn of(v: [f32; 3], cells: usize) -> Spot {
+        let v = glam::Vec3::from(v);
+        let (face, s, t) = relume_probe::mapping::cube::face_coordinates(v);
+        let m = v.abs().max_element();
+        if !(m > 0.0 && m.is_finite()) {
+            return Spot { cell: 0, s, t };
+        }
+        let index = |c: f32| (((c + 1.0) * 0.5 * cells as f32) as usize).min(cells - 1);
+        Spot { cell: ((face * cells + index(s)) * cells + index(t)) as u16, s, t }
     }
-    let (face, s, t) = relume_probe::mapping::cube::face_coordinates(v);
-    let index = |c: f32| (((c + 1.0) * 0.5 * cells as f32) as usize).min(cells - 1);
-    (face * cells + index(s)) * cells + index(t)
+}
+
+/// Cube cells per face edge for `count` sources: about [`BUCKET_SOURCES`] to a cell.
+fn cells_for(count: usize) -> usize {
+    ((count / (6 * BUCKET_SOURCES)) as f64).sqrt().clamp(1.0, MAX_CELLS as f64) as usize
 }
 
 fn unit(v: [f32; 3]) -> Option<[f32; 3]> {
@@ -147,17 +163,14 @@ struct Grids {
 }
 
 impl Grids {
-    fn new(
-        keys: &[u16],
-        sizes: &[usize],
-        source: &(impl Fn(usize) -> Option<([f32; 3], Rgb<f32>)> + Sync),
-    ) -> Grids {
+    /// The grids over the cells `sizes` counts, each source `i` of cell `keys[i]` falling on
+    /// `spot(i)`.
+    fn new(keys: &[u16], sizes: &[usize], spot: &(impl Fn(usize) -> Option<Spot> + Sync)) -> Grids {
         let crowded = |k: u16| k != NO_CELL && sizes[k as usize] > CROWDED;
         let mut boxes =
             vec![[f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY]; sizes.len()];
         for (i, &k) in keys.iter().enumerate().filter(|(_, k)| crowded(**k)) {
-            let Some((v, _)) = source(i) else { continue };
-            let (_, s, t) = relume_probe::mapping::cube::face_coordinates(glam::Vec3::from(v));
+            let Some(Spot { s, t, .. }) = spot(i) else { continue };
             let b = &mut boxes[k as usize];
             *b = [b[0].min(s), b[1].min(t), b[2].max(s), b[3].max(t)];
         }
@@ -180,7 +193,7 @@ impl Grids {
         &self,
         keys: &[u16],
         cell_sizes: &[usize],
-        source: &(impl Fn(usize) -> Option<([f32; 3], Rgb<f32>)> + Sync),
+        spot: &(impl Fn(usize) -> Option<Spot> + Sync),
     ) -> Vec<usize> {
         let mut sizes = vec![0usize; self.buckets];
         for (k, &n) in cell_sizes.iter().enumerate().filter(|(k, _)| self.fine[*k].is_none()) {
@@ -188,18 +201,17 @@ impl Grids {
         }
         for (i, &k) in keys.iter().enumerate().filter(|(_, k)| **k != NO_CELL) {
             if self.fine[k as usize].is_some() {
-                let Some((v, _)) = source(i) else { continue };
-                sizes[self.bucket(k, v)] += 1;
+                let Some(spot) = spot(i) else { continue };
+                sizes[self.bucket(spot)] += 1;
             }
         }
         sizes
     }
 
-    /// The bucket of a source in cell `k` with vector `v`.
-    fn bucket(&self, k: u16, v: [f32; 3]) -> usize {
-        let k = k as usize;
+    /// The bucket of a source at `spot`.
+    fn bucket(&self, Spot { cell, s, t }: Spot) -> usize {
+        let k = cell as usize;
         let Some((b, side)) = self.fine[k] else { return self.first[k] };
-        let (_, s, t) = relume_probe::mapping::cube::face_coordinates(glam::Vec3::from(v));
         let square = |c: f32, lo: f32, hi: f32| {
             let at = if hi > lo { (c - lo) / (hi - lo) * side as f32 } else { 0.0 };
             (at.max(0.0) as usize).min(side - 1)
@@ -356,13 +368,38 @@ impl ExactIrradiance {
         // Every pixel goes straight into the buckets: no list of pixel sources is held beside
         // them, which would more than double the memory of a 4k probe.
         let pixels = crate::samples::PixelIntegrals::new(probe);
-        Ok(ExactIrradiance::bucketed(pixels.len(), |i| pixels.get(i)))
+        let cells = cells_for(pixels.len());
+        Ok(ExactIrradiance::bucketed(pixels.len(), |i| pixels.get(i), |_, v| Spot::of(v, cells)))
     }
 
     /// The exact evaluator over given sources.
     pub fn from_source(source: PixelSource) -> ExactIrradiance {
-        let v = |i: usize| [source.vector[0][i], source.vector[1][i], source.vector[2][i]];
-        ExactIrradiance::bucketed(source.len(), |i| Some((v(i), source.radiance[i])))
+        ExactIrradiance::from_sources(std::slice::from_ref(&source))
+    }
+
+    /// The exact evaluator over the sources of every list in `lists`, one list after another:
+    /// the same as over their concatenation, without a copy of them.
+    pub fn from_sources(lists: &[PixelSource]) -> ExactIrradiance {
+        let starts: Vec<usize> =
+            lists.iter().scan(0, |n, l| Some(std::mem::replace(n, *n + l.len()))).collect();
+        let count = lists.iter().map(PixelSource::len).sum();
+        let at = |i: usize| {
+            let k = starts.partition_point(|&s| s <= i) - 1;
+            (&lists[k], i - starts[k])
+        };
+        let v = |i: usize| {
+            let (list, j) = at(i);
+            [list.vector[0][j], list.vector[1][j], list.vector[2][j]]
+        };
+        // Each source's spot is found once and kept: a list of sources is small beside a
+        // probe's pixels, and a crowded cell's sources were projected five times each.
+        let cells = cells_for(count);
+        let spots: Vec<Spot> = (0..count).into_par_iter().map(|i| Spot::of(v(i), cells)).collect();
+        let radiance = |i: usize| {
+            let (list, j) = at(i);
+            list.radiance[j]
+        };
+        ExactIrradiance::bucketed(count, |i| Some((v(i), radiance(i))), |i, _| spots[i])
     }
 
     /// The exact evaluator over a probe's cells. A lat-long's cells are already laid out by
@@ -443,30 +480,33 @@ impl ExactIrradiance {
     }
 
     /// The evaluator over the `count` sources that `source(i)` gives as (V, L), or `None` for
-    /// none. Each source is asked for twice: once for its cell, once to place it in its
-    /// bucket, so that nothing but the bucketed arrays is held, and a 2-byte cell per source
-    /// until the buckets' sizes are known.
+    /// none, source `i` of vector `v` falling on `spot(i, v)` in [`cells_for`] cells a face
+    /// edge. Each source is asked for at least twice: once for its cell, once to place it in
+    /// its bucket, so that nothing but the bucketed arrays is held, and a 2-byte cell per
+    /// source until the buckets' sizes are known.
     fn bucketed(
         count: usize,
         source: impl Fn(usize) -> Option<([f32; 3], Rgb<f32>)> + Sync,
+        spot: impl Fn(usize, [f32; 3]) -> Spot + Sync,
     ) -> ExactIrradiance {
-        let cells = ((count / (6 * BUCKET_SOURCES)) as f64).sqrt().clamp(1.0, MAX_CELLS as f64) as usize;
+        let cells = cells_for(count);
+        let spot_of = |i: usize| source(i).map(|(v, _)| spot(i, v));
         let keys: Vec<u16> = (0..count)
             .into_par_iter()
             .with_min_len(4096)
-            .map(|i| source(i).map_or(NO_CELL, |(v, _)| cell_of(v, cells) as u16))
+            .map(|i| spot_of(i).map_or(NO_CELL, |s| s.cell))
             .collect();
         let mut sizes = vec![0usize; 6 * cells * cells];
         for &k in keys.iter().filter(|&&k| k != NO_CELL) {
             sizes[k as usize] += 1;
         }
-        let grids = Grids::new(&keys, &sizes, &source);
-        let sizes = grids.sizes(&keys, &sizes, &source);
+        let grids = Grids::new(&keys, &sizes, &spot_of);
+        let sizes = grids.sizes(&keys, &sizes, &spot_of);
         let firsts = grids.first.clone();
-        // Each source's cell is found again as it is placed, side by side, rather than kept:
+        // Each source's bucket is found again as it is placed, side by side, rather than kept:
         // the keys are freed before the buckets are filled, the peak.
         drop(keys);
-        let bucket_of = move |_: usize, v: [f32; 3]| Some(grids.bucket(cell_of(v, cells) as u16, v));
+        let bucket_of = |i: usize, v: [f32; 3]| Some(grids.bucket(spot(i, v)));
         // A cube cell is a group: a crowded one's squares are settled at once where the horizon
         // misses the cell.
         ExactIrradiance::laid_out(count, (sizes, firsts), bucket_of, &source)

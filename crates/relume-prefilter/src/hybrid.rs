@@ -221,11 +221,7 @@ impl HybridIrradiance {
 
 /// The exact evaluator of all of `split`'s sources.
 pub(crate) fn sources_irradiance(split: &Split) -> std::sync::Arc<ExactIrradiance> {
-    let mut all = PixelSource::default();
-    for one in &split.sources {
-        all.extend(one.clone());
-    }
-    std::sync::Arc::new(ExactIrradiance::from_source(all))
+    std::sync::Arc::new(ExactIrradiance::from_sources(&split.sources))
 }
 
 /// The compact bright clusters of `probe`, most powerful first and at most `max_sources`, and
@@ -342,7 +338,20 @@ impl Mask {
     }
 
     fn contains_at(&self, (x, y): (usize, usize)) -> bool {
-        self.place_at(x, y).is_some_and(|b| self.bits[b / 64] & (1 << (b % 64)) != 0)
+        self.place_at(x, y).is_some_and(|b| self.has(b))
+    }
+
+    /// Whether bit `b` (a [`Mask::place_at`]) is set.
+    fn has(&self, b: usize) -> bool {
+        self.bits[b / 64] & (1 << (b % 64)) != 0
+    }
+
+    /// Sets bit `b` (a [`Mask::place_at`]); true if it was not set.
+    fn add(&mut self, b: usize) -> bool {
+        let (word, bit) = (b / 64, 1u64 << (b % 64));
+        let new = self.bits[word] & bit == 0;
+        self.bits[word] |= bit;
+        new
     }
 
     /// Adds pixel `i` (of a held row); true if it was not in the set.
@@ -352,11 +361,7 @@ impl Mask {
 
     /// Adds pixel (`x`, `y`) (of a held row); true if it was not in the set.
     fn insert_at(&mut self, (x, y): (usize, usize)) -> bool {
-        let b = self.place_at(x, y).expect("a pixel of a held row");
-        let (word, bit) = (b / 64, 1u64 << (b % 64));
-        let new = self.bits[word] & bit == 0;
-        self.bits[word] |= bit;
-        new
+        self.add(self.place_at(x, y).expect("a pixel of a held row"))
     }
 
     /// The empty set over the same rows.
@@ -388,7 +393,7 @@ fn take_source(probe: &Probe, omega: &PixelOmega, cluster: &[usize], candidate: 
     let mut cluster_omega = 0.0;
     let parts = subdivision(cluster.len());
     let k = parts as f32;
-    let mut sources = PixelSource::default();
+    let mut sources = PixelSource::with_capacity(cluster.len() * parts * parts);
     let mut left = Vec::with_capacity(cluster.len());
     for &i in cluster {
         let (x, y) = (i % w, i / w);
@@ -396,26 +401,18 @@ fn take_source(probe: &Probe, omega: &PixelOmega, cluster: &[usize], candidate: 
         let excess = [0, 1, 2].map(|c| (l[c] - background[c]).max(0.0));
         left.push((i, [0, 1, 2].map(|c| l[c] - excess[c])));
         let centre = g.direction_and_density(x as f32 + 0.5, y as f32 + 0.5);
-        for sy in 0..parts {
-            for sx in 0..parts {
-                // One part is the pixel itself: its centre, already found.
-                let at = match parts {
-                    1 => centre,
-                    _ => g.direction_and_density(
-                        x as f32 + (sx as f32 + 0.5) / k,
-                        y as f32 + (sy as f32 + 0.5) / k,
-                    ),
-                };
-                let Some((d, density)) = at else { continue };
-                let d = d.rotated(&rotation);
-                let sub_omega = density / (k * k);
-                sources.direction.push(d.vec().to_array());
-                sources.solid_angle.push(sub_omega);
-                for c in 0..3 {
-                    sources.vector[c].push(d.vec()[c] * sub_omega);
-                }
-                sources.radiance.push(excess);
+        // One part is the pixel itself: its centre, already found.
+        let subs = (parts > 1).then(|| g.sub_pixel_directions(x, y, parts));
+        for &at in subs.as_deref().unwrap_or(std::slice::from_ref(&centre)) {
+            let Some((d, density)) = at else { continue };
+            let d = d.rotated(&rotation);
+            let sub_omega = density / (k * k);
+            sources.direction.push(d.vec().to_array());
+            sources.solid_angle.push(sub_omega);
+            for c in 0..3 {
+                sources.vector[c].push(d.vec()[c] * sub_omega);
             }
+            sources.radiance.push(excess);
         }
         for c in 0..3 {
             power[c] += excess[c] as f64 * omega.at(i);
@@ -441,14 +438,19 @@ fn components(marked: &[usize], set: &Mask, w: usize, h: usize, wraps: bool) -> 
         if !taken.insert(start) {
             continue;
         }
-        let mut members = vec![start];
+        // The members in the order they join, with their (x, y) beside, so that no division
+        // finds a member's neighbours.
+        let (mut members, mut found) = (vec![start], vec![(start % w, start / w)]);
         let mut next = 0;
-        while next < members.len() {
-            let i = members[next];
+        while next < found.len() {
+            let here = found[next];
             next += 1;
-            for at in neighbours(i, w, h, wraps) {
-                if set.contains_at(at) && taken.insert_at(at) {
-                    members.push(at.1 * w + at.0);
+            for (x, y) in neighbours(here, w, h, wraps) {
+                // `taken` holds the same rows as `set`, so one place serves both.
+                let Some(b) = set.place_at(x, y) else { continue };
+                if set.has(b) && taken.add(b) {
+                    members.push(y * w + x);
+                    found.push((x, y));
                 }
             }
         }
@@ -457,18 +459,31 @@ fn components(marked: &[usize], set: &Mask, w: usize, h: usize, wraps: bool) -> 
     out
 }
 
-/// The 8 neighbours of pixel `i` as (x, y), row by row from the one above on the left;
+/// The 8 neighbours of pixel (`x`, `y`), row by row from the one above on the left;
 /// lat-long maps wrap around in x.
-fn neighbours(i: usize, w: usize, h: usize, wraps: bool) -> impl Iterator<Item = (usize, usize)> {
-    let (x, y) = (i % w, i / w);
+fn neighbours(
+    (x, y): (usize, usize),
+    w: usize,
+    h: usize,
+    wraps: bool,
+) -> impl Iterator<Item = (usize, usize)> {
     let left = if x > 0 { Some(x - 1) } else { wraps.then(|| w - 1) };
     let right = if x + 1 < w { Some(x + 1) } else { wraps.then_some(0) };
-    let rows = [y.checked_sub(1), Some(y), (y + 1 < h).then_some(y + 1)];
-    rows.into_iter().enumerate().flat_map(move |(k, row)| {
-        // The pixel itself is not its own neighbour.
-        let columns = [left, (k != 1).then_some(x), right];
-        columns.into_iter().filter_map(move |column| Some((column?, row?)))
-    })
+    let (above, below) = (y.checked_sub(1), (y + 1 < h).then_some(y + 1));
+    let at = |column: Option<usize>, row: Option<usize>| Some((column?, row?));
+    // A fixed array rather than nested iterators: the searches ask for every member's.
+    [
+        at(left, above),
+        at(Some(x), above),
+        at(right, above),
+        at(left, Some(y)),
+        at(right, Some(y)),
+        at(left, below),
+        at(Some(x), below),
+        at(right, below),
+    ]
+    .into_iter()
+    .flatten()
 }
 
 /// Mean radiance of the unmarked pixels touching the cluster: its local background.
@@ -491,7 +506,7 @@ fn ring_mean(
     let rows: Vec<usize> = (0..h).filter(|&y| near[y]).collect();
     let mut seen = Mask::over_rows(&rows, w, h);
     for &i in cluster {
-        for at in neighbours(i, w, h, wraps) {
+        for at in neighbours((i % w, i / w), w, h, wraps) {
             if !marked.contains_at(at) && seen.insert_at(at) {
                 let p = image.pixels()[at.1 * w + at.0];
                 for c in 0..3 {

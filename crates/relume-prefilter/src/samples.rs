@@ -44,7 +44,7 @@ impl PixelSource {
     }
 
     /// No sources, with room for `n`.
-    fn with_capacity(n: usize) -> PixelSource {
+    pub(crate) fn with_capacity(n: usize) -> PixelSource {
         PixelSource {
             direction: Vec::with_capacity(n),
             solid_angle: Vec::with_capacity(n),
@@ -406,21 +406,30 @@ impl Cells {
             out.dedup_by_key(|&mut (k, _)| k);
             return Ok(out);
         }
-        let block_of = |i: usize| ((i / w) >> self.level) * self.grid.0 + ((i % w) >> self.level);
-        // Sorted by block and pixel, stably, so that each block's changes lie together and
-        // the last change to a pixel comes last: it holds, as it would written in turn.
-        let mut sorted: Vec<(usize, usize, Rgb<f32>)> =
-            changes.iter().map(|&(i, l)| (block_of(i), i, l)).collect();
-        sorted.sort_by_key(|&(block, i, _)| (block, i));
+        // Each change's key: its block, then its place in the block, row by row (under 2^24
+        // for a level of at most 12), which orders a block's pixels as their indices do.
+        let (level, mask) = (self.level, (1usize << self.level) - 1);
+        let within = |x: usize, y: usize| ((y & mask) << level | (x & mask)) as u64;
+        let key = |i: usize| {
+            let (x, y) = (i % w, i / w);
+            let block = (y >> level) * self.grid.0 + (x >> level);
+            (block as u64) << 24 | within(x, y)
+        };
+        // Sorted by key and place in `changes`, so that each block's changes lie together and
+        // the last change to a pixel comes last: it holds, as it would written in turn. No two
+        // are equal, so an unstable sort, which needs no buffer, gives the stable order.
+        let mut sorted: Vec<(u64, usize)> =
+            changes.iter().enumerate().map(|(at, &(i, _))| (key(i), at)).collect();
+        sorted.sort_unstable();
         let tables = PixelTables::for_few(&g);
         let mut out = Vec::new();
-        for run in sorted.chunk_by(|a, b| a.0 == b.0) {
-            let block = run[0].0;
+        for run in sorted.chunk_by(|a, b| a.0 >> 24 == b.0 >> 24) {
+            let block = (run[0].0 >> 24) as usize;
             let Some(k) = at(block) else { continue };
             let value = |x: usize, y: usize| {
-                let i = y * w + x;
-                match run.partition_point(|c| c.1 <= i) {
-                    j if j > 0 && run[j - 1].1 == i => run[j - 1].2,
+                let key = (block as u64) << 24 | within(x, y);
+                match run.partition_point(|c| c.0 <= key) {
+                    j if j > 0 && run[j - 1].0 == key => changes[run[j - 1].1].1,
                     _ => probe.image().get(x, y),
                 }
             };
@@ -1013,7 +1022,12 @@ mod tests {
             assert_eq!(coarse.index, direct.index, "{mapping:?}");
             assert_eq!(coarse.source().radiance, direct.source().radiance, "{mapping:?}");
             assert_eq!(coarse.source().solid_angle, direct.source().solid_angle, "{mapping:?}");
-            // Of two changes to one cell the last holds, as it would written in turn.
+            // Of two changes to one pixel, or to one cell, the last holds, as it would written
+            // in turn.
+            let (i, l) = split.changes[0];
+            let last = cells.changed(&probe, &[(i, l)]).unwrap();
+            assert_eq!(cells.changed(&probe, &[(i, [1e3; 3]), (i, l)]).unwrap(), last, "{mapping:?}");
+            assert_ne!(cells.changed(&probe, &[(i, l), (i, [1e3; 3])]).unwrap(), last, "{mapping:?}");
             let (k, l) = list[0];
             let twice = cells.coarsen_changed(&[(k, [1e3; 3]), (k, l)], 3, probe.geometry()).unwrap();
             let once = cells.coarsen_changed(&[(k, l)], 3, probe.geometry()).unwrap();

@@ -360,6 +360,19 @@ proptest! {
 }
 
 proptest! {
+    // A lat-long finds a pixel's points from shared row and column angles; every mapping must
+    // give what the point-by-point lookup gives, to the bit, in the order it documents.
+    #[test]
+    fn sub_pixel_directions_are_the_points_looked_up_one_by_one(mapping in any_mapping(), n in 1usize..300, fx in 0.0f64..1.0, fy in 0.0f64..1.0, parts in 1usize..6) {
+        let g = geometry(mapping, n);
+        let (x, y) = ((fx * g.width() as f64) as usize, (fy * g.height() as f64) as usize);
+        let at = |k: usize| (k as f32 + 0.5) / parts as f32;
+        let one_by_one: Vec<_> = (0..parts * parts)
+            .map(|k| g.direction_and_density(x as f32 + at(k % parts), y as f32 + at(k / parts)))
+            .collect();
+        prop_assert_eq!(g.sub_pixel_directions(x, y, parts), one_by_one, "{:?} pixel ({}, {})", mapping, x, y);
+    }
+
     #[test]
     fn pixel_to_direction_to_pixel_is_identity(mapping in any_mapping(), n in 1usize..300, fx in 0.0f64..1.0, fy in 0.0f64..1.0) {
         let g = geometry(mapping, n);

@@ -38,11 +38,32 @@ pub(crate) struct LatLong {
 
 impl LatLong {
     pub(crate) fn direction_and_density(&self, px: f32, py: f32) -> Option<(Direction, f32)> {
+        Some(self.at_angles(self.row_angle(py), self.column_angle(px)))
+    }
+
+    /// sin θ and cos θ at row coordinate `py`.
+    fn row_angle(&self, py: f32) -> (f32, f32) {
+        (std::f32::consts::PI * py / self.height as f32).sin_cos()
+    }
+
+    /// sin φ and cos φ at column coordinate `px`.
+    fn column_angle(&self, px: f32) -> (f32, f32) {
+        (std::f32::consts::TAU * px / self.width as f32).sin_cos()
+    }
+
+    /// The direction and density where the row and column angles are `(st, ct)` and `(sp, cp)`.
+    fn at_angles(&self, (st, ct): (f32, f32), (sp, cp): (f32, f32)) -> (Direction, f32) {
         use std::f32::consts::{PI, TAU};
         let (w, h) = (self.width as f32, self.height as f32);
-        let (st, ct) = (PI * py / h).sin_cos();
-        let (sp, cp) = (TAU * px / w).sin_cos();
-        Some((Direction::from_unit(direction(st, ct, sp, cp)), TAU / w * PI / h * st))
+        (Direction::from_unit(direction(st, ct, sp, cp)), TAU / w * PI / h * st)
+    }
+
+    /// [`LatLong::direction_and_density`] at every point of the grid `xs` × `ys`, row by row:
+    /// a row's points share one θ and a column's one φ, so each is found once.
+    pub(crate) fn grid_directions(&self, xs: &[f32], ys: &[f32]) -> Vec<Option<(Direction, f32)>> {
+        let columns: Vec<(f32, f32)> = xs.iter().map(|&px| self.column_angle(px)).collect();
+        let rows = ys.iter().map(|&py| self.row_angle(py));
+        rows.flat_map(|row| columns.iter().map(move |&column| Some(self.at_angles(row, column)))).collect()
     }
 
     pub(crate) fn point_of(&self, v: Vec3) -> (f32, f32) {

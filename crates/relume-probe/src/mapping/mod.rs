@@ -254,6 +254,21 @@ impl Geometry {
         }
     }
 
+    /// [`Geometry::direction_and_density`] at each of `parts` × `parts` points spread evenly
+    /// over pixel `(x, y)`, at offsets (k + 1/2)/parts, row by row: the same values, to the
+    /// bit, found with fewer sines where the mapping is separable (a lat-long).
+    pub fn sub_pixel_directions(&self, x: usize, y: usize, parts: usize) -> Vec<Option<(Direction, f32)>> {
+        let offsets = |at: usize| (0..parts).map(move |k| at as f32 + (k as f32 + 0.5) / parts as f32);
+        let (xs, ys): (Vec<f32>, Vec<f32>) = (offsets(x).collect(), offsets(y).collect());
+        match &self.layout {
+            Layout::LatLong(l) => l.grid_directions(&xs, &ys),
+            _ => ys
+                .iter()
+                .flat_map(|&py| xs.iter().map(move |&px| self.direction_and_density(px, py)))
+                .collect(),
+        }
+    }
+
     /// The direction through the centre of pixel `(x, y)`, or `None` for an invalid pixel.
     pub fn pixel_direction(&self, x: usize, y: usize) -> Option<Direction> {
         self.direction_at(x as f32 + 0.5, y as f32 + 0.5)
