@@ -247,20 +247,13 @@ impl Probe {
                 }
                 let mut acc = [0.0f64; 3];
                 let mut wsum = 0.0f64;
-                for j in 0..n {
-                    for i in 0..n {
-                        let qx = x as f32 + (i as f32 + 0.5) / n as f32;
-                        let qy = y as f32 + (j as f32 + 0.5) / n as f32;
-                        let Some((d, wt)) = out.direction_and_density(qx, qy) else {
-                            continue;
-                        };
-                        let d = if same_frame { d } else { d.rotated(&src_from_out) };
-                        let v = src.sample(&self.image, d);
-                        for c in 0..3 {
-                            acc[c] += wt as f64 * v[c] as f64;
-                        }
-                        wsum += wt as f64;
+                for (d, wt) in out.sub_pixel_directions(x, y, n).into_iter().flatten() {
+                    let d = if same_frame { d } else { d.rotated(&src_from_out) };
+                    let v = src.sample(&self.image, d);
+                    for c in 0..3 {
+                        acc[c] += wt as f64 * v[c] as f64;
                     }
+                    wsum += wt as f64;
                 }
                 if wsum > 0.0 {
                     *px = acc.map(|a| (a / wsum) as f32);
