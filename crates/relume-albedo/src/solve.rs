@@ -455,79 +455,109 @@ fn bucket_of(histogram: &[u32], mut rank: usize) -> (u32, usize) {
     (u16::MAX as u32, 0)
 }
 
-/// Pieces that the albedo's statistics split each channel's texels into: few, so that the
-/// pieces' histograms (256 KiB each) stay small beside the texture, and enough, with three
-/// channels, to keep two threads busy.
+/// Pieces that the albedo's statistics split the texels into: few, so that the pieces'
+/// histograms (768 KiB each for three channels) stay small beside the texture, and enough to
+/// keep two threads busy.
 const STATISTICS_PIECES: usize = 4;
 
-/// The 1st and 99th percentiles (nearest rank, in [`f32::total_cmp`]'s order) of the values
-/// `piece(0..pieces)` yields, without a copy of them: one counting pass over the high 16 bits of
-/// their order keys finds each rank's bucket, a second over the low 16 bits within that bucket.
-/// The pieces are counted side by side; counts are integers, so their sum does not depend on it.
-fn low_and_high<I: Iterator<Item = f32>>(pieces: usize, piece: impl Fn(usize) -> I + Sync) -> (f32, f32) {
-    let histogram = |bins: usize, count: &(dyn Fn(u32, &mut [u32]) + Sync)| -> Vec<u32> {
-        let each: Vec<Vec<u32>> = (0..pieces)
-            .into_par_iter()
-            .map(|k| {
-                let mut bin = vec![0u32; bins];
-                piece(k).for_each(|v| count(order_key(v), &mut bin));
-                bin
-            })
-            .collect();
-        each.into_iter().fold(vec![0u32; bins], |mut sum, bin| {
-            sum.iter_mut().zip(&bin).for_each(|(s, b)| *s += b);
-            sum
-        })
-    };
-    let high = histogram(1 << 16, &|key, bin| bin[(key >> 16) as usize] += 1);
-    let count = high.iter().map(|n| *n as usize).sum::<usize>();
-    if count == 0 {
-        return (0.0, 0.0);
-    }
-    let rank = |q: f64| ((count - 1) as f64 * q).round() as usize;
-    let [(b01, r01), (b99, r99)] = [rank(0.01), rank(0.99)].map(|r| bucket_of(&high, r));
-    // The low 16 bits of the 1st percentile's bucket, then of the 99th's, in one array.
-    let low = histogram(2 << 16, &|key, bin| {
-        let (bucket, low) = (key >> 16, (key & 0xFFFF) as usize);
-        if bucket == b01 {
-            bin[low] += 1;
-        }
-        if bucket == b99 {
-            bin[(1 << 16) + low] += 1;
-        }
-    });
-    let (low01, low99) = low.split_at(1 << 16);
-    let value = |bucket: u32, low: &[u32], rank: usize| from_order_key(bucket << 16 | bucket_of(low, rank).0);
-    (value(b01, low01, r01), value(b99, low99, r99))
+/// Bins of a histogram of 16 bits of an order key.
+const KEY_BINS: usize = 1 << 16;
+
+/// One piece's first pass: per channel the sum of its values in order and a histogram of the
+/// high 16 bits of their order keys, channel after channel; and how many values it holds.
+struct FirstPass<const N: usize> {
+    sums: [f64; N],
+    count: usize,
+    high: Vec<u32>,
 }
 
-/// Per-channel mean and percentiles of the valid texels, read in place, a few pieces at a time;
-/// each mean is summed in texel order within a piece and over the pieces in order, so it does
-/// not depend on the thread count.
+impl<const N: usize> FirstPass<N> {
+    fn of(values: impl Iterator<Item = [f32; N]>) -> FirstPass<N> {
+        let mut pass = FirstPass { sums: [0.0; N], count: 0, high: vec![0u32; N * KEY_BINS] };
+        for v in values {
+            for c in 0..N {
+                pass.sums[c] += v[c] as f64;
+                pass.high[c * KEY_BINS + (order_key(v[c]) >> 16) as usize] += 1;
+            }
+            pass.count += 1;
+        }
+        pass
+    }
+}
+
+/// Per channel, histograms of the low 16 bits of the keys in its two `buckets` (high 16 bits):
+/// channel after channel, the first bucket's and then the second's.
+fn low_counts<const N: usize>(values: impl Iterator<Item = [f32; N]>, buckets: &[[u32; 2]; N]) -> Vec<u32> {
+    let mut low = vec![0u32; 2 * N * KEY_BINS];
+    for v in values {
+        for c in 0..N {
+            let key = order_key(v[c]);
+            for (q, &bucket) in buckets[c].iter().enumerate() {
+                if key >> 16 == bucket {
+                    low[(2 * c + q) * KEY_BINS + (key & 0xFFFF) as usize] += 1;
+                }
+            }
+        }
+    }
+    low
+}
+
+/// The sum of histograms of `len` bins.
+fn summed<'a>(parts: impl Iterator<Item = &'a [u32]>, len: usize) -> Vec<u32> {
+    let mut total = vec![0u32; len];
+    for part in parts {
+        total.iter_mut().zip(part).for_each(|(t, n)| *t += n);
+    }
+    total
+}
+
+/// Per channel, the mean, and the 1st and 99th percentiles (nearest rank, in
+/// [`f32::total_cmp`]'s order) of the values `piece(0..pieces)` yields; `None` for no values.
+/// Two passes over them and no copy: the first sums them and counts the high 16 bits of their
+/// order keys, which finds each rank's bucket; the second counts the low 16 bits within those
+/// buckets. Every channel is read in the same pass, where a pass per channel read the texels
+/// three times as often. The pieces are read side by side; each sum is in order within a piece
+/// and over the pieces in turn, and counts are integers, so nothing depends on the threads.
+fn mean_low_and_high<const N: usize, I: Iterator<Item = [f32; N]>>(
+    pieces: usize,
+    piece: impl Fn(usize) -> I + Sync,
+) -> Option<[(f32, f32, f32); N]> {
+    let first: Vec<FirstPass<N>> = (0..pieces).into_par_iter().map(|k| FirstPass::of(piece(k))).collect();
+    let count: usize = first.iter().map(|p| p.count).sum();
+    if count == 0 {
+        return None;
+    }
+    let high = summed(first.iter().map(|p| p.high.as_slice()), N * KEY_BINS);
+    let rank = |q: f64| ((count - 1) as f64 * q).round() as usize;
+    // Each channel's buckets of the two ranks, and the rank within each.
+    let channel = |c: usize| &high[c * KEY_BINS..(c + 1) * KEY_BINS];
+    let found: [[(u32, usize); 2]; N] =
+        std::array::from_fn(|c| [0.01, 0.99].map(|q| bucket_of(channel(c), rank(q))));
+    let buckets = found.map(|pair| pair.map(|(bucket, _)| bucket));
+    let lows: Vec<Vec<u32>> = (0..pieces).into_par_iter().map(|k| low_counts(piece(k), &buckets)).collect();
+    let low = summed(lows.iter().map(Vec::as_slice), 2 * N * KEY_BINS);
+    let sums = first.iter().fold([0.0f64; N], |s, p| std::array::from_fn(|c| s[c] + p.sums[c]));
+    Some(std::array::from_fn(|c| {
+        let value = |q: usize| {
+            let (bucket, rank) = found[c][q];
+            let bins = &low[(2 * c + q) * KEY_BINS..(2 * c + q + 1) * KEY_BINS];
+            from_order_key(bucket << 16 | bucket_of(bins, rank).0)
+        };
+        ((sums[c] / count as f64) as f32, value(0), value(1))
+    }))
+}
+
+/// Per-channel mean and percentiles of the valid texels, read in place, a few pieces at a time.
 fn statistics(albedo: &[Rgb<f32>], status: &[TexelStatus]) -> AlbedoStats {
     let size = albedo.len().div_ceil(STATISTICS_PIECES).max(1);
-    let channels: Vec<(f32, f32, f32)> = (0..3usize)
-        .into_par_iter()
-        .map(|c| {
-            let piece = |k: usize| {
-                let range = (k * size).min(albedo.len())..((k + 1) * size).min(albedo.len());
-                let (albedo, status) = (&albedo[range.clone()], &status[range]);
-                albedo.iter().zip(status).filter(|(_, s)| **s == TexelStatus::Valid).map(move |(a, _)| a[c])
-            };
-            let sums: Vec<(f64, usize)> = (0..STATISTICS_PIECES)
-                .into_par_iter()
-                .map(|k| piece(k).fold((0.0f64, 0usize), |(s, n), v| (s + v as f64, n + 1)))
-                .collect();
-            let (sum, count) = sums.into_iter().fold((0.0, 0), |(s, n), (ps, pn)| (s + ps, n + pn));
-            if count == 0 {
-                return (0.0, 0.0, 0.0);
-            }
-            let (p01, p99) = low_and_high(STATISTICS_PIECES, piece);
-            ((sum / count as f64) as f32, p01, p99)
-        })
-        .collect();
+    let piece = |k: usize| {
+        let range = (k * size).min(albedo.len())..((k + 1) * size).min(albedo.len());
+        let (albedo, status) = (&albedo[range.clone()], &status[range]);
+        albedo.iter().zip(status).filter(|(_, s)| **s == TexelStatus::Valid).map(|(a, _)| *a)
+    };
     let mut stats = AlbedoStats::default();
-    for (c, (mean, p01, p99)) in channels.into_iter().enumerate() {
+    for (c, (mean, p01, p99)) in mean_low_and_high(STATISTICS_PIECES, piece).into_iter().flatten().enumerate()
+    {
         (stats.mean[c], stats.p01[c], stats.p99[c]) = (mean, p01, p99);
     }
     stats
@@ -762,18 +792,45 @@ mod tests {
             let rank = |q: f64| ((len - 1) as f64 * q).round() as usize;
             let expect = (sorted[rank(0.01)], sorted[rank(0.99)]);
             // Whole, and in three pieces of any sizes.
-            assert_eq!(super::low_and_high(1, |_| values.iter().copied()), expect, "{len} values");
+            assert_eq!(percentiles(1, |_| values.iter().map(|&v| [v])), vec![expect], "{len} values");
             let cuts = [0, len / 7, len / 2, len];
-            let pieces = super::low_and_high(3, |k| values[cuts[k]..cuts[k + 1]].iter().copied());
-            assert_eq!(pieces, expect, "{len} values in pieces");
+            let pieces = percentiles(3, |k| values[cuts[k]..cuts[k + 1]].iter().map(|&v| [v]));
+            assert_eq!(pieces, vec![expect], "{len} values in pieces");
+            // Three channels read together keep apart: the second is the values reversed and
+            // negated, whose percentiles are the first's, swapped and negated.
+            let both = percentiles(3, |k| values[cuts[k]..cuts[k + 1]].iter().map(|&v| [v, -v, 2.0]));
+            assert_eq!(
+                both,
+                vec![expect, (-expect.1, -expect.0), (2.0, 2.0)],
+                "{len} values, three channels"
+            );
         }
+    }
+
+    /// The percentiles [`super::mean_low_and_high`] finds, channel by channel.
+    fn percentiles<const N: usize, I: Iterator<Item = [f32; N]>>(
+        pieces: usize,
+        piece: impl Fn(usize) -> I + Sync,
+    ) -> Vec<(f32, f32)> {
+        super::mean_low_and_high(pieces, piece).unwrap().iter().map(|&(_, p01, p99)| (p01, p99)).collect()
+    }
+
+    /// The mean is the values' sum over their count, summed in f64.
+    #[test]
+    fn the_mean_is_the_sum_over_the_count() {
+        let values: Vec<f32> = (0..1000).map(|k| (k % 17) as f32 * 0.25).collect();
+        let want = values.iter().map(|&v| v as f64).sum::<f64>() / 1000.0;
+        let cuts = [0, 300, 301, 1000];
+        let got = super::mean_low_and_high(3, |k| values[cuts[k]..cuts[k + 1]].iter().map(|&v| [v])).unwrap();
+        assert_eq!(got[0].0, want as f32);
+        assert!(super::mean_low_and_high(2, |_| std::iter::empty::<[f32; 1]>()).is_none());
     }
 
     #[test]
     fn the_percentiles_are_the_nearest_ranks_whatever_the_order() {
         // 0..=100 in a scrambled order: ranks 1 and 99 of 101 values.
         let values: Vec<f32> = (0..=100).map(|k| ((k * 37) % 101) as f32).collect();
-        let of = |v: &[f32]| super::low_and_high(1, |_| v.iter().copied());
+        let of = |v: &[f32]| percentiles(1, |_| v.iter().map(|&v| [v]))[0];
         assert_eq!(of(&values), (1.0, 99.0));
         assert_eq!(of(&[7.0]), (7.0, 7.0));
         assert_eq!(of(&[3.0, 1.0]), (1.0, 3.0));
