@@ -24,13 +24,31 @@ const THREAD_ROUNDS: usize = 6;
 const BIG_RUNS: usize = 3;
 /// Runs of `prefilter --method sh` per probe size, for the reference's share.
 const SHARE_RUNS: usize = 5;
+/// Issue 17's least gain from a second thread, delight of Spot at 2048².
+const SECOND_THREAD: f64 = 1.7;
 
 /// One target: what it is, what was measured, the bound and the verdict.
 struct Row {
     what: String,
     measured: String,
     bound: String,
-    met: bool,
+    verdict: Verdict,
+}
+
+/// Whether a row's bound was met, and when it was not, whether the machine could have met it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Verdict {
+    Met,
+    Missed,
+    /// Missed in rounds where the machine itself was short of the bound: its ceiling, the most
+    /// any program got from it then, was under the bound, so the run could not show the target.
+    OutOfReach,
+}
+
+impl Verdict {
+    fn of(met: bool) -> Verdict {
+        if met { Verdict::Met } else { Verdict::Missed }
+    }
 }
 
 pub fn run(root: &Path) -> Result<()> {
@@ -97,7 +115,7 @@ fn auto_cost(bin: &Path, data: &Path, work: &Path) -> Result<Vec<Row>> {
             what: format!("auto prefilter, {name}"),
             measured: format!("{auto:.1} ms (info {info:.1} ms)"),
             bound: format!("≤ {bound:.1} ms"),
-            met: auto <= bound,
+            verdict: Verdict::of(auto <= bound),
         });
     }
     let _ = std::fs::remove_file(&out);
@@ -137,7 +155,7 @@ fn reference_share(bin: &Path, data: &Path, work: &Path) -> Result<Vec<Row>> {
                 share * 100.0
             ),
             bound: "≤ 20%".into(),
-            met: share <= 0.2,
+            verdict: Verdict::of(share <= 0.2),
         });
     }
     let _ = std::fs::remove_file(&big);
@@ -192,9 +210,19 @@ fn second_thread(bin: &Path, data: &Path, work: &Path) -> Result<Row> {
             two * 1e3,
             spread(&ceilings),
         ),
-        bound: "≥ 1.70×".into(),
-        met: ratio >= 1.7,
+        bound: format!("≥ {SECOND_THREAD:.2}×"),
+        verdict: second_thread_verdict(ratio, ceiling),
     })
+}
+
+/// The second thread's verdict: a gain under the bound is out of reach when the machine's
+/// ceiling in the same rounds was under it too.
+fn second_thread_verdict(ratio: f64, ceiling: f64) -> Verdict {
+    match (ratio >= SECOND_THREAD, ceiling >= SECOND_THREAD) {
+        (true, _) => Verdict::Met,
+        (false, true) => Verdict::Missed,
+        (false, false) => Verdict::OutOfReach,
+    }
 }
 
 /// Issue 17: "Spot at 4096² in ≤ 2.5 s and ≤ 30 B per texel".
@@ -223,7 +251,7 @@ fn delight_4096(bin: &Path, data: &Path, work: &Path) -> Result<Vec<Row>> {
             what: format!("delight Spot {n}², time"),
             measured: format!("{s:.2} s (median of {BIG_RUNS})"),
             bound: "≤ 2.5 s".into(),
-            met: s <= 2.5,
+            verdict: Verdict::of(s <= 2.5),
         },
         Row {
             what: format!("delight Spot {n}², peak memory"),
@@ -232,7 +260,7 @@ fn delight_4096(bin: &Path, data: &Path, work: &Path) -> Result<Vec<Row>> {
                 peak_kib as f64 / 1024.0
             ),
             bound: "≤ 30 B per texel".into(),
-            met: per_texel <= 30.0,
+            verdict: Verdict::of(per_texel <= 30.0),
         },
     ])
 }
@@ -291,13 +319,22 @@ fn median(values: &mut [f64]) -> f64 {
 }
 
 fn markdown(rows: &[Row]) -> String {
-    let met = rows.iter().filter(|r| r.met).count();
+    let count = |v: Verdict| rows.iter().filter(|r| r.verdict == v).count();
+    let out_of_reach = match count(Verdict::OutOfReach) {
+        0 => String::new(),
+        n => format!(" {n} of those missed were out of the machine's reach in their rounds."),
+    };
     let mut s = format!(
-        "# Speed targets (issue 17), whole processes on this machine\n\n{met} of {} met.\n\n| target | measured | bound | |\n|---|---|---|---|\n",
+        "# Speed targets (issue 17), whole processes on this machine\n\n{} of {} met.{out_of_reach}\n\n| target | measured | bound | |\n|---|---|---|---|\n",
+        count(Verdict::Met),
         rows.len()
     );
     for r in rows {
-        let verdict = if r.met { "met" } else { "**missed**" };
+        let verdict = match r.verdict {
+            Verdict::Met => "met",
+            Verdict::Missed => "**missed**",
+            Verdict::OutOfReach => "**missed**, the machine's ceiling under the bound",
+        };
         s += &format!("| {} | {} | {} | {verdict} |\n", r.what, r.measured, r.bound);
     }
     s
@@ -320,6 +357,27 @@ mod tests {
         assert!((0.3..0.5).contains(&seconds), "{seconds} s for two 0.3 s sleeps");
         assert!(side_by_side(&mut Command::new("true"), &mut Command::new("false")).is_err());
         assert!(side_by_side(&mut Command::new("false"), &mut Command::new("true")).is_err());
+    }
+
+    /// A gain under the bound is the program's miss only where the machine could give more.
+    #[test]
+    fn second_thread_out_of_reach_only_when_the_ceiling_is_under_the_bound_too() {
+        let check = |ratio, ceiling, expect| assert_eq!(second_thread_verdict(ratio, ceiling), expect);
+        check(1.70, 1.95, Verdict::Met);
+        check(1.75, 1.50, Verdict::Met);
+        check(1.69, 1.70, Verdict::Missed);
+        check(1.56, 1.51, Verdict::OutOfReach);
+    }
+
+    #[test]
+    fn the_summary_counts_each_verdict() {
+        let row = |verdict| Row { what: "w".into(), measured: "m".into(), bound: "b".into(), verdict };
+        let rows = [row(Verdict::Met), row(Verdict::Missed), row(Verdict::OutOfReach), row(Verdict::Met)];
+        let s = markdown(&rows);
+        assert!(s.contains("2 of 4 met. 1 of those missed were out of the machine's reach"), "{s}");
+        assert_eq!(s.matches("| met |").count(), 2, "{s}");
+        assert_eq!(s.matches("**missed**").count(), 2, "{s}");
+        assert!(!markdown(&rows[..2]).contains("reach"));
     }
 
     #[test]
