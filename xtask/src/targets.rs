@@ -322,7 +322,7 @@ fn markdown(rows: &[Row]) -> String {
     let count = |v: Verdict| rows.iter().filter(|r| r.verdict == v).count();
     let out_of_reach = match count(Verdict::OutOfReach) {
         0 => String::new(),
-        n => format!(" {n} of those missed were out of the machine's reach in their rounds."),
+        n => format!(" {n} missed with the machine's ceiling under the bound: out of its reach."),
     };
     let mut s = format!(
         "# Speed targets (issue 17), whole processes on this machine\n\n{} of {} met.{out_of_reach}\n\n| target | measured | bound | |\n|---|---|---|---|\n",
@@ -374,7 +374,7 @@ mod tests {
         let row = |verdict| Row { what: "w".into(), measured: "m".into(), bound: "b".into(), verdict };
         let rows = [row(Verdict::Met), row(Verdict::Missed), row(Verdict::OutOfReach), row(Verdict::Met)];
         let s = markdown(&rows);
-        assert!(s.contains("2 of 4 met. 1 of those missed were out of the machine's reach"), "{s}");
+        assert!(s.contains("2 of 4 met. 1 missed with the machine's ceiling under the bound"), "{s}");
         assert_eq!(s.matches("| met |").count(), 2, "{s}");
         assert_eq!(s.matches("**missed**").count(), 2, "{s}");
         assert!(!markdown(&rows[..2]).contains("reach"));
