@@ -290,20 +290,23 @@ impl RowLight {
     /// luminance summed in four f64 lanes, so that the loop vectorises, and scaled once.
     pub(crate) fn latlong(row: &[Rgb<f32>], omega: f64) -> RowLight {
         let mut lanes = [0.0f64; 4];
-        let mut brightest = f32::NEG_INFINITY;
+        // Each lane keeps its own brightest too: one running maximum over the row is a chain
+        // of dependent compares, which held the loop to one pixel per compare's latency.
+        let mut brightest = [f32::NEG_INFINITY; 4];
         let (chunks, rest) = row.as_chunks::<4>();
         for chunk in chunks {
-            for (lane, l) in lanes.iter_mut().zip(chunk) {
+            for ((lane, top), l) in lanes.iter_mut().zip(&mut brightest).zip(chunk) {
                 let lum = luminance(*l);
                 *lane += lum.max(0.0) as f64;
-                brightest = brightest.max(lum);
+                *top = top.max(lum);
             }
         }
         for l in rest {
             let lum = luminance(*l);
             lanes[0] += lum.max(0.0) as f64;
-            brightest = brightest.max(lum);
+            brightest[0] = brightest[0].max(lum);
         }
+        let brightest = brightest.into_iter().fold(f32::NEG_INFINITY, f32::max);
         let sum = (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]);
         RowLight { power: sum * omega, omega: omega * row.len() as f64, brightest: brightest as f64 }
     }
@@ -577,5 +580,32 @@ impl HybridIrradiance {
     /// E/π before clamping.
     pub fn eval_unclamped(&self, n: Direction) -> Rgb<f64> {
         self.unclamped_block(&[n])[0]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// A lat-long row's light, summed in lanes, is the plain sum and maximum over its
+        /// pixels: the brightest wherever it falls, in a lane or in the pixels past the last four.
+        #[test]
+        fn a_latlong_row_has_its_pixels_light_and_brightest(
+            row in prop::collection::vec(prop::array::uniform3(-0.5f32..4.0), 1..23),
+            sun in 0usize..23,
+        ) {
+            let mut row = row;
+            let at = sun % row.len();
+            row[at] = [50.0, 60.0, 70.0];
+            let omega = 0.003;
+            let light = RowLight::latlong(&row, omega);
+            let lum = |l: &Rgb<f32>| 0.2126 * l[0] as f64 + 0.7152 * l[1] as f64 + 0.0722 * l[2] as f64;
+            let power: f64 = row.iter().map(|l| lum(l).max(0.0) * omega).sum();
+            prop_assert_eq!(light.brightest, luminance(row[at]) as f64);
+            prop_assert!((light.power - power).abs() <= 1e-6 * power, "{} against {}", light.power, power);
+            prop_assert_eq!(light.omega, omega * row.len() as f64);
+        }
     }
 }
