@@ -388,6 +388,33 @@ fn estimate_off_skips_the_reference_and_the_report_says_there_is_no_estimate() {
     assert!(r["timings_ms"]["prefilter"].as_f64().is_some());
 }
 
+/// A reader that has gone before the run prints (`relume probe info sky.exr | head -1` once
+/// head has its line) ends the run quietly and with success, as for `cat` or `rg`: no panic.
+#[test]
+fn a_closed_stdout_ends_the_run_quietly() {
+    let dir = scratch("closed-stdout");
+    let src = dir.join("sky.pfm");
+    write(&src, &HdrImage::filled(64, 32, [1.0, 2.0, 3.0]));
+    let cases: [&[&str]; 3] = [
+        &["probe", "info", s(&src)],
+        &["probe", "info", s(&src), "--json"],
+        &["prefilter", s(&src), "--method", "sh"],
+    ];
+    for args in cases {
+        // A pipe whose reading end is closed before the run starts: every write to it fails.
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_relume"))
+            .args(args)
+            .stdout(writer)
+            .stderr(std::process::Stdio::piped())
+            .output()
+            .unwrap();
+        let err = stderr(&o);
+        assert!(o.status.success() && !err.contains("panicked"), "{args:?}: {:?}, {err}", o.status);
+    }
+}
+
 #[test]
 fn prefilter_writes_ramamoorthi_hanrahan_sh_json() {
     let dir = scratch("prefilter-sh");

@@ -42,6 +42,10 @@ fn main() {
         Command::Demo(a) => demo::run(&a),
     };
     if let Err(e) = result {
+        // stdout's reader stopped early (`| head`): what it asked for, not a failure.
+        if report::is_broken_pipe(&e) {
+            return;
+        }
         match advice::for_error(&e) {
             Some(hint) => eprintln!("relume: error: {e:#}; {hint}"),
             None => eprintln!("relume: error: {e:#}"),

@@ -16,6 +16,22 @@ pub fn is_png(path: &Path) -> bool {
     relume_probe::io::Format::from_extension(path) == Some(relume_probe::io::Format::Png)
 }
 
+/// Writes `text` to stdout, returning the error `println!` would panic on. A reader that stops
+/// early (`| head`) closes the pipe: [`is_broken_pipe`] tells `main` to end quietly then.
+pub fn print(text: &str) -> std::io::Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())?;
+    out.flush()
+}
+
+/// Whether `error` is stdout's reader having gone: not the run's failure, as for `cat` or `rg`.
+pub fn is_broken_pipe(error: &anyhow::Error) -> bool {
+    error.chain().any(|e| {
+        e.downcast_ref::<std::io::Error>().is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
+    })
+}
+
 /// Prints warnings on stderr, one line each.
 pub fn show_warnings(warnings: &[String]) {
     for w in warnings {

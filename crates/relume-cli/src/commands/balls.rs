@@ -12,6 +12,7 @@ use serde::Serialize;
 use crate::args::{FindBallArgs, MergeBallsArgs};
 use crate::inputs;
 use crate::outputs::{Kind, Outputs};
+use crate::report::print;
 use crate::values::Crop;
 
 /// `relume probe find-ball --json`.
@@ -51,19 +52,20 @@ pub fn find(args: &FindBallArgs) -> Result<()> {
         rim_points: found.points,
     };
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
-        return Ok(());
+        return Ok(print(&format!("{}\n", serde_json::to_string_pretty(&report)?))?);
     }
-    println!("file:        {}", report.file);
-    println!("centre:      {:.2}, {:.2} (pixels from the top-left corner)", c.x, c.y);
-    println!("radius:      {:.2}", c.radius);
-    println!("ball crop:   --ball-crop {}", report.ball_crop);
-    println!(
-        "rim:         {:.0}% of it seen as an edge, {} points fitted",
-        100.0 * found.support,
-        found.points
-    );
-    Ok(())
+    let lines = [
+        format!("file:        {}", report.file),
+        format!("centre:      {:.2}, {:.2} (pixels from the top-left corner)", c.x, c.y),
+        format!("radius:      {:.2}", c.radius),
+        format!("ball crop:   --ball-crop {}", report.ball_crop),
+        format!(
+            "rim:         {:.0}% of it seen as an edge, {} points fitted",
+            100.0 * found.support,
+            found.points
+        ),
+    ];
+    Ok(print(&(lines.join("\n") + "\n"))?)
 }
 
 /// `relume probe merge-balls --report`.

@@ -12,7 +12,7 @@ use crate::inputs::{self, BadPixelPolicy, LoadedProbe};
 use crate::memory;
 use crate::outputs::{Kind, Outputs};
 use crate::preview;
-use crate::report::show_warnings;
+use crate::report::{print, show_warnings};
 
 /// The primaries a file declares.
 #[derive(Serialize)]
@@ -89,36 +89,42 @@ pub fn info(args: &InfoArgs) -> Result<()> {
     show_warnings(&warnings);
     let r = info_report(args, &input, warnings);
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&r)?);
-        return Ok(());
+        return Ok(print(&format!("{}\n", serde_json::to_string_pretty(&r)?))?);
     }
+    Ok(print(&info_text(&r))?)
+}
+
+/// `probe info`'s lines for a reader.
+fn info_text(r: &InfoReport) -> String {
     let f = |v: [f64; 3]| format!("{:.6e} {:.6e} {:.6e}", v[0], v[1], v[2]);
     let d = r.brightest_direction;
-    println!("file:        {}", r.file);
-    println!("format:      {}", r.format);
-    println!("mapping:     {}", r.mapping);
-    println!("size:        {}x{}, 3 channels, {} valid pixels", r.width, r.height, r.valid_pixels);
-    println!("min:         {}", f(r.min));
-    println!("max:         {}", f(r.max));
-    println!("mean:        {}", f(r.mean));
-    println!("power:       {}  (∫L dΩ, W/m² per channel unit)", f(r.power));
-    println!("brightest:   ({:.4}, {:.4}, {:.4})", d[0], d[1], d[2]);
-    println!("bad pixels:  {} NaN, {} Inf, {} negative", r.nan, r.inf, r.negative);
+    let mut lines = vec![
+        format!("file:        {}", r.file),
+        format!("format:      {}", r.format),
+        format!("mapping:     {}", r.mapping),
+        format!("size:        {}x{}, 3 channels, {} valid pixels", r.width, r.height, r.valid_pixels),
+        format!("min:         {}", f(r.min)),
+        format!("max:         {}", f(r.max)),
+        format!("mean:        {}", f(r.mean)),
+        format!("power:       {}  (∫L dΩ, W/m² per channel unit)", f(r.power)),
+        format!("brightest:   ({:.4}, {:.4}, {:.4})", d[0], d[1], d[2]),
+        format!("bad pixels:  {} NaN, {} Inf, {} negative", r.nan, r.inf, r.negative),
+    ];
     if r.negative > 0 {
         let s = r.negative_share.map(|v| 100.0 * v);
-        println!(
+        lines.push(format!(
             "negatives:   the most negative {:.4e}; {:.4}% {:.4}% {:.4}% of the power (R G B)",
             r.most_negative, s[0], s[1], s[2]
-        );
+        ));
     }
     if let Some(c) = &r.chromaticities {
         let which = if c.rec709 { " (Rec.709)" } else { " (not Rec.709)" };
-        println!(
+        lines.push(format!(
             "primaries:   red {:?} green {:?} blue {:?} white {:?}{which}",
             c.red, c.green, c.blue, c.white
-        );
+        ));
     }
-    Ok(())
+    lines.join("\n") + "\n"
 }
 
 /// What converting needs at its peak: the decoded input and the resampled output.

@@ -448,44 +448,47 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     outputs.commit()?;
     let methods = (choice_a.chosen.method.label(), choice_b.chosen.method.label());
     let total = report.timings_ms.get("total").unwrap_or(0.0);
-    print_summary(out, &ball_capture, (&methods.0, &methods.1), &errors, (solution.scale, total));
-    Ok(())
+    let summary = summary(out, &ball_capture, (&methods.0, &methods.1), &errors, (solution.scale, total));
+    Ok(crate::report::print(&summary)?)
 }
 
-/// The demo's lines on stdout: what it wrote and how close each stage came to its truth.
-fn print_summary(
+/// The demo's lines for stdout: what it wrote and how close each stage came to its truth.
+fn summary(
     out: &Path,
     ball: &bracket::BallCapture,
     (method_a, method_b): (&str, &str),
     errors: &Errors,
     (scale, total_ms): (f32, f64),
-) {
-    println!("relume demo: wrote {}/", out.display());
-    println!(
-        "  the mirror ball shot at {} exposures {} stops apart and merged with a recovered response: {:.2}% mean error, {} pixels clipped in every shot",
-        ball.photos,
-        ball.stops_apart,
-        100.0 * ball.merge_error,
-        ball.clipped_pixels
-    );
-    println!(
-        "  delit from a mirror ball with {method_a}: albedo error {:.2}% mean, {:.2}% p95 with shadows and interreflection ({:.2}% and {:.2}% with shadows only, {:.2}% and {:.2}% with neither); exposure {:.3} recovered as {:.3}",
-        100.0 * errors.mean,
-        100.0 * errors.p95,
-        100.0 * errors.shadowed.0,
-        100.0 * errors.shadowed.1,
-        100.0 * errors.paper.0,
-        100.0 * errors.paper.1,
-        EXPOSURE,
-        1.0 / scale
-    );
-    println!(
-        "  relit under the studio with {method_b}: view error {:.2}% mean against the ground truth",
-        100.0 * errors.view
-    );
-    println!(
-        "  panel.png: raw capture | relit without visibility | with it | ground truth; report.json; session/ for the README's walkthrough; {total_ms:.0} ms in all"
-    );
+) -> String {
+    let lines = [
+        format!("relume demo: wrote {}/", out.display()),
+        format!(
+            "  the mirror ball shot at {} exposures {} stops apart and merged with a recovered response: {:.2}% mean error, {} pixels clipped in every shot",
+            ball.photos,
+            ball.stops_apart,
+            100.0 * ball.merge_error,
+            ball.clipped_pixels
+        ),
+        format!(
+            "  delit from a mirror ball with {method_a}: albedo error {:.2}% mean, {:.2}% p95 with shadows and interreflection ({:.2}% and {:.2}% with shadows only, {:.2}% and {:.2}% with neither); exposure {:.3} recovered as {:.3}",
+            100.0 * errors.mean,
+            100.0 * errors.p95,
+            100.0 * errors.shadowed.0,
+            100.0 * errors.shadowed.1,
+            100.0 * errors.paper.0,
+            100.0 * errors.paper.1,
+            EXPOSURE,
+            1.0 / scale
+        ),
+        format!(
+            "  relit under the studio with {method_b}: view error {:.2}% mean against the ground truth",
+            100.0 * errors.view
+        ),
+        format!(
+            "  panel.png: raw capture | relit without visibility | with it | ground truth; report.json; session/ for the README's walkthrough; {total_ms:.0} ms in all"
+        ),
+    ];
+    lines.join("\n") + "\n"
 }
 
 /// What the demo measured against its own truth.
