@@ -287,6 +287,20 @@ fn the_output_never_overwrites_the_input() {
     let o = relume(&["probe", "convert", s(&path), "-o", s(&sneaky), "--to", "latlong"]);
     assert_fails(&o, "probe.exr", "overwrite");
     assert_eq!(std::fs::read(&path).unwrap(), before);
+    // Read through a symlink, the input is its target: the output renamed over it would go.
+    #[cfg(unix)]
+    {
+        let link = dir.join("link.exr");
+        std::os::unix::fs::symlink(&path, &link).unwrap();
+        let o = relume(&["probe", "convert", s(&link), "-o", s(&path), "--to", "latlong"]);
+        assert_fails(&o, "probe.exr", "overwrite");
+        assert_eq!(std::fs::read(&path).unwrap(), before);
+    }
+    // A folder named as the output is refused before any work, with its name.
+    let folder = dir.join("folder.exr");
+    std::fs::create_dir(&folder).unwrap();
+    let o = relume(&["probe", "convert", s(&path), "-o", s(&folder), "--to", "latlong"]);
+    assert_fails(&o, "folder.exr", "is a folder");
 }
 
 #[test]

@@ -46,8 +46,13 @@ pub struct Outputs {
     staged: Mutex<Vec<usize>>,
 }
 
-/// A path made absolute through its folder, so that `./a.exr` and `a.exr` compare equal.
+/// A path made absolute through its folder, so that `./a.exr` and `a.exr` compare equal; a file
+/// that exists is resolved whole, so that a symlink names its target. An output renamed over a
+/// symlinked input's target would replace the input.
 fn canonical(p: &Path) -> Option<PathBuf> {
+    if let Ok(resolved) = p.canonicalize() {
+        return Some(resolved);
+    }
     let parent = match p.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.canonicalize().ok()?,
         _ => std::env::current_dir().ok()?,
@@ -207,6 +212,9 @@ impl Outputs {
         let inputs: Vec<Option<PathBuf>> = inputs.iter().map(|p| canonical(p)).collect();
         let mut seen: Vec<PathBuf> = Vec::new();
         for &(path, kind) in outputs {
+            if path.is_dir() {
+                bail!("{}: is a folder; name a file in it", path.display());
+            }
             if kind == Kind::Image {
                 io::output_format(path)?;
             }
