@@ -250,6 +250,27 @@ fn malformed_files_are_clear_errors() {
     assert_fails(&relume(&["probe", "info", s(&dir.join("missing.exr"))]), "missing.exr", "No such file");
 }
 
+/// A probe piped in (`cat sky.hdr | relume probe info /dev/stdin`) is refused by name: its
+/// header would be read and gone before its body, which then looked like no format at all.
+#[cfg(unix)]
+#[test]
+fn a_piped_probe_is_refused_by_name() {
+    use std::io::Write;
+    let dir = scratch("piped");
+    let src = dir.join("sky.pfm");
+    write(&src, &HdrImage::filled(64, 32, [1.0; 3]));
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_relume"))
+        .args(["probe", "info", "/dev/stdin"])
+        .stdin(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The run may refuse before it reads: a write that finds the pipe closed is no failure here.
+    let _ = child.stdin.take().unwrap().write_all(&std::fs::read(&src).unwrap());
+    let o = child.wait_with_output().unwrap();
+    assert_fails(&o, "/dev/stdin", "is a pipe");
+}
+
 #[test]
 fn shapes_that_do_not_fit_the_mapping_are_refused() {
     let dir = scratch("aspect");

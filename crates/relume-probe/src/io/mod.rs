@@ -221,6 +221,13 @@ pub fn read_dimensions(path: &Path) -> Result<(Format, u64, u64)> {
     }
     let mut prefix = Vec::with_capacity(HEADER_PREFIX);
     let file = File::open(path).map_err(|e| Error::io(path, &e))?;
+    // A pipe gives its bytes once: the header read here would be gone when the body is read.
+    if file.metadata().is_ok_and(|m| !m.is_file()) {
+        return Err(Error::not_supported(
+            &what,
+            "is a pipe or a device, not a file: its header is read before its body; save it to a file",
+        ));
+    }
     std::io::Read::read_to_end(&mut std::io::Read::take(file, HEADER_PREFIX as u64), &mut prefix)
         .map_err(|e| Error::io(path, &e))?;
     if prefix.is_empty() {
