@@ -16,12 +16,14 @@ pub fn is_png(path: &Path) -> bool {
     relume_probe::io::Format::from_extension(path) == Some(relume_probe::io::Format::Png)
 }
 
-/// Writes `text` to stdout, returning the error `println!` would panic on. A reader that stops
-/// early (`| head`) closes the pipe: [`is_broken_pipe`] tells `main` to end quietly then.
+/// Writes `text` and a line end to stdout, returning the error `println!` would panic on. A
+/// reader that stops early (`| head`) closes the pipe: [`is_broken_pipe`] tells `main` to end
+/// quietly then.
 pub fn print(text: &str) -> std::io::Result<()> {
     use std::io::Write;
     let mut out = std::io::stdout().lock();
     out.write_all(text.as_bytes())?;
+    out.write_all(b"\n")?;
     out.flush()
 }
 

@@ -52,7 +52,7 @@ pub fn find(args: &FindBallArgs) -> Result<()> {
         rim_points: found.points,
     };
     if args.json {
-        return Ok(print(&format!("{}\n", serde_json::to_string_pretty(&report)?))?);
+        return Ok(print(&serde_json::to_string_pretty(&report)?)?);
     }
     let lines = [
         format!("file:        {}", report.file),
@@ -65,7 +65,7 @@ pub fn find(args: &FindBallArgs) -> Result<()> {
             found.points
         ),
     ];
-    Ok(print(&(lines.join("\n") + "\n"))?)
+    Ok(print(&lines.join("\n"))?)
 }
 
 /// `relume probe merge-balls --report`.

@@ -183,7 +183,7 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
     match &args.report.report {
         Some(path) => outputs.write_json(path, &report)?,
         None if args.output.is_none() && args.sh_json.is_none() => {
-            crate::report::print(&format!("{}\n", serde_json::to_string_pretty(&report)?))?
+            crate::report::print(&serde_json::to_string_pretty(&report)?)?
         }
         None => {}
     }

@@ -89,7 +89,7 @@ pub fn info(args: &InfoArgs) -> Result<()> {
     show_warnings(&warnings);
     let r = info_report(args, &input, warnings);
     if args.json {
-        return Ok(print(&format!("{}\n", serde_json::to_string_pretty(&r)?))?);
+        return Ok(print(&serde_json::to_string_pretty(&r)?)?);
     }
     Ok(print(&info_text(&r))?)
 }
@@ -124,7 +124,7 @@ fn info_text(r: &InfoReport) -> String {
             c.red, c.green, c.blue, c.white
         ));
     }
-    lines.join("\n") + "\n"
+    lines.join("\n")
 }
 
 /// What converting needs at its peak: the decoded input and the resampled output.

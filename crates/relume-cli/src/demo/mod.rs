@@ -488,7 +488,7 @@ fn summary(
             "  panel.png: raw capture | relit without visibility | with it | ground truth; report.json; session/ for the README's walkthrough; {total_ms:.0} ms in all"
         ),
     ];
-    lines.join("\n") + "\n"
+    lines.join("\n")
 }
 
 /// What the demo measured against its own truth.
