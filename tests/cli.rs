@@ -450,6 +450,28 @@ fn a_closed_stdout_ends_the_run_quietly() {
     }
 }
 
+/// A stderr whose reader has gone (`2>&1 | head -1`, once head has its line) loses the
+/// messages but not the work: the run writes its outputs and succeeds.
+#[test]
+fn a_closed_stderr_loses_the_messages_and_not_the_outputs() {
+    let dir = scratch("closed-stderr");
+    let src = dir.join("sky.pfm");
+    // A negative pixel holding over 0.1% of the power: a warning before any output is written.
+    let mut sky = HdrImage::filled(64, 32, [1.0; 3]);
+    sky.set(3, 5, [-20.0; 3]);
+    write(&src, &sky);
+    let out = dir.join("irr.exr");
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_relume"))
+        .args(["prefilter", s(&src), "--method", "sh", "-o", s(&out)])
+        .stderr(writer)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{:?}", o.status);
+    assert!(out.is_file(), "no output written");
+}
+
 #[test]
 fn prefilter_writes_ramamoorthi_hanrahan_sh_json() {
     let dir = scratch("prefilter-sh");

@@ -2,6 +2,15 @@
 //! progress, and turns library errors into one clear message, with advice about the flag that
 //! changes the outcome, and a non-zero exit.
 
+/// `eprintln!` that cannot panic. A message to a stderr whose reader has gone (`2>&1 | head`)
+/// is dropped, and the run goes on to write its outputs: they, not the messages, are its work.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
+
 mod advice;
 mod args;
 mod commands;
@@ -47,8 +56,8 @@ fn main() {
             return;
         }
         match advice::for_error(&e) {
-            Some(hint) => eprintln!("relume: error: {e:#}; {hint}"),
-            None => eprintln!("relume: error: {e:#}"),
+            Some(hint) => say!("relume: error: {e:#}; {hint}"),
+            None => say!("relume: error: {e:#}"),
         }
         std::process::exit(1);
     }

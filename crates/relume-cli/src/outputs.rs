@@ -79,7 +79,7 @@ pub fn abandon(status: i32) -> ! {
             let _ = std::fs::remove_dir(&f);
         }
     }
-    eprintln!("relume: interrupted; this run's temporary files are removed");
+    say!("relume: interrupted; this run's temporary files are removed");
     std::process::exit(status)
 }
 

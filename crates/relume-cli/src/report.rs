@@ -37,7 +37,7 @@ pub fn is_broken_pipe(error: &anyhow::Error) -> bool {
 /// Prints warnings on stderr, one line each.
 pub fn show_warnings(warnings: &[String]) {
     for w in warnings {
-        eprintln!("relume: warning: {w}");
+        say!("relume: warning: {w}");
     }
 }
 

@@ -151,7 +151,7 @@ fn balls_report(args: &MergeBallsArgs, width: usize, merged: &MergedBalls) -> Me
 
 fn print_merge(r: &MergeBallsReport) {
     let angle = if r.refined { format!("{:.2}° (refined)", r.angle) } else { format!("{:.2}°", r.angle) };
-    eprintln!(
+    say!(
         "relume: wrote {} (lat-long {}x{}); views {angle} apart, weighted {:.0}% A, {:.0}% B; they differ by {:.1}% at the median",
         r.output,
         r.width,
@@ -161,8 +161,8 @@ fn print_merge(r: &MergeBallsReport) {
         100.0 * r.median_difference
     );
     if let Some(t) = r.disagreement_toward {
-        eprintln!(
-            "warning: the views disagree by more than {:.0}% over {:.1}% of the sphere, centred toward ({:.2}, {:.2}, {:.2}): a person, a moved object, or a wrong --angle (--refine-angle searches for it)",
+        say!(
+            "relume: warning: the views disagree by more than {:.0}% over {:.1}% of the sphere, centred toward ({:.2}, {:.2}, {:.2}): a person, a moved object, or a wrong --angle (--refine-angle searches for it)",
             100.0 * r.disagreement_threshold,
             100.0 * r.disagreement_share,
             t[0],

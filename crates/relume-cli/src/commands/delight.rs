@@ -396,10 +396,10 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     warnings.extend(shadows.iter().flat_map(|s| visibility::warnings(&s.report)));
     show_warnings(&warnings);
     if let Some(s) = &shadows {
-        eprintln!("relume: visibility: {}", s.report.verdict);
+        say!("relume: visibility: {}", s.report.verdict);
     }
     if let Some(r) = &interreflection {
-        eprintln!("relume: interreflection: {}", r.verdict);
+        say!("relume: interreflection: {}", r.verdict);
     }
     print_summary(args, &selection, &solution);
     if let Some(path) = &args.report.report {
@@ -427,7 +427,7 @@ fn print_summary(args: &DelightArgs, selection: &Selection, solution: &Solution)
     } else {
         String::new()
     };
-    eprintln!(
+    say!(
         "relume: {} ({}); {} of {} texels valid, {} filled; albedo mean {:.3} {:.3} {:.3}{calibrated} -> {}",
         selection.method.label(),
         crate::report::error_phrase(selection),

@@ -260,7 +260,7 @@ fn print_summary(args: &HdrMergeArgs, report: &MergeReport, merged: &Merged) {
         relume_capture::response::Origin::Srgb => "sRGB".into(),
         relume_capture::response::Origin::Linear => "linear".into(),
     };
-    eprintln!(
+    say!(
         "relume: wrote {} ({}x{}) from {} photos; response {response}; aligned to {} (shifts {}); {} pixels clipped in every photo, {} black",
         args.output.display(),
         report.width,

@@ -164,7 +164,7 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
     let timings = stages.finish();
     show_warnings(&warnings);
     let rms = selection.error.as_ref().map(|e| format!(" (rms {:.4})", e.stats.rel_rms)).unwrap_or_default();
-    eprintln!(
+    say!(
         "relume: {} — {}{rms} in {:.1} ms",
         selection.method.label(),
         crate::report::error_phrase(&selection),

@@ -192,7 +192,7 @@ pub fn convert(args: &ConvertArgs) -> Result<()> {
     } else {
         String::new()
     };
-    eprintln!(
+    say!(
         "relume: wrote {} ({} {w}x{h}); power {:.4e} -> {:.4e} (green, {:+.3}%){shown}",
         args.output.display(),
         to.name(),

@@ -127,7 +127,7 @@ pub fn run(args: &RasterArgs) -> Result<()> {
     outputs.write_json(&out.join("report.json"), &report)?;
     outputs.commit()?;
     show_warnings(&warnings);
-    eprintln!(
+    say!(
         "relume: {} triangles, {} texels covered, {} overlapping, {} degenerate triangles skipped -> {}",
         s.triangles,
         s.texels_covered,

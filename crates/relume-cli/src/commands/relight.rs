@@ -147,12 +147,12 @@ pub fn run(args: &RelightArgs) -> Result<()> {
     warnings.extend(shadows.iter().flat_map(|s| visibility::warnings(&s.report)));
     show_warnings(&warnings);
     if let Some(s) = &shadows {
-        eprintln!("relume: visibility: {}", s.report.verdict);
+        say!("relume: visibility: {}", s.report.verdict);
     }
     if let Some(r) = &interreflection {
-        eprintln!("relume: interreflection: {}", r.verdict);
+        say!("relume: interreflection: {}", r.verdict);
     }
-    eprintln!(
+    say!(
         "relume: relit {}x{} under {} with {} ({}) -> {}",
         size.0,
         size.1,

@@ -133,7 +133,7 @@ fn shadowed(args: &RenderArgs, inputs: &Inputs, selection: Option<&Selection>) -
         (args.bounces.bounces, RELIT_GUTTER),
     )?;
     if let Some(r) = &bounced {
-        eprintln!("relume: interreflection: {}", r.verdict);
+        say!("relume: interreflection: {}", r.verdict);
     }
     Ok(Some((Some(relit), shadows.report, bounced)))
 }
@@ -394,7 +394,7 @@ struct RenderReport {
 /// The line a finished render prints.
 fn done(args: &RenderArgs, report: &RenderReport) {
     let eye = report.camera.eye;
-    eprintln!(
+    say!(
         "relume: rendered {}x{} at {} spp from ({:.2}, {:.2}, {:.2}) in {:.0} ms, exposure {:+.2} EV -> {}",
         report.width,
         report.height,

@@ -184,6 +184,6 @@ pub fn run(args: &VisibilityArgs) -> Result<()> {
     outputs.write_json(&args.output.join("report.json"), &report)?;
     outputs.commit()?;
     show_warnings(&warnings);
-    eprintln!("relume: {verdict}; mean ambient occlusion {mean_occlusion:.3} -> {}", args.output.display());
+    say!("relume: {verdict}; mean ambient occlusion {mean_occlusion:.3} -> {}", args.output.display());
     Ok(())
 }
