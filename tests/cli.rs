@@ -423,6 +423,14 @@ fn estimate_off_skips_the_reference_and_the_report_says_there_is_no_estimate() {
     assert!(r["timings_ms"]["prefilter"].as_f64().is_some());
 }
 
+/// A pipe whose reading end is closed before the run starts: every write to it fails, as when
+/// a reader such as `head` has gone, without depending on when it goes.
+fn closed_pipe() -> std::io::PipeWriter {
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    writer
+}
+
 /// A reader that has gone before the run prints (`relume probe info sky.exr | head -1` once
 /// head has its line) ends the run quietly and with success, as for `cat` or `rg`: no panic.
 #[test]
@@ -436,12 +444,9 @@ fn a_closed_stdout_ends_the_run_quietly() {
         &["prefilter", s(&src), "--method", "sh"],
     ];
     for args in cases {
-        // A pipe whose reading end is closed before the run starts: every write to it fails.
-        let (reader, writer) = std::io::pipe().unwrap();
-        drop(reader);
         let o = std::process::Command::new(env!("CARGO_BIN_EXE_relume"))
             .args(args)
-            .stdout(writer)
+            .stdout(closed_pipe())
             .stderr(std::process::Stdio::piped())
             .output()
             .unwrap();
@@ -461,11 +466,9 @@ fn a_closed_stderr_loses_the_messages_and_not_the_outputs() {
     sky.set(3, 5, [-20.0; 3]);
     write(&src, &sky);
     let out = dir.join("irr.exr");
-    let (reader, writer) = std::io::pipe().unwrap();
-    drop(reader);
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_relume"))
         .args(["prefilter", s(&src), "--method", "sh", "-o", s(&out)])
-        .stderr(writer)
+        .stderr(closed_pipe())
         .output()
         .unwrap();
     assert!(o.status.success(), "{:?}", o.status);
