@@ -324,6 +324,58 @@ fn the_output_never_overwrites_the_input() {
     assert_fails(&o, "folder.exr", "is a folder");
 }
 
+/// An output that is not a plain file is written into, never renamed over, which would
+/// replace the node itself (as root, `--report /dev/null` replaced /dev/null with a file):
+/// a FIFO stays a FIFO and its reader gets the report; a link to stdout, which is what
+/// `/dev/stdout` is, stays a link and stdout gets the report; a link to a file stays and its
+/// target gets it. A socket is refused before any work.
+#[cfg(target_os = "linux")]
+#[test]
+fn an_output_that_is_not_a_plain_file_is_written_into_and_stays() {
+    use std::os::unix::fs::FileTypeExt;
+    let dir = scratch("streams");
+    let src = dir.join("sky.pfm");
+    write(&src, &HdrImage::filled(64, 32, [1.0, 2.0, 3.0]));
+    let prefilter = |map: &str, report: &Path| {
+        let (map, report) = (dir.join(map), s(report).to_owned());
+        std::process::Command::new(env!("CARGO_BIN_EXE_relume"))
+            .args(["prefilter", s(&src), "--method", "sh", "-o", s(&map), "--report", &report])
+            .output()
+            .unwrap()
+    };
+    let is_report = |text: &str| serde_json::from_str::<Value>(text).is_ok_and(|v| v["method"] == "sh");
+    let fifo = dir.join("fifo.json");
+    assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let mut cat =
+        std::process::Command::new("cat").arg(&fifo).stdout(std::process::Stdio::piped()).spawn().unwrap();
+    let o = prefilter("a.exr", &fifo);
+    // A run that renamed over the FIFO never opened it: its reader would wait for ever.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
+    while cat.try_wait().unwrap().is_none() && std::time::Instant::now() < deadline {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let _ = cat.kill();
+    let read = String::from_utf8(cat.wait_with_output().unwrap().stdout).unwrap();
+    assert!(o.status.success() && is_report(&read), "{}: {read:?}", stderr(&o));
+    assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo());
+    let to_stdout = dir.join("stdout.json");
+    std::os::unix::fs::symlink("/proc/self/fd/1", &to_stdout).unwrap();
+    let o = prefilter("b.exr", &to_stdout);
+    assert!(o.status.success() && is_report(&String::from_utf8_lossy(&o.stdout)), "{}", stderr(&o));
+    assert!(std::fs::symlink_metadata(&to_stdout).unwrap().file_type().is_symlink());
+    let (target, link) = (dir.join("target.json"), dir.join("link.json"));
+    std::fs::write(&target, "old").unwrap();
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    let o = prefilter("c.exr", &link);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+    assert!(is_report(&std::fs::read_to_string(&target).unwrap()));
+    let socket = dir.join("socket.json");
+    let _listener = std::os::unix::net::UnixListener::bind(&socket).unwrap();
+    assert_fails(&prefilter("d.exr", &socket), "socket.json", "is a socket");
+    assert!(!dir.join("d.exr").exists());
+}
+
 #[test]
 fn ball_crop_cuts_the_ball_out_of_a_photo() {
     let dir = scratch("crop");

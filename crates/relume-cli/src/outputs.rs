@@ -5,7 +5,9 @@
 //! writable; it removes stale temporary files of dead runs beside the outputs; and it takes an
 //! advisory lock on each output, so that a second run on the same outputs refuses, naming the
 //! first. Every write goes to a temporary file; [`Outputs::commit`] renames them all once all
-//! are written, and anything else — an error, a dropped set, Ctrl-C — removes them.
+//! are written, and anything else — an error, a dropped set, Ctrl-C — removes them. A symlink
+//! is written at its target, and a device or FIFO (`/dev/null`, `/dev/stdout`) is written
+//! into after the files, since a rename would replace the node itself.
 //!
 //! A crash (a power cut, SIGKILL) between two renames can leave some outputs new and some old;
 //! nothing else can, and the next run removes the temporary files the crash left.
@@ -17,7 +19,7 @@ use std::sync::Mutex;
 
 use anyhow::{Context, Result, bail};
 use relume_probe::HdrImage;
-use relume_probe::io::{self, WriteOptions};
+use relume_probe::io::{self, Destination, WriteOptions};
 
 /// Temporary files and lock files of runs in flight in this process, for the signal handler.
 static IN_FLIGHT: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
@@ -33,7 +35,9 @@ pub enum Kind {
 
 /// One planned output.
 struct Planned {
+    /// The path the user named, which messages name.
     path: PathBuf,
+    destination: Destination,
     temp: PathBuf,
 }
 
@@ -58,6 +62,18 @@ fn canonical(p: &Path) -> Option<PathBuf> {
         _ => std::env::current_dir().ok()?,
     };
     Some(parent.join(p.file_name()?))
+}
+
+/// Whether `path` is a Unix socket, which cannot be opened to write into.
+#[cfg(unix)]
+fn is_socket(path: &Path) -> bool {
+    use std::os::unix::fs::FileTypeExt;
+    std::fs::metadata(path).is_ok_and(|m| m.file_type().is_socket())
+}
+
+#[cfg(not(unix))]
+fn is_socket(_: &Path) -> bool {
+    false
 }
 
 /// The folder a path is in.
@@ -197,8 +213,16 @@ impl Outputs {
             plan.created.push(dir.to_path_buf());
         }
         plan.check(outputs, inputs)?;
-        // In path order, so that two runs on overlapping sets meet at the same first lock.
-        let mut order: Vec<PathBuf> = plan.planned.iter().map(|p| p.path.clone()).collect();
+        // In path order, so that two runs on overlapping sets meet at the same first lock. A
+        // stream takes none: its folder (/dev) is not one to write lock files in.
+        let mut order: Vec<PathBuf> = plan
+            .planned
+            .iter()
+            .filter_map(|p| match &p.destination {
+                Destination::File(target) => Some(target.clone()),
+                Destination::Stream => None,
+            })
+            .collect();
         order.sort();
         for path in order {
             let taken = lock(&path)?;
@@ -218,7 +242,17 @@ impl Outputs {
             if kind == Kind::Image {
                 io::output_format(path)?;
             }
-            check_folder(path)?;
+            if is_socket(path) {
+                bail!(
+                    "{}: is a socket, which takes no file; name a file, a device or a FIFO",
+                    path.display()
+                );
+            }
+            let destination = Destination::of(path);
+            if let Destination::File(target) = &destination {
+                check_folder(target)?;
+                remove_stale(target);
+            }
             let canon = canonical(path).unwrap_or_else(|| path.to_path_buf());
             if inputs.contains(&Some(canon.clone())) {
                 bail!("{}: the output would overwrite an input; choose another output path", path.display());
@@ -230,8 +264,8 @@ impl Outputs {
                 );
             }
             seen.push(canon);
-            remove_stale(path);
-            self.planned.push(Planned { path: path.to_path_buf(), temp: io::temp_path(path)? });
+            let temp = destination.temp_path(path)?;
+            self.planned.push(Planned { path: path.to_path_buf(), destination, temp });
         }
         Ok(())
     }
@@ -280,17 +314,37 @@ impl Outputs {
         })
     }
 
-    /// Renames every staged output into place. Outputs planned but never written are not
-    /// created.
+    /// Renames every staged file into place, then writes every staged stream. Outputs planned
+    /// but never written are not created.
     pub fn commit(self) -> Result<()> {
         let mut staged = self.staged.lock().unwrap_or_else(|p| p.into_inner());
+        let deliver = |p: &Planned| {
+            p.destination
+                .deliver(&p.temp, &p.path)
+                .with_context(|| format!("{}: cannot write", p.path.display()))
+        };
         // The renames hold the in-flight list, so that an interrupt waits for the whole set.
+        // Each output leaves the staged list once delivered; what a failure leaves there, the
+        // drop removes.
         let mut flight = in_flight();
-        while let Some(&k) = staged.first() {
+        let mut at = 0;
+        while let Some(&k) = staged.get(at) {
             let p = &self.planned[k];
-            std::fs::rename(&p.temp, &p.path)
-                .with_context(|| format!("{}: cannot write", p.path.display()))?;
+            if p.destination == Destination::Stream {
+                at += 1;
+                continue;
+            }
+            deliver(p)?;
             flight.retain(|f| f != &p.temp);
+            staged.remove(at);
+        }
+        drop(flight);
+        // Streams last, like what a run prints, and without the in-flight list: opening a FIFO
+        // waits for its reader, and an interrupt meanwhile must still remove the temporary
+        // files. A stream whose reader has gone leaves the files written.
+        while let Some(&k) = staged.first() {
+            deliver(&self.planned[k])?;
+            untrack(&self.planned[k].temp);
             staged.remove(0);
         }
         Ok(())

@@ -2,7 +2,7 @@
 //!
 //! Readers take the whole file into memory once and decode from the bytes, so every format
 //! reports truncation the same way. Writers go through [`write_atomically`], so a failed write
-//! never leaves a partial file behind.
+//! never leaves a partial file behind, and a device or FIFO is written into, not replaced.
 
 #[cfg(feature = "exr")]
 pub mod exr;
@@ -617,15 +617,81 @@ pub fn temp_owner(file_name: &str, name: &str) -> Option<u32> {
     pid.parse().ok()
 }
 
-/// Runs `write` on a temporary file beside `path`, then renames it into place. On any failure
-/// the temporary file is removed and `path` is left as it was; errors name `path`, not the
-/// temporary file.
+/// Where an output goes, and how its temporary file gets there.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Destination {
+    /// A file at this path: the output's own, or a symlink's target, so that the link stays.
+    /// Its temporary file, beside it, is renamed over it.
+    File(PathBuf),
+    /// A device, FIFO or socket (`/dev/null`, `/dev/stdout` on a pipe or a terminal): a
+    /// rename would replace the node itself, so its temporary file, in the system's temporary
+    /// folder, is copied into it.
+    Stream,
+}
+
+impl Destination {
+    /// Where the output `path` goes: an existing node that is neither a file nor a folder is
+    /// a stream; anything else is a file, at the end of its symlinks.
+    pub fn of(path: &Path) -> Destination {
+        match std::fs::metadata(path) {
+            Ok(m) if !m.is_file() && !m.is_dir() => Destination::Stream,
+            _ => Destination::File(resolved(path)),
+        }
+    }
+
+    /// The temporary file the output `path` is staged in: see [`temp_path`].
+    pub fn temp_path(&self, path: &Path) -> Result<PathBuf> {
+        match self {
+            Destination::File(target) => temp_path(target),
+            Destination::Stream => {
+                temp_path(&std::env::temp_dir().join(path.file_name().unwrap_or_default()))
+            }
+        }
+    }
+
+    /// Moves the staged `temp` into place for the output `path`: renamed over the file, or
+    /// copied into the stream and removed.
+    pub fn deliver(&self, temp: &Path, path: &Path) -> std::io::Result<()> {
+        match self {
+            Destination::File(target) => std::fs::rename(temp, target),
+            Destination::Stream => {
+                let mut to = std::fs::OpenOptions::new().write(true).open(path)?;
+                std::io::copy(&mut File::open(temp)?, &mut to)?;
+                to.flush()?;
+                std::fs::remove_file(temp)
+            }
+        }
+    }
+}
+
+/// `path` with its symlinks followed, to a target that need not exist yet: `/dev/stdout`
+/// redirected to a file is that file, and with stdout closed it is `/proc/self/fd/1`, whose
+/// folder takes no files.
+fn resolved(path: &Path) -> PathBuf {
+    let mut p = path.to_path_buf();
+    // As many links as Linux follows.
+    for _ in 0..40 {
+        match std::fs::read_link(&p) {
+            Ok(target) => {
+                let folder = p.parent().map(Path::to_path_buf).unwrap_or_default();
+                p = folder.join(target);
+            }
+            Err(_) => break,
+        }
+    }
+    p
+}
+
+/// Runs `write` on a temporary file, then moves it into place as its [`Destination`] says. On
+/// any failure the temporary file is removed and `path` is left as it was; errors name `path`,
+/// not the temporary file.
 pub fn write_atomically(
     path: &Path,
     write: impl FnOnce(&mut BufWriter<File>) -> Result<(), String>,
 ) -> Result<()> {
     let what = path.display().to_string();
-    let temp = temp_path(path)?;
+    let destination = Destination::of(path);
+    let temp = destination.temp_path(path)?;
     let file = File::create(&temp).map_err(|e| Error::io(path, &e))?;
     let mut out = BufWriter::new(file);
     let result = write(&mut out)
@@ -633,7 +699,7 @@ pub fn write_atomically(
         .and_then(|()| out.flush().map_err(|e| Error::io(path, &e)))
         .and_then(|()| out.get_ref().sync_all().map_err(|e| Error::io(path, &e)));
     drop(out);
-    match result.and_then(|()| std::fs::rename(&temp, path).map_err(|e| Error::io(path, &e))) {
+    match result.and_then(|()| destination.deliver(&temp, path).map_err(|e| Error::io(path, &e))) {
         Ok(()) => Ok(()),
         Err(e) => {
             let _ = std::fs::remove_file(&temp);
