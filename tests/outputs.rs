@@ -305,6 +305,36 @@ fn temporary_files_of_dead_processes_are_removed_and_live_ones_kept() {
     assert!(relit.exists() && !stale_lock.exists());
 }
 
+/// A name the file system takes is written, up to its 255 bytes: the temporary and lock
+/// files beside it carry the name's first 200 bytes (cut at a character), which once made
+/// theirs too long. A stale temporary file of such a name is still found and removed.
+#[test]
+fn an_output_named_near_the_file_name_limit_is_written() {
+    let dir = scratch("long-names");
+    let src = dir.join("sky.pfm");
+    write(&src, &HdrImage::filled(16, 8, [1.0; 3]));
+    let mut gone = Command::new("true").spawn().unwrap();
+    let dead = gone.id();
+    gone.wait().unwrap();
+    // 250 and 246 bytes with the extension; two bytes a character in the second.
+    for name in [format!("{}.exr", "a".repeat(246)), format!("{}.exr", "é".repeat(121))] {
+        let stem: String = name
+            .chars()
+            .scan(0, |n, c| {
+                *n += c.len_utf8();
+                (*n <= 200).then_some(c)
+            })
+            .collect();
+        let stale = dir.join(format!(".{stem}.tmp-{dead}-0"));
+        std::fs::write(&stale, b"left by a killed run").unwrap();
+        let out = dir.join(&name);
+        let o = relume(&["probe", "convert", s(&src), "--to", "latlong", "-o", s(&out)]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert_eq!(read(&out).width(), 16);
+        assert!(!stale.exists(), "the dead process's temporary file stayed");
+    }
+}
+
 /// The mean of an image's pixels, green channel.
 fn mean_green(path: &Path) -> f64 {
     let image = read(path);

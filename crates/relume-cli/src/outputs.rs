@@ -161,7 +161,7 @@ fn still_at(_: &File, path: &Path) -> bool {
 /// Takes the advisory lock of `path`: a `.NAME.lock` file beside it holding this process's id.
 fn lock(path: &Path) -> Result<(File, PathBuf)> {
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let lock_path = folder(path).join(format!(".{name}.lock"));
+    let lock_path = folder(path).join(format!(".{}.lock", io::temp_stem(&name)));
     loop {
         let mut file = std::fs::OpenOptions::new()
             .read(true)

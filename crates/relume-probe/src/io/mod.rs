@@ -596,7 +596,7 @@ pub fn preview(image: &HdrImage, exposure: f32, tonemap: Tonemap) -> HdrImage {
 static TEMP_COUNTER: AtomicUsize = AtomicUsize::new(0);
 
 /// The temporary file an output is written to before it is renamed into place:
-/// `.NAME.tmp-PID-N` in the output's folder, so that a stale one names its process.
+/// `.STEM.tmp-PID-N` in the output's folder, so that a stale one names its process.
 pub fn temp_path(path: &Path) -> Result<PathBuf> {
     let what = path.display().to_string();
     let dir = match path.parent() {
@@ -605,13 +605,27 @@ pub fn temp_path(path: &Path) -> Result<PathBuf> {
     };
     let name = path.file_name().ok_or_else(|| Error::invalid(&what, "output path has no file name"))?;
     let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
-    Ok(dir.join(format!(".{}.tmp-{}-{n}", name.to_string_lossy(), std::process::id())))
+    Ok(dir.join(format!(".{}.tmp-{}-{n}", temp_stem(&name.to_string_lossy()), std::process::id())))
 }
+
+/// The part of an output's file name that its temporary and lock files carry: the name, cut
+/// to [`TEMP_STEM`] bytes, so that theirs stay within the 255 bytes a file name may have.
+pub fn temp_stem(name: &str) -> &str {
+    let mut end = name.len().min(TEMP_STEM);
+    while !name.is_char_boundary(end) {
+        end -= 1;
+    }
+    &name[..end]
+}
+
+/// The most bytes of an output's name that [`temp_stem`] keeps: room for `.`, `.tmp-`, a
+/// process id and a counter.
+pub const TEMP_STEM: usize = 200;
 
 /// The process that made `file_name`, when it is a temporary file of the output `name` as
 /// [`temp_path`] names them.
 pub fn temp_owner(file_name: &str, name: &str) -> Option<u32> {
-    let rest = file_name.strip_prefix('.')?.strip_prefix(name)?.strip_prefix(".tmp-")?;
+    let rest = file_name.strip_prefix('.')?.strip_prefix(temp_stem(name))?.strip_prefix(".tmp-")?;
     let (pid, n) = rest.split_once('-')?;
     n.parse::<u64>().ok()?;
     pid.parse().ok()
