@@ -61,7 +61,11 @@ pub const TABLE_FACE: usize = 32;
 
 /// Every method `auto` considers for a probe whose reference is exact quadrature at
 /// `reference_level`: exact quadrature and its tables at the reference's level and the two
-/// coarser ones, so that a 4k probe gets the same angular resolutions as a 1k one.
+/// coarser ones, so that a 4k probe gets the same angular resolutions as a 1k one; and
+/// quadrature over every pixel, with the split as well where that is the reference itself (a
+/// probe under 2^16 pixels). On a small probe that is the cheapest way to meet any tolerance:
+/// without it, a 64 × 32 probe went to Monte Carlo at 4096 samples, 3.5 s for a 128 × 64 map,
+/// where quadrature over its 2048 pixels takes milliseconds.
 pub fn candidates(reference_level: u32) -> Vec<Method> {
     let (finer, coarser) = (reference_level + 1, reference_level + 2);
     let mut out = Vec::new();
@@ -92,8 +96,12 @@ pub fn candidates(reference_level: u32) -> Vec<Method> {
     for level in [reference_level, reference_level.saturating_sub(1)] {
         out.push(Method::Table { level, face: 64 });
     }
-    for level in [coarser, finer] {
+    for level in [coarser, finer, 0] {
         out.push(Method::Exact { level });
+    }
+    if reference_level == 0 {
+        let remainder = Remainder::Exact(0);
+        out.push(Method::Hybrid(HybridParams { remainder, ..HybridParams::default() }));
     }
     out
 }
@@ -353,6 +361,9 @@ pub fn choose(
     let reference_seconds = t0.elapsed().as_secs_f64() - read_seconds;
     let mut tried = Vec::new();
     let mut best: Option<(Trial, Box<dyn Irradiance>)> = None;
+    // Exact quadrature over every pixel, where it was tried and missed: the fallback, kept
+    // rather than built twice (a 4k probe's takes 400 MiB and seconds).
+    let mut every_pixel: Option<(Trial, Box<dyn Irradiance>)> = None;
     let mut terminators = None;
     // Candidates come cheapest first, so the first that meets the tolerance wins.
     for method in plan(probe, !shared.split.sources.is_empty(), expected_normals) {
@@ -378,10 +389,14 @@ pub fn choose(
             best = Some((trial, irradiance));
             break;
         }
+        if trial.method == (Method::Exact { level: 0 }) {
+            every_pixel = Some((trial, irradiance));
+        }
     }
-    let (chosen, irradiance, meets_tolerance) = match best {
-        Some((trial, irradiance)) => (trial, irradiance, true),
-        None => {
+    let (chosen, irradiance, meets_tolerance) = match (best, every_pixel) {
+        (Some((trial, irradiance)), _) => (trial, irradiance, true),
+        (None, Some((trial, irradiance))) => (trial, irradiance, false),
+        (None, None) => {
             let t = Instant::now();
             let irradiance: Box<dyn Irradiance> = Box::new(ExactIrradiance::new(probe, 0)?);
             let build_seconds = t.elapsed().as_secs_f64();
@@ -530,9 +545,14 @@ mod tests {
 
     /// A lat-long sky with a sun the split takes out.
     fn sunny() -> Probe {
-        let g = Geometry::new(Mapping::LatLong, 128, 64).unwrap();
+        sunny_of(128)
+    }
+
+    /// [`sunny`], `width` pixels across.
+    fn sunny_of(width: usize) -> Probe {
+        let g = Geometry::new(Mapping::LatLong, width, width / 2).unwrap();
         let sun = glam::Vec3::new(0.3, 0.8, -0.5).normalize();
-        let image = HdrImage::from_fn(128, 64, |x, y| {
+        let image = HdrImage::from_fn(width, width / 2, |x, y| {
             let d = g.pixel_direction(x, y).unwrap().vec();
             let s = if d.angle_between(sun) < 0.06 { 5000.0 } else { 0.0 };
             [0.2 + 0.5 * d.y.max(0.0) + s, 0.3 + s, 0.4 + 0.1 * d.x.abs() + s]
@@ -558,6 +578,32 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    /// A small probe meets the tolerance by quadrature, at worst over every pixel, the
+    /// cheapest way to meet any tolerance there, and no Monte Carlo is tried: at 64 × 32, for
+    /// a 128 × 64 map, it chose 4096 samples, 3.5 s where quadrature took 6 ms, and an 8 × 4
+    /// probe took 0.12 s in trials.
+    #[test]
+    fn a_small_probe_is_integrated_and_not_sampled() {
+        // A sun in one pixel, 2 · 10⁴ times the sky, whose terminator only sub-pixels resolve;
+        // then five more, past the split's four sources, which only whole pixels keep in place:
+        // the split with quadrature over every pixel, the reference itself, is what meets.
+        let mut image = sunny_of(64).image().clone();
+        image.set(40, 9, [2e4; 3]);
+        let one_pixel = Probe::new(image.clone(), Mapping::LatLong, Rotation::IDENTITY).unwrap();
+        for (x, y) in [(5, 12), (20, 20), (33, 6), (50, 25), (60, 14)] {
+            image.set(x, y, [1e4; 3]);
+        }
+        let six = Probe::new(image, Mapping::LatLong, Rotation::IDENTITY).unwrap();
+        for (width, probe) in
+            [8, 16, 64].map(|w| (w, sunny_of(w))).into_iter().chain([(64, one_pixel), (64, six)])
+        {
+            let choice = choose(&probe, 0.01, &crate::metrics::fibonacci(256), 128 * 64).unwrap();
+            assert!(choice.meets_tolerance, "{width}: {}", choice.chosen.method.label());
+            let sampled = choice.tried.iter().find(|t| matches!(t.method, Method::Mc(_)));
+            assert!(sampled.is_none(), "{width}: tried {:?}", sampled.map(|t| t.method.label()));
         }
     }
 
