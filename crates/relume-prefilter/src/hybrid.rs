@@ -118,7 +118,7 @@ impl Split {
 pub fn split(probe: &Probe, params: &HybridParams) -> Result<Split, Error> {
     let g = probe.geometry();
     let light = crate::samples::row_lights(g, probe.image(), &crate::samples::PixelTables::new(g));
-    split_with(probe, params, &PixelOmega::of(g), &light)
+    split_with(probe, params, &g.shared_solid_angles(), &light)
 }
 
 /// [`split`] with each pixel row's light already measured, as [`Cells::light`] gives it when
@@ -132,13 +132,13 @@ pub fn split_lit(probe: &Probe, params: &HybridParams, light: &[RowLight]) -> Re
             format!("{} rows of light for a probe of {} rows", light.len(), probe.geometry().height()),
         ));
     }
-    split_with(probe, params, &PixelOmega::of(probe.geometry()), light)
+    split_with(probe, params, &probe.geometry().shared_solid_angles(), light)
 }
 
 fn split_with(
     probe: &Probe,
     params: &HybridParams,
-    omega: &PixelOmega,
+    omega: &relume_probe::mapping::SolidAngles,
     light: &[RowLight],
 ) -> Result<Split, Error> {
     let (clusters, candidate) = find_clusters(probe, omega, light, params);
@@ -152,29 +152,6 @@ fn split_with(
         split.info.push(one.info);
     }
     Ok(split)
-}
-
-/// The exact solid angle of the few pixels the sources hold: one value per row for a lat-long,
-/// whose rows share theirs, and asked of the geometry pixel by pixel otherwise.
-enum PixelOmega {
-    Rows { width: usize, rows: Vec<f64> },
-    Each(relume_probe::Geometry),
-}
-
-impl PixelOmega {
-    fn of(g: &relume_probe::Geometry) -> PixelOmega {
-        match g.row_solid_angles() {
-            Some(rows) => PixelOmega::Rows { width: g.width(), rows },
-            None => PixelOmega::Each(*g),
-        }
-    }
-
-    fn at(&self, i: usize) -> f64 {
-        match self {
-            PixelOmega::Rows { width, rows } => rows[i / width],
-            PixelOmega::Each(g) => g.solid_angle(i % g.width(), i / g.width()),
-        }
-    }
 }
 
 impl HybridIrradiance {
@@ -228,7 +205,7 @@ pub(crate) fn sources_irradiance(split: &Split) -> std::sync::Arc<ExactIrradianc
 /// the set of pixels bright enough to belong to one.
 fn find_clusters(
     probe: &Probe,
-    omega: &PixelOmega,
+    omega: &relume_probe::mapping::SolidAngles,
     rows: &[RowLight],
     params: &HybridParams,
 ) -> (Vec<Vec<usize>>, Mask) {
@@ -253,8 +230,9 @@ fn find_clusters(
     }
     let wraps = g.mapping() == relume_probe::Mapping::LatLong;
     let clusters = components(&candidates, &bright, w, h, wraps);
-    let power_of =
-        |c: &Vec<usize>| c.iter().map(|&i| luminance(image.pixels()[i]) as f64 * omega.at(i)).sum::<f64>();
+    let power_of = |c: &Vec<usize>| {
+        c.iter().map(|&i| luminance(image.pixels()[i]) as f64 * omega.at_index(i)).sum::<f64>()
+    };
     let mut ranked: Vec<(f64, Vec<usize>)> = clusters.into_iter().map(|c| (power_of(&c), c)).collect();
     ranked.sort_by(|a, b| b.0.total_cmp(&a.0));
     let mut clusters: Vec<Vec<usize>> = ranked.into_iter().map(|(_, c)| c).collect();
@@ -384,7 +362,12 @@ struct Taken {
 
 /// One cluster's excess over its ring background, split into sub-pixels so that a normal's
 /// horizon clips it finely, what it leaves at its pixels, and its report.
-fn take_source(probe: &Probe, omega: &PixelOmega, cluster: &[usize], candidate: &Mask) -> Taken {
+fn take_source(
+    probe: &Probe,
+    omega: &relume_probe::mapping::SolidAngles,
+    cluster: &[usize],
+    candidate: &Mask,
+) -> Taken {
     let g = probe.geometry();
     let (w, h) = (g.width(), g.height());
     let image = probe.image();
@@ -418,13 +401,13 @@ fn take_source(probe: &Probe, omega: &PixelOmega, cluster: &[usize], candidate: 
             sources.radiance.push(excess);
         }
         for c in 0..3 {
-            power[c] += excess[c] as f64 * omega.at(i);
+            power[c] += excess[c] as f64 * omega.at_index(i);
         }
         if let Some((d, _)) = centre {
             let d = d.rotated(&rotation).vec();
-            dir += glam::DVec3::new(d.x as f64, d.y as f64, d.z as f64) * omega.at(i);
+            dir += glam::DVec3::new(d.x as f64, d.y as f64, d.z as f64) * omega.at_index(i);
         }
-        cluster_omega += omega.at(i);
+        cluster_omega += omega.at_index(i);
     }
     let direction = Direction::new(dir.as_vec3()).unwrap_or(Direction::Y);
     let info = SourceInfo { direction, solid_angle: cluster_omega, power, pixels: cluster.len() };

@@ -143,24 +143,21 @@ impl McIrradiance {
 fn light_distribution(probe: &Probe) -> LightDistribution {
     let g = probe.geometry();
     let w = g.width();
+    let omegas = g.shared_solid_angles();
     let mut weights: Vec<f64> = probe
         .image()
         .pixels()
         .iter()
         .enumerate()
         .map(|(i, p)| {
-            if g.is_valid(i % w, i / w) {
-                (luminance(*p).max(0.0) as f64) * g.solid_angle(i % w, i / w)
-            } else {
-                0.0
-            }
+            if g.is_valid(i % w, i / w) { (luminance(*p).max(0.0) as f64) * omegas.at_index(i) } else { 0.0 }
         })
         .collect();
     let total: f64 = weights.iter().sum();
     if total <= 0.0 {
         // A black probe: fall back to uniform over solid angle so the tables stay valid.
         for (i, v) in weights.iter_mut().enumerate() {
-            *v = if g.is_valid(i % w, i / w) { g.solid_angle(i % w, i / w) } else { 0.0 };
+            *v = if g.is_valid(i % w, i / w) { omegas.at_index(i) } else { 0.0 };
         }
     }
     let total: f64 = weights.iter().sum::<f64>().max(1e-300);

@@ -141,8 +141,9 @@ impl Probe {
         let (mut positive, mut negative) = ([0.0f64; 3], [0.0f64; 3]);
         let mut finite = 0usize;
         let mut brightest = (f32::NEG_INFINITY, 0usize);
-        // One solid angle a lat-long row: one a pixel was most of the time it took to read a probe.
-        let rows = g.row_solid_angles();
+        // One solid angle a lat-long row, one face's for a cube: one a pixel was most of the
+        // time it took to read a probe.
+        let omegas = g.shared_solid_angles();
         for (i, p) in self.image.pixels().iter().enumerate() {
             let (x, y) = (i % w, i / w);
             if !g.is_valid(x, y) {
@@ -161,7 +162,7 @@ impl Probe {
                 s.negative += 1;
             }
             finite += 1;
-            let omega = rows.as_ref().map_or_else(|| g.solid_angle(x, y), |rows| rows[y]);
+            let omega = omegas.at(x, y);
             for c in 0..3 {
                 let v = p[c] as f64;
                 s.min[c] = s.min[c].min(v);

@@ -373,6 +373,17 @@ proptest! {
         prop_assert_eq!(g.sub_pixel_directions(x, y, parts), one_by_one, "{:?} pixel ({}, {})", mapping, x, y);
     }
 
+    // Solid angles from what the pixels share (a row, a face) must be each pixel's own, to the
+    // bit, and 0 where a cross layout has no face.
+    #[test]
+    fn shared_solid_angles_are_each_pixels_own(mapping in any_mapping(), n in 1usize..200, fx in 0.0f64..1.0, fy in 0.0f64..1.0) {
+        let g = geometry(mapping, n);
+        let (x, y) = ((fx * g.width() as f64) as usize, (fy * g.height() as f64) as usize);
+        let shared = g.shared_solid_angles();
+        prop_assert_eq!(shared.at(x, y), g.solid_angle(x, y), "{:?} pixel ({}, {})", mapping, x, y);
+        prop_assert_eq!(shared.at_index(y * g.width() + x), g.solid_angle(x, y));
+    }
+
     #[test]
     fn pixel_to_direction_to_pixel_is_identity(mapping in any_mapping(), n in 1usize..300, fx in 0.0f64..1.0, fy in 0.0f64..1.0) {
         let g = geometry(mapping, n);

@@ -201,12 +201,18 @@ impl Cube {
         self.face_solid_angle(x % n, y % n)
     }
 
+    /// One face's pixels' solid angles, row-major, which every face repeats.
+    pub(crate) fn face_solid_angles(&self) -> Vec<f64> {
+        use crate::par::prelude::*;
+        let n = self.face_size;
+        (0..n * n).into_par_iter().map(|k| self.face_solid_angle(k % n, k / n)).collect()
+    }
+
     /// Every pixel's solid angle, row-major: one face's, computed once, serves all six.
     pub(crate) fn solid_angles(&self, width: usize, height: usize) -> Vec<f64> {
         let n = self.face_size;
         use crate::par::prelude::*;
-        let face: Vec<f64> =
-            (0..n * n).into_par_iter().map(|k| self.face_solid_angle(k % n, k / n)).collect();
+        let face = self.face_solid_angles();
         (0..width * height)
             .into_par_iter()
             .map(|k| {

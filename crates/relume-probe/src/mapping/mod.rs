@@ -178,6 +178,40 @@ pub fn floor(v: f32) -> f32 {
     if t > v { t - 1.0 } else { t }
 }
 
+/// Every pixel's solid angle, from [`Geometry::shared_solid_angles`].
+pub struct SolidAngles {
+    geometry: Geometry,
+    shared: Shared,
+}
+
+/// What a mapping's pixels share of their solid angles.
+enum Shared {
+    /// One a row.
+    Rows(Vec<f64>),
+    /// One face's, row-major, which every face repeats.
+    Face(Vec<f64>),
+    /// Nothing: each pixel's own.
+    Each,
+}
+
+impl SolidAngles {
+    /// The exact solid angle of pixel `(x, y)`; 0 where the mapping has no pixel.
+    pub fn at(&self, x: usize, y: usize) -> f64 {
+        let g = &self.geometry;
+        match (&self.shared, g.face_size()) {
+            (Shared::Rows(rows), _) => rows[y],
+            (Shared::Face(face), Some(n)) if g.is_valid(x, y) => face[(y % n) * n + x % n],
+            (Shared::Face(_), _) => 0.0,
+            (Shared::Each, _) => g.solid_angle(x, y),
+        }
+    }
+
+    /// The exact solid angle of the pixel at row-major index `i`.
+    pub fn at_index(&self, i: usize) -> f64 {
+        self.at(i % self.geometry.width, i / self.geometry.width)
+    }
+}
+
 impl Geometry {
     /// The geometry of `mapping` on a `width × height` image; fails on a wrong aspect ratio.
     pub fn new(mapping: Mapping, width: usize, height: usize) -> Result<Geometry> {
@@ -345,6 +379,18 @@ impl Geometry {
             Layout::LatLong(l) => Some((0..self.height).map(|y| l.solid_angle(0, y)).collect()),
             _ => None,
         }
+    }
+
+    /// Every pixel's exact solid angle, as [`Geometry::solid_angle`] gives it, from what the
+    /// mapping's pixels share: a lat-long row's one value, a cube face's table for all six. A
+    /// pixel at a time, four arctangents each, took 60% of `probe info` on a 512² cube.
+    pub fn shared_solid_angles(&self) -> SolidAngles {
+        let shared = match &self.layout {
+            Layout::LatLong(_) => Shared::Rows(self.row_solid_angles().unwrap_or_default()),
+            Layout::Cube(c) => Shared::Face(c.face_solid_angles()),
+            Layout::Radial(_) => Shared::Each,
+        };
+        SolidAngles { geometry: *self, shared }
     }
 
     /// The exact solid angle of every pixel, row-major.
