@@ -688,14 +688,36 @@ impl CubeTables {
             .map(|i| (i % g.width(), i / g.width()))
             .find(|&(x, y)| g.face_pixel(x, y).is_some_and(|f| f.column == 0 && f.row == 0));
         let Some((x0, y0)) = corner else { return CubeTables { size, local: vec![[0.0; 4]; size * size] } };
-        let local = (0..size * size)
+        // A face is symmetric under the square's eight symmetries, and so are its pixels'
+        // integrals: one eighth, the quadrant's pixels on and below its diagonal, serves all.
+        // The whole face took 45 ms at 512², three times in a prefilter.
+        let half = size.div_ceil(2);
+        let eighth: Vec<[f64; 4]> = (0..half * half)
             .into_par_iter()
             .map(|k| {
-                let (x, y) = (x0 + k % size, y0 + k / size);
-                let Some(f) = g.face_pixel(x, y) else { return [0.0; 4] };
-                let (v, omega) = gauss_vector(g, x, y);
+                let (column, row) = (k % half, k / half);
+                let Some(f) = g.face_pixel(x0 + column, y0 + row).filter(|_| column <= row) else {
+                    return [0.0; 4];
+                };
+                let (v, omega) = gauss_vector(g, x0 + column, y0 + row);
                 let v = glam::DVec3::from(v);
                 [v.dot(f.s.as_dvec3()), v.dot(f.t.as_dvec3()), v.dot(f.axis.as_dvec3()), omega]
+            })
+            .collect();
+        // Across the diagonal S and T trade places; across the middle one of them turns.
+        let quadrant = |column: usize, row: usize| match column <= row {
+            true => eighth[row * half + column],
+            false => {
+                let [s, t, a, omega] = eighth[column * half + row];
+                [t, s, a, omega]
+            }
+        };
+        let local = (0..size * size)
+            .map(|k| {
+                let (column, row) = (k % size, k / size);
+                let (across, down) = (size - 1 - column, size - 1 - row);
+                let [s, t, a, omega] = quadrant(column.min(across), row.min(down));
+                [if column > across { -s } else { s }, if row > down { -t } else { t }, a, omega]
             })
             .collect();
         CubeTables { size, local }
@@ -850,11 +872,14 @@ mod tests {
     use relume_probe::Rotation;
 
     /// Every face of every cube layout holds the same patch of its face at each pixel position,
-    /// so one face's table gives each pixel's own quadrature.
+    /// so one face's table, itself one eighth of the face mirrored, gives each pixel's own
+    /// quadrature, for odd faces (with a middle row and column) and even.
     #[test]
     fn one_face_table_gives_every_cube_pixel_its_own_integrals() {
         let layouts = [
             (Mapping::CubeStrip, 8, 48),
+            (Mapping::CubeStrip, 7, 42),
+            (Mapping::CubeCrossH, 28, 21),
             (Mapping::CubeCrossH, 32, 24),
             (Mapping::CubeCrossV, 24, 32),
             (Mapping::CubeRow, 48, 8),

@@ -201,11 +201,22 @@ impl Cube {
         self.face_solid_angle(x % n, y % n)
     }
 
-    /// One face's pixels' solid angles, row-major, which every face repeats.
+    /// One face's pixels' solid angles, row-major, which every face repeats: one eighth of the
+    /// face computed, the rest its mirror images.
     pub(crate) fn face_solid_angles(&self) -> Vec<f64> {
         use crate::par::prelude::*;
         let n = self.face_size;
-        (0..n * n).into_par_iter().map(|k| self.face_solid_angle(k % n, k / n)).collect()
+        let half = n.div_ceil(2);
+        let eighth: Vec<f64> = (0..half * half)
+            .into_par_iter()
+            .map(|k| if k % half <= k / half { self.face_solid_angle(k % half, k / half) } else { 0.0 })
+            .collect();
+        (0..n * n)
+            .map(|k| {
+                let (i, j) = eighth_of(n, k % n, k / n);
+                eighth[j * half + i]
+            })
+            .collect()
     }
 
     /// Every pixel's solid angle, row-major: one face's, computed once, serves all six.
@@ -222,8 +233,11 @@ impl Cube {
             .collect()
     }
 
-    /// The solid angle of the pixel at column `i` and row `j` of any face.
+    /// The solid angle of the pixel at column `i` and row `j` of any face: that of its mirror
+    /// image in the face's first eighth, so that every pixel of a symmetric set gets the same
+    /// bits however it is asked for.
     fn face_solid_angle(&self, i: usize, j: usize) -> f64 {
+        let (i, j) = eighth_of(self.face_size, i, j);
         let (i, j) = (i as f64, j as f64);
         let nf = self.face_size as f64;
         let (s0, s1) = (2.0 * i / nf - 1.0, 2.0 * (i + 1.0) / nf - 1.0);
@@ -262,4 +276,12 @@ impl Cube {
         };
         lerp4([tap(x0, y0), tap(x0 + 1, y0), tap(x0, y0 + 1), tap(x0 + 1, y0 + 1)], wx, wy)
     }
+}
+
+/// Face pixel `(i, j)`'s mirror image in the first eighth of an `n × n` face: the top-left
+/// quadrant's pixels on and below its diagonal, `i ≤ j`. The face is symmetric under the
+/// square's eight symmetries, and so are its pixels' footprints.
+fn eighth_of(n: usize, i: usize, j: usize) -> (usize, usize) {
+    let (i, j) = (i.min(n - 1 - i), j.min(n - 1 - j));
+    (i.min(j), i.max(j))
 }
