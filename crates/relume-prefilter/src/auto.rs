@@ -397,18 +397,9 @@ pub fn choose(
         (Some((trial, irradiance)), _) => (trial, irradiance, true),
         (None, Some((trial, irradiance))) => (trial, irradiance, false),
         (None, None) => {
-            let t = Instant::now();
-            let irradiance: Box<dyn Irradiance> = Box::new(ExactIrradiance::new(probe, 0)?);
-            let build_seconds = t.elapsed().as_secs_f64();
-            let error = measure(irradiance.as_ref(), validation, &reference);
-            let trial = Trial {
-                method: Method::Exact { level: 0 },
-                error,
-                build_seconds,
-                eval_seconds_per_normal: 0.0,
-            };
+            let (trial, irradiance) = every_pixel_trial(probe, validation, &reference)?;
             tried.push(trial.clone());
-            let meets = error.rel_max <= tolerance;
+            let meets = trial.error.rel_max <= tolerance;
             (trial, irradiance, meets)
         }
     };
@@ -422,6 +413,22 @@ pub fn choose(
         read_seconds,
         reference_level,
     })
+}
+
+/// Exact quadrature over every pixel of `probe`, measured on `validation` against the
+/// `reference` values there: the last resort when no candidate met the tolerance.
+fn every_pixel_trial(
+    probe: &Probe,
+    validation: &[Direction],
+    reference: &[crate::Rgb<f32>],
+) -> Result<(Trial, Box<dyn Irradiance>), Error> {
+    let t = Instant::now();
+    let irradiance: Box<dyn Irradiance> = Box::new(ExactIrradiance::new(probe, 0)?);
+    let build_seconds = t.elapsed().as_secs_f64();
+    let error = measure(irradiance.as_ref(), validation, reference);
+    let trial =
+        Trial { method: Method::Exact { level: 0 }, error, build_seconds, eval_seconds_per_normal: 0.0 };
+    Ok((trial, irradiance))
 }
 
 /// A candidate's values on the validation normals, and the reference's there.
