@@ -637,9 +637,9 @@ pub enum Destination {
     /// A file at this path: the output's own, or a symlink's target, so that the link stays.
     /// Its temporary file, beside it, is renamed over it.
     File(PathBuf),
-    /// A device, FIFO or socket (`/dev/null`, `/dev/stdout` on a pipe or a terminal): a
-    /// rename would replace the node itself, so its temporary file, in the system's temporary
-    /// folder, is copied into it.
+    /// A device or FIFO (`/dev/null`, `/dev/stdout` on a pipe or a terminal): a rename would
+    /// replace the node itself, so its temporary file, in the system's temporary folder, is
+    /// copied into it. A socket is one too, and fails to open when delivered.
     Stream,
 }
 
