@@ -82,7 +82,7 @@ impl PixelSource {
         let rows: Vec<(PixelSource, Vec<u32>, Vec<RowLight>)> = (0..g.height().div_ceil(block))
             .into_par_iter()
             .map(|by| {
-                let (sums, light) = row_of_blocks(g, image, block, by, |x, y| tables.pixel(g, x, y));
+                let (sums, light) = row_of_blocks(g, image, tables, block, by);
                 let mut out = PixelSource::with_capacity(sums.len());
                 let mut index = Vec::with_capacity(sums.len());
                 for (bx, sum) in sums.iter().enumerate() {
@@ -192,9 +192,9 @@ impl CellRow<'_> {
 fn row_of_blocks(
     g: &Geometry,
     image: &HdrImage,
+    tables: &PixelTables,
     block: usize,
     by: usize,
-    pixel: impl Fn(usize, usize) -> ([f64; 3], f64),
 ) -> (Vec<BlockSum>, Vec<RowLight>) {
     let w = g.width();
     let mut sums: Vec<BlockSum> = (0..w.div_ceil(block)).map(|_| BlockSum::default()).collect();
@@ -203,11 +203,8 @@ fn row_of_blocks(
         let row = &image.pixels()[y * w..(y + 1) * w];
         // The row's light for the split, while the row is in cache.
         let mut light = RowLight::default();
-        for (x, l) in row.iter().enumerate() {
-            if !g.is_valid(x, y) {
-                continue;
-            }
-            let (pv, po) = pixel(x, y);
+        for (x, (l, pixel)) in row.iter().zip(tables.row(g, y)).enumerate() {
+            let Some((pv, po)) = pixel else { continue };
             light.add(*l, po);
             // Blocks are powers of two: a shift, where a division took a quarter of the time.
             let sum = &mut sums[x >> block.trailing_zeros()];
@@ -629,6 +626,23 @@ impl PixelTables {
         }
     }
 
+    /// Row `y`'s pixels' vector solid angles and exact solid angles, `None` where the mapping
+    /// has no pixel. A cube's face is found once a face's width: found for each pixel, twice
+    /// over with the validity check, it was most of reading a cube's cells.
+    pub(crate) fn row(&self, g: &Geometry, y: usize) -> Vec<Option<([f64; 3], f64)>> {
+        let w = g.width();
+        let PixelTables::Cube(t) = self else {
+            return (0..w).map(|x| g.is_valid(x, y).then(|| self.pixel(g, x, y))).collect();
+        };
+        let n = t.size;
+        let mut out = Vec::with_capacity(w);
+        for x0 in (0..w).step_by(n) {
+            let face = g.face_pixel(x0, y);
+            out.extend((x0..(x0 + n).min(w)).map(|x| face.as_ref().map(|f| t.in_face(f, x - x0, y % n))));
+        }
+        out
+    }
+
     /// Pixel `(x, y)`'s vector solid angle and exact solid angle.
     pub(crate) fn pixel(&self, g: &Geometry, x: usize, y: usize) -> ([f64; 3], f64) {
         match self {
@@ -725,8 +739,13 @@ impl CubeTables {
 
     fn pixel(&self, g: &Geometry, x: usize, y: usize) -> ([f64; 3], f64) {
         let Some(f) = g.face_pixel(x, y) else { return ([0.0; 3], 0.0) };
-        let [s, t, a, omega] = self.local[f.row * self.size + f.column];
-        let v = f.s.as_dvec3() * s + f.t.as_dvec3() * t + f.axis.as_dvec3() * a;
+        self.in_face(&f, f.column, f.row)
+    }
+
+    /// The integrals of the pixel at `column` and `row` of `face`'s face.
+    fn in_face(&self, face: &relume_probe::FacePixel, column: usize, row: usize) -> ([f64; 3], f64) {
+        let [s, t, a, omega] = self.local[row * self.size + column];
+        let v = face.s.as_dvec3() * s + face.t.as_dvec3() * t + face.axis.as_dvec3() * a;
         (v.to_array(), omega)
     }
 }
@@ -752,11 +771,8 @@ impl PixelSource {
             .zip(vector.par_chunks_mut(w))
             .enumerate()
             .for_each(|(y, ((dir_row, omega_row), v_row))| {
-                for x in 0..w {
-                    if !g.is_valid(x, y) {
-                        continue;
-                    }
-                    let (v, omega) = tables.pixel(g, x, y);
+                for (x, pixel) in tables.row(g, y).into_iter().enumerate() {
+                    let Some((v, omega)) = pixel else { continue };
                     let mut v = glam::Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32);
                     if !identity {
                         v = rotation * v;
@@ -790,8 +806,10 @@ pub(crate) fn row_lights(g: &Geometry, image: &HdrImage, tables: &PixelTables) -
                 return RowLight::latlong(row, t.rows[y][2]);
             }
             let mut light = RowLight::default();
-            for (x, l) in row.iter().enumerate().filter(|&(x, _)| g.is_valid(x, y)) {
-                light.add(*l, tables.pixel(g, x, y).1);
+            for (l, pixel) in row.iter().zip(tables.row(g, y)) {
+                if let Some((_, omega)) = pixel {
+                    light.add(*l, omega);
+                }
             }
             light
         })
@@ -888,6 +906,12 @@ mod tests {
             let g = Geometry::new(mapping, w, h).unwrap();
             let tables = PixelTables::new(&g);
             assert!(matches!(tables, PixelTables::Cube(_)));
+            // A row, read a face at a time, is its pixels one by one, to the bit.
+            for y in 0..h {
+                let one_by_one: Vec<_> =
+                    (0..w).map(|x| g.is_valid(x, y).then(|| tables.pixel(&g, x, y))).collect();
+                assert_eq!(tables.row(&g, y), one_by_one, "{mapping:?} row {y}");
+            }
             for (x, y) in (0..h).flat_map(|y| (0..w).map(move |x| (x, y))) {
                 let (v, omega) = tables.pixel(&g, x, y);
                 let (expected_v, _) = gauss_vector(&g, x, y);
