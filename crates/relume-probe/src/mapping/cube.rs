@@ -219,20 +219,6 @@ impl Cube {
             .collect()
     }
 
-    /// Every pixel's solid angle, row-major: one face's, computed once, serves all six.
-    pub(crate) fn solid_angles(&self, width: usize, height: usize) -> Vec<f64> {
-        let n = self.face_size;
-        use crate::par::prelude::*;
-        let face = self.face_solid_angles();
-        (0..width * height)
-            .into_par_iter()
-            .map(|k| {
-                let (x, y) = (k % width, k / width);
-                if self.is_valid(x, y) { face[(y % n) * n + x % n] } else { 0.0 }
-            })
-            .collect()
-    }
-
     /// The solid angle of the pixel at column `i` and row `j` of any face: that of its mirror
     /// image in the face's first eighth, so that every pixel of a symmetric set gets the same
     /// bits however it is asked for.

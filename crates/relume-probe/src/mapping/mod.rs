@@ -396,13 +396,8 @@ impl Geometry {
     /// The exact solid angle of every pixel, row-major.
     pub fn solid_angles(&self) -> Vec<f64> {
         use crate::par::prelude::*;
-        if let Some(rows) = self.row_solid_angles() {
-            return rows.iter().flat_map(|&omega| std::iter::repeat_n(omega, self.width)).collect();
-        }
-        if let Layout::Cube(c) = &self.layout {
-            return c.solid_angles(self.width, self.height);
-        }
-        (0..self.len()).into_par_iter().map(|i| self.solid_angle(i % self.width, i / self.width)).collect()
+        let shared = self.shared_solid_angles();
+        (0..self.len()).into_par_iter().map(|i| shared.at_index(i)).collect()
     }
 
     /// How far a stored direction can be trusted, in [0, 1].
