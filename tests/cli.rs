@@ -325,7 +325,8 @@ fn the_output_never_overwrites_the_input() {
 }
 
 /// An output that is not a plain file is written into, never renamed over, which would
-/// replace the node itself (as root, `--report /dev/null` replaced /dev/null with a file):
+/// replace the node itself (as root, `--report /dev/stdout` replaced the /dev/stdout link with
+/// a file):
 /// a FIFO stays a FIFO and its reader gets the report; a link to stdout, which is what
 /// `/dev/stdout` is, stays a link and stdout gets the report; a link to a file stays and its
 /// target gets it. A socket is refused before any work.
@@ -345,17 +346,9 @@ fn an_output_that_is_not_a_plain_file_is_written_into_and_stays() {
     };
     let is_report = |text: &str| serde_json::from_str::<Value>(text).is_ok_and(|v| v["method"] == "sh");
     let fifo = dir.join("fifo.json");
-    assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
-    let mut cat =
-        std::process::Command::new("cat").arg(&fifo).stdout(std::process::Stdio::piped()).spawn().unwrap();
+    let reader = relume_testkit::fifo::reader(&fifo);
     let o = prefilter("a.exr", &fifo);
-    // A run that renamed over the FIFO never opened it: its reader would wait for ever.
-    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
-    while cat.try_wait().unwrap().is_none() && std::time::Instant::now() < deadline {
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    let _ = cat.kill();
-    let read = String::from_utf8(cat.wait_with_output().unwrap().stdout).unwrap();
+    let read = String::from_utf8(reader.read()).unwrap();
     assert!(o.status.success() && is_report(&read), "{}: {read:?}", stderr(&o));
     assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo());
     let to_stdout = dir.join("stdout.json");

@@ -392,18 +392,10 @@ fn a_fifo_or_a_symlink_as_the_output_stays_and_gets_the_image() {
     let dir = temp_dir("streams");
     let image = HdrImage::from_fn(8, 4, |x, y| [x as f32, y as f32, 0.5]);
     let fifo = dir.join("fifo.pfm");
-    assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
-    let mut cat =
-        std::process::Command::new("cat").arg(&fifo).stdout(std::process::Stdio::piped()).spawn().unwrap();
+    let reader = relume_testkit::fifo::reader(&fifo);
     io::write_image(&fifo, &image, &WriteOptions::default()).unwrap();
-    // A write that renamed over the FIFO never opened it: its reader would wait for ever.
-    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
-    while cat.try_wait().unwrap().is_none() && std::time::Instant::now() < deadline {
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    let _ = cat.kill();
     let copy = dir.join("copy.pfm");
-    std::fs::write(&copy, cat.wait_with_output().unwrap().stdout).unwrap();
+    std::fs::write(&copy, reader.read()).unwrap();
     assert_eq!(io::read_image(&copy, &ReadOptions::default()).unwrap().image, image);
     assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo());
     let (target, link) = (dir.join("target.pfm"), dir.join("link.pfm"));

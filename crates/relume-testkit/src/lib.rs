@@ -7,7 +7,8 @@
 //!   bound them: a list of checks, each with where its bound came from, where an empty list fails;
 //! - [`brute_force`] is an irradiance that shares no code with relume: a plain sum over a
 //!   lat-long image's pixels, for goldens and for tests of the prefilter itself;
-//! - [`files`] writes PFM and OBJ bytes by hand, and [`box_downsample`] averages images down.
+//! - [`files`] writes PFM and OBJ bytes by hand, and [`box_downsample`] averages images down;
+//! - `fifo` (Unix) makes a named pipe with a reader, for outputs written into a stream.
 //!
 //! **Key design decision:** plain data only — pixels as `&[[f32; 3]]` with a width, directions
 //! as `[f32; 3]` — and no dependency on any relume crate, so that every crate's tests can use it
@@ -25,6 +26,8 @@
 
 pub mod brute_force;
 mod checks;
+#[cfg(unix)]
+pub mod fifo;
 pub mod files;
 
 use std::path::PathBuf;
