@@ -152,6 +152,21 @@ fn bad_brackets_are_refused_by_name_and_write_nothing() {
         &["--exposures", "1/4,1,4", "--save-response", s(&saved)],
     ));
     assert!(o.status.success(), "{}", stderr(&o));
+    // Grain of ±40% from pixel to pixel: no 5 × 5 patch is flat, so none can sample the response.
+    let grainy: Vec<PathBuf> = [0.25f32, 1.0, 4.0]
+        .iter()
+        .enumerate()
+        .map(|(j, &t)| {
+            let p = dir.join(format!("grain_{j}.png"));
+            let grain = |x: u32, y: u32| 1.0 + 0.4 * if (x + y).is_multiple_of(2) { 1.0 } else { -1.0 };
+            let code = |v: f32| (255.0 * linear_to_srgb((v * t).clamp(0.0, 1.0))).round() as u8;
+            let img = image::RgbImage::from_fn(96, 64, |x, y| {
+                image::Rgb(scene(x as usize, y as usize).map(|v| code(v * grain(x, y))))
+            });
+            img.save(&p).unwrap();
+            p
+        })
+        .collect();
     let sizes = vec![photos[0].clone(), small.clone()];
     let one = vec![photos[0].clone()];
     let same = vec![photos[1].clone(), copy.clone()];
@@ -161,6 +176,17 @@ fn bad_brackets_are_refused_by_name_and_write_nothing() {
         (photos.clone(), vec![], "shot8_0.png", "no exposure time in its EXIF; give --exposures"),
         (same, vec!["--exposures", "1,4"], "copy.png", "same pixels"),
         (photos.clone(), vec!["--exposures", "1,1,1"], "bracket", "same exposure"),
+        // A slip of the keyboard, whose values would leave f32's range.
+        (photos.clone(), vec!["--exposures", "1/4,1,1e300"], "shot8_2.png", "outside 1e-7 s to 1e6 s"),
+        (photos.clone(), vec!["--exposures", "1e-7,1,1e6"], "bracket", "span 43 stops"),
+        (photos.clone(), vec!["--exposures", "1/4,1,4", "--samples", "1"], "sampled patches", "got 1"),
+        (
+            grainy.clone(),
+            vec!["--exposures", "1/4,1,4"],
+            "grain_1.png",
+            "only 0 of its 5 × 5 patches are flat",
+        ),
+        (grainy, vec!["--exposures", "1/4,1,4"], "--response srgb", "--save-response"),
         (
             deep,
             vec!["--exposures", "1/4,1,4", "--response", s(&saved)],

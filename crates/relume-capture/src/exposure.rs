@@ -5,6 +5,11 @@ use std::path::Path;
 
 use relume_probe::{Error, Result};
 
+/// The exposure times, in seconds, that a photo may have: from a tenth of a microsecond, past
+/// any electronic shutter, to 11½ days. Outside them the merge's values would leave `f32`'s
+/// range, and a time there is a typing slip.
+pub const SECONDS: (f64, f64) = (1e-7, 1e6);
+
 /// One photo's exposure settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Exposure {
@@ -34,13 +39,21 @@ impl Exposure {
         self.seconds * iso / (n * n)
     }
 
-    /// Refuses a time that is not a positive, finite number of seconds.
+    /// Refuses a time that is not a positive, finite number of seconds, or that lies outside
+    /// `SECONDS`: no shutter's.
     pub fn check(&self, what: &str) -> Result<()> {
         let ok = |v: f64| v.is_finite() && v > 0.0;
         if !ok(self.seconds) {
             return Err(Error::invalid(
                 what,
                 format!("exposure time {} s is not a positive time", self.seconds),
+            ));
+        }
+        let (shortest, longest) = SECONDS;
+        if !(shortest..=longest).contains(&self.seconds) {
+            return Err(Error::invalid(
+                what,
+                format!("exposure time {:?} s is outside {shortest:e} s to {longest:e} s", self.seconds),
             ));
         }
         if self.f_number.is_some_and(|n| !ok(n)) || self.iso.is_some_and(|i| !ok(i)) {

@@ -134,9 +134,16 @@ pub fn merge(bracket: &Bracket<'_>, options: &MergeOptions) -> Result<Merged> {
     let (response, samples, kept, known) = match &choice {
         ResponseChoice::Known(r) => (r.clone(), 0, Some(first), None),
         ResponseChoice::Recover { lambda, samples } | ResponseChoice::ByDepth { lambda, samples } => {
+            if *samples < 2 {
+                return Err(Error::parameter(
+                    "samples",
+                    format!("the response's recovery needs 2 or more sampled patches, got {samples}"),
+                ));
+            }
             let found = sample_bracket(bracket, &frame, (first, &grey), &relative, *samples, &mut digests)?;
             // Copies of one photo determine no response: say so, not that the solve failed.
             check_distinct(bracket, &digests)?;
+            check_sampled(found.codes.len(), what)?;
             let response = response::recover(&found.codes, &relative, *lambda)?;
             (response, found.codes.len(), None, Some(found.shifts))
         }
@@ -190,6 +197,10 @@ impl Frame {
     }
 }
 
+/// The widest span of a bracket's exposures, in stops: a sun through an ND filter and a shadow
+/// in a dark room are 30 apart.
+const MOST_STOPS: f64 = 40.0;
+
 /// t·ISO/N² of each photo, after checking that there are two or more and that they differ.
 fn relative_exposures(bracket: &Bracket<'_>) -> Result<Vec<f64>> {
     let n = bracket.exposures.len();
@@ -206,6 +217,15 @@ fn relative_exposures(bracket: &Bracket<'_>) -> Result<Vec<f64>> {
         return Err(Error::invalid(
             "bracket",
             "every photo has the same exposure: there is no range to merge",
+        ));
+    }
+    if hi / lo > MOST_STOPS.exp2() {
+        return Err(Error::invalid(
+            "bracket",
+            format!(
+                "the exposures span {:.0} stops, more than the {MOST_STOPS} any bracket needs",
+                (hi / lo).log2()
+            ),
         ));
     }
     Ok(relative)
@@ -227,6 +247,22 @@ fn check_distinct(bracket: &Bracket<'_>, digests: &[u64]) -> Result<()> {
         ));
     }
     Ok(())
+}
+
+/// Refuses a recovery from fewer than two patches: the reference, `what`, is textured at every
+/// 5 × 5 patch, or too small, or what is flat is clipped or black in every photo.
+fn check_sampled(count: usize, what: &str) -> Result<()> {
+    if count >= 2 {
+        return Ok(());
+    }
+    Err(Error::new(
+        what,
+        ErrorKind::Underdetermined,
+        format!(
+            "only {count} of its 5 × 5 patches are flat and seen between black and white in some photo; \
+             recovering the camera's response needs 2 or more"
+        ),
+    ))
 }
 
 /// Loads photos `a` and `b` side by side.

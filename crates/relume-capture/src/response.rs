@@ -121,8 +121,9 @@ pub fn recover(samples: &[Vec<[f32; 3]>], exposures: &[f64], lambda: f64) -> Res
     let mut curves: [Vec<f32>; 3] = Default::default();
     for c in 0..3 {
         let codes: Vec<Vec<f32>> = samples.iter().map(|s| s.iter().map(|p| p[c]).collect()).collect();
-        let g = solve_channel(&codes, &log_t, lambda)
-            .ok_or_else(|| Error::invalid("response", "the bracket does not determine a response"))?;
+        let g = solve_channel(&codes, &log_t, lambda).ok_or_else(|| {
+            Error::new("response", ErrorKind::Underdetermined, "the bracket does not determine a response")
+        })?;
         curves[c] = to_curve(&g);
     }
     Ok(Response { bits: 8, origin: Origin::Recovered, lambda: Some(lambda), curves })

@@ -20,6 +20,9 @@ fn hint(kind: ErrorKind) -> Option<&'static str> {
         ErrorKind::CameraInside => Some("move --eye outside the mesh"),
         ErrorKind::BadCamera => Some("check --eye, --target, --up and --fov"),
         ErrorKind::NotFound => Some("give the ball's square with --ball-crop X,Y,W,H"),
+        ErrorKind::Underdetermined => {
+            Some("give --response srgb (most cameras' JPEGs), or a response saved with --save-response")
+        }
         _ => None,
     }
 }

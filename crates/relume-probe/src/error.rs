@@ -59,6 +59,9 @@ pub enum ErrorKind {
     /// What was looked for is not in the input, or not unambiguously: no mirror ball in a
     /// photo, or two.
     NotFound,
+    /// The input does not determine what is solved from it: a bracket with too few flat
+    /// patches, or too little overlap between its exposures, to recover the camera's response.
+    Underdetermined,
 }
 
 /// Every failure of this crate.
