@@ -144,7 +144,19 @@ fn bad_render_inputs_are_clear_errors() {
         a.extend_from_slice(extra);
         relume(&a)
     };
-    assert_fails(&with(&["--eye", "0,0,0.1", "--size", "16"]), "camera", "inside the mesh");
+    // Each refused before the prefilter and the shadows, so the error is all the run says.
+    let early: [(&[&str], &str, &str); 4] = [
+        (&["--eye", "0,0,0.1", "--size", "16"], "camera", "inside the mesh"),
+        (&["--spp", "0"], "samples per pixel", "not in 1..=1024"),
+        (&["--size", "10000"], "film size", "more than 2^26 pixels"),
+        (&["--eye", "1e30,0,0"], "camera", "too far from the target"),
+    ];
+    for (extra, what, problem) in early {
+        let o = with(extra);
+        assert_fails(&o, what, problem);
+        assert_eq!(stderr(&o).lines().count(), 1, "{extra:?} ran on before failing: {}", stderr(&o));
+        assert!(!stderr(&o).contains(s(&mesh)), "{extra:?} blamed the mesh: {}", stderr(&o));
+    }
     assert_fails(&with(&["--eye", "0,3,0", "--up", "0,1,0", "--size", "16"]), "camera", "parallel");
     assert_fails(&with(&["--size", "0x16"]), "--size", "expected N or WxH");
     assert_fails(&with(&["--tonemap", "filmic"]), "filmic", "possible values");

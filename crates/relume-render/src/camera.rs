@@ -26,6 +26,13 @@ impl Camera {
         if !(eye.is_finite() && target.is_finite() && up.is_finite()) {
             return Err(Error::new("camera", ErrorKind::BadCamera, "eye, target and up must be finite"));
         }
+        if !(target - eye).length_squared().is_finite() {
+            return Err(Error::new(
+                "camera",
+                ErrorKind::BadCamera,
+                format!("the eye {eye} is too far from the target {target} to aim in single precision"),
+            ));
+        }
         let forward = (target - eye).normalize_or_zero();
         if forward == Vec3::ZERO {
             return Err(Error::new(

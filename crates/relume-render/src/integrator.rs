@@ -112,12 +112,9 @@ pub fn render(
     options: &RenderOptions,
 ) -> Result<Film, Error> {
     let (w, h) = (options.width, options.height);
-    check_options(options)?;
+    options.check()?;
     mesh.validate()?;
-    if inside::contains(mesh, camera.eye()) {
-        let detail = format!("the camera at {} is inside the mesh", camera.eye());
-        return Err(Error::new("camera", ErrorKind::CameraInside, detail));
-    }
+    check_camera(mesh, camera)?;
     let texture = match surface {
         Surface::Relit { albedo, .. } => albedo.size(),
         Surface::Baked { texture } => texture.size(),
@@ -145,16 +142,29 @@ pub fn render(
     Ok(Film { image: HdrImage::new(w, h, pixels)?, coverage })
 }
 
-/// Refuses an empty or huge film and sample counts outside 1..=1024.
-fn check_options(options: &RenderOptions) -> Result<(), Error> {
-    let (w, h) = (options.width, options.height);
-    if w == 0 || h == 0 || w.saturating_mul(h) > 1 << 26 {
-        let detail = format!("{w}x{h} is empty or more than 2^26 pixels");
-        return Err(Error::new("film size", ErrorKind::InvalidOption, detail));
+impl RenderOptions {
+    /// Refuses an empty or huge film and sample counts outside 1..=1024, as [`render`] does:
+    /// a caller may ask before the work that comes ahead of rendering.
+    pub fn check(&self) -> Result<(), Error> {
+        let (w, h) = (self.width, self.height);
+        if w == 0 || h == 0 || w.saturating_mul(h) > 1 << 26 {
+            let detail = format!("{w}x{h} is empty or more than 2^26 pixels");
+            return Err(Error::new("film size", ErrorKind::InvalidOption, detail));
+        }
+        if self.spp == 0 || self.spp > 1024 {
+            let detail = format!("{} is not in 1..=1024", self.spp);
+            return Err(Error::new("samples per pixel", ErrorKind::InvalidOption, detail));
+        }
+        Ok(())
     }
-    if options.spp == 0 || options.spp > 1024 {
-        let detail = format!("{} is not in 1..=1024", options.spp);
-        return Err(Error::new("samples per pixel", ErrorKind::InvalidOption, detail));
+}
+
+/// Refuses a camera inside `mesh`, as [`render`] does, for a caller to ask before its other
+/// work: from inside, the mesh's back faces fill the view.
+pub fn check_camera(mesh: &Mesh, camera: &Camera) -> Result<(), Error> {
+    if inside::contains(mesh, camera.eye()) {
+        let detail = format!("the camera at {} is inside the mesh", camera.eye());
+        return Err(Error::new("camera", ErrorKind::CameraInside, detail));
     }
     Ok(())
 }

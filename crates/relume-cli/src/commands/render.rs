@@ -86,6 +86,15 @@ fn camera(args: &RenderArgs, (min, max): (Vec3, Vec3), front: Direction, aspect:
     })
 }
 
+/// What the film is: its size, samples and background.
+fn render_options(args: &RenderArgs, (width, height): (usize, usize)) -> RenderOptions {
+    let background = match args.camera.background {
+        Background::Probe => relume_render::Background::Probe,
+        Background::Color(c) => relume_render::Background::Color(c),
+    };
+    RenderOptions { width, height, spp: args.camera.spp, background }
+}
+
 /// The relit lighting, when there is an albedo to relight: validated on the mesh's normals.
 fn select(args: &RenderArgs, inputs: &Inputs, (w, h): (usize, usize)) -> Result<Option<Selection>> {
     if inputs.albedo.is_none() {
@@ -166,10 +175,6 @@ impl<'a> Views<'a> {
         (selection, shadowed): (Option<&'a Selection>, Option<HdrImage>),
         (w, h): (usize, usize),
     ) -> Self {
-        let background = match args.camera.background {
-            Background::Probe => relume_render::Background::Probe,
-            Background::Color(c) => relume_render::Background::Color(c),
-        };
         Views {
             mesh: &inputs.mesh,
             probe: &inputs.probe.probe,
@@ -178,7 +183,7 @@ impl<'a> Views<'a> {
             texture: inputs.texture.as_ref().map(MipMap::new),
             selection,
             compare: args.compare,
-            options: RenderOptions { width: w, height: h, spp: args.camera.spp, background },
+            options: render_options(args, (w, h)),
         }
     }
 
@@ -415,14 +420,17 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             "--texture with --albedo shows only the relit albedo; add --compare to see both side by side, or drop one"
         );
     }
+    let (w, h) = args.camera.size.square_or_exact();
+    render_options(args, (w, h)).check()?;
     let outputs = plan(args)?;
     let estimate = memory_estimate(args)?;
     estimate.check(args.resources.limit())?;
     let stages = Stages::new(5 + args.turntable.unwrap_or(0) as u64);
-    let (w, h) = args.camera.size.square_or_exact();
     let inputs = stages.run("load", "loading", || read_inputs(args))?;
     let (min, max) = bounds(&inputs.mesh);
     let camera = camera(args, (min, max), front(args, &inputs.mesh), w as f32 / h as f32)?;
+    // Before the prefilter and the shadows, which take seconds the render would throw away.
+    relume_render::check_camera(&inputs.mesh, &camera)?;
     let selection = stages.run("prefilter", "prefiltering", || select(args, &inputs, (w, h)))?;
     let shadows = stages.run("visibility", "tracing the mesh's own shadows", || {
         shadowed(args, &inputs, selection.as_ref())
