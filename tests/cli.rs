@@ -595,7 +595,7 @@ fn prefilter_reports_ringing_and_auto_meets_the_tolerance_on_the_sun() {
         "prefilter",
         s(&venice),
         "--tolerance",
-        "0.01",
+        "1%",
         "--report",
         s(&auto),
         "-o",

@@ -462,7 +462,7 @@ fn arguments_are_blamed_on_the_argument_and_judged_by_their_meaning() {
         args.extend_from_slice(extra);
         relume(&args)
     };
-    let cases: [(&[&str], &str, &str); 6] = [
+    let cases: [(&[&str], &str, &str); 7] = [
         (
             &["--reference-albedo", "1.5", "--reference-mask", a],
             "--reference-albedo",
@@ -472,6 +472,7 @@ fn arguments_are_blamed_on_the_argument_and_judged_by_their_meaning() {
         (&["--scale", "-2"], "--scale", "must be positive, got -2"),
         (&["--probe-scale", "-2"], "--probe-scale", "must be positive, got -2"),
         (&["--tolerance", "-0.1"], "--tolerance", "must be positive, got -0.1"),
+        (&["--tolerance", "2"], "--tolerance", "an error of 200%; give a fraction or a percentage"),
         (&["--irradiance-floor", "-1"], "--irradiance-floor", "must be in [0, 1)"),
     ];
     for (extra, flag, meaning) in cases {

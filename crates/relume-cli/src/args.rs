@@ -565,8 +565,9 @@ pub struct MethodArgs {
     /// The method.
     #[arg(long, value_enum, default_value_t = MethodArg::Auto)]
     pub method: MethodArg,
-    /// Maximum relative error for auto, and the bar the report holds every method to.
-    #[arg(long, default_value_t = 0.01, value_parser = values::positive_f64, allow_negative_numbers = true)]
+    /// Maximum relative error for auto, and the bar the report holds every method to: a
+    /// fraction below 1, or a percentage (0.01 or 1%).
+    #[arg(long, default_value_t = 0.01, value_parser = values::tolerance, allow_negative_numbers = true)]
     pub tolerance: f64,
     /// Measure the method's error against the reference (on), or skip the reference and report
     /// no estimate (off; not with --method auto, which chooses by it).

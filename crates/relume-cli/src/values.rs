@@ -186,11 +186,30 @@ pub fn positive(text: &str) -> Result<f32, String> {
     Ok(v as f32)
 }
 
-/// A finite number above 0, in double precision (tolerances).
+/// A finite number above 0, in double precision (the response's smoothness weight).
 pub fn positive_f64(text: &str) -> Result<f64, String> {
     let v = number(text)?;
     if v <= 0.0 {
         return Err(format!("must be positive, got {text}"));
+    }
+    Ok(v)
+}
+
+/// A relative error in (0, 1), as a fraction or a percentage: `0.02` or `2%`. Whoever types
+/// `--tolerance 2` means 2%, not the 200% it would be taken for, so 1 and more are refused.
+pub fn tolerance(text: &str) -> Result<f64, String> {
+    let v = match text.trim().strip_suffix('%') {
+        Some(percent) => number(percent)? / 100.0,
+        None => number(text)?,
+    };
+    if v <= 0.0 {
+        return Err(format!("must be positive, got {text}"));
+    }
+    if v >= 1.0 {
+        return Err(format!(
+            "{text} is an error of {:.0}%; give a fraction or a percentage: 0.02 or 2% for 2%",
+            v * 100.0
+        ));
     }
     Ok(v)
 }
@@ -315,6 +334,13 @@ mod tests {
         assert!(positive("-2").unwrap_err().contains("positive"));
         assert!(positive("0").is_err() && positive("nan").is_err());
         assert!(positive_f64("-0.01").unwrap_err().contains("positive"));
+        assert_eq!(
+            (tolerance("0.02"), tolerance("2%"), tolerance(" 0.5 % ")),
+            (Ok(0.02), Ok(0.02), Ok(0.005))
+        );
+        assert!(tolerance("2").unwrap_err().contains("an error of 200%; give a fraction or a percentage"));
+        assert!(tolerance("100%").is_err() && tolerance("1").is_err() && tolerance("0%").is_err());
+        assert!(tolerance("-1%").unwrap_err().contains("positive") && tolerance("%").is_err());
         assert!(fraction("1").is_err() && fraction("0.5").is_ok());
         assert!(albedo("0").is_err() && albedo("1").is_ok() && albedo("1.1").is_err());
         assert!(fov("0").is_err() && fov("180").is_err() && fov("35").is_ok());
