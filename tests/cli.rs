@@ -674,6 +674,12 @@ fn raster_refuses_bad_meshes_clearly() {
             "index 9 is out of range",
         ),
         ("nan.obj", "v 0 0 0\nv nan 0 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nf 1/1 2/2 3/3\n", "not finite"),
+        // Finite, but its edges' cross product overflows: the triangle would have no normal.
+        (
+            "far.obj",
+            "v 0 0 0\nv 1e30 0 0\nv 0 1e30 0\nvt 0 0\nvt 1 0\nvt 1 1\nf 1/1 2/2 3/3\n",
+            "beyond ±1e18",
+        ),
         ("nofaces.obj", "v 0 0 0\nv 1 0 0\nvt 0 0\n", "no faces"),
         ("nouv.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n", "texture coordinates"),
     ];

@@ -397,6 +397,10 @@ fn inconsistent_meshes_built_by_hand_are_errors() {
     mesh.normals.pop();
     assert!(rasterize_camera(&mesh, Mat4::IDENTITY, 8, 8, (0.5, 0.5)).is_err());
     assert!(rasterize(&quad(0.0, Vec2::ZERO, Vec2::ONE), &RasterOptions::new(0, 8)).is_err());
+    // Finite, but far enough that an edge's cross product overflows f32.
+    let mut mesh = quad(0.0, Vec2::ZERO, Vec2::ONE);
+    mesh.positions[1].x = 1e30;
+    assert!(rasterize(&mesh, &RasterOptions::new(8, 8)).unwrap_err().to_string().contains("beyond ±1e18"));
 }
 
 #[test]

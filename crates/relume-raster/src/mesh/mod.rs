@@ -125,6 +125,18 @@ pub fn embedded_texture(_path: &Path) -> Result<Option<(Vec<u8>, String)>, Error
     Ok(None)
 }
 
+/// The farthest a vertex may lie from the origin on any axis. An edge's cross products and
+/// squared lengths overflow `f32` past about 9e18, leaving a triangle with no normal.
+const MAX_COORDINATE: f32 = 1e18;
+
+/// What a position outside [`within_reach`] is, for the error.
+const UNREACHABLE: &str = "is not finite, or lies beyond ±1e18 where products of coordinates overflow";
+
+/// Whether a position is finite and within [`MAX_COORDINATE`] on every axis.
+fn within_reach(p: Vec3) -> bool {
+    p.is_finite() && p.abs().max_element() <= MAX_COORDINATE
+}
+
 /// Validates a loaded mesh and settles its normals.
 fn finish(mesh: &mut Mesh, what: &str, source: NormalSource, max_triangles: usize) -> Result<(), Error> {
     if mesh.triangles.is_empty() {
@@ -136,8 +148,8 @@ fn finish(mesh: &mut Mesh, what: &str, source: NormalSource, max_triangles: usiz
             format!("{} triangles is more than the limit of {max_triangles}", mesh.triangles.len()),
         ));
     }
-    if let Some(i) = mesh.positions.iter().position(|p| !p.is_finite()) {
-        return Err(Error::invalid(what, format!("vertex {i} is not finite: {}", mesh.positions[i])));
+    if let Some(i) = mesh.positions.iter().position(|&p| !within_reach(p)) {
+        return Err(Error::invalid(what, format!("vertex {i} {UNREACHABLE}: {}", mesh.positions[i])));
     }
     if let Some(i) = mesh.uvs.iter().position(|p| !p.is_finite()) {
         return Err(Error::invalid(what, format!("texture coordinate {i} is not finite")));
@@ -203,11 +215,11 @@ impl Mesh {
             return Err(Error::invalid("mesh", format!("triangle {t:?} indexes past {n} vertices")));
         }
         let finite = |i: usize| {
-            self.positions[i].is_finite() && self.normals[i].is_finite() && self.uvs[i].is_finite()
+            within_reach(self.positions[i]) && self.normals[i].is_finite() && self.uvs[i].is_finite()
         };
         if let Some(i) = (0..n).find(|&i| !finite(i)) {
             let (p, t) = (self.positions[i], self.uvs[i]);
-            return Err(Error::invalid("mesh", format!("vertex {i} is not finite: position {p}, UV {t}")));
+            return Err(Error::invalid("mesh", format!("vertex {i} {UNREACHABLE}: position {p}, UV {t}")));
         }
         Ok(())
     }
