@@ -74,6 +74,26 @@ fn relight_of_a_constant_albedo_under_a_constant_sky_is_rho_times_l() {
 }
 
 #[test]
+fn an_albedo_far_above_one_is_named_as_no_albedo() {
+    // 1.4 is within delight's noise on a near-white texture (Spot's bake reaches 1.28); 2 is a
+    // radiance or a probe given as the albedo.
+    for (albedo, warned) in [(1.4, false), (2.0, true)] {
+        let (dir, mesh, albedo_path, sky) = sphere_files("not-albedo", [0.5, albedo, 0.5], [1.0; 3]);
+        for (command, out) in [("relight", "relit.exr"), ("render", "view.png")] {
+            let out = dir.join(out);
+            let mut extra = vec!["-o", s(&out)];
+            if command == "render" {
+                extra.extend(["--size", "16"]);
+            }
+            let o = on_sphere(command, (&mesh, &albedo_path, &sky), &extra);
+            assert!(o.status.success(), "{}", stderr(&o));
+            let says = stderr(&o).contains("albedo.exr: 2048 texels (100.0%) are above 1.5");
+            assert_eq!(says, warned, "{command} with albedo {albedo}: {}", stderr(&o));
+        }
+    }
+}
+
+#[test]
 fn render_shows_rho_times_l_on_the_object_and_the_probe_behind_it() {
     let (dir, mesh, albedo, sky) = sphere_files("render", [0.5; 3], [0.8, 0.4, 0.2]);
     let (png, exr) = (dir.join("view.png"), dir.join("view.exr"));

@@ -216,6 +216,28 @@ pub fn probe_warnings(input: &LoadedProbe) -> Vec<String> {
     out
 }
 
+/// An albedo is at most 1, and delight's noise puts texels a little past it: up to 1.28 on
+/// Spot from Mitsuba's bake, whose texture is near white in places. Past this, a texel is not
+/// an albedo's.
+pub const NOT_AN_ALBEDO: f32 = 1.5;
+
+/// An albedo given to relight or render with more than 0.1% of its texels past
+/// [`NOT_AN_ALBEDO`]: a radiance or a probe given as the albedo relights as a surface brighter
+/// than its light, so say so.
+pub fn albedo_warnings(albedo: &HdrImage, path: &Path) -> Vec<String> {
+    let pixels = albedo.pixels();
+    let above = pixels.iter().filter(|p| p.iter().any(|&c| c > NOT_AN_ALBEDO)).count();
+    if above * 1000 <= pixels.len() {
+        return Vec::new();
+    }
+    let brightest = pixels.iter().flatten().fold(0.0f32, |m, &c| m.max(c));
+    vec![format!(
+        "{}: {above} texels ({:.1}%) are above {NOT_AN_ALBEDO} and the brightest is {brightest:.3}, where an albedo is at most 1: no passive surface reflects more than it receives, so this is probably not a diffuse map from `relume delight`",
+        path.display(),
+        100.0 * above as f64 / pixels.len() as f64,
+    )]
+}
+
 /// A texture read for the solve, in probe units.
 pub struct Texture {
     /// Linear radiance.

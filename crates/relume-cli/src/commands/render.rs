@@ -467,6 +467,9 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let mut warnings = inputs::probe_warnings(&inputs.probe);
     warnings.extend(selection.iter().flat_map(|s| s.warnings.iter().cloned()));
     warnings.extend(inputs::mesh_warnings(&inputs.mesh, &args.mesh));
+    if let (Some(albedo), Some(path)) = (&inputs.albedo, &args.albedo) {
+        warnings.extend(inputs::albedo_warnings(albedo, path));
+    }
     warnings.extend(visibility.iter().flat_map(visibility::warnings));
     let written =
         frames.iter().chain(args.turntable.map(|_| &gif)).map(|p| p.display().to_string()).collect();
