@@ -295,7 +295,7 @@ fn obj_polygons_are_triangulated_within_their_outline_and_faces_without_uvs_are_
     );
     let warnings = r["warnings"].to_string();
     assert!(
-        warnings.contains("1 faces have no texture coordinates") && warnings.contains("2 point and line"),
+        warnings.contains("1 face has no texture coordinates") && warnings.contains("2 point and line"),
         "{warnings}"
     );
 }

@@ -363,10 +363,11 @@ pub fn raster_warnings(raster: &UvRaster, input: &MeshInput) -> Vec<String> {
     }
     let how = match UvRange::from(input.uv_outside) {
         UvRange::Wrap => {
-            "their UVs wrap, as OBJ and glTF repeat textures (--uv-outside clip keeps [0, 1] only)"
+            "the UVs wrap, as OBJ and glTF repeat textures (--uv-outside clip keeps [0, 1] only)"
         }
-        UvRange::Clip => "only their parts inside [0, 1] are kept",
+        UvRange::Clip => "only the parts inside [0, 1] are kept",
         UvRange::Reject => "refused",
     };
-    vec![format!("{n} triangles cross the texture's border; {how}")]
+    let crossing = if n == 1 { "1 triangle crosses" } else { &format!("{n} triangles cross") };
+    vec![format!("{crossing} the texture's border; {how}")]
 }

@@ -34,6 +34,11 @@ pub fn is_broken_pipe(error: &anyhow::Error) -> bool {
     })
 }
 
+/// `n` and `noun`, plural unless `n` is 1: "1 triangle", "2 triangles".
+pub fn counted(n: usize, noun: &str) -> String {
+    if n == 1 { format!("1 {noun}") } else { format!("{n} {noun}s") }
+}
+
 /// Prints warnings on stderr, one line each.
 pub fn show_warnings(warnings: &[String]) {
     for w in warnings {
@@ -208,5 +213,16 @@ impl MethodReport {
             sources,
             clamped_evaluations: selection.irradiance.clamp_count(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_count_of_one_is_singular() {
+        let said: Vec<String> = [0, 1, 2].iter().map(|&n| counted(n, "triangle")).collect();
+        assert_eq!(said, ["0 triangles", "1 triangle", "2 triangles"]);
     }
 }

@@ -228,7 +228,8 @@ fn interreflection_report(
         100.0 * above
     );
     if let Some(b) = bounced {
-        verdict += &format!("; {} bounces, last change {:.3}%", b.bounces, 100.0 * residual.unwrap_or(0.0));
+        let bounces = crate::report::counted(b.bounces as usize, "bounce");
+        verdict += &format!("; {bounces}, last change {:.3}%", 100.0 * residual.unwrap_or(0.0));
     }
     InterreflectionReport {
         mode,

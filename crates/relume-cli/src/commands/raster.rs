@@ -10,7 +10,7 @@ use crate::args::RasterArgs;
 use crate::inputs;
 use crate::memory;
 use crate::outputs::{Kind, Outputs};
-use crate::report::show_warnings;
+use crate::report::{counted, show_warnings};
 use crate::stages::{Stages, Timings};
 
 /// The `report.json` of `relume raster`.
@@ -128,11 +128,11 @@ pub fn run(args: &RasterArgs) -> Result<()> {
     outputs.commit()?;
     show_warnings(&warnings);
     say!(
-        "relume: {} triangles, {} texels covered, {} overlapping, {} degenerate triangles skipped -> {}",
-        s.triangles,
-        s.texels_covered,
+        "relume: {}, {} covered, {} overlapping, {} skipped -> {}",
+        counted(s.triangles, "triangle"),
+        counted(s.texels_covered, "texel"),
         s.texels_overlapping,
-        s.degenerate_triangles,
+        counted(s.degenerate_triangles, "degenerate triangle"),
         out.display()
     );
     Ok(())

@@ -56,8 +56,10 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     }
     let mut mesh = single_index(&parsed, &what)?;
     if parsed.faces_without_uv > 0 {
-        mesh.warnings
-            .push(format!("{} faces have no texture coordinates and were skipped", parsed.faces_without_uv));
+        mesh.warnings.push(match parsed.faces_without_uv {
+            1 => "1 face has no texture coordinates and was skipped".to_owned(),
+            n => format!("{n} faces have no texture coordinates and were skipped"),
+        });
     }
     if parsed.points_and_lines > 0 {
         mesh.warnings.push(format!("{} point and line elements were skipped", parsed.points_and_lines));
