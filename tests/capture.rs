@@ -301,4 +301,35 @@ fn merge_balls_writes_a_lat_long_probe_and_its_report() {
     assert_eq!((merged.width(), merged.height()), (192, 96));
     let r = read_json(&report);
     assert!(r["disagreement_share"].as_f64().unwrap() < 0.01, "{r}");
+    assert_eq!(r["warnings"], serde_json::json!([]), "{r}");
+    // View B a stop brighter, and then with a dark band across it (a person): each is a warning.
+    let ball = sky.resample(Mapping::MirrorBall, 96, 96, Rotation::yaw_degrees(90.0)).unwrap();
+    let doubled = HdrImage::from_fn(96, 96, |x, y| ball.image().get(x, y).map(|c| 2.0 * c));
+    let band =
+        HdrImage::from_fn(
+            96,
+            96,
+            |x, y| if (40..52).contains(&y) { [0.01; 3] } else { ball.image().get(x, y) },
+        );
+    for (image, says) in
+        [(doubled, "the views differ by 33.3% at the median"), (band, "the views disagree by more than")]
+    {
+        let other = dir.join("other.exr");
+        write_image(&other, &image, &WriteOptions::default()).unwrap();
+        let o = relume(&[
+            "probe",
+            "merge-balls",
+            s(&a),
+            s(&other),
+            "--angle",
+            "90",
+            "-o",
+            s(&dir.join("two.exr")),
+        ]);
+        assert!(o.status.success() && stderr(&o).contains(says), "{says}: {}", stderr(&o));
+    }
+    // A full turn and a bit is the views 10° apart, inside each other's camera cone.
+    let o = relume(&["probe", "merge-balls", s(&a), s(&b), "--angle", "370", "-o", s(&dir.join("no.exr"))]);
+    assert_fails(&o, "370°", "they are 10.0° apart");
+    assert!(!dir.join("no.exr").exists());
 }

@@ -34,6 +34,9 @@ pub struct MergedBalls {
     pub probe: Probe,
     /// The angle used between the views, in degrees (refined if asked).
     pub angle: f64,
+    /// Whether the refined angle lies within half a degree of the searched range's end, or of
+    /// the closest the camera cones allow: the views' best agreement may lie beyond it.
+    pub at_search_edge: bool,
     /// Each view's share of the total blending weight over the sphere.
     pub shares: [f64; 2],
     /// Where the views disagree.
@@ -65,17 +68,19 @@ pub fn merge_balls(a: &HdrImage, b: &HdrImage, angle: f64, options: &BallsOption
             format!("{}: the output's width must be even and at least 8", options.width),
         ));
     }
-    if !angle.is_finite() || angle.abs() < 2.0 * f64::from(options.camera_cone) {
+    if !angle.is_finite() || !far_enough(angle, options) {
         return Err(Error::parameter(
             "angle",
             format!(
-                "{angle}°: the views must stand at least twice the camera cone ({}°) apart",
-                options.camera_cone
+                "{angle}°: the views must stand twice the camera cone ({}°) apart or more, and they are {:.1}° apart",
+                2.0 * options.camera_cone,
+                separation(angle)
             ),
         ));
     }
     let view_a = Probe::new(a.clone(), Mapping::MirrorBall, Rotation::IDENTITY)?;
-    let angle = if options.refine > 0.0 { refine_angle(&view_a, b, angle, options)? } else { angle };
+    let (angle, at_search_edge) =
+        if options.refine > 0.0 { refine_angle(&view_a, b, angle, options)? } else { (angle, false) };
     let view_b = Probe::new(b.clone(), Mapping::MirrorBall, Rotation::yaw_degrees(angle as f32))?;
     let views = Views { a: &view_a, b: &view_b, angle, cone: options.camera_cone };
     let (w, h) = (options.width, options.width / 2);
@@ -89,9 +94,21 @@ pub fn merge_balls(a: &HdrImage, b: &HdrImage, angle: f64, options: &BallsOption
     Ok(MergedBalls {
         probe: Probe::new(image, Mapping::LatLong, Rotation::IDENTITY)?,
         angle,
+        at_search_edge,
         shares,
         disagreement,
     })
+}
+
+/// The angle between the two cameras, in [0°, 180°], whatever turn `angle` names.
+fn separation(angle: f64) -> f64 {
+    let turn = angle.rem_euclid(360.0);
+    turn.min(360.0 - turn)
+}
+
+/// Whether views `angle` apart leave each one's camera cone to the other.
+fn far_enough(angle: f64, options: &BallsOptions) -> bool {
+    separation(angle) >= 2.0 * f64::from(options.camera_cone)
 }
 
 /// The two views in the world.
@@ -184,12 +201,16 @@ fn disagreement(blended: &[Blend], solid: &[f64]) -> Disagreement {
 
 /// The angle within `options.refine` degrees of `angle` where the views differ least where
 /// both see: a scan in whole degrees, then golden-section steps to a hundredth of a degree, on
-/// a coarse grid of directions.
-fn refine_angle(a: &Probe, b: &HdrImage, angle: f64, options: &BallsOptions) -> Result<f64> {
+/// a coarse grid of directions. Angles closer than the camera cones allow are not considered.
+/// Also whether the angle found is at the edge of what was searched.
+fn refine_angle(a: &Probe, b: &HdrImage, angle: f64, options: &BallsOptions) -> Result<(f64, bool)> {
     let grid = Probe::new(HdrImage::filled(128, 64, [0.0; 3]), Mapping::LatLong, Rotation::IDENTITY)?;
     let directions: Vec<Direction> =
         (0..128 * 64).filter_map(|i| grid.pixel_direction(i % 128, i / 128)).collect();
     let cost = |t: f64| -> Result<f64> {
+        if !far_enough(t, options) {
+            return Ok(f64::INFINITY);
+        }
         let view_b = Probe::new(b.clone(), Mapping::MirrorBall, Rotation::yaw_degrees(t as f32))?;
         let views = Views { a, b: &view_b, angle: t, cone: options.camera_cone };
         let diffs: Vec<f32> =
@@ -207,7 +228,7 @@ fn refine_angle(a: &Probe, b: &HdrImage, angle: f64, options: &BallsOptions) -> 
         }
         t += 1.0;
     }
-    let (mut lo, mut hi) = (best.1 - 1.0, best.1 + 1.0);
+    let (mut lo, mut hi) = ((best.1 - 1.0).max(angle - span), (best.1 + 1.0).min(angle + span));
     let phi = (5f64.sqrt() - 1.0) / 2.0;
     while hi - lo > 0.01 {
         let (m1, m2) = (hi - phi * (hi - lo), lo + phi * (hi - lo));
@@ -217,5 +238,9 @@ fn refine_angle(a: &Probe, b: &HdrImage, angle: f64, options: &BallsOptions) -> 
             lo = m1;
         }
     }
-    Ok(0.5 * (lo + hi))
+    // The last step may end a hair inside the cones' limit, where the scan's angle is not.
+    let found = if far_enough(0.5 * (lo + hi), options) { 0.5 * (lo + hi) } else { best.1 };
+    let edge =
+        (found - angle).abs() > span - 0.5 || separation(found) < 2.0 * f64::from(options.camera_cone) + 0.5;
+    Ok((found, edge))
 }

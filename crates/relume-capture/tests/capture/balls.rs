@@ -170,4 +170,29 @@ fn the_angle_between_views_is_refined_to_where_they_agree() {
     let options = BallsOptions { width: 256, refine: 12.0, ..BallsOptions::default() };
     let merged = merge_balls(&a, &b, 90.0, &options).unwrap();
     assert!((merged.angle - 83.0).abs() < 0.5, "refined to {}", merged.angle);
+    assert!(!merged.at_search_edge);
+    // Searched too narrowly: the best angle in reach is the search's end, and says so.
+    let merged = merge_balls(&a, &b, 60.0, &BallsOptions { refine: 10.0, ..options }).unwrap();
+    assert!(merged.at_search_edge && (merged.angle - 70.0).abs() < 0.5, "refined to {}", merged.angle);
+    // Views 30° apart, closer than the cones' 40°: the search stops at 40°, and says so.
+    let near = view(&truth, 30.0, &[]);
+    let merged = merge_balls(&a, &near, 60.0, &BallsOptions { refine: 30.0, ..options }).unwrap();
+    assert!(merged.at_search_edge && (40.0..40.5).contains(&merged.angle), "refined to {}", merged.angle);
+}
+
+#[test]
+fn views_closer_than_the_camera_cones_are_refused_whatever_the_turn() {
+    let ball = HdrImage::filled(32, 32, [1.0; 3]);
+    let options = BallsOptions { width: 64, ..BallsOptions::default() };
+    // Each turn is the separation named, the long way round or not; the cones need 40°.
+    for (angle, separation) in
+        [(360.0, "0.0"), (350.0, "10.0"), (-350.0, "10.0"), (735.0, "15.0"), (30.0, "30.0")]
+    {
+        let e = merge_balls(&ball, &ball, angle, &options).unwrap_err();
+        assert_eq!(e.kind(), ErrorKind::InvalidParameter, "{angle}");
+        assert!(e.detail().contains(&format!("they are {separation}° apart")), "{angle}: {e}");
+    }
+    for angle in [40.0, -320.0, 180.0, 400.0] {
+        assert!(merge_balls(&ball, &ball, angle, &options).is_ok(), "{angle}");
+    }
 }

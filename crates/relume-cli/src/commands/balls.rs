@@ -12,7 +12,7 @@ use serde::Serialize;
 use crate::args::{FindBallArgs, MergeBallsArgs};
 use crate::inputs;
 use crate::outputs::{Kind, Outputs};
-use crate::report::print;
+use crate::report::{print, show_warnings};
 use crate::values::Crop;
 
 /// `relume probe find-ball --json`.
@@ -81,6 +81,7 @@ struct MergeBallsReport {
     disagreement_threshold: f64,
     disagreement_toward: Option<[f32; 3]>,
     median_difference: f64,
+    warnings: Vec<String>,
 }
 
 /// `relume probe merge-balls`
@@ -146,7 +147,49 @@ fn balls_report(args: &MergeBallsArgs, width: usize, merged: &MergedBalls) -> Me
         disagreement_threshold: d.threshold,
         disagreement_toward: d.toward,
         median_difference: d.median,
+        warnings: merge_warnings(args, merged),
     }
+}
+
+/// The share of the sphere where the views disagree past which it is worth a warning: a
+/// person near the ball covers about 0.75%, and edges that the two views' resamplings blur
+/// differently make 0.1% on a sky with a sharp sun.
+const DISAGREEMENT_WORTH_A_WARNING: f64 = 0.005;
+
+/// The median difference between the views past which they are not one scene alike exposed:
+/// two photos of one ball differ by their noise, a few percent.
+const MEDIAN_WORTH_A_WARNING: f64 = 0.1;
+
+/// Where and how much the views disagree, and a refined angle that the search's edge stopped.
+fn merge_warnings(args: &MergeBallsArgs, merged: &MergedBalls) -> Vec<String> {
+    let d = merged.disagreement;
+    let mut warnings = Vec::new();
+    if merged.at_search_edge {
+        warnings.push(format!(
+            "the refined angle, {:.2}°, lies at the edge of the search ({}° ± {}°, and no closer than twice the camera cone, {}°): the views may agree best beyond it; check --angle, or widen --refine-angle",
+            merged.angle,
+            args.angle,
+            args.refine_angle,
+            2.0 * args.camera_cone
+        ));
+    }
+    if d.median > MEDIAN_WORTH_A_WARNING {
+        warnings.push(format!(
+            "the views differ by {:.1}% at the median where both see well: photos exposed differently (scale one to match), or a wrong --angle",
+            100.0 * d.median
+        ));
+    }
+    if let Some(t) = d.toward.filter(|_| d.share >= DISAGREEMENT_WORTH_A_WARNING) {
+        warnings.push(format!(
+            "the views disagree by more than {:.0}% over {:.1}% of the sphere, centred toward ({:.2}, {:.2}, {:.2}): a person, a moved object, or a wrong --angle (--refine-angle searches for it)",
+            100.0 * d.threshold,
+            100.0 * d.share,
+            t[0],
+            t[1],
+            t[2]
+        ));
+    }
+    warnings
 }
 
 fn print_merge(r: &MergeBallsReport) {
@@ -160,14 +203,5 @@ fn print_merge(r: &MergeBallsReport) {
         100.0 * r.shares[1],
         100.0 * r.median_difference
     );
-    if let Some(t) = r.disagreement_toward {
-        say!(
-            "relume: warning: the views disagree by more than {:.0}% over {:.1}% of the sphere, centred toward ({:.2}, {:.2}, {:.2}): a person, a moved object, or a wrong --angle (--refine-angle searches for it)",
-            100.0 * r.disagreement_threshold,
-            100.0 * r.disagreement_share,
-            t[0],
-            t[1],
-            t[2]
-        );
-    }
+    show_warnings(&r.warnings);
 }
