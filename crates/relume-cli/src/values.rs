@@ -92,9 +92,10 @@ pub fn crop(text: &str) -> Result<Crop, String> {
         .collect::<Result<_, _>>()
         .map_err(|_| "expected X,Y,W,H in pixels, or auto".to_string())?;
     match parts.as_slice() {
-        [x, y, w, h] if parts.iter().all(|v| v.is_finite()) && *w > 0.0 && *h > 0.0 => {
+        [x, y, w, h] if parts.iter().all(|v| v.is_finite()) && *w > 0.0 && *h > 0.0 && w == h => {
             Ok(Crop::Rect([*x, *y, *w, *h]))
         }
+        [_, _, w, h] if w != h => Err(format!("a ball's square has W = H, not {w} and {h}")),
         [_, _, _, _] => Err("the crop's width and height must be positive".into()),
         _ => Err("expected four numbers X,Y,W,H, or auto".into()),
     }
@@ -317,15 +318,16 @@ mod tests {
         }
         assert_eq!(triple("1,-2.5,3"), Ok(Vec3::new(1.0, -2.5, 3.0)));
         assert!(triple("1,2").is_err() && triple("1,2,inf").is_err() && triple("a,b,c").is_err());
-        assert_eq!(crop("4,5,6,7"), Ok(Crop::Rect([4.0, 5.0, 6.0, 7.0])));
+        assert_eq!(crop("4,5,6,6"), Ok(Crop::Rect([4.0, 5.0, 6.0, 6.0])));
+        assert_eq!(crop("4,5,6,7"), Err("a ball's square has W = H, not 6 and 7".into()));
         assert_eq!(times("1/4, 0.5,2"), Ok(Times(vec![0.25, 0.5, 2.0])));
         assert!(times("1,0").is_err() && times("a").is_err());
         assert_eq!(response("r.json"), Ok(ResponseArg::File("r.json".into())));
         assert_eq!(
-            (crop("auto"), crop("0.5,1,2,2.5")),
-            (Ok(Crop::Auto), Ok(Crop::Rect([0.5, 1.0, 2.0, 2.5])))
+            (crop("auto"), crop("0.5,1,2.5,2.5")),
+            (Ok(Crop::Auto), Ok(Crop::Rect([0.5, 1.0, 2.5, 2.5])))
         );
-        assert!(crop("4,5,0,7").unwrap_err().contains("positive"));
+        assert!(crop("4,5,0,0").unwrap_err().contains("positive"));
         assert_eq!(background("black"), Ok(Background::Color([0.0; 3])));
         assert_eq!(background("probe"), Ok(Background::Probe));
         assert!(background("-1,0,0").unwrap_err().contains("negative"));

@@ -113,7 +113,7 @@ impl HdrImage {
         if w == 0 || h == 0 || x.saturating_add(w) > self.width || y.saturating_add(h) > self.height {
             return Err(Error::invalid(
                 "crop",
-                format!("{w}x{h}+{x}+{y} does not fit inside the {}x{} image", self.width, self.height),
+                format!("{w}x{h} at ({x}, {y}) does not fit inside the {}x{} image", self.width, self.height),
             ));
         }
         let pixels = (y..y + h)
@@ -137,7 +137,7 @@ impl HdrImage {
             return Err(Error::invalid(
                 "crop",
                 format!(
-                    "{w:.2}x{h:.2}+{x:.2}+{y:.2} does not fit inside the {}x{} image",
+                    "{w:.2}x{h:.2} at ({x:.2}, {y:.2}) does not fit inside the {}x{} image",
                     self.width, self.height
                 ),
             ));
