@@ -462,7 +462,7 @@ fn arguments_are_blamed_on_the_argument_and_judged_by_their_meaning() {
         args.extend_from_slice(extra);
         relume(&args)
     };
-    let cases: [(&[&str], &str, &str); 7] = [
+    let cases: [(&[&str], &str, &str); 9] = [
         (
             &["--reference-albedo", "1.5", "--reference-mask", a],
             "--reference-albedo",
@@ -474,6 +474,9 @@ fn arguments_are_blamed_on_the_argument_and_judged_by_their_meaning() {
         (&["--tolerance", "-0.1"], "--tolerance", "must be positive, got -0.1"),
         (&["--tolerance", "2"], "--tolerance", "an error of 200%; give a fraction or a percentage"),
         (&["--irradiance-floor", "-1"], "--irradiance-floor", "must be in [0, 1)"),
+        // Finite as typed, but not in f32: the probe went to inf and NaN, the map to 0.
+        (&["--probe-scale", "1e40"], "--probe-scale", "outside single precision's range"),
+        (&["--scale", "1e31"], "--scale", "a gain of 2^103; expected 2^-100 to 2^100"),
     ];
     for (extra, flag, meaning) in cases {
         let run = delight(extra);
@@ -481,6 +484,12 @@ fn arguments_are_blamed_on_the_argument_and_judged_by_their_meaning() {
         assert!(!stderr(&run).contains("albedo.exr:"), "blamed on a file: {}", stderr(&run));
     }
     assert!(delight(&["--texture-exposure", "-2"]).status.success(), "a negative exposure is meaningful");
+    // A scale in range that still takes a bright probe past f32.
+    let bright = scene("arguments-bright", [1e10; 3]);
+    let args =
+        ["--mesh", s(&bright.mesh), "--radiance", a, "--probe", s(&bright.sky), "--probe-scale", "1e30"];
+    let run = relume(&[&["delight"], &args[..], &["-o", s(&o)]].concat());
+    assert_fails(&run, "sky.pfm", "--probe-scale 1e30 takes its brightest pixels past");
     let fov = relume(&["render", "--mesh", m, "--albedo", a, "--probe", p, "--fov", "0", "-o", s(&o)]);
     assert_fails(&fov, "--fov", "a field of view must be in (0, 180) degrees");
 }

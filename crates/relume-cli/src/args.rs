@@ -284,7 +284,7 @@ pub struct ProbeInput {
     #[arg(long, value_name = "X,Y,Z", value_parser = values::triple, allow_hyphen_values = true)]
     pub probe_rotate: Option<glam::Vec3>,
     /// Multiply the probe's radiance by S, to bring it to the texture's units.
-    #[arg(long, value_name = "S", default_value_t = 1.0, value_parser = values::positive, allow_negative_numbers = true)]
+    #[arg(long, value_name = "S", default_value_t = 1.0, value_parser = values::scale, allow_negative_numbers = true)]
     pub probe_scale: f32,
     /// Cut the ball out of a larger photo first: X,Y,W,H in pixels (fractions allowed, as
     /// `probe find-ball` prints them), or auto to find it.
@@ -771,7 +771,7 @@ pub struct TextureUnits {
     #[arg(long, value_name = "EV", default_value_t = 0.0, value_parser = values::stops, allow_negative_numbers = true)]
     pub texture_exposure: f32,
     /// Texture scale relative to the probe: L = texture · S · 2^EV.
-    #[arg(long, value_name = "S", default_value_t = 1.0, value_parser = values::positive, allow_negative_numbers = true)]
+    #[arg(long, value_name = "S", default_value_t = 1.0, value_parser = values::scale, allow_negative_numbers = true)]
     pub scale: f32,
     /// An LDR texel with any channel at or above this 8-bit code is clipped and not solved; `off`
     /// trusts every code (a saturated colour, not an over-exposed one).

@@ -111,6 +111,14 @@ pub fn probe(
     }
     if args.probe_scale != 1.0 {
         loaded.image.scale([args.probe_scale; 3]);
+        // A bright sun times a large scale can still leave f32.
+        if policy == BadPixelPolicy::Refuse && loaded.image.check_finite("").is_err() {
+            bail!(
+                "{}: --probe-scale {:?} takes its brightest pixels past single precision's range",
+                file.display(),
+                args.probe_scale
+            );
+        }
     }
     let Loaded { image, format, chromaticities, mut warnings, .. } = loaded;
     let mut probe = Probe::new(image, mapping, probe_rotation(args)).map_err(|e| e.about(file.display()))?;

@@ -173,18 +173,38 @@ fn number(text: &str) -> Result<f64, String> {
     Ok(v)
 }
 
-/// A finite number, negative allowed (exposures in stops, angles).
-pub fn finite(text: &str) -> Result<f32, String> {
-    number(text).map(|v| v as f32)
+/// A number that single precision holds: finite there too, and not rounded to 0.
+fn number_f32(text: &str) -> Result<f32, String> {
+    let v = number(text)?;
+    let single = v as f32;
+    if !single.is_finite() || (single == 0.0 && v != 0.0) {
+        return Err(format!("{text} is outside single precision's range"));
+    }
+    Ok(single)
 }
 
-/// A finite number above 0 (scales).
+/// A finite number, negative allowed (exposures in stops, angles).
+pub fn finite(text: &str) -> Result<f32, String> {
+    number_f32(text)
+}
+
+/// A finite number above 0 (angles, thresholds).
 pub fn positive(text: &str) -> Result<f32, String> {
-    let v = number(text)?;
+    let v = number_f32(text)?;
     if v <= 0.0 {
         return Err(format!("must be positive, got {text}"));
     }
-    Ok(v as f32)
+    Ok(v)
+}
+
+/// A gain on radiance: above 0, and within 2^±100 as `--exposure` in stops is, so that a
+/// pixel's value stays in single precision's range.
+pub fn scale(text: &str) -> Result<f32, String> {
+    let v = positive(text)?;
+    if !(2f32.powi(-100)..=2f32.powi(100)).contains(&v) {
+        return Err(format!("{text} is a gain of 2^{:.0}; expected 2^-100 to 2^100", v.log2()));
+    }
+    Ok(v)
 }
 
 /// A finite number above 0, in double precision (the response's smoothness weight).
@@ -333,6 +353,11 @@ mod tests {
         assert!(background("-1,0,0").unwrap_err().contains("negative"));
         assert!(background("blue").is_err());
         assert_eq!(finite("-2"), Ok(-2.0));
+        assert!(finite("1e40").unwrap_err().contains("outside single precision's range"));
+        assert!(positive("1e-50").unwrap_err().contains("outside single precision's range"));
+        assert_eq!((scale("0.5"), scale("1e30")), (Ok(0.5), Ok(1e30)));
+        assert!(scale("1e31").unwrap_err().contains("a gain of 2^103; expected 2^-100 to 2^100"));
+        assert!(scale("1e-31").is_err() && scale("0").unwrap_err().contains("positive"));
         assert!(positive("-2").unwrap_err().contains("positive"));
         assert!(positive("0").is_err() && positive("nan").is_err());
         assert!(positive_f64("-0.01").unwrap_err().contains("positive"));
