@@ -48,7 +48,11 @@ pub fn compare(values: &[Rgb<f32>], reference: &[Rgb<f32>]) -> ErrorStats {
     let mut s = ErrorStats::default();
     let (mut rel2, mut norm2) = (0.0, 0.0);
     for &(e, r) in &lum {
-        let diff = (e - r).abs();
+        // Not a number is no agreement: f64::max would drop it, and report 0.
+        let diff = match (e - r).abs() {
+            d if d.is_nan() => f64::INFINITY,
+            d => d,
+        };
         // A black reference has no scale; report absolute differences then.
         let norm = if mean > 0.0 { diff / mean } else { diff };
         norm2 += norm * norm;

@@ -157,6 +157,23 @@ fn a_black_probe_gives_zero_everywhere_without_nan() {
 }
 
 #[test]
+fn a_value_that_is_not_a_number_is_an_infinite_error_and_not_none() {
+    // A probe with inf in it gives NaN (0 · inf) to every method and to the reference alike;
+    // an error of 0 would pass it as exact.
+    let (one, nan) = ([1.0f32; 3], [f32::NAN; 3]);
+    for (values, reference) in [([one, nan], [one, one]), ([one, one], [one, nan]), ([nan, nan], [nan, nan])]
+    {
+        let stats = compare(&values, &reference);
+        assert!(
+            stats.norm_max == f64::INFINITY && stats.norm_rms == f64::INFINITY,
+            "{values:?} {reference:?}"
+        );
+    }
+    let stats = compare(&[one, nan], &[one, one]);
+    assert_eq!((stats.rel_max, stats.rel_rms), (f64::INFINITY, f64::INFINITY));
+}
+
+#[test]
 fn light_from_above_leaves_downward_normals_dark_and_excluded_by_definition() {
     let probe = latlong(512, |d| [if d.y() > 0.0 { 1.0 } else { 0.0 }; 3]);
     let exact = ExactIrradiance::new(&probe, 0).unwrap();
