@@ -290,7 +290,8 @@ pub struct ProbeInput {
     /// `probe find-ball` prints them), or auto to find it.
     #[arg(long, value_name = "X,Y,W,H|auto", value_parser = values::crop)]
     pub ball_crop: Option<Crop>,
-    /// EXR chromaticities: keep the stored RGB or convert to Rec.709.
+    /// Primaries other than Rec.709 (EXR chromaticities, a .hdr's PRIMARIES): keep the stored
+    /// RGB or convert to Rec.709.
     #[arg(long, value_enum, default_value_t)]
     pub chromaticities: ChromaticitiesArg,
     /// Negative pixels, as lossy EXR encodings leave beside a sun: keep them in every integral

@@ -62,6 +62,40 @@ fn hdr_exposure_divides_pixel_values() {
 }
 
 #[test]
+fn hdr_primaries_are_reported_and_converted() {
+    // Rec.2020 primaries: a red and a green pixel, (128, 0, 0, 129) and (0, 128, 0, 129).
+    let mut bytes = rgbe_header("PRIMARIES= 0.708 0.292 0.170 0.797 0.131 0.046 0.3127 0.3290\n", 2, 1);
+    bytes.extend_from_slice(&[128, 0, 0, 129, 0, 128, 0, 129]);
+    let read = |chromaticities| {
+        let options = ReadOptions { chromaticities, ..ReadOptions::default() };
+        io::decode_image(&bytes, "bt2020.hdr", &options).unwrap()
+    };
+    let kept = read(ChromaticityPolicy::Keep);
+    assert!(!kept.chromaticities.unwrap().is_rec709());
+    assert!(kept.warnings.iter().any(|w| w.contains("not Rec.709")), "{:?}", kept.warnings);
+    // Radiance decodes a code at its step's centre, so a 0 mantissa is half a step.
+    let (one, half) = (128.5 / 128.0, 0.5 / 128.0);
+    assert_eq!((kept.image.get(0, 0), kept.image.get(1, 0)), ([one, half, half], [half, one, half]));
+    // The published BT.2020 → BT.709 matrix (ITU-R BT.2087), row by row.
+    let m = [[1.6605, -0.5876, -0.0728], [-0.1246, 1.1329, -0.0083], [-0.0182, -0.1006, 1.1187]];
+    let converted = read(ChromaticityPolicy::ConvertToRec709);
+    for (x, stored) in [[one, half, half], [half, one, half]].iter().enumerate() {
+        let got = converted.image.get(x, 0);
+        for (c, row) in m.iter().enumerate() {
+            let want: f32 = row.iter().zip(stored).map(|(a, b)| a * b).sum();
+            assert!((got[c] - want).abs() < 2e-3, "pixel {x}: {got:?}");
+        }
+    }
+    // No PRIMARIES line is taken as Rec.709; a short line is refused.
+    let one_pixel = |extra: &str| [rgbe_header(extra, 1, 1), vec![128, 0, 0, 129]].concat();
+    let plain = io::decode_image(&one_pixel(""), "plain.hdr", &ReadOptions::default()).unwrap();
+    assert!(plain.chromaticities.is_none() && plain.warnings.is_empty());
+    let short =
+        io::decode_image(&one_pixel("PRIMARIES= 0.708 0.292\n"), "short.hdr", &ReadOptions::default());
+    assert!(short.unwrap_err().to_string().contains("bad PRIMARIES"));
+}
+
+#[test]
 fn hdr_flat_and_rle_scanlines_agree_with_the_image_crate() {
     // Our RLE writer's output, and a flat copy, both decode as `image` decodes them.
     let img = gradient(64, 5);

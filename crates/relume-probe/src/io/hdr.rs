@@ -2,6 +2,7 @@
 
 use std::io::Write;
 
+use crate::color::Chromaticities;
 use crate::error::{Error, ErrorKind, Result};
 use crate::image::HdrImage;
 
@@ -12,6 +13,8 @@ pub struct HdrHeader {
     pub exposure: f32,
     /// Product of every `COLORCORR=` line, per channel; pixel values were divided by it.
     pub color_correction: [f32; 3],
+    /// The `PRIMARIES=` line, when there is one: without it, the file is taken as Rec.709.
+    pub primaries: Option<Chromaticities>,
 }
 
 /// The header, the size and the scanline order: what comes before the pixels.
@@ -89,7 +92,7 @@ fn parse_header(bytes: &[u8], what: &str) -> Result<Layout> {
     if !line(&mut pos)?.starts_with(b"#?") {
         return Err(Error::invalid(what, "not a Radiance file (no #? signature)"));
     }
-    let mut header = HdrHeader { exposure: 1.0, color_correction: [1.0; 3] };
+    let mut header = HdrHeader { exposure: 1.0, color_correction: [1.0; 3], primaries: None };
     loop {
         if pos > 1 << 16 {
             return Err(Error::invalid(what, "header longer than 64 KiB"));
@@ -109,7 +112,8 @@ fn parse_header(bytes: &[u8], what: &str) -> Result<Layout> {
     Ok(Layout { header, width, height, flip_x, flip_y, start: pos })
 }
 
-/// Acts on one header line: `FORMAT=`, `EXPOSURE=` and `COLORCORR=`; others are ignored.
+/// Acts on one header line: `FORMAT=`, `EXPOSURE=`, `COLORCORR=` and `PRIMARIES=`; others are
+/// ignored.
 fn header_line(l: &str, what: &str, header: &mut HdrHeader) -> Result<()> {
     if let Some(fmt) = l.strip_prefix("FORMAT=") {
         if fmt.trim() != "32-bit_rle_rgbe" {
@@ -130,6 +134,16 @@ fn header_line(l: &str, what: &str, header: &mut HdrHeader) -> Result<()> {
         for c in 0..3 {
             header.color_correction[c] *= vals[c];
         }
+    } else if let Some(v) = l.strip_prefix("PRIMARIES=") {
+        let xy: Vec<f64> = v.split_whitespace().filter_map(|t| t.parse().ok()).collect();
+        let &[rx, ry, gx, gy, bx, by, wx, wy] = xy.as_slice() else {
+            return Err(Error::invalid(what, format!("bad PRIMARIES value {v:?}: eight chromaticities")));
+        };
+        if xy.iter().any(|c| !c.is_finite()) {
+            return Err(Error::invalid(what, format!("bad PRIMARIES value {v:?}")));
+        }
+        header.primaries =
+            Some(Chromaticities { red: [rx, ry], green: [gx, gy], blue: [bx, by], white: [wx, wy] });
     }
     Ok(())
 }

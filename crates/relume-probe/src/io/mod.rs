@@ -102,7 +102,8 @@ impl Format {
     }
 }
 
-/// What to do with an EXR whose primaries are not Rec.709.
+/// What to do with a file whose primaries are not Rec.709: an EXR's `chromaticities`, a
+/// Radiance file's `PRIMARIES=`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum ChromaticityPolicy {
     /// Keep the stored RGB, as Blender does.
@@ -310,7 +311,11 @@ pub fn decode_image(bytes: &[u8], what: &str, options: &ReadOptions) -> Result<L
     let mut envmap = None;
     let mut chromaticities = None;
     let image = match format {
-        Format::Hdr => decode_hdr(bytes, what, options)?,
+        Format::Hdr => {
+            let (image, primaries) = decode_hdr(bytes, what, options, &mut warnings)?;
+            chromaticities = primaries;
+            image
+        }
         Format::Pfm => decode_pfm(bytes, what, options)?,
         Format::Exr => {
             let (image, map, chroma) = decode_exr(bytes, what, options, &mut warnings)?;
@@ -392,13 +397,56 @@ pub fn write_cube_faces(pattern: &Path, image: &HdrImage, options: &WriteOptions
 }
 
 #[cfg(feature = "hdr")]
-fn decode_hdr(bytes: &[u8], what: &str, options: &ReadOptions) -> Result<HdrImage> {
-    Ok(hdr::decode(bytes, what, options.max_pixels)?.0)
+fn decode_hdr(
+    bytes: &[u8],
+    what: &str,
+    options: &ReadOptions,
+    warnings: &mut Vec<String>,
+) -> Result<(HdrImage, Option<Chromaticities>)> {
+    let (mut image, header) = hdr::decode(bytes, what, options.max_pixels)?;
+    if let Some(c) = header.primaries {
+        apply_primaries(&mut image, c, options.chromaticities, what, warnings)?;
+    }
+    Ok((image, header.primaries))
 }
 
 #[cfg(not(feature = "hdr"))]
-fn decode_hdr(_: &[u8], what: &str, _: &ReadOptions) -> Result<HdrImage> {
+fn decode_hdr(
+    _: &[u8],
+    what: &str,
+    _: &ReadOptions,
+    _: &mut Vec<String>,
+) -> Result<(HdrImage, Option<Chromaticities>)> {
     Err(without(what, "hdr"))
+}
+
+/// A file's primaries `c` by `policy`: the stored RGB kept with a warning, or converted to
+/// Rec.709; nothing when they are Rec.709 already.
+#[cfg(any(feature = "hdr", feature = "exr"))]
+fn apply_primaries(
+    image: &mut HdrImage,
+    c: Chromaticities,
+    policy: ChromaticityPolicy,
+    what: &str,
+    warnings: &mut Vec<String>,
+) -> Result<()> {
+    if c.is_rec709() {
+        return Ok(());
+    }
+    match policy {
+        ChromaticityPolicy::Keep => warnings.push(format!(
+            "primaries are not Rec.709 (red {:?}, green {:?}, blue {:?}, white {:?}); the stored RGB is kept",
+            c.red, c.green, c.blue, c.white
+        )),
+        ChromaticityPolicy::ConvertToRec709 => {
+            let m = c.to_rec709_matrix().ok_or_else(|| Error::invalid(what, "degenerate chromaticities"))?;
+            for p in image.pixels_mut() {
+                let v = m * glam::DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+                *p = [v.x as f32, v.y as f32, v.z as f32];
+            }
+        }
+    }
+    Ok(())
 }
 
 #[cfg(feature = "pfm")]
@@ -423,20 +471,8 @@ fn decode_exr(
 ) -> Result<ExrDecoded> {
     let (mut image, info) = exr::decode(bytes, what, options.max_pixels, options.layer.as_deref())?;
     warnings.extend(info.warnings.iter().cloned());
-    if let Some(c) = info.chromaticities.filter(|c| !c.is_rec709()) {
-        match options.chromaticities {
-            ChromaticityPolicy::Keep => warnings.push(format!(
-                "primaries are not Rec.709 (red {:?}, green {:?}, blue {:?}, white {:?}); the stored RGB is kept",
-                c.red, c.green, c.blue, c.white
-            )),
-            ChromaticityPolicy::ConvertToRec709 => {
-                let m = c.to_rec709_matrix().ok_or_else(|| Error::invalid(what, "degenerate chromaticities"))?;
-                for p in image.pixels_mut() {
-                    let v = m * glam::DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
-                    *p = [v.x as f32, v.y as f32, v.z as f32];
-                }
-            }
-        }
+    if let Some(c) = info.chromaticities {
+        apply_primaries(&mut image, c, options.chromaticities, what, warnings)?;
     }
     Ok((image, info.envmap, info.chromaticities))
 }
