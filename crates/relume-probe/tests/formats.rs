@@ -155,6 +155,9 @@ fn hdr_absurd_and_bad_headers_are_refused() {
     assert!(decode(&garbage).unwrap_err().to_string().contains("resolution"));
     let xyze = b"#?RADIANCE\nFORMAT=32-bit_rle_xyze\n\n-Y 1 +X 1\n\0\0\0\0".to_vec();
     assert_eq!(decode(&xyze).unwrap_err().kind(), ErrorKind::NotSupported);
+    // The header's blank line left out: said so, not that the header is truncated.
+    let unended = b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n-Y 1 +X 1\n\0\0\0\0".to_vec();
+    assert!(decode(&unended).unwrap_err().to_string().contains("no blank line ends the header"));
 }
 
 #[test]

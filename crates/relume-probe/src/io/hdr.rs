@@ -101,6 +101,9 @@ fn parse_header(bytes: &[u8], what: &str) -> Result<Layout> {
         if l.is_empty() {
             break;
         }
+        if resolution(l, what).is_ok() {
+            return Err(Error::invalid(what, format!("no blank line ends the header before {l:?}")));
+        }
         header_line(l, what, &mut header)?;
     }
     let res = std::str::from_utf8(line(&mut pos)?)
