@@ -157,7 +157,8 @@ fn balls_report(args: &MergeBallsArgs, width: usize, merged: &MergedBalls) -> Me
 const DISAGREEMENT_WORTH_A_WARNING: f64 = 0.005;
 
 /// The median difference between the views past which they are not one scene alike exposed:
-/// two photos of one ball differ by their noise, a few percent.
+/// in the CLI's test, two views of one sky differ by 0.01% at the median, and with one of them
+/// a stop brighter by 33%.
 const MEDIAN_WORTH_A_WARNING: f64 = 0.1;
 
 /// Where and how much the views disagree, and a refined angle that the search's edge stopped.

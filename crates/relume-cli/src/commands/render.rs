@@ -86,6 +86,23 @@ fn camera(args: &RenderArgs, (min, max): (Vec3, Vec3), front: Direction, aspect:
     })
 }
 
+/// What the probe, the method, the mesh, the albedo and the shadows say a user should know.
+fn render_warnings(
+    args: &RenderArgs,
+    inputs: &Inputs,
+    selection: Option<&Selection>,
+    visibility: Option<&visibility::VisibilityReport>,
+) -> Vec<String> {
+    let mut warnings = inputs::probe_warnings(&inputs.probe);
+    warnings.extend(selection.iter().flat_map(|s| s.warnings.iter().cloned()));
+    warnings.extend(inputs::mesh_warnings(&inputs.mesh, &args.mesh));
+    if let (Some(albedo), Some(path)) = (&inputs.albedo, &args.albedo) {
+        warnings.extend(inputs::albedo_warnings(albedo, path));
+    }
+    warnings.extend(visibility.into_iter().flat_map(visibility::warnings));
+    warnings
+}
+
 /// What the film is: its size, samples and background.
 fn render_options(args: &RenderArgs, (width, height): (usize, usize)) -> RenderOptions {
     let background = match args.camera.background {
@@ -464,13 +481,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         }
         Ok(())
     })?;
-    let mut warnings = inputs::probe_warnings(&inputs.probe);
-    warnings.extend(selection.iter().flat_map(|s| s.warnings.iter().cloned()));
-    warnings.extend(inputs::mesh_warnings(&inputs.mesh, &args.mesh));
-    if let (Some(albedo), Some(path)) = (&inputs.albedo, &args.albedo) {
-        warnings.extend(inputs::albedo_warnings(albedo, path));
-    }
-    warnings.extend(visibility.iter().flat_map(visibility::warnings));
+    let warnings = render_warnings(args, &inputs, selection.as_ref(), visibility.as_ref());
     let written =
         frames.iter().chain(args.turntable.map(|_| &gif)).map(|p| p.display().to_string()).collect();
     let report = RenderReport {
