@@ -5,7 +5,7 @@ use std::num::NonZeroU32;
 use glam::{Vec2, Vec3};
 use relume_probe::par::prelude::*;
 
-use crate::mesh::Mesh;
+use crate::mesh::{Mesh, face_normal};
 use crate::setup::{CENTRE, Setup, sample_point};
 use crate::{Error, ErrorKind};
 
@@ -244,8 +244,7 @@ fn setup_triangles(mesh: &Mesh, options: &RasterOptions) -> (Vec<(u32, Setup)>, 
         let uv = t.map(|i| mesh.uvs[i as usize]);
         let p = t.map(|i| mesh.positions[i as usize]);
         let uv_area = (uv[1] - uv[0]).perp_dot(uv[2] - uv[0]);
-        let area3 = (p[1] - p[0]).cross(p[2] - p[0]).length();
-        if uv_area == 0.0 || area3 == 0.0 || !uv_area.is_finite() {
+        if uv_area == 0.0 || face_normal(p).is_none() || !uv_area.is_finite() {
             degenerate += 1;
             continue;
         }

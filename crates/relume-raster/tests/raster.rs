@@ -4,7 +4,7 @@ use glam::{Mat4, Vec2, Vec3};
 use proptest::prelude::*;
 use relume_raster::{
     LoadOptions, Mesh, NO_TRIANGLE, NormalSource, Positions, RasterOptions, UvRange, load, rasterize,
-    rasterize_camera, uv_sphere,
+    rasterize_camera, smooth_normals, uv_sphere,
 };
 
 fn quad(z: f32, uv0: Vec2, uv1: Vec2) -> Mesh {
@@ -397,6 +397,18 @@ fn inconsistent_meshes_built_by_hand_are_errors() {
     mesh.normals.pop();
     assert!(rasterize_camera(&mesh, Mat4::IDENTITY, 8, 8, (0.5, 0.5)).is_err());
     assert!(rasterize(&quad(0.0, Vec2::ZERO, Vec2::ONE), &RasterOptions::new(0, 8)).is_err());
+    // A quad 10^12 wide and one 10^-15 wide: their normals pass through f32's square, and
+    // both still face +Z, smooth and flat.
+    for scale in [1e12f32, 1e-15] {
+        let mut mesh = quad(0.0, Vec2::ZERO, Vec2::ONE);
+        mesh.positions.iter_mut().for_each(|p| *p *= scale);
+        assert_eq!(
+            smooth_normals(&mesh.positions, &mesh.triangles),
+            vec![Vec3::Z; mesh.positions.len()],
+            "{scale}"
+        );
+        assert!(rasterize(&mesh, &RasterOptions::new(8, 8)).unwrap().stats.texels_covered > 0, "{scale}");
+    }
     // Finite, but far enough that an edge's cross product overflows f32.
     let mut mesh = quad(0.0, Vec2::ZERO, Vec2::ONE);
     mesh.positions[1].x = 1e30;

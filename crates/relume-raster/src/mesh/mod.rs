@@ -125,9 +125,17 @@ pub fn embedded_texture(_path: &Path) -> Result<Option<(Vec<u8>, String)>, Error
     Ok(None)
 }
 
-/// The farthest a vertex may lie from the origin on any axis. An edge's cross products and
-/// squared lengths overflow `f32` past about 9e18, leaving a triangle with no normal.
+/// The farthest a vertex may lie from the origin on any axis: an edge's squared length and
+/// the products of two edges' coordinates overflow `f32` past about 9e18.
 const MAX_COORDINATE: f32 = 1e18;
+
+/// The unit normal of the triangle `p`, counter-clockwise; `None` when it has no area. In
+/// double precision, as the cross product's squared length leaves `f32` once edges pass
+/// about 4e9 (and falls under it below about 3e-12).
+pub(crate) fn face_normal(p: [Vec3; 3]) -> Option<Vec3> {
+    let (a, b) = ((p[1] - p[0]).as_dvec3(), (p[2] - p[0]).as_dvec3());
+    a.cross(b).try_normalize().map(|n| n.as_vec3())
+}
 
 /// What a position outside [`within_reach`] is, for the error.
 const UNREACHABLE: &str = "is not finite, or lies beyond ±1e18 where products of coordinates overflow";
@@ -178,7 +186,7 @@ fn finish(mesh: &mut Mesh, what: &str, source: NormalSource, max_triangles: usiz
         let (mut p, mut uv, mut n, mut t) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for tri in &mesh.triangles {
             let q = tri.map(|i| mesh.positions[i as usize]);
-            let face = (q[1] - q[0]).cross(q[2] - q[0]).normalize_or_zero();
+            let face = face_normal(q).unwrap_or(Vec3::ZERO);
             let base = p.len() as u32;
             for &i in tri {
                 p.push(mesh.positions[i as usize]);
@@ -240,11 +248,11 @@ pub fn smooth_normals(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {
     let mut acc = vec![Vec3::ZERO; group.len()];
     for t in triangles {
         let p = t.map(|i| positions[i as usize]);
-        let n = (p[1] - p[0]).cross(p[2] - p[0]);
-        let Some(n) = n.try_normalize() else { continue };
+        let Some(n) = face_normal(p) else { continue };
         for k in 0..3 {
-            let (a, b) = (p[(k + 1) % 3] - p[k], p[(k + 2) % 3] - p[k]);
-            let angle = a.angle_between(b);
+            // In double precision, for the reason face_normal is: the edges' squared lengths.
+            let (a, b) = ((p[(k + 1) % 3] - p[k]).as_dvec3(), (p[(k + 2) % 3] - p[k]).as_dvec3());
+            let angle = a.angle_between(b) as f32;
             if angle.is_finite() {
                 acc[ids[t[k] as usize]] += n * angle;
             }
