@@ -86,6 +86,19 @@ fn hdr_primaries_are_reported_and_converted() {
             assert!((got[c] - want).abs() < 2e-3, "pixel {x}: {got:?}");
         }
     }
+    // Photoshop's placeholder, as in every Poly Haven .hdr, names no primaries and says nothing;
+    // another set that names no colour space is a warning; both read as Rec.709.
+    for (line, warned) in
+        [("PRIMARIES=0 0 0 0 0 0 0 0\n", false), ("PRIMARIES=0.3 0.3 0.3 0.3 0.3 0.3 0.3 0.3\n", true)]
+    {
+        let mut bytes = rgbe_header(line, 1, 1);
+        bytes.extend_from_slice(&[128, 0, 0, 129]);
+        let options =
+            ReadOptions { chromaticities: ChromaticityPolicy::ConvertToRec709, ..ReadOptions::default() };
+        let read = io::decode_image(&bytes, "photoshop.hdr", &options).unwrap();
+        assert!(read.chromaticities.is_none() && read.image.get(0, 0) == [one, half, half], "{line}");
+        assert_eq!(read.warnings.iter().any(|w| w.contains("describe no colour space")), warned, "{line}");
+    }
     // No PRIMARIES line is taken as Rec.709; a short line is refused.
     let one_pixel = |extra: &str| [rgbe_header(extra, 1, 1), vec![128, 0, 0, 129]].concat();
     let plain = io::decode_image(&one_pixel(""), "plain.hdr", &ReadOptions::default()).unwrap();

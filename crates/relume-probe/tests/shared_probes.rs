@@ -134,6 +134,15 @@ fn every_shared_probe_reads_and_matches_an_independent_decode() {
             }
             let loaded = io::read_image(&path, &ReadOptions::default()).unwrap_or_else(|e| panic!("{e}"));
             assert!(loaded.image.width() >= 256, "{}", path.display());
+            // Poly Haven's .hdr files carry Photoshop's PRIMARIES=0 0 0 0 0 0 0 0, which says
+            // nothing: no file here names a colour space other than Rec.709.
+            assert!(loaded.chromaticities.is_none_or(|c| c.is_rec709()), "{}", path.display());
+            assert!(
+                loaded.warnings.iter().all(|w| !w.contains("primaries")),
+                "{}: {:?}",
+                path.display(),
+                loaded.warnings
+            );
             count += 1;
             if ext == "hdr" {
                 // The `image` crate decodes RGBE at the step's bottom; Radiance and relume at its

@@ -404,10 +404,11 @@ fn decode_hdr(
     warnings: &mut Vec<String>,
 ) -> Result<(HdrImage, Option<Chromaticities>)> {
     let (mut image, header) = hdr::decode(bytes, what, options.max_pixels)?;
-    if let Some(c) = header.primaries {
+    let primaries = header.primaries.and_then(|c| described(c, warnings));
+    if let Some(c) = primaries {
         apply_primaries(&mut image, c, options.chromaticities, what, warnings)?;
     }
-    Ok((image, header.primaries))
+    Ok((image, primaries))
 }
 
 #[cfg(not(feature = "hdr"))]
@@ -418,6 +419,24 @@ fn decode_hdr(
     _: &mut Vec<String>,
 ) -> Result<(HdrImage, Option<Chromaticities>)> {
     Err(without(what, "hdr"))
+}
+
+/// Primaries that describe a colour space, or `None` for those that do not: Photoshop writes
+/// `PRIMARIES=0 0 0 0 0 0 0 0` into every .hdr (Poly Haven's among them) for "unspecified",
+/// and that stays silent; any other set without a colour space is a warning.
+#[cfg(any(feature = "hdr", feature = "exr"))]
+fn described(c: Chromaticities, warnings: &mut Vec<String>) -> Option<Chromaticities> {
+    if c.to_rec709_matrix().is_some() {
+        return Some(c);
+    }
+    let placeholder = [c.red, c.green, c.blue, c.white].iter().flatten().all(|&v| v == 0.0);
+    if !placeholder {
+        warnings.push(format!(
+            "primaries (red {:?}, green {:?}, blue {:?}, white {:?}) describe no colour space; the RGB is taken as Rec.709",
+            c.red, c.green, c.blue, c.white
+        ));
+    }
+    None
 }
 
 /// A file's primaries `c` by `policy`: the stored RGB kept with a warning, or converted to
@@ -471,10 +490,11 @@ fn decode_exr(
 ) -> Result<ExrDecoded> {
     let (mut image, info) = exr::decode(bytes, what, options.max_pixels, options.layer.as_deref())?;
     warnings.extend(info.warnings.iter().cloned());
-    if let Some(c) = info.chromaticities {
+    let primaries = info.chromaticities.and_then(|c| described(c, warnings));
+    if let Some(c) = primaries {
         apply_primaries(&mut image, c, options.chromaticities, what, warnings)?;
     }
-    Ok((image, info.envmap, info.chromaticities))
+    Ok((image, info.envmap, primaries))
 }
 
 #[cfg(not(feature = "exr"))]
