@@ -286,6 +286,12 @@ fn no_fill_leaves_unsolvable_texels_black() {
     assert!(o.status.success());
     let black = read(&out).pixels().iter().filter(|p| **p == [0.0; 3]).count();
     assert_eq!(black, empty);
+    // A floor above every texel's E: nothing is solved, so nothing can be filled, and the run
+    // says so rather than that the rest were filled from their neighbours.
+    let (o, out, _) = delight(&scene, &["--irradiance-floor", "0.999999", "--gutter", "0"]);
+    assert!(o.status.success() && read(&out).pixels().iter().all(|p| *p == [0.0; 3]));
+    assert!(stderr(&o).contains("no covered texel could be solved"), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("filled from their neighbours"), "{}", stderr(&o));
 }
 
 #[test]

@@ -187,7 +187,12 @@ fn count_warnings(solution: &Solution, clamp: bool, no_fill: bool) -> Vec<String
             if clamp { "; clamped to 1" } else { " (--clamp clips them)" }
         ));
     }
-    if c.covered > 0 && c.valid * 2 < c.covered {
+    if c.covered > 0 && c.valid == 0 {
+        warnings.push(format!(
+            "no covered texel could be solved ({} under the irradiance floor, {} clipped, {} without a normal), so there is nothing to fill from and the albedo is black (--irradiance-floor, --clip-level)",
+            c.below_floor, c.clipped, c.no_normal
+        ));
+    } else if c.covered > 0 && c.valid * 2 < c.covered {
         let rest = if no_fill { "black" } else { "filled from their neighbours" };
         warnings.push(format!(
             "only {:.1}% of covered texels could be solved; the rest are {rest}",
