@@ -167,6 +167,23 @@ fn bad_brackets_are_refused_by_name_and_write_nothing() {
             p
         })
         .collect();
+    // JPEGs whose EXIF records an exposure of three years: a corrupt tag.
+    let absurd_time: Vec<PathBuf> = (0..2)
+        .map(|j| {
+            let p = dir.join(format!("exif_{j}.jpg"));
+            let img = image::RgbImage::from_fn(32, 32, |x, _| image::Rgb([(40 + 60 * j + x) as u8; 3]));
+            let mut jpeg = Vec::new();
+            img.write_to(&mut std::io::Cursor::new(&mut jpeg), image::ImageFormat::Jpeg).unwrap();
+            let mut app1 = b"Exif\0\0".to_vec();
+            app1.extend(relume_testkit::files::exif(Some((100_000_000, 1)), None, None));
+            let mut segment = vec![0xFF, 0xE1];
+            segment.extend(((app1.len() + 2) as u16).to_be_bytes());
+            segment.extend(app1);
+            jpeg.splice(2..2, segment);
+            std::fs::write(&p, jpeg).unwrap();
+            p
+        })
+        .collect();
     let sizes = vec![photos[0].clone(), small.clone()];
     let one = vec![photos[0].clone()];
     let same = vec![photos[1].clone(), copy.clone()];
@@ -174,6 +191,7 @@ fn bad_brackets_are_refused_by_name_and_write_nothing() {
         (sizes, vec!["--exposures", "1,4"], "shot8_0.png", "middle exposure is 48x32"),
         (one, vec!["--exposures", "1"], "bracket", "two exposures or more"),
         (photos.clone(), vec![], "shot8_0.png", "no exposure time in its EXIF; give --exposures"),
+        (absurd_time, vec![], "exif_0.jpg", "outside 1e-7 s to 1e6 s (from its EXIF); --exposures"),
         (same, vec!["--exposures", "1,4"], "copy.png", "same pixels"),
         (photos.clone(), vec!["--exposures", "1,1,1"], "bracket", "same exposure"),
         // A slip of the keyboard, whose values would leave f32's range.

@@ -77,12 +77,18 @@ fn exposures(args: &HdrMergeArgs) -> Result<Vec<Exposure>> {
     args.photos
         .iter()
         .map(|p| {
-            relume_capture::read_exif(p)?.with_context(|| {
+            let exposure = relume_capture::read_exif(p)?.with_context(|| {
                 format!(
                     "{}: no exposure time in its EXIF; give --exposures T1,T2,... in seconds, one per photo",
                     p.display()
                 )
-            })
+            })?;
+            // A corrupt tag can record a time no shutter has: the EXIF is what is wrong, and
+            // --exposures replaces it.
+            exposure.check(&p.display().to_string()).map_err(|e| {
+                anyhow::anyhow!("{e} (from its EXIF); --exposures T1,T2,... gives the times instead")
+            })?;
+            Ok(exposure)
         })
         .collect()
 }
