@@ -388,6 +388,14 @@ fn exr_parts_layers_and_luminance_chroma_are_read_as_rgb() {
         "blender.exr",
         "no layer named",
     );
+    // A plain RGB file has no layer to name, and the message says so rather than "[]".
+    let plain = dir.join("plain.exr");
+    Image::from_layer(layer(None, rgb("", [0.5; 3]))).write().to_file(&plain).unwrap();
+    assert_fails(
+        &relume(&["probe", "info", s(&plain), "--layer", "Beauty"]),
+        "plain.exr",
+        "no layer named \"Beauty\" (the file has only unnamed channels)",
+    );
     // Luminance-chroma, Y = w·RGB, RY = (R − Y)/Y, BY = (B − Y)/Y.
     // Rec.709's luminance weights to the precision OpenEXR derives them from its primaries.
     let (r, g, b) = (0.8f32, 0.4f32, 0.2f32);

@@ -179,7 +179,8 @@ fn choose_layer(image: &AnyImage, asked: Option<&str>, what: &str) -> Result<(us
             }
         }
         let names = layer_names(image);
-        return Err(Error::invalid(what, format!("no layer named {name:?} (the file has {names:?})")));
+        let has = if names.is_empty() { "only unnamed channels".to_string() } else { format!("{names:?}") };
+        return Err(Error::invalid(what, format!("no layer named {name:?} (the file has {has})")));
     }
     if let Some(i) = layers.iter().position(|l| has_rgb(l, None) || channel(l, None, "Y").is_some()) {
         return Ok((i, None));
