@@ -389,16 +389,9 @@ fn the_gltf_duck_loads_with_its_transforms() {
 }
 
 #[test]
-fn inconsistent_meshes_built_by_hand_are_errors() {
-    let mut mesh = quad(0.0, Vec2::ZERO, Vec2::ONE);
-    mesh.triangles.push([0, 1, 7]);
-    assert!(rasterize(&mesh, &RasterOptions::new(8, 8)).unwrap_err().to_string().contains("indexes past"));
-    let mut mesh = quad(0.0, Vec2::ZERO, Vec2::ONE);
-    mesh.normals.pop();
-    assert!(rasterize_camera(&mesh, Mat4::IDENTITY, 8, 8, (0.5, 0.5)).is_err());
-    assert!(rasterize(&quad(0.0, Vec2::ZERO, Vec2::ONE), &RasterOptions::new(0, 8)).is_err());
-    // A quad 10^12 wide and one 10^-15 wide: their normals pass through f32's square, and
-    // both still face +Z, smooth and flat.
+fn triangles_too_large_or_small_for_f32_squares_keep_their_normals() {
+    // A quad 10^12 wide and one 10^-15 wide: an edge's squared length leaves f32 at both, and
+    // the smooth normals still face +Z, and the quads are not taken as degenerate.
     for scale in [1e12f32, 1e-15] {
         let mut mesh = quad(0.0, Vec2::ZERO, Vec2::ONE);
         mesh.positions.iter_mut().for_each(|p| *p *= scale);
@@ -409,6 +402,17 @@ fn inconsistent_meshes_built_by_hand_are_errors() {
         );
         assert!(rasterize(&mesh, &RasterOptions::new(8, 8)).unwrap().stats.texels_covered > 0, "{scale}");
     }
+}
+
+#[test]
+fn inconsistent_meshes_built_by_hand_are_errors() {
+    let mut mesh = quad(0.0, Vec2::ZERO, Vec2::ONE);
+    mesh.triangles.push([0, 1, 7]);
+    assert!(rasterize(&mesh, &RasterOptions::new(8, 8)).unwrap_err().to_string().contains("indexes past"));
+    let mut mesh = quad(0.0, Vec2::ZERO, Vec2::ONE);
+    mesh.normals.pop();
+    assert!(rasterize_camera(&mesh, Mat4::IDENTITY, 8, 8, (0.5, 0.5)).is_err());
+    assert!(rasterize(&quad(0.0, Vec2::ZERO, Vec2::ONE), &RasterOptions::new(0, 8)).is_err());
     // Finite, but far enough that an edge's cross product overflows f32.
     let mut mesh = quad(0.0, Vec2::ZERO, Vec2::ONE);
     mesh.positions[1].x = 1e30;

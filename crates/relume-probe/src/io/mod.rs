@@ -421,9 +421,10 @@ fn decode_hdr(
     Err(without(what, "hdr"))
 }
 
-/// Primaries that describe a colour space, or `None` for those that do not: Photoshop writes
-/// `PRIMARIES=0 0 0 0 0 0 0 0` into every .hdr (Poly Haven's among them) for "unspecified",
-/// and that stays silent; any other set without a colour space is a warning.
+/// Primaries that describe a colour space, or `None` for those that do not. All zeros is a
+/// placeholder for "unspecified", which every Poly Haven .hdr here carries (most of them say
+/// Photoshop made them), and it stays silent; any other set without a colour space is a
+/// warning.
 #[cfg(any(feature = "hdr", feature = "exr"))]
 fn described(c: Chromaticities, warnings: &mut Vec<String>) -> Option<Chromaticities> {
     if c.to_rec709_matrix().is_some() {
