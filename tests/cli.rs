@@ -662,6 +662,15 @@ fn raster_writes_its_images_and_report() {
     assert!(o.status.success(), "{}", stderr(&o));
     let pos = io::read_image(&out.join("position.exr"), &Default::default()).unwrap().image;
     assert!((pos.get(0, 0)[2] - 2.0).abs() < 1e-5 && pos.get(0, 0)[0] < 0.2);
+    // `--mesh`, as every other mesh command takes it, is the same run; not both at once.
+    let flagged = dir.join("gltf-flag");
+    let o = relume(&["raster", "--mesh", s(&gltf), "--size", "8", "-o", s(&flagged), "--gutter", "0"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let same =
+        |name: &str| std::fs::read(out.join(name)).unwrap() == std::fs::read(flagged.join(name)).unwrap();
+    assert!(same("position.exr") && same("normal.exr"));
+    let both = relume(&["raster", s(&gltf), "--mesh", s(&gltf), "--size", "8", "-o", s(&dir.join("both"))]);
+    assert_fails(&both, "--mesh", "cannot be used with");
 }
 
 #[test]

@@ -2,7 +2,7 @@
 //! (`values.rs`), shared flags come in flattened groups, and commands get library types
 //! through `From`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use relume_probe::Mapping;
@@ -711,7 +711,11 @@ impl From<UvOutsideArg> for relume_raster::UvRange {
 #[derive(Args, Debug)]
 pub struct RasterArgs {
     /// The mesh: .obj, .gltf or .glb.
-    pub mesh: PathBuf,
+    #[arg(value_name = "MESH", required_unless_present = "mesh_flag", conflicts_with = "mesh_flag")]
+    mesh: Option<PathBuf>,
+    /// The mesh, named as the other commands name it: `--mesh MESH` is `MESH`.
+    #[arg(long = "mesh", id = "mesh_flag", value_name = "MESH")]
+    mesh_flag: Option<PathBuf>,
     /// How to read it.
     #[command(flatten)]
     pub input: MeshInput,
@@ -727,6 +731,13 @@ pub struct RasterArgs {
     /// What it may spend.
     #[command(flatten)]
     pub resources: Resources,
+}
+
+impl RasterArgs {
+    /// The mesh, given either way; clap requires exactly one.
+    pub fn mesh(&self) -> &Path {
+        self.mesh.as_deref().or(self.mesh_flag.as_deref()).unwrap_or(Path::new(""))
+    }
 }
 
 /// `relume visibility`

@@ -93,21 +93,21 @@ pub fn run(args: &RasterArgs) -> Result<()> {
     let files: Vec<std::path::PathBuf> = FILES.iter().map(|(f, _)| out.join(f)).collect();
     let planned: Vec<(&std::path::Path, Kind)> =
         files.iter().zip(FILES).map(|(p, (_, k))| (p.as_path(), k)).collect();
-    let outputs = Outputs::plan_in(&planned, std::slice::from_ref(&args.mesh), &[out])?;
+    let outputs = Outputs::plan_in(&planned, &[args.mesh().to_path_buf()], &[out])?;
     let size = args.size.square_or_exact();
-    let estimate = estimate(&args.mesh, size, args.resources.limit());
+    let estimate = estimate(args.mesh(), size, args.resources.limit());
     estimate.check(args.resources.limit())?;
     let stages = Stages::new(3);
-    let mesh = stages.run("load", "loading", || inputs::mesh(&args.mesh, &args.input))?;
+    let mesh = stages.run("load", "loading", || inputs::mesh(args.mesh(), &args.input))?;
     let r = stages.run("raster", "rasterising", || {
-        inputs::raster(&mesh, &args.mesh, &args.input, size, (args.gutter.gutter, Positions::Keep))
+        inputs::raster(&mesh, args.mesh(), &args.input, size, (args.gutter.gutter, Positions::Keep))
     })?;
-    let mut warnings = inputs::mesh_warnings(&mesh, &args.mesh);
+    let mut warnings = inputs::mesh_warnings(&mesh, args.mesh());
     warnings.extend(inputs::raster_warnings(&r, &args.input));
     stages.run("write", "writing", || write_images(&r, out, &outputs))?;
     let s: RasterStats = r.stats;
     let report = RasterReport {
-        mesh: args.mesh.display().to_string(),
+        mesh: args.mesh().display().to_string(),
         width: size.0,
         height: size.1,
         vertices: s.vertices,
