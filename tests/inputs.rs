@@ -269,6 +269,46 @@ fn a_mirrored_gltf_node_keeps_its_normals_facing_out() {
 }
 
 #[test]
+fn gltf_object_picks_a_node_its_mesh_or_a_named_parent_with_its_children() {
+    let dir = scratch("gltf-object");
+    let mut bin = Vec::new();
+    for v in [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0] {
+        bin.extend_from_slice(&v.to_le_bytes());
+    }
+    std::fs::write(dir.join("scene.bin"), &bin).unwrap();
+    // A car (an empty) holding a body and a wheel, a lamp beside it, and a camera.
+    let primitive = r#"{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}}]"#;
+    let json = format!(
+        r#"{{"asset": {{"version": "2.0"}}, "scene": 0, "scenes": [{{"nodes": [0, 3, 4]}}],
+        "nodes": [{{"name": "Car", "children": [1, 2]}}, {{"name": "Body", "mesh": 0}},
+          {{"name": "Wheel", "mesh": 0, "translation": [2, 0, 0]}},
+          {{"name": "Lamp", "mesh": 1, "translation": [0, 2, 0]}}, {{"name": "Cam"}}],
+        "meshes": [{primitive}, "name": "Shell"}}, {primitive}, "name": "Bulb"}}],
+        "buffers": [{{"uri": "scene.bin", "byteLength": 60}}],
+        "bufferViews": [{{"buffer": 0, "byteOffset": 0, "byteLength": 36}}, {{"buffer": 0, "byteOffset": 36, "byteLength": 24}}],
+        "accessors": [
+          {{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}},
+          {{"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC2"}}]}}"#
+    );
+    let gltf = dir.join("scene.gltf");
+    std::fs::write(&gltf, json).unwrap();
+    let raster = |object: &str| {
+        let out = dir.join(format!("out-{object}"));
+        let o = relume(&["raster", s(&gltf), "--object", object, "--size", "8", "-o", s(&out)]);
+        (o, out.join("report.json"))
+    };
+    for (object, triangles) in [("Car", 2), ("Body", 1), ("Shell", 2), ("Bulb", 1), ("Lamp", 1)] {
+        let (o, report) = raster(object);
+        assert!(o.status.success(), "{object}: {}", stderr(&o));
+        assert_eq!(read_json(&report)["triangles"], triangles, "{object}");
+    }
+    let (o, _) = raster("Truck");
+    assert_fails(&o, "scene.gltf", r#"no node or mesh named "Truck" (found ["Body", "Bulb", "Cam", "Car""#);
+    let (o, _) = raster("Cam");
+    assert_fails(&o, "scene.gltf", r#"the node or mesh named "Cam" holds no triangles"#);
+}
+
+#[test]
 fn obj_polygons_are_triangulated_within_their_outline_and_faces_without_uvs_are_skipped() {
     let dir = scratch("obj-polygons");
     // An L covering three quarters of the square, its corners listed from (1, 0): a fan from
@@ -298,6 +338,9 @@ fn obj_polygons_are_triangulated_within_their_outline_and_faces_without_uvs_are_
         warnings.contains("1 face has no texture coordinates") && warnings.contains("2 point and line"),
         "{warnings}"
     );
+    // The file has no `o` or `g` line, so --object has nothing to pick, and says so.
+    let o = relume(&["raster", s(&obj), "--object", "L", "--size", "8", "-o", s(&dir.join("named"))]);
+    assert_fails(&o, "l.obj", r#"no object or group named "L" (the file names none)"#);
 }
 
 /// A 64 × 32 lat-long EXR written by the exr crate with its data window at `origin` and of

@@ -670,7 +670,7 @@ pub struct MeshInput {
     /// glTF: use TEXCOORD_N.
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub uv_set: u32,
-    /// OBJ: only this object or group.
+    /// Only this object or group (OBJ), or this node or mesh and what hangs below it (glTF).
     #[arg(long)]
     pub object: Option<String>,
     /// UVs outside [0, 1]: wrap them as OBJ and glTF repeat textures, clip to the one tile

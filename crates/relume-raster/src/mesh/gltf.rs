@@ -1,5 +1,6 @@
 //! glTF 2.0 (.gltf and .glb) through `gltf`: the default scene's nodes with their transforms.
 
+use std::collections::HashSet;
 use std::path::Path;
 
 use glam::{Mat3, Mat4, Vec2, Vec3};
@@ -18,18 +19,52 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     if gltf.document.extensions_used().any(|e| e == "KHR_texture_transform") {
         mesh.warnings.push("KHR_texture_transform is used but not applied: UVs are taken as stored".into());
     }
+    let chosen = match &options.object {
+        Some(name) => Some(named_nodes(&gltf.document, name, &what)?),
+        None => None,
+    };
     let mut all_normals = true;
     for (node, world) in world_nodes(&gltf.document, &what)? {
+        if chosen.as_ref().is_some_and(|c| !c.contains(&node.index())) {
+            continue;
+        }
         let Some(m) = node.mesh() else { continue };
         for prim in m.primitives() {
             all_normals &= append_primitive(&mut mesh, &prim, &buffers, world, options, &what)?;
         }
+    }
+    if let (Some(name), true) = (&options.object, mesh.triangles.is_empty()) {
+        return Err(Error::invalid(&what, format!("the node or mesh named {name:?} holds no triangles")));
     }
     if !all_normals {
         mesh.normals.clear();
     }
     mesh.normals_from_file = !mesh.normals.is_empty();
     Ok(mesh)
+}
+
+/// The indices of the nodes that `name` picks, as `--object` picks an OBJ's object: each node
+/// named so, or whose mesh is, with every node below it (a named empty's children).
+fn named_nodes(document: &gltf::Document, name: &str, what: &str) -> Result<HashSet<usize>, Error> {
+    let picked = |n: &gltf::Node| n.name() == Some(name) || n.mesh().and_then(|m| m.name()) == Some(name);
+    let mut stack: Vec<gltf::Node> = document.nodes().filter(picked).collect();
+    let mut chosen = HashSet::new();
+    while let Some(node) = stack.pop() {
+        // A cyclic hierarchy visits a node once; world_nodes refuses it.
+        if chosen.insert(node.index()) {
+            stack.extend(node.children());
+        }
+    }
+    if chosen.is_empty() {
+        let mut names: Vec<&str> = document.nodes().filter_map(|n| n.name()).collect();
+        names.extend(document.meshes().filter_map(|m| m.name()));
+        names.sort_unstable();
+        names.dedup();
+        let found =
+            if names.is_empty() { "the file names none".to_string() } else { format!("found {names:?}") };
+        return Err(Error::invalid(what, format!("no node or mesh named {name:?} ({found})")));
+    }
+    Ok(chosen)
 }
 
 /// gltf 1.4 subtracts the 12-byte header from a glb's stated length unchecked (found by

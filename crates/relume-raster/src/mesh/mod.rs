@@ -47,7 +47,8 @@ pub enum NormalSource {
 /// Loading options.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct LoadOptions {
-    /// OBJ: only the object or group with this name.
+    /// Only the object or group with this name (OBJ), or the node or mesh with it and the nodes
+    /// below (glTF).
     pub object: Option<String>,
     /// glTF: use TEXCOORD_n.
     pub uv_set: u32,

@@ -44,8 +44,11 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     let text = String::from_utf8_lossy(&bytes);
     let parsed = parse(&text, options.object.as_deref(), &what)?;
     if let Some(name) = options.object.as_ref().filter(|n| !parsed.names.contains(n)) {
-        let found = &parsed.names;
-        return Err(Error::invalid(&what, format!("no object or group named {name:?} (found {found:?})")));
+        let found = match &parsed.names {
+            none if none.is_empty() => "the file names none".to_string(),
+            names => format!("found {names:?}"),
+        };
+        return Err(Error::invalid(&what, format!("no object or group named {name:?} ({found})")));
     }
     if parsed.faces.is_empty() && parsed.faces_without_uv > 0 {
         let detail = format!(
