@@ -19,10 +19,8 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     if gltf.document.extensions_used().any(|e| e == "KHR_texture_transform") {
         mesh.warnings.push("KHR_texture_transform is used but not applied: UVs are taken as stored".into());
     }
-    let chosen = match &options.object {
-        Some(name) => Some(named_nodes(&gltf.document, name, &what)?),
-        None => None,
-    };
+    let chosen =
+        options.object.as_deref().map(|name| named_nodes(&gltf.document, name, &what)).transpose()?;
     let mut all_normals = true;
     for (node, world) in world_nodes(&gltf.document, &what)? {
         if chosen.as_ref().is_some_and(|c| !c.contains(&node.index())) {
