@@ -233,6 +233,32 @@ fn exr_round_trip_in_float_and_half_with_envmap() {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
+#[test]
+fn every_single_image_mapping_reads_back_from_exr_as_written() {
+    use exr::meta::attribute::{AttributeValue, Text};
+    let dir = temp_dir("exr-mappings");
+    for mapping in Mapping::ALL.into_iter().filter(|m| *m != Mapping::CubeFaces) {
+        let (w, h) = mapping.size_for(8);
+        let path = dir.join(format!("{}.exr", mapping.name()));
+        let options = WriteOptions { mapping: Some(mapping), ..WriteOptions::default() };
+        io::write_image(&path, &HdrImage::filled(w, h, [1.0; 3]), &options).unwrap();
+        // A square is a ball or an angular map, which the shape alone cannot tell apart.
+        assert_eq!(io::read_image(&path, &ReadOptions::default()).unwrap().envmap, Some(mapping));
+        // What the exr crate reads: OpenEXR's envmap where it has a value, a text attribute
+        // for the rest.
+        let meta = exr::meta::MetaData::read_from_file(&path, false).unwrap();
+        let layer = &meta.headers[0].own_attributes;
+        let named = layer.other.get(&Text::from("relumeMapping"));
+        match mapping {
+            Mapping::LatLong | Mapping::CubeStrip => {
+                assert!(layer.environment_map.is_some() && named.is_none())
+            }
+            _ => assert_eq!(named, Some(&AttributeValue::Text(Text::from(mapping.name()))), "{mapping:?}"),
+        }
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
 /// The file exr's own writer makes of `image` with relume's header: ZIP16 scanlines, the
 /// `envmap` attribute, relume as the software.
 fn exr_crate_file(image: &HdrImage, pixel_type: PixelType, envmap: bool) -> Vec<u8> {

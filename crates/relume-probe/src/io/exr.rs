@@ -294,11 +294,22 @@ fn place_in_display_window(
     Ok(out)
 }
 
+/// The attribute that names the mappings OpenEXR's `envmap` has no value for (a mirror ball,
+/// an angular map, a cube cross or row), so that relume's own files read back as written.
+const MAPPING_ATTRIBUTE: &str = "relumeMapping";
+
 fn info_of(image: &ImageAttributes, layer: &LayerAttributes) -> ExrInfo {
-    let envmap = layer.environment_map.map(|e| match e {
-        exr::meta::attribute::EnvironmentMap::LatitudeLongitude => Mapping::LatLong,
-        exr::meta::attribute::EnvironmentMap::Cube => Mapping::CubeStrip,
-    });
+    let named = || match layer.other.get(&Text::from(MAPPING_ATTRIBUTE)) {
+        Some(AttributeValue::Text(t)) => Mapping::from_name(&t.to_string()),
+        _ => None,
+    };
+    let envmap = layer
+        .environment_map
+        .map(|e| match e {
+            exr::meta::attribute::EnvironmentMap::LatitudeLongitude => Mapping::LatLong,
+            exr::meta::attribute::EnvironmentMap::Cube => Mapping::CubeStrip,
+        })
+        .or_else(named);
     let chromaticities = image.chromaticities.map(|c| {
         let p = |v: Vec2<f32>| [v.x() as f64, v.y() as f64];
         Chromaticities { red: p(c.red), green: p(c.green), blue: p(c.blue), white: p(c.white) }
@@ -309,7 +320,8 @@ fn info_of(image: &ImageAttributes, layer: &LayerAttributes) -> ExrInfo {
 pub use super::PixelType;
 
 /// Writes `image` as ZIP-compressed RGB scanlines, tagging lat-long and cube-strip maps with the
-/// `envmap` attribute so that other tools know their layout. The header is the one exr's own
+/// `envmap` attribute so that other tools know their layout, and other mappings with
+/// `relumeMapping`. The header is the one exr's own
 /// writer infers, so the file is the same byte for byte; the blocks are laid out here, in
 /// parallel, since exr's writer lays out every block on the calling thread, and that alone
 /// kept a half-float write from gaining anything from a second thread.
@@ -319,15 +331,19 @@ pub fn encode(
     pixel_type: PixelType,
     out: impl Write + Seek,
 ) -> Result<(), String> {
-    let attributes = LayerAttributes {
-        environment_map: match mapping {
-            Some(Mapping::LatLong) => Some(exr::meta::attribute::EnvironmentMap::LatitudeLongitude),
-            Some(Mapping::CubeStrip) => Some(exr::meta::attribute::EnvironmentMap::Cube),
-            _ => None,
-        },
+    let environment_map = match mapping {
+        Some(Mapping::LatLong) => Some(exr::meta::attribute::EnvironmentMap::LatitudeLongitude),
+        Some(Mapping::CubeStrip) => Some(exr::meta::attribute::EnvironmentMap::Cube),
+        _ => None,
+    };
+    let mut attributes = LayerAttributes {
+        environment_map,
         software_name: Some(Text::from("relume")),
         ..LayerAttributes::default()
     };
+    if let Some(m) = mapping.filter(|_| environment_map.is_none()) {
+        attributes.other.insert(Text::from(MAPPING_ATTRIBUTE), AttributeValue::Text(Text::from(m.name())));
+    }
     let encoding = Encoding {
         compression: Compression::ZIP16,
         blocks: Blocks::ScanLines,
