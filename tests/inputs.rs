@@ -227,14 +227,20 @@ fn sanitize_works_per_channel() {
     );
 }
 
-/// A glTF of one triangle facing +Z, its node scaled by `scale`; no normals, so relume computes
-/// them.
-fn gltf_triangle(dir: &Path, name: &str, scale: [f32; 3]) -> PathBuf {
+/// `NAME.bin`: one triangle's three positions (0, 0, 0), (1, 0, 0), (0, 1, 0), then its three
+/// UVs, as float32: the buffer the glTF tests' accessors 0 and 1 read.
+fn write_triangle_bin(dir: &Path, name: &str) {
     let mut bin = Vec::new();
     for v in [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0] {
         bin.extend_from_slice(&v.to_le_bytes());
     }
     std::fs::write(dir.join(format!("{name}.bin")), &bin).unwrap();
+}
+
+/// A glTF of one triangle facing +Z, its node scaled by `scale`; no normals, so relume computes
+/// them.
+fn gltf_triangle(dir: &Path, name: &str, scale: [f32; 3]) -> PathBuf {
+    write_triangle_bin(dir, name);
     let json = format!(
         r#"{{"asset": {{"version": "2.0"}}, "scene": 0, "scenes": [{{"nodes": [0]}}],
         "nodes": [{{"mesh": 0, "scale": [{}, {}, {}]}}],
@@ -271,11 +277,7 @@ fn a_mirrored_gltf_node_keeps_its_normals_facing_out() {
 #[test]
 fn gltf_object_picks_a_node_its_mesh_or_a_named_parent_with_its_children() {
     let dir = scratch("gltf-object");
-    let mut bin = Vec::new();
-    for v in [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0] {
-        bin.extend_from_slice(&v.to_le_bytes());
-    }
-    std::fs::write(dir.join("scene.bin"), &bin).unwrap();
+    write_triangle_bin(&dir, "scene");
     // A car (an empty) holding a body and a wheel, a lamp beside it, and a camera.
     let primitive = r#"{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}}]"#;
     let json = format!(
