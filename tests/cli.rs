@@ -568,6 +568,7 @@ fn prefilter_refuses_absurd_parameters() {
         (vec!["--method", "sh", "--order", "99"], "order"),
         (vec!["--method", "mc", "--samples", "0"], "samples"),
         (vec!["--method", "exact", "--level", "20"], "level"),
+        (vec!["--method", "table", "--face", "1"], "2 to 1024 texels a side, not 1"),
         (vec!["--method", "auto", "--tolerance", "0"], "tolerance"),
         (vec!["--method", "auto", "--estimate", "off"], "--estimate off"),
     ] {
@@ -589,7 +590,18 @@ fn prefilter_reports_ringing_and_auto_meets_the_tolerance_on_the_sun() {
     let r = read_json(&sh);
     let warnings: Vec<String> =
         r["warnings"].as_array().unwrap().iter().map(|w| w.as_str().unwrap().to_owned()).collect();
-    assert!(warnings.iter().any(|w| w.contains("rings")), "{warnings:?}");
+    assert!(
+        warnings.iter().any(|w| w.contains("rings") && w.contains("try --method hybrid")),
+        "{warnings:?}"
+    );
+    // A hybrid that takes no source out rings as plain SH does, and is told to take them out.
+    let hybrid = dir.join("hybrid.json");
+    let o =
+        relume(&["prefilter", s(&venice), "--method", "hybrid", "--sources", "0", "--report", s(&hybrid)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let warned = read_json(&hybrid)["warnings"].to_string();
+    assert!(warned.contains("rings") && warned.contains("raise --sources"), "{warned}");
+    assert!(!warned.contains("try --method hybrid"), "{warned}");
     let auto = dir.join("auto.json");
     let o = relume(&[
         "prefilter",

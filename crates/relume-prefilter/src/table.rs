@@ -17,7 +17,7 @@ impl TableIrradiance {
         if !(2..=1024).contains(&face) {
             return Err(Error::parameter(
                 "face",
-                format!("a table face of {face} texels is not in 2..=1024"),
+                format!("a table face needs 2 to 1024 texels a side, not {face}"),
             ));
         }
         let image = bake(inner, Mapping::CubeStrip, face, 6 * face)?;

@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use relume_prefilter::metrics::fibonacci;
-use relume_prefilter::{ExactIrradiance, Irradiance, auto, bake, sh};
+use relume_prefilter::{ExactIrradiance, Irradiance, Method, auto, bake, sh};
 use relume_probe::io::WriteOptions;
 use relume_probe::{Mapping, Probe};
 use serde::Serialize;
@@ -82,8 +82,9 @@ fn ringing(
         ));
     } else if undershoot > tolerance && selection.error.as_ref().is_none_or(|e| e.stats.rel_max > tolerance) {
         warnings.push(format!(
-            "{name} rings: its minimum E/π undershoots the exact minimum by {:.1}%, a sign of compact bright sources (try --method hybrid)",
-            100.0 * undershoot
+            "{name} rings: its minimum E/π undershoots the exact minimum by {:.1}%, a sign of compact bright sources ({})",
+            100.0 * undershoot,
+            ringing_advice(&selection.method)
         ));
     }
     Ok(Ringing {
@@ -91,6 +92,15 @@ fn ringing(
         min_irradiance: Some(neg.min),
         exact_min_irradiance: Some(exact_min),
     })
+}
+
+/// What to change when `method` rings: a hybrid already takes sources out, so it needs more of
+/// them taken, or a remainder that cannot ring.
+fn ringing_advice(method: &Method) -> &'static str {
+    match method {
+        Method::Hybrid(_) => "raise --sources or lower --threshold, or use --remainder exact",
+        _ => "try --method hybrid",
+    }
 }
 
 /// Plans the irradiance map, the coefficients and the report.
