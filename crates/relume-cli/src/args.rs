@@ -761,7 +761,8 @@ pub struct VisibilityArgs {
     /// Input image rules.
     #[command(flatten)]
     pub images: ImageInput,
-    /// The share of a texel's light below which low occluders are treated as open.
+    /// The share of a texel's light below which low occluders are treated as open: a fraction
+    /// or a percentage (0.005 or 0.5%).
     #[arg(long, default_value_t = 0.005, value_parser = values::fraction, allow_negative_numbers = true)]
     pub tolerance: f32,
     /// The gutter grown around the maps' UV islands.
@@ -835,7 +836,8 @@ pub struct DelightArgs {
     /// The light the mesh throws on itself.
     #[command(flatten)]
     pub interreflection: InterreflectionOption,
-    /// Texels with E below this fraction of the largest E over the mesh are invalid.
+    /// Texels with E below this fraction of the largest E over the mesh are invalid (0.01 or
+    /// 1%).
     #[arg(long, value_name = "F", default_value_t = relume_albedo::DEFAULT_FLOOR, value_parser = values::fraction, allow_negative_numbers = true, help_heading = "Solve")]
     pub irradiance_floor: f32,
     /// Leave invalid texels black instead of filling them from their neighbours.

@@ -219,10 +219,7 @@ pub fn positive_f64(text: &str) -> Result<f64, String> {
 /// A relative error in (0, 1), as a fraction or a percentage: `0.02` or `2%`. Whoever types
 /// `--tolerance 2` means 2%, not the 200% it would be taken for, so 1 and more are refused.
 pub fn tolerance(text: &str) -> Result<f64, String> {
-    let v = match text.trim().strip_suffix('%') {
-        Some(percent) => number(percent)? / 100.0,
-        None => number(text)?,
-    };
+    let v = share(text)?;
     if v <= 0.0 {
         return Err(format!("must be positive, got {text}"));
     }
@@ -235,11 +232,20 @@ pub fn tolerance(text: &str) -> Result<f64, String> {
     Ok(v)
 }
 
-/// A fraction in [0, 1) (the irradiance floor).
+/// A share written as a fraction or as a percentage: `0.02` or `2%`.
+fn share(text: &str) -> Result<f64, String> {
+    match text.trim().strip_suffix('%') {
+        Some(percent) => Ok(number(percent)? / 100.0),
+        None => number(text),
+    }
+}
+
+/// A fraction in [0, 1), or a percentage below 100% (the irradiance floor, visibility's
+/// tolerance), as `--tolerance` takes it.
 pub fn fraction(text: &str) -> Result<f32, String> {
-    let v = number(text)?;
+    let v = share(text)?;
     if !(0.0..1.0).contains(&v) {
-        return Err(format!("must be in [0, 1), got {text}"));
+        return Err(format!("must be a fraction in [0, 1) or a percentage below 100%, got {text}"));
     }
     Ok(v as f32)
 }
@@ -368,7 +374,9 @@ mod tests {
         assert!(tolerance("2").unwrap_err().contains("an error of 200%; give a fraction or a percentage"));
         assert!(tolerance("100%").is_err() && tolerance("1").is_err() && tolerance("0%").is_err());
         assert!(tolerance("-1%").unwrap_err().contains("positive") && tolerance("%").is_err());
-        assert!(fraction("1").is_err() && fraction("0.5").is_ok());
+        assert!(fraction("1").is_err() && fraction("0.5").is_ok() && fraction("100%").is_err());
+        assert_eq!((fraction("0.5%"), fraction("0")), (Ok(0.005), Ok(0.0)));
+        assert!(fraction("3").unwrap_err().contains("or a percentage below 100%"));
         assert!(albedo("0").is_err() && albedo("1").is_ok() && albedo("1.1").is_err());
         assert!(fov("0").is_err() && fov("180").is_err() && fov("35").is_ok());
         assert!(stops("200").unwrap_err().contains("-100 to 100") && stops("-3").is_ok());
