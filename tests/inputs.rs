@@ -275,6 +275,25 @@ fn a_mirrored_gltf_node_keeps_its_normals_facing_out() {
 }
 
 #[test]
+fn uv_set_names_the_sets_a_mesh_has() {
+    let dir = scratch("uv-set");
+    let gltf = gltf_triangle(&dir, "two", [1.0; 3]);
+    let bare = dir.join("bare.gltf");
+    std::fs::write(&bare, std::fs::read_to_string(&gltf).unwrap().replace(r#", "TEXCOORD_0": 1"#, ""))
+        .unwrap();
+    let obj = dir.join("tri.obj");
+    std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n").unwrap();
+    let raster = |mesh: &Path, set: &str| {
+        relume(&["raster", s(mesh), "--uv-set", set, "--size", "8", "-o", s(&dir.join(format!("out-{set}")))])
+    };
+    assert_fails(&raster(&gltf, "1"), "two.gltf", "a primitive has no TEXCOORD_1 (it has TEXCOORD_0)");
+    assert_fails(&raster(&bare, "0"), "bare.gltf", "no TEXCOORD_0: no texture coordinates at all");
+    // An OBJ has one set: asking for another used to rasterise set 0 in silence.
+    assert_fails(&raster(&obj, "1"), "tri.obj", "UV set 1: an OBJ holds one set of texture coordinates");
+    assert!(raster(&obj, "0").status.success() && raster(&gltf, "0").status.success());
+}
+
+#[test]
 fn gltf_object_picks_a_node_its_mesh_or_a_named_parent_with_its_children() {
     let dir = scratch("gltf-object");
     write_triangle_bin(&dir, "scene");

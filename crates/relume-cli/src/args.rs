@@ -667,7 +667,7 @@ pub struct MeshInput {
     /// Normal source.
     #[arg(long, value_enum, default_value_t)]
     pub normals: NormalsArg,
-    /// glTF: use TEXCOORD_N.
+    /// The UV set: TEXCOORD_N of a glTF (an OBJ has only set 0).
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub uv_set: u32,
     /// Only this object or group (OBJ), or this node or mesh and what hangs below it (glTF).

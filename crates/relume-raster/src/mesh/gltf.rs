@@ -6,7 +6,7 @@ use std::path::Path;
 use glam::{Mat3, Mat4, Vec2, Vec3};
 
 use super::{LoadOptions, Mesh};
-use crate::Error;
+use crate::{Error, ErrorKind};
 
 pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     let what = path.display().to_string();
@@ -111,6 +111,21 @@ struct Attributes {
     indices: Vec<u32>,
 }
 
+/// The UV sets `prim` does have, for the message about one it lacks.
+fn uv_sets(prim: &gltf::Primitive) -> String {
+    let sets: Vec<String> = prim
+        .attributes()
+        .filter_map(|(semantic, _)| match semantic {
+            gltf::Semantic::TexCoords(n) => Some(format!("TEXCOORD_{n}")),
+            _ => None,
+        })
+        .collect();
+    if sets.is_empty() {
+        return ": no texture coordinates at all, and relume needs UVs".into();
+    }
+    format!(" (it has {})", sets.join(", "))
+}
+
 fn read_attributes(
     prim: &gltf::Primitive,
     buffers: &[gltf::buffer::Data],
@@ -129,6 +144,8 @@ fn read_attributes(
                 what,
                 format!("the {name} accessor lies outside its buffer (bad offset or length)"),
             )
+        } else if let gltf::Semantic::TexCoords(_) = semantic {
+            Error::new(what, ErrorKind::NoUvs, format!("a primitive has no {name}{}", uv_sets(prim)))
         } else {
             Error::invalid(what, format!("a primitive has no {name}: relume needs it"))
         }

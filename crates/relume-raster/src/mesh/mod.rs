@@ -50,7 +50,7 @@ pub struct LoadOptions {
     /// Only the object or group with this name (OBJ), or the node or mesh with it and the nodes
     /// below (glTF).
     pub object: Option<String>,
-    /// glTF: use TEXCOORD_n.
+    /// glTF: use TEXCOORD_n. An OBJ has only set 0, and any other is refused.
     pub uv_set: u32,
     /// Normal source.
     pub normals: NormalSource,

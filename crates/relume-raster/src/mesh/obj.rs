@@ -40,6 +40,11 @@ struct Parsed {
 /// `options.object`), triangulated, single-indexed, with v flipped to top-down UVs.
 pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     let what = path.display().to_string();
+    if options.uv_set != 0 {
+        let detail =
+            format!("UV set {}: an OBJ holds one set of texture coordinates (vt), set 0", options.uv_set);
+        return Err(Error::not_supported(what, detail));
+    }
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
     let text = String::from_utf8_lossy(&bytes);
     let parsed = parse(&text, options.object.as_deref(), &what)?;
