@@ -473,7 +473,7 @@ fn arguments_are_blamed_on_the_argument_and_judged_by_their_meaning() {
         (&["--probe-scale", "-2"], "--probe-scale", "must be positive, got -2"),
         (&["--tolerance", "-0.1"], "--tolerance", "must be positive, got -0.1"),
         (&["--tolerance", "2"], "--tolerance", "an error of 200%; give a fraction or a percentage"),
-        (&["--irradiance-floor", "-1"], "--irradiance-floor", "must be in [0, 1)"),
+        (&["--irradiance-floor", "-1"], "--irradiance-floor", "must be a fraction in [0, 1) or a percentage"),
         // Finite as typed, but not in f32: the probe went to inf and NaN, the map to 0.
         (&["--probe-scale", "1e40"], "--probe-scale", "outside single precision's range"),
         (&["--scale", "1e31"], "--scale", "a gain of 2^103; expected 2^-100 to 2^100"),
