@@ -10,14 +10,20 @@ use crate::values::Exposure;
 const MIDDLE_GREY: f64 = 0.18;
 
 /// The exposure in stops that `exposure` asks for on `image`: `auto` puts the log-average
-/// luminance, exp(mean ln(ε + Y)), at middle grey (Reinhard et al. 2002's key).
+/// luminance, exp(mean ln(ε + Y)), at middle grey (Reinhard et al. 2002's key). The mean is
+/// over the pixels with light: a black pixel looks the same at any exposure, and a render on
+/// a black background, or a texture's empty gutter, would otherwise drag the key down and
+/// blow the object out white (+14 EV for Spot under Venice on black).
 pub fn stops(exposure: Exposure, image: &HdrImage) -> f32 {
     match exposure {
         Exposure::Stops(ev) => ev,
         Exposure::Auto => {
-            let n = image.pixels().len().max(1) as f64;
-            let log_mean =
-                image.pixels().iter().map(|p| (1e-6 + luminance(*p).max(0.0) as f64).ln()).sum::<f64>() / n;
+            let lit: Vec<f64> =
+                image.pixels().iter().map(|p| luminance(*p) as f64).filter(|&y| y > 0.0).collect();
+            if lit.is_empty() {
+                return 0.0;
+            }
+            let log_mean = lit.iter().map(|y| (1e-6 + y).ln()).sum::<f64>() / lit.len() as f64;
             (MIDDLE_GREY / log_mean.exp()).log2().clamp(-100.0, 100.0) as f32
         }
     }
@@ -75,6 +81,11 @@ mod tests {
         // 0.72 is two stops over 0.18.
         assert!((stops(Exposure::Auto, &image) + 2.0).abs() < 1e-4);
         assert_eq!(stops(Exposure::Stops(1.5), &image), 1.5);
+        // The same grey on a black background nine times its size, and an image all black.
+        let mut framed = HdrImage::filled(30, 30, [0.0; 3]);
+        (0..100).for_each(|i| framed.set(i % 10, i / 10, [0.72; 3]));
+        assert!((stops(Exposure::Auto, &framed) + 2.0).abs() < 1e-4);
+        assert_eq!(stops(Exposure::Auto, &HdrImage::filled(4, 4, [0.0; 3])), 0.0);
         let mut panel = HdrImage::filled(40, 12, [0.5; 3]);
         label(&mut panel, (2, 2), "I", 1, 9.0);
         let inked = panel.pixels().iter().filter(|p| p[0] == 9.0).count();
