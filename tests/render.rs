@@ -152,6 +152,10 @@ fn a_turntable_writes_its_frames_and_an_animated_gif() {
     }
     let gif = std::fs::read(dir.join("spin.gif")).unwrap();
     assert_eq!(&gif[..6], b"GIF89a");
+    // What the command line names only by the view's stem, the run names in full.
+    let (first, last) = (dir.join("spin_000.png"), dir.join("spin_004.png"));
+    let said = format!("; 5 turntable frames {} … {}, and {}", s(&first), s(&last), s(&dir.join("spin.gif")));
+    assert!(stderr(&o).contains(&said), "{}", stderr(&o));
 }
 
 #[test]

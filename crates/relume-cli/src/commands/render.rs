@@ -416,8 +416,18 @@ struct RenderReport {
 /// The line a finished render prints.
 fn done(args: &RenderArgs, report: &RenderReport) {
     let eye = report.camera.eye;
+    // The turntable's files, which the command line named only by the view's stem.
+    let turntable = match report.frames.split_last() {
+        Some((gif, frames @ [first, ..])) => {
+            let last = &frames[frames.len() - 1];
+            let frames = crate::report::counted(frames.len(), "turntable frame");
+            let span = if first == last { first.clone() } else { format!("{first} … {last}") };
+            format!("; {frames} {span}, and {gif}")
+        }
+        _ => String::new(),
+    };
     say!(
-        "relume: rendered {}x{} at {} spp from ({:.2}, {:.2}, {:.2}) in {:.0} ms, exposure {:+.2} EV -> {}",
+        "relume: rendered {}x{} at {} spp from ({:.2}, {:.2}, {:.2}) in {:.0} ms, exposure {:+.2} EV -> {}{turntable}",
         report.width,
         report.height,
         report.spp,
