@@ -786,6 +786,9 @@ fn cube_faces_round_trip_through_six_files() {
         vec3(&info_json(&pattern, &["--mapping", "cube-faces"])["power"]),
     );
     assert!((a[0] - b[0]).abs() < 0.005 * a[0], "{a:?} vs {b:?}");
+    // The pattern alone says what it is, as it did to the writer.
+    let detected = info_json(&pattern, &[]);
+    assert_eq!((detected["mapping"].as_str(), vec3(&detected["power"])), (Some("cube-faces"), b));
     let o = relume(&["probe", "convert", s(&src), "-o", s(&dir.join("nopattern.exr")), "--to", "cube-faces"]);
     assert_fails(&o, "nopattern.exr", "{face}");
 }

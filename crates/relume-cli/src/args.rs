@@ -271,7 +271,8 @@ impl From<PixelTypeArg> for relume_probe::io::PixelType {
 #[derive(Args, Debug, Clone)]
 #[command(next_help_heading = "Probe")]
 pub struct ProbeInput {
-    /// The input mapping; detected from EXR metadata or the aspect ratio when absent.
+    /// The input mapping; detected from EXR metadata or the aspect ratio when absent, and
+    /// cube-faces for a path that holds `{face}`.
     #[arg(long = "mapping", alias = "from", value_enum)]
     pub mapping: Option<MappingArg>,
     /// Lat-long orientation preset of the input.

@@ -69,10 +69,17 @@ pub fn read_options(images: &ImageInput) -> ReadOptions {
 
 /// The files a probe argument names: six for a cube-faces pattern, else the one.
 pub fn probe_files(file: &Path, args: &ProbeInput) -> Result<Vec<PathBuf>> {
-    Ok(match args.mapping.map(Mapping::from) {
+    Ok(match asked_mapping(file, args) {
         Some(Mapping::CubeFaces) => io::cube_face_paths(file)?,
         _ => vec![file.to_path_buf()],
     })
+}
+
+/// The mapping the arguments ask for: `--mapping`, or cube faces for a path that holds
+/// `{face}` and names no file itself, as `probe convert --to cube-faces` writes them.
+fn asked_mapping(file: &Path, args: &ProbeInput) -> Option<Mapping> {
+    let pattern = file.to_string_lossy().contains("{face}") && !file.exists();
+    args.mapping.map(Mapping::from).or(pattern.then_some(Mapping::CubeFaces))
 }
 
 /// Reads the probe the arguments name, checks its pixels, and places it in the world.
@@ -90,7 +97,7 @@ pub fn probe(
         layer: args.layer.clone(),
         ..read_options(images)
     };
-    let asked = args.mapping.map(Mapping::from);
+    let asked = asked_mapping(file, args);
     let (mut loaded, files) = if asked == Some(Mapping::CubeFaces) {
         io::read_cube_faces(file, &options)?
     } else {
