@@ -74,6 +74,24 @@ fn relight_of_a_constant_albedo_under_a_constant_sky_is_rho_times_l() {
 }
 
 #[test]
+fn relight_to_a_png_is_the_preview_png_writes() {
+    let (dir, mesh, albedo, sky) = sphere_files("relight-png", [0.5; 3], [1.0; 3]);
+    let (out, preview) = (dir.join("relit.png"), dir.join("preview.png"));
+    let flags = ["--exposure", "-3", "--tonemap", "reinhard"];
+    let o = on_sphere("relight", (&mesh, &albedo, &sky), &[&["-o", s(&out)][..], &flags].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let linear = dir.join("relit.exr");
+    let o = on_sphere(
+        "relight",
+        (&mesh, &albedo, &sky),
+        &[&["-o", s(&linear), "--png", s(&preview)][..], &flags].concat(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    // -o relit.png used to ignore --exposure and --tonemap, and wrote ACES at 0 EV.
+    assert!(std::fs::read(&out).unwrap() == std::fs::read(&preview).unwrap());
+}
+
+#[test]
 fn an_albedo_far_above_one_is_named_as_no_albedo() {
     // 1.4 is within delight's noise on a near-white texture (Spot's bake reaches 1.28); 2 is a
     // radiance or a probe given as the albedo.

@@ -921,7 +921,8 @@ pub struct RelightArgs {
     /// The gutter.
     #[command(flatten)]
     pub gutter: GutterOption,
-    /// The relit radiance texture: .exr, .hdr or .pfm (linear).
+    /// The relit radiance texture: .exr, .hdr or .pfm (linear), or .png for a preview as --png
+    /// writes it.
     #[arg(short = 'o', long = "output", help_heading = "Outputs")]
     pub output: PathBuf,
     /// EXR sample type of the relit texture.

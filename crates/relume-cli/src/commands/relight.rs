@@ -12,7 +12,7 @@ use crate::lighting;
 use crate::memory;
 use crate::outputs::{Kind, Outputs};
 use crate::preview;
-use crate::report::{MethodReport, show_warnings};
+use crate::report::{MethodReport, is_png, show_warnings};
 use crate::stages::{Stages, Timings};
 use crate::values::ClipLevel;
 use crate::visibility::{self, InterreflectionReport, VisibilityReport};
@@ -81,16 +81,14 @@ fn memory_estimate(args: &RelightArgs) -> Result<memory::Estimate> {
     ))
 }
 
-/// The relit texture and its preview.
+/// The relit texture and its preview. A PNG output is a preview too, with the preview's
+/// exposure and tone curve: radiance has no 8-bit encoding of its own.
 fn write(args: &RelightArgs, relit: &relume_probe::HdrImage, exposure: f32, outputs: &Outputs) -> Result<()> {
-    outputs.write_image(
-        &args.output,
-        relit,
-        &WriteOptions { pixel_type: args.pixel_type.into(), ..Default::default() },
-    )?;
+    let preview = WriteOptions { exposure, tonemap: args.preview.tonemap.into(), ..Default::default() };
+    let linear = WriteOptions { pixel_type: args.pixel_type.into(), ..Default::default() };
+    outputs.write_image(&args.output, relit, if is_png(&args.output) { &preview } else { &linear })?;
     if let Some(path) = &args.png {
-        let tonemap = args.preview.tonemap.into();
-        outputs.write_image(path, relit, &WriteOptions { exposure, tonemap, ..Default::default() })?;
+        outputs.write_image(path, relit, &preview)?;
     }
     Ok(())
 }
@@ -171,7 +169,7 @@ pub fn run(args: &RelightArgs) -> Result<()> {
         height: size.1,
         texels_covered: raster.stats.texels_covered + raster.stats.texels_partial,
         method: MethodReport::new(&selection, args.lighting.method.tolerance),
-        preview_exposure: args.png.as_ref().map(|_| exposure),
+        preview_exposure: (args.png.is_some() || is_png(&args.output)).then_some(exposure),
         visibility: shadows.map(|s| s.report),
         interreflection,
         memory: memory::MemoryReport::now(estimate.bytes, args.resources.limit()),
