@@ -130,7 +130,7 @@ pub fn merge(bracket: &Bracket<'_>, options: &MergeOptions) -> Result<Merged> {
     let bitmaps =
         (options.align_levels > 0).then(|| Bitmaps::new(&grey, width, height, options.align_levels));
     let frame = Frame { width, height, bits, bitmaps, reference };
-    let mut digests = vec![0u64; relative.len()];
+    let mut seen = vec![Seen::default(); relative.len()];
     let (response, samples, kept, known) = match &choice {
         ResponseChoice::Known(r) => (r.clone(), 0, Some(first), None),
         ResponseChoice::Recover { lambda, samples } | ResponseChoice::ByDepth { lambda, samples } => {
@@ -140,9 +140,11 @@ pub fn merge(bracket: &Bracket<'_>, options: &MergeOptions) -> Result<Merged> {
                     format!("the response's recovery needs 2 or more sampled patches, got {samples}"),
                 ));
             }
-            let found = sample_bracket(bracket, &frame, (first, &grey), &relative, *samples, &mut digests)?;
-            // Copies of one photo determine no response: say so, not that the solve failed.
-            check_distinct(bracket, &digests)?;
+            let found = sample_bracket(bracket, &frame, (first, &grey), &relative, *samples, &mut seen)?;
+            // Copies of one photo, or times in the wrong order, determine no response: say so,
+            // not that the solve failed.
+            check_distinct(bracket, &seen)?;
+            check_order(bracket, &relative, &seen)?;
             check_sampled(found.codes.len(), what)?;
             let response = response::recover(&found.codes, &relative, *lambda)?;
             (response, found.codes.len(), None, Some(found.shifts))
@@ -151,8 +153,9 @@ pub fn merge(bracket: &Bracket<'_>, options: &MergeOptions) -> Result<Merged> {
     drop(grey);
     let mut merge = Accumulator::new(width, height);
     let photos = Photos { kept, shifts: known };
-    let shifts = accumulate_all(bracket, &frame, photos, (&relative, &response), &mut merge, &mut digests)?;
-    check_distinct(bracket, &digests)?;
+    let shifts = accumulate_all(bracket, &frame, photos, (&relative, &response), &mut merge, &mut seen)?;
+    check_distinct(bracket, &seen)?;
+    check_order(bracket, &relative, &seen)?;
     let (image, clipping) = merge.finish()?;
     Ok(Merged { image, response, relative, reference, shifts, samples, clipping })
 }
@@ -238,15 +241,61 @@ fn middle(relative: &[f64]) -> usize {
     order[order.len() / 2]
 }
 
+/// What a pass over the photos notes of each, to check the bracket with.
+#[derive(Clone, Copy, Default)]
+struct Seen {
+    digest: u64,
+    /// [`Photo::brightness`].
+    brightness: f64,
+}
+
+impl Seen {
+    fn of(photo: &Photo) -> Seen {
+        Seen { digest: photo.digest(), brightness: photo.brightness() }
+    }
+}
+
 /// Refuses a bracket whose photos are all the same pixels, whatever their EXIF says.
-fn check_distinct(bracket: &Bracket<'_>, digests: &[u64]) -> Result<()> {
-    if digests.windows(2).all(|w| w[0] == w[1]) {
+fn check_distinct(bracket: &Bracket<'_>, seen: &[Seen]) -> Result<()> {
+    if seen.windows(2).all(|w| w[0].digest == w[1].digest) {
         return Err(Error::invalid(
             bracket.names.join(", "),
             "every photo has the same pixels: they are copies of one exposure, not a bracket",
         ));
     }
     Ok(())
+}
+
+/// How much darker, as a share of white, a photo of the longer exposure may be than one of the
+/// shorter: noise and a shift between them move the mean code by far less, a cloud over the
+/// sun between two shots can move it by this much, and times typed in reverse move it by
+/// 20% (a two-stop bracket of the capture tests).
+const DARKER_BY: f64 = 0.05;
+
+/// Refuses exposures that run against the photos: a longer exposure is never darker, as every
+/// camera's response rises. Times typed in the wrong order would merge into a wrong image.
+fn check_order(bracket: &Bracket<'_>, relative: &[f64], seen: &[Seen]) -> Result<()> {
+    let n = relative.len();
+    let pairs = (0..n).flat_map(|a| (0..n).map(move |b| (a, b)));
+    // The worst pair: the longer exposure `b` darkest against the shorter `a`.
+    let against = pairs
+        .filter(|&(a, b)| relative[b] > 1.01 * relative[a])
+        .map(|(a, b)| (a, b, seen[a].brightness - seen[b].brightness))
+        .filter(|&(.., drop)| drop > DARKER_BY)
+        .max_by(|x, y| x.2.total_cmp(&y.2));
+    let Some((a, b, _)) = against else { return Ok(()) };
+    Err(Error::invalid(
+        "bracket",
+        format!(
+            "{} is darker than {} (mean code {:.0}% against {:.0}% of white), though its exposure is {:.1} stops longer: \
+             the exposures are not in the photos' order",
+            bracket.names[b],
+            bracket.names[a],
+            100.0 * seen[b].brightness,
+            100.0 * seen[a].brightness,
+            (relative[b] / relative[a]).log2()
+        ),
+    ))
 }
 
 /// Refuses a recovery from fewer than two patches: the reference, `what`, is textured at every
@@ -301,7 +350,7 @@ fn accumulate_all(
     Photos { kept, shifts: known }: Photos,
     (relative, response): (&[f64], &Response),
     merge: &mut Accumulator,
-    digests: &mut [u64],
+    seen: &mut [Seen],
 ) -> Result<Vec<(i32, i32)>> {
     let top = (0..relative.len()).max_by(|&a, &b| relative[a].total_cmp(&relative[b])).unwrap_or(0);
     let (longest, seconds) = (relative[top], bracket.exposures[top].seconds);
@@ -312,7 +361,7 @@ fn accumulate_all(
         shifts[i] = match &known {
             Some(k) => k[i],
             None => {
-                digests[i] = photo.digest();
+                seen[i] = Seen::of(&photo);
                 frame.shift(&photo, i)
             }
         };
@@ -345,7 +394,7 @@ fn sample_bracket(
     (first, grey): (Photo, &[u8]),
     relative: &[f64],
     count: usize,
-    digests: &mut [u64],
+    seen: &mut [Seen],
 ) -> Result<Samples> {
     let candidates = candidates(grey, (first.width(), first.height()), count * 40);
     let n = relative.len();
@@ -353,7 +402,7 @@ fn sample_bracket(
     let mut shifts = vec![(0, 0); n];
     let mut read = |i: usize, photo: Photo| -> Result<()> {
         frame.check(&photo, &bracket.names[i])?;
-        digests[i] = photo.digest();
+        seen[i] = Seen::of(&photo);
         let shift = frame.shift(&photo, i);
         shifts[i] = shift;
         for (k, &at) in candidates.iter().enumerate() {

@@ -75,6 +75,12 @@ impl Photo {
             .collect()
     }
 
+    /// The mean code over every channel of every pixel, as a share of the largest code.
+    pub fn brightness(&self) -> f64 {
+        let sum: u64 = self.codes.iter().map(|&c| u64::from(c)).sum();
+        sum as f64 / (self.codes.len().max(1) as f64 * f64::from(self.max_code()))
+    }
+
     /// A 64-bit FNV-1a digest of the codes, to tell identical photos apart cheaply.
     pub fn digest(&self) -> u64 {
         self.codes
