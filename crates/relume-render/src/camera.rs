@@ -13,6 +13,8 @@ pub struct Camera {
     forward: Vec3,
     right: Vec3,
     up: Vec3,
+    /// The world's up that `look_at` was given, unit length: what a turntable turns about.
+    world_up: Vec3,
     fov_y: f32,
     near: f32,
     far: f32,
@@ -62,6 +64,7 @@ impl Camera {
             forward,
             right,
             up: right.cross(forward),
+            world_up: up.normalize(),
             fov_y: fov_y_degrees.to_radians(),
             near: distance * 1e-3,
             far: distance * 1e3,
@@ -124,12 +127,14 @@ impl Camera {
         Direction::new(self.forward + self.right * sx + self.up * sy).unwrap_or(Direction::Z)
     }
 
-    /// The camera orbited by `degrees` about the axis through `pivot` along its up vector.
+    /// The camera orbited by `degrees` about the axis through `pivot` along the world's up, as
+    /// a turntable turns: the eye keeps its height. The film's up leans with a camera that
+    /// looks down, and an orbit about it would take the eye below the object.
     pub fn orbit(&self, pivot: Vec3, degrees: f32) -> Result<Camera, Error> {
-        let q = glam::Quat::from_axis_angle(self.up, degrees.to_radians());
+        let q = glam::Quat::from_axis_angle(self.world_up, degrees.to_radians());
         let eye = pivot + q * (self.eye - pivot);
         let target = pivot + q * (self.eye + self.forward - pivot);
-        let mut c = Camera::look_at(eye, target, self.up, self.fov_y.to_degrees())?;
+        let mut c = Camera::look_at(eye, target, self.world_up, self.fov_y.to_degrees())?;
         (c.near, c.far) = (self.near, self.far);
         Ok(c)
     }

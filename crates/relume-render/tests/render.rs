@@ -206,6 +206,24 @@ fn texture_space_relighting_of_a_constant_albedo_is_rho_times_l_and_grows_a_gutt
 }
 
 #[test]
+fn a_turntable_orbit_turns_about_the_world_s_up_and_keeps_the_eye_s_height() {
+    // Framing looks down by 15°: the film's up leans toward the view, the world's does not.
+    let camera = Camera::framing(Vec3::splat(-1.0), Vec3::splat(1.0), 40.0, 1.0).unwrap();
+    let (eye, d) = (camera.eye(), camera.eye().length());
+    for degrees in [90.0, 180.0, 270.0] {
+        let c = camera.orbit(Vec3::ZERO, degrees).unwrap();
+        assert!((c.eye().y - eye.y).abs() < 1e-4 * d, "{degrees}°: {} from {eye}", c.eye());
+        assert!((c.eye().length() - d).abs() < 1e-4 * d && c.forward().dot(-c.eye() / d) > 0.9999);
+    }
+    let half = camera.orbit(Vec3::ZERO, 180.0).unwrap();
+    assert!((half.eye() - Vec3::new(-eye.x, eye.y, -eye.z)).length() < 1e-4 * d, "{}", half.eye());
+    // Z up, Blender's way: a quarter turn by the right-hand rule takes +X to +Y.
+    let z_up = Camera::look_at(Vec3::new(5.0, 0.0, 2.0), Vec3::ZERO, Vec3::Z, 40.0).unwrap();
+    let quarter = z_up.orbit(Vec3::ZERO, 90.0).unwrap();
+    assert!((quarter.eye() - Vec3::new(0.0, 5.0, 2.0)).length() < 1e-4, "{}", quarter.eye());
+}
+
+#[test]
 fn bad_cameras_and_films_are_errors() {
     assert!(Camera::look_at(Vec3::Z, Vec3::Z, Vec3::Y, 40.0).is_err());
     assert!(Camera::look_at(Vec3::Y * 3.0, Vec3::ZERO, Vec3::Y, 40.0).is_err());
