@@ -601,6 +601,13 @@ fn the_default_camera_looks_at_the_front_of_an_obj_and_of_a_gltf() {
     let forward = read_json(&report)["camera"]["forward"].clone();
     let f = |k: usize| forward[k].as_f64().unwrap();
     assert!(f(0) < -0.9 && f(2).abs() < 1e-3, "{forward}");
+    // With Z up the same mesh stands upright, and the framing looks down along Z by 15°, not
+    // along Y with the picture rolled onto its side.
+    let o = relume(&[&args[..], &["-o", s(&sc.dir.join("z-up.png")), "--up", "0,0,1"]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let forward = read_json(&report)["camera"]["forward"].clone();
+    let f = |k: usize| forward[k].as_f64().unwrap();
+    assert!(f(0) < -0.9 && f(1).abs() < 1e-3 && (f(2) + 15f64.to_radians().sin()).abs() < 1e-3, "{forward}");
     // The duck, a glTF, from +Z, glTF's front.
     let Some(duck) = relume_testkit::shared("meshes/duck/Duck.glb") else { return };
     let o = relume(&[

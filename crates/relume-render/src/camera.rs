@@ -74,26 +74,28 @@ impl Camera {
     /// A camera that frames the box `[min, max]` from +Z and a little above (15° up), with the
     /// whole bounding sphere inside the vertical and horizontal field of view.
     pub fn framing(min: Vec3, max: Vec3, fov_y_degrees: f32, aspect: f32) -> Result<Camera, Error> {
-        Camera::framing_from(min, max, fov_y_degrees, aspect, Direction::Z)
+        Camera::framing_from(min, max, fov_y_degrees, aspect, Aim::DEFAULT)
     }
 
-    /// As [`Camera::framing`], from the side `front` (a horizontal direction, such as the one
-    /// [`front_of`] finds) rather than +Z.
+    /// As [`Camera::framing`], from the side and with the up that `aim` gives rather than +Z
+    /// and +Y.
     pub fn framing_from(
         min: Vec3,
         max: Vec3,
         fov_y_degrees: f32,
         aspect: f32,
-        front: Direction,
+        aim: Aim,
     ) -> Result<Camera, Error> {
         let centre = (min + max) * 0.5;
         let radius = ((max - min).length() * 0.5).max(1e-6);
         let half = fov_y_degrees.to_radians() * 0.5;
         let half_x = (half.tan() * aspect.max(1e-3)).atan();
         let distance = radius / half.min(half_x).sin() * 1.05;
-        let level = Vec3::new(front.x(), 0.0, front.z()).normalize_or(Vec3::Z);
-        let direction = level * 15f32.to_radians().cos() + Vec3::Y * 15f32.to_radians().sin();
-        Camera::look_at(centre + direction * distance, centre, Vec3::Y, fov_y_degrees)
+        let up = aim.up.vec();
+        // The front made level: a front along the up has no side to be seen from.
+        let level = (aim.front.vec() - up * aim.front.dot(aim.up)).normalize_or(up.any_orthonormal_vector());
+        let direction = level * 15f32.to_radians().cos() + up * 15f32.to_radians().sin();
+        Camera::look_at(centre + direction * distance, centre, up, fov_y_degrees)
     }
 
     /// The eye point.
@@ -140,18 +142,38 @@ impl Camera {
     }
 }
 
-/// The horizontal axis a mesh shows most of itself along: +X when its projected area seen
-/// along X passes that seen along Z, else +Z. A closed mesh shows the same area from opposite
-/// sides, so only the axis is known from the geometry, not its sign: a long animal or car is
-/// seen in profile. glTF states its front (+Z); OBJ has no such convention.
-pub fn front_of(mesh: &relume_raster::Mesh) -> Direction {
-    let (mut along_x, mut along_z) = (0.0f64, 0.0f64);
+/// Where a framing camera stands: the side of the box it looks at, and the world's up, along
+/// which it rises 15° above the level.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Aim {
+    /// The side of the box the camera is on.
+    pub front: Direction,
+    /// The world's up.
+    pub up: Direction,
+}
+
+impl Aim {
+    /// From +Z with +Y up: the world's convention, and glTF's front.
+    pub const DEFAULT: Aim = Aim { front: Direction::Z, up: Direction::Y };
+}
+
+/// The level axis a mesh shows most of itself along, of the two world axes most nearly level
+/// under `up` (Z and X for +Y up, X and Y for +Z up): the second when its projected area passes
+/// the first's, else the first. A closed mesh shows the same area from opposite sides, so only
+/// the axis is known from the geometry, not its sign: a long animal or car is seen in profile.
+/// glTF states its front (+Z); OBJ has no such convention.
+pub fn front_of(mesh: &relume_raster::Mesh, up: Direction) -> Direction {
+    let mut axes = [Direction::Z, Direction::X, Direction::Y];
+    // Stable, so that a tie keeps Z before X before Y.
+    axes.sort_by(|a, b| a.dot(up).abs().total_cmp(&b.dot(up).abs()));
+    let [first, second, _] = axes;
+    let (mut along_first, mut along_second) = (0.0f64, 0.0f64);
     for t in &mesh.triangles {
         let p = t.map(|i| mesh.positions[i as usize]);
         // Half the cross product: the area vector, along the geometric normal.
         let a = (p[1] - p[0]).cross(p[2] - p[0]) * 0.5;
-        along_x += a.x.abs() as f64;
-        along_z += a.z.abs() as f64;
+        along_first += a.dot(first.vec()).abs() as f64;
+        along_second += a.dot(second.vec()).abs() as f64;
     }
-    if along_x > along_z * 1.001 { Direction::X } else { Direction::Z }
+    if along_second > along_first * 1.001 { second } else { first }
 }

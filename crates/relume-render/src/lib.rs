@@ -37,7 +37,7 @@ mod relight;
 mod sampler;
 mod texture;
 
-pub use crate::camera::{Camera, front_of};
+pub use crate::camera::{Aim, Camera, front_of};
 pub use crate::film::Film;
 pub use crate::inside::contains;
 pub use crate::integrator::{Background, RenderOptions, Surface, check_camera, render};

@@ -276,21 +276,26 @@ fn an_obj_is_framed_along_its_widest_side() {
     // A sphere stretched 3x along one horizontal axis shows most area from the other one,
     // in profile; the closed form: an ellipsoid's projected area along an axis is π times the
     // product of the other two semi-axes, so 3π seen across the long axis against π along it.
-    let check = |stretch: Vec3, expect: Direction| {
+    let check = |stretch: Vec3, up: Direction, expect: Direction| {
         let mut mesh = uv_sphere(16, 32);
         for p in &mut mesh.positions {
             *p *= stretch;
         }
-        assert_eq!(relume_render::front_of(&mesh), expect, "stretched by {stretch}");
+        assert_eq!(relume_render::front_of(&mesh, up), expect, "stretched by {stretch}, {up:?} up");
         let (min, max) = (-stretch, stretch);
-        let eye = Camera::framing_from(min, max, 40.0, 1.0, expect).unwrap().eye();
-        // From the + side of that axis, 15° above the horizontal.
-        let level = Vec3::new(eye.x, 0.0, eye.z).normalize();
+        let aim = relume_render::Aim { front: expect, up };
+        let eye = Camera::framing_from(min, max, 40.0, 1.0, aim).unwrap().eye();
+        // From the + side of that axis, 15° above the level.
+        let level = (eye - up.vec() * eye.dot(up.vec())).normalize();
         assert!(level.dot(expect.vec()) > 0.999, "{eye}");
-        assert!((eye.y / eye.length() - 15f32.to_radians().sin()).abs() < 1e-4, "{eye}");
+        assert!((eye.dot(up.vec()) / eye.length() - 15f32.to_radians().sin()).abs() < 1e-4, "{eye}");
     };
-    check(Vec3::new(1.0, 1.0, 3.0), Direction::X);
-    check(Vec3::new(3.0, 1.0, 1.0), Direction::Z);
+    check(Vec3::new(1.0, 1.0, 3.0), Direction::Y, Direction::X);
+    check(Vec3::new(3.0, 1.0, 1.0), Direction::Y, Direction::Z);
     // A sphere shows the same area along both: +Z, as before.
-    check(Vec3::ONE, Direction::Z);
+    check(Vec3::ONE, Direction::Y, Direction::Z);
+    // Z up, as a mesh from Blender without its axes converted: level is X and Y.
+    check(Vec3::new(1.0, 3.0, 1.0), Direction::Z, Direction::X);
+    check(Vec3::new(3.0, 1.0, 1.0), Direction::Z, Direction::Y);
+    check(Vec3::new(1.0, 1.0, 3.0), Direction::Z, Direction::X);
 }

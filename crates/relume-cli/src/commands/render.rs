@@ -61,26 +61,30 @@ fn bounds(mesh: &Mesh) -> (Vec3, Vec3) {
 
 /// The side the default camera looks from: glTF's +Z, which that format names the front, or
 /// for other meshes the horizontal axis along which the mesh shows the most area.
-fn front(args: &RenderArgs, mesh: &Mesh) -> Direction {
-    match args.mesh.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
-        Some("gltf" | "glb") => Direction::Z,
-        _ => relume_render::front_of(mesh),
+fn front(args: &RenderArgs, mesh: &Mesh, up: Direction) -> Direction {
+    let gltf = args.mesh.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    match gltf.as_deref() {
+        // glTF's front, unless the up the user gave leaves it no side to be seen from.
+        Some("gltf" | "glb") if Direction::Z.dot(up).abs() < 0.9 => Direction::Z,
+        _ => relume_render::front_of(mesh, up),
     }
 }
 
-/// The camera the arguments describe, or one that frames the box `[min, max]` from `front`.
-fn camera(args: &RenderArgs, (min, max): (Vec3, Vec3), front: Direction, aspect: f32) -> Result<Camera> {
+/// The camera the arguments describe, or one that frames the box `[min, max]` from the front
+/// of `mesh`, rising along `--up`.
+fn camera(args: &RenderArgs, (min, max): (Vec3, Vec3), mesh: &Mesh, aspect: f32) -> Result<Camera> {
     let c = &args.camera;
     let centre = (min + max) * 0.5;
+    let Some(up) = Direction::new(c.up) else { bail!("--up {}: the up direction cannot be zero", c.up) };
     Ok(match c.eye {
         Some(eye) => Camera::look_at(eye, c.target.unwrap_or(centre), c.up, c.fov)?,
         None => {
-            let framed = Camera::framing_from(min, max, c.fov, aspect, front)?;
+            let aim = relume_render::Aim { front: front(args, mesh, up), up };
+            let framed = Camera::framing_from(min, max, c.fov, aspect, aim)?;
             match c.target {
                 // Keep the framing's distance and direction, aimed at the given target.
                 Some(t) => Camera::look_at(framed.eye() + t - centre, t, c.up, c.fov)?,
-                None if c.up == Vec3::Y => framed,
-                None => Camera::look_at(framed.eye(), centre, c.up, c.fov)?,
+                None => framed,
             }
         }
     })
@@ -455,7 +459,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let stages = Stages::new(5 + args.turntable.unwrap_or(0) as u64);
     let inputs = stages.run("load", "loading", || read_inputs(args))?;
     let (min, max) = bounds(&inputs.mesh);
-    let camera = camera(args, (min, max), front(args, &inputs.mesh), w as f32 / h as f32)?;
+    let camera = camera(args, (min, max), &inputs.mesh, w as f32 / h as f32)?;
     // Before the prefilter and the shadows, which take seconds the render would throw away.
     relume_render::check_camera(&inputs.mesh, &camera)?;
     let selection = stages.run("prefilter", "prefiltering", || select(args, &inputs, (w, h)))?;
