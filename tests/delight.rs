@@ -254,6 +254,18 @@ fn calibration_reports_the_scale_that_fixes_an_unknown_exposure() {
     io::write_image(&small, &HdrImage::filled(8, 8, [1.0; 3]), &WriteOptions::default()).unwrap();
     let (o, _, _) = delight(&scene, &["--reference-albedo", "0.5", "--reference-mask", s(&small)]);
     assert_fails(&o, "small.png", "8x8");
+    // A mask with nothing solved under it names itself and says what it covers.
+    let black = scene.dir.join("black.png");
+    io::write_image(&black, &HdrImage::filled(128, 64, [0.0; 3]), &WriteOptions::default()).unwrap();
+    let (o, _, _) = delight(&scene, &["--reference-albedo", "0.5", "--reference-mask", s(&black)]);
+    assert_fails(&o, "black.png", "the reference mask covers no texel: nothing in it is white");
+    let reference = ["--reference-albedo", "0.5", "--reference-mask", s(&mask_path)];
+    let (o, _, _) = delight(&scene, &[&reference[..], &["--irradiance-floor", "0.999"]].concat());
+    assert_fails(
+        &o,
+        "mask.png",
+        "the reference mask covers 1024 texels, and none is solved: 16 outside the mesh's UVs, 1008 under the irradiance floor",
+    );
 }
 
 #[test]

@@ -417,11 +417,15 @@ fn calibrate(c: &Calibration, albedo: &mut [Rgb<f32>], status: &[TexelStatus]) -
         .map(|i| luminance(albedo[i]))
         .collect();
     if under.is_empty() {
-        return Err(Error::new("the reference mask", ErrorKind::NoReference, "it covers no valid texel"));
+        return Err(Error::new("the reference mask", ErrorKind::NoReference, unmeasured(c, status)));
     }
     let median = percentile(&mut under, 0.5);
     if median <= 0.0 {
-        return Err(Error::new("the reference mask", ErrorKind::NoReference, "the albedo under it is black"));
+        return Err(Error::new(
+            "the reference mask",
+            ErrorKind::NoReference,
+            "the albedo under the reference mask is black",
+        ));
     }
     let scale = c.value / median;
     for (a, s) in albedo.iter_mut().zip(status) {
@@ -430,6 +434,23 @@ fn calibrate(c: &Calibration, albedo: &mut [Rgb<f32>], status: &[TexelStatus]) -
         }
     }
     Ok(scale)
+}
+
+/// Why no texel under the mask was solved: what the texels it covers are.
+fn unmeasured(c: &Calibration, status: &[TexelStatus]) -> String {
+    let under: Vec<TexelStatus> = status.iter().zip(c.mask).filter(|(_, m)| **m).map(|(s, _)| *s).collect();
+    if under.is_empty() {
+        return "the reference mask covers no texel: nothing in it is white".into();
+    }
+    let count = |kind: TexelStatus| under.iter().filter(|s| **s == kind).count();
+    format!(
+        "the reference mask covers {} texels, and none is solved: {} outside the mesh's UVs, {} under the irradiance floor, {} clipped, {} without a normal",
+        under.len(),
+        count(TexelStatus::Empty),
+        count(TexelStatus::BelowFloor),
+        count(TexelStatus::Clipped),
+        count(TexelStatus::NoNormal)
+    )
 }
 
 /// `v`'s bits mapped so that their unsigned order is [`f32::total_cmp`]'s order.

@@ -84,7 +84,13 @@ fn solve(
         irradiance: if thrown.is_some() { KeepIrradiance::Keep } else { KeepIrradiance::Discard },
     };
     let probe = &inputs.probe.probe;
-    Ok(relume_albedo::solve(raster, &captured, selection.irradiance.as_ref(), probe, &options)?)
+    relume_albedo::solve(raster, &captured, selection.irradiance.as_ref(), probe, &options).map_err(|e| {
+        // The library knows the mask only as a mask; the file is the CLI's.
+        match (e.kind(), &args.reference_mask) {
+            (relume_probe::ErrorKind::NoReference, Some(path)) => e.about(path.display()).into(),
+            _ => e.into(),
+        }
+    })
 }
 
 /// The light the mesh throws on itself from the captured texture, unless `--interreflection
