@@ -294,6 +294,66 @@ fn uv_set_names_the_sets_a_mesh_has() {
 }
 
 #[test]
+fn a_gltf_texture_is_read_only_where_one_image_and_the_rasterised_uvs_map_it() {
+    let dir = scratch("gltf-materials");
+    write_triangle_bin(&dir, "parts");
+    for (name, colour) in [("red", [0.8, 0.1, 0.1]), ("blue", [0.1, 0.1, 0.8])] {
+        let options = WriteOptions { tonemap: relume_probe::color::Tonemap::Clamp, ..Default::default() };
+        io::write_image(&dir.join(format!("{name}.png")), &HdrImage::filled(8, 8, colour), &options).unwrap();
+    }
+    // A body and a wheel, each with its own material and image; the wheel's maps by TEXCOORD_1.
+    let primitive = |m: usize| {
+        format!(
+            r#"{{"primitives": [{{"attributes": {{"POSITION": 0, "TEXCOORD_0": 1}}, "material": {m}}}]}}"#
+        )
+    };
+    let json = format!(
+        r#"{{"asset": {{"version": "2.0"}}, "scene": 0, "scenes": [{{"nodes": [0, 1]}}],
+        "nodes": [{{"name": "Body", "mesh": 0}}, {{"name": "Wheel", "mesh": 1, "translation": [2, 0, 0]}}],
+        "meshes": [{}, {}],
+        "materials": [{{"pbrMetallicRoughness": {{"baseColorTexture": {{"index": 0}}}}}},
+          {{"pbrMetallicRoughness": {{"baseColorTexture": {{"index": 1, "texCoord": 1}}}}}}],
+        "textures": [{{"source": 0}}, {{"source": 1}}],
+        "images": [{{"uri": "red.png"}}, {{"uri": "blue.png"}}],
+        "buffers": [{{"uri": "parts.bin", "byteLength": 60}}],
+        "bufferViews": [{{"buffer": 0, "byteOffset": 0, "byteLength": 36}}, {{"buffer": 0, "byteOffset": 36, "byteLength": 24}}],
+        "accessors": [
+          {{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}},
+          {{"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC2"}}]}}"#,
+        primitive(0),
+        primitive(1)
+    );
+    let gltf = dir.join("parts.gltf");
+    std::fs::write(&gltf, json).unwrap();
+    let sky = dir.join("sky.pfm");
+    write(&sky, &HdrImage::filled(64, 32, [1.0; 3]));
+    let delight = |extra: &[&str]| {
+        let out = dir.join("albedo.exr");
+        let base = ["delight", "--mesh", s(&gltf), "--radiance", s(&gltf), "--probe", s(&sky), "-o", s(&out)];
+        relume(&[&base[..], &["--visibility", "off", "--gutter", "0"], extra].concat())
+    };
+    // Red texels through the wheel's UVs, or blue through the body's, were read in silence.
+    let both = "its primitives use 2 base-colour images (red.png, blue.png), and relume reads one texture";
+    assert_fails(&delight(&[]), "parts.gltf", both);
+    assert_fails(&delight(&["--object", "Wheel"]), "parts.gltf", "mapped by TEXCOORD_1, but UV set 0");
+    let o = delight(&["--object", "Body"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let albedo = read(&dir.join("albedo.exr"));
+    let solved = albedo.pixels().iter().find(|p| **p != [0.0; 3]).copied().unwrap();
+    assert!(solved[0] > 0.5 && solved[2] < 0.2, "the body's red: {solved:?}");
+    // The same with the red image inside the file, as glTF-Embedded exports carry it.
+    let red = base64::encode(std::fs::read(dir.join("red.png")).unwrap());
+    let embedded = std::fs::read_to_string(&gltf)
+        .unwrap()
+        .replace(r#""uri": "red.png""#, &format!(r#""uri": "data:image/png;base64,{red}""#));
+    std::fs::write(&gltf, embedded).unwrap();
+    std::fs::remove_file(dir.join("red.png")).unwrap();
+    let o = delight(&["--object", "Body"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(read(&dir.join("albedo.exr")).pixels(), albedo.pixels());
+}
+
+#[test]
 fn gltf_object_picks_a_node_its_mesh_or_a_named_parent_with_its_children() {
     let dir = scratch("gltf-object");
     write_triangle_bin(&dir, "scene");
@@ -553,7 +613,7 @@ fn a_glb_s_own_base_colour_texture_is_the_capture() {
     // that the default clip level would refuse to solve.
     assert!(o.status.success(), "{}", stderr(&o));
     // Under a sky of radiance 1, E/π = 1: the albedo is the embedded texture itself.
-    let (bytes, _) = relume_raster::embedded_texture(&duck).unwrap().unwrap();
+    let (bytes, _) = relume_raster::embedded_texture(&duck, &Default::default()).unwrap().unwrap();
     let texture = io::decode_image(&bytes, "duck texture", &ReadOptions::default()).unwrap().image;
     let (albedo, conf) = (read(&albedo), read(&conf));
     assert_eq!((albedo.width(), albedo.height()), (texture.width(), texture.height()));

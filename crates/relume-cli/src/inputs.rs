@@ -262,11 +262,17 @@ pub struct Texture {
 }
 
 /// Reads a texture: HDR formats as linear, LDR ones sRGB-decoded, and a .glb/.gltf's embedded
-/// base-colour texture; times `gain`. NaN and Inf are an error naming the file unless
-/// `--sanitize` zeroes them. LDR texels with a channel at or above `clip` are marked clipped.
-pub fn texture(path: &Path, images: &ImageInput, gain: f32, clip: ClipLevel) -> Result<Texture> {
+/// base-colour texture, of the primitives `mesh` picks; times `gain`. NaN and Inf are an error
+/// naming the file unless `--sanitize` zeroes them. LDR texels with a channel at or above
+/// `clip` are marked clipped.
+pub fn texture(
+    path: &Path,
+    (images, mesh): (&ImageInput, &LoadOptions),
+    gain: f32,
+    clip: ClipLevel,
+) -> Result<Texture> {
     let options = read_options(images);
-    let mut loaded = match relume_raster::embedded_texture(path)? {
+    let mut loaded = match relume_raster::embedded_texture(path, mesh)? {
         Some((bytes, _mime)) => {
             let what = format!("{} (its base-colour texture)", path.display());
             io::decode_image(&bytes, &what, &options)?
@@ -301,7 +307,7 @@ pub fn texture_of_size(
     size: (usize, usize),
     role: &str,
 ) -> Result<Texture> {
-    let t = texture(path, images, gain, ClipLevel(None))?;
+    let t = texture(path, (images, &LoadOptions::default()), gain, ClipLevel(None))?;
     let got = (t.image.width(), t.image.height());
     if got != size {
         bail!(
@@ -334,7 +340,12 @@ pub fn mask(path: &Path, images: &ImageInput, size: (usize, usize)) -> Result<Ve
 
 /// Loads the mesh the arguments name.
 pub fn mesh(path: &Path, input: &MeshInput) -> Result<Mesh> {
-    let options = LoadOptions {
+    Ok(relume_raster::load(path, &load_options(input))?)
+}
+
+/// The mesh flags as the loader takes them.
+pub fn load_options(input: &MeshInput) -> LoadOptions {
+    LoadOptions {
         object: input.object.clone(),
         uv_set: input.uv_set,
         normals: match input.normals {
@@ -344,8 +355,7 @@ pub fn mesh(path: &Path, input: &MeshInput) -> Result<Mesh> {
             NormalsArg::Flat => NormalSource::Flat,
         },
         max_triangles: input.max_triangles,
-    };
-    Ok(relume_raster::load(path, &options)?)
+    }
 }
 
 /// The mesh's warnings, naming its file.

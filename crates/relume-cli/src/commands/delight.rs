@@ -42,7 +42,12 @@ fn read_inputs(args: &DelightArgs) -> Result<Inputs> {
         let mesh = scope.spawn(|| inputs::mesh(&args.mesh, &args.mesh_input));
         let probe = scope
             .spawn(|| inputs::probe(&args.probe, &args.probe_input, &args.images, BadPixelPolicy::Refuse));
-        let texture = inputs::texture(&args.radiance, &args.images, gain, args.units.clip_level);
+        let texture = inputs::texture(
+            &args.radiance,
+            (&args.images, &inputs::load_options(&args.mesh_input)),
+            gain,
+            args.units.clip_level,
+        );
         (joined(mesh), texture, joined(probe))
     });
     let (mesh, texture) = (mesh?, texture?);

@@ -96,7 +96,13 @@ fn write(args: &RelightArgs, relit: &relume_probe::HdrImage, exposure: f32, outp
 /// The mesh, the albedo, the optional emission and the probe.
 fn load(args: &RelightArgs) -> Result<(Mesh, HdrImage, Option<HdrImage>, LoadedProbe)> {
     let mesh = inputs::mesh(&args.mesh, &args.mesh_input)?;
-    let albedo = inputs::texture(&args.albedo, &args.images, 1.0, ClipLevel(None))?.image;
+    let albedo = inputs::texture(
+        &args.albedo,
+        (&args.images, &inputs::load_options(&args.mesh_input)),
+        1.0,
+        ClipLevel(None),
+    )?
+    .image;
     let size = (albedo.width(), albedo.height());
     let emission = args
         .emission

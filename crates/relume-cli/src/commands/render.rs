@@ -32,7 +32,9 @@ struct Inputs {
 
 fn read_inputs(args: &RenderArgs) -> Result<Inputs> {
     let mesh = inputs::mesh(&args.mesh, &args.mesh_input)?;
-    let read = |p: &PathBuf| inputs::texture(p, &args.images, 1.0, ClipLevel(None)).map(|t| t.image);
+    let picked = inputs::load_options(&args.mesh_input);
+    let read =
+        |p: &PathBuf| inputs::texture(p, (&args.images, &picked), 1.0, ClipLevel(None)).map(|t| t.image);
     let albedo = args.albedo.as_ref().map(read).transpose()?;
     let texture = args.texture.as_ref().map(read).transpose()?;
     if let (Some(a), Some(t), Some(path)) = (&albedo, &texture, &args.albedo)

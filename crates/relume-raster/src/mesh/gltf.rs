@@ -210,19 +210,82 @@ fn append_primitive(
     Ok(a.normals.is_some())
 }
 
-/// The base-colour texture of a glTF's first textured material, as the bytes of its image file
-/// and its MIME type: what a photogrammetry export carries as the captured texture. `None`
-/// when no material has one.
-pub fn base_color_image(path: &Path) -> Result<Option<(Vec<u8>, String)>, Error> {
+/// The one base-colour texture of the primitives `options` picks, if any has one.
+fn base_color_info<'a>(
+    document: &'a gltf::Document,
+    options: &LoadOptions,
+    what: &str,
+) -> Result<Option<gltf::texture::Info<'a>>, Error> {
+    let chosen = options.object.as_deref().map(|name| named_nodes(document, name, what)).transpose()?;
+    let mut used: Vec<gltf::texture::Info> = Vec::new();
+    for (node, _) in world_nodes(document, what)? {
+        if chosen.as_ref().is_some_and(|c| !c.contains(&node.index())) {
+            continue;
+        }
+        let primitives = node.mesh().into_iter().flat_map(|m| m.primitives().collect::<Vec<_>>());
+        for info in primitives.filter_map(|p| p.material().pbr_metallic_roughness().base_color_texture()) {
+            let image = |i: &gltf::texture::Info| i.texture().source().index();
+            if !used.iter().any(|u| image(u) == image(&info)) {
+                used.push(info);
+            }
+        }
+    }
+    if used.len() > 1 {
+        used.sort_by_key(|i| i.texture().source().index());
+        let names: Vec<String> = used.iter().map(|i| image_name(&i.texture().source())).collect();
+        return Err(Error::not_supported(
+            what,
+            format!(
+                "its primitives use {} base-colour images ({}), and relume reads one texture per mesh",
+                names.len(),
+                names.join(", ")
+            ),
+        ));
+    }
+    Ok(used.pop())
+}
+
+/// The bytes and MIME type of a `data:` URI's `MIME;base64,DATA` (RFC 2397), as glTF's
+/// "glTF-Embedded" files carry their images.
+fn data_uri(data: &str, what: &str) -> Result<(Vec<u8>, String), Error> {
+    let Some((mime, encoded)) = data.split_once(";base64,") else {
+        return Err(Error::not_supported(what, "a base-colour image in a data: URI that is not base64"));
+    };
+    let bytes = base64::decode(encoded)
+        .map_err(|e| Error::invalid(what, format!("the base-colour image's data: URI: {e}")))?;
+    Ok((bytes, mime.to_string()))
+}
+
+/// An image as a reader would know it: its name, its file, or its index.
+fn image_name(image: &gltf::Image) -> String {
+    match (image.name(), image.source()) {
+        (Some(name), _) => format!("{name:?}"),
+        (None, gltf::image::Source::Uri { uri, .. }) if !uri.starts_with("data:") => uri.to_string(),
+        _ => format!("image {}", image.index()),
+    }
+}
+
+/// The base-colour texture of the primitives `options` picks (every node, or `--object`'s),
+/// as the bytes of its image file and its MIME type: what a photogrammetry export carries as
+/// the captured texture. `None` when none has one. Refused when they use more than one image,
+/// or map it by another UV set than the one rasterised: either would read texels of one image
+/// through UVs laid out for another.
+pub fn base_color_image(path: &Path, options: &LoadOptions) -> Result<Option<(Vec<u8>, String)>, Error> {
     let what = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
     check_glb_header(&bytes, &what)?;
     let gltf = gltf::Gltf::from_slice(&bytes).map_err(|e| Error::invalid(&what, format!("glTF: {e}")))?;
-    let Some(texture) =
-        gltf.document.materials().find_map(|m| m.pbr_metallic_roughness().base_color_texture())
-    else {
-        return Ok(None);
-    };
+    let Some(texture) = base_color_info(&gltf.document, options, &what)? else { return Ok(None) };
+    if texture.tex_coord() != options.uv_set {
+        return Err(Error::invalid(
+            &what,
+            format!(
+                "its base-colour texture is mapped by TEXCOORD_{}, but UV set {} is rasterised",
+                texture.tex_coord(),
+                options.uv_set
+            ),
+        ));
+    }
     let image = texture.texture().source();
     match image.source() {
         gltf::image::Source::View { view, mime_type } => {
@@ -234,13 +297,13 @@ pub fn base_color_image(path: &Path) -> Result<Option<(Vec<u8>, String)>, Error>
             })?;
             Ok(Some((bytes.to_vec(), mime_type.to_string())))
         }
-        gltf::image::Source::Uri { uri, mime_type } if !uri.starts_with("data:") => {
-            let file = path.parent().unwrap_or(Path::new(".")).join(uri);
-            let bytes = std::fs::read(&file).map_err(|e| Error::io(&file, &e))?;
-            Ok(Some((bytes, mime_type.unwrap_or("").to_string())))
-        }
-        gltf::image::Source::Uri { .. } => {
-            Err(Error::not_supported(&what, "a base-colour image embedded as a data: URI"))
-        }
+        gltf::image::Source::Uri { uri, mime_type } => match uri.strip_prefix("data:") {
+            Some(data) => data_uri(data, &what).map(Some),
+            None => {
+                let file = path.parent().unwrap_or(Path::new(".")).join(uri);
+                let bytes = std::fs::read(&file).map_err(|e| Error::io(&file, &e))?;
+                Ok(Some((bytes, mime_type.unwrap_or("").to_string())))
+            }
+        },
     }
 }

@@ -109,20 +109,22 @@ fn load_gltf(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     gltf::load(path, options)
 }
 
-/// The base-colour texture embedded in (or referenced by) a .gltf or .glb file, as image-file
-/// bytes and a MIME type; `None` when it has none or the path is not glTF.
+/// The base-colour texture embedded in (or referenced by) a .gltf or .glb file, of the
+/// primitives `options` picks (its `object` and `uv_set`), as image-file bytes and a MIME
+/// type; `None` when it has none or the path is not glTF. An error when the primitives use
+/// more than one image, or map it by another UV set.
 #[cfg(feature = "gltf")]
-pub fn embedded_texture(path: &Path) -> Result<Option<(Vec<u8>, String)>, Error> {
+pub fn embedded_texture(path: &Path, options: &LoadOptions) -> Result<Option<(Vec<u8>, String)>, Error> {
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     if !matches!(ext.as_str(), "gltf" | "glb") {
         return Ok(None);
     }
-    gltf::base_color_image(path)
+    gltf::base_color_image(path, options)
 }
 
 /// Without the `gltf` feature no file has an embedded texture this crate can find.
 #[cfg(not(feature = "gltf"))]
-pub fn embedded_texture(_path: &Path) -> Result<Option<(Vec<u8>, String)>, Error> {
+pub fn embedded_texture(_path: &Path, _options: &LoadOptions) -> Result<Option<(Vec<u8>, String)>, Error> {
     Ok(None)
 }
 
