@@ -354,6 +354,50 @@ fn a_gltf_texture_is_read_only_where_one_image_and_the_rasterised_uvs_map_it() {
 }
 
 #[test]
+fn gltf_strips_and_fans_are_triangles_and_points_and_lines_are_skipped() {
+    let dir = scratch("gltf-modes");
+    // The unit square as a strip (zig-zag order) and as a fan (around its rim), both wound
+    // counter-clockwise from +Z by glTF's rules; a point primitive beside them.
+    let quad = |name: &str, mode: u32, corners: [[f32; 2]; 4]| {
+        let mut bin = Vec::new();
+        let (xyz, uv) = (corners.map(|c| [c[0], c[1], 0.0]), corners.map(|c| [c[0], 1.0 - c[1]]));
+        for v in xyz.iter().flatten().chain(uv.iter().flatten()) {
+            bin.extend_from_slice(&v.to_le_bytes());
+        }
+        std::fs::write(dir.join(format!("{name}.bin")), &bin).unwrap();
+        let primitive =
+            |mode: u32| format!(r#"{{"attributes": {{"POSITION": 0, "TEXCOORD_0": 1}}, "mode": {mode}}}"#);
+        let json = format!(
+            r#"{{"asset": {{"version": "2.0"}}, "scene": 0, "scenes": [{{"nodes": [0]}}], "nodes": [{{"mesh": 0}}],
+            "meshes": [{{"primitives": [{}, {}]}}],
+            "buffers": [{{"uri": "{name}.bin", "byteLength": 80}}],
+            "bufferViews": [{{"buffer": 0, "byteOffset": 0, "byteLength": 48}}, {{"buffer": 0, "byteOffset": 48, "byteLength": 32}}],
+            "accessors": [
+              {{"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}},
+              {{"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"}}]}}"#,
+            primitive(mode),
+            primitive(0)
+        );
+        let path = dir.join(format!("{name}.gltf"));
+        std::fs::write(&path, json).unwrap();
+        path
+    };
+    let strip = quad("strip", 5, [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]]);
+    let fan = quad("fan", 6, [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
+    for mesh in [strip, fan] {
+        let out = dir.join(format!("{}-out", mesh.display()));
+        let o =
+            relume(&["raster", s(&mesh), "--normals", "flat", "--size", "8", "--gutter", "0", "-o", s(&out)]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(stderr(&o).contains("1 primitive of points or lines skipped"), "{}", stderr(&o));
+        // Both halves of the square, each facing +Z: a strip read as a list would have one
+        // triangle, and a strip read without its flips would face its second one away.
+        let normals = read(&out.join("normal.exr"));
+        assert!(normals.pixels().iter().all(|n| n[2] > 0.99), "{}: {:?}", mesh.display(), normals.pixels());
+    }
+}
+
+#[test]
 fn gltf_object_picks_a_node_its_mesh_or_a_named_parent_with_its_children() {
     let dir = scratch("gltf-object");
     write_triangle_bin(&dir, "scene");

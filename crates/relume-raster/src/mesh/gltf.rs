@@ -4,6 +4,7 @@ use std::collections::HashSet;
 use std::path::Path;
 
 use glam::{Mat3, Mat4, Vec2, Vec3};
+use gltf::mesh::Mode;
 
 use super::{LoadOptions, Mesh};
 use crate::{Error, ErrorKind};
@@ -21,15 +22,28 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     }
     let chosen =
         options.object.as_deref().map(|name| named_nodes(&gltf.document, name, &what)).transpose()?;
-    let mut all_normals = true;
+    let (mut all_normals, mut skipped) = (true, 0);
     for (node, world) in world_nodes(&gltf.document, &what)? {
         if chosen.as_ref().is_some_and(|c| !c.contains(&node.index())) {
             continue;
         }
         let Some(m) = node.mesh() else { continue };
         for prim in m.primitives() {
+            // Points and lines have no surface to texture: skipped, as an OBJ's are.
+            if matches!(prim.mode(), Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip) {
+                skipped += 1;
+                continue;
+            }
             all_normals &= append_primitive(&mut mesh, &prim, &buffers, world, options, &what)?;
         }
+    }
+    let primitives = if skipped == 1 { "1 primitive".to_string() } else { format!("{skipped} primitives") };
+    if skipped > 0 && mesh.triangles.is_empty() {
+        let detail = format!("no triangles, only {primitives} of points or lines");
+        return Err(Error::not_supported(&what, detail));
+    }
+    if skipped > 0 {
+        mesh.warnings.push(format!("{primitives} of points or lines skipped: they have no surface"));
     }
     if let (Some(name), true) = (&options.object, mesh.triangles.is_empty()) {
         return Err(Error::invalid(&what, format!("the node or mesh named {name:?} holds no triangles")));
@@ -132,9 +146,6 @@ fn read_attributes(
     uv_set: u32,
     what: &str,
 ) -> Result<Attributes, Error> {
-    if prim.mode() != gltf::mesh::Mode::Triangles {
-        return Err(Error::not_supported(what, format!("primitive mode {:?} (only TRIANGLES)", prim.mode())));
-    }
     let reader = prim.reader(|b| buffers.get(b.index()).map(|d| d.0.as_slice()));
     // The reader gives nothing both for a missing attribute and for one whose accessor does not
     // fit its buffer; tell the two apart.
@@ -167,7 +178,22 @@ fn read_attributes(
         Some(i) => i.into_u32().collect(),
         None => (0..n as u32).collect(),
     };
+    let indices = triangle_list(prim.mode(), &indices);
     Ok(Attributes { positions, uvs, normals, indices })
+}
+
+/// A primitive's indices as a list of triangles, each counter-clockwise as its mode winds it
+/// (glTF 2.0, 3.7.2.1): a strip's triangle i is (i, i + 1 + i % 2, i + 2 − i % 2), so that
+/// every other one is flipped back; a fan's is (i + 1, i + 2, 0).
+fn triangle_list(mode: Mode, indices: &[u32]) -> Vec<u32> {
+    let count = indices.len().saturating_sub(2);
+    match mode {
+        Mode::TriangleStrip => {
+            (0..count).flat_map(|i| [i, i + 1 + i % 2, i + 2 - i % 2].map(|k| indices[k])).collect()
+        }
+        Mode::TriangleFan => (0..count).flat_map(|i| [indices[i + 1], indices[i + 2], indices[0]]).collect(),
+        _ => indices.to_vec(),
+    }
 }
 
 /// Appends one primitive, transformed to the world, to `mesh`; returns whether it had normals.
