@@ -718,6 +718,17 @@ fn raster_refuses_bad_meshes_clearly() {
         "points.gltf",
         "not supported",
     );
+    // Draco-compressed geometry, as many web exports carry it: named, not "invalid glTF".
+    let required = r#""extensionsUsed": ["KHR_draco_mesh_compression"], "extensionsRequired": ["KHR_draco_mesh_compression"],"#;
+    let plain = std::fs::read_to_string(write_gltf(&dir, "draco", 4, 0)).unwrap();
+    let draco = dir.join("draco.gltf");
+    std::fs::write(&draco, plain.replacen(r#""scene": 0,"#, &format!(r#"{required} "scene": 0,"#), 1))
+        .unwrap();
+    assert_fails(
+        &relume(&["raster", s(&draco), "--size", "8", "-o", s(&dir.join("d"))]),
+        "draco.gltf",
+        "not supported: it requires KHR_draco_mesh_compression, which relume does not read",
+    );
     let bad = write_gltf(&dir, "offset", 4, 4000);
     assert_fails(
         &relume(&["raster", s(&bad), "--size", "8", "-o", s(&dir.join("b"))]),

@@ -12,8 +12,7 @@ use crate::{Error, ErrorKind};
 pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     let what = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
-    check_glb_header(&bytes, &what)?;
-    let gltf = gltf::Gltf::from_slice(&bytes).map_err(|e| Error::invalid(&what, format!("glTF: {e}")))?;
+    let gltf = parse(&bytes, &what)?;
     let buffers = gltf::import_buffers(&gltf.document, path.parent(), gltf.blob.clone())
         .map_err(|e| Error::invalid(&what, format!("glTF buffers: {e}")))?;
     let mut mesh = Mesh::default();
@@ -77,6 +76,26 @@ fn named_nodes(document: &gltf::Document, name: &str, what: &str) -> Result<Hash
         return Err(Error::invalid(what, format!("no node or mesh named {name:?} ({found})")));
     }
     Ok(chosen)
+}
+
+/// The file's document, checked. An extension it requires and the reader lacks, such as Draco
+/// or meshopt compression, is named as what is not supported rather than as invalid glTF.
+fn parse(bytes: &[u8], what: &str) -> Result<gltf::Gltf, Error> {
+    check_glb_header(bytes, what)?;
+    gltf::Gltf::from_slice(bytes).map_err(|e| {
+        let unread: Vec<String> = gltf::Gltf::from_slice_without_validation(bytes)
+            .map(|g| {
+                let known = gltf::json::extensions::ENABLED_EXTENSIONS;
+                g.document.extensions_required().filter(|x| !known.contains(x)).map(str::to_owned).collect()
+            })
+            .unwrap_or_default();
+        if unread.is_empty() {
+            return Error::invalid(what, format!("glTF: {e}"));
+        }
+        let detail =
+            format!("it requires {}, which relume does not read; export it without", unread.join(", "));
+        Error::not_supported(what, detail)
+    })
 }
 
 /// gltf 1.4 subtracts the 12-byte header from a glb's stated length unchecked (found by
@@ -299,8 +318,7 @@ fn image_name(image: &gltf::Image) -> String {
 pub fn base_color_image(path: &Path, options: &LoadOptions) -> Result<Option<(Vec<u8>, String)>, Error> {
     let what = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
-    check_glb_header(&bytes, &what)?;
-    let gltf = gltf::Gltf::from_slice(&bytes).map_err(|e| Error::invalid(&what, format!("glTF: {e}")))?;
+    let gltf = parse(&bytes, &what)?;
     let Some(texture) = base_color_info(&gltf.document, options, &what)? else { return Ok(None) };
     if texture.tex_coord() != options.uv_set {
         return Err(Error::invalid(
