@@ -398,6 +398,56 @@ fn gltf_strips_and_fans_are_triangles_and_points_and_lines_are_skipped() {
 }
 
 #[test]
+fn an_obj_whose_materials_use_several_textures_is_warned_of() {
+    let dir = scratch("obj-materials");
+    let obj = dir.join("parts.obj");
+    std::fs::write(
+        &obj,
+        "mtllib parts.mtl\no Body\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nvt 1 1\n\
+         usemtl skin\nf 1/1 2/2 3/3\no Eyes\nusemtl glass\nf 2/2 4/4 3/3\n",
+    )
+    .unwrap();
+    let raster = |extra: &[&str]| {
+        let o = relume(&[&["raster", s(&obj), "--size", "8", "-o", s(&dir.join("out"))][..], extra].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+        stderr(&o).contains("diffuse textures")
+    };
+    let library = dir.join("parts.mtl");
+    // Blender writes `map_Kd` with its options first.
+    std::fs::write(
+        &library,
+        "newmtl skin\nKd 1 1 1\nmap_Kd -s 1 1 1 body.png\nnewmtl glass\nmap_Kd eyes.png\n",
+    )
+    .unwrap();
+    let o = relume(&["raster", s(&obj), "--size", "8", "-o", s(&dir.join("out"))]);
+    assert!(
+        stderr(&o).contains("its materials use 2 diffuse textures (body.png, eyes.png)"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!raster(&["--object", "Eyes"]), "one part, one texture");
+    std::fs::write(&library, "newmtl skin\nmap_Kd atlas.png\nnewmtl glass\nmap_Kd atlas.png\n").unwrap();
+    assert!(!raster(&[]), "two materials sharing an atlas");
+    std::fs::remove_file(&library).unwrap();
+    assert!(!raster(&[]), "no library: nothing known of the textures");
+    // A library that is a FIFO no one writes is passed over, not waited on for ever.
+    assert!(std::process::Command::new("mkfifo").arg(&library).status().unwrap().success());
+    let out = dir.join("fifo-out");
+    let mut run = std::process::Command::new(env!("CARGO_BIN_EXE_relume"))
+        .args(["raster", s(&obj), "--size", "8", "-o", s(&out)])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
+    while run.try_wait().unwrap().is_none() && std::time::Instant::now() < deadline {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let finished = run.try_wait().unwrap();
+    let _ = run.kill();
+    assert!(finished.is_some_and(|s| s.success()), "blocked on the FIFO library: {finished:?}");
+}
+
+#[test]
 fn gltf_object_picks_a_node_its_mesh_or_a_named_parent_with_its_children() {
     let dir = scratch("gltf-object");
     write_triangle_bin(&dir, "scene");

@@ -34,6 +34,10 @@ struct Parsed {
     faces_without_uv: usize,
     /// Point and line elements.
     points_and_lines: usize,
+    /// The materials (`usemtl`) the picked faces use, in order of first use.
+    materials: Vec<String>,
+    /// The material libraries (`mtllib`) named, relative to the file.
+    libraries: Vec<String>,
 }
 
 /// Loads an OBJ: every face of every object and group (or only those named by
@@ -72,13 +76,55 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     if parsed.points_and_lines > 0 {
         mesh.warnings.push(format!("{} point and line elements were skipped", parsed.points_and_lines));
     }
+    let textures = diffuse_maps(path, &parsed);
+    if textures.len() > 1 {
+        mesh.warnings.push(format!(
+            "its materials use {} diffuse textures ({}), and relume reads one for all its faces: those \
+             of the other materials read texels laid out for another image",
+            textures.len(),
+            textures.join(", ")
+        ));
+    }
     Ok(mesh)
+}
+
+/// The largest material library read: thousands of materials fit in far less.
+const MAX_LIBRARY_BYTES: u64 = 16 << 20;
+
+/// The distinct diffuse textures (`map_Kd`) of the materials the picked faces use, as the
+/// file's material libraries name them; none where a library cannot be read, since a missing
+/// .mtl says nothing about the textures.
+fn diffuse_maps(path: &Path, parsed: &Parsed) -> Vec<String> {
+    let mut maps: Vec<String> = Vec::new();
+    for library in &parsed.libraries {
+        let file = path.with_file_name(library);
+        // Only a plain file of a library's size: a FIFO or a device named here would block or
+        // never end, and the warning is not worth either.
+        let plain = std::fs::metadata(&file).is_ok_and(|m| m.is_file() && m.len() <= MAX_LIBRARY_BYTES);
+        let Some(text) = plain.then(|| std::fs::read_to_string(&file).ok()).flatten() else { continue };
+        let mut material = None;
+        for line in text.lines().map(str::trim) {
+            let (keyword, rest) = line.split_once(char::is_whitespace).unwrap_or((line, ""));
+            match keyword {
+                "newmtl" => material = Some(rest.trim()),
+                // Options such as `-s 1 1 1` come first: the file is the last word.
+                "map_Kd" if material.is_some_and(|m| parsed.materials.iter().any(|u| u == m)) => {
+                    let file = rest.split_whitespace().last().unwrap_or("").to_string();
+                    if !maps.contains(&file) {
+                        maps.push(file);
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    maps
 }
 
 /// Reads every line; faces of objects other than `object` are left out.
 fn parse(text: &str, object: Option<&str>, what: &str) -> Result<Parsed, Error> {
     let mut p = Parsed::default();
-    let mut current: Option<String> = None;
+    let (mut current, mut material): (Option<String>, Option<String>) = (None, None);
     for (number, line) in text.lines().enumerate() {
         let line = line.split('#').next().unwrap_or("").trim();
         let mut words = line.split_whitespace();
@@ -117,11 +163,16 @@ fn parse(text: &str, object: Option<&str>, what: &str) -> Result<Parsed, Error> 
                 }
                 current = Some(name);
             }
+            "usemtl" => material = Some(words.collect::<Vec<_>>().join(" ")),
+            "mtllib" => p.libraries.push(words.collect::<Vec<_>>().join(" ")),
             "f" if object.is_none() || current.as_deref() == object => {
                 let corners =
                     words.map(|w| corner(w, &p, number + 1, what)).collect::<Result<Vec<_>, _>>()?;
                 if corners.len() < 3 {
                     return Err(bad(format!("a face needs three corners, this one has {}", corners.len())));
+                }
+                if let Some(m) = material.as_ref().filter(|m| !p.materials.contains(m)) {
+                    p.materials.push(m.clone());
                 }
                 if corners.iter().all(|c| c.vt.is_some()) {
                     p.faces.push(corners);
