@@ -128,6 +128,19 @@ fn a_secondary_output_in_a_missing_folder_leaves_no_primary_output() {
     }
 }
 
+#[test]
+fn a_folder_output_that_is_a_file_is_named_so_and_left_alone() {
+    let sc = scene("folder-file", [1.0; 3]);
+    let taken = sc.dir.join("notes.txt");
+    std::fs::write(&taken, "mine").unwrap();
+    for args in [vec!["raster", s(&sc.mesh), "--size", "8", "-o", s(&taken)], vec!["demo", "-o", s(&taken)]] {
+        let o = relume(&args);
+        // It said "cannot create the folder: File exists (os error 17)".
+        assert_fails(&o, "notes.txt", "is a file, not a folder for the outputs");
+        assert_eq!(std::fs::read_to_string(&taken).unwrap(), "mine");
+    }
+}
+
 fn words(args: &[&str]) -> Vec<String> {
     args.iter().map(|a| a.to_string()).collect()
 }

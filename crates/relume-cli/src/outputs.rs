@@ -207,6 +207,12 @@ impl Outputs {
             staged: Mutex::new(Vec::new()),
         };
         for dir in folders.iter().filter(|d| !d.is_dir()) {
+            if dir.exists() {
+                bail!(
+                    "{}: is a file, not a folder for the outputs; name a new or existing folder",
+                    dir.display()
+                );
+            }
             std::fs::create_dir(dir)
                 .with_context(|| format!("{}: cannot create the folder", dir.display()))?;
             track(dir);
