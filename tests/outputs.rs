@@ -139,6 +139,11 @@ fn a_folder_output_that_is_a_file_is_named_so_and_left_alone() {
         assert_fails(&o, "notes.txt", "is a file, not a folder for the outputs");
         assert_eq!(std::fs::read_to_string(&taken).unwrap(), "mine");
     }
+    // A new folder named like an image is a file name given to a command that writes several.
+    let image = sc.dir.join("normal.exr");
+    let o = relume(&["raster", s(&sc.mesh), "--size", "8", "-o", s(&image)]);
+    assert_fails(&o, "normal.exr", "the outputs are several files in a folder, and a .exr name is a file's");
+    assert!(!image.exists());
 }
 
 fn words(args: &[&str]) -> Vec<String> {

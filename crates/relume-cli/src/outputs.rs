@@ -213,6 +213,14 @@ impl Outputs {
                     dir.display()
                 );
             }
+            // A new folder named like an image is a file name given to a command that writes
+            // several: `raster -o normal.exr` would make a folder called normal.exr.
+            if let Some(ext) = file_like(dir) {
+                bail!(
+                    "{}: the outputs are several files in a folder, and a .{ext} name is a file's; name a folder",
+                    dir.display()
+                );
+            }
             std::fs::create_dir(dir)
                 .with_context(|| format!("{}: cannot create the folder", dir.display()))?;
             track(dir);
@@ -375,4 +383,11 @@ impl Drop for Outputs {
             untrack(dir);
         }
     }
+}
+
+/// The extension of `path` when it is one of the files relume writes or reads.
+fn file_like(path: &Path) -> Option<String> {
+    let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+    matches!(ext.as_str(), "exr" | "hdr" | "pfm" | "png" | "jpg" | "jpeg" | "json" | "obj" | "gltf" | "glb")
+        .then_some(ext)
 }
