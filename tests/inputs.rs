@@ -182,6 +182,12 @@ fn negative_pixels_are_kept_warned_or_refused_by_their_share_of_the_power() {
     std::fs::write(&broken, relume_testkit::files::pfm(64, 32, sky_with_negatives(200, -50.0).pixels()))
         .unwrap();
     assert_fails(&delight(&broken, &[]), "broken.pfm", "--negatives clamp");
+    // Converted to .hdr, whose RGBE cannot hold them, they are said to be written as 0.
+    let rgbe = dir.join("ringing.hdr");
+    let o = relume(&["probe", "convert", s(&ringing), "--to", "latlong", "-o", s(&rgbe)]);
+    assert!(stderr(&o).contains("20 pixels with negative channels written as 0"), "{}", stderr(&o));
+    let o = relume(&["probe", "convert", s(&ringing), "--to", "latlong", "-o", s(&dir.join("ringing.exr"))]);
+    assert!(o.status.success() && !stderr(&o).contains("written as 0"), "{}", stderr(&o));
     assert!(!dir.join("albedo.exr").exists() || std::fs::remove_file(dir.join("albedo.exr")).is_ok());
     // The other policies: clamp counts the channels it set to 0; error refuses any.
     let o = delight(&broken, &["--negatives", "clamp"]);

@@ -186,7 +186,18 @@ pub fn convert(args: &ConvertArgs) -> Result<()> {
         outputs.write_image(&args.output, converted.image(), &options)?;
     }
     outputs.commit()?;
-    let (before, after) = (input.probe.stats().power, converted.stats().power);
+    let stats = converted.stats();
+    if stats.negative > 0 && io::Format::from_extension(&args.output) == Some(io::Format::Hdr) {
+        let share = stats.negative_share.iter().fold(0.0f64, |a, &b| a.max(b));
+        say!(
+            "relume: warning: {}: {} with negative channels written as 0, since .hdr's RGBE holds none \
+             ({:.4}% of the power; .exr and .pfm keep them)",
+            args.output.display(),
+            crate::report::counted(stats.negative, "pixel"),
+            100.0 * share
+        );
+    }
+    let (before, after) = (input.probe.stats().power, stats.power);
     let shown = if io::Format::from_extension(&args.output) == Some(io::Format::Png) {
         format!(", preview exposure {exposure:+.2} EV")
     } else {
