@@ -19,29 +19,22 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     if gltf.document.extensions_used().any(|e| e == "KHR_texture_transform") {
         mesh.warnings.push("KHR_texture_transform is used but not applied: UVs are taken as stored".into());
     }
-    let chosen =
-        options.object.as_deref().map(|name| named_nodes(&gltf.document, name, &what)).transpose()?;
     let (mut all_normals, mut skipped) = (true, 0);
-    for (node, world) in world_nodes(&gltf.document, &what)? {
-        if chosen.as_ref().is_some_and(|c| !c.contains(&node.index())) {
+    for (prim, world) in picked_primitives(&gltf.document, options, &what)? {
+        // Points and lines have no surface to texture: skipped, as an OBJ's are.
+        if matches!(prim.mode(), Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip) {
+            skipped += 1;
             continue;
         }
-        let Some(m) = node.mesh() else { continue };
-        for prim in m.primitives() {
-            // Points and lines have no surface to texture: skipped, as an OBJ's are.
-            if matches!(prim.mode(), Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip) {
-                skipped += 1;
-                continue;
-            }
-            all_normals &= append_primitive(&mut mesh, &prim, &buffers, world, options, &what)?;
-        }
-    }
-    let primitives = if skipped == 1 { "1 primitive".to_string() } else { format!("{skipped} primitives") };
-    if skipped > 0 && mesh.triangles.is_empty() {
-        let detail = format!("no triangles, only {primitives} of points or lines");
-        return Err(Error::not_supported(&what, detail));
+        all_normals &= append_primitive(&mut mesh, &prim, &buffers, world, options, &what)?;
     }
     if skipped > 0 {
+        let primitives =
+            if skipped == 1 { "1 primitive".to_string() } else { format!("{skipped} primitives") };
+        if mesh.triangles.is_empty() {
+            let detail = format!("no triangles, only {primitives} of points or lines");
+            return Err(Error::not_supported(&what, detail));
+        }
         mesh.warnings.push(format!("{primitives} of points or lines skipped: they have no surface"));
     }
     if let (Some(name), true) = (&options.object, mesh.triangles.is_empty()) {
@@ -52,6 +45,25 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     }
     mesh.normals_from_file = !mesh.normals.is_empty();
     Ok(mesh)
+}
+
+/// The primitives of the default scene's nodes that `options.object` picks (all of them
+/// without it), each with its node's world transform: what the mesh and its texture are read
+/// from.
+fn picked_primitives<'a>(
+    document: &'a gltf::Document,
+    options: &LoadOptions,
+    what: &str,
+) -> Result<Vec<(gltf::Primitive<'a>, Mat4)>, Error> {
+    let chosen = options.object.as_deref().map(|name| named_nodes(document, name, what)).transpose()?;
+    let mut primitives = Vec::new();
+    for (node, world) in world_nodes(document, what)? {
+        if chosen.as_ref().is_some_and(|c| !c.contains(&node.index())) {
+            continue;
+        }
+        primitives.extend(node.mesh().into_iter().flat_map(|m| m.primitives()).map(|p| (p, world)));
+    }
+    Ok(primitives)
 }
 
 /// The indices of the nodes that `name` picks, as `--object` picks an OBJ's object: each node
@@ -197,21 +209,21 @@ fn read_attributes(
         Some(i) => i.into_u32().collect(),
         None => (0..n as u32).collect(),
     };
-    let indices = triangle_list(prim.mode(), &indices);
+    let indices = triangle_list(prim.mode(), indices);
     Ok(Attributes { positions, uvs, normals, indices })
 }
 
 /// A primitive's indices as a list of triangles, each counter-clockwise as its mode winds it
 /// (glTF 2.0, 3.7.2.1): a strip's triangle i is (i, i + 1 + i % 2, i + 2 − i % 2), so that
 /// every other one is flipped back; a fan's is (i + 1, i + 2, 0).
-fn triangle_list(mode: Mode, indices: &[u32]) -> Vec<u32> {
+fn triangle_list(mode: Mode, indices: Vec<u32>) -> Vec<u32> {
     let count = indices.len().saturating_sub(2);
     match mode {
         Mode::TriangleStrip => {
             (0..count).flat_map(|i| [i, i + 1 + i % 2, i + 2 - i % 2].map(|k| indices[k])).collect()
         }
         Mode::TriangleFan => (0..count).flat_map(|i| [indices[i + 1], indices[i + 2], indices[0]]).collect(),
-        _ => indices.to_vec(),
+        _ => indices,
     }
 }
 
@@ -261,22 +273,16 @@ fn base_color_info<'a>(
     options: &LoadOptions,
     what: &str,
 ) -> Result<Option<gltf::texture::Info<'a>>, Error> {
-    let chosen = options.object.as_deref().map(|name| named_nodes(document, name, what)).transpose()?;
     let mut used: Vec<gltf::texture::Info> = Vec::new();
-    for (node, _) in world_nodes(document, what)? {
-        if chosen.as_ref().is_some_and(|c| !c.contains(&node.index())) {
-            continue;
-        }
-        let primitives = node.mesh().into_iter().flat_map(|m| m.primitives().collect::<Vec<_>>());
-        for info in primitives.filter_map(|p| p.material().pbr_metallic_roughness().base_color_texture()) {
-            let image = |i: &gltf::texture::Info| i.texture().source().index();
-            if !used.iter().any(|u| image(u) == image(&info)) {
-                used.push(info);
-            }
+    let image = |i: &gltf::texture::Info| i.texture().source().index();
+    for (prim, _) in picked_primitives(document, options, what)? {
+        let Some(info) = prim.material().pbr_metallic_roughness().base_color_texture() else { continue };
+        if !used.iter().any(|u| image(u) == image(&info)) {
+            used.push(info);
         }
     }
     if used.len() > 1 {
-        used.sort_by_key(|i| i.texture().source().index());
+        used.sort_by_key(image);
         let names: Vec<String> = used.iter().map(|i| image_name(&i.texture().source())).collect();
         return Err(Error::not_supported(
             what,
