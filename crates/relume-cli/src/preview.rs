@@ -18,12 +18,12 @@ pub fn stops(exposure: Exposure, image: &HdrImage) -> f32 {
     match exposure {
         Exposure::Stops(ev) => ev,
         Exposure::Auto => {
-            let lit: Vec<f64> =
-                image.pixels().iter().map(|p| luminance(*p) as f64).filter(|&y| y > 0.0).collect();
-            if lit.is_empty() {
+            let lit = image.pixels().iter().map(|p| luminance(*p) as f64).filter(|&y| y > 0.0);
+            let (sum, count) = lit.fold((0.0, 0usize), |(sum, count), y| (sum + (1e-6 + y).ln(), count + 1));
+            if count == 0 {
                 return 0.0;
             }
-            let log_mean = lit.iter().map(|y| (1e-6 + y).ln()).sum::<f64>() / lit.len() as f64;
+            let log_mean = sum / count as f64;
             (MIDDLE_GREY / log_mean.exp()).log2().clamp(-100.0, 100.0) as f32
         }
     }
