@@ -225,6 +225,11 @@ fn bad_brackets_are_refused_by_name_and_write_nothing() {
         assert_fails(&o, file, problem);
         assert!(!out.exists(), "{problem}: an output was written");
     }
+    // A merge into a .png would clip the light it merged to 8 bits.
+    let png = dir.join("merged.png");
+    let o = relume(&merge_args(&photos, &png, &["--exposures", "1/4,1,4"]));
+    assert_fails(&o, "merged.png", "this output is HDR, which a .png would clip to 8 bits");
+    assert!(!png.exists());
 }
 
 /// A sky that brightens upward, with a warm sun-like spot: enough structure for a ball.
@@ -325,6 +330,11 @@ fn merge_balls_writes_a_lat_long_probe_and_its_report() {
     assert!(o.status.success(), "{}", stderr(&o));
     let merged = read_image(&out, &ReadOptions::default()).unwrap().image;
     assert_eq!((merged.width(), merged.height()), (192, 96));
+    // The probe itself to an 8-bit .png would be clipped: refused before the merge.
+    let png = dir.join("probe.png");
+    let o = relume(&["probe", "merge-balls", s(&a), s(&b), "--angle", "90", "-o", s(&png)]);
+    assert_fails(&o, "probe.png", "this output is HDR, which a .png would clip to 8 bits");
+    assert!(!png.exists());
     let r = read_json(&report);
     assert!(r["disagreement_share"].as_f64().unwrap() < 0.01, "{r}");
     assert_eq!(r["warnings"], serde_json::json!([]), "{r}");

@@ -56,7 +56,7 @@ pub struct HdrMergeArgs {
     /// The bracketed photos of one scene, in any order.
     #[arg(required = true, num_args = 1..)]
     pub photos: Vec<PathBuf>,
-    /// The HDR output: .exr or .hdr (.pfm too).
+    /// The HDR output: .exr or .hdr (.pfm too); a .png, which would clip it, is refused.
     #[arg(short = 'o', long = "output")]
     pub output: PathBuf,
     /// The camera's response: srgb, linear, recover (solve it from these photos), or a JSON

@@ -29,6 +29,9 @@ static IN_FLIGHT: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 pub enum Kind {
     /// An image whose extension picks its format: .exr, .hdr, .pfm or .png.
     Image,
+    /// An image that is the run's light itself (a merged bracket or probe): .exr, .hdr or .pfm,
+    /// since a .png preview would clip it to 8 bits and leave nothing to relight with.
+    Hdr,
     /// Any other file, written as the command encodes it: a JSON report, a GIF, an OBJ.
     Other,
 }
@@ -253,8 +256,13 @@ impl Outputs {
             if path.is_dir() {
                 bail!("{}: is a folder; name a file in it", path.display());
             }
-            if kind == Kind::Image {
-                io::output_format(path)?;
+            let format =
+                matches!(kind, Kind::Image | Kind::Hdr).then(|| io::output_format(path)).transpose()?;
+            if kind == Kind::Hdr && format == Some(io::Format::Png) {
+                bail!(
+                    "{}: this output is HDR, which a .png would clip to 8 bits; write .exr, .hdr or .pfm",
+                    path.display()
+                );
             }
             if is_socket(path) {
                 bail!(

@@ -95,7 +95,7 @@ pub fn merge(args: &MergeBallsArgs) -> Result<()> {
             args.ball_crop.len()
         ),
     };
-    let mut planned = vec![(args.output.as_path(), Kind::Image)];
+    let mut planned = vec![(args.output.as_path(), Kind::Hdr)];
     planned.extend(args.report.report.iter().map(|p| (p.as_path(), Kind::Other)));
     let outputs = Outputs::plan(&planned, &[args.a.clone(), args.b.clone()])?;
     let view = |path: &Path, crop: Option<Crop>| -> Result<HdrImage> {

@@ -127,7 +127,7 @@ fn read_response(path: &Path) -> Result<Response> {
 
 /// `relume hdr merge`
 pub fn merge(args: &HdrMergeArgs) -> Result<()> {
-    let mut planned = vec![(args.output.as_path(), Kind::Image)];
+    let mut planned = vec![(args.output.as_path(), Kind::Hdr)];
     planned.extend(args.save_response.iter().map(|p| (p.as_path(), Kind::Other)));
     planned.extend(args.report.report.iter().map(|p| (p.as_path(), Kind::Other)));
     let mut inputs: Vec<PathBuf> = args.photos.clone();
