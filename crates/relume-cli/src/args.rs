@@ -964,7 +964,7 @@ pub struct CameraArgs {
     /// Stratified sub-pixel samples per pixel.
     #[arg(long, default_value_t = 4)]
     pub spp: usize,
-    /// What pixels that miss the mesh show: probe, black, or R,G,B.
+    /// What pixels that miss the mesh show: probe, black, a grey value, or R,G,B (linear).
     #[arg(long, default_value = "probe", value_parser = values::background, allow_hyphen_values = true)]
     pub background: Background,
 }

@@ -156,11 +156,17 @@ pub fn background(text: &str) -> Result<Background, String> {
         "probe" => Ok(Background::Probe),
         "black" => Ok(Background::Color([0.0; 3])),
         other => {
-            let c = triple(other).map_err(|_| "expected probe, black, or R,G,B in linear radiance")?;
-            if c.min_element() < 0.0 {
+            // One value is a grey, as a world colour is often given.
+            let c = match number_f32(other) {
+                Ok(grey) => [grey; 3],
+                Err(_) => triple(other)
+                    .map_err(|_| "expected probe, black, a grey value, or R,G,B in linear radiance")?
+                    .to_array(),
+            };
+            if c.iter().any(|v| *v < 0.0) {
                 return Err("colours may not be negative".into());
             }
-            Ok(Background::Color(c.to_array()))
+            Ok(Background::Color(c))
         }
     }
 }
@@ -358,6 +364,8 @@ mod tests {
         assert_eq!(background("probe"), Ok(Background::Probe));
         assert!(background("-1,0,0").unwrap_err().contains("negative"));
         assert!(background("blue").is_err());
+        assert_eq!(background("0.5"), Ok(Background::Color([0.5; 3])));
+        assert!(background("-0.5").unwrap_err().contains("negative") && background("1,2").is_err());
         assert_eq!(finite("-2"), Ok(-2.0));
         assert!(finite("1e40").unwrap_err().contains("outside single precision's range"));
         assert!(positive("1e-50").unwrap_err().contains("outside single precision's range"));
