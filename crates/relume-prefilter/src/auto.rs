@@ -139,14 +139,27 @@ pub fn estimated_seconds(method: &Method, pixels: usize, normals: usize) -> f64 
 /// 1 from 2^16 pixels, 0 below, and 4 for a 4096 × 2048 one.
 pub fn reference_level(probe: &Probe) -> u32 {
     let pixels = probe.image().pixels().len();
-    let face = probe.geometry().face_size();
     let fits = |level: u32| (pixels >> (2 * level)) >= REFERENCE_CELLS;
-    let divides = |level: u32| face.is_none_or(|f| f % (1usize << level) == 0);
     let mut level = 0;
-    while level < 12 && fits(level + 1) && divides(level + 1) {
+    while level < 12 && fits(level + 1) && level_divides(probe, level + 1) {
         level += 1;
     }
     level
+}
+
+/// Whether quadrature at `level` can read `probe`: a cube's faces average into whole 2^level
+/// blocks, so the face must be a multiple of it; the other mappings take any level.
+fn level_divides(probe: &Probe, level: u32) -> bool {
+    probe.geometry().face_size().is_none_or(|f| f % (1usize << level) == 0)
+}
+
+/// The level of exact quadrature `method` reads the probe at, if any.
+fn quadrature_level(method: &Method) -> Option<u32> {
+    match method {
+        Method::Exact { level } | Method::Table { level, .. } => Some(*level),
+        Method::Hybrid(HybridParams { remainder: Remainder::Exact(level), .. }) => Some(*level),
+        _ => None,
+    }
 }
 
 /// The reference averages the probe into no fewer cells than this: 4 × 4 blocks of a 1024 × 512
@@ -209,7 +222,10 @@ pub fn plan(probe: &Probe, has_sources: bool, expected_normals: usize) -> Vec<Me
         Method::Table { face, .. } => 4 * 6 * face * face <= expected_normals,
         _ => true,
     };
-    let mut ordered: Vec<Method> = candidates(reference_level(probe)).into_iter().filter(worth).collect();
+    // A cube whose face no coarser level divides (a face of 6 at level 2) cannot be read there.
+    let readable = |m: &Method| quadrature_level(m).is_none_or(|level| level_divides(probe, level));
+    let mut ordered: Vec<Method> =
+        candidates(reference_level(probe)).into_iter().filter(|m| worth(m) && readable(m)).collect();
     let cost = |m: &Method| estimated_seconds(m, pixels, expected_normals);
     ordered.sort_by(|a, b| cost(a).total_cmp(&cost(b)));
     ordered

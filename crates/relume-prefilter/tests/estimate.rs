@@ -107,3 +107,21 @@ fn the_shared_probes() {
         check(&path.file_name().unwrap().to_string_lossy(), &probe, 2);
     }
 }
+
+/// A cube whose face the coarser levels do not divide (6 and 33 texels): auto leaves out the
+/// candidates it cannot read there, where it stopped at the first with "the cube face size 6
+/// is not a multiple of 4".
+#[test]
+fn a_cube_face_no_coarser_level_divides() {
+    for face in [6, 33] {
+        let g = Geometry::new(Mapping::CubeStrip, face, 6 * face).unwrap();
+        let image = HdrImage::from_fn(face, 6 * face, |x, y| sky(g.pixel_direction(x, y).unwrap()));
+        let probe = Probe::new(image, Mapping::CubeStrip, Rotation::IDENTITY).unwrap();
+        let grid = dense_grid();
+        let choice = auto::choose(&probe, TOLERANCE, &fibonacci(256), grid.len()).unwrap();
+        let truth = ExactIrradiance::new(&probe, 0).unwrap().eval_batch(&grid);
+        let measured = compare(&choice.irradiance.eval_batch(&grid), &truth).rel_max;
+        let label = choice.chosen.method.label();
+        assert!(measured <= TOLERANCE, "face {face}: {label} measured {measured:.4}");
+    }
+}
