@@ -581,6 +581,26 @@ fn prefilter_refuses_absurd_parameters() {
 }
 
 #[test]
+fn prefilter_reads_a_cube_whose_face_the_coarse_levels_do_not_divide() {
+    // Faces of 12 and 100 texels: not multiples of 16, where the ringing check read at level 4,
+    // nor of 8, where auto's coarser candidates read.
+    let dir = scratch("prefilter-cube");
+    for face in [12, 100] {
+        let g = Geometry::new(Mapping::CubeStrip, face, 6 * face).unwrap();
+        let sky = HdrImage::from_fn(face, 6 * face, |x, y| {
+            [1.0 + g.pixel_direction(x, y).unwrap().y().max(0.0); 3]
+        });
+        let src = dir.join(format!("cube{face}.exr"));
+        let options = WriteOptions { mapping: Some(Mapping::CubeStrip), ..Default::default() };
+        io::write_image(&src, &sky, &options).unwrap();
+        for method in ["sh", "auto"] {
+            let o = relume(&["prefilter", s(&src), "--method", method, "-o", s(&dir.join("irr.exr"))]);
+            assert!(o.status.success(), "face {face}, {method}: {}", stderr(&o));
+        }
+    }
+}
+
+#[test]
 fn prefilter_reports_ringing_and_auto_meets_the_tolerance_on_the_sun() {
     let Some(venice) = relume_testkit::shared("probes/polyhaven_1k/venice_sunset_1k.hdr") else { return };
     let dir = scratch("prefilter-venice");

@@ -153,6 +153,12 @@ fn level_divides(probe: &Probe, level: u32) -> bool {
     probe.geometry().face_size().is_none_or(|f| f % (1usize << level) == 0)
 }
 
+/// The coarsest level up to `wanted` that quadrature can read `probe` at: `wanted` itself but
+/// on a cube whose face it does not divide (a face of 100 reads at level 2, not 4).
+pub fn readable_level(probe: &Probe, wanted: u32) -> u32 {
+    (0..=wanted).rev().find(|&level| level_divides(probe, level)).unwrap_or(0)
+}
+
 /// The level of exact quadrature `method` reads the probe at, if any.
 fn quadrature_level(method: &Method) -> Option<u32> {
     match method {

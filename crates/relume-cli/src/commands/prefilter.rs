@@ -61,7 +61,7 @@ fn ringing(
     let dirs = fibonacci(NEGATIVITY);
     let Some(neg) = selection.irradiance.negativity(&dirs) else { return Ok(Ringing::default()) };
     // The reference's cells, where it read them, coarsened: the probe is not read again.
-    let level = auto::reference_level(probe).max(4);
+    let level = auto::readable_level(probe, auto::reference_level(probe).max(4));
     let exact = match &selection.cells {
         Some(cells) if cells.level() == level => ExactIrradiance::from_cells(cells),
         Some(cells) => ExactIrradiance::from_cells(&cells.coarsen(level, probe.geometry())?),
