@@ -202,7 +202,11 @@ fn bad_render_inputs_are_clear_errors() {
     assert_fails(&with(&["--eye", "0,3,0", "--up", "0,1,0", "--size", "16"]), "camera", "parallel");
     assert_fails(&with(&["--size", "0x16"]), "--size", "expected N or WxH");
     assert_fails(&with(&["--tonemap", "filmic"]), "filmic", "possible values");
-    assert_fails(&with(&["--background", "blue"]), "--background", "expected probe, black, or R,G,B");
+    assert_fails(
+        &with(&["--background", "blue"]),
+        "--background",
+        "expected probe, black, a grey value, or R,G,B",
+    );
     assert_fails(&with(&["--fov", "0"]), "--fov", "field of view must be in (0, 180)");
     // A texture to compare with that has another size than the albedo.
     let small = dir.join("small.exr");
