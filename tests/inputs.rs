@@ -357,6 +357,19 @@ fn a_gltf_texture_is_read_only_where_one_image_and_the_rasterised_uvs_map_it() {
     let o = delight(&["--object", "Body"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(read(&dir.join("albedo.exr")).pixels(), albedo.pixels());
+    // A mesh with no texture given as the texture: said so, not "unknown image format".
+    let bare = gltf_triangle(&dir, "bare", [1.0; 3]);
+    let obj = dir.join("tri.obj");
+    std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n").unwrap();
+    for (mesh, problem) in [
+        (&bare, "its primitives have no base-colour texture; give the texture as an image file"),
+        (&obj, "is a mesh, not an image; give its texture"),
+    ] {
+        let out = dir.join("never.exr");
+        let o =
+            relume(&["delight", "--mesh", s(mesh), "--radiance", s(mesh), "--probe", s(&sky), "-o", s(&out)]);
+        assert_fails(&o, s(mesh), problem);
+    }
 }
 
 #[test]
@@ -434,6 +447,13 @@ fn an_obj_whose_materials_use_several_textures_is_warned_of() {
     assert!(!raster(&["--object", "Eyes"]), "one part, one texture");
     std::fs::write(&library, "newmtl skin\nmap_Kd atlas.png\nnewmtl glass\nmap_Kd atlas.png\n").unwrap();
     assert!(!raster(&[]), "two materials sharing an atlas");
+    // One mtllib line may name several libraries.
+    let text = std::fs::read_to_string(&obj).unwrap();
+    std::fs::write(&obj, text.replace("mtllib parts.mtl", "mtllib skin.mtl glass.mtl")).unwrap();
+    std::fs::write(dir.join("skin.mtl"), "newmtl skin\nmap_Kd body.png\n").unwrap();
+    std::fs::write(dir.join("glass.mtl"), "newmtl glass\nmap_Kd eyes.png\n").unwrap();
+    assert!(raster(&[]), "two libraries on one line");
+    std::fs::write(&obj, text).unwrap();
     std::fs::remove_file(&library).unwrap();
     assert!(!raster(&[]), "no library: nothing known of the textures");
     // A library that is a FIFO no one writes is passed over, not waited on for ever.

@@ -277,7 +277,16 @@ pub fn texture(
             let what = format!("{} (its base-colour texture)", path.display());
             io::decode_image(&bytes, &what, &options)?
         }
-        None => io::read_image(path, &options)?,
+        None => match mesh_format(path) {
+            Some("obj") => {
+                bail!("{}: is a mesh, not an image; give its texture (its .mtl's map_Kd)", path.display())
+            }
+            Some(_) => bail!(
+                "{}: its primitives have no base-colour texture; give the texture as an image file",
+                path.display()
+            ),
+            None => io::read_image(path, &options)?,
+        },
     };
     if images.sanitize {
         loaded.image.sanitize();
@@ -297,6 +306,15 @@ pub fn texture(
         loaded.image.check_finite(&path.display().to_string())?;
     }
     Ok(Texture { image: loaded.image, clipped })
+}
+
+/// The mesh format `path`'s extension names, if any: a mesh given where a texture belongs.
+fn mesh_format(path: &Path) -> Option<&'static str> {
+    match path.extension()?.to_str()?.to_ascii_lowercase().as_str() {
+        "obj" => Some("obj"),
+        "gltf" | "glb" => Some("gltf"),
+        _ => None,
+    }
 }
 
 /// Reads a texture that must be `size`, naming `role` ("emission", "albedo") when it is not.

@@ -97,28 +97,41 @@ const MAX_LIBRARY_BYTES: u64 = 16 << 20;
 fn diffuse_maps(path: &Path, parsed: &Parsed) -> Vec<String> {
     let mut maps: Vec<String> = Vec::new();
     for library in &parsed.libraries {
-        let file = path.with_file_name(library);
-        // Only a plain file of a library's size: a FIFO or a device named here would block or
-        // never end, and the warning is not worth either.
-        let plain = std::fs::metadata(&file).is_ok_and(|m| m.is_file() && m.len() <= MAX_LIBRARY_BYTES);
-        let Some(text) = plain.then(|| std::fs::read_to_string(&file).ok()).flatten() else { continue };
-        let mut material = None;
-        for line in text.lines().map(str::trim) {
-            let (keyword, rest) = line.split_once(char::is_whitespace).unwrap_or((line, ""));
-            match keyword {
-                "newmtl" => material = Some(rest.trim()),
-                // Options such as `-s 1 1 1` come first: the file is the last word.
-                "map_Kd" if material.is_some_and(|m| parsed.materials.iter().any(|u| u == m)) => {
-                    let file = rest.split_whitespace().last().unwrap_or("").to_string();
-                    if !maps.contains(&file) {
-                        maps.push(file);
-                    }
-                }
-                _ => {}
-            }
+        // One `mtllib` may name several files, or one whose name has spaces.
+        let whole = path.with_file_name(library);
+        let files = if whole.exists() {
+            vec![whole]
+        } else {
+            library.split_whitespace().map(|name| path.with_file_name(name)).collect()
+        };
+        for file in files {
+            add_diffuse_maps(&file, &parsed.materials, &mut maps);
         }
     }
     maps
+}
+
+/// Adds the `map_Kd` files of the `used` materials in the library `file` to `maps`.
+fn add_diffuse_maps(file: &Path, used: &[String], maps: &mut Vec<String>) {
+    // Only a plain file of a library's size: a FIFO or a device named here would block or
+    // never end, and the warning is not worth either.
+    let plain = std::fs::metadata(file).is_ok_and(|m| m.is_file() && m.len() <= MAX_LIBRARY_BYTES);
+    let Some(text) = plain.then(|| std::fs::read_to_string(file).ok()).flatten() else { return };
+    let mut material = None;
+    for line in text.lines().map(str::trim) {
+        let (keyword, rest) = line.split_once(char::is_whitespace).unwrap_or((line, ""));
+        match keyword {
+            "newmtl" => material = Some(rest.trim()),
+            // Options such as `-s 1 1 1` come first: the file is the last word.
+            "map_Kd" if material.is_some_and(|m| used.iter().any(|u| u == m)) => {
+                let map = rest.split_whitespace().last().unwrap_or("").to_string();
+                if !maps.contains(&map) {
+                    maps.push(map);
+                }
+            }
+            _ => {}
+        }
+    }
 }
 
 /// Reads every line; faces of objects other than `object` are left out.
