@@ -156,6 +156,35 @@ fn render_shows_rho_times_l_on_the_object_and_the_probe_behind_it() {
 }
 
 #[test]
+fn a_gltf_is_relit_with_its_own_base_colour_when_no_texture_is_given() {
+    let (dir, mesh, _, sky) = sphere_files("own-texture", [0.5; 3], [1.0; 3]);
+    // An OBJ carries none: the run says what to give.
+    let o = relume(&[
+        "render",
+        "--mesh",
+        s(&mesh),
+        "--probe",
+        s(&sky),
+        "--size",
+        "16",
+        "-o",
+        s(&dir.join("obj.png")),
+    ]);
+    assert_fails(&o, "sphere.obj", "give --albedo, the diffuse map to relight, or --texture");
+    let Some(duck) = relume_testkit::shared("meshes/duck/Duck.glb") else { return };
+    let view = |name: &str, extra: &[&str]| {
+        let out = dir.join(name);
+        let base =
+            ["render", "--mesh", s(&duck), "--probe", s(&sky), "--size", "24", "--spp", "1", "-o", s(&out)];
+        let o = relume(&[&base[..], extra].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+        std::fs::read(out).unwrap()
+    };
+    // Its base colour is glTF's diffuse albedo: the same view as naming the file as --albedo.
+    assert!(view("own.png", &[]) == view("named.png", &["--albedo", s(&duck)]));
+}
+
+#[test]
 fn a_turntable_writes_its_frames_and_an_animated_gif() {
     let (dir, mesh, albedo, sky) = sphere_files("turntable", [0.5; 3], [1.0; 3]);
     let png = dir.join("spin.png");

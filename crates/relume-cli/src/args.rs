@@ -978,8 +978,8 @@ pub struct RenderArgs {
     /// How to read the mesh.
     #[command(flatten)]
     pub mesh_input: MeshInput,
-    /// The diffuse map, relit under --probe.
-    #[arg(long, required_unless_present = "texture", help_heading = "Texture")]
+    /// The diffuse map, relit under --probe; without it and --texture, a glTF's own base colour.
+    #[arg(long, help_heading = "Texture")]
     pub albedo: Option<PathBuf>,
     /// A texture shown as it is, its lighting baked in (the paper's fig. 3(a)).
     #[arg(long, help_heading = "Texture")]
@@ -1023,4 +1023,20 @@ pub struct RenderArgs {
     /// What it may spend.
     #[command(flatten)]
     pub resources: Resources,
+}
+
+impl RenderArgs {
+    /// The diffuse map to relight: `--albedo`, or, with neither it nor `--texture`, a glTF
+    /// mesh's own base colour, which glTF defines as the diffuse albedo of a dielectric.
+    pub fn albedo(&self) -> Option<&Path> {
+        let gltf = matches!(
+            self.mesh.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref(),
+            Some("gltf" | "glb")
+        );
+        match (&self.albedo, &self.texture) {
+            (Some(albedo), _) => Some(albedo),
+            (None, None) if gltf => Some(&self.mesh),
+            _ => None,
+        }
+    }
 }

@@ -145,11 +145,12 @@ pub fn named_size(path: &Path) -> String {
 
 /// Refuses any of `files` whose header states more than `max_pixels`, as reading it would: an
 /// estimate built on such a size would name another input as the one too large.
-pub fn refuse_oversized<'a>(
-    files: impl IntoIterator<Item = &'a PathBuf>,
+pub fn refuse_oversized(
+    files: impl IntoIterator<Item = impl AsRef<Path>>,
     max_pixels: u64,
 ) -> anyhow::Result<()> {
     for f in files {
+        let f = f.as_ref();
         if let Ok((_, w, h)) = relume_probe::io::read_dimensions(f)
             && w.saturating_mul(h) > max_pixels
         {

@@ -33,11 +33,10 @@ struct Inputs {
 fn read_inputs(args: &RenderArgs) -> Result<Inputs> {
     let mesh = inputs::mesh(&args.mesh, &args.mesh_input)?;
     let picked = inputs::load_options(&args.mesh_input);
-    let read =
-        |p: &PathBuf| inputs::texture(p, (&args.images, &picked), 1.0, ClipLevel(None)).map(|t| t.image);
-    let albedo = args.albedo.as_ref().map(read).transpose()?;
-    let texture = args.texture.as_ref().map(read).transpose()?;
-    if let (Some(a), Some(t), Some(path)) = (&albedo, &texture, &args.albedo)
+    let read = |p: &Path| inputs::texture(p, (&args.images, &picked), 1.0, ClipLevel(None)).map(|t| t.image);
+    let albedo = args.albedo().map(read).transpose()?;
+    let texture = args.texture.as_deref().map(read).transpose()?;
+    if let (Some(a), Some(t), Some(path)) = (&albedo, &texture, args.albedo())
         && (a.width(), a.height()) != (t.width(), t.height())
     {
         bail!(
@@ -102,7 +101,7 @@ fn render_warnings(
     let mut warnings = inputs::probe_warnings(&inputs.probe);
     warnings.extend(selection.iter().flat_map(|s| s.warnings.iter().cloned()));
     warnings.extend(inputs::mesh_warnings(&inputs.mesh, &args.mesh));
-    if let (Some(albedo), Some(path)) = (&inputs.albedo, &args.albedo) {
+    if let (Some(albedo), Some(path)) = (&inputs.albedo, args.albedo()) {
         warnings.extend(inputs::albedo_warnings(albedo, path));
     }
     warnings.extend(visibility.into_iter().flat_map(visibility::warnings));
@@ -324,7 +323,7 @@ fn plan(args: &RenderArgs) -> Result<Outputs> {
     }
     planned.extend(args.report.report.as_deref().map(|p| (p, Kind::Other)));
     let mut inputs = vec![args.mesh.clone()];
-    inputs.extend(args.albedo.iter().chain(&args.texture).cloned());
+    inputs.extend(args.albedo().into_iter().chain(args.texture.as_deref()).map(Path::to_path_buf));
     let l = &args.lighting;
     inputs.extend(inputs::probe_files(&l.probe, &l.probe_input)?);
     Outputs::plan(&planned, &inputs)
@@ -336,13 +335,18 @@ fn memory_estimate(args: &RenderArgs) -> Result<memory::Estimate> {
     let l = &args.lighting;
     let probe_files = inputs::probe_files(&l.probe, &l.probe_input)?;
     memory::refuse_oversized(
-        args.albedo.iter().chain(&args.texture).chain(&probe_files),
+        args.albedo()
+            .into_iter()
+            .chain(args.texture.as_deref())
+            .chain(probe_files.iter().map(PathBuf::as_path)),
         args.images.max_pixels,
     )?;
     let probe = memory::probe(&probe_files);
-    let textures: memory::Cost = args.albedo.iter().chain(&args.texture).map(|p| memory::image(p)).sum();
+    let textures: memory::Cost =
+        args.albedo().into_iter().chain(args.texture.as_deref()).map(memory::image).sum();
     // A mip map adds a third of its texture.
-    let mips: u64 = args.albedo.iter().chain(&args.texture).map(|p| 16 * memory::pixels(p)).sum();
+    let mips: u64 =
+        args.albedo().into_iter().chain(args.texture.as_deref()).map(|p| 16 * memory::pixels(p)).sum();
     let (w, h) = args.camera.size.square_or_exact();
     let panels = if args.compare { 2 } else { 1 };
     // Each panel's film; a GIF frame keeps 4 bytes a pixel until the GIF is written.
@@ -351,7 +355,7 @@ fn memory_estimate(args: &RenderArgs) -> Result<memory::Estimate> {
     let side = memory::side_that_fits(args.resources.limit(), inputs, per_pixel);
     // With visibility, the albedo's raster, the pass, the bounces and the shadowed texture and
     // its mip map.
-    let shadows = match (&args.albedo, args.visibility.visibility) {
+    let shadows = match (args.albedo(), args.visibility.visibility) {
         (Some(albedo), VisibilityArg::Auto | VisibilityArg::On) => {
             let bounces = match args.bounces.bounces {
                 relume_visibility::Bounces::Fixed(0) => 0,
@@ -451,6 +455,12 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     if args.albedo.is_some() && args.texture.is_some() && !args.compare {
         bail!(
             "--texture with --albedo shows only the relit albedo; add --compare to see both side by side, or drop one"
+        );
+    }
+    if args.albedo().is_none() && args.texture.is_none() {
+        bail!(
+            "{}: give --albedo, the diffuse map to relight, or --texture, one to show as it is; only a glTF carries its own",
+            args.mesh.display()
         );
     }
     let (w, h) = args.camera.size.square_or_exact();
