@@ -1029,10 +1029,7 @@ impl RenderArgs {
     /// The diffuse map to relight: `--albedo`, or, with neither it nor `--texture`, a glTF
     /// mesh's own base colour, which glTF defines as the diffuse albedo of a dielectric.
     pub fn albedo(&self) -> Option<&Path> {
-        let gltf = matches!(
-            self.mesh.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref(),
-            Some("gltf" | "glb")
-        );
+        let gltf = crate::inputs::mesh_format(&self.mesh) == Some(crate::inputs::MeshFormat::Gltf);
         match (&self.albedo, &self.texture) {
             (Some(albedo), _) => Some(albedo),
             (None, None) if gltf => Some(&self.mesh),

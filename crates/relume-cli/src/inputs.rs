@@ -278,10 +278,10 @@ pub fn texture(
             io::decode_image(&bytes, &what, &options)?
         }
         None => match mesh_format(path) {
-            Some("obj") => {
+            Some(MeshFormat::Obj) => {
                 bail!("{}: is a mesh, not an image; give its texture (its .mtl's map_Kd)", path.display())
             }
-            Some(_) => bail!(
+            Some(MeshFormat::Gltf) => bail!(
                 "{}: its primitives have no base-colour texture; give the texture as an image file",
                 path.display()
             ),
@@ -308,11 +308,20 @@ pub fn texture(
     Ok(Texture { image: loaded.image, clipped })
 }
 
-/// The mesh format `path`'s extension names, if any: a mesh given where a texture belongs.
-fn mesh_format(path: &Path) -> Option<&'static str> {
+/// A mesh file's format, as its extension names it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MeshFormat {
+    /// Wavefront .obj.
+    Obj,
+    /// .gltf or .glb.
+    Gltf,
+}
+
+/// The mesh format `path`'s extension names, if any.
+pub fn mesh_format(path: &Path) -> Option<MeshFormat> {
     match path.extension()?.to_str()?.to_ascii_lowercase().as_str() {
-        "obj" => Some("obj"),
-        "gltf" | "glb" => Some("gltf"),
+        "obj" => Some(MeshFormat::Obj),
+        "gltf" | "glb" => Some(MeshFormat::Gltf),
         _ => None,
     }
 }

@@ -63,10 +63,9 @@ fn bounds(mesh: &Mesh) -> (Vec3, Vec3) {
 /// The side the default camera looks from: glTF's +Z, which that format names the front, or
 /// for other meshes the horizontal axis along which the mesh shows the most area.
 fn front(args: &RenderArgs, mesh: &Mesh, up: Direction) -> Direction {
-    let gltf = args.mesh.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-    match gltf.as_deref() {
+    match inputs::mesh_format(&args.mesh) {
         // glTF's front, unless the up the user gave leaves it no side to be seen from.
-        Some("gltf" | "glb") if Direction::Z.dot(up).abs() < 0.9 => Direction::Z,
+        Some(inputs::MeshFormat::Gltf) if Direction::Z.dot(up).abs() < 0.9 => Direction::Z,
         _ => relume_render::front_of(mesh, up),
     }
 }
