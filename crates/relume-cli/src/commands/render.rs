@@ -449,8 +449,9 @@ fn done(args: &RenderArgs, report: &RenderReport) {
     );
 }
 
-/// `relume render`
-pub fn run(args: &RenderArgs) -> Result<()> {
+/// Refuses textures that leave the view unsaid: both without `--compare`, or none for a mesh
+/// that carries none.
+fn check_textures(args: &RenderArgs) -> Result<()> {
     if args.albedo.is_some() && args.texture.is_some() && !args.compare {
         bail!(
             "--texture with --albedo shows only the relit albedo; add --compare to see both side by side, or drop one"
@@ -462,6 +463,12 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             args.mesh.display()
         );
     }
+    Ok(())
+}
+
+/// `relume render`
+pub fn run(args: &RenderArgs) -> Result<()> {
+    check_textures(args)?;
     let (w, h) = args.camera.size.square_or_exact();
     render_options(args, (w, h)).check()?;
     let outputs = plan(args)?;
