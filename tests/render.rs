@@ -182,6 +182,17 @@ fn a_gltf_is_relit_with_its_own_base_colour_when_no_texture_is_given() {
     };
     // Its base colour is glTF's diffuse albedo: the same view as naming the file as --albedo.
     assert!(view("own.png", &[]) == view("named.png", &["--albedo", s(&duck)]));
+    // And the same texture-space relight; an OBJ is told to give one.
+    let relit = |name: &str, mesh: &Path, extra: &[&str]| {
+        let out = dir.join(name);
+        let base = ["relight", "--mesh", s(mesh), "--probe", s(&sky), "-o", s(&out)];
+        (relume(&[&base[..], extra].concat()), out)
+    };
+    let ((own, a), (named, b)) =
+        (relit("own.exr", &duck, &[]), relit("named.exr", &duck, &["--albedo", s(&duck)]));
+    assert!(own.status.success() && named.status.success(), "{}{}", stderr(&own), stderr(&named));
+    assert!(std::fs::read(a).unwrap() == std::fs::read(b).unwrap());
+    assert_fails(&relit("obj.exr", &mesh, &[]).0, "sphere.obj", "give --albedo, the diffuse map to relight");
 }
 
 #[test]

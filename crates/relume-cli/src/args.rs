@@ -900,9 +900,10 @@ pub struct RelightArgs {
     /// How to read the mesh.
     #[command(flatten)]
     pub mesh_input: MeshInput,
-    /// The diffuse map (albedo), as `relume delight` writes it.
+    /// The diffuse map (albedo), as `relume delight` writes it; without it, a glTF's own base
+    /// colour.
     #[arg(long, help_heading = "Texture")]
-    pub albedo: PathBuf,
+    pub albedo: Option<PathBuf>,
     /// Emitted radiance Le to add, the albedo's size.
     #[arg(long, help_heading = "Texture")]
     pub emission: Option<PathBuf>,
@@ -940,6 +941,14 @@ pub struct RelightArgs {
     /// What it may spend.
     #[command(flatten)]
     pub resources: Resources,
+}
+
+impl RelightArgs {
+    /// The diffuse map to relight: `--albedo`, or else the mesh itself, whose base colour is
+    /// read as a glTF's (`relight` refuses a mesh of another format without `--albedo`).
+    pub fn albedo(&self) -> &Path {
+        self.albedo.as_deref().unwrap_or(&self.mesh)
+    }
 }
 
 /// Where the camera is and how it sees.

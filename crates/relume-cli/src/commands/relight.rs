@@ -1,6 +1,6 @@
 //! `relume relight`: a diffuse map relit in texture space under a new probe.
 
-use anyhow::Result;
+use anyhow::{Result, bail};
 use relume_probe::HdrImage;
 use relume_probe::io::WriteOptions;
 use relume_raster::{Mesh, Positions};
@@ -48,7 +48,7 @@ fn plan(args: &RelightArgs) -> Result<Outputs> {
     let mut planned = vec![(args.output.as_path(), Kind::Image)];
     planned.extend(args.png.as_deref().map(|p| (p, Kind::Image)));
     planned.extend(args.report.report.as_deref().map(|p| (p, Kind::Other)));
-    let mut inputs = vec![args.mesh.clone(), args.albedo.clone()];
+    let mut inputs = vec![args.mesh.clone(), args.albedo().to_path_buf()];
     inputs.extend(args.emission.iter().cloned());
     let l = &args.lighting;
     inputs.extend(inputs::probe_files(&l.probe, &l.probe_input)?);
@@ -60,11 +60,14 @@ fn plan(args: &RelightArgs) -> Result<Outputs> {
 fn memory_estimate(args: &RelightArgs) -> Result<memory::Estimate> {
     let l = &args.lighting;
     let probe_files = inputs::probe_files(&l.probe, &l.probe_input)?;
-    let image_files = [Some(&args.albedo), args.emission.as_ref()];
-    memory::refuse_oversized(image_files.into_iter().flatten().chain(&probe_files), args.images.max_pixels)?;
+    let image_files = [Some(args.albedo()), args.emission.as_deref()];
+    memory::refuse_oversized(
+        image_files.into_iter().flatten().chain(probe_files.iter().map(std::path::PathBuf::as_path)),
+        args.images.max_pixels,
+    )?;
     let probe = memory::probe(&probe_files);
-    let images: memory::Cost = image_files.into_iter().flatten().map(|p| memory::image(p)).sum();
-    let texels = memory::pixels(&args.albedo);
+    let images: memory::Cost = image_files.into_iter().flatten().map(memory::image).sum();
+    let texels = memory::pixels(args.albedo());
     let inputs = memory::mesh(&args.mesh) + probe + images;
     let shadows = match (args.visibility.visibility, args.bounces.bounces) {
         (crate::args::VisibilityArg::Off, _) => 0,
@@ -76,7 +79,7 @@ fn memory_estimate(args: &RelightArgs) -> Result<memory::Estimate> {
     Ok(memory::Estimate::new(
         inputs,
         per_texel * texels,
-        format!("relighting {}", memory::named_size(&args.albedo)),
+        format!("relighting {}", memory::named_size(args.albedo())),
         format!("a texture of {side}x{side} or less would fit (resize --albedo)"),
     ))
 }
@@ -97,7 +100,7 @@ fn write(args: &RelightArgs, relit: &relume_probe::HdrImage, exposure: f32, outp
 fn load(args: &RelightArgs) -> Result<(Mesh, HdrImage, Option<HdrImage>, LoadedProbe)> {
     let mesh = inputs::mesh(&args.mesh, &args.mesh_input)?;
     let albedo = inputs::texture(
-        &args.albedo,
+        args.albedo(),
         (&args.images, &inputs::load_options(&args.mesh_input)),
         1.0,
         ClipLevel(None),
@@ -116,6 +119,12 @@ fn load(args: &RelightArgs) -> Result<(Mesh, HdrImage, Option<HdrImage>, LoadedP
 
 /// `relume relight`
 pub fn run(args: &RelightArgs) -> Result<()> {
+    if args.albedo.is_none() && inputs::mesh_format(&args.mesh) != Some(inputs::MeshFormat::Gltf) {
+        bail!(
+            "{}: give --albedo, the diffuse map to relight; only a glTF carries its own",
+            args.mesh.display()
+        );
+    }
     let outputs = plan(args)?;
     let estimate = memory_estimate(args)?;
     estimate.check(args.resources.limit())?;
@@ -148,7 +157,7 @@ pub fn run(args: &RelightArgs) -> Result<()> {
     warnings.extend(selection.warnings.iter().cloned());
     warnings.extend(inputs::raster_warnings(&raster, &args.mesh_input));
     warnings.extend(inputs::mesh_warnings(&mesh, &args.mesh));
-    warnings.extend(inputs::albedo_warnings(&albedo, &args.albedo));
+    warnings.extend(inputs::albedo_warnings(&albedo, args.albedo()));
     warnings.extend(shadows.iter().flat_map(|s| visibility::warnings(&s.report)));
     show_warnings(&warnings);
     if let Some(s) = &shadows {
@@ -168,7 +177,7 @@ pub fn run(args: &RelightArgs) -> Result<()> {
     );
     let report = RelightReport {
         mesh: args.mesh.display().to_string(),
-        albedo: args.albedo.display().to_string(),
+        albedo: args.albedo().display().to_string(),
         probe: args.lighting.probe.display().to_string(),
         probe_pixels: probe.pixels.clone(),
         width: size.0,
