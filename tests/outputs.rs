@@ -440,6 +440,114 @@ fn a_16384_raster_is_refused_under_max_memory_before_it_allocates() {
     assert!(!out.exists(), "the raster's folder was created");
 }
 
+/// A glTF of one triangle whose base colour is `image`, a file beside it.
+fn textured_gltf(dir: &Path, image: &str) -> PathBuf {
+    let mut bin = Vec::new();
+    for v in [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0] {
+        bin.extend_from_slice(&v.to_le_bytes());
+    }
+    std::fs::write(dir.join("tri.bin"), &bin).unwrap();
+    let json = format!(
+        r#"{{"asset": {{"version": "2.0"}}, "scene": 0, "scenes": [{{"nodes": [0]}}], "nodes": [{{"mesh": 0}}],
+        "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0, "TEXCOORD_0": 1}}, "material": 0}}]}}],
+        "materials": [{{"pbrMetallicRoughness": {{"baseColorTexture": {{"index": 0}}}}}}],
+        "textures": [{{"source": 0}}], "images": [{{"uri": "{image}"}}],
+        "buffers": [{{"uri": "tri.bin", "byteLength": 60}}],
+        "bufferViews": [{{"buffer": 0, "byteOffset": 0, "byteLength": 36}}, {{"buffer": 0, "byteOffset": 36, "byteLength": 24}}],
+        "accessors": [
+          {{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}},
+          {{"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC2"}}]}}"#
+    );
+    let path = dir.join("tri.gltf");
+    std::fs::write(&path, json).unwrap();
+    path
+}
+
+#[test]
+fn a_gltf_s_own_texture_is_counted_before_it_is_decoded() {
+    let sc = scene("gltf-memory", [1.0; 3]);
+    // 4096² texels: 200 MB decoded, 4 GB to relight with shadows; a few kB as a flat PNG.
+    let png = WriteOptions { tonemap: relume_probe::color::Tonemap::Clamp, ..Default::default() };
+    io::write_image(&sc.dir.join("big.png"), &HdrImage::filled(4096, 4096, [0.5; 3]), &png).unwrap();
+    let gltf = textured_gltf(&sc.dir, "big.png");
+    let (g, p, out) = (s(&gltf), s(&sc.sky), sc.dir.join("out.exr"));
+    let view = sc.dir.join("view.png");
+    // The glTF's texture used to count as no pixels: each run went on to decode it, and past
+    // 50 MB of address space, failed without a word of why.
+    let cases: [(Vec<&str>, &str); 4] = [
+        (vec!["relight", "--mesh", g, "--probe", p, "-o", s(&out)], "relighting "),
+        (vec!["render", "--mesh", g, "--probe", p, "-o", s(&view)], "rendering "),
+        (vec!["delight", "--mesh", g, "--radiance", g, "--probe", p, "-o", s(&out)], "delighting "),
+        (
+            vec!["render", "--mesh", g, "--albedo", g, "--visibility", "off", "--probe", p, "-o", s(&view)],
+            "rendering ",
+        ),
+    ];
+    for (args, doing) in &cases {
+        let o = relume_within(SMALL, &[&args[..], &["--max-memory", "40M"]].concat());
+        assert_fails(&o, "tri.gltf", "more than --max-memory 40 MB");
+        assert!(stderr(&o).contains(doing), "{}", stderr(&o));
+    }
+    let relight = relume_within(SMALL, &[&cases[0].0[..], &["--max-memory", "40M"]].concat());
+    assert!(stderr(&relight).contains("relighting ") && stderr(&relight).contains("tri.gltf (4096x4096)"));
+    // Its header, not its decoding, says it is over --max-pixels.
+    let o = relume_within(SMALL, &[&cases[0].0[..], &["--max-pixels", "1000000"]].concat());
+    assert_fails(
+        &o,
+        "tri.gltf (its base-colour texture)",
+        "4096x4096 is more than the limit of 1000000 pixels",
+    );
+}
+
+#[test]
+fn memory_advice_once_followed_fits() {
+    let sc = scene("memory-advice", [1.0; 3]);
+    let albedo = sc.dir.join("albedo_1k.exr");
+    write(&albedo, &HdrImage::filled(1024, 1024, [0.5; 3]));
+    let (m, a, p) = (s(&sc.mesh), s(&albedo), s(&sc.sky));
+    let view = sc.dir.join("view.png");
+    let render = |extra: &[&str]| {
+        let base = ["render", "--mesh", m, "--albedo", a, "--probe", p, "-o", s(&view), "--spp", "1"];
+        relume(&[&base[..], extra].concat())
+    };
+    // At 2048 the advice named 2048 itself: it left out the albedo's shadows (263 MB), which
+    // do not shrink with the film.
+    let o = render(&["--size", "2048", "--max-memory", "350M"]);
+    assert_fails(&o, "sphere.obj", "more than --max-memory 350 MB; a --size of ");
+    let advised = stderr(&o).split("a --size of ").nth(1).unwrap().split(' ').next().unwrap().to_string();
+    assert!(advised.parse::<u32>().unwrap() < 2048, "{}", stderr(&o));
+    let o = render(&["--size", &advised, "--max-memory", "350M"]);
+    assert!(o.status.success(), "the advised --size {advised}: {}", stderr(&o));
+    // Where no film fits beside the shadows, it says what does.
+    let o = render(&["--max-memory", "200M"]);
+    assert_fails(
+        &o,
+        "sphere.obj",
+        "the albedo's shadows and light take about 263 MB of it: --visibility off",
+    );
+    assert!(render(&["--max-memory", "200M", "--visibility", "off"]).status.success());
+    // Where nothing of use fits, it says so; "a texture of 0x0 or less would fit" said nothing.
+    let out = sc.dir.join("albedo_out.exr");
+    let o = relume(&[
+        "delight",
+        "--mesh",
+        m,
+        "--radiance",
+        a,
+        "--probe",
+        p,
+        "-o",
+        s(&out),
+        "--max-memory",
+        "13M",
+    ]);
+    assert_fails(
+        &o,
+        "albedo_1k.exr (1024x1024)",
+        "not even a side of 64 fits beside what it reads and keeps",
+    );
+}
+
 #[test]
 fn the_delight_memory_estimate_is_within_a_quarter_of_the_measured_peak() {
     let sc = scene("delight-memory", [1.0; 3]);

@@ -273,10 +273,7 @@ pub fn texture(
 ) -> Result<Texture> {
     let options = read_options(images);
     let mut loaded = match relume_raster::embedded_texture(path, mesh)? {
-        Some((bytes, _mime)) => {
-            let what = format!("{} (its base-colour texture)", path.display());
-            io::decode_image(&bytes, &what, &options)?
-        }
+        Some((bytes, _mime)) => io::decode_image(&bytes, &embedded_name(path), &options)?,
         None => match mesh_format(path) {
             Some(MeshFormat::Obj) => {
                 bail!("{}: is a mesh, not an image; give its texture (its .mtl's map_Kd)", path.display())
@@ -306,6 +303,11 @@ pub fn texture(
         loaded.image.check_finite(&path.display().to_string())?;
     }
     Ok(Texture { image: loaded.image, clipped })
+}
+
+/// The base-colour image a glTF carries, as messages name it.
+pub fn embedded_name(path: &Path) -> String {
+    format!("{} (its base-colour texture)", path.display())
 }
 
 /// A mesh file's format, as its extension names it.

@@ -9,6 +9,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Result, bail};
+use relume_raster::LoadOptions;
 use serde::Serialize;
 
 /// A byte count as people write it: `512M`, `2G`, `1.5G`, `800000000`.
@@ -121,12 +122,75 @@ const PROBE_PER_PIXEL: u64 = IMAGE_PER_PIXEL + 28;
 /// An input image's cost, from its header and its size on disk; nothing when unreadable (the
 /// read itself will say why).
 pub fn image(path: &Path) -> Cost {
-    let file = std::fs::metadata(path).map_or(0, |m| m.len());
-    let px = pixels(path);
     // A header may claim 2·10⁹ × 2·10⁹ pixels: the cost saturates, and the check refuses it.
-    Cost {
-        reading: file.saturating_add(DECODE_PER_PIXEL.saturating_mul(px)),
-        held: IMAGE_PER_PIXEL.saturating_mul(px),
+    TextureSize::file(path).cost()
+}
+
+/// A texture's size from its header, before it is read: an image file's, or for a .glb or
+/// .gltf the base-colour image of the primitives the mesh flags pick, which the file is read
+/// whole to find.
+pub struct TextureSize<'a> {
+    path: &'a Path,
+    /// Width and height; `None` when unreadable (the read will say why).
+    size: Option<(u64, u64)>,
+    /// Whether the image is carried inside a glTF.
+    embedded: bool,
+}
+
+impl<'a> TextureSize<'a> {
+    /// The size of the texture `path` names, read as `mesh` picks a glTF's primitives.
+    pub fn of(path: &'a Path, mesh: &LoadOptions) -> TextureSize<'a> {
+        match relume_raster::embedded_texture(path, mesh) {
+            Ok(Some((bytes, _mime))) => {
+                let what = path.display().to_string();
+                let size = relume_probe::io::decode_dimensions(&bytes, &what).ok().map(|(_, w, h)| (w, h));
+                TextureSize { path, size, embedded: true }
+            }
+            _ => TextureSize::file(path),
+        }
+    }
+
+    /// The size of the image file `path`.
+    fn file(path: &'a Path) -> TextureSize<'a> {
+        let size = relume_probe::io::read_dimensions(path).ok().map(|(_, w, h)| (w, h));
+        TextureSize { path, size, embedded: false }
+    }
+
+    /// Its pixels; 0 when unreadable.
+    pub fn pixels(&self) -> u64 {
+        self.size.map_or(0, |(w, h)| w.saturating_mul(h))
+    }
+
+    /// What reading it costs. A glTF's file and the image's bytes copied out of it are held
+    /// while the image decodes.
+    pub fn cost(&self) -> Cost {
+        let file = std::fs::metadata(self.path).map_or(0, |m| m.len());
+        let file = if self.embedded { file.saturating_mul(2) } else { file };
+        Cost {
+            reading: file.saturating_add(DECODE_PER_PIXEL.saturating_mul(self.pixels())),
+            held: IMAGE_PER_PIXEL.saturating_mul(self.pixels()),
+        }
+    }
+
+    /// Refuses an image a glTF carries whose header states more than `max_pixels`, as its
+    /// decoding would, before an estimate is built on it. An image file is refused by
+    /// [`refuse_oversized`].
+    pub fn refuse_oversized(&self, max_pixels: u64) -> Result<()> {
+        match self.size {
+            Some((w, h)) if self.embedded && w.saturating_mul(h) > max_pixels => {
+                let what = crate::inputs::embedded_name(self.path);
+                Err(relume_probe::Error::too_large(what, w, h, max_pixels).into())
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// Its file and size in words for a message: "Duck.glb (512x512)".
+    pub fn named(&self) -> String {
+        match self.size {
+            Some((w, h)) => format!("{} ({w}x{h})", self.path.display()),
+            None => self.path.display().to_string(),
+        }
     }
 }
 
@@ -251,12 +315,27 @@ impl Estimate {
     }
 }
 
+/// The smallest side worth advising: below it the output is no longer of any use.
+const SMALLEST_SIDE: u64 = 64;
+
 /// The texture side whose per-texel cost fits `limit` beside what `inputs` hold, rounded down
-/// to a power of two, for advice.
-pub fn side_that_fits(limit: Bytes, inputs: Cost, per_texel: u64) -> u64 {
+/// to a power of two; `None` below [`SMALLEST_SIDE`].
+pub fn side_that_fits(limit: Bytes, inputs: Cost, per_texel: u64) -> Option<u64> {
     let room = limit.0.saturating_sub(inputs.held.saturating_add(BASE)) / per_texel.max(1);
     let side = (room as f64).sqrt() as u64;
-    if side < 2 { 0 } else { 1 << (63 - side.leading_zeros()) }
+    (side >= SMALLEST_SIDE).then(|| 1 << (63 - side.leading_zeros()))
+}
+
+/// What would make a run fit whose size grows with a side: the largest side that does, in
+/// the words `sized` gives it, or where none of use does, what the inputs hold.
+pub fn advice(limit: Bytes, inputs: Cost, per_texel: u64, sized: impl FnOnce(u64) -> String) -> String {
+    match side_that_fits(limit, inputs, per_texel) {
+        Some(side) => sized(side),
+        None => format!(
+            "not even a side of {SMALLEST_SIDE} fits beside what it reads and keeps (about {}); raise --max-memory",
+            Bytes(BASE.saturating_add(inputs.held))
+        ),
+    }
 }
 
 #[cfg(test)]
@@ -269,6 +348,7 @@ mod tests {
         assert_eq!(bytes("1.5g"), Ok(Bytes(3 << 29)));
         assert_eq!(bytes("1000"), Ok(Bytes(1000)));
         assert!(bytes("-2G").is_err() && bytes("2X").is_err() && bytes("").is_err());
-        assert_eq!(super::side_that_fits(Bytes(1 << 30), super::Cost::default(), 64), 2048);
+        assert_eq!(super::side_that_fits(Bytes(1 << 30), super::Cost::default(), 64), Some(2048));
+        assert_eq!(super::side_that_fits(Bytes((12 << 20) + 100_000), super::Cost::default(), 64), None);
     }
 }

@@ -315,6 +315,29 @@ proptest! {
     }
 }
 
+/// Sizes from headers held in memory, as a container such as a .glb carries its images: files
+/// the exr and image crates wrote, and what is not an image refused, not a panic.
+#[test]
+fn image_sizes_read_from_bytes_in_memory() {
+    let exr = exr_crate_file(&gradient(37, 11), PixelType::F16, false);
+    let mut png = Cursor::new(Vec::new());
+    image::RgbImage::new(23, 5).write_to(&mut png, image::ImageFormat::Png).unwrap();
+    let mut jpeg = Cursor::new(Vec::new());
+    image::RgbImage::new(9, 17).write_to(&mut jpeg, image::ImageFormat::Jpeg).unwrap();
+    let cases = [
+        (exr.as_slice(), io::Format::Exr, 37, 11),
+        (png.get_ref().as_slice(), io::Format::Png, 23, 5),
+        (jpeg.get_ref().as_slice(), io::Format::Jpeg, 9, 17),
+        (b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 3 +X 640\n".as_slice(), io::Format::Hdr, 640, 3),
+    ];
+    for (bytes, format, w, h) in cases {
+        assert_eq!(io::decode_dimensions(bytes, "in memory").unwrap(), (format, w, h), "{format:?}");
+    }
+    for bytes in [&b""[..], b"not an image", &png.get_ref()[..12], &exr[..20]] {
+        assert!(io::decode_dimensions(bytes, "in memory").is_err(), "{bytes:?}");
+    }
+}
+
 /// A probe tall enough for several groups of blocks.
 #[test]
 fn a_large_exr_is_what_the_exr_crate_writes() {

@@ -135,8 +135,11 @@ fn memory_estimate(args: &DelightArgs) -> Result<memory::Estimate> {
     let image_files = [Some(&args.radiance), args.emission.as_ref(), args.reference_mask.as_ref()];
     memory::refuse_oversized(image_files.into_iter().flatten().chain(&probe_files), args.images.max_pixels)?;
     let probe = memory::probe(&probe_files);
-    let images: memory::Cost = image_files.into_iter().flatten().map(|p| memory::image(p)).sum();
-    let texels = memory::pixels(&args.radiance);
+    let radiance = memory::TextureSize::of(&args.radiance, &crate::inputs::load_options(&args.mesh_input));
+    radiance.refuse_oversized(args.images.max_pixels)?;
+    let others = [args.emission.as_ref(), args.reference_mask.as_ref()];
+    let images = radiance.cost() + others.into_iter().flatten().map(|p| memory::image(p)).sum();
+    let texels = radiance.pixels();
     // The mesh, texture and probe are read side by side.
     let inputs = memory::mesh(&args.mesh) + probe + images;
     // Visibility and the captured light need the raster's positions.
@@ -151,13 +154,11 @@ fn memory_estimate(args: &DelightArgs) -> Result<memory::Estimate> {
         }
     };
     let per_texel = memory::RASTER_PER_TEXEL - memory::POSITION_PER_TEXEL + memory::SOLVE_PER_TEXEL + shadows;
-    let side = memory::side_that_fits(args.resources.limit(), inputs, per_texel + memory::IMAGE_PER_PIXEL);
-    Ok(memory::Estimate::new(
-        inputs,
-        per_texel * texels,
-        format!("delighting {}", memory::named_size(&args.radiance)),
-        format!("a texture of {side}x{side} or less would fit (resize --radiance)"),
-    ))
+    let advice =
+        memory::advice(args.resources.limit(), inputs, per_texel + memory::IMAGE_PER_PIXEL, |side| {
+            format!("a texture of {side}x{side} or less would fit (resize --radiance)")
+        });
+    Ok(memory::Estimate::new(inputs, per_texel * texels, format!("delighting {}", radiance.named()), advice))
 }
 
 /// The albedo, its PNG and the confidence map.

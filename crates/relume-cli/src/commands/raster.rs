@@ -78,12 +78,13 @@ fn estimate(mesh_path: &std::path::Path, (w, h): (usize, usize), limit: memory::
     let texels = (w * h) as u64;
     let per_texel = memory::RASTER_PER_TEXEL + 2 * memory::IMAGE_PER_PIXEL;
     let mesh = memory::mesh(mesh_path);
-    let side = memory::side_that_fits(limit, mesh, per_texel);
+    let advice =
+        memory::advice(limit, mesh, per_texel, |side| format!("a smaller --size would fit ({side} or less)"));
     memory::Estimate::new(
         mesh,
         per_texel * texels,
         format!("rasterising {} into {w}x{h} texels", mesh_path.display()),
-        format!("a smaller --size would fit ({side} or less)"),
+        advice,
     )
 }
 

@@ -66,8 +66,10 @@ fn memory_estimate(args: &RelightArgs) -> Result<memory::Estimate> {
         args.images.max_pixels,
     )?;
     let probe = memory::probe(&probe_files);
-    let images: memory::Cost = image_files.into_iter().flatten().map(memory::image).sum();
-    let texels = memory::pixels(args.albedo());
+    let albedo = memory::TextureSize::of(args.albedo(), &crate::inputs::load_options(&args.mesh_input));
+    albedo.refuse_oversized(args.images.max_pixels)?;
+    let images = albedo.cost() + args.emission.as_deref().map(memory::image).unwrap_or_default();
+    let texels = albedo.pixels();
     let inputs = memory::mesh(&args.mesh) + probe + images;
     let shadows = match (args.visibility.visibility, args.bounces.bounces) {
         (crate::args::VisibilityArg::Off, _) => 0,
@@ -75,13 +77,11 @@ fn memory_estimate(args: &RelightArgs) -> Result<memory::Estimate> {
         _ => memory::VISIBILITY_PER_TEXEL + memory::BOUNCES_PER_TEXEL,
     };
     let per_texel = memory::RASTER_PER_TEXEL + memory::RELIGHT_PER_TEXEL + shadows;
-    let side = memory::side_that_fits(args.resources.limit(), inputs, per_texel + memory::IMAGE_PER_PIXEL);
-    Ok(memory::Estimate::new(
-        inputs,
-        per_texel * texels,
-        format!("relighting {}", memory::named_size(args.albedo())),
-        format!("a texture of {side}x{side} or less would fit (resize --albedo)"),
-    ))
+    let advice =
+        memory::advice(args.resources.limit(), inputs, per_texel + memory::IMAGE_PER_PIXEL, |side| {
+            format!("a texture of {side}x{side} or less would fit (resize --albedo)")
+        });
+    Ok(memory::Estimate::new(inputs, per_texel * texels, format!("relighting {}", albedo.named()), advice))
 }
 
 /// The relit texture and its preview. A PNG output is a preview too, with the preview's

@@ -341,40 +341,50 @@ fn memory_estimate(args: &RenderArgs) -> Result<memory::Estimate> {
         args.images.max_pixels,
     )?;
     let probe = memory::probe(&probe_files);
-    let textures: memory::Cost =
-        args.albedo().into_iter().chain(args.texture.as_deref()).map(memory::image).sum();
+    let picked = inputs::load_options(&args.mesh_input);
+    let albedo = args.albedo().map(|p| memory::TextureSize::of(p, &picked));
+    let texture = args.texture.as_deref().map(|p| memory::TextureSize::of(p, &picked));
+    for t in albedo.iter().chain(&texture) {
+        t.refuse_oversized(args.images.max_pixels)?;
+    }
+    let textures: memory::Cost = albedo.iter().chain(&texture).map(memory::TextureSize::cost).sum();
     // A mip map adds a third of its texture.
-    let mips: u64 =
-        args.albedo().into_iter().chain(args.texture.as_deref()).map(|p| 16 * memory::pixels(p)).sum();
+    let mips: u64 = albedo.iter().chain(&texture).map(|t| 16 * t.pixels()).sum();
     let (w, h) = args.camera.size.square_or_exact();
     let panels = if args.compare { 2 } else { 1 };
     // Each panel's film; a GIF frame keeps 4 bytes a pixel until the GIF is written.
     let per_pixel = panels * (memory::FILM_PER_PIXEL + 4 * args.turntable.unwrap_or(0) as u64);
     let inputs = memory::mesh(&args.mesh) + probe + textures;
-    let side = memory::side_that_fits(args.resources.limit(), inputs, per_pixel);
-    // With visibility, the albedo's raster, the pass, the bounces and the shadowed texture and
-    // its mip map.
-    let shadows = match (args.albedo(), args.visibility.visibility) {
-        (Some(albedo), VisibilityArg::Auto | VisibilityArg::On) => {
-            let bounces = match args.bounces.bounces {
-                relume_visibility::Bounces::Fixed(0) => 0,
-                _ => memory::BOUNCES_PER_TEXEL,
-            };
-            let per_texel = memory::RASTER_PER_TEXEL
-                + memory::VISIBILITY_PER_TEXEL
-                + memory::RELIGHT_PER_TEXEL
-                + bounces
-                + 16;
-            per_texel * memory::pixels(albedo)
-        }
-        _ => 0,
+    let shadows = albedo.as_ref().map_or(0, |a| shadows_per_texel(args) * a.pixels());
+    // The textures' work does not shrink with the film.
+    let kept = inputs + memory::Cost { reading: 0, held: mips + shadows };
+    let limit = args.resources.limit();
+    let advice = match memory::side_that_fits(limit, kept, per_pixel) {
+        None if shadows > 0 => format!(
+            "the albedo's shadows and light take about {} of it: --visibility off leaves them out, or resize --albedo",
+            memory::Bytes(shadows)
+        ),
+        _ => memory::advice(limit, kept, per_pixel, |side| format!("a --size of {side} or less would fit")),
     };
     Ok(memory::Estimate::new(
         inputs,
         mips + shadows + per_pixel * (w * h) as u64,
         format!("rendering a {w}x{h} view of {}", args.mesh.display()),
-        format!("a --size of {side} or less would fit"),
+        advice,
     ))
+}
+
+/// With visibility, what the albedo's texels hold: its raster, the pass, the bounces, and the
+/// shadowed texture and its mip map.
+fn shadows_per_texel(args: &RenderArgs) -> u64 {
+    if args.visibility.visibility == VisibilityArg::Off {
+        return 0;
+    }
+    let bounces = match args.bounces.bounces {
+        relume_visibility::Bounces::Fixed(0) => 0,
+        _ => memory::BOUNCES_PER_TEXEL,
+    };
+    memory::RASTER_PER_TEXEL + memory::VISIBILITY_PER_TEXEL + memory::RELIGHT_PER_TEXEL + bounces + 16
 }
 
 #[derive(Serialize)]

@@ -75,12 +75,14 @@ fn memory_estimate(args: &VisibilityArgs) -> Result<memory::Estimate> {
     let inputs = memory::mesh(&args.mesh) + probe;
     let per_texel =
         memory::RASTER_PER_TEXEL + memory::GUTTER_PER_TEXEL + memory::VISIBILITY_PER_TEXEL + 16 + 12;
-    let side = memory::side_that_fits(args.resources.limit(), inputs, per_texel);
+    let advice = memory::advice(args.resources.limit(), inputs, per_texel, |side| {
+        format!("a smaller --size would fit ({side} or less)")
+    });
     Ok(memory::Estimate::new(
         inputs,
         per_texel * (w * h) as u64,
         format!("tracing {} into {w}x{h} texels", args.mesh.display()),
-        format!("a smaller --size would fit ({side} or less)"),
+        advice,
     ))
 }
 

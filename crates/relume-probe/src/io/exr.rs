@@ -447,8 +447,12 @@ pub fn read_header(path: &std::path::Path) -> Result<((usize, usize), ExrInfo)> 
 /// The width and height of an EXR's larger window (data or display), from its headers.
 pub fn size(path: &std::path::Path, what: &str) -> Result<(u64, u64)> {
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, &e))?;
-    let meta = exr::meta::MetaData::read_from_buffered(BufReader::new(file), false)
-        .map_err(|e| exr_error(what, e))?;
+    size_in(BufReader::new(file), what)
+}
+
+/// The size [`size`] gives, of an EXR read from `reader`.
+pub fn size_in(reader: impl std::io::BufRead + Seek, what: &str) -> Result<(u64, u64)> {
+    let meta = exr::meta::MetaData::read_from_buffered(reader, false).map_err(|e| exr_error(what, e))?;
     let first = meta.headers.first().ok_or_else(|| Error::invalid(what, "EXR has no layers"))?;
     let display = first.shared_attributes.display_window.size;
     let sizes = meta.headers.iter().map(|h| h.layer_size).chain([display]);

@@ -91,6 +91,21 @@ pub fn size(path: &std::path::Path, what: &str) -> Result<(u64, u64)> {
     let reader = image::ImageReader::open(path)
         .and_then(|r| r.with_guessed_format())
         .map_err(|e| Error::io(path, &e))?;
+    dimensions(reader, what)
+}
+
+/// The size [`size`] gives, of a PNG or JPEG held in memory.
+pub fn size_in(bytes: &[u8], what: &str) -> Result<(u64, u64)> {
+    let reader = image::ImageReader::new(Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| Error::invalid(what, format!("unreadable image: {e}")))?;
+    dimensions(reader, what)
+}
+
+fn dimensions<R: std::io::BufRead + std::io::Seek>(
+    reader: image::ImageReader<R>,
+    what: &str,
+) -> Result<(u64, u64)> {
     let (w, h) =
         reader.into_dimensions().map_err(|e| Error::invalid(what, format!("unreadable image: {e}")))?;
     Ok((w as u64, h as u64))

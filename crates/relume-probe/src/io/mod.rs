@@ -231,16 +231,42 @@ pub fn read_dimensions(path: &Path) -> Result<(Format, u64, u64)> {
     }
     std::io::Read::read_to_end(&mut std::io::Read::take(file, HEADER_PREFIX as u64), &mut prefix)
         .map_err(|e| Error::io(path, &e))?;
+    sized(&prefix, Whole::File(path), &what)
+}
+
+/// An image's format and the width and height its header states, from the image's bytes
+/// held in memory, as [`read_dimensions`] gives them for a file: the size of an image that a
+/// container (a .glb) carries, known before it is decoded.
+///
+/// ```
+/// let pfm = b"PF\n640 480\n-1.0\n";
+/// let (format, w, h) = relume_probe::io::decode_dimensions(pfm, "in memory")?;
+/// assert_eq!((format, w, h), (relume_probe::io::Format::Pfm, 640, 480));
+/// # Ok::<(), relume_probe::Error>(())
+/// ```
+pub fn decode_dimensions(bytes: &[u8], what: &str) -> Result<(Format, u64, u64)> {
+    sized(&bytes[..bytes.len().min(HEADER_PREFIX)], Whole::Bytes(bytes), what)
+}
+
+/// Where a header that has no fixed size is read in full: a file, or bytes in memory.
+#[derive(Clone, Copy)]
+enum Whole<'a> {
+    File(&'a Path),
+    Bytes(&'a [u8]),
+}
+
+/// The format and size of the image whose first bytes are `prefix`.
+fn sized(prefix: &[u8], whole: Whole, what: &str) -> Result<(Format, u64, u64)> {
     if prefix.is_empty() {
-        return Err(Error::invalid(&what, "empty file"));
+        return Err(Error::invalid(what, "empty file"));
     }
-    let format = Format::sniff(&prefix)
-        .ok_or_else(|| Error::invalid(&what, "unknown image format (not .hdr, .exr, .pfm, PNG or JPEG)"))?;
+    let format = Format::sniff(prefix)
+        .ok_or_else(|| Error::invalid(what, "unknown image format (not .hdr, .exr, .pfm, PNG or JPEG)"))?;
     let (w, h) = match format {
-        Format::Hdr => hdr_size(&prefix, &what)?,
-        Format::Pfm => pfm_size(&prefix, &what)?,
-        Format::Exr => exr_size(path, &what)?,
-        Format::Png | Format::Jpeg => ldr_size(path, &what)?,
+        Format::Hdr => hdr_size(prefix, what)?,
+        Format::Pfm => pfm_size(prefix, what)?,
+        Format::Exr => exr_size(whole, what)?,
+        Format::Png | Format::Jpeg => ldr_size(whole, what)?,
     };
     Ok((format, w, h))
 }
@@ -266,22 +292,28 @@ fn pfm_size(_: &[u8], what: &str) -> Result<(u64, u64)> {
 }
 
 #[cfg(feature = "exr")]
-fn exr_size(path: &Path, what: &str) -> Result<(u64, u64)> {
-    exr::size(path, what)
+fn exr_size(whole: Whole, what: &str) -> Result<(u64, u64)> {
+    match whole {
+        Whole::File(path) => exr::size(path, what),
+        Whole::Bytes(bytes) => exr::size_in(std::io::Cursor::new(bytes), what),
+    }
 }
 
 #[cfg(not(feature = "exr"))]
-fn exr_size(_: &Path, what: &str) -> Result<(u64, u64)> {
+fn exr_size(_: Whole, what: &str) -> Result<(u64, u64)> {
     Err(without(what, "exr"))
 }
 
 #[cfg(feature = "ldr")]
-fn ldr_size(path: &Path, what: &str) -> Result<(u64, u64)> {
-    ldr::size(path, what)
+fn ldr_size(whole: Whole, what: &str) -> Result<(u64, u64)> {
+    match whole {
+        Whole::File(path) => ldr::size(path, what),
+        Whole::Bytes(bytes) => ldr::size_in(bytes, what),
+    }
 }
 
 #[cfg(not(feature = "ldr"))]
-fn ldr_size(_: &Path, what: &str) -> Result<(u64, u64)> {
+fn ldr_size(_: Whole, what: &str) -> Result<(u64, u64)> {
     Err(without(what, "ldr"))
 }
 
