@@ -197,7 +197,12 @@ fn bad_brackets_are_refused_by_name_and_write_nothing() {
         // A slip of the keyboard, whose values would leave f32's range.
         (photos.clone(), vec!["--exposures", "1/4,1,1e300"], "shot8_2.png", "outside 1e-7 s to 1e6 s"),
         (photos.clone(), vec!["--exposures", "1e-7,1,1e6"], "bracket", "span 43 stops"),
-        (photos.clone(), vec!["--exposures", "1/4,1,4", "--samples", "1"], "sampled patches", "got 1"),
+        (
+            photos.clone(),
+            vec!["--exposures", "1/4,1,4", "--samples", "1"],
+            "--samples",
+            "patches: 2 or more, got 1",
+        ),
         // Times in reverse, and two of them swapped, under a recovered and a known response.
         (photos.clone(), vec!["--exposures", "4,1,1/4"], "shot8_0.png", "is 4.0 stops longer"),
         (

@@ -565,10 +565,20 @@ fn prefilter_refuses_absurd_parameters() {
     let src = dir.join("p.exr");
     write(&src, &HdrImage::filled(64, 32, [1.0; 3]));
     for (args, problem) in [
-        (vec!["--method", "sh", "--order", "99"], "order"),
-        (vec!["--method", "mc", "--samples", "0"], "samples"),
-        (vec!["--method", "exact", "--level", "20"], "level"),
-        (vec!["--method", "table", "--face", "1"], "2 to 1024 texels a side, not 1"),
+        // Each named by its flag, as clap parses it, with the range the library takes.
+        (
+            vec!["--method", "sh", "--order", "99"],
+            "'--order <ORDER>': expected an SH order from 0 to 16, got 99",
+        ),
+        (
+            vec!["--method", "mc", "--samples", "0"],
+            "'--samples <SAMPLES>': expected a sample count from 1 to 1048576",
+        ),
+        (vec!["--method", "exact", "--level", "20"], "'--level <K>': expected a level from 0 to 12, got 20"),
+        (
+            vec!["--method", "table", "--face", "1"],
+            "'--face <FACE>': expected texels a side from 2 to 1024, got 1",
+        ),
         (vec!["--method", "auto", "--tolerance", "0"], "tolerance"),
         (vec!["--method", "auto", "--estimate", "off"], "--estimate off"),
     ] {

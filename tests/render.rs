@@ -227,9 +227,8 @@ fn bad_render_inputs_are_clear_errors() {
         relume(&a)
     };
     // Each refused before the prefilter and the shadows, so the error is all the run says.
-    let early: [(&[&str], &str, &str); 4] = [
+    let early: [(&[&str], &str, &str); 3] = [
         (&["--eye", "0,0,0.1", "--size", "16"], "camera", "inside the mesh"),
-        (&["--spp", "0"], "samples per pixel", "not in 1..=1024"),
         (&["--size", "10000"], "film size", "more than 2^26 pixels"),
         (&["--eye", "1e30,0,0"], "camera", "too far from the target"),
     ];
@@ -241,6 +240,13 @@ fn bad_render_inputs_are_clear_errors() {
     }
     assert_fails(&with(&["--eye", "0,3,0", "--up", "0,1,0", "--size", "16"]), "camera", "parallel");
     assert_fails(&with(&["--size", "0x16"]), "--size", "expected N or WxH");
+    assert_fails(&with(&["--spp", "0"]), "--spp", "expected samples per pixel from 1 to 1024, got 0");
+    // 0 meant the default limit in silence.
+    assert_fails(
+        &with(&["--max-triangles", "0"]),
+        "--max-triangles",
+        "expected a whole number: 1 or more, got 0",
+    );
     assert_fails(&with(&["--tonemap", "filmic"]), "filmic", "possible values");
     assert_fails(
         &with(&["--background", "blue"]),

@@ -38,7 +38,9 @@ pub mod response;
 pub use crate::ball::{Circle, Found, find_ball};
 pub use crate::balls::{BallsOptions, Disagreement, MergedBalls, merge_balls};
 pub use crate::exposure::{Exposure, all_have_settings, read_exif};
-pub use crate::merge::{Bracket, Clipping, DEFAULT_SAMPLES, MergeOptions, Merged, ResponseChoice, merge};
+pub use crate::merge::{
+    Bracket, Clipping, DEFAULT_SAMPLES, MIN_SAMPLES, MergeOptions, Merged, ResponseChoice, merge,
+};
 pub use crate::photo::Photo;
 #[cfg(feature = "decode")]
 pub use crate::photo::read as read_photo;

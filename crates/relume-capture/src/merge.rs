@@ -39,6 +39,9 @@ impl ResponseChoice {
     }
 }
 
+/// The fewest patches a response is recovered from: one patch fixes no curve.
+pub const MIN_SAMPLES: usize = 2;
+
 /// Pixels sampled for the recovery by default: enough for every code to be seen many times.
 pub const DEFAULT_SAMPLES: usize = 500;
 
@@ -134,10 +137,12 @@ pub fn merge(bracket: &Bracket<'_>, options: &MergeOptions) -> Result<Merged> {
     let (response, samples, kept, known) = match &choice {
         ResponseChoice::Known(r) => (r.clone(), 0, Some(first), None),
         ResponseChoice::Recover { lambda, samples } | ResponseChoice::ByDepth { lambda, samples } => {
-            if *samples < 2 {
+            if *samples < MIN_SAMPLES {
                 return Err(Error::parameter(
                     "samples",
-                    format!("the response's recovery needs 2 or more sampled patches, got {samples}"),
+                    format!(
+                        "the response's recovery needs {MIN_SAMPLES} or more sampled patches, got {samples}"
+                    ),
                 ));
             }
             let found = sample_bracket(bracket, &frame, (first, &grey), &relative, *samples, &mut seen)?;

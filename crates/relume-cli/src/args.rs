@@ -73,7 +73,7 @@ pub struct HdrMergeArgs {
     #[arg(long, value_name = "L", default_value_t = relume_capture::response::DEFAULT_LAMBDA, value_parser = values::positive_f64)]
     pub lambda: f64,
     /// Patches of pixels sampled for the recovery.
-    #[arg(long, value_name = "N", default_value_t = relume_capture::DEFAULT_SAMPLES)]
+    #[arg(long, value_name = "N", default_value_t = relume_capture::DEFAULT_SAMPLES, value_parser = values::patches)]
     pub samples: usize,
     /// Skip aligning hand-held photos (on by default: Ward's median threshold bitmaps, up to
     /// 63 pixels of shift).
@@ -576,13 +576,13 @@ pub struct MethodArgs {
     #[arg(long, value_enum, default_value_t)]
     pub estimate: EstimateArg,
     /// SH order (sh; the remainder of hybrid; the --sh-json output).
-    #[arg(long, default_value_t = 2, help_heading = "Spherical harmonics (sh, hybrid)")]
+    #[arg(long, default_value_t = 2, value_parser = values::sh_order, help_heading = "Spherical harmonics (sh, hybrid)")]
     pub order: usize,
     /// SH window against ringing.
     #[arg(long, value_enum, default_value_t, help_heading = "Spherical harmonics (sh, hybrid)")]
     pub window: WindowArg,
     /// Monte Carlo samples per normal.
-    #[arg(long, default_value_t = 256, help_heading = "Monte Carlo (mc)")]
+    #[arg(long, default_value_t = 256, value_parser = values::mc_samples, help_heading = "Monte Carlo (mc)")]
     pub samples: usize,
     /// Monte Carlo direction sampling.
     #[arg(long, value_enum, default_value_t, help_heading = "Monte Carlo (mc)")]
@@ -591,10 +591,10 @@ pub struct MethodArgs {
     #[arg(long, value_enum, default_value_t, help_heading = "Monte Carlo (mc)")]
     pub lookup: LookupArg,
     /// Exact quadrature after averaging the probe down by 2^K (exact; table; hybrid's exact remainder).
-    #[arg(long, value_name = "K", default_value_t = 0, help_heading = "Exact quadrature (exact, table)")]
+    #[arg(long, value_name = "K", default_value_t = 0, value_parser = values::level, help_heading = "Exact quadrature (exact, table)")]
     pub level: u32,
     /// Table: texels along each cube face.
-    #[arg(long, default_value_t = relume_prefilter::auto::TABLE_FACE, help_heading = "Exact quadrature (exact, table)")]
+    #[arg(long, default_value_t = relume_prefilter::auto::TABLE_FACE, value_parser = values::table_face, help_heading = "Exact quadrature (exact, table)")]
     pub face: usize,
     /// Hybrid: how the remainder is integrated.
     #[arg(long, value_enum, default_value_t, help_heading = "Hybrid")]
@@ -682,7 +682,7 @@ pub struct MeshInput {
     #[arg(long, hide = true, conflicts_with = "uv_outside")]
     pub uv_wrap: bool,
     /// Refuse meshes with more triangles than this.
-    #[arg(long, value_name = "N", default_value_t = relume_raster::mesh::DEFAULT_MAX_TRIANGLES)]
+    #[arg(long, value_name = "N", default_value_t = relume_raster::mesh::DEFAULT_MAX_TRIANGLES, value_parser = values::limit)]
     pub max_triangles: usize,
 }
 
@@ -971,7 +971,7 @@ pub struct CameraArgs {
     #[arg(long, default_value = "1024x1024", value_parser = values::size)]
     pub size: Size,
     /// Stratified sub-pixel samples per pixel.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, value_parser = values::spp)]
     pub spp: usize,
     /// What pixels that miss the mesh show: probe, black, a grey value, or R,G,B (linear).
     #[arg(long, default_value = "probe", value_parser = values::background, allow_hyphen_values = true)]

@@ -189,6 +189,61 @@ fn number_f32(text: &str) -> Result<f32, String> {
     Ok(single)
 }
 
+/// A whole number from `lo` to `hi`, where `what` says what it counts.
+fn whole<T>(text: &str, (lo, hi): (T, T), what: &str) -> Result<T, String>
+where
+    T: std::str::FromStr + PartialOrd + std::fmt::Display,
+{
+    match text.trim().parse::<T>() {
+        Ok(v) if v >= lo && v <= hi => Ok(v),
+        _ => Err(format!("expected {what} from {lo} to {hi}, got {text}")),
+    }
+}
+
+/// An SH order that the prefilter evaluates.
+pub fn sh_order(text: &str) -> Result<usize, String> {
+    whole(text, (0, relume_prefilter::sh::MAX_ORDER), "an SH order")
+}
+
+/// Monte Carlo samples per normal.
+pub fn mc_samples(text: &str) -> Result<usize, String> {
+    whole(text, (1, relume_prefilter::MAX_MC_SAMPLES), "a sample count")
+}
+
+/// A level of the probe's pyramid: blocks of 2^K pixels a side.
+pub fn level(text: &str) -> Result<u32, String> {
+    whole(text, (0, relume_prefilter::samples::MAX_LEVEL), "a level")
+}
+
+/// A table's cube face, in texels a side.
+pub fn table_face(text: &str) -> Result<usize, String> {
+    let faces = relume_prefilter::TABLE_FACES;
+    whole(text, (*faces.start(), *faces.end()), "texels a side")
+}
+
+/// Sub-pixel samples of a camera's film.
+pub fn spp(text: &str) -> Result<usize, String> {
+    whole(text, (1, relume_render::MAX_SPP), "samples per pixel")
+}
+
+/// A limit on a count that only a count of at least 1 makes (triangles).
+pub fn limit(text: &str) -> Result<usize, String> {
+    at_least(text, 1, "a whole number")
+}
+
+/// Patches sampled for a camera response's recovery.
+pub fn patches(text: &str) -> Result<usize, String> {
+    at_least(text, relume_capture::MIN_SAMPLES, "patches")
+}
+
+/// A whole number of at least `min`, where `what` says what it counts.
+fn at_least(text: &str, min: usize, what: &str) -> Result<usize, String> {
+    match text.trim().parse::<usize>() {
+        Ok(v) if v >= min => Ok(v),
+        _ => Err(format!("expected {what}: {min} or more, got {text}")),
+    }
+}
+
 /// A finite number, negative allowed (exposures in stops, angles).
 pub fn finite(text: &str) -> Result<f32, String> {
     number_f32(text)

@@ -46,10 +46,10 @@ pub use crate::exact::ExactIrradiance;
 pub use crate::hybrid::{
     HybridIrradiance, HybridParams, Remainder, RowLight, SourceInfo, Split, split, split_lit,
 };
-pub use crate::mc::{McIrradiance, McLookup, McParams, McSampling};
+pub use crate::mc::{MAX_SAMPLES as MAX_MC_SAMPLES, McIrradiance, McLookup, McParams, McSampling};
 pub use crate::sh::{ShIrradiance, Window};
 pub use crate::share::{share_of, unreliable_part};
-pub use crate::table::TableIrradiance;
+pub use crate::table::{FACES as TABLE_FACES, TableIrradiance};
 
 /// An RGB triple.
 pub type Rgb<T> = [T; 3];

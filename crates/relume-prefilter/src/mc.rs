@@ -85,10 +85,14 @@ pub struct McIrradiance {
     clamped: std::sync::atomic::AtomicU64,
 }
 
+/// The most samples per normal: past a million, a sample count is a typo, and the tables
+/// would not gain by it.
+pub const MAX_SAMPLES: usize = 1 << 20;
+
 impl McIrradiance {
     /// Prepares sampling tables for `probe`.
     pub fn new(probe: &Probe, params: &McParams) -> Result<McIrradiance, Error> {
-        if params.samples == 0 || params.samples > 1 << 20 {
+        if params.samples == 0 || params.samples > MAX_SAMPLES {
             return Err(Error::parameter(
                 "samples",
                 format!("MC needs 1 to 2^20 samples, got {}", params.samples),

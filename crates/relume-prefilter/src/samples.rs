@@ -342,12 +342,15 @@ pub struct Cells {
     latlong: bool,
 }
 
+/// The coarsest level: blocks of 4096 × 4096 pixels, more than any probe's side.
+pub const MAX_LEVEL: u32 = 12;
+
 impl Cells {
     /// The probe's valid pixels averaged over 2^`level` × 2^`level` blocks (weighted by solid
     /// angle, so total power is preserved).
     pub fn from_probe(probe: &Probe, level: u32) -> Result<Cells, Error> {
-        if level > 12 {
-            return Err(Error::parameter("level", format!("level {level} is more than 12")));
+        if level > MAX_LEVEL {
+            return Err(Error::parameter("level", format!("level {level} is more than {MAX_LEVEL}")));
         }
         let g = *probe.geometry();
         let block = 1usize << level;
@@ -478,7 +481,7 @@ impl Cells {
         level: u32,
         probe_geometry: &Geometry,
     ) -> Result<Cells, Error> {
-        if level < self.level || level > 12 {
+        if level < self.level || level > MAX_LEVEL {
             return Err(Error::parameter(
                 "level",
                 format!("cannot coarsen level {} to level {level}", self.level),

@@ -11,13 +11,17 @@ pub struct TableIrradiance {
     table: Probe,
 }
 
+/// The table's face sizes, in texels a side: from the fewest that interpolate to a
+/// cube map's largest usual face.
+pub const FACES: std::ops::RangeInclusive<usize> = 2..=1024;
+
 impl TableIrradiance {
     /// Evaluates `inner` at every texel centre of a cube map with faces of `face` texels.
     pub fn new(inner: &dyn Irradiance, face: usize) -> Result<TableIrradiance, Error> {
-        if !(2..=1024).contains(&face) {
+        if !FACES.contains(&face) {
             return Err(Error::parameter(
                 "face",
-                format!("a table face needs 2 to 1024 texels a side, not {face}"),
+                format!("a table face needs {} to {} texels a side, not {face}", FACES.start(), FACES.end()),
             ));
         }
         let image = bake(inner, Mapping::CubeStrip, face, 6 * face)?;

@@ -142,6 +142,9 @@ pub fn render(
     Ok(Film { image: HdrImage::new(w, h, pixels)?, coverage })
 }
 
+/// The most sub-pixel samples: 32 × 32 strata.
+pub const MAX_SPP: usize = 1024;
+
 impl RenderOptions {
     /// Refuses an empty or huge film and sample counts outside 1..=1024, as [`render`] does:
     /// a caller may ask before the work that comes ahead of rendering.
@@ -151,8 +154,8 @@ impl RenderOptions {
             let detail = format!("{w}x{h} is empty or more than 2^26 pixels");
             return Err(Error::new("film size", ErrorKind::InvalidOption, detail));
         }
-        if self.spp == 0 || self.spp > 1024 {
-            let detail = format!("{} is not in 1..=1024", self.spp);
+        if self.spp == 0 || self.spp > MAX_SPP {
+            let detail = format!("{} is not in 1..={MAX_SPP}", self.spp);
             return Err(Error::new("samples per pixel", ErrorKind::InvalidOption, detail));
         }
         Ok(())
