@@ -560,6 +560,44 @@ fn prefilter_follows_the_probe_rotation() {
 }
 
 #[test]
+fn a_method_setting_typed_but_not_read_is_named() {
+    let dir = scratch("unused-settings");
+    let src = dir.join("p.exr");
+    write(&src, &HdrImage::filled(64, 32, [1.0; 3]));
+    let out = dir.join("irr.exr");
+    let unused = |args: &[&str]| {
+        let o = relume(&[&["prefilter", s(&src), "-o", s(&out), "--size", "16"], args].concat());
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        stderr(&o).lines().find(|l| l.contains("not used")).map(str::to_string)
+    };
+    let check = |args: &[&str], expect: Option<&str>| {
+        let said = unused(args);
+        assert_eq!(said.as_deref(), expect.map(|e| format!("relume: warning: {e}")).as_deref(), "{args:?}");
+    };
+    // --samples set nothing under auto, and --face nothing under sh, in silence.
+    check(
+        &["--samples", "1024"],
+        Some(
+            "--samples is not used: --method auto sets each candidate's own settings; name a --method to set them",
+        ),
+    );
+    check(
+        &["--method", "sh", "--samples", "64", "--face", "8"],
+        Some("--samples and --face are not used by --method sh"),
+    );
+    check(
+        &["--method", "hybrid", "--remainder", "exact", "--order", "4"],
+        Some("--order is not used by --method hybrid"),
+    );
+    // What the method reads, a default typed out, and --order for --sh-json say nothing.
+    check(&["--method", "mc", "--samples", "64", "--sampling", "mis", "--lookup", "filtered"], None);
+    check(&["--method", "hybrid", "--order", "3", "--sources", "2", "--threshold", "10"], None);
+    check(&["--method", "table", "--level", "1", "--face", "8"], None);
+    check(&["--method", "exact", "--order", "4", "--sh-json", s(&dir.join("sh.json"))], None);
+    check(&["--method", "sh", "--order", "2"], None);
+}
+
+#[test]
 fn prefilter_refuses_absurd_parameters() {
     let dir = scratch("prefilter-bad");
     let src = dir.join("p.exr");

@@ -217,6 +217,43 @@ fn a_turntable_writes_its_frames_and_an_animated_gif() {
 }
 
 #[test]
+fn relight_and_render_name_a_method_setting_nothing_reads() {
+    let (dir, mesh, albedo, sky) = sphere_files("render-unused", [0.5; 3], [1.0; 3]);
+    let files = (mesh.as_path(), albedo.as_path(), sky.as_path());
+    let relit = dir.join("relit.exr");
+    let view = dir.join("view.png");
+    let runs = [
+        on_sphere("relight", files, &["-o", s(&relit), "--level", "2"]),
+        on_sphere("render", files, &["-o", s(&view), "--size", "16", "--method", "sh", "--level", "2"]),
+        relume(&[
+            "delight",
+            "--mesh",
+            s(&mesh),
+            "--radiance",
+            s(&albedo),
+            "--probe",
+            s(&sky),
+            "-o",
+            s(&dir.join("albedo_out.exr")),
+            "--method",
+            "exact",
+            "--sources",
+            "2",
+        ]),
+    ];
+    let expect = [
+        "--level is not used: --method auto",
+        "--level is not used by --method sh",
+        "--sources is not used by --method exact",
+    ];
+    for (o, expect) in runs.iter().zip(expect) {
+        assert!(o.status.success(), "{}", stderr(o));
+        assert_eq!(stderr(o).matches("not used").count(), 1, "{}", stderr(o));
+        assert!(stderr(o).contains(expect), "{}", stderr(o));
+    }
+}
+
+#[test]
 fn bad_render_inputs_are_clear_errors() {
     let (dir, mesh, albedo, sky) = sphere_files("render-bad", [0.5; 3], [1.0; 3]);
     let out = dir.join("never.png");

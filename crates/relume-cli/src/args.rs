@@ -605,6 +605,99 @@ pub struct MethodArgs {
     /// Hybrid: a source pixel is at least this many times the mean luminance.
     #[arg(long, default_value_t = 20.0, value_parser = values::positive, allow_negative_numbers = true, help_heading = "Hybrid")]
     pub threshold: f32,
+    /// The method's settings that were typed, not defaulted: [`Cli::parse_all`] reads them
+    /// from clap's matches, since the derived values cannot tell a default from a flag.
+    #[arg(skip)]
+    pub given: Vec<Setting>,
+}
+
+/// A method's setting, by its flag.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Setting {
+    /// `--order`.
+    Order,
+    /// `--window`.
+    Window,
+    /// `--samples`.
+    Samples,
+    /// `--sampling`.
+    Sampling,
+    /// `--lookup`.
+    Lookup,
+    /// `--level`.
+    Level,
+    /// `--face`.
+    Face,
+    /// `--remainder`.
+    Remainder,
+    /// `--sources`.
+    Sources,
+    /// `--threshold`.
+    Threshold,
+}
+
+impl Setting {
+    /// Every setting.
+    pub const ALL: [Setting; 10] = [
+        Setting::Order,
+        Setting::Window,
+        Setting::Samples,
+        Setting::Sampling,
+        Setting::Lookup,
+        Setting::Level,
+        Setting::Face,
+        Setting::Remainder,
+        Setting::Sources,
+        Setting::Threshold,
+    ];
+
+    /// Its argument's id, the field's name, as clap knows it.
+    pub fn id(self) -> &'static str {
+        match self {
+            Setting::Order => "order",
+            Setting::Window => "window",
+            Setting::Samples => "samples",
+            Setting::Sampling => "sampling",
+            Setting::Lookup => "lookup",
+            Setting::Level => "level",
+            Setting::Face => "face",
+            Setting::Remainder => "remainder",
+            Setting::Sources => "sources",
+            Setting::Threshold => "threshold",
+        }
+    }
+}
+
+impl Cli {
+    /// Parses the command line, or exits with clap's message, and records which of the method's
+    /// settings were typed.
+    pub fn parse_all() -> Cli {
+        use clap::{CommandFactory, FromArgMatches};
+        let matches = Cli::command().get_matches();
+        let mut cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+        let mut leaf = &matches;
+        while let Some((_, sub)) = leaf.subcommand() {
+            leaf = sub;
+        }
+        if let Some(method) = cli.command.method_mut() {
+            let typed = |id: &str| leaf.value_source(id) == Some(clap::parser::ValueSource::CommandLine);
+            method.given = Setting::ALL.into_iter().filter(|s| typed(s.id())).collect();
+        }
+        cli
+    }
+}
+
+impl Command {
+    /// The method flags of a command that computes irradiance.
+    fn method_mut(&mut self) -> Option<&mut MethodArgs> {
+        match self {
+            Command::Prefilter(a) => Some(&mut a.method),
+            Command::Delight(a) => Some(&mut a.method),
+            Command::Relight(a) => Some(&mut a.lighting.method),
+            Command::Render(a) => Some(&mut a.lighting.method),
+            _ => None,
+        }
+    }
 }
 
 /// `relume prefilter`

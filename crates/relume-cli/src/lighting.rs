@@ -12,7 +12,11 @@ use relume_prefilter::{
 use relume_probe::{Direction, Probe};
 use relume_raster::UvRaster;
 
-use crate::args::{EstimateArg, LookupArg, MethodArg, MethodArgs, RemainderArg, SamplingArg, WindowArg};
+use clap::ValueEnum;
+
+use crate::args::{
+    EstimateArg, LookupArg, MethodArg, MethodArgs, RemainderArg, SamplingArg, Setting, WindowArg,
+};
 use crate::report::{ErrorEstimate, Normals, Reference, Trial, params};
 
 /// Normals taken from a mesh to validate `auto`: enough for a stable maximum.
@@ -51,6 +55,46 @@ pub fn method_from_args(args: &MethodArgs) -> Option<Method> {
         }),
         MethodArg::Table => Method::Table { level: args.level, face: args.face },
         MethodArg::Auto => return None,
+    })
+}
+
+/// The settings `args`'s method reads. Auto reads none: it sets its candidates' own.
+fn settings_read(args: &MethodArgs) -> &'static [Setting] {
+    match (args.method, args.remainder) {
+        (MethodArg::Exact, _) => &[Setting::Level],
+        (MethodArg::Sh, _) => &[Setting::Order, Setting::Window],
+        (MethodArg::Mc, _) => &[Setting::Samples, Setting::Sampling, Setting::Lookup],
+        (MethodArg::Hybrid, RemainderArg::Sh) => {
+            &[Setting::Remainder, Setting::Sources, Setting::Threshold, Setting::Order]
+        }
+        (MethodArg::Hybrid, RemainderArg::Exact) => {
+            &[Setting::Remainder, Setting::Sources, Setting::Threshold, Setting::Level]
+        }
+        (MethodArg::Table, _) => &[Setting::Level, Setting::Face],
+        (MethodArg::Auto, _) => &[],
+    }
+}
+
+/// A warning naming the method's settings that were typed but that nothing reads, beyond
+/// those in `also_read` (`--order` for `--sh-json`): a typed setting is meant to change
+/// something, and in silence it changed nothing.
+pub fn unused_settings(args: &MethodArgs, also_read: &[Setting]) -> Option<String> {
+    let read = settings_read(args);
+    let unused: Vec<String> = (args.given.iter())
+        .filter(|s| !read.contains(s) && !also_read.contains(s))
+        .map(|s| format!("--{}", s.id()))
+        .collect();
+    let (flags, verb) = match unused.split_last() {
+        Some((last, [])) => (last.clone(), "is"),
+        Some((last, rest)) => (format!("{} and {last}", rest.join(", ")), "are"),
+        None => return None,
+    };
+    let method = args.method.to_possible_value().map_or(String::new(), |v| v.get_name().to_string());
+    Some(match args.method {
+        MethodArg::Auto => format!(
+            "{flags} {verb} not used: --method auto sets each candidate's own settings; name a --method to set them"
+        ),
+        _ => format!("{flags} {verb} not used by --method {method}"),
     })
 }
 

@@ -25,15 +25,13 @@ mod stages;
 mod values;
 mod visibility;
 
-use clap::Parser;
-
 use crate::args::{Command, HdrCommand, ProbeCommand};
 
 /// The exit status of a run stopped by Ctrl-C or SIGTERM, as shells report SIGINT.
 const INTERRUPTED: i32 = 130;
 
 fn main() {
-    let cli = args::Cli::parse();
+    let cli = args::Cli::parse_all();
     // Ctrl-C and SIGTERM: remove this run's temporary files and locks, then stop.
     let _ = ctrlc::set_handler(|| outputs::abandon(INTERRUPTED));
     let result = match cli.command {

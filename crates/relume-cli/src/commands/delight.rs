@@ -406,6 +406,7 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     stages.run("write", "writing", || write(args, &solution, &outputs))?;
     let timings = stages.finish();
     let mut warnings = inputs::probe_warnings(&inputs.probe);
+    warnings.extend(lighting::unused_settings(&args.method, &[]));
     warnings.extend(selection.warnings.iter().cloned());
     warnings.extend(raster_warnings);
     warnings.extend(count_warnings(&solution, args.clamp, args.no_fill));

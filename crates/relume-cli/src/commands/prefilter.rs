@@ -138,6 +138,10 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
         inputs::probe(&args.probe, &args.input, &args.images, BadPixelPolicy::Refuse)
     })?;
     let mut warnings = inputs::probe_warnings(&input);
+    // --sh-json writes the probe's SH of --order, whatever the method.
+    let sh_json: &[crate::args::Setting] =
+        if args.sh_json.is_some() { &[crate::args::Setting::Order] } else { &[] };
+    warnings.extend(lighting::unused_settings(&args.method, sh_json));
     let probe = &input.probe;
     let (selection, ringing, image) = stages.run("prefilter", "prefiltering", || -> Result<_> {
         let validation = fibonacci(VALIDATION);

@@ -154,6 +154,7 @@ pub fn run(args: &RelightArgs) -> Result<()> {
     let exposure = preview::stops(args.preview.exposure, &relit);
     stages.run("write", "writing", || write(args, &relit, exposure, &outputs))?;
     let mut warnings = inputs::probe_warnings(&probe);
+    warnings.extend(crate::lighting::unused_settings(&args.lighting.method, &[]));
     warnings.extend(selection.warnings.iter().cloned());
     warnings.extend(inputs::raster_warnings(&raster, &args.mesh_input));
     warnings.extend(inputs::mesh_warnings(&mesh, &args.mesh));

@@ -98,6 +98,9 @@ fn render_warnings(
     visibility: Option<&visibility::VisibilityReport>,
 ) -> Vec<String> {
     let mut warnings = inputs::probe_warnings(&inputs.probe);
+    if selection.is_some() {
+        warnings.extend(lighting::unused_settings(&args.lighting.method, &[]));
+    }
     warnings.extend(selection.iter().flat_map(|s| s.warnings.iter().cloned()));
     warnings.extend(inputs::mesh_warnings(&inputs.mesh, &args.mesh));
     if let (Some(albedo), Some(path)) = (&inputs.albedo, args.albedo()) {
