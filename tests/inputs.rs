@@ -772,6 +772,21 @@ fn a_saturated_colour_is_clipped_by_default_and_solved_with_clip_level_off() {
     let a = r["albedo"]["mean"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect::<Vec<_>>();
     // Red 1 and the green code of 0.2 (sRGB 124: 0.2016), over E/π = 1 within auto's 1%.
     assert!((a[0] - 1.0).abs() < 0.011 && (a[1] - 0.2016).abs() < 0.003, "{a:?}");
+    // An HDR capture has no codes: a typed clip level changes nothing, which is said.
+    let exr = dir.join("red.exr");
+    write(&exr, &HdrImage::filled(64, 32, [1.0, 0.2, 0.2]));
+    let hdr = ["delight", "--mesh", s(&mesh), "--radiance", s(&exr), "--probe", s(&sky), "-o", s(&albedo)];
+    let unused = "--clip-level is not used: ";
+    let o = relume(&[&hdr[..], &["--clip-level", "250"]].concat());
+    assert!(
+        o.status.success() && stderr(&o).contains(&format!("{unused}{} is HDR", s(&exr))),
+        "{}",
+        stderr(&o)
+    );
+    let o = relume(&hdr);
+    assert!(o.status.success() && !stderr(&o).contains(unused), "{}", stderr(&o));
+    let o = relume(&[&base[..], &["--clip-level", "250"]].concat());
+    assert!(o.status.success() && !stderr(&o).contains(unused), "{}", stderr(&o));
 }
 
 #[test]

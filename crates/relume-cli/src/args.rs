@@ -881,15 +881,21 @@ pub struct TextureUnits {
     #[arg(long, value_name = "S", default_value_t = 1.0, value_parser = values::scale, allow_negative_numbers = true)]
     pub scale: f32,
     /// An LDR texel with any channel at or above this 8-bit code is clipped and not solved; `off`
-    /// trusts every code (a saturated colour, not an over-exposed one).
-    #[arg(long, value_name = "N|off", default_value = "255", value_parser = values::clip_level)]
-    pub clip_level: values::ClipLevel,
+    /// trusts every code (a saturated colour, not an over-exposed one). Default 255.
+    #[arg(long, value_name = "N|off", value_parser = values::clip_level)]
+    pub clip_level: Option<values::ClipLevel>,
 }
 
 impl TextureUnits {
     /// The gain S · 2^EV.
     pub fn gain(&self) -> f32 {
         self.scale * self.texture_exposure.exp2()
+    }
+
+    /// `--clip-level`, or its default: a texel at the LDR maximum is clipped. Optional as
+    /// typed, so that one typed for an HDR texture, which has no codes, can be named.
+    pub fn clip_level(&self) -> values::ClipLevel {
+        self.clip_level.unwrap_or(values::ClipLevel(Some(u8::MAX)))
     }
 }
 

@@ -259,6 +259,8 @@ pub struct Texture {
     pub image: HdrImage,
     /// Per pixel, whether an LDR channel sat at its maximum.
     pub clipped: Option<Vec<bool>>,
+    /// Whether it was read from an HDR format, whose values no code clips.
+    pub hdr: bool,
 }
 
 /// Reads a texture: HDR formats as linear, LDR ones sRGB-decoded, and a .glb/.gltf's embedded
@@ -302,7 +304,7 @@ pub fn texture(
         loaded.image.scale([gain; 3]);
         loaded.image.check_finite(&path.display().to_string())?;
     }
-    Ok(Texture { image: loaded.image, clipped })
+    Ok(Texture { image: loaded.image, clipped, hdr: loaded.format.is_hdr() })
 }
 
 /// The base-colour image a glTF carries, as messages name it.

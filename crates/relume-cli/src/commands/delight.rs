@@ -46,7 +46,7 @@ fn read_inputs(args: &DelightArgs) -> Result<Inputs> {
             &args.radiance,
             (&args.images, &inputs::load_options(&args.mesh_input)),
             gain,
-            args.units.clip_level,
+            args.units.clip_level(),
         );
         (joined(mesh), texture, joined(probe))
     });
@@ -366,6 +366,13 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     estimate.check(args.resources.limit())?;
     let stages = Stages::new(8);
     let inputs = stages.run("load", "loading", || read_inputs(args))?;
+    // A typed --clip-level meant to change which texels are solved; on HDR it changes none.
+    let clip_unused = (args.units.clip_level.is_some() && inputs.texture.hdr).then(|| {
+        format!(
+            "--clip-level is not used: {} is HDR, whose texels have no 8-bit code to clip at",
+            args.radiance.display()
+        )
+    });
     let size = (inputs.texture.image.width(), inputs.texture.image.height());
     // Only the mesh's own shadows and light need the texels' positions.
     let positions = match args.visibility.visibility {
@@ -407,6 +414,7 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     let timings = stages.finish();
     let mut warnings = inputs::probe_warnings(&inputs.probe);
     warnings.extend(lighting::unused_settings(&args.method, &[]));
+    warnings.extend(clip_unused);
     warnings.extend(selection.warnings.iter().cloned());
     warnings.extend(raster_warnings);
     warnings.extend(count_warnings(&solution, args.clamp, args.no_fill));
