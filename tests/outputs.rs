@@ -620,6 +620,89 @@ fn arguments_are_blamed_on_the_argument_and_judged_by_their_meaning() {
     assert_fails(&fov, "--fov", "a field of view must be in (0, 180) degrees");
 }
 
+#[test]
+fn output_flags_that_shape_no_output_are_named() {
+    let sc = scene("unused-output-flags", [1.0; 3]);
+    let (m, a, p) = (s(&sc.mesh), s(&sc.albedo), s(&sc.sky));
+    let out = |name: &str| sc.dir.join(name).display().to_string();
+    let (irr_exr, irr_hdr, irr_png, relit, view, probe) =
+        (out("irr.exr"), out("irr.hdr"), out("irr.png"), out("relit.exr"), out("view.png"), out("c.png"));
+    let preview = "it shapes PNG previews only, and this run writes";
+    let check = |args: &[&str], expect: &[&str]| {
+        let o = relume(args);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        let said: Vec<String> = (stderr(&o).lines())
+            .filter(|l| l.contains("not used"))
+            .map(|l| l.trim_start_matches("relume: warning: ").to_string())
+            .collect();
+        assert_eq!(said, expect, "{args:?}");
+    };
+    // Each of these changed nothing, in silence: an EXR is linear, a PNG or .hdr has no sample type.
+    check(
+        &["prefilter", p, "-o", &irr_exr, "--exposure", "3"],
+        &[&format!("--exposure is not used: {preview} {irr_exr}")],
+    );
+    check(
+        &["prefilter", p, "-o", &irr_hdr, "--pixel-type", "half", "--tonemap", "reinhard", "--exposure", "1"],
+        &[
+            &format!(
+                "--exposure and --tonemap are not used: they shape PNG previews only, and this run writes {irr_hdr}"
+            ),
+            &format!("--pixel-type is not used: it sets an EXR's samples, and this run writes {irr_hdr}"),
+        ],
+    );
+    check(
+        &["probe", "convert", p, "--to", "latlong", "-o", &probe, "--pixel-type", "half"],
+        &[&format!("--pixel-type is not used: it sets an EXR's samples, and this run writes {probe}")],
+    );
+    check(
+        &[
+            "relight",
+            "--mesh",
+            m,
+            "--albedo",
+            a,
+            "--probe",
+            p,
+            "-o",
+            &relit,
+            "--tonemap",
+            "clamp",
+            "--visibility",
+            "off",
+        ],
+        &[&format!("--tonemap is not used: {preview} {relit}")],
+    );
+    check(
+        &[
+            "render",
+            "--mesh",
+            m,
+            "--albedo",
+            a,
+            "--probe",
+            p,
+            "-o",
+            &view,
+            "--size",
+            "16",
+            "--pixel-type",
+            "half",
+        ],
+        &[&format!("--pixel-type is not used: it sets an EXR's samples, and this run writes {view}")],
+    );
+    // Where an output takes them, and where nothing was typed, nothing is said.
+    check(&["prefilter", p, "-o", &irr_png, "--exposure", "3", "--tonemap", "clamp"], &[]);
+    check(&["prefilter", p, "-o", &irr_exr, "--pixel-type", "half"], &[]);
+    check(&["prefilter", p, "-o", &irr_hdr], &[]);
+    let png = out("relit.png");
+    let relit_png = ["relight", "--mesh", m, "--albedo", a, "--probe", p, "-o", &relit, "--png", &png];
+    check(
+        &[&relit_png[..], &["--exposure", "1", "--pixel-type", "half", "--visibility", "off"]].concat(),
+        &[],
+    );
+}
+
 /// sRGB bytes of a PNG.
 fn png_bytes(path: &Path) -> image::RgbImage {
     image::open(path).unwrap().to_rgb8()

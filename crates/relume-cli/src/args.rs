@@ -82,9 +82,9 @@ pub struct HdrMergeArgs {
     /// Accept pixels clipped in every photo without the warning.
     #[arg(long)]
     pub allow_clipped: bool,
-    /// EXR sample type of the output; float, since a sun can exceed half's 65504.
-    #[arg(long, value_enum, default_value = "float")]
-    pub pixel_type: PixelTypeArg,
+    /// EXR sample type of the output; float, since a sun can exceed half's 65504. Default float.
+    #[arg(long, value_enum)]
+    pub pixel_type: Option<PixelTypeArg>,
     /// Input image rules.
     #[command(flatten)]
     pub images: ImageInput,
@@ -147,9 +147,9 @@ pub struct MergeBallsArgs {
     /// The probe: .exr, .hdr, .pfm.
     #[arg(short = 'o', long = "output")]
     pub output: PathBuf,
-    /// EXR sample type of the output.
-    #[arg(long, value_enum, default_value = "float")]
-    pub pixel_type: PixelTypeArg,
+    /// EXR sample type of the output. Default float.
+    #[arg(long, value_enum)]
+    pub pixel_type: Option<PixelTypeArg>,
     /// Input image rules.
     #[command(flatten)]
     pub images: ImageInput,
@@ -250,9 +250,10 @@ impl From<TonemapArg> for relume_probe::color::Tonemap {
 }
 
 /// EXR sample types.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
 pub enum PixelTypeArg {
     /// 32-bit float.
+    #[default]
     Float,
     /// 16-bit half.
     Half,
@@ -432,12 +433,25 @@ pub struct BouncesOption {
 #[command(next_help_heading = "Preview")]
 pub struct Preview {
     /// Preview exposure in stops, or auto: the image's log-average luminance at middle grey
-    /// (PNG output only; the report gives the exposure chosen).
-    #[arg(long, value_name = "EV|auto", default_value = "auto", value_parser = values::exposure, allow_negative_numbers = true)]
-    pub exposure: values::Exposure,
-    /// Preview tone curve (PNG output only).
-    #[arg(long, value_enum, default_value_t)]
-    pub tonemap: TonemapArg,
+    /// (PNG output only; the report gives the exposure chosen). Default auto.
+    #[arg(long, value_name = "EV|auto", value_parser = values::exposure, allow_negative_numbers = true)]
+    pub exposure: Option<values::Exposure>,
+    /// Preview tone curve (PNG output only). Default aces.
+    #[arg(long, value_enum)]
+    pub tonemap: Option<TonemapArg>,
+}
+
+impl Preview {
+    /// `--exposure`, or auto. Optional as typed, so that one typed for a run that writes no
+    /// PNG can be named.
+    pub fn exposure(&self) -> values::Exposure {
+        self.exposure.unwrap_or(values::Exposure::Auto)
+    }
+
+    /// `--tonemap`, or ACES.
+    pub fn tonemap(&self) -> TonemapArg {
+        self.tonemap.unwrap_or_default()
+    }
 }
 
 /// `relume probe info`
@@ -480,9 +494,9 @@ pub struct ConvertArgs {
     /// Lat-long orientation preset of the output.
     #[arg(long, value_enum, default_value_t)]
     pub to_convention: ConventionArg,
-    /// EXR sample type of the output; float, since a sun can exceed half's 65504.
-    #[arg(long, value_enum, default_value = "float")]
-    pub pixel_type: PixelTypeArg,
+    /// EXR sample type of the output; float, since a sun can exceed half's 65504. Default float.
+    #[arg(long, value_enum)]
+    pub pixel_type: Option<PixelTypeArg>,
     /// How the PNG preview looks.
     #[command(flatten)]
     pub preview: Preview,
@@ -723,9 +737,9 @@ pub struct PrefilterArgs {
     /// Size of the irradiance map: N or WxH (default 128x64 for lat-long, 64 for the others).
     #[arg(long, value_parser = values::size, help_heading = "Outputs")]
     pub size: Option<Size>,
-    /// EXR sample type of the irradiance map.
-    #[arg(long, value_enum, default_value = "float", help_heading = "Outputs")]
-    pub pixel_type: PixelTypeArg,
+    /// EXR sample type of the irradiance map. Default float.
+    #[arg(long, value_enum, help_heading = "Outputs")]
+    pub pixel_type: Option<PixelTypeArg>,
     /// Write the radiance SH coefficients of --order as JSON.
     #[arg(long, value_name = "FILE", help_heading = "Outputs")]
     pub sh_json: Option<PathBuf>,
@@ -960,8 +974,9 @@ pub struct DelightArgs {
     pub output: PathBuf,
     /// EXR sample type of the albedo and confidence maps. Half's steps (at most 0.05% of the
     /// value) are far finer than the solve's accuracy, and it writes twice as fast as float.
-    #[arg(long, value_enum, default_value = "half", help_heading = "Outputs")]
-    pub pixel_type: PixelTypeArg,
+    /// Default half.
+    #[arg(long, value_enum, help_heading = "Outputs")]
+    pub pixel_type: Option<PixelTypeArg>,
     /// Also write an sRGB PNG of the albedo.
     #[arg(long, value_name = "FILE", help_heading = "Outputs")]
     pub png: Option<PathBuf>,
@@ -1025,9 +1040,9 @@ pub struct RelightArgs {
     /// writes it.
     #[arg(short = 'o', long = "output", help_heading = "Outputs")]
     pub output: PathBuf,
-    /// EXR sample type of the relit texture.
-    #[arg(long, value_enum, default_value = "float", help_heading = "Outputs")]
-    pub pixel_type: PixelTypeArg,
+    /// EXR sample type of the relit texture. Default float.
+    #[arg(long, value_enum, help_heading = "Outputs")]
+    pub pixel_type: Option<PixelTypeArg>,
     /// Also write a tone-mapped sRGB PNG preview.
     #[arg(long, value_name = "FILE", help_heading = "Outputs")]
     pub png: Option<PathBuf>,
@@ -1119,9 +1134,9 @@ pub struct RenderArgs {
     /// Also the linear view, for comparisons: .exr.
     #[arg(long, value_name = "FILE", help_heading = "Outputs")]
     pub exr: Option<PathBuf>,
-    /// EXR sample type of --exr.
-    #[arg(long, value_enum, default_value = "float", help_heading = "Outputs")]
-    pub pixel_type: PixelTypeArg,
+    /// EXR sample type of --exr. Default float.
+    #[arg(long, value_enum, help_heading = "Outputs")]
+    pub pixel_type: Option<PixelTypeArg>,
     /// Also N frames orbiting the up axis through the target, as NAME_000.png … and NAME.gif.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..=3600), help_heading = "Outputs")]
     pub turntable: Option<u16>,

@@ -399,3 +399,38 @@ fn file_like(path: &Path) -> Option<String> {
     matches!(ext.as_str(), "exr" | "hdr" | "pfm" | "png" | "jpg" | "jpeg" | "json" | "obj" | "gltf" | "glb")
         .then_some(ext)
 }
+
+/// Warnings for output flags typed for a run whose image outputs, `images`, include no file
+/// they shape: a preview's exposure and tone curve shape PNG files, the sample type EXR files.
+/// A typed flag was meant to change something; in silence it changed nothing.
+pub fn unused_output_flags(
+    images: &[&Path],
+    preview: Option<&crate::args::Preview>,
+    pixel_type: Option<crate::args::PixelTypeArg>,
+) -> Vec<String> {
+    let writes = |format: io::Format| images.iter().any(|p| io::Format::from_extension(p) == Some(format));
+    let named: Vec<String> = images.iter().map(|p| p.display().to_string()).collect();
+    let written = if named.is_empty() { "no image".to_string() } else { named.join(", ") };
+    let mut warnings = Vec::new();
+    let typed: Vec<&str> = preview
+        .map(|p| [(p.exposure.is_some(), "--exposure"), (p.tonemap.is_some(), "--tonemap")])
+        .into_iter()
+        .flatten()
+        .filter_map(|(typed, flag)| typed.then_some(flag))
+        .collect();
+    if !typed.is_empty() && !writes(io::Format::Png) {
+        let (flags, verb, shapes) = match typed.as_slice() {
+            [one] => (one.to_string(), "is", "it shapes"),
+            _ => (typed.join(" and "), "are", "they shape"),
+        };
+        warnings.push(format!(
+            "{flags} {verb} not used: {shapes} PNG previews only, and this run writes {written}"
+        ));
+    }
+    if pixel_type.is_some() && !writes(io::Format::Exr) {
+        warnings.push(format!(
+            "--pixel-type is not used: it sets an EXR's samples, and this run writes {written}"
+        ));
+    }
+    warnings
+}

@@ -121,7 +121,7 @@ pub fn merge(args: &MergeBallsArgs) -> Result<()> {
     let options = BallsOptions { width, camera_cone: args.camera_cone, refine: f64::from(args.refine_angle) };
     let merged = relume_capture::merge_balls(&a, &b, f64::from(args.angle), &options)?;
     let write = WriteOptions {
-        pixel_type: args.pixel_type.into(),
+        pixel_type: args.pixel_type.unwrap_or_default().into(),
         mapping: Some(relume_probe::Mapping::LatLong),
         ..WriteOptions::default()
     };
@@ -164,7 +164,7 @@ const MEDIAN_WORTH_A_WARNING: f64 = 0.1;
 /// Where and how much the views disagree, and a refined angle that the search's edge stopped.
 fn merge_warnings(args: &MergeBallsArgs, merged: &MergedBalls) -> Vec<String> {
     let d = merged.disagreement;
-    let mut warnings = Vec::new();
+    let mut warnings = crate::outputs::unused_output_flags(&[&args.output], None, args.pixel_type);
     if merged.at_search_edge {
         warnings.push(format!(
             "the refined angle, {:.2}°, lies at the edge of the search ({}° ± {}°, and no closer than twice the camera cone, {}°): the views may agree best beyond it; check --angle, or widen --refine-angle",

@@ -9,6 +9,7 @@ use relume_probe::io::WriteOptions;
 use relume_probe::{HdrImage, color::Tonemap};
 use relume_raster::{Mesh, Positions};
 use serde::Serialize;
+use std::path::{Path, PathBuf};
 
 use crate::args::{DelightArgs, InterreflectionArg, VisibilityArg};
 use crate::inputs::{self, BadPixelPolicy, LoadedProbe, ProbePixels, Texture};
@@ -163,8 +164,11 @@ fn memory_estimate(args: &DelightArgs) -> Result<memory::Estimate> {
 
 /// The albedo, its PNG and the confidence map.
 fn write(args: &DelightArgs, solution: &Solution, outputs: &Outputs) -> Result<()> {
-    let options =
-        WriteOptions { tonemap: Tonemap::Clamp, pixel_type: args.pixel_type.into(), ..Default::default() };
+    let options = WriteOptions {
+        tonemap: Tonemap::Clamp,
+        pixel_type: args.pixel_type.unwrap_or(crate::args::PixelTypeArg::Half).into(),
+        ..Default::default()
+    };
     outputs.write_image(&args.output, &solution.albedo, &options)?;
     if let Some(path) = &args.png {
         outputs.write_image(path, &solution.albedo, &options)?;
@@ -415,6 +419,12 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     let mut warnings = inputs::probe_warnings(&inputs.probe);
     warnings.extend(lighting::unused_settings(&args.method, &[]));
     warnings.extend(clip_unused);
+    let images: Vec<&Path> = [Some(&args.output), args.png.as_ref(), args.confidence.as_ref()]
+        .into_iter()
+        .flatten()
+        .map(PathBuf::as_path)
+        .collect();
+    warnings.extend(crate::outputs::unused_output_flags(&images, None, args.pixel_type));
     warnings.extend(selection.warnings.iter().cloned());
     warnings.extend(raster_warnings);
     warnings.extend(count_warnings(&solution, args.clamp, args.no_fill));

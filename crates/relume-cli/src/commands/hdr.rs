@@ -153,10 +153,14 @@ pub fn merge(args: &HdrMergeArgs) -> Result<()> {
             }
             _ => anyhow::Error::new(e),
         })?;
-    let warnings = merge_warnings(args, &exposures, &merged);
+    let mut warnings = merge_warnings(args, &exposures, &merged);
+    warnings.extend(crate::outputs::unused_output_flags(&[&args.output], None, args.pixel_type));
     show_warnings(&warnings);
     stages.run("write", "writing", || -> Result<()> {
-        let options = WriteOptions { pixel_type: args.pixel_type.into(), ..WriteOptions::default() };
+        let options = WriteOptions {
+            pixel_type: args.pixel_type.unwrap_or_default().into(),
+            ..WriteOptions::default()
+        };
         outputs.write_image(&args.output, &merged.image, &options)?;
         if let Some(path) = &args.save_response {
             outputs.write_json(path, &merged.response)?;

@@ -6,6 +6,7 @@ use relume_prefilter::{ExactIrradiance, Irradiance, Method, auto, bake, sh};
 use relume_probe::io::WriteOptions;
 use relume_probe::{Mapping, Probe};
 use serde::Serialize;
+use std::path::{Path, PathBuf};
 
 use crate::args::PrefilterArgs;
 use crate::inputs::{self, BadPixelPolicy, ProbePixels};
@@ -142,6 +143,8 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
     let sh_json: &[crate::args::Setting] =
         if args.sh_json.is_some() { &[crate::args::Setting::Order] } else { &[] };
     warnings.extend(lighting::unused_settings(&args.method, sh_json));
+    let images: Vec<&Path> = args.output.iter().map(PathBuf::as_path).collect();
+    warnings.extend(crate::outputs::unused_output_flags(&images, Some(&args.preview), args.pixel_type));
     let probe = &input.probe;
     let (selection, ringing, image) = stages.run("prefilter", "prefiltering", || -> Result<_> {
         let validation = fibonacci(VALIDATION);
@@ -152,14 +155,14 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
         Ok((selection, ringing, image))
     })?;
     warnings.extend(selection.warnings.iter().cloned());
-    let exposure = image.as_ref().map(|i| preview::stops(args.preview.exposure, i));
+    let exposure = image.as_ref().map(|i| preview::stops(args.preview.exposure(), i));
     stages.run("write", "writing", || -> Result<()> {
         if let (Some(path), Some(image)) = (&args.output, &image) {
             let options = WriteOptions {
                 mapping: Some(to),
-                pixel_type: args.pixel_type.into(),
+                pixel_type: args.pixel_type.unwrap_or_default().into(),
                 exposure: exposure.unwrap_or(0.0),
-                tonemap: args.preview.tonemap.into(),
+                tonemap: args.preview.tonemap().into(),
             };
             outputs.write_image(path, image, &options)?;
         }

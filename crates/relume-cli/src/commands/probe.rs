@@ -159,7 +159,10 @@ pub fn convert(args: &ConvertArgs) -> Result<()> {
     let outputs = Outputs::plan(&planned, &files)?;
     convert_estimate(args, &files, to)?.check(args.resources.limit())?;
     let input = inputs::probe(&args.input_file, &args.input, &args.images, BadPixelPolicy::Refuse)?;
-    show_warnings(&inputs::probe_warnings(&input));
+    let mut warnings = inputs::probe_warnings(&input);
+    let preview = Some(&args.preview);
+    warnings.extend(crate::outputs::unused_output_flags(&[&args.output], preview, args.pixel_type));
+    show_warnings(&warnings);
     let (w, h) = match args.size {
         Some(s) => s.for_mapping(to).map_err(|e| anyhow::anyhow!("--size {s}: {e}"))?,
         None => input.probe.natural_size(to),
@@ -170,12 +173,12 @@ pub fn convert(args: &ConvertArgs) -> Result<()> {
     let world_from_out = LatLongConvention::from(args.to_convention).rotation();
     let converted = input.probe.resample(to, w, h, world_from_out)?;
     spinner.finish_and_clear();
-    let exposure = preview::stops(args.preview.exposure, converted.image());
+    let exposure = preview::stops(args.preview.exposure(), converted.image());
     let options = WriteOptions {
-        pixel_type: args.pixel_type.into(),
+        pixel_type: args.pixel_type.unwrap_or_default().into(),
         mapping: Some(to),
         exposure,
-        tonemap: args.preview.tonemap.into(),
+        tonemap: args.preview.tonemap().into(),
     };
     if to == Mapping::CubeFaces {
         let faces = io::split_cube_faces(converted.image(), &args.output.display().to_string())?;

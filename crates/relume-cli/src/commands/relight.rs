@@ -5,6 +5,7 @@ use relume_probe::HdrImage;
 use relume_probe::io::WriteOptions;
 use relume_raster::{Mesh, Positions};
 use serde::Serialize;
+use std::path::{Path, PathBuf};
 
 use crate::args::RelightArgs;
 use crate::inputs::{self, BadPixelPolicy, LoadedProbe, ProbePixels};
@@ -87,8 +88,9 @@ fn memory_estimate(args: &RelightArgs) -> Result<memory::Estimate> {
 /// The relit texture and its preview. A PNG output is a preview too, with the preview's
 /// exposure and tone curve: radiance has no 8-bit encoding of its own.
 fn write(args: &RelightArgs, relit: &relume_probe::HdrImage, exposure: f32, outputs: &Outputs) -> Result<()> {
-    let preview = WriteOptions { exposure, tonemap: args.preview.tonemap.into(), ..Default::default() };
-    let linear = WriteOptions { pixel_type: args.pixel_type.into(), ..Default::default() };
+    let preview = WriteOptions { exposure, tonemap: args.preview.tonemap().into(), ..Default::default() };
+    let linear =
+        WriteOptions { pixel_type: args.pixel_type.unwrap_or_default().into(), ..Default::default() };
     outputs.write_image(&args.output, relit, if is_png(&args.output) { &preview } else { &linear })?;
     if let Some(path) = &args.png {
         outputs.write_image(path, relit, &preview)?;
@@ -151,10 +153,13 @@ pub fn run(args: &RelightArgs) -> Result<()> {
         let textures = (&albedo, emission.as_ref());
         visibility::relit((&mesh, &raster), textures, light, (args.bounces.bounces, args.gutter.gutter))
     })?;
-    let exposure = preview::stops(args.preview.exposure, &relit);
+    let exposure = preview::stops(args.preview.exposure(), &relit);
     stages.run("write", "writing", || write(args, &relit, exposure, &outputs))?;
     let mut warnings = inputs::probe_warnings(&probe);
     warnings.extend(crate::lighting::unused_settings(&args.lighting.method, &[]));
+    let images: Vec<&Path> =
+        [Some(&args.output), args.png.as_ref()].into_iter().flatten().map(PathBuf::as_path).collect();
+    warnings.extend(crate::outputs::unused_output_flags(&images, Some(&args.preview), args.pixel_type));
     warnings.extend(selection.warnings.iter().cloned());
     warnings.extend(inputs::raster_warnings(&raster, &args.mesh_input));
     warnings.extend(inputs::mesh_warnings(&mesh, &args.mesh));

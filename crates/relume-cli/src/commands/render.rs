@@ -102,6 +102,8 @@ fn render_warnings(
         warnings.extend(lighting::unused_settings(&args.lighting.method, &[]));
     }
     warnings.extend(selection.iter().flat_map(|s| s.warnings.iter().cloned()));
+    let images: Vec<&Path> = std::iter::once(args.output.as_path()).chain(args.exr.as_deref()).collect();
+    warnings.extend(crate::outputs::unused_output_flags(&images, Some(&args.preview), args.pixel_type));
     warnings.extend(inputs::mesh_warnings(&inputs.mesh, &args.mesh));
     if let (Some(albedo), Some(path)) = (&inputs.albedo, args.albedo()) {
         warnings.extend(inputs::albedo_warnings(albedo, path));
@@ -507,8 +509,8 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         .with_context(|| format!("{}: rendering", args.mesh.display()))?;
     let look = Look {
         options: WriteOptions {
-            exposure: preview::stops(args.preview.exposure, &image),
-            tonemap: args.preview.tonemap.into(),
+            exposure: preview::stops(args.preview.exposure(), &image),
+            tonemap: args.preview.tonemap().into(),
             ..Default::default()
         },
         panel: (image.width() > w).then_some(w),
@@ -517,7 +519,8 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     stages.run("write", "writing", || -> Result<()> {
         outputs.write_image(&args.output, &look.show(&image), &look.options)?;
         if let Some(path) = &args.exr {
-            let options = WriteOptions { pixel_type: args.pixel_type.into(), ..Default::default() };
+            let options =
+                WriteOptions { pixel_type: args.pixel_type.unwrap_or_default().into(), ..Default::default() };
             outputs.write_image(path, &image, &options)?;
         }
         if args.turntable.is_some() {
