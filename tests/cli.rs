@@ -560,6 +560,31 @@ fn prefilter_follows_the_probe_rotation() {
 }
 
 #[test]
+fn probe_info_reads_several_files_and_goes_on_past_one_it_cannot() {
+    let dir = scratch("info-several");
+    let (dim, bright) = (dir.join("dim.exr"), dir.join("bright.pfm"));
+    write(&dim, &HdrImage::filled(64, 32, [0.25; 3]));
+    write(&bright, &HdrImage::filled(32, 16, [4.0; 3]));
+    let missing = dir.join("missing.hdr");
+    let o = relume(&["probe", "info", s(&dim), s(&missing), s(&bright)]);
+    // Each file that reads is reported, in order; the missing one is named, and fails the run.
+    assert!(!o.status.success());
+    let text = String::from_utf8(o.stdout.clone()).unwrap();
+    let files: Vec<&str> = text.lines().filter(|l| l.starts_with("file:")).collect();
+    assert_eq!(files, [format!("file:        {}", s(&dim)), format!("file:        {}", s(&bright))]);
+    assert!(text.contains("mean:        2.500000e-1") && text.contains("mean:        4.000000e0"), "{text}");
+    assert!(stderr(&o).contains("missing.hdr: No such file"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("1 of 3 files could not be read"), "{}", stderr(&o));
+    // JSON: an array, each entry the object one file alone gives, or its error.
+    let o = relume(&["probe", "info", s(&dim), s(&missing), s(&bright), "--json"]);
+    let all: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(all[0], info_json(&dim, &[]));
+    assert_eq!(all[2], info_json(&bright, &[]));
+    assert!(all[1]["error"].as_str().unwrap().contains("No such file"), "{}", all[1]);
+    assert_eq!(all.as_array().unwrap().len(), 3);
+}
+
+#[test]
 fn a_method_setting_typed_but_not_read_is_named() {
     let dir = scratch("unused-settings");
     let src = dir.join("p.exr");

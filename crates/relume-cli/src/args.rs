@@ -457,15 +457,16 @@ impl Preview {
 /// `relume probe info`
 #[derive(Args, Debug)]
 pub struct InfoArgs {
-    /// The probe file (for cube-faces, a path holding `{face}`).
-    pub file: PathBuf,
-    /// How to read it.
+    /// The probe files (for cube-faces, a path holding `{face}`), each read as the flags say.
+    #[arg(value_name = "FILE", required = true, num_args = 1..)]
+    pub files: Vec<PathBuf>,
+    /// How to read them.
     #[command(flatten)]
     pub input: ProbeInput,
     /// Input image rules.
     #[command(flatten)]
     pub images: ImageInput,
-    /// Print one JSON object instead of text.
+    /// Print JSON instead of text: one object for one file, an array for several.
     #[arg(long)]
     pub json: bool,
 }

@@ -48,11 +48,11 @@ struct InfoReport {
     warnings: Vec<String>,
 }
 
-fn info_report(args: &InfoArgs, input: &LoadedProbe, warnings: Vec<String>) -> InfoReport {
+fn info_report(file: &Path, input: &LoadedProbe, warnings: Vec<String>) -> InfoReport {
     let probe = &input.probe;
     let stats = probe.stats();
     InfoReport {
-        file: args.file.display().to_string(),
+        file: file.display().to_string(),
         format: input.format.name(),
         mapping: probe.mapping().name(),
         width: probe.image().width(),
@@ -81,17 +81,49 @@ fn info_report(args: &InfoArgs, input: &LoadedProbe, warnings: Vec<String>) -> I
     }
 }
 
-/// `relume probe info`
+/// One file's entry in the JSON of several: its report, or why it could not be read.
+#[derive(Serialize)]
+#[serde(untagged)]
+enum InfoEntry {
+    Read(Box<InfoReport>),
+    Failed { file: String, error: String },
+}
+
+/// `relume probe info`: each file in turn. With several, one that cannot be read is said and
+/// the rest are still read, as `file *` would; the run then fails, naming how many.
 pub fn info(args: &InfoArgs) -> Result<()> {
-    // Counting bad pixels is part of the report, so keep them rather than fail.
-    let input = inputs::probe(&args.file, &args.input, &args.images, BadPixelPolicy::Keep)?;
+    if let [file] = args.files.as_slice() {
+        let r = read_info(args, file)?;
+        return Ok(print(&if args.json { serde_json::to_string_pretty(&r)? } else { info_text(&r) })?);
+    }
+    let (mut entries, mut failed) = (Vec::new(), 0);
+    for (k, file) in args.files.iter().enumerate() {
+        match read_info(args, file) {
+            Ok(r) if args.json => entries.push(InfoEntry::Read(Box::new(r))),
+            Ok(r) => print(&format!("{}{}", if k == 0 { "" } else { "\n" }, info_text(&r)))?,
+            Err(e) => {
+                say!("relume: error: {e:#}");
+                failed += 1;
+                entries.push(InfoEntry::Failed { file: file.display().to_string(), error: format!("{e:#}") });
+            }
+        }
+    }
+    if args.json {
+        print(&serde_json::to_string_pretty(&entries)?)?;
+    }
+    if failed > 0 {
+        anyhow::bail!("{failed} of {} files could not be read", args.files.len());
+    }
+    Ok(())
+}
+
+/// One file's report; its warnings go to stderr as it is read. Bad pixels are counted, not
+/// refused: counting them is part of the report.
+fn read_info(args: &InfoArgs, file: &Path) -> Result<InfoReport> {
+    let input = inputs::probe(file, &args.input, &args.images, BadPixelPolicy::Keep)?;
     let warnings = inputs::probe_warnings(&input);
     show_warnings(&warnings);
-    let r = info_report(args, &input, warnings);
-    if args.json {
-        return Ok(print(&serde_json::to_string_pretty(&r)?)?);
-    }
-    Ok(print(&info_text(&r))?)
+    Ok(info_report(file, &input, warnings))
 }
 
 /// `probe info`'s lines for a reader.
