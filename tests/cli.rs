@@ -198,6 +198,32 @@ fn yaw_and_conventions_rotate_the_probe() {
         (bx as i64 - x as i64).abs() <= 1 && (by as i64 - y as i64).abs() <= 1,
         "({bx},{by}) vs ({x},{y})"
     );
+    // It reads back as written, in Blender's convention: its light is still at +X. Read in
+    // OpenEXR's, its centre was +Z, in silence.
+    let d = vec3(&info_json(&out, &[])["brightest_direction"]);
+    assert!(d[0] > 0.99, "read back, the light stays at +X: {d:?}");
+    let o = relume(&["probe", "info", s(&out), "--convention", "openexr", "--json"]);
+    let d = vec3(&serde_json::from_slice::<Value>(&o.stdout).unwrap()["brightest_direction"]);
+    assert!(d[2] > 0.99, "read as typed, in OpenEXR's: {d:?}");
+    assert!(stderr(&o).contains("though relume wrote it in the blender convention"), "{}", stderr(&o));
+    // A .hdr records nothing, and says so.
+    let hdr = dir.join("blender.hdr");
+    let o = relume(&[
+        "probe",
+        "convert",
+        s(&out),
+        "-o",
+        s(&hdr),
+        "--to",
+        "latlong",
+        "--to-convention",
+        "blender",
+    ]);
+    assert!(
+        stderr(&o).contains(
+            "records no convention, so relume reads it back in openexr's unless --convention blender"
+        )
+    );
 }
 
 #[test]

@@ -276,9 +276,10 @@ pub struct ProbeInput {
     /// cube-faces for a path that holds `{face}`.
     #[arg(long = "mapping", alias = "from", value_enum)]
     pub mapping: Option<MappingArg>,
-    /// Lat-long orientation preset of the input.
-    #[arg(long, value_enum, default_value_t)]
-    pub convention: ConventionArg,
+    /// Lat-long orientation preset of the input. Default: the one relume recorded in the EXR
+    /// (`probe convert --to-convention`), else openexr.
+    #[arg(long, value_enum)]
+    pub convention: Option<ConventionArg>,
     /// Rotate the probe about +Y by this many degrees (right-hand rule: 90 takes +Z to +X).
     #[arg(long, value_name = "DEG", default_value_t = 0.0, value_parser = values::finite, allow_negative_numbers = true)]
     pub yaw: f32,
@@ -492,7 +493,8 @@ pub struct ConvertArgs {
     /// input's angular resolution.
     #[arg(long, value_parser = values::size)]
     pub size: Option<Size>,
-    /// Lat-long orientation preset of the output.
+    /// Lat-long orientation preset of the output, recorded in an .exr so that it reads back
+    /// as written.
     #[arg(long, value_enum, default_value_t)]
     pub to_convention: ConventionArg,
     /// EXR sample type of the output; float, since a sun can exceed half's 65504. Default float.

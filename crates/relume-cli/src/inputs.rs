@@ -127,8 +127,10 @@ pub fn probe(
             );
         }
     }
-    let Loaded { image, format, chromaticities, mut warnings, .. } = loaded;
-    let mut probe = Probe::new(image, mapping, probe_rotation(args)).map_err(|e| e.about(file.display()))?;
+    let Loaded { image, format, chromaticities, mut warnings, convention, .. } = loaded;
+    let convention = read_convention(args, convention, &mut warnings);
+    let rotation = probe_rotation(args, convention);
+    let mut probe = Probe::new(image, mapping, rotation).map_err(|e| e.about(file.display()))?;
     let mut pixels = negative_light(&probe, &bad, args.negatives);
     pixels.sanitized_channels = sanitized_channels;
     if policy == BadPixelPolicy::Refuse {
@@ -202,10 +204,30 @@ fn apply_negatives(
     Ok(probe)
 }
 
+/// The convention a probe is read in: `--convention`, else the one its file records, else
+/// OpenEXR's. A typed one that the file contradicts is read as typed, and said.
+fn read_convention(
+    args: &ProbeInput,
+    recorded: Option<LatLongConvention>,
+    warnings: &mut Vec<String>,
+) -> LatLongConvention {
+    let typed = args.convention.map(LatLongConvention::from);
+    if let (Some(t), Some(r)) = (typed, recorded)
+        && t != r
+    {
+        warnings.push(format!(
+            "read in the {} convention, as --convention says, though relume wrote it in the {} convention (its relumeConvention attribute)",
+            t.name(),
+            r.name()
+        ));
+    }
+    typed.or(recorded).unwrap_or_default()
+}
+
 /// The rotation from the probe's file to the world: its lat-long convention, then `--yaw`,
 /// then `--probe-rotate`.
-fn probe_rotation(args: &ProbeInput) -> Rotation {
-    let rotation = Rotation::yaw_degrees(args.yaw).after(LatLongConvention::from(args.convention).rotation());
+fn probe_rotation(args: &ProbeInput, convention: LatLongConvention) -> Rotation {
+    let rotation = Rotation::yaw_degrees(args.yaw).after(convention.rotation());
     match args.probe_rotate {
         Some(r) => Rotation::euler_xyz_degrees(r.x, r.y, r.z).after(rotation),
         None => rotation,

@@ -154,7 +154,8 @@ fn exr_4096_encode_half_relume(b: divan::Bencher) {
     let image = big_image();
     b.bench(|| {
         let mut out = std::io::Cursor::new(Vec::new());
-        io::exr::encode(divan::black_box(&image), None, io::PixelType::F16, &mut out).unwrap();
+        io::exr::encode(divan::black_box(&image), (None, Default::default()), io::PixelType::F16, &mut out)
+            .unwrap();
         out
     });
 }

@@ -21,6 +21,22 @@ pub enum LatLongConvention {
 }
 
 impl LatLongConvention {
+    /// Its name, as the CLI's `--convention` and relume's EXR attribute write it.
+    pub fn name(self) -> &'static str {
+        match self {
+            LatLongConvention::OpenExr => "openexr",
+            LatLongConvention::Blender => "blender",
+            LatLongConvention::ThreeJs => "threejs",
+        }
+    }
+
+    /// The convention [`LatLongConvention::name`] names.
+    pub fn from_name(name: &str) -> Option<LatLongConvention> {
+        [LatLongConvention::OpenExr, LatLongConvention::Blender, LatLongConvention::ThreeJs]
+            .into_iter()
+            .find(|c| c.name() == name)
+    }
+
     /// The rotation from this convention's map frame to relume's world frame.
     pub fn rotation(self) -> Rotation {
         match self {

@@ -259,6 +259,31 @@ fn every_single_image_mapping_reads_back_from_exr_as_written() {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
+/// A map's convention other than OpenEXR's is a text attribute the exr crate reads, and reads
+/// back; OpenEXR's writes none, as the files of the crate's own writer have none.
+#[test]
+fn a_convention_other_than_openexr_s_reads_back_as_written() {
+    use exr::meta::attribute::{AttributeValue, Text};
+    use relume_probe::LatLongConvention;
+    let dir = temp_dir("exr-conventions");
+    for convention in [LatLongConvention::OpenExr, LatLongConvention::Blender, LatLongConvention::ThreeJs] {
+        let path = dir.join(format!("{}.exr", convention.name()));
+        let options = WriteOptions { mapping: Some(Mapping::LatLong), convention, ..WriteOptions::default() };
+        io::write_image(&path, &HdrImage::filled(16, 8, [1.0; 3]), &options).unwrap();
+        let meta = exr::meta::MetaData::read_from_file(&path, false).unwrap();
+        let recorded = meta.headers[0].own_attributes.other.get(&Text::from("relumeConvention"));
+        let read = io::read_image(&path, &ReadOptions::default()).unwrap().convention;
+        match convention {
+            LatLongConvention::OpenExr => assert!(recorded.is_none() && read.is_none()),
+            _ => {
+                assert_eq!(recorded, Some(&AttributeValue::Text(Text::from(convention.name()))));
+                assert_eq!(read, Some(convention));
+            }
+        }
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
 /// The file exr's own writer makes of `image` with relume's header: ZIP16 scanlines, the
 /// `envmap` attribute, relume as the software.
 fn exr_crate_file(image: &HdrImage, pixel_type: PixelType, envmap: bool) -> Vec<u8> {

@@ -163,6 +163,7 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
                 pixel_type: args.pixel_type.unwrap_or_default().into(),
                 exposure: exposure.unwrap_or(0.0),
                 tonemap: args.preview.tonemap().into(),
+                ..WriteOptions::default()
             };
             outputs.write_image(path, image, &options)?;
         }

@@ -192,6 +192,17 @@ pub fn convert(args: &ConvertArgs) -> Result<()> {
     convert_estimate(args, &files, to)?.check(args.resources.limit())?;
     let input = inputs::probe(&args.input_file, &args.input, &args.images, BadPixelPolicy::Refuse)?;
     let mut warnings = inputs::probe_warnings(&input);
+    let convention = LatLongConvention::from(args.to_convention);
+    if convention != LatLongConvention::OpenExr
+        && io::Format::from_extension(&args.output) != Some(io::Format::Exr)
+    {
+        // Only an EXR carries the attribute that reads it back as written.
+        warnings.push(format!(
+            "{}: its format records no convention, so relume reads it back in openexr's unless --convention {} is given (an .exr records it)",
+            args.output.display(),
+            convention.name()
+        ));
+    }
     let preview = Some(&args.preview);
     warnings.extend(crate::outputs::unused_output_flags(&[&args.output], preview, args.pixel_type));
     show_warnings(&warnings);
@@ -202,13 +213,14 @@ pub fn convert(args: &ConvertArgs) -> Result<()> {
     let spinner = indicatif::ProgressBar::new_spinner();
     spinner.set_message(format!("resampling to {} {w}x{h}", to.name()));
     spinner.enable_steady_tick(std::time::Duration::from_millis(100));
-    let world_from_out = LatLongConvention::from(args.to_convention).rotation();
+    let world_from_out = convention.rotation();
     let converted = input.probe.resample(to, w, h, world_from_out)?;
     spinner.finish_and_clear();
     let exposure = preview::stops(args.preview.exposure(), converted.image());
     let options = WriteOptions {
         pixel_type: args.pixel_type.unwrap_or_default().into(),
         mapping: Some(to),
+        convention,
         exposure,
         tonemap: args.preview.tonemap().into(),
     };

@@ -8,6 +8,7 @@ use crate::color::Chromaticities;
 use crate::error::{Error, ErrorKind, Result};
 use crate::image::HdrImage;
 use crate::mapping::Mapping;
+use crate::probe::LatLongConvention;
 use exr::meta::attribute::IntegerBounds;
 
 /// What an EXR header says beyond its pixels, and what reading it noticed.
@@ -17,6 +18,8 @@ pub struct ExrInfo {
     pub envmap: Option<Mapping>,
     /// The `chromaticities` attribute.
     pub chromaticities: Option<Chromaticities>,
+    /// The lat-long convention relume wrote the map in, where not OpenEXR's.
+    pub convention: Option<LatLongConvention>,
     /// The layer read, where the file has named layers or parts.
     pub layer: Option<String>,
     /// Facts worth showing: a data window padded or cropped, a layer chosen among several.
@@ -298,6 +301,10 @@ fn place_in_display_window(
 /// an angular map, a cube cross or row), so that relume's own files read back as written.
 const MAPPING_ATTRIBUTE: &str = "relumeMapping";
 
+/// The attribute that names a map's convention where it is not OpenEXR's (the `envmap`
+/// attribute's), so that a map written in Blender's reads back in Blender's.
+const CONVENTION_ATTRIBUTE: &str = "relumeConvention";
+
 fn info_of(image: &ImageAttributes, layer: &LayerAttributes) -> ExrInfo {
     let named = || match layer.other.get(&Text::from(MAPPING_ATTRIBUTE)) {
         Some(AttributeValue::Text(t)) => Mapping::from_name(&t.to_string()),
@@ -314,7 +321,11 @@ fn info_of(image: &ImageAttributes, layer: &LayerAttributes) -> ExrInfo {
         let p = |v: Vec2<f32>| [v.x() as f64, v.y() as f64];
         Chromaticities { red: p(c.red), green: p(c.green), blue: p(c.blue), white: p(c.white) }
     });
-    ExrInfo { envmap, chromaticities, ..ExrInfo::default() }
+    let convention = match layer.other.get(&Text::from(CONVENTION_ATTRIBUTE)) {
+        Some(AttributeValue::Text(t)) => LatLongConvention::from_name(&t.to_string()),
+        _ => None,
+    };
+    ExrInfo { envmap, chromaticities, convention, ..ExrInfo::default() }
 }
 
 pub use super::PixelType;
@@ -327,7 +338,7 @@ pub use super::PixelType;
 /// kept a half-float write from gaining anything from a second thread.
 pub fn encode(
     image: &HdrImage,
-    mapping: Option<Mapping>,
+    (mapping, convention): (Option<Mapping>, LatLongConvention),
     pixel_type: PixelType,
     out: impl Write + Seek,
 ) -> Result<(), String> {
@@ -343,6 +354,11 @@ pub fn encode(
     };
     if let Some(m) = mapping.filter(|_| environment_map.is_none()) {
         attributes.other.insert(Text::from(MAPPING_ATTRIBUTE), AttributeValue::Text(Text::from(m.name())));
+    }
+    // The convention turns the whole map, whatever its layout, as reading it turns it back.
+    if mapping.is_some() && convention != LatLongConvention::OpenExr {
+        let name = AttributeValue::Text(Text::from(convention.name()));
+        attributes.other.insert(Text::from(CONVENTION_ATTRIBUTE), name);
     }
     let encoding = Encoding {
         compression: Compression::ZIP16,

@@ -22,6 +22,7 @@ use crate::color::{Chromaticities, Tonemap};
 use crate::error::{Error, Result};
 use crate::image::HdrImage;
 use crate::mapping::Mapping;
+use crate::probe::LatLongConvention;
 
 /// The sample type an EXR is written with.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -143,6 +144,9 @@ pub struct Loaded {
     pub format: Format,
     /// The mapping the file's metadata names (the EXR `envmap` attribute).
     pub envmap: Option<Mapping>,
+    /// The lat-long convention the file's metadata names, where relume wrote one other than
+    /// OpenEXR's (the EXR `relumeConvention` attribute).
+    pub convention: Option<LatLongConvention>,
     /// The primaries the file declares, if any.
     pub chromaticities: Option<Chromaticities>,
     /// Things a user should know, such as clipped LDR pixels; the caller decides how to show them.
@@ -162,6 +166,7 @@ pub fn read_image(path: &Path, options: &ReadOptions) -> Result<Loaded> {
             image: image?,
             format,
             envmap: None,
+            convention: None,
             chromaticities: None,
             warnings: Vec::new(),
         });
@@ -340,7 +345,7 @@ pub fn decode_image(bytes: &[u8], what: &str, options: &ReadOptions) -> Result<L
     let format = Format::sniff(bytes)
         .ok_or_else(|| Error::invalid(what, "unknown image format (not .hdr, .exr, .pfm, PNG or JPEG)"))?;
     let mut warnings = Vec::new();
-    let mut envmap = None;
+    let (mut envmap, mut convention) = (None, None);
     let mut chromaticities = None;
     let image = match format {
         Format::Hdr => {
@@ -350,13 +355,14 @@ pub fn decode_image(bytes: &[u8], what: &str, options: &ReadOptions) -> Result<L
         }
         Format::Pfm => decode_pfm(bytes, what, options)?,
         Format::Exr => {
-            let (image, map, chroma) = decode_exr(bytes, what, options, &mut warnings)?;
-            (envmap, chromaticities) = (map, chroma);
-            image
+            let decoded = decode_exr(bytes, what, options, &mut warnings)?;
+            (envmap, convention, chromaticities) =
+                (decoded.envmap, decoded.convention, decoded.chromaticities);
+            decoded.image
         }
         Format::Png | Format::Jpeg => decode_ldr(bytes, what, options, &mut warnings)?,
     };
-    Ok(Loaded { image, format, envmap, chromaticities, warnings })
+    Ok(Loaded { image, format, envmap, convention, chromaticities, warnings })
 }
 
 /// The six file paths of a `cube-faces` pattern: `{face}` replaced by `px nx py ny pz nz`.
@@ -511,8 +517,16 @@ fn decode_pfm(_: &[u8], what: &str, _: &ReadOptions) -> Result<HdrImage> {
     Err(without(what, "pfm"))
 }
 
-/// An EXR image, its `envmap` mapping and its primaries.
-type ExrDecoded = (HdrImage, Option<Mapping>, Option<Chromaticities>);
+/// An EXR image and what its header says of it.
+struct ExrDecoded {
+    image: HdrImage,
+    /// Its `envmap` mapping.
+    envmap: Option<Mapping>,
+    /// Its lat-long convention, where relume wrote one.
+    convention: Option<LatLongConvention>,
+    /// Its primaries, where not Rec. 709's.
+    chromaticities: Option<Chromaticities>,
+}
 
 #[cfg(feature = "exr")]
 fn decode_exr(
@@ -527,7 +541,7 @@ fn decode_exr(
     if let Some(c) = primaries {
         apply_primaries(&mut image, c, options.chromaticities, what, warnings)?;
     }
-    Ok((image, info.envmap, primaries))
+    Ok(ExrDecoded { image, envmap: info.envmap, convention: info.convention, chromaticities: primaries })
 }
 
 #[cfg(not(feature = "exr"))]
@@ -567,6 +581,9 @@ pub struct WriteOptions {
     pub pixel_type: PixelType,
     /// Mapping recorded in EXR metadata.
     pub mapping: Option<Mapping>,
+    /// The map's convention (the rotation its file frame has from the world's), recorded in EXR
+    /// metadata where not OpenEXR's.
+    pub convention: LatLongConvention,
     /// Exposure in stops, for PNG/JPEG previews only.
     pub exposure: f32,
     /// Tone curve, for PNG/JPEG previews only.
@@ -575,7 +592,13 @@ pub struct WriteOptions {
 
 impl Default for WriteOptions {
     fn default() -> Self {
-        WriteOptions { pixel_type: PixelType::F32, mapping: None, exposure: 0.0, tonemap: Tonemap::Aces }
+        WriteOptions {
+            pixel_type: PixelType::F32,
+            mapping: None,
+            convention: LatLongConvention::OpenExr,
+            exposure: 0.0,
+            tonemap: Tonemap::Aces,
+        }
     }
 }
 
@@ -665,7 +688,7 @@ fn encode(
         #[cfg(feature = "pfm")]
         Format::Pfm => pfm::encode(image, out).map_err(|e| e.to_string()),
         #[cfg(feature = "exr")]
-        Format::Exr => exr::encode(image, options.mapping, options.pixel_type, out),
+        Format::Exr => exr::encode(image, (options.mapping, options.convention), options.pixel_type, out),
         #[cfg(feature = "ldr")]
         Format::Png => ldr::encode_png(&preview(image, options.exposure, options.tonemap), out),
         _ => Err(format!("{} output is not built in", format.name())),
