@@ -106,6 +106,23 @@ fn run_example(
     Ok(String::from_utf8_lossy(&out.stdout).into_owned())
 }
 
+/// As [`cargo_output`], failing on any warning too: clippy's `-D warnings` sees only the
+/// default features, and code that only some feature sets use warns in the others.
+fn cargo_without_warnings(args: &[&str]) -> Result<String> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let out = Command::new(&cargo)
+        .args(args)
+        .current_dir(root)
+        .output()
+        .with_context(|| format!("running {cargo}"))?;
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    if !out.status.success() || stderr.contains("warning") {
+        bail!("cargo {} failed or warned:\n{stderr}", args.join(" "));
+    }
+    Ok(String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
 fn cargo_output(args: &[&str]) -> Result<String> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
@@ -142,7 +159,7 @@ pub fn run() -> Result<()> {
     for (what, args) in feature_sets() {
         bar.set_message(what);
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
-        timed(&args, cargo_output)?;
+        timed(&args, cargo_without_warnings)?;
         bar.inc(1);
     }
     bar.set_message("examples");

@@ -253,8 +253,10 @@ pub fn decode_dimensions(bytes: &[u8], what: &str) -> Result<(Format, u64, u64)>
     sized(&bytes[..bytes.len().min(HEADER_PREFIX)], Whole::Bytes(bytes), what)
 }
 
-/// Where a header that has no fixed size is read in full: a file, or bytes in memory.
+/// Where a header that has no fixed size is read in full: a file, or bytes in memory. Only
+/// EXR and LDR headers read it.
 #[derive(Clone, Copy)]
+#[cfg_attr(not(any(feature = "exr", feature = "ldr")), allow(dead_code))]
 enum Whole<'a> {
     File(&'a Path),
     Bytes(&'a [u8]),
