@@ -124,15 +124,8 @@ impl Lights {
 fn coarse(probe: &Probe) -> Result<PixelSource, Error> {
     let pixels = probe.image().width() * probe.image().height();
     let mut level = 0u32;
-    while (pixels >> (2 * level)) > REMAINDER_CELLS && level < 12 {
+    while (pixels >> (2 * level)) > REMAINDER_CELLS && level < relume_prefilter::samples::MAX_LEVEL {
         level += 1;
     }
-    loop {
-        match PixelSource::from_probe(probe, level) {
-            Ok(cells) => return Ok(cells),
-            // A cube face that level does not divide: try a finer one.
-            Err(_) if level > 0 => level -= 1,
-            Err(e) => return Err(e),
-        }
-    }
+    PixelSource::from_probe(probe, relume_prefilter::auto::readable_level(probe, level))
 }
