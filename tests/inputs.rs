@@ -264,6 +264,46 @@ fn gltf_triangle(dir: &Path, name: &str, scale: [f32; 3]) -> PathBuf {
 }
 
 #[test]
+fn a_base_colour_texture_transform_moves_the_uvs_as_the_extension_defines() {
+    let dir = scratch("texture-transform");
+    let plain = gltf_triangle(&dir, "tri", [1.0; 3]);
+    let json = std::fs::read_to_string(&plain).unwrap();
+    // The triangle's UVs (0, 1), (1, 1), (0, 0): halved, turned a quarter counter-clockwise
+    // about the origin and moved by (0.5, 0.5), uv' = (0.5, 0.5) + (½v, −½u), they are (1, 0.5),
+    // (1, 0) and (0.5, 0.5): the top-right quadrant's half right of its diagonal.
+    let transform = r#""extensions": {"KHR_texture_transform": {"offset": [0.5, 0.5], "rotation": 1.5707964, "scale": [0.5, 0.5]}}"#;
+    let material = format!(
+        r#""materials": [{{"pbrMetallicRoughness": {{"baseColorTexture": {{"index": 0, {transform}}}}}}}],
+        "textures": [{{"source": 0}}], "images": [{{"uri": "red.png"}}], "extensionsUsed": ["KHR_texture_transform"],"#
+    );
+    let moved = json.replacen(r#""TEXCOORD_0": 1}}"#, r#""TEXCOORD_0": 1}, "material": 0}"#, 1).replacen(
+        r#""buffers""#,
+        &format!(r#"{material} "buffers""#),
+        1,
+    );
+    let gltf = dir.join("moved.gltf");
+    std::fs::write(&gltf, moved).unwrap();
+    let coverage = |mesh: &Path, name: &str| {
+        let out = dir.join(name);
+        let o = relume(&["raster", s(mesh), "--size", "16", "--gutter", "0", "-o", s(&out)]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        (read(&out.join("coverage.png")), stderr(&o))
+    };
+    let (moved, said) = coverage(&gltf, "moved");
+    let (stored, _) = coverage(&plain, "stored");
+    let covered = |c: &HdrImage| -> Vec<(usize, usize)> {
+        (0..16 * 16).map(|i| (i % 16, i / 16)).filter(|&(x, y)| c.get(x, y)[0] > 0.5).collect()
+    };
+    // As stored, half the square; moved, a quarter of that, where x ≥ 8, y < 8 and the texel
+    // centres satisfy u + v ≥ 1.
+    assert!(covered(&stored).len() > 100, "{}", covered(&stored).len());
+    let quadrant = covered(&moved);
+    assert!((20..=40).contains(&quadrant.len()), "{} texels: {quadrant:?}", quadrant.len());
+    assert!(quadrant.iter().all(|&(x, y)| x >= 8 && y < 8 && x + y >= 15), "{quadrant:?}");
+    assert!(said.contains("KHR_texture_transform is applied to the UVs of 1 primitive"), "{said}");
+}
+
+#[test]
 fn a_mirrored_gltf_node_keeps_its_normals_facing_out() {
     let dir = scratch("mirrored");
     for (name, scale) in [("plain", [1.0, 1.0, 1.0]), ("mirrored", [-1.0, 1.0, 1.0])] {

@@ -16,17 +16,23 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     let buffers = gltf::import_buffers(&gltf.document, path.parent(), gltf.blob.clone())
         .map_err(|e| Error::invalid(&what, format!("glTF buffers: {e}")))?;
     let mut mesh = Mesh::default();
-    if gltf.document.extensions_used().any(|e| e == "KHR_texture_transform") {
-        mesh.warnings.push("KHR_texture_transform is used but not applied: UVs are taken as stored".into());
-    }
     let (mut all_normals, mut skipped) = (true, 0);
+    let mut transformed = 0;
     for (prim, world) in picked_primitives(&gltf.document, options, &what)? {
         // Points and lines have no surface to texture: skipped, as an OBJ's are.
         if matches!(prim.mode(), Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip) {
             skipped += 1;
             continue;
         }
-        all_normals &= append_primitive(&mut mesh, &prim, &buffers, world, options, &what)?;
+        let uv_transform = base_color_transform(&prim, options.uv_set);
+        transformed += usize::from(uv_transform.is_some());
+        all_normals &= append_primitive(&mut mesh, (&prim, uv_transform), &buffers, world, options, &what)?;
+    }
+    if transformed > 0 {
+        mesh.warnings.push(format!(
+            "the base colour's KHR_texture_transform is applied to the UVs of {}, as a viewer maps the texture",
+            if transformed == 1 { "1 primitive".to_string() } else { format!("{transformed} primitives") }
+        ));
     }
     if skipped > 0 {
         let primitives =
@@ -227,10 +233,30 @@ fn triangle_list(mode: Mode, indices: Vec<u32>) -> Vec<u32> {
     }
 }
 
-/// Appends one primitive, transformed to the world, to `mesh`; returns whether it had normals.
+/// The base-colour texture's UV set: the texture transform's own where it names one
+/// (KHR_texture_transform's `texCoord` overrides the texture info's).
+fn base_color_set(info: &gltf::texture::Info) -> u32 {
+    info.texture_transform().and_then(|t| t.tex_coord()).unwrap_or(info.tex_coord())
+}
+
+/// The KHR_texture_transform of `prim`'s base-colour texture, where it maps UV set `uv_set`:
+/// uv' = offset + R(rotation) · (scale ⊙ uv), R turning counter-clockwise in UV space
+/// ([[cos, sin], [−sin, cos]], the extension's matrix). `None` for an identity.
+fn base_color_transform(prim: &gltf::Primitive, uv_set: u32) -> Option<glam::Affine2> {
+    let info = prim.material().pbr_metallic_roughness().base_color_texture()?;
+    let t = info.texture_transform().filter(|_| base_color_set(&info) == uv_set)?;
+    let (sin, cos) = t.rotation().sin_cos();
+    let turn = glam::Mat2::from_cols(Vec2::new(cos, -sin), Vec2::new(sin, cos));
+    let matrix = turn * glam::Mat2::from_diagonal(Vec2::from(t.scale()));
+    let affine = glam::Affine2::from_mat2_translation(matrix, Vec2::from(t.offset()));
+    (affine != glam::Affine2::IDENTITY).then_some(affine)
+}
+
+/// Appends one primitive, transformed to the world, its UVs by `uv_transform`, to `mesh`;
+/// returns whether it had normals.
 fn append_primitive(
     mesh: &mut Mesh,
-    prim: &gltf::Primitive,
+    (prim, uv_transform): (&gltf::Primitive, Option<glam::Affine2>),
     buffers: &[gltf::buffer::Data],
     world: Mat4,
     options: &LoadOptions,
@@ -246,7 +272,8 @@ fn append_primitive(
     for i in 0..n {
         mesh.positions.push(world.transform_point3(Vec3::from(a.positions[i])));
         // glTF puts UV (0, 0) at the top-left, as relume does.
-        mesh.uvs.push(Vec2::from(a.uvs[i]));
+        let uv = Vec2::from(a.uvs[i]);
+        mesh.uvs.push(uv_transform.map_or(uv, |t| t.transform_point2(uv)));
         if let Some(ns) = &a.normals {
             mesh.normals.push((normal_matrix * Vec3::from(ns[i])).normalize_or_zero());
         }
@@ -326,12 +353,12 @@ pub fn base_color_image(path: &Path, options: &LoadOptions) -> Result<Option<(Ve
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
     let gltf = parse(&bytes, &what)?;
     let Some(texture) = base_color_info(&gltf.document, options, &what)? else { return Ok(None) };
-    if texture.tex_coord() != options.uv_set {
+    if base_color_set(&texture) != options.uv_set {
         return Err(Error::invalid(
             &what,
             format!(
                 "its base-colour texture is mapped by TEXCOORD_{}, but UV set {} is rasterised",
-                texture.tex_coord(),
+                base_color_set(&texture),
                 options.uv_set
             ),
         ));
