@@ -830,6 +830,41 @@ fn a_saturated_colour_is_clipped_by_default_and_solved_with_clip_level_off() {
 }
 
 #[test]
+fn a_tiff_texture_is_read_as_its_samples_say() {
+    let dir = scratch("tiff-texture");
+    let (mesh, _) = sphere(&dir);
+    let sky = dir.join("sky.pfm");
+    write(&sky, &HdrImage::filled(64, 32, [1.0; 3]));
+    // The same light as a float TIFF, which the image crate writes, and as an EXR.
+    let light = image::Rgb32FImage::from_fn(64, 32, |x, y| {
+        image::Rgb([0.3 + x as f32 / 200.0, 0.5, 0.2 + y as f32 / 100.0])
+    });
+    let tiff = dir.join("capture.tif");
+    image::DynamicImage::from(light.clone()).save(&tiff).unwrap();
+    let exr = dir.join("capture.exr");
+    write(&exr, &HdrImage::new(64, 32, light.pixels().map(|p| p.0).collect()).unwrap());
+    let delight = |radiance: &Path, name: &str| {
+        let out = dir.join(name);
+        let base =
+            ["delight", "--mesh", s(&mesh), "--radiance", s(radiance), "--probe", s(&sky), "-o", s(&out)];
+        let o = relume(&[&base[..], &["--pixel-type", "float", "--visibility", "off"]].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+        (read(&out), stderr(&o))
+    };
+    // It was "unknown image format".
+    let ((from_tiff, said), (from_exr, _)) = (delight(&tiff, "a_tiff.exr"), delight(&exr, "a_exr.exr"));
+    assert_eq!(from_tiff.pixels(), from_exr.pixels());
+    assert!(!said.contains("clipped"), "{said}");
+    // 16 bits are sRGB codes, as a PNG's are.
+    let codes =
+        image::ImageBuffer::from_fn(64, 32, |x, _| image::Rgb([20000u16 + 100 * x as u16, 30000, 40000]));
+    let (tiff16, png16) = (dir.join("codes.tif"), dir.join("codes.png"));
+    image::DynamicImage::ImageRgb16(codes.clone()).save(&tiff16).unwrap();
+    image::DynamicImage::ImageRgb16(codes).save(&png16).unwrap();
+    assert_eq!(delight(&tiff16, "a16_tiff.exr").0.pixels(), delight(&png16, "a16_png.exr").0.pixels());
+}
+
+#[test]
 fn uvs_outside_the_unit_square_wrap_by_default_clip_or_are_refused() {
     let dir = scratch("uv-outside");
     // A quad from u = −0.25 to 0.75: wrapped, it covers the whole texture once.

@@ -925,8 +925,9 @@ pub struct DelightArgs {
     /// How to read the mesh.
     #[command(flatten)]
     pub mesh_input: MeshInput,
-    /// The captured radiance texture: .exr, .hdr or .pfm (linear), .png or .jpg (sRGB), or a
-    /// .glb/.gltf whose embedded base-colour texture is the capture (a photogrammetry export).
+    /// The captured radiance texture: .exr, .hdr, .pfm or float .tif (linear), .png, .jpg or
+    /// 8- and 16-bit .tif (sRGB), or a .glb/.gltf whose embedded base-colour texture is the
+    /// capture (a photogrammetry export).
     #[arg(long, help_heading = "Texture")]
     pub radiance: PathBuf,
     /// Emitted radiance Le to subtract, the texture's size and units.

@@ -396,8 +396,11 @@ impl Drop for Outputs {
 /// The extension of `path` when it is one of the files relume writes or reads.
 fn file_like(path: &Path) -> Option<String> {
     let ext = path.extension()?.to_str()?.to_ascii_lowercase();
-    matches!(ext.as_str(), "exr" | "hdr" | "pfm" | "png" | "jpg" | "jpeg" | "json" | "obj" | "gltf" | "glb")
-        .then_some(ext)
+    matches!(
+        ext.as_str(),
+        "exr" | "hdr" | "pfm" | "png" | "jpg" | "jpeg" | "tif" | "tiff" | "json" | "obj" | "gltf" | "glb"
+    )
+    .then_some(ext)
 }
 
 /// Warnings for output flags typed for a run whose image outputs, `images`, include no file

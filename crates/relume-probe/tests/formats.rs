@@ -363,6 +363,33 @@ fn image_sizes_read_from_bytes_in_memory() {
     }
 }
 
+/// TIFF as the image crate writes it, as texture exports store it: 8- and 16-bit samples are
+/// sRGB codes, decoded as a PNG's are; float samples are linear light, kept as stored, above 1
+/// included, and the file is HDR.
+#[test]
+fn tiff_reads_as_srgb_codes_or_linear_floats() {
+    use relume_probe::color::srgb_to_linear;
+    let encode = |image: image::DynamicImage| {
+        let mut bytes = Cursor::new(Vec::new());
+        image.write_to(&mut bytes, image::ImageFormat::Tiff).unwrap();
+        bytes.into_inner()
+    };
+    let eight = encode(image::RgbImage::from_pixel(4, 2, image::Rgb([128, 64, 255])).into());
+    let sixteen = encode(image::ImageBuffer::from_pixel(4, 2, image::Rgb([32768u16, 0, 65535])).into());
+    let float = encode(image::Rgb32FImage::from_pixel(4, 2, image::Rgb([3.5f32, 0.25, 1e4])).into());
+    let read = |bytes: &[u8]| io::decode_image(bytes, "in memory", &ReadOptions::default()).unwrap();
+    let (e, s, f) = (read(&eight), read(&sixteen), read(&float));
+    let codes = |c: [f32; 3], scale: f32| c.map(|v| srgb_to_linear(v / scale));
+    assert_eq!(e.image.get(3, 1), codes([128.0, 64.0, 255.0], 255.0));
+    assert_eq!(s.image.get(0, 0), codes([32768.0, 0.0, 65535.0], 65535.0));
+    assert_eq!(f.image.get(2, 1), [3.5, 0.25, 1e4]);
+    assert_eq!((e.format, s.format, f.format), (io::Format::Tiff, io::Format::Tiff, io::Format::TiffFloat));
+    assert!(f.format.is_hdr() && !e.format.is_hdr());
+    // Its size is read from the header, and its maximum is clipped light in integers only.
+    assert_eq!(io::decode_dimensions(&float, "in memory").unwrap(), (io::Format::Tiff, 4, 2));
+    assert!(e.warnings.iter().any(|w| w.contains("clipped")) && f.warnings.is_empty());
+}
+
 /// A probe tall enough for several groups of blocks.
 #[test]
 fn a_large_exr_is_what_the_exr_crate_writes() {

@@ -1,4 +1,5 @@
-//! 8- and 16-bit PNG and JPEG through `image`, sRGB-decoded to linear.
+//! 8- and 16-bit PNG, JPEG and TIFF through `image`, sRGB-decoded to linear; float TIFF as
+//! the linear values it holds.
 
 use std::io::Cursor;
 
@@ -14,6 +15,8 @@ pub struct Ldr {
     pub clipped: usize,
     /// The EXIF orientation applied, when it was not the identity.
     pub orientation: Option<image::metadata::Orientation>,
+    /// Whether the samples were floats, read as linear values (a float TIFF).
+    pub linear: bool,
 }
 
 /// Decodes PNG or JPEG bytes, refusing sizes above `max_pixels` before decoding.
@@ -41,8 +44,13 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<Ldr> {
     let mut decoded = image::DynamicImage::from_decoder(decoder).map_err(corrupt)?;
     decoded.apply_orientation(orientation);
     let orientation = (orientation != image::metadata::Orientation::NoTransforms).then_some(orientation);
-    let sixteen = matches!(decoded.color().bytes_per_pixel() / decoded.color().channel_count().max(1), 2..);
     let (w, h) = (decoded.width() as usize, decoded.height() as usize);
+    if matches!(decoded.color(), image::ColorType::Rgb32F | image::ColorType::Rgba32F) {
+        // Floats are light as stored: no transfer curve to undo, and no maximum to clip at.
+        let pixels: Vec<[f32; 3]> = decoded.into_rgb32f().pixels().map(|p| p.0).collect();
+        return Ok(Ldr { image: HdrImage::new(w, h, pixels)?, clipped: 0, orientation, linear: true });
+    }
+    let sixteen = matches!(decoded.color().bytes_per_pixel() / decoded.color().channel_count().max(1), 2..);
     let mut clipped = 0;
     let pixels: Vec<[f32; 3]> = if sixteen {
         let rgb = decoded.into_rgb16();
@@ -62,7 +70,7 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<Ldr> {
             })
             .collect()
     };
-    Ok(Ldr { image: HdrImage::new(w, h, pixels)?, clipped, orientation })
+    Ok(Ldr { image: HdrImage::new(w, h, pixels)?, clipped, orientation, linear: false })
 }
 
 /// What a JPEG cut short is refused with.

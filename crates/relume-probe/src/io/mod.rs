@@ -53,6 +53,11 @@ pub enum Format {
     Png,
     /// JPEG, sRGB-decoded.
     Jpeg,
+    /// TIFF of 8- or 16-bit samples, sRGB-decoded, as a photo or a texture export stores them.
+    Tiff,
+    /// TIFF of 32-bit float samples, linear: what a file's first bytes cannot tell from
+    /// [`Format::Tiff`], so known once it is decoded.
+    TiffFloat,
 }
 
 impl Format {
@@ -64,12 +69,13 @@ impl Format {
             Format::Pfm => "pfm",
             Format::Png => "png",
             Format::Jpeg => "jpeg",
+            Format::Tiff | Format::TiffFloat => "tiff",
         }
     }
 
     /// Whether the format stores linear radiance.
     pub fn is_hdr(self) -> bool {
-        matches!(self, Format::Hdr | Format::Exr | Format::Pfm)
+        matches!(self, Format::Hdr | Format::Exr | Format::Pfm | Format::TiffFloat)
     }
 
     /// The format a file's first bytes announce.
@@ -84,6 +90,8 @@ impl Format {
             Some(Format::Png)
         } else if bytes.starts_with(&[0xff, 0xd8]) {
             Some(Format::Jpeg)
+        } else if bytes.starts_with(b"II*\0") || bytes.starts_with(b"MM\0*") {
+            Some(Format::Tiff)
         } else {
             None
         }
@@ -98,6 +106,7 @@ impl Format {
             "pfm" => Some(Format::Pfm),
             "png" => Some(Format::Png),
             "jpg" | "jpeg" => Some(Format::Jpeg),
+            "tif" | "tiff" => Some(Format::Tiff),
             _ => None,
         }
     }
@@ -267,13 +276,14 @@ fn sized(prefix: &[u8], whole: Whole, what: &str) -> Result<(Format, u64, u64)> 
     if prefix.is_empty() {
         return Err(Error::invalid(what, "empty file"));
     }
-    let format = Format::sniff(prefix)
-        .ok_or_else(|| Error::invalid(what, "unknown image format (not .hdr, .exr, .pfm, PNG or JPEG)"))?;
+    let format = Format::sniff(prefix).ok_or_else(|| {
+        Error::invalid(what, "unknown image format (not .hdr, .exr, .pfm, PNG, JPEG or TIFF)")
+    })?;
     let (w, h) = match format {
         Format::Hdr => hdr_size(prefix, what)?,
         Format::Pfm => pfm_size(prefix, what)?,
         Format::Exr => exr_size(whole, what)?,
-        Format::Png | Format::Jpeg => ldr_size(whole, what)?,
+        Format::Png | Format::Jpeg | Format::Tiff | Format::TiffFloat => ldr_size(whole, what)?,
     };
     Ok((format, w, h))
 }
@@ -344,11 +354,13 @@ pub fn decode_image(bytes: &[u8], what: &str, options: &ReadOptions) -> Result<L
     if bytes.is_empty() {
         return Err(Error::invalid(what, "empty file"));
     }
-    let format = Format::sniff(bytes)
-        .ok_or_else(|| Error::invalid(what, "unknown image format (not .hdr, .exr, .pfm, PNG or JPEG)"))?;
+    let format = Format::sniff(bytes).ok_or_else(|| {
+        Error::invalid(what, "unknown image format (not .hdr, .exr, .pfm, PNG, JPEG or TIFF)")
+    })?;
     let mut warnings = Vec::new();
     let (mut envmap, mut convention) = (None, None);
     let mut chromaticities = None;
+    let mut format = format;
     let image = match format {
         Format::Hdr => {
             let (image, primaries) = decode_hdr(bytes, what, options, &mut warnings)?;
@@ -362,7 +374,13 @@ pub fn decode_image(bytes: &[u8], what: &str, options: &ReadOptions) -> Result<L
                 (decoded.envmap, decoded.convention, decoded.chromaticities);
             decoded.image
         }
-        Format::Png | Format::Jpeg => decode_ldr(bytes, what, options, &mut warnings)?,
+        Format::Png | Format::Jpeg | Format::Tiff | Format::TiffFloat => {
+            let (image, linear) = decode_ldr(bytes, what, options, &mut warnings)?;
+            if linear {
+                format = Format::TiffFloat;
+            }
+            image
+        }
     };
     Ok(Loaded { image, format, envmap, convention, chromaticities, warnings })
 }
@@ -551,13 +569,14 @@ fn decode_exr(_: &[u8], what: &str, _: &ReadOptions, _: &mut Vec<String>) -> Res
     Err(without(what, "exr"))
 }
 
+/// An LDR image, sRGB-decoded, or a float TIFF, linear; and whether it was the latter.
 #[cfg(feature = "ldr")]
 fn decode_ldr(
     bytes: &[u8],
     what: &str,
     options: &ReadOptions,
     warnings: &mut Vec<String>,
-) -> Result<HdrImage> {
+) -> Result<(HdrImage, bool)> {
     let ldr = ldr::decode(bytes, what, options.max_pixels)?;
     if let Some(o) = ldr.orientation {
         warnings.push(format!("turned upright as its EXIF orientation says ({o:?})"));
@@ -568,11 +587,11 @@ fn decode_ldr(
             ldr.clipped
         ));
     }
-    Ok(ldr.image)
+    Ok((ldr.image, ldr.linear))
 }
 
 #[cfg(not(feature = "ldr"))]
-fn decode_ldr(_: &[u8], what: &str, _: &ReadOptions, _: &mut Vec<String>) -> Result<HdrImage> {
+fn decode_ldr(_: &[u8], what: &str, _: &ReadOptions, _: &mut Vec<String>) -> Result<(HdrImage, bool)> {
     Err(without(what, "ldr"))
 }
 
@@ -666,11 +685,16 @@ pub fn output_format(path: &Path) -> Result<Format> {
     if format == Format::Jpeg {
         return Err(Error::invalid(&what, "JPEG output is not offered; write a .png preview"));
     }
+    if matches!(format, Format::Tiff | Format::TiffFloat) {
+        return Err(Error::invalid(&what, "TIFF output is not offered; write an .exr, or a .png preview"));
+    }
     let feature = match format {
         Format::Hdr => cfg!(feature = "hdr").then_some(()).ok_or("hdr"),
         Format::Pfm => cfg!(feature = "pfm").then_some(()).ok_or("pfm"),
         Format::Exr => cfg!(feature = "exr").then_some(()).ok_or("exr"),
-        Format::Png | Format::Jpeg => cfg!(feature = "ldr").then_some(()).ok_or("ldr"),
+        Format::Png | Format::Jpeg | Format::Tiff | Format::TiffFloat => {
+            cfg!(feature = "ldr").then_some(()).ok_or("ldr")
+        }
     };
     feature.map_err(|f| without(&what, f))?;
     Ok(format)
