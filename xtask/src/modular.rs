@@ -106,16 +106,17 @@ fn run_example(
     Ok(String::from_utf8_lossy(&out.stdout).into_owned())
 }
 
+/// Runs cargo on `args` in the workspace.
+fn cargo(args: &[&str]) -> Result<std::process::Output> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    Command::new(&cargo).args(args).current_dir(root).output().with_context(|| format!("running {cargo}"))
+}
+
 /// As [`cargo_output`], failing on any warning too: clippy's `-D warnings` sees only the
 /// default features, and code that only some feature sets use warns in the others.
 fn cargo_without_warnings(args: &[&str]) -> Result<String> {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let out = Command::new(&cargo)
-        .args(args)
-        .current_dir(root)
-        .output()
-        .with_context(|| format!("running {cargo}"))?;
+    let out = cargo(args)?;
     let stderr = String::from_utf8_lossy(&out.stderr);
     if !out.status.success() || stderr.contains("warning") {
         bail!("cargo {} failed or warned:\n{stderr}", args.join(" "));
@@ -123,14 +124,9 @@ fn cargo_without_warnings(args: &[&str]) -> Result<String> {
     Ok(String::from_utf8_lossy(&out.stdout).into_owned())
 }
 
+/// What cargo prints on stdout for `args`, which must succeed.
 fn cargo_output(args: &[&str]) -> Result<String> {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let out = Command::new(&cargo)
-        .args(args)
-        .current_dir(root)
-        .output()
-        .with_context(|| format!("running {cargo}"))?;
+    let out = cargo(args)?;
     if !out.status.success() {
         bail!("cargo {} failed:\n{}", args.join(" "), String::from_utf8_lossy(&out.stderr));
     }

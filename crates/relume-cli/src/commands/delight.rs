@@ -370,13 +370,7 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     estimate.check(args.resources.limit())?;
     let stages = Stages::new(8);
     let inputs = stages.run("load", "loading", || read_inputs(args))?;
-    // A typed --clip-level meant to change which texels are solved; on HDR it changes none.
-    let clip_unused = (args.units.clip_level.is_some() && inputs.texture.hdr).then(|| {
-        format!(
-            "--clip-level is not used: {} is HDR, whose texels have no 8-bit code to clip at",
-            args.radiance.display()
-        )
-    });
+    let texture_hdr = inputs.texture.hdr;
     let size = (inputs.texture.image.width(), inputs.texture.image.height());
     // Only the mesh's own shadows and light need the texels' positions.
     let positions = match args.visibility.visibility {
@@ -417,14 +411,7 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     stages.run("write", "writing", || write(args, &solution, &outputs))?;
     let timings = stages.finish();
     let mut warnings = inputs::probe_warnings(&inputs.probe);
-    warnings.extend(lighting::unused_settings(&args.method, &[]));
-    warnings.extend(clip_unused);
-    let images: Vec<&Path> = [Some(&args.output), args.png.as_ref(), args.confidence.as_ref()]
-        .into_iter()
-        .flatten()
-        .map(PathBuf::as_path)
-        .collect();
-    warnings.extend(crate::outputs::unused_output_flags(&images, None, args.pixel_type));
+    warnings.extend(unused_flags(args, texture_hdr));
     warnings.extend(selection.warnings.iter().cloned());
     warnings.extend(raster_warnings);
     warnings.extend(count_warnings(&solution, args.clamp, args.no_fill));
@@ -452,6 +439,25 @@ pub fn run(args: &DelightArgs) -> Result<()> {
         outputs.write_json(path, &report)?;
     }
     outputs.commit()
+}
+
+/// The typed flags that changed nothing: a method's settings it does not read, a clip level
+/// for an HDR capture (`texture_hdr`), which has no codes, and the output flags no output takes.
+fn unused_flags(args: &DelightArgs, texture_hdr: bool) -> Vec<String> {
+    let mut warnings: Vec<String> = lighting::unused_settings(&args.method, &[]).into_iter().collect();
+    if args.units.clip_level.is_some() && texture_hdr {
+        warnings.push(format!(
+            "--clip-level is not used: {} is HDR, whose texels have no 8-bit code to clip at",
+            args.radiance.display()
+        ));
+    }
+    let images: Vec<&Path> = [Some(&args.output), args.png.as_ref(), args.confidence.as_ref()]
+        .into_iter()
+        .flatten()
+        .map(PathBuf::as_path)
+        .collect();
+    warnings.extend(crate::outputs::unused_output_flags(&images, None, args.pixel_type));
+    warnings
 }
 
 /// The one line that says what the run did.

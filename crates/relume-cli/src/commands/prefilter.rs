@@ -123,6 +123,18 @@ fn estimate(args: &PrefilterArgs, files: &[std::path::PathBuf], out_pixels: usiz
     )
 }
 
+/// The typed flags that changed nothing: a method's settings it does not read (`--order` counts
+/// for `--sh-json`, which writes the probe's SH of that order whatever the method), and the
+/// output flags no output takes.
+fn unused_flags(args: &PrefilterArgs) -> Vec<String> {
+    let sh_json: &[crate::args::Setting] =
+        if args.sh_json.is_some() { &[crate::args::Setting::Order] } else { &[] };
+    let mut warnings: Vec<String> = lighting::unused_settings(&args.method, sh_json).into_iter().collect();
+    let images: Vec<&Path> = args.output.iter().map(PathBuf::as_path).collect();
+    warnings.extend(crate::outputs::unused_output_flags(&images, Some(&args.preview), args.pixel_type));
+    warnings
+}
+
 /// `relume prefilter`
 pub fn run(args: &PrefilterArgs) -> Result<()> {
     let files = inputs::probe_files(&args.probe, &args.input)?;
@@ -139,12 +151,7 @@ pub fn run(args: &PrefilterArgs) -> Result<()> {
         inputs::probe(&args.probe, &args.input, &args.images, BadPixelPolicy::Refuse)
     })?;
     let mut warnings = inputs::probe_warnings(&input);
-    // --sh-json writes the probe's SH of --order, whatever the method.
-    let sh_json: &[crate::args::Setting] =
-        if args.sh_json.is_some() { &[crate::args::Setting::Order] } else { &[] };
-    warnings.extend(lighting::unused_settings(&args.method, sh_json));
-    let images: Vec<&Path> = args.output.iter().map(PathBuf::as_path).collect();
-    warnings.extend(crate::outputs::unused_output_flags(&images, Some(&args.preview), args.pixel_type));
+    warnings.extend(unused_flags(args));
     let probe = &input.probe;
     let (selection, ringing, image) = stages.run("prefilter", "prefiltering", || -> Result<_> {
         let validation = fibonacci(VALIDATION);

@@ -119,6 +119,17 @@ fn load(args: &RelightArgs) -> Result<(Mesh, HdrImage, Option<HdrImage>, LoadedP
     Ok((mesh, albedo, emission, probe))
 }
 
+/// The typed flags that changed nothing: a method's settings it does not read, and the
+/// output flags no output takes.
+fn unused_flags(args: &RelightArgs) -> Vec<String> {
+    let mut warnings: Vec<String> =
+        crate::lighting::unused_settings(&args.lighting.method, &[]).into_iter().collect();
+    let images: Vec<&Path> =
+        [Some(&args.output), args.png.as_ref()].into_iter().flatten().map(PathBuf::as_path).collect();
+    warnings.extend(crate::outputs::unused_output_flags(&images, Some(&args.preview), args.pixel_type));
+    warnings
+}
+
 /// `relume relight`
 pub fn run(args: &RelightArgs) -> Result<()> {
     if args.albedo.is_none() && inputs::mesh_format(&args.mesh) != Some(inputs::MeshFormat::Gltf) {
@@ -156,10 +167,7 @@ pub fn run(args: &RelightArgs) -> Result<()> {
     let exposure = preview::stops(args.preview.exposure(), &relit);
     stages.run("write", "writing", || write(args, &relit, exposure, &outputs))?;
     let mut warnings = inputs::probe_warnings(&probe);
-    warnings.extend(crate::lighting::unused_settings(&args.lighting.method, &[]));
-    let images: Vec<&Path> =
-        [Some(&args.output), args.png.as_ref()].into_iter().flatten().map(PathBuf::as_path).collect();
-    warnings.extend(crate::outputs::unused_output_flags(&images, Some(&args.preview), args.pixel_type));
+    warnings.extend(unused_flags(args));
     warnings.extend(selection.warnings.iter().cloned());
     warnings.extend(inputs::raster_warnings(&raster, &args.mesh_input));
     warnings.extend(inputs::mesh_warnings(&mesh, &args.mesh));
