@@ -254,6 +254,41 @@ fn relight_and_render_name_a_method_setting_nothing_reads() {
 }
 
 #[test]
+fn the_mesh_s_own_light_typed_with_visibility_off_is_named() {
+    let (dir, mesh, albedo, sky) = sphere_files("light-without-pass", [0.5; 3], [1.0; 3]);
+    let (m, a, p) = (s(&mesh), s(&albedo), s(&sky));
+    let (relit, view, out) = (dir.join("relit.exr"), dir.join("view.png"), dir.join("albedo_out.exr"));
+    let relight = ["relight", "--mesh", m, "--albedo", a, "--probe", p, "-o", s(&relit)];
+    let render = ["render", "--mesh", m, "--albedo", a, "--probe", p, "-o", s(&view), "--size", "16"];
+    let delight = ["delight", "--mesh", m, "--radiance", a, "--probe", p, "-o", s(&out)];
+    let unused = |flag: &str| {
+        format!("{flag} is not used: it needs the visibility pass, and --visibility off leaves it out")
+    };
+    let cases: [(&[&str], &[&str], Option<String>); 7] = [
+        // Each asked for light that --visibility off leaves out, in silence.
+        (&relight, &["--visibility", "off", "--bounces", "3"], Some(unused("--bounces"))),
+        (&render, &["--visibility", "off", "--bounces", "auto"], Some(unused("--bounces"))),
+        (
+            &delight,
+            &["--visibility", "off", "--interreflection", "captured"],
+            Some(unused("--interreflection captured")),
+        ),
+        // Direct light alone, no interreflection, or the pass on, are what they say.
+        (&relight, &["--visibility", "off", "--bounces", "0"], None),
+        (&delight, &["--visibility", "off", "--interreflection", "off"], None),
+        (&relight, &["--bounces", "3"], None),
+        (&relight, &["--visibility", "off"], None),
+    ];
+    for (command, extra, expect) in cases {
+        let o = relume(&[command, extra].concat());
+        assert!(o.status.success(), "{extra:?}: {}", stderr(&o));
+        let said =
+            stderr(&o).lines().find(|l| l.contains("not used")).map(|l| l.replace("relume: warning: ", ""));
+        assert_eq!(said, expect, "{} {extra:?}", command[0]);
+    }
+}
+
+#[test]
 fn bad_render_inputs_are_clear_errors() {
     let (dir, mesh, albedo, sky) = sphere_files("render-bad", [0.5; 3], [1.0; 3]);
     let out = dir.join("never.png");

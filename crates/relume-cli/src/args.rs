@@ -414,9 +414,17 @@ pub enum InterreflectionArg {
 #[command(next_help_heading = "Visibility")]
 pub struct InterreflectionOption {
     /// The light the mesh throws on itself: captured (read from the captured texture where
-    /// the blocked rays land; needs --visibility auto or on) or off.
-    #[arg(long, value_enum, default_value_t)]
-    pub interreflection: InterreflectionArg,
+    /// the blocked rays land; needs --visibility auto or on) or off. Default captured.
+    #[arg(long, value_enum)]
+    pub interreflection: Option<InterreflectionArg>,
+}
+
+impl InterreflectionOption {
+    /// `--interreflection`, or captured. Optional as typed, so that one typed with
+    /// `--visibility off`, which leaves it nothing to read, can be named.
+    pub fn interreflection(&self) -> InterreflectionArg {
+        self.interreflection.unwrap_or_default()
+    }
 }
 
 /// Interreflection, when relighting.
@@ -424,9 +432,17 @@ pub struct InterreflectionOption {
 #[command(next_help_heading = "Visibility")]
 pub struct BouncesOption {
     /// Bounces of the mesh's own light: auto (until no texel changes by 0.1%, at most 16) or
-    /// N; 0 is direct light only. Needs --visibility auto or on.
-    #[arg(long, value_name = "N|auto", default_value = "auto", value_parser = values::bounces)]
-    pub bounces: relume_visibility::Bounces,
+    /// N; 0 is direct light only. Needs --visibility auto or on. Default auto.
+    #[arg(long, value_name = "N|auto", value_parser = values::bounces)]
+    pub bounces: Option<relume_visibility::Bounces>,
+}
+
+impl BouncesOption {
+    /// `--bounces`, or auto. Optional as typed, so that one typed with `--visibility off`,
+    /// which leaves it no mesh light to bounce, can be named.
+    pub fn bounces(&self) -> relume_visibility::Bounces {
+        self.bounces.unwrap_or(relume_visibility::Bounces::Auto)
+    }
 }
 
 /// How a linear image becomes a PNG preview.

@@ -156,6 +156,13 @@ fn verdict(c: &Correction) -> String {
     )
 }
 
+/// A warning for a flag of the mesh's own light (`flag`, typed or not) where `--visibility off`
+/// leaves it nothing: without the pass there is no light the mesh blocks or throws.
+pub fn unused_without_pass(visibility: VisibilityArg, flag: Option<&str>) -> Option<String> {
+    let flag = flag.filter(|_| visibility == VisibilityArg::Off)?;
+    Some(format!("{flag} is not used: it needs the visibility pass, and --visibility off leaves it out"))
+}
+
 /// Warnings about the pass: holes in the mesh.
 pub fn warnings(report: &VisibilityReport) -> Vec<String> {
     let mut out = Vec::new();

@@ -107,7 +107,8 @@ fn captured_light(
     raster: &relume_raster::UvRaster,
     shadows: Option<&Shadows>,
 ) -> Option<CapturedLight> {
-    let shadows = shadows.filter(|_| args.interreflection.interreflection == InterreflectionArg::Captured)?;
+    let shadows =
+        shadows.filter(|_| args.interreflection.interreflection() == InterreflectionArg::Captured)?;
     let radiance = inputs.texture.image.pixels();
     Some(visibility::captured_light(
         shadows,
@@ -144,7 +145,7 @@ fn memory_estimate(args: &DelightArgs) -> Result<memory::Estimate> {
     // The mesh, texture and probe are read side by side.
     let inputs = memory::mesh(&args.mesh) + probe + images;
     // Visibility and the captured light need the raster's positions.
-    let shadows = match (args.visibility.visibility, args.interreflection.interreflection) {
+    let shadows = match (args.visibility.visibility, args.interreflection.interreflection()) {
         (VisibilityArg::Off, _) => 0,
         (_, InterreflectionArg::Off) => memory::POSITION_PER_TEXEL + memory::VISIBILITY_PER_TEXEL,
         (_, InterreflectionArg::Captured) => {
@@ -445,6 +446,9 @@ pub fn run(args: &DelightArgs) -> Result<()> {
 /// for an HDR capture (`texture_hdr`), which has no codes, and the output flags no output takes.
 fn unused_flags(args: &DelightArgs, texture_hdr: bool) -> Vec<String> {
     let mut warnings: Vec<String> = lighting::unused_settings(&args.method, &[]).into_iter().collect();
+    let captured = args.interreflection.interreflection == Some(InterreflectionArg::Captured);
+    let interreflection = captured.then_some("--interreflection captured");
+    warnings.extend(visibility::unused_without_pass(args.visibility.visibility, interreflection));
     if args.units.clip_level.is_some() && texture_hdr {
         warnings.push(format!(
             "--clip-level is not used: {} is HDR, whose texels have no 8-bit code to clip at",

@@ -72,7 +72,7 @@ fn memory_estimate(args: &RelightArgs) -> Result<memory::Estimate> {
     let images = albedo.cost() + args.emission.as_deref().map(memory::image).unwrap_or_default();
     let texels = albedo.pixels();
     let inputs = memory::mesh(&args.mesh) + probe + images;
-    let shadows = match (args.visibility.visibility, args.bounces.bounces) {
+    let shadows = match (args.visibility.visibility, args.bounces.bounces()) {
         (crate::args::VisibilityArg::Off, _) => 0,
         (_, relume_visibility::Bounces::Fixed(0)) => memory::VISIBILITY_PER_TEXEL,
         _ => memory::VISIBILITY_PER_TEXEL + memory::BOUNCES_PER_TEXEL,
@@ -124,6 +124,10 @@ fn load(args: &RelightArgs) -> Result<(Mesh, HdrImage, Option<HdrImage>, LoadedP
 fn unused_flags(args: &RelightArgs) -> Vec<String> {
     let mut warnings: Vec<String> =
         crate::lighting::unused_settings(&args.lighting.method, &[]).into_iter().collect();
+    // Bounces of 0 ask for the direct light alone, which is what no pass gives.
+    let bounces =
+        args.bounces.bounces.filter(|b| *b != relume_visibility::Bounces::Fixed(0)).map(|_| "--bounces");
+    warnings.extend(visibility::unused_without_pass(args.visibility.visibility, bounces));
     let images: Vec<&Path> =
         [Some(&args.output), args.png.as_ref()].into_iter().flatten().map(PathBuf::as_path).collect();
     warnings.extend(crate::outputs::unused_output_flags(&images, Some(&args.preview), args.pixel_type));
@@ -162,7 +166,7 @@ pub fn run(args: &RelightArgs) -> Result<()> {
     let (relit, interreflection) = stages.run("relight", "relighting", || {
         let light = (selection.irradiance.as_ref(), shadows.as_ref());
         let textures = (&albedo, emission.as_ref());
-        visibility::relit((&mesh, &raster), textures, light, (args.bounces.bounces, args.gutter.gutter))
+        visibility::relit((&mesh, &raster), textures, light, (args.bounces.bounces(), args.gutter.gutter))
     })?;
     let exposure = preview::stops(args.preview.exposure(), &relit);
     stages.run("write", "writing", || write(args, &relit, exposure, &outputs))?;

@@ -101,6 +101,10 @@ fn render_warnings(
     if selection.is_some() {
         warnings.extend(lighting::unused_settings(&args.lighting.method, &[]));
     }
+    // Bounces of 0 ask for the direct light alone, which is what no pass gives.
+    let bounces =
+        args.bounces.bounces.filter(|b| *b != relume_visibility::Bounces::Fixed(0)).map(|_| "--bounces");
+    warnings.extend(visibility::unused_without_pass(args.visibility.visibility, bounces));
     warnings.extend(selection.iter().flat_map(|s| s.warnings.iter().cloned()));
     let images: Vec<&Path> = std::iter::once(args.output.as_path()).chain(args.exr.as_deref()).collect();
     warnings.extend(crate::outputs::unused_output_flags(&images, Some(&args.preview), args.pixel_type));
@@ -165,7 +169,7 @@ fn shadowed(args: &RenderArgs, inputs: &Inputs, selection: Option<&Selection>) -
         (&inputs.mesh, &raster),
         (albedo, None),
         (selection.irradiance.as_ref(), Some(&shadows)),
-        (args.bounces.bounces, RELIT_GUTTER),
+        (args.bounces.bounces(), RELIT_GUTTER),
     )?;
     if let Some(r) = &bounced {
         say!("relume: interreflection: {}", r.verdict);
@@ -385,7 +389,7 @@ fn shadows_per_texel(args: &RenderArgs) -> u64 {
     if args.visibility.visibility == VisibilityArg::Off {
         return 0;
     }
-    let bounces = match args.bounces.bounces {
+    let bounces = match args.bounces.bounces() {
         relume_visibility::Bounces::Fixed(0) => 0,
         _ => memory::BOUNCES_PER_TEXEL,
     };
