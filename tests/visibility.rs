@@ -246,3 +246,28 @@ fn the_visibility_command_writes_its_maps_and_counts_holes() {
     assert_fails(&o, "spot_triangulated.obj", "more than the limit of 100");
     assert!(!dir.join("refused/report.json").exists());
 }
+
+#[test]
+fn probe_flags_without_a_probe_are_named() {
+    let dir = scratch("visibility-probe-flags");
+    let mesh = dir.join("sphere.obj");
+    run::write_obj(&mesh, &relume_raster::uv_sphere(8, 16));
+    let sky = dir.join("sky.pfm");
+    write(&sky, &HdrImage::filled(32, 16, [1.0; 3]));
+    let maps = dir.join("maps");
+    let pass = |extra: &[&str]| {
+        let base = ["visibility", "--mesh", s(&mesh), "--size", "16", "-o", s(&maps)];
+        let o = relume(&[&base[..], extra].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+        stderr(&o).lines().find(|l| l.contains("not used")).map(|l| l.replace("relume: warning: ", ""))
+    };
+    // Each turned or scaled a probe there was none of, in silence; a default typed out too.
+    let white = "not used: no --probe is given, and the pass classifies under a white sky";
+    assert_eq!(
+        pass(&["--yaw", "90", "--probe-scale", "2"]),
+        Some(format!("--yaw and --probe-scale are {white}"))
+    );
+    assert_eq!(pass(&["--negatives", "keep"]), Some(format!("--negatives is {white}")));
+    assert_eq!(pass(&["--yaw", "90", "--probe", s(&sky)]), None);
+    assert_eq!(pass(&[]), None);
+}

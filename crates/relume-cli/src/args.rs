@@ -712,13 +712,29 @@ impl Cli {
         while let Some((_, sub)) = leaf.subcommand() {
             leaf = sub;
         }
+        let typed = |id: &str| leaf.value_source(id) == Some(clap::parser::ValueSource::CommandLine);
         if let Some(method) = cli.command.method_mut() {
-            let typed = |id: &str| leaf.value_source(id) == Some(clap::parser::ValueSource::CommandLine);
             method.given = Setting::ALL.into_iter().filter(|s| typed(s.id())).collect();
+        }
+        if let Command::Visibility(v) = &mut cli.command {
+            v.probe_flags = PROBE_FLAGS.iter().filter(|(id, _)| typed(id)).map(|(_, flag)| *flag).collect();
         }
         cli
     }
 }
+
+/// The ids of [`ProbeInput`]'s arguments, with their flags.
+const PROBE_FLAGS: [(&str, &str); 9] = [
+    ("mapping", "--mapping"),
+    ("convention", "--convention"),
+    ("yaw", "--yaw"),
+    ("probe_rotate", "--probe-rotate"),
+    ("probe_scale", "--probe-scale"),
+    ("ball_crop", "--ball-crop"),
+    ("chromaticities", "--chromaticities"),
+    ("negatives", "--negatives"),
+    ("layer", "--layer"),
+];
 
 impl Command {
     /// The method flags of a command that computes irradiance.
@@ -901,6 +917,10 @@ pub struct VisibilityArgs {
     /// What it may spend.
     #[command(flatten)]
     pub resources: Resources,
+    /// The probe flags that were typed, which [`Cli::parse_all`] reads from clap's matches:
+    /// without `--probe` they read nothing.
+    #[arg(skip)]
+    pub probe_flags: Vec<&'static str>,
 }
 
 /// How the captured texture relates to the probe's units.

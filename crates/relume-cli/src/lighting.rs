@@ -84,17 +84,13 @@ pub fn unused_settings(args: &MethodArgs, also_read: &[Setting]) -> Option<Strin
         .filter(|s| !read.contains(s) && !also_read.contains(s))
         .map(|s| format!("--{}", s.id()))
         .collect();
-    let (flags, verb) = match unused.split_last() {
-        Some((last, [])) => (last.clone(), "is"),
-        Some((last, rest)) => (format!("{} and {last}", rest.join(", ")), "are"),
-        None => return None,
-    };
+    let flags = crate::report::flags_are(&unused)?;
     let method = args.method.to_possible_value().map_or(String::new(), |v| v.get_name().to_string());
     Some(match args.method {
         MethodArg::Auto => format!(
-            "{flags} {verb} not used: --method auto sets each candidate's own settings; name a --method to set them"
+            "{flags} not used: --method auto sets each candidate's own settings; name a --method to set them"
         ),
-        _ => format!("{flags} {verb} not used by --method {method}"),
+        _ => format!("{flags} not used by --method {method}"),
     })
 }
 

@@ -421,14 +421,9 @@ pub fn unused_output_flags(
         .flatten()
         .filter_map(|(typed, flag)| typed.then_some(flag))
         .collect();
-    if !typed.is_empty() && !writes(io::Format::Png) {
-        let (flags, verb, shapes) = match typed.as_slice() {
-            [one] => (one.to_string(), "is", "it shapes"),
-            _ => (typed.join(" and "), "are", "they shape"),
-        };
-        warnings.push(format!(
-            "{flags} {verb} not used: {shapes} PNG previews only, and this run writes {written}"
-        ));
+    if let Some(flags) = crate::report::flags_are(&typed).filter(|_| !writes(io::Format::Png)) {
+        let shapes = if typed.len() == 1 { "it shapes" } else { "they shape" };
+        warnings.push(format!("{flags} not used: {shapes} PNG previews only, and this run writes {written}"));
     }
     if pixel_type.is_some() && !writes(io::Format::Exr) {
         warnings.push(format!(

@@ -39,6 +39,20 @@ pub fn counted(n: usize, noun: &str) -> String {
     if n == 1 { format!("1 {noun}") } else { format!("{n} {noun}s") }
 }
 
+/// Flags named as a sentence's subject, with its verb: ("--a is", "--a, --b and --c are");
+/// `None` for none.
+pub fn flags_are(flags: &[impl AsRef<str>]) -> Option<String> {
+    let (last, rest) = flags.split_last()?;
+    let last = last.as_ref();
+    Some(match rest {
+        [] => format!("{last} is"),
+        _ => {
+            let rest: Vec<&str> = rest.iter().map(AsRef::as_ref).collect();
+            format!("{} and {last} are", rest.join(", "))
+        }
+    })
+}
+
 /// Prints warnings on stderr, one line each.
 pub fn show_warnings(warnings: &[String]) {
     for w in warnings {

@@ -134,6 +134,12 @@ fn write_maps(
     Ok(())
 }
 
+/// A warning for probe flags typed without `--probe`: they read a probe, and there is none.
+fn probe_flags_unused(args: &VisibilityArgs) -> Option<String> {
+    let flags = crate::report::flags_are(&args.probe_flags).filter(|_| args.probe.is_none())?;
+    Some(format!("{flags} not used: no --probe is given, and the pass classifies under a white sky"))
+}
+
 /// `relume visibility`
 pub fn run(args: &VisibilityArgs) -> Result<()> {
     let outputs = plan(args)?;
@@ -168,6 +174,7 @@ pub fn run(args: &VisibilityArgs) -> Result<()> {
     let mut warnings = inputs::mesh_warnings(&mesh, &args.mesh);
     warnings.extend(inputs::raster_warnings(&raster, &args.input));
     warnings.extend(visibility::warnings(&shadows.report));
+    warnings.extend(probe_flags_unused(args));
     let covered: Vec<f32> =
         (0..raster.texels()).filter(|&i| raster.is_covered(i)).map(|i| ambient.occlusion[i]).collect();
     let mean_occlusion = covered.iter().map(|v| *v as f64).sum::<f64>() / covered.len().max(1) as f64;
