@@ -695,6 +695,10 @@ fn output_flags_that_shape_no_output_are_named() {
     check(&["prefilter", p, "-o", &irr_png, "--exposure", "3", "--tonemap", "clamp"], &[]);
     check(&["prefilter", p, "-o", &irr_exr, "--pixel-type", "half"], &[]);
     check(&["prefilter", p, "-o", &irr_hdr], &[]);
+    check(
+        &["prefilter", p, "--size", "64"],
+        &["--size is not used: it sizes the irradiance map, and no -o names one"],
+    );
     let png = out("relit.png");
     let relit_png = ["relight", "--mesh", m, "--albedo", a, "--probe", p, "-o", &relit, "--png", &png];
     check(

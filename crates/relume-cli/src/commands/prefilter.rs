@@ -124,14 +124,17 @@ fn estimate(args: &PrefilterArgs, files: &[std::path::PathBuf], out_pixels: usiz
 }
 
 /// The typed flags that changed nothing: a method's settings it does not read (`--order` counts
-/// for `--sh-json`, which writes the probe's SH of that order whatever the method), and the
-/// output flags no output takes.
+/// for `--sh-json`, which writes the probe's SH of that order whatever the method), the output
+/// flags no output takes, and a map's size without a map.
 fn unused_flags(args: &PrefilterArgs) -> Vec<String> {
     let sh_json: &[crate::args::Setting] =
         if args.sh_json.is_some() { &[crate::args::Setting::Order] } else { &[] };
     let mut warnings: Vec<String> = lighting::unused_settings(&args.method, sh_json).into_iter().collect();
     let images: Vec<&Path> = args.output.iter().map(PathBuf::as_path).collect();
     warnings.extend(crate::outputs::unused_output_flags(&images, Some(&args.preview), args.pixel_type));
+    if args.size.is_some() && args.output.is_none() {
+        warnings.push("--size is not used: it sizes the irradiance map, and no -o names one".into());
+    }
     warnings
 }
 
