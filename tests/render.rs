@@ -222,29 +222,22 @@ fn relight_and_render_name_a_method_setting_nothing_reads() {
     let files = (mesh.as_path(), albedo.as_path(), sky.as_path());
     let relit = dir.join("relit.exr");
     let view = dir.join("view.png");
+    let out = dir.join("albedo_out.exr");
+    let delight =
+        ["delight", "--mesh", s(&mesh), "--radiance", s(&albedo), "--probe", s(&sky), "-o", s(&out)];
+    // The raw texture alone runs no method at all.
+    let raw = ["render", "--mesh", s(&mesh), "--texture", s(&albedo), "--probe", s(&sky), "-o", s(&view)];
     let runs = [
         on_sphere("relight", files, &["-o", s(&relit), "--level", "2"]),
         on_sphere("render", files, &["-o", s(&view), "--size", "16", "--method", "sh", "--level", "2"]),
-        relume(&[
-            "delight",
-            "--mesh",
-            s(&mesh),
-            "--radiance",
-            s(&albedo),
-            "--probe",
-            s(&sky),
-            "-o",
-            s(&dir.join("albedo_out.exr")),
-            "--method",
-            "exact",
-            "--sources",
-            "2",
-        ]),
+        relume(&[&delight[..], &["--method", "exact", "--sources", "2"]].concat()),
+        relume(&[&raw[..], &["--size", "16", "--order", "4"]].concat()),
     ];
     let expect = [
         "--level is not used: --method auto",
         "--level is not used by --method sh",
         "--sources is not used by --method exact",
+        "--order is not used: without --albedo the view shows --texture as captured",
     ];
     for (o, expect) in runs.iter().zip(expect) {
         assert!(o.status.success(), "{}", stderr(o));

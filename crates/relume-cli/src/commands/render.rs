@@ -100,6 +100,12 @@ fn render_warnings(
     let mut warnings = inputs::probe_warnings(&inputs.probe);
     if selection.is_some() {
         warnings.extend(lighting::unused_settings(&args.lighting.method, &[]));
+    } else {
+        // The captured texture alone is shown as it is: no method runs.
+        let given: Vec<String> = args.lighting.method.given.iter().map(|s| format!("--{}", s.id())).collect();
+        warnings.extend(crate::report::flags_are(&given).map(|flags| {
+            format!("{flags} not used: without --albedo the view shows --texture as captured, and no irradiance is computed")
+        }));
     }
     // Bounces of 0 ask for the direct light alone, which is what no pass gives.
     let bounces =
