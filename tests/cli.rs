@@ -200,8 +200,13 @@ fn yaw_and_conventions_rotate_the_probe() {
     );
     // It reads back as written, in Blender's convention: its light is still at +X. Read in
     // OpenEXR's, its centre was +Z, in silence.
-    let d = vec3(&info_json(&out, &[])["brightest_direction"]);
+    let back = info_json(&out, &[]);
+    let d = vec3(&back["brightest_direction"]);
     assert!(d[0] > 0.99, "read back, the light stays at +X: {d:?}");
+    assert_eq!(back["convention"], "blender");
+    let text = String::from_utf8(relume(&["probe", "info", s(&out)]).stdout).unwrap();
+    assert!(text.contains("mapping:     latlong (blender convention)"), "{text}");
+    assert_eq!(info_json(&src, &[])["convention"], "openexr");
     let o = relume(&["probe", "info", s(&out), "--convention", "openexr", "--json"]);
     let d = vec3(&serde_json::from_slice::<Value>(&o.stdout).unwrap()["brightest_direction"]);
     assert!(d[2] > 0.99, "read as typed, in OpenEXR's: {d:?}");

@@ -19,6 +19,8 @@ pub struct LoadedProbe {
     pub format: io::Format,
     /// The primaries the file declares.
     pub chromaticities: Option<relume_probe::color::Chromaticities>,
+    /// The lat-long convention it was read in: `--convention`, the file's record, or OpenEXR's.
+    pub convention: LatLongConvention,
     /// What the reader noticed.
     pub warnings: Vec<String>,
     /// NaN, Inf and negative pixels as read, before any sanitising.
@@ -136,7 +138,7 @@ pub fn probe(
     if policy == BadPixelPolicy::Refuse {
         probe = apply_negatives(probe, &mut pixels, file, &mut warnings)?;
     }
-    Ok(LoadedProbe { probe, format, chromaticities, warnings, bad, pixels, files })
+    Ok(LoadedProbe { probe, format, chromaticities, convention, warnings, bad, pixels, files })
 }
 
 /// The ball's square of a photo: as `--ball-crop` gives it, or found.

@@ -30,6 +30,8 @@ struct InfoReport {
     file: String,
     format: &'static str,
     mapping: &'static str,
+    /// The convention the map was read in: `--convention`, its file's record, or openexr.
+    convention: &'static str,
     width: usize,
     height: usize,
     channels: usize,
@@ -55,6 +57,7 @@ fn info_report(file: &Path, input: &LoadedProbe, warnings: Vec<String>) -> InfoR
         file: file.display().to_string(),
         format: input.format.name(),
         mapping: probe.mapping().name(),
+        convention: input.convention.name(),
         width: probe.image().width(),
         height: probe.image().height(),
         channels: 3,
@@ -133,7 +136,11 @@ fn info_text(r: &InfoReport) -> String {
     let mut lines = vec![
         format!("file:        {}", r.file),
         format!("format:      {}", r.format),
-        format!("mapping:     {}", r.mapping),
+        match r.convention {
+            // OpenEXR's is the default, said only where another is read.
+            "openexr" => format!("mapping:     {}", r.mapping),
+            other => format!("mapping:     {} ({other} convention)", r.mapping),
+        },
         format!("size:        {}x{}, 3 channels, {} valid pixels", r.width, r.height, r.valid_pixels),
         format!("min:         {}", f(r.min)),
         format!("max:         {}", f(r.max)),
