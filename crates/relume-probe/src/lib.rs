@@ -2,8 +2,8 @@
 //!
 //! A probe is an [`HdrImage`] of linear radiance, a [`Mapping`] that says which direction each
 //! pixel sees, and a [`Rotation`] that places it in relume's world (right-handed, +Y up). The
-//! crate reads Radiance `.hdr`, OpenEXR, PFM and sRGB PNG/JPEG, and knows the lat-long,
-//! mirror-ball, angular and cube layouts.
+//! crate reads Radiance `.hdr`, OpenEXR, PFM, sRGB PNG/JPEG and TIFF (a float TIFF as linear),
+//! and knows the lat-long, mirror-ball, angular and cube layouts.
 //!
 //! **Key design decision:** every mapping answers the same geometric questions through one
 //! [`Geometry`] value — direction ↔ pixel, the *exact* solid angle of each pixel, a validity
