@@ -77,6 +77,35 @@ fn glb_with_bad_offsets() -> Vec<u8> {
 }
 
 /// Writes the corpus: (file name, role, what it must be rejected for).
+/// A little-endian TIFF whose one IFD claims 100000 × 100000 RGB pixels and holds none.
+fn huge_tiff_header() -> Vec<u8> {
+    // (tag, type, value): width, height, bits, compression, photometric, strip offset,
+    // samples, rows per strip, strip bytes; types 3 (short) and 4 (long).
+    let entries: [(u16, u16, u32); 9] = [
+        (256, 4, 100_000),
+        (257, 4, 100_000),
+        (258, 3, 8),
+        (259, 3, 1),
+        (262, 3, 2),
+        (273, 4, 200),
+        (277, 3, 3),
+        (278, 4, 100_000),
+        (279, 4, u32::MAX),
+    ];
+    let mut bytes = b"II*\0".to_vec();
+    bytes.extend_from_slice(&8u32.to_le_bytes());
+    bytes.extend_from_slice(&(entries.len() as u16).to_le_bytes());
+    for (tag, kind, value) in entries {
+        bytes.extend_from_slice(&tag.to_le_bytes());
+        bytes.extend_from_slice(&kind.to_le_bytes());
+        bytes.extend_from_slice(&1u32.to_le_bytes());
+        bytes.extend_from_slice(&value.to_le_bytes());
+    }
+    bytes.extend_from_slice(&0u32.to_le_bytes());
+    bytes.resize(bytes.len() + 100, 0);
+    bytes
+}
+
 fn corpus(dir: &Path) -> Vec<(PathBuf, Role)> {
     let mut out = Vec::new();
     let mut add = |name: &str, role: Role, bytes: Vec<u8>| {
@@ -135,6 +164,15 @@ fn corpus(dir: &Path) -> Vec<(PathBuf, Role)> {
     // Cut in the scan, past the headers, where the decoder carries on.
     add("jpeg_truncated.jpg", Role::Texture, jpeg[..jpeg.len() * 4 / 5].to_vec());
     add("png_bad_crc_probe.png", Role::Probe, png);
+    // TIFF: cut short, noise after the magic, and a header that claims 10^10 pixels.
+    let mut tiff = std::io::Cursor::new(Vec::new());
+    image::DynamicImage::from(image::RgbImage::from_fn(64, 32, texture))
+        .write_to(&mut tiff, image::ImageFormat::Tiff)
+        .unwrap();
+    let tiff = tiff.into_inner();
+    add("tiff_truncated.tif", Role::Texture, tiff[..tiff.len() / 2].to_vec());
+    add("tiff_magic_then_noise.tif", Role::Probe, [&b"II*\0"[..], &random[..200]].concat());
+    add("tiff_huge_header.tif", Role::Probe, huge_tiff_header());
     add("empty.hdr", Role::Probe, Vec::new());
     add("empty.exr", Role::Texture, Vec::new());
     add("empty.obj", Role::Mesh, Vec::new());

@@ -385,6 +385,17 @@ fn tiff_reads_as_srgb_codes_or_linear_floats() {
     assert_eq!(f.image.get(2, 1), [3.5, 0.25, 1e4]);
     assert_eq!((e.format, s.format, f.format), (io::Format::Tiff, io::Format::Tiff, io::Format::TiffFloat));
     assert!(f.format.is_hdr() && !e.format.is_hdr());
+    // Cut short, it is truncated, as a PNG is; neither is taken for a corrupt file.
+    let mut png = Cursor::new(Vec::new());
+    let noise =
+        image::RgbImage::from_fn(64, 64, |x, y| image::Rgb([((x * 37) ^ (y * 11)) as u8, (x * y) as u8, 7]));
+    noise.write_to(&mut png, image::ImageFormat::Png).unwrap();
+    for (cut, name) in
+        [(&float[..float.len() * 2 / 3], "tiff"), (&png.get_ref()[..png.get_ref().len() / 2], "png")]
+    {
+        let e = io::decode_image(cut, "in memory", &ReadOptions::default()).unwrap_err();
+        assert_eq!(e.kind(), ErrorKind::Truncated, "{name}: {e}");
+    }
     // Its size is read from the header, and its maximum is clipped light in integers only.
     assert_eq!(io::decode_dimensions(&float, "in memory").unwrap(), (io::Format::Tiff, 4, 2));
     assert!(e.warnings.iter().any(|w| w.contains("clipped")) && f.warnings.is_empty());

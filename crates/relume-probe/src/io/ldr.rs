@@ -24,8 +24,7 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<Ldr> {
     let reader = image::ImageReader::new(Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| Error::invalid(what, e.to_string()))?;
-    let (w, h) =
-        reader.into_dimensions().map_err(|e| Error::invalid(what, format!("unreadable image: {e}")))?;
+    let (w, h) = reader.into_dimensions().map_err(|e| image_error(what, "unreadable image", e))?;
     if (w as u64) * (h as u64) > max_pixels {
         return Err(Error::too_large(what, w as u64, h as u64, max_pixels));
     }
@@ -36,7 +35,7 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<Ldr> {
         // The decoder would fill the missing rows with grey and say nothing.
         return Err(Error::new(what, ErrorKind::Truncated, JPEG_CUT_SHORT));
     }
-    let corrupt = |e: image::ImageError| Error::invalid(what, format!("corrupt image: {e}"));
+    let corrupt = |e: image::ImageError| image_error(what, "corrupt image", e);
     let mut decoder = reader.into_decoder().map_err(corrupt)?;
     // Cameras store a rotated photo as it was shot, with EXIF saying how to turn it upright.
     let orientation =
@@ -71,6 +70,17 @@ pub fn decode(bytes: &[u8], what: &str, max_pixels: u64) -> Result<Ldr> {
             .collect()
     };
     Ok(Ldr { image: HdrImage::new(w, h, pixels)?, clipped, orientation, linear: false })
+}
+
+/// An `image` error as relume's: a file that ends early (the decoders report it as an I/O
+/// error) is [`ErrorKind::Truncated`]; the rest are invalid, said with what was being done.
+fn image_error(what: &str, doing: &str, e: image::ImageError) -> Error {
+    match &e {
+        image::ImageError::IoError(io) if io.kind() == std::io::ErrorKind::UnexpectedEof => {
+            Error::new(what, ErrorKind::Truncated, format!("truncated image ({e})"))
+        }
+        _ => Error::invalid(what, format!("{doing}: {e}")),
+    }
 }
 
 /// What a JPEG cut short is refused with.
@@ -114,7 +124,6 @@ fn dimensions<R: std::io::BufRead + std::io::Seek>(
     reader: image::ImageReader<R>,
     what: &str,
 ) -> Result<(u64, u64)> {
-    let (w, h) =
-        reader.into_dimensions().map_err(|e| Error::invalid(what, format!("unreadable image: {e}")))?;
+    let (w, h) = reader.into_dimensions().map_err(|e| image_error(what, "unreadable image", e))?;
     Ok((w as u64, h as u64))
 }
