@@ -163,6 +163,13 @@ pub fn unused_without_pass(visibility: VisibilityArg, flag: Option<&str>) -> Opt
     Some(format!("{flag} is not used: it needs the visibility pass, and --visibility off leaves it out"))
 }
 
+/// A warning for `--bounces` typed where `--visibility off` leaves no mesh light to bounce.
+/// Bounces of 0 ask for the direct light alone, which is what no pass gives.
+pub fn bounces_unused(visibility: VisibilityArg, bounces: &crate::args::BouncesOption) -> Option<String> {
+    let typed = bounces.bounces.filter(|b| *b != relume_visibility::Bounces::Fixed(0));
+    unused_without_pass(visibility, typed.map(|_| "--bounces"))
+}
+
 /// Warnings about the pass: holes in the mesh.
 pub fn warnings(report: &VisibilityReport) -> Vec<String> {
     let mut out = Vec::new();

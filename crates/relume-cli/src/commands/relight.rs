@@ -124,10 +124,7 @@ fn load(args: &RelightArgs) -> Result<(Mesh, HdrImage, Option<HdrImage>, LoadedP
 fn unused_flags(args: &RelightArgs) -> Vec<String> {
     let mut warnings: Vec<String> =
         crate::lighting::unused_settings(&args.lighting.method, &[]).into_iter().collect();
-    // Bounces of 0 ask for the direct light alone, which is what no pass gives.
-    let bounces =
-        args.bounces.bounces.filter(|b| *b != relume_visibility::Bounces::Fixed(0)).map(|_| "--bounces");
-    warnings.extend(visibility::unused_without_pass(args.visibility.visibility, bounces));
+    warnings.extend(visibility::bounces_unused(args.visibility.visibility, &args.bounces));
     let images: Vec<&Path> =
         [Some(&args.output), args.png.as_ref()].into_iter().flatten().map(PathBuf::as_path).collect();
     warnings.extend(crate::outputs::unused_output_flags(&images, Some(&args.preview), args.pixel_type));

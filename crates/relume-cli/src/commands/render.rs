@@ -107,10 +107,7 @@ fn render_warnings(
             format!("{flags} not used: without --albedo the view shows --texture as captured, and no irradiance is computed")
         }));
     }
-    // Bounces of 0 ask for the direct light alone, which is what no pass gives.
-    let bounces =
-        args.bounces.bounces.filter(|b| *b != relume_visibility::Bounces::Fixed(0)).map(|_| "--bounces");
-    warnings.extend(visibility::unused_without_pass(args.visibility.visibility, bounces));
+    warnings.extend(visibility::bounces_unused(args.visibility.visibility, &args.bounces));
     warnings.extend(selection.iter().flat_map(|s| s.warnings.iter().cloned()));
     let images: Vec<&Path> = std::iter::once(args.output.as_path()).chain(args.exr.as_deref()).collect();
     warnings.extend(crate::outputs::unused_output_flags(&images, Some(&args.preview), args.pixel_type));

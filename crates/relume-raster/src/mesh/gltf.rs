@@ -31,12 +31,11 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     if transformed > 0 {
         mesh.warnings.push(format!(
             "the base colour's KHR_texture_transform is applied to the UVs of {}, as a viewer maps the texture",
-            if transformed == 1 { "1 primitive".to_string() } else { format!("{transformed} primitives") }
+            primitives(transformed)
         ));
     }
     if skipped > 0 {
-        let primitives =
-            if skipped == 1 { "1 primitive".to_string() } else { format!("{skipped} primitives") };
+        let primitives = primitives(skipped);
         if mesh.triangles.is_empty() {
             let detail = format!("no triangles, only {primitives} of points or lines");
             return Err(Error::not_supported(&what, detail));
@@ -51,6 +50,11 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     }
     mesh.normals_from_file = !mesh.normals.is_empty();
     Ok(mesh)
+}
+
+/// `n` primitives in words: "1 primitive", "2 primitives".
+fn primitives(n: usize) -> String {
+    if n == 1 { "1 primitive".to_string() } else { format!("{n} primitives") }
 }
 
 /// The primitives of the default scene's nodes that `options.object` picks (all of them
