@@ -339,6 +339,97 @@ fn uv_set_names_the_sets_a_mesh_has() {
     assert!(raster(&obj, "0").status.success() && raster(&gltf, "0").status.success());
 }
 
+/// `NAME.gltf`: the triangle with the material `material`'s JSON, and `grey.png` its image.
+fn gltf_with_material(dir: &Path, name: &str, material: &str) -> PathBuf {
+    let json = std::fs::read_to_string(gltf_triangle(dir, name, [1.0; 3])).unwrap();
+    let materials = format!(
+        r#""materials": [{material}], "textures": [{{"source": 0}}], "images": [{{"uri": "grey.png"}}], "buffers""#
+    );
+    let json = json.replacen(r#""TEXCOORD_0": 1}}"#, r#""TEXCOORD_0": 1}, "material": 0}"#, 1).replacen(
+        r#""buffers""#,
+        &materials,
+        1,
+    );
+    let path = dir.join(format!("{name}.gltf"));
+    std::fs::write(&path, json).unwrap();
+    path
+}
+
+#[test]
+fn a_gltf_base_colour_is_its_texture_times_its_factor() {
+    let dir = scratch("gltf-factor");
+    let options = WriteOptions { tonemap: relume_probe::color::Tonemap::Clamp, ..Default::default() };
+    io::write_image(&dir.join("grey.png"), &HdrImage::filled(8, 8, [0.6; 3]), &options).unwrap();
+    let texture = read(&dir.join("grey.png")).get(0, 0);
+    let sky = dir.join("sky.pfm");
+    write(&sky, &HdrImage::filled(64, 32, [1.0; 3]));
+    let tinted = gltf_with_material(
+        &dir,
+        "tinted",
+        r#"{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "baseColorFactor": [0.5, 1, 0.25, 0.7]}}"#,
+    );
+    // glTF 2.0 (3.9.2): the base colour is the texture's linear value times the factor, whose
+    // alpha is coverage. Under a sky of radiance 1, E/π = 1, so that relit texels, and the
+    // albedo solved from the glTF as its own capture, are that colour.
+    let relit = dir.join("relit.exr");
+    let o = relume(&["relight", "--mesh", s(&tinted), "--probe", s(&sky), "-o", s(&relit), "--gutter", "0"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let albedo = dir.join("albedo.exr");
+    let o = relume(&[
+        "delight",
+        "--mesh",
+        s(&tinted),
+        "--radiance",
+        s(&tinted),
+        "--probe",
+        s(&sky),
+        "-o",
+        s(&albedo),
+        "--visibility",
+        "off",
+        "--gutter",
+        "0",
+        "--clip-level",
+        "off",
+        "--pixel-type",
+        "float",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let expect = [0.5 * texture[0], texture[1], 0.25 * texture[2]];
+    for image in [read(&relit), read(&albedo)] {
+        let covered: Vec<[f32; 3]> = image.pixels().iter().filter(|p| p[1] > 0.0).copied().collect();
+        assert!(covered.len() > 10, "{} texels covered", covered.len());
+        // 1.1%: auto's 1% tolerance on a constant sky, and half's steps.
+        let off = |p: &[f32; 3]| (0..3).map(|c| (p[c] / expect[c] - 1.0).abs()).fold(0.0f32, f32::max);
+        assert!(covered.iter().all(|p| off(p) < 0.011), "{:?} against {expect:?}", covered[0]);
+    }
+    // A factor alone has no texels to read, and is named; two factors on one image are refused,
+    // as two images are.
+    let flat = gltf_with_material(
+        &dir,
+        "flat",
+        r#"{"pbrMetallicRoughness": {"baseColorFactor": [0.5, 1, 0.25, 1]}}"#,
+    );
+    let o = relume(&["relight", "--mesh", s(&flat), "--probe", s(&sky), "-o", s(&relit)]);
+    assert_fails(&o, "flat.gltf", "no base-colour texture, only a factor (0.5, 1, 0.25); give the texture");
+    let json = std::fs::read_to_string(&tinted).unwrap();
+    let second = r#"{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "baseColorFactor": [1, 0, 0, 1]}}], "textures""#;
+    let two = json.replacen(
+        r#""meshes": [{"primitives": [{"#,
+        r#""meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "material": 1}, {"#,
+        1,
+    );
+    let two = two.replacen(r#"}], "textures""#, &format!("}}, {second}"), 1);
+    let parts = dir.join("parts.gltf");
+    std::fs::write(&parts, two).unwrap();
+    let o = relume(&["relight", "--mesh", s(&parts), "--probe", s(&sky), "-o", s(&relit)]);
+    assert_fails(
+        &o,
+        "parts.gltf",
+        "tint their base colour by 2 factors ((1, 0, 0), (0.5, 1, 0.25)), and relume reads one",
+    );
+}
+
 #[test]
 fn a_gltf_texture_is_read_only_where_one_image_and_the_rasterised_uvs_map_it() {
     let dir = scratch("gltf-materials");
@@ -773,7 +864,7 @@ fn a_glb_s_own_base_colour_texture_is_the_capture() {
     // that the default clip level would refuse to solve.
     assert!(o.status.success(), "{}", stderr(&o));
     // Under a sky of radiance 1, E/π = 1: the albedo is the embedded texture itself.
-    let (bytes, _) = relume_raster::embedded_texture(&duck, &Default::default()).unwrap().unwrap();
+    let (bytes, _) = relume_raster::base_color(&duck, &Default::default()).unwrap().unwrap().image.unwrap();
     let texture = io::decode_image(&bytes, "duck texture", &ReadOptions::default()).unwrap().image;
     let (albedo, conf) = (read(&albedo), read(&conf));
     assert_eq!((albedo.width(), albedo.height()), (texture.width(), texture.height()));

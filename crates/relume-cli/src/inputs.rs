@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{Result, bail};
 use relume_probe::io::{self, ChromaticityPolicy, Loaded, ReadOptions};
 use relume_probe::{BadPixels, HdrImage, LatLongConvention, Mapping, Probe, Rotation, luminance};
-use relume_raster::{LoadOptions, Mesh, NormalSource, Positions, RasterOptions, UvRange, UvRaster};
+use relume_raster::{
+    BaseColor, LoadOptions, Mesh, NormalSource, Positions, RasterOptions, UvRange, UvRaster,
+};
 
 use crate::args::{ChromaticitiesArg, ImageInput, MeshInput, NegativesArg, NormalsArg, ProbeInput};
 use crate::values::{ClipLevel, Crop};
@@ -287,10 +289,10 @@ pub struct Texture {
     pub hdr: bool,
 }
 
-/// Reads a texture: HDR formats as linear, LDR ones sRGB-decoded, and a .glb/.gltf's embedded
-/// base-colour texture, of the primitives `mesh` picks; times `gain`. NaN and Inf are an error
-/// naming the file unless `--sanitize` zeroes them. LDR texels with a channel at or above
-/// `clip` are marked clipped.
+/// Reads a texture: HDR formats as linear, LDR ones sRGB-decoded, and a .glb/.gltf's base
+/// colour (its texture times its factor), of the primitives `mesh` picks; times `gain`. NaN
+/// and Inf are an error naming the file unless `--sanitize` zeroes them. LDR texels with a
+/// channel at or above `clip` are marked clipped.
 pub fn texture(
     path: &Path,
     (images, mesh): (&ImageInput, &LoadOptions),
@@ -298,18 +300,23 @@ pub fn texture(
     clip: ClipLevel,
 ) -> Result<Texture> {
     let options = read_options(images);
-    let mut loaded = match relume_raster::embedded_texture(path, mesh)? {
-        Some((bytes, _mime)) => io::decode_image(&bytes, &embedded_name(path), &options)?,
-        None => match mesh_format(path) {
-            Some(MeshFormat::Obj) => {
-                bail!("{}: is a mesh, not an image; give its texture (its .mtl's map_Kd)", path.display())
+    let (mut loaded, factor) = match relume_raster::base_color(path, mesh)? {
+        Some(BaseColor { image: Some((bytes, _mime)), factor }) => {
+            (io::decode_image(&bytes, &embedded_name(path), &options)?, factor)
+        }
+        Some(BaseColor { image: None, factor }) => bail!(
+            "{}: its primitives have no base-colour texture{}; give the texture as an image file",
+            path.display(),
+            if factor == [1.0; 3] {
+                String::new()
+            } else {
+                format!(", only a factor ({}, {}, {})", factor[0], factor[1], factor[2])
             }
-            Some(MeshFormat::Gltf) => bail!(
-                "{}: its primitives have no base-colour texture; give the texture as an image file",
-                path.display()
-            ),
-            None => io::read_image(path, &options)?,
-        },
+        ),
+        None if mesh_format(path) == Some(MeshFormat::Obj) => {
+            bail!("{}: is a mesh, not an image; give its texture (its .mtl's map_Kd)", path.display())
+        }
+        None => (io::read_image(path, &options)?, [1.0; 3]),
     };
     if images.sanitize {
         loaded.image.sanitize();
@@ -324,8 +331,11 @@ pub fn texture(
         }
         None => None,
     };
-    if gain != 1.0 {
-        loaded.image.scale([gain; 3]);
+    // A glTF's factor tints its texture's linear values (glTF 2.0, 3.9.2); the clipped codes
+    // are the image's own.
+    let gain = factor.map(|f| f * gain);
+    if gain != [1.0; 3] {
+        loaded.image.scale(gain);
         loaded.image.check_finite(&path.display().to_string())?;
     }
     Ok(Texture { image: loaded.image, clipped, hdr: loaded.format.is_hdr() })

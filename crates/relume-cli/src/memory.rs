@@ -140,8 +140,8 @@ pub struct TextureSize<'a> {
 impl<'a> TextureSize<'a> {
     /// The size of the texture `path` names, read as `mesh` picks a glTF's primitives.
     pub fn of(path: &'a Path, mesh: &LoadOptions) -> TextureSize<'a> {
-        match relume_raster::embedded_texture(path, mesh) {
-            Ok(Some((bytes, _mime))) => {
+        match relume_raster::base_color(path, mesh) {
+            Ok(Some(relume_raster::BaseColor { image: Some((bytes, _mime)), .. })) => {
                 let what = path.display().to_string();
                 let size = relume_probe::io::decode_dimensions(&bytes, &what).ok().map(|(_, w, h)| (w, h));
                 TextureSize { path, size, embedded: true }

@@ -35,7 +35,9 @@ mod uv;
 
 pub use crate::camera::{CameraRaster, rasterize_camera};
 pub use crate::dilate::dilate;
-pub use crate::mesh::{LoadOptions, Mesh, NormalSource, embedded_texture, load, smooth_normals, uv_sphere};
+pub use crate::mesh::{
+    BaseColor, LoadOptions, Mesh, NormalSource, base_color, load, smooth_normals, uv_sphere,
+};
 pub use crate::uv::{NO_TRIANGLE, Positions, RasterOptions, RasterStats, UvRange, UvRaster, rasterize};
 
 /// The error every relume library returns: what it is about, a kind to match on, the facts.

@@ -6,7 +6,7 @@ use std::path::Path;
 use glam::{Mat3, Mat4, Vec2, Vec3};
 use gltf::mesh::Mode;
 
-use super::{LoadOptions, Mesh};
+use super::{BaseColor, LoadOptions, Mesh};
 use crate::{Error, ErrorKind};
 
 pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
@@ -347,22 +347,34 @@ fn image_name(image: &gltf::Image) -> String {
     }
 }
 
-/// The base-colour texture of the primitives `options` picks (every node, or `--object`'s),
-/// as the bytes of its image file and its MIME type: what a photogrammetry export carries as
-/// the captured texture. `None` when none has one. Refused when they use more than one image,
-/// or map it by another UV set than the one rasterised: either would read texels of one image
-/// through UVs laid out for another.
-pub fn base_color_image(path: &Path, options: &LoadOptions) -> Result<Option<(Vec<u8>, String)>, Error> {
+/// The base colour of the primitives `options` picks (every node, or `--object`'s): the bytes
+/// of its texture's image file and its MIME type, what a photogrammetry export carries as the
+/// captured texture, and the factor that tints it. Refused when they use more than one image
+/// or factor, or map the image by another UV set than the one rasterised: either would read
+/// texels of one image through UVs laid out for another.
+pub fn base_color(path: &Path, options: &LoadOptions) -> Result<BaseColor, Error> {
     let what = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
     let gltf = parse(&bytes, &what)?;
-    let Some(texture) = base_color_info(&gltf.document, options, &what)? else { return Ok(None) };
-    if base_color_set(&texture) != options.uv_set {
+    let texture = base_color_info(&gltf.document, options, &what)?;
+    let factor = base_color_factor(&gltf.document, options, texture.as_ref(), &what)?;
+    let image = texture.map(|t| texture_image(&gltf, &t, (path, options), &what)).transpose()?;
+    Ok(BaseColor { image, factor })
+}
+
+/// The image file of the base-colour texture `texture`, as bytes and a MIME type.
+fn texture_image(
+    gltf: &gltf::Gltf,
+    texture: &gltf::texture::Info,
+    (path, options): (&Path, &LoadOptions),
+    what: &str,
+) -> Result<(Vec<u8>, String), Error> {
+    if base_color_set(texture) != options.uv_set {
         return Err(Error::invalid(
-            &what,
+            what,
             format!(
                 "its base-colour texture is mapped by TEXCOORD_{}, but UV set {} is rasterised",
-                base_color_set(&texture),
+                base_color_set(texture),
                 options.uv_set
             ),
         ));
@@ -371,20 +383,56 @@ pub fn base_color_image(path: &Path, options: &LoadOptions) -> Result<Option<(Ve
     match image.source() {
         gltf::image::Source::View { view, mime_type } => {
             let buffers = gltf::import_buffers(&gltf.document, path.parent(), gltf.blob.clone())
-                .map_err(|e| Error::invalid(&what, format!("glTF buffers: {e}")))?;
+                .map_err(|e| Error::invalid(what, format!("glTF buffers: {e}")))?;
             let data = buffers.get(view.buffer().index()).map(|d| d.0.as_slice()).unwrap_or(&[]);
             let bytes = data.get(view.offset()..view.offset() + view.length()).ok_or_else(|| {
-                Error::invalid(&what, "the base-colour image's buffer view lies outside its buffer")
+                Error::invalid(what, "the base-colour image's buffer view lies outside its buffer")
             })?;
-            Ok(Some((bytes.to_vec(), mime_type.to_string())))
+            Ok((bytes.to_vec(), mime_type.to_string()))
         }
         gltf::image::Source::Uri { uri, mime_type } => match uri.strip_prefix("data:") {
-            Some(data) => data_uri(data, &what).map(Some),
+            Some(data) => data_uri(data, what),
             None => {
                 let file = path.parent().unwrap_or(Path::new(".")).join(uri);
                 let bytes = std::fs::read(&file).map_err(|e| Error::io(&file, &e))?;
-                Ok(Some((bytes, mime_type.unwrap_or("").to_string())))
+                Ok((bytes, mime_type.unwrap_or("").to_string()))
             }
         },
+    }
+}
+
+/// The factor that tints the base colour of the picked primitives that use `texture`'s image,
+/// or of all of them where none has a texture; 1 where none states one. Refused when they
+/// differ, as two images are: relume reads one base colour per mesh.
+fn base_color_factor(
+    document: &gltf::Document,
+    options: &LoadOptions,
+    texture: Option<&gltf::texture::Info>,
+    what: &str,
+) -> Result<[f32; 3], Error> {
+    let image = texture.map(|t| t.texture().source().index());
+    let mut factors: Vec<[f32; 3]> = Vec::new();
+    for (prim, _) in picked_primitives(document, options, what)? {
+        let pbr = prim.material().pbr_metallic_roughness();
+        if pbr.base_color_texture().map(|i| i.texture().source().index()) != image {
+            continue;
+        }
+        let [r, g, b, _alpha] = pbr.base_color_factor();
+        if !factors.contains(&[r, g, b]) {
+            factors.push([r, g, b]);
+        }
+    }
+    match factors.as_slice() {
+        [] => Ok([1.0; 3]),
+        [one] => Ok(*one),
+        many => {
+            let named: Vec<String> = many.iter().map(|[r, g, b]| format!("({r}, {g}, {b})")).collect();
+            let detail = format!(
+                "its primitives tint their base colour by {} factors ({}), and relume reads one base colour per mesh",
+                many.len(),
+                named.join(", ")
+            );
+            Err(Error::not_supported(what, detail))
+        }
     }
 }

@@ -109,22 +109,32 @@ fn load_gltf(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     gltf::load(path, options)
 }
 
-/// The base-colour texture embedded in (or referenced by) a .gltf or .glb file, of the
-/// primitives `options` picks (its `object` and `uv_set`), as image-file bytes and a MIME
-/// type; `None` when it has none or the path is not glTF. An error when the primitives use
-/// more than one image, or map it by another UV set.
+/// A glTF material's base colour, which glTF 2.0 (3.9.2) defines as the texture's linear
+/// values times the factor: the diffuse albedo of a dielectric.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BaseColor {
+    /// The base-colour texture as the bytes of its image file and its MIME type; `None` where
+    /// the material has a factor alone.
+    pub image: Option<(Vec<u8>, String)>,
+    /// `baseColorFactor`'s red, green and blue (its alpha is coverage, not colour).
+    pub factor: [f32; 3],
+}
+
+/// The base colour of the primitives `options` picks (its `object` and `uv_set`) from a .gltf
+/// or .glb file, its image embedded or referenced; `None` when the path is not glTF. An error
+/// when the primitives use more than one image or factor, or map the image by another UV set.
 #[cfg(feature = "gltf")]
-pub fn embedded_texture(path: &Path, options: &LoadOptions) -> Result<Option<(Vec<u8>, String)>, Error> {
+pub fn base_color(path: &Path, options: &LoadOptions) -> Result<Option<BaseColor>, Error> {
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     if !matches!(ext.as_str(), "gltf" | "glb") {
         return Ok(None);
     }
-    gltf::base_color_image(path, options)
+    gltf::base_color(path, options).map(Some)
 }
 
-/// Without the `gltf` feature no file has an embedded texture this crate can find.
+/// Without the `gltf` feature no file has a base colour this crate can find.
 #[cfg(not(feature = "gltf"))]
-pub fn embedded_texture(_path: &Path, _options: &LoadOptions) -> Result<Option<(Vec<u8>, String)>, Error> {
+pub fn base_color(_path: &Path, _options: &LoadOptions) -> Result<Option<BaseColor>, Error> {
     Ok(None)
 }
 
