@@ -232,12 +232,31 @@ fn relight_and_render_name_a_method_setting_nothing_reads() {
         on_sphere("render", files, &["-o", s(&view), "--size", "16", "--method", "sh", "--level", "2"]),
         relume(&[&delight[..], &["--method", "exact", "--sources", "2"]].concat()),
         relume(&[&raw[..], &["--size", "16", "--order", "4"]].concat()),
+        relume(
+            &[
+                &raw[..],
+                &[
+                    "--size",
+                    "16",
+                    "--method",
+                    "sh",
+                    "--tolerance",
+                    "2%",
+                    "--visibility",
+                    "on",
+                    "--bounces",
+                    "2",
+                ],
+            ]
+            .concat(),
+        ),
     ];
     let expect = [
         "--level is not used: --method auto",
         "--level is not used by --method sh",
         "--sources is not used by --method exact",
         "--order is not used: without --albedo the view shows --texture as captured",
+        "--method, --tolerance, --visibility and --bounces are not used: without --albedo",
     ];
     for (o, expect) in runs.iter().zip(expect) {
         assert!(o.status.success(), "{}", stderr(o));

@@ -397,6 +397,10 @@ pub struct VisibilityOption {
     /// (trace wherever geometry stands above a texel), off (the paper's model).
     #[arg(long, value_enum, default_value_t)]
     pub visibility: VisibilityArg,
+    /// Whether `--visibility` was typed, read as [`MethodArgs::given`] is: a render of the raw
+    /// texture alone runs no pass, and names one typed.
+    #[arg(skip)]
+    pub typed: bool,
 }
 
 /// The light the mesh throws on itself, when delighting.
@@ -642,6 +646,10 @@ pub struct MethodArgs {
     /// from clap's matches, since the derived values cannot tell a default from a flag.
     #[arg(skip)]
     pub given: Vec<Setting>,
+    /// Which of `--method`, `--tolerance` and `--estimate` were typed, as flags, read as
+    /// `given` is: where no method runs, they too change nothing.
+    #[arg(skip)]
+    pub choice_given: Vec<&'static str>,
 }
 
 /// A method's setting, by its flag.
@@ -715,6 +723,11 @@ impl Cli {
         let typed = |id: &str| leaf.value_source(id) == Some(clap::parser::ValueSource::CommandLine);
         if let Some(method) = cli.command.method_mut() {
             method.given = Setting::ALL.into_iter().filter(|s| typed(s.id())).collect();
+            method.choice_given =
+                CHOICE_FLAGS.iter().filter(|(id, _)| typed(id)).map(|(_, flag)| *flag).collect();
+        }
+        if let Command::Render(r) = &mut cli.command {
+            r.visibility.typed = typed("visibility");
         }
         if let Command::Visibility(v) = &mut cli.command {
             v.probe_flags = PROBE_FLAGS.iter().filter(|(id, _)| typed(id)).map(|(_, flag)| *flag).collect();
@@ -722,6 +735,11 @@ impl Cli {
         cli
     }
 }
+
+/// The ids of [`MethodArgs`]'s arguments that choose the method rather than set it, with their
+/// flags.
+const CHOICE_FLAGS: [(&str, &str); 3] =
+    [("method", "--method"), ("tolerance", "--tolerance"), ("estimate", "--estimate")];
 
 /// The ids of [`ProbeInput`]'s arguments, with their flags.
 const PROBE_FLAGS: [(&str, &str); 9] = [

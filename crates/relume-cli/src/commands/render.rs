@@ -100,14 +100,10 @@ fn render_warnings(
     let mut warnings = inputs::probe_warnings(&inputs.probe);
     if selection.is_some() {
         warnings.extend(lighting::unused_settings(&args.lighting.method, &[]));
+        warnings.extend(visibility::bounces_unused(args.visibility.visibility, &args.bounces));
     } else {
-        // The captured texture alone is shown as it is: no method runs.
-        let given: Vec<String> = args.lighting.method.given.iter().map(|s| format!("--{}", s.id())).collect();
-        warnings.extend(crate::report::flags_are(&given).map(|flags| {
-            format!("{flags} not used: without --albedo the view shows --texture as captured, and no irradiance is computed")
-        }));
+        warnings.extend(unused_by_raw_texture(args));
     }
-    warnings.extend(visibility::bounces_unused(args.visibility.visibility, &args.bounces));
     warnings.extend(selection.iter().flat_map(|s| s.warnings.iter().cloned()));
     let images: Vec<&Path> = std::iter::once(args.output.as_path()).chain(args.exr.as_deref()).collect();
     warnings.extend(crate::outputs::unused_output_flags(&images, Some(&args.preview), args.pixel_type));
@@ -117,6 +113,20 @@ fn render_warnings(
     }
     warnings.extend(visibility.into_iter().flat_map(visibility::warnings));
     warnings
+}
+
+/// A warning naming the method's and the visibility pass's flags typed for a view of the
+/// captured texture alone, which shows it as it is: no method and no pass runs.
+fn unused_by_raw_texture(args: &RenderArgs) -> Option<String> {
+    let method = &args.lighting.method;
+    let mut typed: Vec<String> = method.choice_given.iter().map(|f| f.to_string()).collect();
+    typed.extend(method.given.iter().map(|s| format!("--{}", s.id())));
+    typed.extend(args.visibility.typed.then(|| "--visibility".to_string()));
+    typed.extend(args.bounces.bounces.map(|_| "--bounces".to_string()));
+    let flags = crate::report::flags_are(&typed)?;
+    Some(format!(
+        "{flags} not used: without --albedo the view shows --texture as captured, and no irradiance is computed"
+    ))
 }
 
 /// What the film is: its size, samples and background.
