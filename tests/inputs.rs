@@ -448,8 +448,8 @@ fn a_gltf_texture_is_read_only_where_one_image_and_the_rasterised_uvs_map_it() {
         r#"{{"asset": {{"version": "2.0"}}, "scene": 0, "scenes": [{{"nodes": [0, 1]}}],
         "nodes": [{{"name": "Body", "mesh": 0}}, {{"name": "Wheel", "mesh": 1, "translation": [2, 0, 0]}}],
         "meshes": [{}, {}],
-        "materials": [{{"pbrMetallicRoughness": {{"baseColorTexture": {{"index": 0}}}}}},
-          {{"pbrMetallicRoughness": {{"baseColorTexture": {{"index": 1, "texCoord": 1}}}}}}],
+        "materials": [{{"name": "Paint", "pbrMetallicRoughness": {{"baseColorTexture": {{"index": 0}}}}}},
+          {{"name": "Rubber", "pbrMetallicRoughness": {{"baseColorTexture": {{"index": 1, "texCoord": 1}}}}}}],
         "textures": [{{"source": 0}}, {{"source": 1}}],
         "images": [{{"uri": "red.png"}}, {{"uri": "blue.png"}}],
         "buffers": [{{"uri": "parts.bin", "byteLength": 60}}],
@@ -471,11 +471,23 @@ fn a_gltf_texture_is_read_only_where_one_image_and_the_rasterised_uvs_map_it() {
     };
     // Red texels through the wheel's UVs, or blue through the body's, were read in silence.
     let both = "its primitives use 2 base-colour images (red.png, blue.png), and relume reads one texture";
-    assert_fails(&delight(&[]), "parts.gltf", both);
+    assert_fails(
+        &delight(&[]),
+        "parts.gltf",
+        &format!("{both} per mesh; --material NAME or --object NAME picks"),
+    );
     assert_fails(&delight(&["--object", "Wheel"]), "parts.gltf", "mapped by TEXCOORD_1, but UV set 0");
+    let o = delight(&["--material", "Paint"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let by_material = read(&dir.join("albedo.exr"));
     let o = delight(&["--object", "Body"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let albedo = read(&dir.join("albedo.exr"));
+    assert_eq!(albedo.pixels(), by_material.pixels(), "the body's material is the body");
+    let missing = r#"no material named "Chrome" (found ["Paint", "Rubber"])"#;
+    assert_fails(&delight(&["--material", "Chrome"]), "parts.gltf", missing);
+    let none = r#"no triangles of the node or mesh named "Body" use the material named "Rubber""#;
+    assert_fails(&delight(&["--object", "Body", "--material", "Rubber"]), "parts.gltf", none);
     let solved = albedo.pixels().iter().find(|p| **p != [0.0; 3]).copied().unwrap();
     assert!(solved[0] > 0.5 && solved[2] < 0.2, "the body's red: {solved:?}");
     // The same with the red image inside the file, as glTF-Embedded exports carry it.
@@ -560,7 +572,7 @@ fn an_obj_whose_materials_use_several_textures_is_warned_of() {
     let raster = |extra: &[&str]| {
         let o = relume(&[&["raster", s(&obj), "--size", "8", "-o", s(&dir.join("out"))][..], extra].concat());
         assert!(o.status.success(), "{}", stderr(&o));
-        stderr(&o).contains("diffuse textures")
+        stderr(&o).contains("its materials name")
     };
     let library = dir.join("parts.mtl");
     // Blender writes `map_Kd` with its options first.
@@ -570,12 +582,23 @@ fn an_obj_whose_materials_use_several_textures_is_warned_of() {
     )
     .unwrap();
     let o = relume(&["raster", s(&obj), "--size", "8", "-o", s(&dir.join("out"))]);
-    assert!(
-        stderr(&o).contains("its materials use 2 diffuse textures (body.png, eyes.png)"),
-        "{}",
-        stderr(&o)
-    );
+    let said = "its materials name 2 textures (skin: body.png, glass: eyes.png), and relume reads one";
+    assert!(stderr(&o).contains(said), "{}", stderr(&o));
+    assert!(stderr(&o).contains("; --material skin picks one material's faces"), "{}", stderr(&o));
     assert!(!raster(&["--object", "Eyes"]), "one part, one texture");
+    // One texture page, picked by its material: the faces of the other are left out, as a
+    // photogrammetry export's pages are baked one at a time.
+    let covered = |extra: &[&str]| {
+        assert!(!raster(extra), "one material, one texture: {extra:?}");
+        let coverage = read(&dir.join("out/coverage.png"));
+        coverage.pixels().iter().map(|c| c[0] > 0.5).collect::<Vec<bool>>()
+    };
+    let (glass, eyes, all) = (covered(&["--material", "glass"]), covered(&["--object", "Eyes"]), raster(&[]));
+    assert!(all);
+    assert_eq!(glass, eyes, "the glass material's faces are the Eyes object's");
+    assert!(glass.iter().any(|c| *c) && glass != covered(&["--material", "skin"]));
+    let o = relume(&["raster", s(&obj), "--material", "metal", "--size", "8", "-o", s(&dir.join("out"))]);
+    assert_fails(&o, "parts.obj", r#"no faces of a material named "metal" (found ["skin", "glass"])"#);
     std::fs::write(&library, "newmtl skin\nmap_Kd atlas.png\nnewmtl glass\nmap_Kd atlas.png\n").unwrap();
     assert!(!raster(&[]), "two materials sharing an atlas");
     // One mtllib line may name several libraries.

@@ -16,6 +16,7 @@ fn hint(kind: ErrorKind) -> Option<&'static str> {
         ErrorKind::UnknownMapping => Some("give --mapping (mirrorball or angular for a square ball photo)"),
         ErrorKind::UvOutOfRange => Some("--uv-outside wrap (the default) wraps them, clip keeps [0, 1]"),
         ErrorKind::TooManyTriangles => Some("--max-triangles raises the limit"),
+        ErrorKind::SeveralTextures => Some("--material NAME or --object NAME picks the part of one"),
         ErrorKind::NoNormals => Some("--normals smooth or --normals flat computes them"),
         ErrorKind::CameraInside => Some("move --eye outside the mesh"),
         ErrorKind::BadCamera => Some("check --eye, --target, --up and --fov"),

@@ -834,6 +834,10 @@ pub struct MeshInput {
     /// Only this object or group (OBJ), or this node or mesh and what hangs below it (glTF).
     #[arg(long)]
     pub object: Option<String>,
+    /// Only the faces of this material (an OBJ's `usemtl`, a glTF material's name): one texture
+    /// page of an export that writes several.
+    #[arg(long, value_name = "NAME")]
+    pub material: Option<String>,
     /// UVs outside [0, 1]: wrap them as OBJ and glTF repeat textures, clip to the one tile
     /// [0, 1] as a single-tile baker does, or refuse the mesh.
     #[arg(long, value_enum, default_value_t)]

@@ -412,6 +412,7 @@ pub fn mesh(path: &Path, input: &MeshInput) -> Result<Mesh> {
 pub fn load_options(input: &MeshInput) -> LoadOptions {
     LoadOptions {
         object: input.object.clone(),
+        material: input.material.clone(),
         uv_set: input.uv_set,
         normals: match input.normals {
             NormalsArg::Auto => NormalSource::Auto,
@@ -425,7 +426,26 @@ pub fn load_options(input: &MeshInput) -> LoadOptions {
 
 /// The mesh's warnings, naming its file.
 pub fn mesh_warnings(mesh: &Mesh, path: &Path) -> Vec<String> {
-    mesh.warnings.iter().map(|w| format!("{}: {w}", path.display())).collect()
+    let mut warnings: Vec<String> =
+        mesh.warnings.iter().map(|w| format!("{}: {w}", path.display())).collect();
+    warnings.extend(texture_pages_warning(&mesh.texture_pages, path));
+    warnings
+}
+
+/// Faces whose materials name several textures, with the flag that picks one material's.
+fn texture_pages_warning(pages: &[(String, String)], path: &Path) -> Option<String> {
+    let first = pages.first()?;
+    let named: Vec<String> = pages.iter().map(|(material, map)| format!("{material}: {map}")).collect();
+    let mut maps: Vec<&String> = pages.iter().map(|(_, map)| map).collect();
+    maps.sort_unstable();
+    maps.dedup();
+    Some(format!(
+        "{}: its materials name {} textures ({}), and relume reads one for all its faces: those of the other materials read texels laid out for another image; --material {} picks one material's faces",
+        path.display(),
+        maps.len(),
+        named.join(", "),
+        first.0
+    ))
 }
 
 /// Rasterises with the arguments' options at `size` with `gutter` texels; errors name the mesh.

@@ -41,6 +41,9 @@ pub enum ErrorKind {
     NoNormals,
     /// More triangles than the caller's limit.
     TooManyTriangles,
+    /// The picked parts of a mesh use more than one texture, or tint one by more than one
+    /// factor, where one texture serves the whole mesh.
+    SeveralTextures,
 
     // Solving and rendering.
     /// An input image or mask is not the texture's size.

@@ -42,6 +42,11 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
         }
         mesh.warnings.push(format!("{primitives} of points or lines skipped: they have no surface"));
     }
+    if let (Some(name), true) = (&options.material, mesh.triangles.is_empty()) {
+        let of =
+            options.object.as_ref().map_or(String::new(), |o| format!(" of the node or mesh named {o:?}"));
+        return Err(Error::invalid(&what, format!("no triangles{of} use the material named {name:?}")));
+    }
     if let (Some(name), true) = (&options.object, mesh.triangles.is_empty()) {
         return Err(Error::invalid(&what, format!("the node or mesh named {name:?} holds no triangles")));
     }
@@ -58,20 +63,29 @@ fn primitives(n: usize) -> String {
 }
 
 /// The primitives of the default scene's nodes that `options.object` picks (all of them
-/// without it), each with its node's world transform: what the mesh and its texture are read
-/// from.
+/// without it), of the material `options.material` where it names one, each with its node's
+/// world transform: what the mesh and its texture are read from.
 fn picked_primitives<'a>(
     document: &'a gltf::Document,
     options: &LoadOptions,
     what: &str,
 ) -> Result<Vec<(gltf::Primitive<'a>, Mat4)>, Error> {
     let chosen = options.object.as_deref().map(|name| named_nodes(document, name, what)).transpose()?;
+    let material = options.material.as_deref();
+    if let Some(name) = material.filter(|m| !document.materials().any(|x| x.name() == Some(m))) {
+        let names: Vec<&str> = document.materials().filter_map(|m| m.name()).collect();
+        let found =
+            if names.is_empty() { "the file names none".to_string() } else { format!("found {names:?}") };
+        return Err(Error::invalid(what, format!("no material named {name:?} ({found})")));
+    }
     let mut primitives = Vec::new();
     for (node, world) in world_nodes(document, what)? {
         if chosen.as_ref().is_some_and(|c| !c.contains(&node.index())) {
             continue;
         }
-        primitives.extend(node.mesh().into_iter().flat_map(|m| m.primitives()).map(|p| (p, world)));
+        let all = node.mesh().into_iter().flat_map(|m| m.primitives());
+        let of_material = all.filter(|p| material.is_none_or(|m| p.material().name() == Some(m)));
+        primitives.extend(of_material.map(|p| (p, world)));
     }
     Ok(primitives)
 }
@@ -315,14 +329,12 @@ fn base_color_info<'a>(
     if used.len() > 1 {
         used.sort_by_key(image);
         let names: Vec<String> = used.iter().map(|i| image_name(&i.texture().source())).collect();
-        return Err(Error::not_supported(
-            what,
-            format!(
-                "its primitives use {} base-colour images ({}), and relume reads one texture per mesh",
-                names.len(),
-                names.join(", ")
-            ),
-        ));
+        let detail = format!(
+            "its primitives use {} base-colour images ({}), and relume reads one texture per mesh",
+            names.len(),
+            names.join(", ")
+        );
+        return Err(Error::new(what, ErrorKind::SeveralTextures, detail));
     }
     Ok(used.pop())
 }
@@ -432,7 +444,7 @@ fn base_color_factor(
                 many.len(),
                 named.join(", ")
             );
-            Err(Error::not_supported(what, detail))
+            Err(Error::new(what, ErrorKind::SeveralTextures, detail))
         }
     }
 }

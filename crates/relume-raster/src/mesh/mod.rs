@@ -28,6 +28,11 @@ pub struct Mesh {
     pub normals_from_file: bool,
     /// Things the loader noticed and the caller should show.
     pub warnings: Vec<String>,
+    /// Where the faces' materials name more than one diffuse texture (an OBJ's `map_Kd`s, as a
+    /// photogrammetry export writes one per texture page), each material with its texture: one
+    /// texture read for all the faces puts those of the other materials on texels laid out for
+    /// another image. Empty otherwise.
+    pub texture_pages: Vec<(String, String)>,
 }
 
 /// Where the normals come from.
@@ -50,6 +55,9 @@ pub struct LoadOptions {
     /// Only the object or group with this name (OBJ), or the node or mesh with it and the nodes
     /// below (glTF).
     pub object: Option<String>,
+    /// Only the faces of the material with this name: an OBJ's `usemtl`, a glTF material's
+    /// `name`.
+    pub material: Option<String>,
     /// glTF: use TEXCOORD_n. An OBJ has only set 0, and any other is refused.
     pub uv_set: u32,
     /// Normal source.

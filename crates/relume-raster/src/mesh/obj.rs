@@ -36,12 +36,15 @@ struct Parsed {
     points_and_lines: usize,
     /// The materials (`usemtl`) the picked faces use, in order of first use.
     materials: Vec<String>,
+    /// Every material a face uses, picked or not.
+    all_materials: Vec<String>,
     /// The material libraries (`mtllib`) named, relative to the file.
     libraries: Vec<String>,
 }
 
 /// Loads an OBJ: every face of every object and group (or only those named by
-/// `options.object`), triangulated, single-indexed, with v flipped to top-down UVs.
+/// `options.object`, of the material `options.material`), triangulated, single-indexed, with v
+/// flipped to top-down UVs.
 pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     let what = path.display().to_string();
     if options.uv_set != 0 {
@@ -51,13 +54,20 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     }
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
     let text = String::from_utf8_lossy(&bytes);
-    let parsed = parse(&text, options.object.as_deref(), &what)?;
+    let parsed = parse(&text, (options.object.as_deref(), options.material.as_deref()), &what)?;
     if let Some(name) = options.object.as_ref().filter(|n| !parsed.names.contains(n)) {
         let found = match &parsed.names {
             none if none.is_empty() => "the file names none".to_string(),
             names => format!("found {names:?}"),
         };
         return Err(Error::invalid(&what, format!("no object or group named {name:?} ({found})")));
+    }
+    if let Some(name) = options.material.as_ref().filter(|n| !parsed.all_materials.contains(n)) {
+        let found = match &parsed.all_materials {
+            none if none.is_empty() => "its faces use none".to_string(),
+            names => format!("found {names:?}"),
+        };
+        return Err(Error::invalid(&what, format!("no faces of a material named {name:?} ({found})")));
     }
     if parsed.faces.is_empty() && parsed.faces_without_uv > 0 {
         let detail = format!(
@@ -76,14 +86,12 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     if parsed.points_and_lines > 0 {
         mesh.warnings.push(format!("{} point and line elements were skipped", parsed.points_and_lines));
     }
-    let textures = diffuse_maps(path, &parsed);
-    if textures.len() > 1 {
-        mesh.warnings.push(format!(
-            "its materials use {} diffuse textures ({}), and relume reads one for all its faces: those \
-             of the other materials read texels laid out for another image",
-            textures.len(),
-            textures.join(", ")
-        ));
+    let pages = diffuse_maps(path, &parsed);
+    let mut maps: Vec<&String> = pages.iter().map(|(_, map)| map).collect();
+    maps.sort_unstable();
+    maps.dedup();
+    if maps.len() > 1 {
+        mesh.texture_pages = pages;
     }
     Ok(mesh)
 }
@@ -91,11 +99,11 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
 /// The largest material library read: thousands of materials fit in far less.
 const MAX_LIBRARY_BYTES: u64 = 16 << 20;
 
-/// The distinct diffuse textures (`map_Kd`) of the materials the picked faces use, as the
+/// The materials the picked faces use that name a diffuse texture (`map_Kd`), with it, as the
 /// file's material libraries name them; none where a library cannot be read, since a missing
 /// .mtl says nothing about the textures.
-fn diffuse_maps(path: &Path, parsed: &Parsed) -> Vec<String> {
-    let mut maps: Vec<String> = Vec::new();
+fn diffuse_maps(path: &Path, parsed: &Parsed) -> Vec<(String, String)> {
+    let mut maps = Vec::new();
     for library in &parsed.libraries {
         // One `mtllib` may name several files, or one whose name has spaces.
         let whole = path.with_file_name(library);
@@ -111,8 +119,9 @@ fn diffuse_maps(path: &Path, parsed: &Parsed) -> Vec<String> {
     maps
 }
 
-/// Adds the `map_Kd` files of the `used` materials in the library `file` to `maps`.
-fn add_diffuse_maps(file: &Path, used: &[String], maps: &mut Vec<String>) {
+/// Adds the `used` materials of the library `file` that name a `map_Kd`, with its file, to
+/// `maps`.
+fn add_diffuse_maps(file: &Path, used: &[String], maps: &mut Vec<(String, String)>) {
     // Only a plain file of a library's size: a FIFO or a device named here would block or
     // never end, and the warning is not worth either.
     let plain = std::fs::metadata(file).is_ok_and(|m| m.is_file() && m.len() <= MAX_LIBRARY_BYTES);
@@ -125,8 +134,9 @@ fn add_diffuse_maps(file: &Path, used: &[String], maps: &mut Vec<String>) {
             // Options such as `-s 1 1 1` come first: the file is the last word.
             "map_Kd" if material.is_some_and(|m| used.iter().any(|u| u == m)) => {
                 let map = rest.split_whitespace().last().unwrap_or("").to_string();
-                if !maps.contains(&map) {
-                    maps.push(map);
+                let material = material.unwrap_or("").to_string();
+                if !maps.iter().any(|(m, _)| *m == material) {
+                    maps.push((material, map));
                 }
             }
             _ => {}
@@ -134,10 +144,18 @@ fn add_diffuse_maps(file: &Path, used: &[String], maps: &mut Vec<String>) {
     }
 }
 
-/// Reads every line; faces of objects other than `object` are left out.
-fn parse(text: &str, object: Option<&str>, what: &str) -> Result<Parsed, Error> {
+/// Reads every line; faces of objects other than `object`, or of materials other than
+/// `material`, are left out.
+fn parse(
+    text: &str,
+    (object, material_picked): (Option<&str>, Option<&str>),
+    what: &str,
+) -> Result<Parsed, Error> {
     let mut p = Parsed::default();
     let (mut current, mut material): (Option<String>, Option<String>) = (None, None);
+    let picked = |current: Option<&str>, material: Option<&str>| {
+        object.is_none_or(|o| current == Some(o)) && material_picked.is_none_or(|m| material == Some(m))
+    };
     for (number, line) in text.lines().enumerate() {
         let line = line.split('#').next().unwrap_or("").trim();
         let mut words = line.split_whitespace();
@@ -176,9 +194,15 @@ fn parse(text: &str, object: Option<&str>, what: &str) -> Result<Parsed, Error> 
                 }
                 current = Some(name);
             }
-            "usemtl" => material = Some(words.collect::<Vec<_>>().join(" ")),
+            "usemtl" => {
+                let name = words.collect::<Vec<_>>().join(" ");
+                if !p.all_materials.contains(&name) {
+                    p.all_materials.push(name.clone());
+                }
+                material = Some(name);
+            }
             "mtllib" => p.libraries.push(words.collect::<Vec<_>>().join(" ")),
-            "f" if object.is_none() || current.as_deref() == object => {
+            "f" if picked(current.as_deref(), material.as_deref()) => {
                 let corners =
                     words.map(|w| corner(w, &p, number + 1, what)).collect::<Result<Vec<_>, _>>()?;
                 if corners.len() < 3 {
@@ -193,7 +217,7 @@ fn parse(text: &str, object: Option<&str>, what: &str) -> Result<Parsed, Error> 
                     p.faces_without_uv += 1;
                 }
             }
-            "l" | "p" if object.is_none() || current.as_deref() == object => p.points_and_lines += 1,
+            "l" | "p" if picked(current.as_deref(), material.as_deref()) => p.points_and_lines += 1,
             _ => {}
         }
     }
