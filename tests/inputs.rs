@@ -599,6 +599,21 @@ fn an_obj_whose_materials_use_several_textures_is_warned_of() {
     assert!(glass.iter().any(|c| *c) && glass != covered(&["--material", "skin"]));
     let o = relume(&["raster", s(&obj), "--material", "metal", "--size", "8", "-o", s(&dir.join("out"))]);
     assert_fails(&o, "parts.obj", r#"no faces of a material named "metal" (found ["skin", "glass"])"#);
+    // The faces left out are not there to shade the page: said where the pass runs.
+    let (sky, capture) = (dir.join("sky.pfm"), dir.join("page.pfm"));
+    write(&sky, &HdrImage::filled(64, 32, [1.0; 3]));
+    write(&capture, &HdrImage::filled(8, 8, [0.5; 3]));
+    let delight = |visibility: &str| {
+        let out = dir.join("albedo.exr");
+        let args = ["delight", "--mesh", s(&obj), "--material", "glass", "--radiance", s(&capture)];
+        let o =
+            relume(&[&args[..], &["--probe", s(&sky), "--visibility", visibility, "-o", s(&out)]].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+        stderr(&o)
+    };
+    let traced = r#"the visibility pass traced only the faces --material "glass" picks: the rest of the mesh casts no shadow"#;
+    assert!(delight("on").contains(traced), "{}", delight("on"));
+    assert!(!delight("off").contains("traced only"), "{}", delight("off"));
     std::fs::write(&library, "newmtl skin\nmap_Kd atlas.png\nnewmtl glass\nmap_Kd atlas.png\n").unwrap();
     assert!(!raster(&[]), "two materials sharing an atlas");
     // One mtllib line may name several libraries.

@@ -156,6 +156,24 @@ fn verdict(c: &Correction) -> String {
     )
 }
 
+/// Where `--object` or `--material` picked a part of the mesh, the pass traced that part
+/// alone: the faces left out stand in the scene, but block no light and throw none here.
+fn part_traced(mesh: &crate::args::MeshInput) -> Option<String> {
+    let picked: Vec<String> = [("--object", &mesh.object), ("--material", &mesh.material)]
+        .into_iter()
+        .filter_map(|(flag, name)| name.as_ref().map(|n| format!("{flag} {n:?}")))
+        .collect();
+    let verb = match picked.len() {
+        0 => return None,
+        1 => "picks",
+        _ => "pick",
+    };
+    Some(format!(
+        "the visibility pass traced only the faces {} {verb}: the rest of the mesh casts no shadow on them and throws no light on them",
+        picked.join(" and ")
+    ))
+}
+
 /// A warning for a flag of the mesh's own light (`flag`, typed or not) where `--visibility off`
 /// leaves it nothing: without the pass there is no light the mesh blocks or throws.
 pub fn unused_without_pass(visibility: VisibilityArg, flag: Option<&str>) -> Option<String> {
@@ -170,9 +188,9 @@ pub fn bounces_unused(visibility: VisibilityArg, bounces: &crate::args::BouncesO
     unused_without_pass(visibility, typed.map(|_| "--bounces"))
 }
 
-/// Warnings about the pass: holes in the mesh.
-pub fn warnings(report: &VisibilityReport) -> Vec<String> {
-    let mut out = Vec::new();
+/// Warnings about the pass: holes in the mesh, and the faces `mesh`'s flags left out of it.
+pub fn warnings(report: &VisibilityReport, mesh: &crate::args::MeshInput) -> Vec<String> {
+    let mut out: Vec<String> = part_traced(mesh).into_iter().collect();
     if report.boundary_edges > 0 {
         out.push(format!(
             "the mesh is not closed: {} boundary edges; rays that leave through its holes count as seeing the probe",

@@ -417,7 +417,7 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     warnings.extend(raster_warnings);
     warnings.extend(count_warnings(&solution, args.clamp, args.no_fill));
     warnings.extend(inputs::mesh_warnings(&inputs.mesh, &args.mesh));
-    warnings.extend(shadows.iter().flat_map(|s| visibility::warnings(&s.report)));
+    warnings.extend(shadows.iter().flat_map(|s| visibility::warnings(&s.report, &args.mesh_input)));
     show_warnings(&warnings);
     if let Some(s) = &shadows {
         say!("relume: visibility: {}", s.report.verdict);

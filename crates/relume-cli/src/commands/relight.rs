@@ -173,7 +173,7 @@ pub fn run(args: &RelightArgs) -> Result<()> {
     warnings.extend(inputs::raster_warnings(&raster, &args.mesh_input));
     warnings.extend(inputs::mesh_warnings(&mesh, &args.mesh));
     warnings.extend(inputs::albedo_warnings(&albedo, args.albedo()));
-    warnings.extend(shadows.iter().flat_map(|s| visibility::warnings(&s.report)));
+    warnings.extend(shadows.iter().flat_map(|s| visibility::warnings(&s.report, &args.mesh_input)));
     show_warnings(&warnings);
     if let Some(s) = &shadows {
         say!("relume: visibility: {}", s.report.verdict);

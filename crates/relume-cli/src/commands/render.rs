@@ -111,7 +111,7 @@ fn render_warnings(
     if let (Some(albedo), Some(path)) = (&inputs.albedo, args.albedo()) {
         warnings.extend(inputs::albedo_warnings(albedo, path));
     }
-    warnings.extend(visibility.into_iter().flat_map(visibility::warnings));
+    warnings.extend(visibility.into_iter().flat_map(|v| visibility::warnings(v, &args.mesh_input)));
     warnings
 }
 

@@ -173,7 +173,7 @@ pub fn run(args: &VisibilityArgs) -> Result<()> {
     })?;
     let mut warnings = inputs::mesh_warnings(&mesh, &args.mesh);
     warnings.extend(inputs::raster_warnings(&raster, &args.input));
-    warnings.extend(visibility::warnings(&shadows.report));
+    warnings.extend(visibility::warnings(&shadows.report, &args.input));
     warnings.extend(probe_flags_unused(args));
     let covered: Vec<f32> =
         (0..raster.texels()).filter(|&i| raster.is_covered(i)).map(|i| ambient.occlusion[i]).collect();
