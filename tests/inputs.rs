@@ -599,7 +599,8 @@ fn an_obj_whose_materials_use_several_textures_is_warned_of() {
     assert!(glass.iter().any(|c| *c) && glass != covered(&["--material", "skin"]));
     let o = relume(&["raster", s(&obj), "--material", "metal", "--size", "8", "-o", s(&dir.join("out"))]);
     assert_fails(&o, "parts.obj", r#"no faces of a material named "metal" (found ["skin", "glass"])"#);
-    // The faces left out are not there to shade the page: said where the pass runs.
+    // The faces left out shade the page, but their light is not in its texture: said where
+    // the pass runs.
     let (sky, capture) = (dir.join("sky.pfm"), dir.join("page.pfm"));
     write(&sky, &HdrImage::filled(64, 32, [1.0; 3]));
     write(&capture, &HdrImage::filled(8, 8, [0.5; 3]));
@@ -611,9 +612,9 @@ fn an_obj_whose_materials_use_several_textures_is_warned_of() {
         assert!(o.status.success(), "{}", stderr(&o));
         stderr(&o)
     };
-    let traced = r#"the visibility pass traced only the faces --material "glass" picks: the rest of the mesh casts no shadow"#;
+    let traced = r#"the faces --material "glass" picks are shaded by the whole mesh, but the light the rest throws on them is not in their texture"#;
     assert!(delight("on").contains(traced), "{}", delight("on"));
-    assert!(!delight("off").contains("traced only"), "{}", delight("off"));
+    assert!(!delight("off").contains("shaded by the whole mesh"), "{}", delight("off"));
     std::fs::write(&library, "newmtl skin\nmap_Kd atlas.png\nnewmtl glass\nmap_Kd atlas.png\n").unwrap();
     assert!(!raster(&[]), "two materials sharing an atlas");
     // One mtllib line may name several libraries.

@@ -248,6 +248,63 @@ fn the_visibility_command_writes_its_maps_and_counts_holes() {
 }
 
 #[test]
+fn a_material_picked_out_of_the_mesh_is_shaded_by_the_rest() {
+    // A floor with a lid above it, each its own material, as two texture pages: the floor's
+    // page, solved alone, is still shaded by the lid that --material left out.
+    let dir = scratch("visibility-part");
+    let obj = dir.join("scene.obj");
+    std::fs::write(
+        &obj,
+        "v -2 0 2\nv 2 0 2\nv 2 0 -2\nv -2 0 -2\nv -1 0.5 -1\nv 1 0.5 -1\nv 1 0.5 1\nv -1 0.5 1\n\
+         vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n\
+         usemtl floor\nf 1/1 2/2 3/3 4/4\nusemtl lid\nf 5/1 6/2 7/3 8/4\n",
+    )
+    .unwrap();
+    let ambient = |extra: &[&str]| {
+        let out = dir.join("maps");
+        let o =
+            relume(&[&["visibility", "--mesh", s(&obj), "--size", "32", "-o", s(&out)][..], extra].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+        let mean = read_json(&out.join("report.json"))["ambient"]["mean_occlusion"].as_f64().unwrap();
+        (mean, stderr(&o))
+    };
+    // Under the lid, a quarter of the floor loses most of the sky.
+    let (floor, said) = ambient(&["--material", "floor"]);
+    assert!((0.6..0.95).contains(&floor), "{floor}");
+    let shaded =
+        r#"the faces --material "floor" picks are shaded by the whole mesh, but the light the rest throws"#;
+    assert!(said.contains(shaded), "{said}");
+    // The lid faces down, at the floor that fills most of its view.
+    let (lid, _) = ambient(&["--material", "lid"]);
+    assert!(lid < 0.2, "{lid}");
+    // Delighting the floor's page: the lid's light is not in the floor's texture.
+    let (sky, capture) = (dir.join("sky.pfm"), dir.join("floor.pfm"));
+    write(&sky, &HdrImage::filled(64, 32, [1.0; 3]));
+    write(&capture, &HdrImage::filled(32, 32, [0.5; 3]));
+    let report = dir.join("delight.json");
+    let o = relume(&[
+        "delight",
+        "--mesh",
+        s(&obj),
+        "--material",
+        "floor",
+        "--radiance",
+        s(&capture),
+        "--probe",
+        s(&sky),
+        "--visibility",
+        "on",
+        "-o",
+        s(&dir.join("albedo.exr")),
+        "--report",
+        s(&report),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let hits = read_json(&report)["interreflection"]["outside_part_hits"].as_u64().unwrap();
+    assert!(hits > 0, "{hits}");
+}
+
+#[test]
 fn probe_flags_without_a_probe_are_named() {
     let dir = scratch("visibility-probe-flags");
     let mesh = dir.join("sphere.obj");

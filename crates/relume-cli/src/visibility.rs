@@ -1,6 +1,8 @@
 //! Self-shadowing for `delight`, `relight` and `render`: the visibility pass under a probe, and
 //! what every report says about it.
 
+use std::path::Path;
+
 use anyhow::Result;
 use relume_prefilter::{Irradiance, Rgb};
 use relume_probe::Probe;
@@ -12,7 +14,7 @@ use relume_visibility::{
 };
 use serde::Serialize;
 
-use crate::args::VisibilityArg;
+use crate::args::{MeshInput, VisibilityArg};
 
 /// Low occluders are treated as open when they could block less than this share of the
 /// method's tolerance: the rest of the budget stays with the irradiance method.
@@ -73,11 +75,12 @@ pub struct VisibilityReport {
     pub verdict: String,
 }
 
-/// The visibility `arg` asks for, of `raster` (rasterised from `mesh`) under `probe`; `None`
-/// for `off`.
+/// The visibility `arg` asks for, of `raster` (rasterised from `mesh`, read from `file`) under
+/// `probe`; `None` for `off`.
 pub fn shadows(
     arg: VisibilityArg,
     mesh: &Mesh,
+    file: (&Path, &MeshInput),
     raster: &UvRaster,
     probe: &Probe,
     tolerance: f64,
@@ -88,7 +91,18 @@ pub fn shadows(
         VisibilityArg::Auto => Mode::Auto { tolerance: tolerance as f32 * HORIZON_SHARE_OF_TOLERANCE },
     };
     let lights = Lights::from_probe(probe)?;
-    Ok(Some(pass(Occluders::new(mesh)?, (mesh, raster), &lights, mode)))
+    Ok(Some(pass(occluders(mesh, file)?, (mesh, raster), &lights, mode)))
+}
+
+/// The occluders of `mesh`, read from `path` with `input`'s flags. Where those picked a part
+/// (`--object`, `--material`), the faces they left out are read too: they stand around the
+/// part and block its light.
+pub fn occluders(mesh: &Mesh, (path, input): (&Path, &MeshInput)) -> Result<Occluders> {
+    if input.object.is_none() && input.material.is_none() {
+        return Ok(Occluders::new(mesh)?);
+    }
+    let whole = crate::inputs::mesh(path, &MeshInput { object: None, material: None, ..input.clone() })?;
+    Ok(Occluders::around(mesh, &whole)?)
 }
 
 /// The visibility of `raster` (rasterised from `mesh`) under `lights`, with its report.
@@ -99,11 +113,11 @@ pub fn pass(
     mode: Mode,
 ) -> Shadows {
     let visibility = texel_visibility(&occluders, mesh, raster, lights, mode);
-    let report = report(&visibility, &occluders, mesh, mode);
+    let report = report(&visibility, &occluders, mode);
     Shadows { occluders, visibility, report }
 }
 
-fn report(v: &Visibility, occluders: &Occluders, mesh: &Mesh, mode: Mode) -> VisibilityReport {
+fn report(v: &Visibility, occluders: &Occluders, mode: Mode) -> VisibilityReport {
     let s = &v.stats;
     let covered = (s.open + s.horizon + s.traced).max(1) as f64;
     let c: Correction = v.correction();
@@ -127,7 +141,7 @@ fn report(v: &Visibility, occluders: &Occluders, mesh: &Mesh, mode: Mode) -> Vis
         rays_per_second: if s.rays > 0 { s.rays as f64 / s.trace_time.as_secs_f64().max(1e-9) } else { 0.0 },
         triangles: occluders.len(),
         degenerate_triangles: occluders.degenerate,
-        boundary_edges: relume_visibility::boundary_edges(mesh),
+        boundary_edges: occluders.boundary_edges,
         bvh_build_ms: ms(occluders.build_time),
         classify_ms: ms(s.classify_time),
         trace_ms: ms(s.trace_time),
@@ -156,9 +170,9 @@ fn verdict(c: &Correction) -> String {
     )
 }
 
-/// Where `--object` or `--material` picked a part of the mesh, the pass traced that part
-/// alone: the faces left out stand in the scene, but block no light and throw none here.
-fn part_traced(mesh: &crate::args::MeshInput) -> Option<String> {
+/// Where `--object` or `--material` picked a part of the mesh, the faces left out block its
+/// light, but the light they throw on it is not in its texture, and counts as none.
+fn part_traced(mesh: &MeshInput) -> Option<String> {
     let picked: Vec<String> = [("--object", &mesh.object), ("--material", &mesh.material)]
         .into_iter()
         .filter_map(|(flag, name)| name.as_ref().map(|n| format!("{flag} {n:?}")))
@@ -169,7 +183,7 @@ fn part_traced(mesh: &crate::args::MeshInput) -> Option<String> {
         _ => "pick",
     };
     Some(format!(
-        "the visibility pass traced only the faces {} {verb}: the rest of the mesh casts no shadow on them and throws no light on them",
+        "the faces {} {verb} are shaded by the whole mesh, but the light the rest throws on them is not in their texture and counts as none",
         picked.join(" and ")
     ))
 }
@@ -189,7 +203,7 @@ pub fn bounces_unused(visibility: VisibilityArg, bounces: &crate::args::BouncesO
 }
 
 /// Warnings about the pass: holes in the mesh, and the faces `mesh`'s flags left out of it.
-pub fn warnings(report: &VisibilityReport, mesh: &crate::args::MeshInput) -> Vec<String> {
+pub fn warnings(report: &VisibilityReport, mesh: &MeshInput) -> Vec<String> {
     let mut out: Vec<String> = part_traced(mesh).into_iter().collect();
     if report.boundary_edges > 0 {
         out.push(format!(
@@ -218,6 +232,9 @@ pub struct InterreflectionReport {
     back_hit_share: f64,
     /// Front hits with no covered texel near: they bring no light.
     lost_hits: u64,
+    /// Front hits on faces `--object` or `--material` left out: the texture does not hold the
+    /// light they send, so they bring none.
+    outside_part_hits: u64,
     gather_ms: f64,
     /// E_ind/E over covered texels, by luminance.
     indirect_share_mean: f64,
@@ -270,6 +287,7 @@ fn interreflection_report(
         rays: s.rays,
         back_hit_share: s.back_weight / (s.back_weight + s.front_weight).max(f64::MIN_POSITIVE),
         lost_hits: s.lost_hits,
+        outside_part_hits: s.outside_part_hits,
         gather_ms: s.time.as_secs_f64() * 1e3,
         indirect_share_mean: mean,
         indirect_share_p95: p95,

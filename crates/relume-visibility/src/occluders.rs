@@ -27,8 +27,13 @@ pub struct Occluders {
     offset: f32,
     /// Heights above a plane smaller than this are the plane itself (coplanar neighbours).
     flat: f32,
+    /// Mesh triangles below this index are the part the texture holds; those from it on were
+    /// left out of the part and only block light ([`Occluders::around`]).
+    textured: usize,
     /// Triangles skipped as degenerate (zero area).
     pub degenerate: usize,
+    /// Edges that one triangle alone uses, over every triangle ([`boundary_edges`]).
+    pub boundary_edges: usize,
     /// Time spent building both BVHs.
     pub build_time: Duration,
 }
@@ -56,6 +61,34 @@ const FLAT: f32 = 1e-5;
 impl Occluders {
     /// Builds the occluders of `mesh`: refuses non-finite positions, skips degenerate triangles.
     pub fn new(mesh: &Mesh) -> Result<Occluders, Error> {
+        Occluders::build(mesh, mesh.triangles.len())
+    }
+
+    /// Builds the occluders of `part` (a texture's faces, picked out of `whole`) and of the
+    /// faces of `whole` that `part` lacks: the rest of the object still blocks its light. A
+    /// face of `whole` is `part`'s where its corners lie at the same positions in the same
+    /// order, as one loader reading one file gives them. `part`'s faces keep their indices.
+    pub fn around(part: &Mesh, whole: &Mesh) -> Result<Occluders, Error> {
+        let corners =
+            |m: &Mesh, t: &[u32; 3]| t.map(|i| m.positions[i as usize].to_array().map(f32::to_bits));
+        let own: std::collections::HashSet<[[u32; 3]; 3]> =
+            part.triangles.iter().map(|t| corners(part, t)).collect();
+        let base = part.positions.len() as u32;
+        let mut scene =
+            Mesh { positions: part.positions.clone(), triangles: part.triangles.clone(), ..Mesh::default() };
+        scene.positions.extend_from_slice(&whole.positions);
+        let rest = whole.triangles.iter().filter(|t| !own.contains(&corners(whole, t)));
+        scene.triangles.extend(rest.map(|t| t.map(|i| i + base)));
+        Occluders::build(&scene, part.triangles.len())
+    }
+
+    /// Whether mesh triangle `face` is of the part the texture holds: one left out of it
+    /// blocks light, but the light it sends is not in the texture.
+    pub fn textured(&self, face: u32) -> bool {
+        (face as usize) < self.textured
+    }
+
+    fn build(mesh: &Mesh, textured: usize) -> Result<Occluders, Error> {
         if let Some(i) = mesh.positions.iter().position(|p| !p.is_finite()) {
             return Err(Error::new(
                 "the mesh",
@@ -63,6 +96,7 @@ impl Occluders {
                 format!("vertex {i} is not finite: {:?}", mesh.positions[i]),
             ));
         }
+        let boundary = boundary_edges(mesh);
         let start = Instant::now();
         let mut normals = Vec::with_capacity(mesh.triangles.len());
         let (mut triangles, mut faces) = (Vec::new(), Vec::new());
@@ -94,7 +128,9 @@ impl Occluders {
         let boxes =
             obvhs::bvh2::builder::build_bvh2_from_tris(&triangles, BvhBuildParams::fast_build(), &mut unused);
         Ok(Occluders {
+            textured,
             degenerate: mesh.triangles.len() - triangles.len(),
+            boundary_edges: boundary,
             triangles,
             faces,
             normals,

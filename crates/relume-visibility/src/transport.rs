@@ -88,6 +88,9 @@ pub struct TransportStats {
     pub back_weight: f64,
     /// Front hits whose texture footprint has no covered texel near: they carry no light.
     pub lost_hits: u64,
+    /// Front hits on faces left out of the texture's part ([`Occluders::around`]): they block
+    /// light, and the light they send is not in the texture, so they carry none.
+    pub outside_part_hits: u64,
     /// Time spent.
     pub time: Duration,
 }
@@ -111,6 +114,7 @@ struct Gathered {
     front: u64,
     back: u64,
     lost: u64,
+    outside_part: u64,
 }
 
 impl Transport {
@@ -170,6 +174,7 @@ impl Transport {
             stats.front_hits += g.front;
             stats.back_hits += g.back;
             stats.lost_hits += g.lost;
+            stats.outside_part_hits += g.outside_part;
             stats.front_weight += g.front_weight as f64;
             stats.back_weight += g.back_weight as f64;
             taps.extend(g.taps);
@@ -336,6 +341,10 @@ fn gather(occluders: &Occluders, mesh: &Mesh, raster: &UvRaster, p: &Point, dire
         }
         out.front += 1;
         out.front_weight += cos;
+        if !occluders.textured(hit.face) {
+            out.outside_part += 1;
+            continue;
+        }
         let uv = uv_at(mesh, hit.face, hit.point);
         let near = Near { point: hit.point, reach: texel_reach(mesh, raster, hit.face) };
         match footprint(raster, uv, &near) {

@@ -190,6 +190,44 @@ fn a_box_on_a_plane_under_one_source_takes_exactly_its_light_inside_the_shadow_a
     assert!(inside > 200 && outside > 10_000, "{inside} inside, {outside} outside");
 }
 
+#[test]
+fn a_part_picked_out_of_the_mesh_is_shaded_by_the_rest_as_the_whole_mesh_shades_it() {
+    // The box-on-a-plane scene under a sun, the plane alone picked as the part (as --object or
+    // --material picks it): the box it leaves out still casts its shadow on the plane's
+    // texels, exactly as in the whole mesh, and a gather ray that meets the box reads nothing.
+    let sun = Vec3::new(0.6, 40f32.to_radians().sin(), 0.3).normalize();
+    let g = relume_probe::Geometry::new(Mapping::LatLong, 256, 128).unwrap();
+    let sky = HdrImage::from_fn(256, 128, |x, y| {
+        let d = g.pixel_direction(x, y).unwrap().vec();
+        if d.dot(sun) > 0.999 { [500.0; 3] } else { [0.1; 3] }
+    });
+    let lights = Lights::from_probe(&Probe::new(sky, Mapping::LatLong, Rotation::IDENTITY).unwrap()).unwrap();
+    let plane = ([Vec3::new(-10.0, 0.0, -10.0), Vec3::Z * 20.0, Vec3::X * 20.0], [0.0, 0.0, 0.5, 1.0]);
+    let mut faces = vec![plane];
+    faces.extend(cube(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.0, 2.0, 1.0)));
+    let (whole, part) = (quads(&faces, None), quads(&[plane], None));
+    let (r_whole, r_part) = (raster(&whole, 256, 128), raster(&part, 256, 128));
+    let mode = Mode::Auto { tolerance: 0.005 };
+    let around = Occluders::around(&part, &whole).unwrap();
+    let alone = Occluders::new(&part).unwrap();
+    let v_whole = texel_visibility(&Occluders::new(&whole).unwrap(), &whole, &r_whole, &lights, mode);
+    let v_part = texel_visibility(&around, &part, &r_part, &lights, mode);
+    let v_alone = texel_visibility(&alone, &part, &r_part, &lights, mode);
+    let on_plane: Vec<usize> = (0..r_part.texels()).filter(|&i| r_part.triangle(i).is_some()).collect();
+    assert!(on_plane.len() > 10_000, "{} texels", on_plane.len());
+    let shaded = on_plane.iter().filter(|&&i| v_part.blocked[i] != [0.0; 3]).count();
+    assert!(shaded > 100, "{shaded} texels shaded");
+    assert!(on_plane.iter().all(|&i| v_part.blocked[i] == v_whole.blocked[i]), "the whole mesh's shadow");
+    assert!(on_plane.iter().all(|&i| v_alone.blocked[i] == [0.0; 3]), "a plane alone shades nothing");
+    assert!(around.textured(1) && !around.textured(2), "the part's two triangles, then the box's");
+    // The plane's four edges; the box is closed.
+    assert_eq!((around.len(), around.boundary_edges), (whole.triangles.len(), 4));
+    let transport = Transport::new(&around, &part, &r_part, &v_part);
+    assert!(transport.stats.outside_part_hits > 0 && transport.stats.lost_hits == 0, "{:?}", transport.stats);
+    let light = transport.gather(&vec![[1.0; 3]; r_part.texels()]);
+    assert!(light.iter().all(|l| *l == [0.0; 3]), "the box's light is not the plane's texture");
+}
+
 /// A box with flat faces: convex, every texel open.
 #[test]
 fn a_convex_mesh_with_flat_normals_is_all_open_with_zero_rays_and_nothing_blocked() {

@@ -386,7 +386,15 @@ pub fn run(args: &DelightArgs) -> Result<()> {
         lighting::select_for_texels(probe, &args.method, &raster, &args.mesh)
     })?;
     let shadows = stages.run("visibility", "tracing the mesh's own shadows", || {
-        visibility::shadows(args.visibility.visibility, &inputs.mesh, &raster, probe, args.method.tolerance)
+        let file = (args.mesh.as_path(), &args.mesh_input);
+        visibility::shadows(
+            args.visibility.visibility,
+            &inputs.mesh,
+            file,
+            &raster,
+            probe,
+            args.method.tolerance,
+        )
     })?;
     let thrown = stages.run("interreflection", "gathering the light the mesh throws on itself", || {
         captured_light(args, &inputs, &raster, shadows.as_ref())

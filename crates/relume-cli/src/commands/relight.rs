@@ -155,6 +155,7 @@ pub fn run(args: &RelightArgs) -> Result<()> {
         visibility::shadows(
             args.visibility.visibility,
             &mesh,
+            (&args.mesh, &args.mesh_input),
             &raster,
             &probe.probe,
             args.lighting.method.tolerance,

@@ -167,6 +167,7 @@ fn shadowed(args: &RenderArgs, inputs: &Inputs, selection: Option<&Selection>) -
     let Some(shadows) = visibility::shadows(
         args.visibility.visibility,
         &inputs.mesh,
+        (&args.mesh, &args.mesh_input),
         &raster,
         &inputs.probe.probe,
         tolerance,

@@ -7,7 +7,7 @@ use anyhow::Result;
 use relume_probe::io::WriteOptions;
 use relume_probe::{HdrImage, color::Tonemap};
 use relume_raster::{Positions, UvRaster};
-use relume_visibility::{AmbientMaps, Class, Lights, Mode, Occluders, ambient_maps};
+use relume_visibility::{AmbientMaps, Class, Lights, Mode, ambient_maps};
 use serde::Serialize;
 
 use crate::args::VisibilityArgs;
@@ -162,7 +162,7 @@ pub fn run(args: &VisibilityArgs) -> Result<()> {
             Some(p) => Lights::from_probe(&p.probe)?,
             None => Lights::uniform()?,
         };
-        let occluders = Occluders::new(&mesh)?;
+        let occluders = visibility::occluders(&mesh, (&args.mesh, &args.input))?;
         let shadows =
             visibility::pass(occluders, (&mesh, &raster), &lights, Mode::Auto { tolerance: args.tolerance });
         let maps = ambient_maps(&shadows.occluders, &raster, &Lights::uniform()?);
