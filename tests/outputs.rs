@@ -64,6 +64,62 @@ fn relume_within(kb: usize, args: &[&str]) -> Output {
 }
 
 #[test]
+fn delight_s_glb_asset_opens_in_an_independent_reader_with_the_albedo_on_the_mesh() {
+    let sc = scene("glb-asset", [1.0; 3]);
+    let (out, png, glb) = (sc.dir.join("out.exr"), sc.dir.join("out.png"), sc.dir.join("asset.glb"));
+    let delight = |asset: &Path| {
+        relume(&[
+            "delight",
+            "--mesh",
+            s(&sc.mesh),
+            "--radiance",
+            s(&sc.albedo),
+            "--probe",
+            s(&sc.sky),
+            "-o",
+            s(&out),
+            "--png",
+            s(&png),
+            "--glb",
+            s(asset),
+            "--visibility",
+            "off",
+        ])
+    };
+    let o = delight(&glb);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // The gltf crate validates what it reads (accessor bounds, indices, references).
+    let bytes = std::fs::read(&glb).unwrap();
+    let gltf = gltf::Gltf::from_slice(&bytes).unwrap_or_else(|e| panic!("{e}"));
+    let material = gltf.document.materials().next().unwrap();
+    let pbr = material.pbr_metallic_roughness();
+    assert_eq!((pbr.metallic_factor(), pbr.roughness_factor()), (0.0, 1.0), "a dielectric's diffuse albedo");
+    let texture = pbr.base_color_texture().expect("a base-colour texture");
+    assert!(matches!(
+        texture.texture().source().source(),
+        gltf::image::Source::View { mime_type: "image/png", .. }
+    ));
+    // The mesh relume solved on, and the albedo it wrote as its PNG.
+    let options = relume_raster::LoadOptions::default();
+    let (solved, asset) =
+        (relume_raster::load(&sc.mesh, &options).unwrap(), relume_raster::load(&glb, &options).unwrap());
+    assert_eq!(
+        (asset.positions.len(), asset.triangles.len()),
+        (solved.positions.len(), solved.triangles.len())
+    );
+    assert_eq!(
+        (&asset.positions, &asset.uvs, &asset.triangles),
+        (&solved.positions, &solved.uvs, &solved.triangles)
+    );
+    let colour = relume_raster::base_color(&glb, &options).unwrap().unwrap();
+    let embedded =
+        io::decode_image(&colour.image.unwrap().0, "asset", &ReadOptions::default()).unwrap().image;
+    assert_eq!(embedded.pixels(), read(&png).pixels());
+    let o = delight(&sc.dir.join("asset.gltf"));
+    assert_fails(&o, "asset.gltf", "--glb writes binary glTF; name a .glb file");
+}
+
+#[test]
 fn a_secondary_output_in_a_missing_folder_leaves_no_primary_output() {
     let sc = scene("missing-folder", [1.0; 3]);
     let (m, a, p) = (s(&sc.mesh), s(&sc.albedo), s(&sc.sky));

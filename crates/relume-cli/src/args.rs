@@ -1045,6 +1045,11 @@ pub struct DelightArgs {
     /// Also write the per-texel confidence in [0, 1].
     #[arg(long, value_name = "FILE", help_heading = "Outputs")]
     pub confidence: Option<PathBuf>,
+    /// Also write the relightable asset: the mesh (the part --object and --material pick) with
+    /// the albedo as its base-colour texture, as binary glTF that Blender, three.js and game
+    /// engines open.
+    #[arg(long, value_name = "FILE.glb", help_heading = "Outputs")]
+    pub glb: Option<PathBuf>,
     /// A JSON report: method, error estimate, texel counts, albedo statistics, timings.
     #[command(flatten)]
     pub report: ReportOutput,

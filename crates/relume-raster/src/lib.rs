@@ -1,6 +1,6 @@
 //! Geometry for relume: meshes from OBJ and glTF, rasterised in UV space so that every texel of
 //! the object's texture knows its surface point and normal, and rasterised from a camera with a
-//! depth buffer for the renderer.
+//! depth buffer for the renderer; and a mesh with its texture written back out as binary glTF.
 //!
 //! **Key design decision:** one triangle setup for both rasterisers — vertices snapped to 1/256
 //! pixel, exact integer edge functions and the top-left fill rule — so a texel on an edge that
@@ -35,6 +35,8 @@ mod uv;
 
 pub use crate::camera::{CameraRaster, rasterize_camera};
 pub use crate::dilate::dilate;
+#[cfg(feature = "gltf")]
+pub use crate::mesh::encode_glb;
 pub use crate::mesh::{
     BaseColor, LoadOptions, Mesh, NormalSource, base_color, load, smooth_normals, uv_sphere,
 };

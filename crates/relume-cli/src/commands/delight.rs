@@ -118,11 +118,17 @@ fn captured_light(
     ))
 }
 
-/// Plans the albedo, its PNG, the confidence map and the report.
+/// Plans the albedo, its PNG, the confidence map, the asset and the report.
 fn plan(args: &DelightArgs) -> Result<Outputs> {
+    let glb =
+        |p: &&Path| p.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("glb"));
+    if let Some(path) = args.glb.as_deref().filter(|p| !glb(p)) {
+        bail!("{}: --glb writes binary glTF; name a .glb file", path.display());
+    }
     let mut planned = vec![(args.output.as_path(), Kind::Image)];
     planned.extend(args.png.as_deref().map(|p| (p, Kind::Image)));
     planned.extend(args.confidence.as_deref().map(|p| (p, Kind::Image)));
+    planned.extend(args.glb.as_deref().map(|p| (p, Kind::Other)));
     planned.extend(args.report.report.as_deref().map(|p| (p, Kind::Other)));
     let mut inputs = vec![args.mesh.clone(), args.radiance.clone()];
     inputs.extend(args.emission.iter().chain(&args.reference_mask).cloned());
@@ -163,8 +169,8 @@ fn memory_estimate(args: &DelightArgs) -> Result<memory::Estimate> {
     Ok(memory::Estimate::new(inputs, per_texel * texels, format!("delighting {}", radiance.named()), advice))
 }
 
-/// The albedo, its PNG and the confidence map.
-fn write(args: &DelightArgs, solution: &Solution, outputs: &Outputs) -> Result<()> {
+/// The albedo, its PNG, the confidence map and the asset.
+fn write(args: &DelightArgs, (solution, mesh): (&Solution, &Mesh), outputs: &Outputs) -> Result<()> {
     let options = WriteOptions {
         tonemap: Tonemap::Clamp,
         pixel_type: args.pixel_type.unwrap_or(crate::args::PixelTypeArg::Half).into(),
@@ -178,6 +184,14 @@ fn write(args: &DelightArgs, solution: &Solution, outputs: &Outputs) -> Result<(
         let (w, h) = (solution.albedo.width(), solution.albedo.height());
         let image = HdrImage::new(w, h, solution.confidence.iter().map(|c| [*c; 3]).collect())?;
         outputs.write_image(path, &image, &options)?;
+    }
+    if let Some(path) = &args.glb {
+        let mut png = std::io::Cursor::new(Vec::new());
+        let shown = relume_probe::io::preview(&solution.albedo, 0.0, Tonemap::Clamp);
+        relume_probe::io::ldr::encode_png(&shown, &mut png)
+            .map_err(|e| anyhow::anyhow!("{}: cannot encode the albedo: {e}", path.display()))?;
+        let what = path.display().to_string();
+        outputs.write_with(path, |out| Ok(relume_raster::encode_glb(mesh, png.get_ref(), &what, out)?))?;
     }
     Ok(())
 }
@@ -417,7 +431,7 @@ pub fn run(args: &DelightArgs) -> Result<()> {
         relume_albedo::fill(&mut solution, if args.no_fill { Fill::Black } else { Fill::PushPull });
         relume_albedo::dilate_gutter(&mut solution, args.gutter.gutter);
     });
-    stages.run("write", "writing", || write(args, &solution, &outputs))?;
+    stages.run("write", "writing", || write(args, (&solution, &inputs.mesh), &outputs))?;
     let timings = stages.finish();
     let mut warnings = inputs::probe_warnings(&inputs.probe);
     warnings.extend(unused_flags(args, texture_hdr));

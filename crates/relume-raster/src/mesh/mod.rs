@@ -2,6 +2,8 @@
 //! position, normal and UV, where UV (0, 0) is the top-left corner of the texture.
 
 #[cfg(feature = "gltf")]
+mod glb;
+#[cfg(feature = "gltf")]
 mod gltf;
 #[cfg(feature = "obj")]
 mod obj;
@@ -12,6 +14,9 @@ use std::path::Path;
 use glam::{Vec2, Vec3};
 
 use crate::{Error, ErrorKind};
+
+#[cfg(feature = "gltf")]
+pub use glb::encode_glb;
 
 /// A triangle mesh with one index per corner.
 #[derive(Clone, Debug, Default, PartialEq)]

@@ -1,0 +1,140 @@
+//! Binary glTF 2.0 (.glb) out: a mesh with one base-colour texture, the relightable asset a
+//! delit capture becomes. The JSON is written here rather than through `gltf`'s types: its
+//! shape is fixed, small, and holds no names from the input.
+
+use std::io::Write;
+
+use glam::Vec3;
+
+use super::Mesh;
+use crate::Error;
+
+/// glTF's constants (glTF 2.0, 5.1 and 5.26): component types, buffer targets, and the
+/// sampler's filters and wrap.
+const FLOAT: u32 = 5126;
+const UNSIGNED_INT: u32 = 5125;
+const ARRAY_BUFFER: u32 = 34962;
+const ELEMENT_ARRAY_BUFFER: u32 = 34963;
+const LINEAR: u32 = 9729;
+const LINEAR_MIPMAP_LINEAR: u32 = 9987;
+const REPEAT: u32 = 10497;
+
+/// The most a .glb can hold: its header states its length in 32 bits.
+const MAX_GLB_BYTES: u64 = u32::MAX as u64;
+
+/// One buffer view: where its bytes start in the binary chunk, how many, and its target.
+struct View {
+    offset: usize,
+    length: usize,
+    target: Option<u32>,
+}
+
+/// Encodes `mesh` as a .glb whose one material takes `base_color_png` (the bytes of a PNG) as
+/// its base colour, with metalness 0 and roughness 1: glTF's base colour is a dielectric's
+/// diffuse albedo, and the roughest surface is the nearest to Lambert's. UVs are written as
+/// stored, since relume's and glTF's both put (0, 0) at the top-left; the texture repeats, as
+/// relume wraps UVs outside [0, 1]. `what` names the output in errors.
+pub fn encode_glb(mesh: &Mesh, base_color_png: &[u8], what: &str, out: &mut impl Write) -> Result<(), Error> {
+    let mut bin = Vec::new();
+    let mut views = Vec::new();
+    let mut add = |bytes: &[u8], target: Option<u32>| {
+        // Every view starts on 4 bytes, as accessors of 4-byte components need.
+        bin.resize(bin.len().next_multiple_of(4), 0);
+        views.push(View { offset: bin.len(), length: bytes.len(), target });
+        bin.extend_from_slice(bytes);
+    };
+
+    add(&floats(mesh.positions.iter().flat_map(|p| p.to_array())), Some(ARRAY_BUFFER));
+    let has_normals = mesh.normals.len() == mesh.positions.len();
+    if has_normals {
+        // glTF asks for unit normals; a vertex only degenerate triangles use may have none.
+        let unit = |n: &Vec3| if n.length_squared() > 0.0 { *n } else { Vec3::Y };
+        add(&floats(mesh.normals.iter().flat_map(|n| unit(n).to_array())), Some(ARRAY_BUFFER));
+    }
+    add(&floats(mesh.uvs.iter().flat_map(|uv| uv.to_array())), Some(ARRAY_BUFFER));
+    let indices: Vec<u8> = mesh.triangles.iter().flatten().flat_map(|i| i.to_le_bytes()).collect();
+    add(&indices, Some(ELEMENT_ARRAY_BUFFER));
+    add(base_color_png, None);
+    bin.resize(bin.len().next_multiple_of(4), 0);
+    let mut json = document(mesh, &views, bin.len(), has_normals).into_bytes();
+    // The JSON chunk is padded with spaces, the binary one with zeros (glTF 2.0, 4.4.3).
+    json.resize(json.len().next_multiple_of(4), b' ');
+    let total = 12 + 8 + json.len() as u64 + 8 + bin.len() as u64;
+    if total > MAX_GLB_BYTES {
+        let detail = format!("a .glb holds at most 4 GiB, and this mesh and texture need {total} bytes");
+        return Err(Error::not_supported(what, detail));
+    }
+    let io = |e: std::io::Error| Error::invalid(what, format!("write failed: {e}"));
+    out.write_all(b"glTF").map_err(io)?;
+    for word in [2, total as u32, json.len() as u32, 0x4E4F_534A] {
+        out.write_all(&u32::to_le_bytes(word)).map_err(io)?;
+    }
+    out.write_all(&json).map_err(io)?;
+    for word in [bin.len() as u32, 0x004E_4942] {
+        out.write_all(&u32::to_le_bytes(word)).map_err(io)?;
+    }
+    out.write_all(&bin).map_err(io)
+}
+
+/// Little-endian bytes of `values`, as glTF's buffers store floats.
+fn floats(values: impl Iterator<Item = f32>) -> Vec<u8> {
+    values.flat_map(f32::to_le_bytes).collect()
+}
+
+/// The JSON document of [`encode_glb`]: the views in the order it adds them (positions,
+/// normals where there are any, UVs, indices, the image), over one buffer of `buffer_bytes`.
+fn document(mesh: &Mesh, views: &[View], buffer_bytes: usize, has_normals: bool) -> String {
+    let (lo, hi) = mesh
+        .positions
+        .iter()
+        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+    let vec3 = |v: Vec3| format!("[{}, {}, {}]", v.x, v.y, v.z);
+    let n = mesh.positions.len();
+    let mut accessors = vec![format!(
+        r#"{{"bufferView": 0, "componentType": {FLOAT}, "count": {n}, "type": "VEC3", "min": {}, "max": {}}}"#,
+        vec3(lo),
+        vec3(hi)
+    )];
+    let mut attributes = vec![r#""POSITION": 0"#.to_string()];
+    if has_normals {
+        attributes.push(format!(r#""NORMAL": {}"#, accessors.len()));
+        accessors.push(format!(
+            r#"{{"bufferView": {}, "componentType": {FLOAT}, "count": {n}, "type": "VEC3"}}"#,
+            accessors.len()
+        ));
+    }
+    attributes.push(format!(r#""TEXCOORD_0": {}"#, accessors.len()));
+    accessors.push(format!(
+        r#"{{"bufferView": {}, "componentType": {FLOAT}, "count": {n}, "type": "VEC2"}}"#,
+        accessors.len()
+    ));
+    let indices = accessors.len();
+    accessors.push(format!(
+        r#"{{"bufferView": {indices}, "componentType": {UNSIGNED_INT}, "count": {}, "type": "SCALAR"}}"#,
+        3 * mesh.triangles.len()
+    ));
+    let views: Vec<String> = views
+        .iter()
+        .map(|v| {
+            let target = v.target.map_or(String::new(), |t| format!(r#", "target": {t}"#));
+            format!(r#"{{"buffer": 0, "byteOffset": {}, "byteLength": {}{target}}}"#, v.offset, v.length)
+        })
+        .collect();
+    let image_view = views.len() - 1;
+    format!(
+        r#"{{"asset": {{"version": "2.0", "generator": "relume {}"}}, "scene": 0, "scenes": [{{"nodes": [0]}}],
+"nodes": [{{"mesh": 0}}],
+"meshes": [{{"primitives": [{{"attributes": {{{}}}, "indices": {indices}, "material": 0}}]}}],
+"materials": [{{"name": "albedo", "pbrMetallicRoughness": {{"baseColorTexture": {{"index": 0}}, "metallicFactor": 0, "roughnessFactor": 1}}}}],
+"textures": [{{"sampler": 0, "source": 0}}],
+"samplers": [{{"magFilter": {LINEAR}, "minFilter": {LINEAR_MIPMAP_LINEAR}, "wrapS": {REPEAT}, "wrapT": {REPEAT}}}],
+"images": [{{"bufferView": {image_view}, "mimeType": "image/png"}}],
+"buffers": [{{"byteLength": {buffer_bytes}}}],
+"bufferViews": [{}],
+"accessors": [{}]}}"#,
+        env!("CARGO_PKG_VERSION"),
+        attributes.join(", "),
+        views.join(", "),
+        accessors.join(", ")
+    )
+}
