@@ -378,6 +378,17 @@ fn report(
     }
 }
 
+/// The mesh's own shadows that `--visibility` asks for, over `raster`.
+fn own_shadows(
+    args: &DelightArgs,
+    inputs: &Inputs,
+    raster: &relume_raster::UvRaster,
+) -> Result<Option<Shadows>> {
+    let file = (args.mesh.as_path(), &args.mesh_input);
+    let (pass, tolerance) = (args.visibility.visibility, args.method.tolerance);
+    visibility::shadows(pass, &inputs.mesh, file, raster, &inputs.probe.probe, tolerance)
+}
+
 /// `relume delight`
 pub fn run(args: &DelightArgs) -> Result<()> {
     let outputs = plan(args)?;
@@ -399,17 +410,8 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     let selection = stages.run("prefilter", "prefiltering", || {
         lighting::select_for_texels(probe, &args.method, &raster, &args.mesh)
     })?;
-    let shadows = stages.run("visibility", "tracing the mesh's own shadows", || {
-        let file = (args.mesh.as_path(), &args.mesh_input);
-        visibility::shadows(
-            args.visibility.visibility,
-            &inputs.mesh,
-            file,
-            &raster,
-            probe,
-            args.method.tolerance,
-        )
-    })?;
+    let shadows =
+        stages.run("visibility", "tracing the mesh's own shadows", || own_shadows(args, &inputs, &raster))?;
     let thrown = stages.run("interreflection", "gathering the light the mesh throws on itself", || {
         captured_light(args, &inputs, &raster, shadows.as_ref())
     });
