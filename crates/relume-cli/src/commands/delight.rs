@@ -186,12 +186,7 @@ fn write(args: &DelightArgs, (solution, mesh): (&Solution, &Mesh), outputs: &Out
         outputs.write_image(path, &image, &options)?;
     }
     if let Some(path) = &args.glb {
-        let mut png = std::io::Cursor::new(Vec::new());
-        let shown = relume_probe::io::preview(&solution.albedo, 0.0, Tonemap::Clamp);
-        relume_probe::io::ldr::encode_png(&shown, &mut png)
-            .map_err(|e| anyhow::anyhow!("{}: cannot encode the albedo: {e}", path.display()))?;
-        let what = path.display().to_string();
-        outputs.write_with(path, |out| Ok(relume_raster::encode_glb(mesh, png.get_ref(), &what, out)?))?;
+        outputs.write_asset(path, mesh, &solution.albedo)?;
     }
     Ok(())
 }

@@ -285,7 +285,7 @@ fn views(world: &World, frames: &Frames, studio: &dyn Irradiance) -> Result<View
 }
 
 /// The files the demo writes into its folder; the walkthrough's go into `session/`.
-const FILES: [&str; 15] = [
+const FILES: [&str; 16] = [
     "probe_a_sky.exr",
     "probe_a_sky.png",
     "probe_a_mirrorball.exr",
@@ -296,6 +296,7 @@ const FILES: [&str; 15] = [
     "albedo_truth.exr",
     "albedo.exr",
     "albedo.png",
+    "asset.glb",
     "confidence.png",
     "relit_studio.exr",
     "panel.exr",
@@ -312,7 +313,7 @@ fn plan(out: &Path) -> Result<Outputs> {
         .chain(session::FILES.iter().map(|f| session.join(f)))
         .map(|p| {
             let kind = match p.extension().and_then(|e| e.to_str()) {
-                Some("json" | "obj" | "jpg") => Kind::Other,
+                Some("json" | "obj" | "jpg" | "glb") => Kind::Other,
                 _ => Kind::Image,
             };
             (p, kind)
@@ -348,6 +349,7 @@ fn write_images(
     write("albedo_truth.exr", &world.truth, &exr)?;
     write("albedo.exr", &solution.albedo, &exr)?;
     write("albedo.png", &solution.albedo, &plain)?;
+    outputs.write_asset(&out.join("asset.glb"), &world.mesh, &solution.albedo)?;
     let (tw, th) = TEXTURE;
     let confidence = HdrImage::new(tw, th, solution.confidence.iter().map(|c| [*c; 3]).collect())?;
     write("confidence.png", &confidence, &plain)?;
@@ -485,7 +487,7 @@ fn summary(
             100.0 * errors.view
         ),
         format!(
-            "  panel.png: raw capture | relit without visibility | with it | ground truth; report.json; session/ for the README's walkthrough; {total_ms:.0} ms in all"
+            "  panel.png: raw capture | relit without visibility | with it | ground truth; asset.glb, the relightable sphere; report.json; session/ for the README's walkthrough; {total_ms:.0} ms in all"
         ),
     ];
     lines.join("\n")
