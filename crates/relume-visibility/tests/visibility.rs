@@ -129,18 +129,23 @@ fn hits_box(p: Vec3, d: Vec3, (lo, hi): (Vec3, Vec3)) -> bool {
     far >= near.max(0.0)
 }
 
+/// The lights of a lat-long sky `width` wide, of radiance `ambient`, with a disc of radiance
+/// 500 where the direction's cosine to `sun` passes `cos`.
+fn sun_sky(sun: Vec3, (width, cos): (usize, f32), ambient: f32) -> Lights {
+    let g = relume_probe::Geometry::new(Mapping::LatLong, width, width / 2).unwrap();
+    let sky = HdrImage::from_fn(width, width / 2, |x, y| {
+        let d = g.pixel_direction(x, y).unwrap().vec();
+        if d.dot(sun) > cos { [500.0; 3] } else { [ambient; 3] }
+    });
+    Lights::from_probe(&Probe::new(sky, Mapping::LatLong, Rotation::IDENTITY).unwrap()).unwrap()
+}
+
 #[test]
 fn a_box_on_a_plane_under_one_source_takes_exactly_its_light_inside_the_shadow_and_nothing_outside() {
     // A black sky with one bright disc 40° up: the plane's texels in the box's shadow lose all
     // of its light, the others none of it; texels a shadow edge crosses are left out.
     let sun = Vec3::new(0.6, 40f32.to_radians().sin(), 0.3).normalize();
-    let g = relume_probe::Geometry::new(Mapping::LatLong, 512, 256).unwrap();
-    let sky = HdrImage::from_fn(512, 256, |x, y| {
-        let d = g.pixel_direction(x, y).unwrap().vec();
-        if d.dot(sun) > 0.9995 { [500.0; 3] } else { [0.0; 3] }
-    });
-    let probe = Probe::new(sky, Mapping::LatLong, Rotation::IDENTITY).unwrap();
-    let lights = Lights::from_probe(&probe).unwrap();
+    let lights = sun_sky(sun, (512, 0.9995), 0.0);
     let (lo, hi) = (Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.0, 2.0, 1.0));
     let half = 10.0;
     let mut faces = vec![(
@@ -196,12 +201,7 @@ fn a_part_picked_out_of_the_mesh_is_shaded_by_the_rest_as_the_whole_mesh_shades_
     // --material picks it): the box it leaves out still casts its shadow on the plane's
     // texels, exactly as in the whole mesh, and a gather ray that meets the box reads nothing.
     let sun = Vec3::new(0.6, 40f32.to_radians().sin(), 0.3).normalize();
-    let g = relume_probe::Geometry::new(Mapping::LatLong, 256, 128).unwrap();
-    let sky = HdrImage::from_fn(256, 128, |x, y| {
-        let d = g.pixel_direction(x, y).unwrap().vec();
-        if d.dot(sun) > 0.999 { [500.0; 3] } else { [0.1; 3] }
-    });
-    let lights = Lights::from_probe(&Probe::new(sky, Mapping::LatLong, Rotation::IDENTITY).unwrap()).unwrap();
+    let lights = sun_sky(sun, (256, 0.999), 0.1);
     let plane = ([Vec3::new(-10.0, 0.0, -10.0), Vec3::Z * 20.0, Vec3::X * 20.0], [0.0, 0.0, 0.5, 1.0]);
     let mut faces = vec![plane];
     faces.extend(cube(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.0, 2.0, 1.0)));
