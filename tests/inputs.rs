@@ -403,6 +403,16 @@ fn a_gltf_base_colour_is_its_texture_times_its_factor() {
         let off = |p: &[f32; 3]| (0..3).map(|c| (p[c] / expect[c] - 1.0).abs()).fold(0.0f32, f32::max);
         assert!(covered.iter().all(|p| off(p) < 0.011), "{:?} against {expect:?}", covered[0]);
     }
+    // Vertex colours, which glTF multiplies in too, are named as not read.
+    let coloured = dir.join("coloured.gltf");
+    let json = std::fs::read_to_string(&tinted).unwrap();
+    std::fs::write(&coloured, json.replace(r#""TEXCOORD_0": 1}"#, r#""TEXCOORD_0": 1, "COLOR_0": 0}"#))
+        .unwrap();
+    let o = relume(&["raster", s(&coloured), "--size", "8", "-o", s(&dir.join("coloured"))]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let said =
+        "the COLOR_0 vertex colours of 1 primitive are not read: glTF multiplies them into the base colour";
+    assert!(stderr(&o).contains(said), "{}", stderr(&o));
     // A factor alone has no texels to read, and is named; two factors on one image are refused,
     // as two images are.
     let flat = gltf_with_material(

@@ -17,7 +17,7 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
         .map_err(|e| Error::invalid(&what, format!("glTF buffers: {e}")))?;
     let mut mesh = Mesh::default();
     let (mut all_normals, mut skipped) = (true, 0);
-    let mut transformed = 0;
+    let (mut transformed, mut coloured) = (0, 0);
     for (prim, world) in picked_primitives(&gltf.document, options, &what)? {
         // Points and lines have no surface to texture: skipped, as an OBJ's are.
         if matches!(prim.mode(), Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip) {
@@ -26,12 +26,19 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
         }
         let uv_transform = base_color_transform(&prim, options.uv_set);
         transformed += usize::from(uv_transform.is_some());
+        coloured += usize::from(prim.get(&gltf::Semantic::Colors(0)).is_some());
         all_normals &= append_primitive(&mut mesh, (&prim, uv_transform), &buffers, world, options, &what)?;
     }
     if transformed > 0 {
         mesh.warnings.push(format!(
             "the base colour's KHR_texture_transform is applied to the UVs of {}, as a viewer maps the texture",
             primitives(transformed)
+        ));
+    }
+    if coloured > 0 {
+        mesh.warnings.push(format!(
+            "the COLOR_0 vertex colours of {} are not read: glTF multiplies them into the base colour, which relume takes from its texture and factor alone",
+            primitives(coloured)
         ));
     }
     if skipped > 0 {
