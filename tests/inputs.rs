@@ -408,11 +408,26 @@ fn a_gltf_base_colour_is_its_texture_times_its_factor() {
     let json = std::fs::read_to_string(&tinted).unwrap();
     std::fs::write(&coloured, json.replace(r#""TEXCOORD_0": 1}"#, r#""TEXCOORD_0": 1, "COLOR_0": 0}"#))
         .unwrap();
-    let o = relume(&["raster", s(&coloured), "--size", "8", "-o", s(&dir.join("coloured"))]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    let coloured_run = relume(&["raster", s(&coloured), "--size", "8", "-o", s(&dir.join("coloured"))]);
+    assert!(coloured_run.status.success(), "{}", stderr(&coloured_run));
     let said =
         "the COLOR_0 vertex colours of 1 primitive are not read: glTF multiplies them into the base colour";
+    assert!(stderr(&coloured_run).contains(said), "{}", stderr(&coloured_run));
+    // A sampler that clamps UVs past the border, where relume wraps them, is named.
+    let mut bin = std::fs::read(dir.join("tinted.bin")).unwrap();
+    bin[36..40].copy_from_slice(&(-0.5f32).to_le_bytes());
+    std::fs::write(dir.join("clamped.bin"), &bin).unwrap();
+    let clamped = dir.join("clamped.gltf");
+    let json = json.replace("tinted.bin", "clamped.bin").replace(
+        r#""textures": [{"source": 0}]"#,
+        r#""textures": [{"source": 0, "sampler": 0}], "samplers": [{"wrapS": 33071}]"#,
+    );
+    std::fs::write(&clamped, json).unwrap();
+    let o = relume(&["raster", s(&clamped), "--size", "8", "-o", s(&dir.join("clamped"))]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let said = "the base-colour sampler of 1 primitive clamps or mirrors UVs outside [0, 1], where relume wraps them";
     assert!(stderr(&o).contains(said), "{}", stderr(&o));
+    assert!(!stderr(&coloured_run).contains("clamps or mirrors"), "{}", stderr(&coloured_run));
     // A factor alone has no texels to read, and is named; two factors on one image are refused,
     // as two images are.
     let flat = gltf_with_material(

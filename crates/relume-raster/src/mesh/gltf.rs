@@ -17,7 +17,7 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
         .map_err(|e| Error::invalid(&what, format!("glTF buffers: {e}")))?;
     let mut mesh = Mesh::default();
     let (mut all_normals, mut skipped) = (true, 0);
-    let (mut transformed, mut coloured) = (0, 0);
+    let (mut transformed, mut coloured, mut unwrapped) = (0, 0, 0);
     for (prim, world) in picked_primitives(&gltf.document, options, &what)? {
         // Points and lines have no surface to texture: skipped, as an OBJ's are.
         if matches!(prim.mode(), Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip) {
@@ -27,12 +27,23 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
         let uv_transform = base_color_transform(&prim, options.uv_set);
         transformed += usize::from(uv_transform.is_some());
         coloured += usize::from(prim.get(&gltf::Semantic::Colors(0)).is_some());
+        let first_uv = mesh.uvs.len();
         all_normals &= append_primitive(&mut mesh, (&prim, uv_transform), &buffers, world, options, &what)?;
+        let outside = mesh.uvs[first_uv..]
+            .iter()
+            .any(|uv| !(0.0..=1.0).contains(&uv.x) || !(0.0..=1.0).contains(&uv.y));
+        unwrapped += usize::from(outside && !repeats(&prim));
     }
     if transformed > 0 {
         mesh.warnings.push(format!(
             "the base colour's KHR_texture_transform is applied to the UVs of {}, as a viewer maps the texture",
             primitives(transformed)
+        ));
+    }
+    if unwrapped > 0 {
+        mesh.warnings.push(format!(
+            "the base-colour sampler of {} clamps or mirrors UVs outside [0, 1], where relume wraps them as a repeating texture does",
+            primitives(unwrapped)
         ));
     }
     if coloured > 0 {
@@ -62,6 +73,14 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     }
     mesh.normals_from_file = !mesh.normals.is_empty();
     Ok(mesh)
+}
+
+/// Whether `prim`'s base-colour texture repeats in both directions, as relume's wrapped UVs
+/// read it (glTF's default); true without a texture.
+fn repeats(prim: &gltf::Primitive) -> bool {
+    let Some(info) = prim.material().pbr_metallic_roughness().base_color_texture() else { return true };
+    let sampler = info.texture().sampler();
+    [sampler.wrap_s(), sampler.wrap_t()].iter().all(|w| *w == gltf::texture::WrappingMode::Repeat)
 }
 
 /// `n` primitives in words: "1 primitive", "2 primitives".
