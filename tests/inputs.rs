@@ -525,6 +525,32 @@ fn a_gltf_texture_is_read_only_where_one_image_and_the_rasterised_uvs_map_it() {
     let o = delight(&["--object", "Body"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(read(&dir.join("albedo.exr")).pixels(), albedo.pixels());
+    // The wheel without UVs: the body alone still solves, shaded by itself, and says why.
+    let text = std::fs::read_to_string(&gltf).unwrap();
+    let bare_wheel = text
+        .replace(r#"{"POSITION": 0, "TEXCOORD_0": 1}, "material": 1"#, r#"{"POSITION": 0}, "material": 1"#);
+    assert_ne!(bare_wheel, text);
+    std::fs::write(&gltf, bare_wheel).unwrap();
+    let o = delight(&["--object", "Body"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = relume(&[
+        "delight",
+        "--mesh",
+        s(&gltf),
+        "--radiance",
+        s(&gltf),
+        "--probe",
+        s(&sky),
+        "-o",
+        s(&dir.join("albedo.exr")),
+        "--object",
+        "Body",
+        "--visibility",
+        "on",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let alone = r#"the faces --object "Body" picks are shaded by themselves alone: the rest of the mesh could not be read to shade them"#;
+    assert!(stderr(&o).contains(alone) && stderr(&o).contains("no TEXCOORD_0"), "{}", stderr(&o));
     // A mesh with no texture given as the texture: said so, not "unknown image format".
     let bare = gltf_triangle(&dir, "bare", [1.0; 3]);
     let obj = dir.join("tri.obj");

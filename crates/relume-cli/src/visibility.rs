@@ -73,6 +73,9 @@ pub struct VisibilityReport {
     correction: CorrectionReport,
     /// One line: how much of the mesh shades itself, and how much that changed.
     pub verdict: String,
+    /// Where a part was picked and the rest of the file could not be read to shade it, why.
+    #[serde(skip)]
+    rest_unread: Option<String>,
 }
 
 /// The visibility `arg` asks for, of `raster` (rasterised from `mesh`, read from `file`) under
@@ -96,24 +99,28 @@ pub fn shadows(
 
 /// The occluders of `mesh`, read from `path` with `input`'s flags. Where those picked a part
 /// (`--object`, `--material`), the faces they left out are read too: they stand around the
-/// part and block its light.
-pub fn occluders(mesh: &Mesh, (path, input): (&Path, &MeshInput)) -> Result<Occluders> {
+/// part and block its light. Where the whole file cannot be read as a mesh (another part has
+/// no UVs), the part is its own occluders, and the second value says why.
+pub fn occluders(mesh: &Mesh, (path, input): (&Path, &MeshInput)) -> Result<(Occluders, Option<String>)> {
     if input.object.is_none() && input.material.is_none() {
-        return Ok(Occluders::new(mesh)?);
+        return Ok((Occluders::new(mesh)?, None));
     }
-    let whole = crate::inputs::mesh(path, &MeshInput { object: None, material: None, ..input.clone() })?;
-    Ok(Occluders::around(mesh, &whole)?)
+    match crate::inputs::mesh(path, &MeshInput { object: None, material: None, ..input.clone() }) {
+        Ok(whole) => Ok((Occluders::around(mesh, &whole)?, None)),
+        Err(e) => Ok((Occluders::new(mesh)?, Some(format!("{e:#}")))),
+    }
 }
 
-/// The visibility of `raster` (rasterised from `mesh`) under `lights`, with its report.
+/// The visibility of `raster` (rasterised from `mesh`) under `lights`, with its report; the
+/// occluders come with why the rest of the mesh is not among them, where it is not.
 pub fn pass(
-    occluders: Occluders,
+    (occluders, rest_unread): (Occluders, Option<String>),
     (mesh, raster): (&Mesh, &UvRaster),
     lights: &Lights,
     mode: Mode,
 ) -> Shadows {
     let visibility = texel_visibility(&occluders, mesh, raster, lights, mode);
-    let report = report(&visibility, &occluders, mode);
+    let report = VisibilityReport { rest_unread, ..report(&visibility, &occluders, mode) };
     Shadows { occluders, visibility, report }
 }
 
@@ -154,6 +161,7 @@ fn report(v: &Visibility, occluders: &Occluders, mode: Mode) -> VisibilityReport
             above_1_05_share: c.above_1_05,
         },
         verdict: verdict(&c),
+        rest_unread: None,
     }
 }
 
@@ -171,8 +179,9 @@ fn verdict(c: &Correction) -> String {
 }
 
 /// Where `--object` or `--material` picked a part of the mesh, the faces left out block its
-/// light, but the light they throw on it is not in its texture, and counts as none.
-fn part_traced(mesh: &MeshInput) -> Option<String> {
+/// light, but the light they throw on it is not in its texture, and counts as none; or, where
+/// the rest could not be read (`rest_unread`), the part shades itself alone.
+fn part_traced(mesh: &MeshInput, rest_unread: Option<&str>) -> Option<String> {
     let picked: Vec<String> = [("--object", &mesh.object), ("--material", &mesh.material)]
         .into_iter()
         .filter_map(|(flag, name)| name.as_ref().map(|n| format!("{flag} {n:?}")))
@@ -182,10 +191,15 @@ fn part_traced(mesh: &MeshInput) -> Option<String> {
         1 => "picks",
         _ => "pick",
     };
-    Some(format!(
-        "the faces {} {verb} are shaded by the whole mesh, but the light the rest throws on them is not in their texture and counts as none",
-        picked.join(" and ")
-    ))
+    let picked = picked.join(" and ");
+    Some(match rest_unread {
+        Some(why) => format!(
+            "the faces {picked} {verb} are shaded by themselves alone: the rest of the mesh could not be read to shade them ({why})"
+        ),
+        None => format!(
+            "the faces {picked} {verb} are shaded by the whole mesh, but the light the rest throws on them is not in their texture and counts as none"
+        ),
+    })
 }
 
 /// A warning for a flag of the mesh's own light (`flag`, typed or not) where `--visibility off`
@@ -204,7 +218,7 @@ pub fn bounces_unused(visibility: VisibilityArg, bounces: &crate::args::BouncesO
 
 /// Warnings about the pass: holes in the mesh, and the faces `mesh`'s flags left out of it.
 pub fn warnings(report: &VisibilityReport, mesh: &MeshInput) -> Vec<String> {
-    let mut out: Vec<String> = part_traced(mesh).into_iter().collect();
+    let mut out: Vec<String> = part_traced(mesh, report.rest_unread.as_deref()).into_iter().collect();
     if report.boundary_edges > 0 {
         out.push(format!(
             "the mesh is not closed: {} boundary edges; rays that leave through its holes count as seeing the probe",
