@@ -611,6 +611,93 @@ fn gltf_strips_and_fans_are_triangles_and_points_and_lines_are_skipped() {
 }
 
 #[test]
+fn udim_tiles_are_named_when_several_and_picked_one_at_a_time() {
+    let dir = scratch("udim");
+    // Three quads side by side in x, one island each in tiles 1001, 1002 (u + 1) and 1011
+    // (v + 1, with v upward as OBJ stores it and UDIM counts it).
+    let mut obj = String::new();
+    for (k, (du, dv)) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)].iter().enumerate() {
+        let x = 2.0 * k as f32;
+        obj += &format!("v {x} 0 0\nv {} 0 0\nv {} 1 0\nv {x} 1 0\n", x + 1.0, x + 1.0);
+        for (u, v) in [(0.1, 0.1), (0.9, 0.1), (0.9, 0.6), (0.1, 0.6)] {
+            obj += &format!("vt {} {}\n", u + du, v + dv);
+        }
+        let n = 4 * k + 1;
+        obj += &format!("f {n}/{n} {}/{} {}/{} {}/{}\n", n + 1, n + 1, n + 2, n + 2, n + 3, n + 3);
+    }
+    let mesh = dir.join("tiles.obj");
+    std::fs::write(&mesh, obj).unwrap();
+    let raster = |extra: &[&str]| {
+        let out = dir.join("out");
+        let o = relume(
+            &[&["raster", s(&mesh), "--size", "16", "--gutter", "0", "-o", s(&out)][..], extra].concat(),
+        );
+        (
+            o.status.success().then(|| (read(&out.join("coverage.png")), read(&out.join("position.exr")))),
+            stderr(&o),
+        )
+    };
+    let (_, said) = raster(&[]);
+    let several = "its UVs lie in 3 UDIM tiles (1001, 1002, 1011), and relume reads one texture for all of them; --udim 1001 picks";
+    assert!(said.contains(several), "{said}");
+    // Each tile's island lands on the same texels, and its texels hold its own quad.
+    let mut coverages = Vec::new();
+    for (tile, x) in [("1001", 0.5), ("1002", 2.5), ("1011", 4.5)] {
+        // Refused if any UV of the tile's faces were left outside [0, 1].
+        let Some((coverage, position)) = raster(&["--udim", tile, "--uv-outside", "error"]).0 else {
+            panic!("--udim {tile}: {}", raster(&["--udim", tile, "--uv-outside", "error"]).1)
+        };
+        let said = raster(&["--udim", tile]).1;
+        assert!(!said.contains("UDIM tiles"), "{said}");
+        let covered: Vec<usize> = (0..256).filter(|&i| coverage.pixels()[i][0] > 0.5).collect();
+        let mean =
+            covered.iter().map(|&i| position.pixels()[i][0] as f64).sum::<f64>() / covered.len() as f64;
+        assert!((mean - x).abs() < 0.05, "tile {tile}: mean x {mean}");
+        coverages.push(covered);
+    }
+    assert!(coverages[0].len() > 50 && coverages.iter().all(|c| *c == coverages[0]), "{coverages:?}");
+    // The visibility pass of one tile is shaded by the whole mesh: six triangles, not two.
+    let maps = dir.join("maps");
+    let o = relume(&["visibility", "--mesh", s(&mesh), "--udim", "1002", "--size", "16", "-o", s(&maps)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(read_json(&maps.join("report.json"))["visibility"]["triangles"], 6);
+    assert!(
+        stderr(&o).contains("the faces --udim 1002 picks are shaded by the whole mesh"),
+        "{}",
+        stderr(&o)
+    );
+    let (none, said) = raster(&["--udim", "1003"]);
+    assert!(
+        none.is_none()
+            && said.contains("no faces in UDIM tile 1003 (its faces lie in tiles 1001, 1002, 1011)"),
+        "{said}"
+    );
+    let (none, said) = raster(&["--udim", "999"]);
+    assert!(none.is_none() && said.contains("a UDIM tile is a number from 1001 to 1999, got 999"), "{said}");
+    // Nor is a stray island: 100 quads in tile 1001 and one in 1002, under 1% of the faces.
+    let mut stray = String::new();
+    for k in 0..101 {
+        let (x, u) = (k as f32, if k == 100 { 1.2 } else { 0.005 * k as f32 });
+        stray += &format!("v {x} 0 0\nv {} 0 0\nv {} 1 0\nv {x} 1 0\n", x + 1.0, x + 1.0);
+        stray += &format!("vt {u} 0.1\nvt {} 0.1\nvt {} 0.2\nvt {u} 0.2\n", u + 0.004, u + 0.004);
+        let n = 4 * k + 1;
+        stray += &format!("f {n}/{n} {}/{} {}/{} {}/{}\n", n + 1, n + 1, n + 2, n + 2, n + 3, n + 3);
+    }
+    std::fs::write(dir.join("stray.obj"), stray).unwrap();
+    let o = relume(&["raster", s(&dir.join("stray.obj")), "--size", "16", "-o", s(&dir.join("stray"))]);
+    assert!(o.status.success() && !stderr(&o).contains("UDIM"), "{}", stderr(&o));
+    // A texture repeated three times across one face spreads over tiles, but is not UDIM.
+    let repeated = dir.join("repeated.obj");
+    std::fs::write(
+        &repeated,
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 3 0\nvt 3 3\nvt 0 3\nf 1/1 2/2 3/3 4/4\n",
+    )
+    .unwrap();
+    let o = relume(&["raster", s(&repeated), "--size", "16", "-o", s(&dir.join("repeated"))]);
+    assert!(o.status.success() && !stderr(&o).contains("UDIM"), "{}", stderr(&o));
+}
+
+#[test]
 fn an_obj_whose_materials_use_several_textures_is_warned_of() {
     let dir = scratch("obj-materials");
     let obj = dir.join("parts.obj");

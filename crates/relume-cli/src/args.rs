@@ -838,6 +838,10 @@ pub struct MeshInput {
     /// page of an export that writes several.
     #[arg(long, value_name = "NAME")]
     pub material: Option<String>,
+    /// Only the faces in this UDIM tile (1001 + column + 10 · row), their UVs moved into
+    /// [0, 1]: one tile's texture of a UDIM layout.
+    #[arg(long, value_name = "TILE", value_parser = values::udim)]
+    pub udim: Option<u32>,
     /// UVs outside [0, 1]: wrap them as OBJ and glTF repeat textures, clip to the one tile
     /// [0, 1] as a single-tile baker does, or refuse the mesh.
     #[arg(long, value_enum, default_value_t)]

@@ -413,6 +413,7 @@ pub fn load_options(input: &MeshInput) -> LoadOptions {
     LoadOptions {
         object: input.object.clone(),
         material: input.material.clone(),
+        udim: input.udim,
         uv_set: input.uv_set,
         normals: match input.normals {
             NormalsArg::Auto => NormalSource::Auto,
@@ -429,7 +430,29 @@ pub fn mesh_warnings(mesh: &Mesh, path: &Path) -> Vec<String> {
     let mut warnings: Vec<String> =
         mesh.warnings.iter().map(|w| format!("{}: {w}", path.display())).collect();
     warnings.extend(texture_pages_warning(&mesh.texture_pages, path));
+    warnings.extend(udim_warning(mesh, path));
     warnings
+}
+
+/// A layout whose islands sit in several UDIM tiles, each tile's texture its own: one texture
+/// read for all of them overlays the tiles. A texture repeated across faces spreads over tiles
+/// too, but its triangles cross the tiles' edges; past 1% of them crossing, it is not UDIM.
+/// Nor is a tile that holds under 1% of the triangles, as UVs a little outside [0, 1] leave.
+fn udim_warning(mesh: &Mesh, path: &Path) -> Option<String> {
+    let layout = relume_raster::udim_layout(mesh);
+    let share = |n: usize| n * 100 >= mesh.triangles.len();
+    let tiles: Vec<String> =
+        layout.tiles.iter().filter(|(_, n)| share(*n)).map(|(t, _)| t.to_string()).collect();
+    if tiles.len() < 2 || layout.crossing * 100 > mesh.triangles.len() {
+        return None;
+    }
+    Some(format!(
+        "{}: its UVs lie in {} UDIM tiles ({}), and relume reads one texture for all of them; --udim {} picks one tile's faces",
+        path.display(),
+        tiles.len(),
+        tiles.join(", "),
+        tiles[0]
+    ))
 }
 
 /// Faces whose materials name several textures, with the flag that picks one material's.

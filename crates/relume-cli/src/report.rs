@@ -42,15 +42,21 @@ pub fn counted(n: usize, noun: &str) -> String {
 /// Flags named as a sentence's subject, with its verb: ("--a is", "--a, --b and --c are");
 /// `None` for none.
 pub fn flags_are(flags: &[impl AsRef<str>]) -> Option<String> {
-    let (last, rest) = flags.split_last()?;
+    let verb = if flags.len() == 1 { "is" } else { "are" };
+    (!flags.is_empty()).then(|| format!("{} {verb}", and_list(flags)))
+}
+
+/// Items in words: "a", "a and b", "a, b and c".
+pub fn and_list(items: &[impl AsRef<str>]) -> String {
+    let Some((last, rest)) = items.split_last() else { return String::new() };
     let last = last.as_ref();
-    Some(match rest {
-        [] => format!("{last} is"),
+    match rest {
+        [] => last.to_string(),
         _ => {
             let rest: Vec<&str> = rest.iter().map(AsRef::as_ref).collect();
-            format!("{} and {last} are", rest.join(", "))
+            format!("{} and {last}", rest.join(", "))
         }
-    })
+    }
 }
 
 /// Prints warnings on stderr, one line each.

@@ -231,6 +231,15 @@ pub fn limit(text: &str) -> Result<usize, String> {
     at_least(text, 1, "a whole number")
 }
 
+/// A UDIM tile: 1001 + column + 10 · row, ten columns and a hundred rows.
+pub fn udim(text: &str) -> Result<u32, String> {
+    let (first, last) = (relume_raster::mesh::FIRST_TILE, relume_raster::mesh::LAST_TILE);
+    match text.trim().parse::<u32>() {
+        Ok(tile) if (first..=last).contains(&tile) => Ok(tile),
+        _ => Err(format!("a UDIM tile is a number from {first} to {last}, got {text}")),
+    }
+}
+
 /// Patches sampled for a camera response's recovery.
 pub fn patches(text: &str) -> Result<usize, String> {
     at_least(text, relume_capture::MIN_SAMPLES, "patches")

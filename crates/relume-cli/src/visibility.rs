@@ -102,10 +102,11 @@ pub fn shadows(
 /// part and block its light. Where the whole file cannot be read as a mesh (another part has
 /// no UVs), the part is its own occluders, and the second value says why.
 pub fn occluders(mesh: &Mesh, (path, input): (&Path, &MeshInput)) -> Result<(Occluders, Option<String>)> {
-    if input.object.is_none() && input.material.is_none() {
+    if input.object.is_none() && input.material.is_none() && input.udim.is_none() {
         return Ok((Occluders::new(mesh)?, None));
     }
-    match crate::inputs::mesh(path, &MeshInput { object: None, material: None, ..input.clone() }) {
+    let whole = MeshInput { object: None, material: None, udim: None, ..input.clone() };
+    match crate::inputs::mesh(path, &whole) {
         Ok(whole) => Ok((Occluders::around(mesh, &whole)?, None)),
         Err(e) => Ok((Occluders::new(mesh)?, Some(format!("{e:#}")))),
     }
@@ -182,16 +183,17 @@ fn verdict(c: &Correction) -> String {
 /// light, but the light they throw on it is not in its texture, and counts as none; or, where
 /// the rest could not be read (`rest_unread`), the part shades itself alone.
 fn part_traced(mesh: &MeshInput, rest_unread: Option<&str>) -> Option<String> {
-    let picked: Vec<String> = [("--object", &mesh.object), ("--material", &mesh.material)]
+    let mut picked: Vec<String> = [("--object", &mesh.object), ("--material", &mesh.material)]
         .into_iter()
         .filter_map(|(flag, name)| name.as_ref().map(|n| format!("{flag} {n:?}")))
         .collect();
+    picked.extend(mesh.udim.map(|tile| format!("--udim {tile}")));
     let verb = match picked.len() {
         0 => return None,
         1 => "picks",
         _ => "pick",
     };
-    let picked = picked.join(" and ");
+    let picked = crate::report::and_list(&picked);
     Some(match rest_unread {
         Some(why) => format!(
             "the faces {picked} {verb} are shaded by themselves alone: the rest of the mesh could not be read to shade them ({why})"

@@ -38,7 +38,8 @@ pub use crate::dilate::dilate;
 #[cfg(feature = "gltf")]
 pub use crate::mesh::encode_glb;
 pub use crate::mesh::{
-    BaseColor, LoadOptions, Mesh, NormalSource, base_color, load, smooth_normals, uv_sphere,
+    BaseColor, LoadOptions, Mesh, NormalSource, UdimLayout, base_color, load, smooth_normals, udim_layout,
+    uv_sphere,
 };
 pub use crate::uv::{NO_TRIANGLE, Positions, RasterOptions, RasterStats, UvRange, UvRaster, rasterize};
 

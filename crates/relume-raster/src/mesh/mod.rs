@@ -7,6 +7,7 @@ mod glb;
 mod gltf;
 #[cfg(feature = "obj")]
 mod obj;
+mod udim;
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -17,6 +18,7 @@ use crate::{Error, ErrorKind};
 
 #[cfg(feature = "gltf")]
 pub use glb::encode_glb;
+pub use udim::{FIRST_TILE, LAST_TILE, UdimLayout, udim_layout};
 
 /// A triangle mesh with one index per corner.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -63,6 +65,8 @@ pub struct LoadOptions {
     /// Only the faces of the material with this name: an OBJ's `usemtl`, a glTF material's
     /// `name`.
     pub material: Option<String>,
+    /// Only the faces in this UDIM tile (1001 to 1999), their UVs moved into [0, 1].
+    pub udim: Option<u32>,
     /// glTF: use TEXCOORD_n. An OBJ has only set 0, and any other is refused.
     pub uv_set: u32,
     /// Normal source.
@@ -88,6 +92,12 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
             return Err(Error::not_supported(what, format!("mesh format {ext:?} (use .obj, .gltf or .glb)")));
         }
     };
+    if let Some(tile) = options.udim {
+        if let Some(i) = mesh.uvs.iter().position(|p| !p.is_finite()) {
+            return Err(Error::invalid(what, format!("texture coordinate {i} is not finite")));
+        }
+        udim::keep_tile(&mut mesh, tile, &what)?;
+    }
     let max = if options.max_triangles == 0 { DEFAULT_MAX_TRIANGLES } else { options.max_triangles };
     finish(&mut mesh, &what, options.normals, max)?;
     Ok(mesh)
