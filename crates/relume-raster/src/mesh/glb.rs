@@ -43,7 +43,6 @@ pub fn encode_glb(mesh: &Mesh, base_color_png: &[u8], what: &str, out: &mut impl
         views.push(View { offset: bin.len(), length: bytes.len(), target });
         bin.extend_from_slice(bytes);
     };
-
     add(&floats(mesh.positions.iter().flat_map(|p| p.to_array())), Some(ARRAY_BUFFER));
     let has_normals = mesh.normals.len() == mesh.positions.len();
     if has_normals {

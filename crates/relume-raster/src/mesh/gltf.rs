@@ -338,15 +338,14 @@ fn append_primitive(
     Ok(a.normals.is_some())
 }
 
-/// The one base-colour texture of the primitives `options` picks, if any has one.
+/// The one base-colour texture of the `picked` primitives, if any has one.
 fn base_color_info<'a>(
-    document: &'a gltf::Document,
-    options: &LoadOptions,
+    picked: &[gltf::Primitive<'a>],
     what: &str,
 ) -> Result<Option<gltf::texture::Info<'a>>, Error> {
     let mut used: Vec<gltf::texture::Info> = Vec::new();
     let image = |i: &gltf::texture::Info| i.texture().source().index();
-    for (prim, _) in picked_primitives(document, options, what)? {
+    for prim in picked {
         let Some(info) = prim.material().pbr_metallic_roughness().base_color_texture() else { continue };
         if !used.iter().any(|u| image(u) == image(&info)) {
             used.push(info);
@@ -394,8 +393,10 @@ pub fn base_color(path: &Path, options: &LoadOptions) -> Result<BaseColor, Error
     let what = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
     let gltf = parse(&bytes, &what)?;
-    let texture = base_color_info(&gltf.document, options, &what)?;
-    let factor = base_color_factor(&gltf.document, options, texture.as_ref(), &what)?;
+    let picked: Vec<gltf::Primitive> =
+        picked_primitives(&gltf.document, options, &what)?.into_iter().map(|(p, _)| p).collect();
+    let texture = base_color_info(&picked, &what)?;
+    let factor = base_color_factor(&picked, texture.as_ref(), &what)?;
     let image = texture.map(|t| texture_image(&gltf, &t, (path, options), &what)).transpose()?;
     Ok(BaseColor { image, factor })
 }
@@ -443,14 +444,13 @@ fn texture_image(
 /// or of all of them where none has a texture; 1 where none states one. Refused when they
 /// differ, as two images are: relume reads one base colour per mesh.
 fn base_color_factor(
-    document: &gltf::Document,
-    options: &LoadOptions,
+    picked: &[gltf::Primitive],
     texture: Option<&gltf::texture::Info>,
     what: &str,
 ) -> Result<[f32; 3], Error> {
     let image = texture.map(|t| t.texture().source().index());
     let mut factors: Vec<[f32; 3]> = Vec::new();
-    for (prim, _) in picked_primitives(document, options, what)? {
+    for prim in picked {
         let pbr = prim.material().pbr_metallic_roughness();
         if pbr.base_color_texture().map(|i| i.texture().source().index()) != image {
             continue;
