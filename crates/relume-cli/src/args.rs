@@ -854,6 +854,24 @@ pub struct MeshInput {
     pub max_triangles: usize,
 }
 
+impl MeshInput {
+    /// The flags that pick a part of the mesh, as typed: `--object "Body"`, `--udim 1002`.
+    pub fn part_flags(&self) -> Vec<String> {
+        let names = [("--object", &self.object), ("--material", &self.material)];
+        let mut flags: Vec<String> = names
+            .into_iter()
+            .filter_map(|(flag, name)| Some(format!("{flag} {:?}", name.as_ref()?)))
+            .collect();
+        flags.extend(self.udim.map(|tile| format!("--udim {tile}")));
+        flags
+    }
+
+    /// These flags without those that pick a part: how the whole mesh is read.
+    pub fn whole(&self) -> MeshInput {
+        MeshInput { object: None, material: None, udim: None, ..self.clone() }
+    }
+}
+
 /// What to do with UVs outside [0, 1].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
 pub enum UvOutsideArg {

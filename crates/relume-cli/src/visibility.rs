@@ -98,15 +98,14 @@ pub fn shadows(
 }
 
 /// The occluders of `mesh`, read from `path` with `input`'s flags. Where those picked a part
-/// (`--object`, `--material`), the faces they left out are read too: they stand around the
-/// part and block its light. Where the whole file cannot be read as a mesh (another part has
-/// no UVs), the part is its own occluders, and the second value says why.
+/// (`--object`, `--material`, `--udim`), the faces they left out are read too: they stand
+/// around the part and block its light. Where the whole file cannot be read as a mesh (another
+/// part has no UVs), the part is its own occluders, and the second value says why.
 pub fn occluders(mesh: &Mesh, (path, input): (&Path, &MeshInput)) -> Result<(Occluders, Option<String>)> {
-    if input.object.is_none() && input.material.is_none() && input.udim.is_none() {
+    if input.part_flags().is_empty() {
         return Ok((Occluders::new(mesh)?, None));
     }
-    let whole = MeshInput { object: None, material: None, udim: None, ..input.clone() };
-    match crate::inputs::mesh(path, &whole) {
+    match crate::inputs::mesh(path, &input.whole()) {
         Ok(whole) => Ok((Occluders::around(mesh, &whole)?, None)),
         Err(e) => Ok((Occluders::new(mesh)?, Some(format!("{e:#}")))),
     }
@@ -179,15 +178,11 @@ fn verdict(c: &Correction) -> String {
     )
 }
 
-/// Where `--object` or `--material` picked a part of the mesh, the faces left out block its
-/// light, but the light they throw on it is not in its texture, and counts as none; or, where
-/// the rest could not be read (`rest_unread`), the part shades itself alone.
+/// Where `--object`, `--material` or `--udim` picked a part of the mesh, the faces left out
+/// block its light, but the light they throw on it is not in its texture, and counts as none;
+/// or, where the rest could not be read (`rest_unread`), the part shades itself alone.
 fn part_traced(mesh: &MeshInput, rest_unread: Option<&str>) -> Option<String> {
-    let mut picked: Vec<String> = [("--object", &mesh.object), ("--material", &mesh.material)]
-        .into_iter()
-        .filter_map(|(flag, name)| name.as_ref().map(|n| format!("{flag} {n:?}")))
-        .collect();
-    picked.extend(mesh.udim.map(|tile| format!("--udim {tile}")));
+    let picked = mesh.part_flags();
     let verb = match picked.len() {
         0 => return None,
         1 => "picks",
