@@ -260,6 +260,8 @@ fn every_subcommand_refuses_every_hostile_input_cleanly() {
         let out = out_dir.join(format!("{name}.out.exr"));
         let (i, m, p, t, o) = (s(&input), s(&mesh), s(&probe), s(&texture), s(&out));
         let raster_out = out_dir.join(format!("{name}.raster"));
+        let asset = out_dir.join(format!("{name}.out.glb"));
+        let g = s(&asset);
         let photo = mesh.parent().unwrap().join("photo.png");
         let commands: Vec<Vec<&str>> = match role {
             Role::Probe => vec![
@@ -278,6 +280,7 @@ fn every_subcommand_refuses_every_hostile_input_cleanly() {
                 vec!["relight", "--mesh", m, "--albedo", i, "--probe", p, "-o", o],
                 vec!["render", "--mesh", m, "--albedo", i, "--probe", p, "--size", "16", "-o", o],
                 vec!["render", "--mesh", m, "--texture", i, "--probe", p, "--size", "16", "-o", o],
+                vec!["asset", "--mesh", m, "--albedo", i, "-o", g],
             ],
             Role::Radiance => vec![vec!["delight", "--mesh", m, "--radiance", i, "--probe", p, "-o", o]],
             Role::Mesh => vec![
@@ -285,6 +288,7 @@ fn every_subcommand_refuses_every_hostile_input_cleanly() {
                 vec!["delight", "--mesh", i, "--radiance", t, "--probe", p, "-o", o],
                 vec!["relight", "--mesh", i, "--albedo", t, "--probe", p, "-o", o],
                 vec!["render", "--mesh", i, "--albedo", t, "--probe", p, "--size", "16", "-o", o],
+                vec!["asset", "--mesh", i, "--albedo", t, "-o", g],
             ],
             Role::Mask => vec![vec![
                 "delight",
@@ -321,7 +325,7 @@ fn every_subcommand_refuses_every_hostile_input_cleanly() {
             assert!(!run.status.success(), "{what} succeeded");
             assert!(!err.contains("panicked"), "{what} panicked: {err}");
             assert!(err.contains(&name), "{what}: the message does not name {name}: {err}");
-            assert!(!out.exists(), "{what} left {}", out.display());
+            assert!(!out.exists() && !asset.exists(), "{what} left an output");
             assert!(!raster_out.join("report.json").exists(), "{what} wrote a raster report");
             assert_eq!(checksum(&input), before, "{what} changed its input");
             assert!(took < Duration::from_secs(20), "{what} took {took:?}");

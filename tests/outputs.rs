@@ -120,6 +120,51 @@ fn delight_s_glb_asset_opens_in_an_independent_reader_with_the_albedo_on_the_mes
 }
 
 #[test]
+fn asset_gathers_each_texture_page_s_diffuse_map_into_one_glb() {
+    let dir = scratch("asset-pages");
+    let obj = dir.join("parts.obj");
+    std::fs::write(
+        &obj,
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nvt 1 1\n\
+         usemtl skin\nf 1/1 2/2 3/3\nusemtl glass\nf 2/2 4/4 3/3\n",
+    )
+    .unwrap();
+    let colours = [("skin", [0.8, 0.2, 0.2]), ("glass", [0.1, 0.1, 0.9])];
+    for (name, colour) in colours {
+        write(&dir.join(format!("{name}.pfm")), &HdrImage::filled(8, 8, colour));
+    }
+    let glb = dir.join("parts.glb");
+    let page = |name: &str| format!("{name}={}", s(&dir.join(format!("{name}.pfm"))));
+    let (skin, glass) = (page("skin"), page("glass"));
+    let o = relume(&["asset", "--mesh", s(&obj), "--page", &skin, "--page", &glass, "-o", s(&glb)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("2 pages of 2 triangles"), "{}", stderr(&o));
+    // One primitive per page, each with its own material and image, as the gltf crate reads it.
+    let gltf = gltf::Gltf::from_slice(&std::fs::read(&glb).unwrap()).unwrap_or_else(|e| panic!("{e}"));
+    let blob = gltf.blob.clone().unwrap();
+    let primitives: Vec<gltf::Primitive> = gltf.document.meshes().flat_map(|m| m.primitives()).collect();
+    assert_eq!(primitives.len(), 2);
+    for (prim, (name, colour)) in primitives.iter().zip(colours) {
+        let options = relume_raster::LoadOptions { material: Some(name.into()), ..Default::default() };
+        let page = relume_raster::load(&obj, &options).unwrap();
+        let positions: Vec<[f32; 3]> = prim.reader(|_| Some(&blob)).read_positions().unwrap().collect();
+        assert_eq!(positions, page.positions.iter().map(|p| p.to_array()).collect::<Vec<_>>(), "{name}");
+        let image = prim.material().pbr_metallic_roughness().base_color_texture().unwrap().texture().source();
+        let gltf::image::Source::View { view, .. } = image.source() else { panic!("{name}: no view") };
+        let png = &blob[view.offset()..view.offset() + view.length()];
+        let texel = io::decode_image(png, name, &ReadOptions::default()).unwrap().image.get(3, 3);
+        // 8-bit sRGB steps are under 0.5% of a linear value this bright.
+        assert!((0..3).all(|c| (texel[c] - colour[c]).abs() < 0.01), "{name}: {texel:?} against {colour:?}");
+    }
+    let metal = format!("metal={}", s(&dir.join("skin.pfm")));
+    let o = relume(&["asset", "--mesh", s(&obj), "--page", &metal, "-o", s(&dir.join("never.glb"))]);
+    assert_fails(&o, "parts.obj", r#"no faces of a material named "metal" (found ["skin", "glass"])"#);
+    assert!(!dir.join("never.glb").exists());
+    let o = relume(&["asset", "--mesh", s(&obj), "--page", "skin", "-o", s(&dir.join("never.glb"))]);
+    assert_fails(&o, "--page", "a page is PAGE=FILE");
+}
+
+#[test]
 fn a_secondary_output_in_a_missing_folder_leaves_no_primary_output() {
     let sc = scene("missing-folder", [1.0; 3]);
     let (m, a, p) = (s(&sc.mesh), s(&sc.albedo), s(&sc.sky));

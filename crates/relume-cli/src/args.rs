@@ -36,6 +36,8 @@ pub enum Command {
     Render(Box<RenderArgs>),
     /// Where the mesh shades itself: visibility classes, ambient occlusion and bent normals.
     Visibility(Box<VisibilityArgs>),
+    /// Gather a mesh and its diffuse maps, one per texture page, into one relightable .glb.
+    Asset(Box<AssetArgs>),
     /// Make HDR images from photos.
     #[command(subcommand)]
     Hdr(HdrCommand),
@@ -852,6 +854,53 @@ pub struct MeshInput {
     /// Refuse meshes with more triangles than this.
     #[arg(long, value_name = "N", default_value_t = relume_raster::mesh::DEFAULT_MAX_TRIANGLES, value_parser = values::limit)]
     pub max_triangles: usize,
+}
+
+/// Arguments of `relume asset`.
+#[derive(Args, Debug, Clone)]
+#[command(group(clap::ArgGroup::new("texture").required(true).args(["albedo", "page"])))]
+pub struct AssetArgs {
+    /// The mesh, with UVs: .obj, .gltf or .glb.
+    #[arg(long)]
+    pub mesh: PathBuf,
+    /// How to read the mesh.
+    #[command(flatten)]
+    pub mesh_input: MeshInput,
+    /// The diffuse map of the whole mesh (or of the part --object, --material or --udim
+    /// picks), as `relume delight` writes it.
+    #[arg(long, value_name = "FILE", help_heading = "Texture", conflicts_with = "page")]
+    pub albedo: Option<PathBuf>,
+    /// One texture page's diffuse map, PAGE=FILE: PAGE is a material (an OBJ's `usemtl`, a
+    /// glTF material's name) or a UDIM tile (1001 to 1999). Repeat it for each page.
+    #[arg(long, value_name = "PAGE=FILE", value_parser = values::page, help_heading = "Texture", conflicts_with_all = ["material", "udim"])]
+    pub page: Vec<Page>,
+    /// Input image rules.
+    #[command(flatten)]
+    pub images: ImageInput,
+    /// The asset: a .glb file.
+    #[arg(short, long, value_name = "FILE.glb")]
+    pub output: PathBuf,
+    /// What it may spend.
+    #[command(flatten)]
+    pub resources: Resources,
+}
+
+/// A texture page of `relume asset`: the faces it holds, and its diffuse map.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Page {
+    /// The faces.
+    pub faces: PageFaces,
+    /// The diffuse map.
+    pub albedo: PathBuf,
+}
+
+/// The faces of a texture page.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PageFaces {
+    /// Those of a material.
+    Material(String),
+    /// Those of a UDIM tile.
+    Tile(u32),
 }
 
 impl MeshInput {

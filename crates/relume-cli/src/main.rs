@@ -46,6 +46,7 @@ fn main() {
         Command::Relight(a) => commands::relight::run(&a),
         Command::Render(a) => commands::render::run(&a),
         Command::Visibility(a) => commands::visibility::run(&a),
+        Command::Asset(a) => commands::asset::run(&a),
         Command::Demo(a) => demo::run(&a),
     };
     if let Err(e) = result {

@@ -1,6 +1,8 @@
 //! Typed flag values, parsed and validated once by clap before any command runs (as ripgrep
 //! does): a bad value fails with its flag's name and the rule it broke.
 
+use std::path::PathBuf;
+
 use glam::Vec3;
 
 /// The largest image side any `--size` accepts.
@@ -238,6 +240,20 @@ pub fn udim(text: &str) -> Result<u32, String> {
         Ok(tile) if (first..=last).contains(&tile) => Ok(tile),
         _ => Err(format!("a UDIM tile is a number from {first} to {last}, got {text}")),
     }
+}
+
+/// A texture page, `PAGE=FILE`: a number from 1001 to 1999 is a UDIM tile, anything else a
+/// material's name.
+pub fn page(text: &str) -> Result<crate::args::Page, String> {
+    use crate::args::{Page, PageFaces};
+    let Some((key, file)) = text.split_once('=').filter(|(k, f)| !k.is_empty() && !f.is_empty()) else {
+        return Err(format!("a page is PAGE=FILE, a material or UDIM tile and its diffuse map, got {text}"));
+    };
+    let faces = match udim(key) {
+        Ok(tile) => PageFaces::Tile(tile),
+        Err(_) => PageFaces::Material(key.to_string()),
+    };
+    Ok(Page { faces, albedo: PathBuf::from(file) })
 }
 
 /// Patches sampled for a camera response's recovery.

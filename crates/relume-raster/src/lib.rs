@@ -36,7 +36,7 @@ mod uv;
 pub use crate::camera::{CameraRaster, rasterize_camera};
 pub use crate::dilate::dilate;
 #[cfg(feature = "gltf")]
-pub use crate::mesh::encode_glb;
+pub use crate::mesh::{AssetPart, encode_glb};
 pub use crate::mesh::{
     BaseColor, LoadOptions, Mesh, NormalSource, UdimLayout, base_color, load, smooth_normals, udim_layout,
     uv_sphere,

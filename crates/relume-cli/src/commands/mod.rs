@@ -1,6 +1,7 @@
 //! One module per command: each reads like the pipeline it runs, over the shared parts
 //! (`inputs`, `lighting`, `outputs`, `stages`, `report`).
 
+pub mod asset;
 pub mod balls;
 pub mod delight;
 pub mod hdr;

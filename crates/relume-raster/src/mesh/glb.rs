@@ -1,6 +1,6 @@
-//! Binary glTF 2.0 (.glb) out: a mesh with one base-colour texture, the relightable asset a
-//! delit capture becomes. The JSON is written here rather than through `gltf`'s types: its
-//! shape is fixed, small, and holds no names from the input.
+//! Binary glTF 2.0 (.glb) out: a mesh whose parts each have a base-colour texture, the
+//! relightable asset a delit capture becomes. The JSON is written here rather than through
+//! `gltf`'s types: its shape is fixed, small, and holds no names from the input.
 
 use std::io::Write;
 
@@ -29,12 +29,16 @@ struct View {
     target: Option<u32>,
 }
 
-/// Encodes `mesh` as a .glb whose one material takes `base_color_png` (the bytes of a PNG) as
-/// its base colour, with metalness 0 and roughness 1: glTF's base colour is a dielectric's
-/// diffuse albedo, and the roughest surface is the nearest to Lambert's. UVs are written as
-/// stored, since relume's and glTF's both put (0, 0) at the top-left; the texture repeats, as
-/// relume wraps UVs outside [0, 1]. `what` names the output in errors.
-pub fn encode_glb(mesh: &Mesh, base_color_png: &[u8], what: &str, out: &mut impl Write) -> Result<(), Error> {
+/// One part of an asset: its faces and the bytes of its base-colour PNG.
+pub type AssetPart<'a> = (&'a Mesh, &'a [u8]);
+
+/// Encodes `parts` as a .glb: one node and one mesh, with a primitive per part whose material
+/// takes the part's PNG as its base colour, with metalness 0 and roughness 1: glTF's base
+/// colour is a dielectric's diffuse albedo, and the roughest surface is the nearest to
+/// Lambert's. UVs are written as stored, since relume's and glTF's both put (0, 0) at the
+/// top-left; the textures repeat, as relume wraps UVs outside [0, 1]. `what` names the output
+/// in errors.
+pub fn encode_glb(parts: &[AssetPart], what: &str, out: &mut impl Write) -> Result<(), Error> {
     let mut bin = Vec::new();
     let mut views = Vec::new();
     let mut add = |bytes: &[u8], target: Option<u32>| {
@@ -42,25 +46,29 @@ pub fn encode_glb(mesh: &Mesh, base_color_png: &[u8], what: &str, out: &mut impl
         bin.resize(bin.len().next_multiple_of(4), 0);
         views.push(View { offset: bin.len(), length: bytes.len(), target });
         bin.extend_from_slice(bytes);
+        views.len() - 1
     };
-    add(&floats(mesh.positions.iter().flat_map(|p| p.to_array())), Some(ARRAY_BUFFER));
-    let has_normals = mesh.normals.len() == mesh.positions.len();
-    if has_normals {
-        // glTF asks for unit normals; a vertex only degenerate triangles use may have none.
-        let unit = |n: &Vec3| if n.length_squared() > 0.0 { *n } else { Vec3::Y };
-        add(&floats(mesh.normals.iter().flat_map(|n| unit(n).to_array())), Some(ARRAY_BUFFER));
+    let mut primitives = Vec::new();
+    for (mesh, png) in parts {
+        let positions = add(&floats(mesh.positions.iter().flat_map(|p| p.to_array())), Some(ARRAY_BUFFER));
+        let normals = (mesh.normals.len() == mesh.positions.len()).then(|| {
+            // glTF asks for unit normals; a vertex only degenerate triangles use may have none.
+            let unit = |n: &Vec3| if n.length_squared() > 0.0 { *n } else { Vec3::Y };
+            add(&floats(mesh.normals.iter().flat_map(|n| unit(n).to_array())), Some(ARRAY_BUFFER))
+        });
+        let uvs = add(&floats(mesh.uvs.iter().flat_map(|uv| uv.to_array())), Some(ARRAY_BUFFER));
+        let indices: Vec<u8> = mesh.triangles.iter().flatten().flat_map(|i| i.to_le_bytes()).collect();
+        let indices = add(&indices, Some(ELEMENT_ARRAY_BUFFER));
+        let image = add(png, None);
+        primitives.push(Primitive { mesh, positions, normals, uvs, indices, image });
     }
-    add(&floats(mesh.uvs.iter().flat_map(|uv| uv.to_array())), Some(ARRAY_BUFFER));
-    let indices: Vec<u8> = mesh.triangles.iter().flatten().flat_map(|i| i.to_le_bytes()).collect();
-    add(&indices, Some(ELEMENT_ARRAY_BUFFER));
-    add(base_color_png, None);
     bin.resize(bin.len().next_multiple_of(4), 0);
-    let mut json = document(mesh, &views, bin.len(), has_normals).into_bytes();
+    let mut json = document(&primitives, &views, bin.len()).into_bytes();
     // The JSON chunk is padded with spaces, the binary one with zeros (glTF 2.0, 4.4.3).
     json.resize(json.len().next_multiple_of(4), b' ');
     let total = 12 + 8 + json.len() as u64 + 8 + bin.len() as u64;
     if total > MAX_GLB_BYTES {
-        let detail = format!("a .glb holds at most 4 GiB, and this mesh and texture need {total} bytes");
+        let detail = format!("a .glb holds at most 4 GiB, and these meshes and textures need {total} bytes");
         return Err(Error::not_supported(what, detail));
     }
     let io = |e: std::io::Error| Error::invalid(what, format!("write failed: {e}"));
@@ -80,38 +88,53 @@ fn floats(values: impl Iterator<Item = f32>) -> Vec<u8> {
     values.flat_map(f32::to_le_bytes).collect()
 }
 
-/// The JSON document of [`encode_glb`]: the views in the order it adds them (positions,
-/// normals where there are any, UVs, indices, the image), over one buffer of `buffer_bytes`.
-fn document(mesh: &Mesh, views: &[View], buffer_bytes: usize, has_normals: bool) -> String {
-    let (lo, hi) = mesh
-        .positions
-        .iter()
-        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+/// One part's primitive: its mesh and the buffer views of its attributes, indices and image.
+struct Primitive<'a> {
+    mesh: &'a Mesh,
+    positions: usize,
+    normals: Option<usize>,
+    uvs: usize,
+    indices: usize,
+    image: usize,
+}
+
+/// The JSON document of [`encode_glb`], over one buffer of `buffer_bytes` that `views` cut.
+/// Accessors follow the parts in order; part k has material, texture and image k.
+fn document(primitives: &[Primitive], views: &[View], buffer_bytes: usize) -> String {
     let vec3 = |v: Vec3| format!("[{}, {}, {}]", v.x, v.y, v.z);
-    let n = mesh.positions.len();
-    let mut accessors = vec![format!(
-        r#"{{"bufferView": 0, "componentType": {FLOAT}, "count": {n}, "type": "VEC3", "min": {}, "max": {}}}"#,
-        vec3(lo),
-        vec3(hi)
-    )];
-    let mut attributes = vec![r#""POSITION": 0"#.to_string()];
-    if has_normals {
-        attributes.push(format!(r#""NORMAL": {}"#, accessors.len()));
+    let (mut accessors, mut meshes, mut materials, mut textures, mut images) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut accessor = |view: usize, count: usize, kind: &str, component: u32, bounds: String| {
         accessors.push(format!(
-            r#"{{"bufferView": {}, "componentType": {FLOAT}, "count": {n}, "type": "VEC3"}}"#,
-            accessors.len()
+            r#"{{"bufferView": {view}, "componentType": {component}, "count": {count}, "type": "{kind}"{bounds}}}"#
         ));
+        accessors.len() - 1
+    };
+    for (k, p) in primitives.iter().enumerate() {
+        let n = p.mesh.positions.len();
+        let (lo, hi) = p
+            .mesh
+            .positions
+            .iter()
+            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), q| (lo.min(*q), hi.max(*q)));
+        let bounds = format!(r#", "min": {}, "max": {}"#, vec3(lo), vec3(hi));
+        let mut attributes =
+            vec![format!(r#""POSITION": {}"#, accessor(p.positions, n, "VEC3", FLOAT, bounds))];
+        if let Some(view) = p.normals {
+            attributes.push(format!(r#""NORMAL": {}"#, accessor(view, n, "VEC3", FLOAT, String::new())));
+        }
+        attributes.push(format!(r#""TEXCOORD_0": {}"#, accessor(p.uvs, n, "VEC2", FLOAT, String::new())));
+        let indices = accessor(p.indices, 3 * p.mesh.triangles.len(), "SCALAR", UNSIGNED_INT, String::new());
+        meshes.push(format!(
+            r#"{{"attributes": {{{}}}, "indices": {indices}, "material": {k}}}"#,
+            attributes.join(", ")
+        ));
+        materials.push(format!(
+            r#"{{"name": "albedo {k}", "pbrMetallicRoughness": {{"baseColorTexture": {{"index": {k}}}, "metallicFactor": 0, "roughnessFactor": 1}}}}"#
+        ));
+        textures.push(format!(r#"{{"sampler": 0, "source": {k}}}"#));
+        images.push(format!(r#"{{"bufferView": {}, "mimeType": "image/png"}}"#, p.image));
     }
-    attributes.push(format!(r#""TEXCOORD_0": {}"#, accessors.len()));
-    accessors.push(format!(
-        r#"{{"bufferView": {}, "componentType": {FLOAT}, "count": {n}, "type": "VEC2"}}"#,
-        accessors.len()
-    ));
-    let indices = accessors.len();
-    accessors.push(format!(
-        r#"{{"bufferView": {indices}, "componentType": {UNSIGNED_INT}, "count": {}, "type": "SCALAR"}}"#,
-        3 * mesh.triangles.len()
-    ));
     let views: Vec<String> = views
         .iter()
         .map(|v| {
@@ -119,20 +142,22 @@ fn document(mesh: &Mesh, views: &[View], buffer_bytes: usize, has_normals: bool)
             format!(r#"{{"buffer": 0, "byteOffset": {}, "byteLength": {}{target}}}"#, v.offset, v.length)
         })
         .collect();
-    let image_view = views.len() - 1;
     format!(
         r#"{{"asset": {{"version": "2.0", "generator": "relume {}"}}, "scene": 0, "scenes": [{{"nodes": [0]}}],
 "nodes": [{{"mesh": 0}}],
-"meshes": [{{"primitives": [{{"attributes": {{{}}}, "indices": {indices}, "material": 0}}]}}],
-"materials": [{{"name": "albedo", "pbrMetallicRoughness": {{"baseColorTexture": {{"index": 0}}, "metallicFactor": 0, "roughnessFactor": 1}}}}],
-"textures": [{{"sampler": 0, "source": 0}}],
+"meshes": [{{"primitives": [{}]}}],
+"materials": [{}],
+"textures": [{}],
 "samplers": [{{"magFilter": {LINEAR}, "minFilter": {LINEAR_MIPMAP_LINEAR}, "wrapS": {REPEAT}, "wrapT": {REPEAT}}}],
-"images": [{{"bufferView": {image_view}, "mimeType": "image/png"}}],
+"images": [{}],
 "buffers": [{{"byteLength": {buffer_bytes}}}],
 "bufferViews": [{}],
 "accessors": [{}]}}"#,
         env!("CARGO_PKG_VERSION"),
-        attributes.join(", "),
+        meshes.join(", "),
+        materials.join(", "),
+        textures.join(", "),
+        images.join(", "),
         views.join(", "),
         accessors.join(", ")
     )

@@ -17,7 +17,7 @@ use glam::{Vec2, Vec3};
 use crate::{Error, ErrorKind};
 
 #[cfg(feature = "gltf")]
-pub use glb::encode_glb;
+pub use glb::{AssetPart, encode_glb};
 pub use udim::{FIRST_TILE, LAST_TILE, UdimLayout, udim_layout};
 
 /// A triangle mesh with one index per corner.
