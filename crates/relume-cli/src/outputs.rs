@@ -192,6 +192,11 @@ fn lock(path: &Path) -> Result<(File, PathBuf)> {
     }
 }
 
+/// Whether `path` names a binary glTF file, the only form the asset is written in.
+pub fn is_glb(path: &Path) -> bool {
+    path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("glb"))
+}
+
 impl Outputs {
     /// Plans the files `outputs` (path and kind) of a run that reads `inputs`.
     pub fn plan(outputs: &[(&Path, Kind)], inputs: &[PathBuf]) -> Result<Outputs> {

@@ -66,8 +66,7 @@ fn estimate(args: &AssetArgs) -> memory::Estimate {
 
 /// `relume asset`
 pub fn run(args: &AssetArgs) -> Result<()> {
-    let glb = args.output.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("glb"));
-    if !glb {
+    if !crate::outputs::is_glb(&args.output) {
         bail!("{}: the asset is binary glTF; name a .glb file", args.output.display());
     }
     let mut inputs: Vec<PathBuf> = vec![args.mesh.clone()];

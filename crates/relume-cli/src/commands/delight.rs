@@ -120,9 +120,7 @@ fn captured_light(
 
 /// Plans the albedo, its PNG, the confidence map, the asset and the report.
 fn plan(args: &DelightArgs) -> Result<Outputs> {
-    let glb =
-        |p: &&Path| p.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("glb"));
-    if let Some(path) = args.glb.as_deref().filter(|p| !glb(p)) {
+    if let Some(path) = args.glb.as_deref().filter(|p| !crate::outputs::is_glb(p)) {
         bail!("{}: --glb writes binary glTF; name a .glb file", path.display());
     }
     let mut planned = vec![(args.output.as_path(), Kind::Image)];
