@@ -1,6 +1,8 @@
 //! The camera integrator: rasterise the mesh once per sub-pixel sample, shade each hit with
 //! ρ(uv)·E/π(n), and let misses see the probe.
 
+use std::borrow::Cow;
+
 use glam::{Vec2, Vec3};
 use relume_prefilter::Irradiance;
 use relume_probe::par::prelude::*;
@@ -14,6 +16,7 @@ use crate::texture::MipMap;
 use crate::{Error, ErrorKind, inside};
 
 /// What the surface shows.
+#[derive(Clone, Copy)]
 pub enum Surface<'a> {
     /// A diffuse map relit: ρ(uv) · E/π(n).
     Relit {
@@ -51,14 +54,16 @@ pub struct RenderOptions {
     pub background: Background,
 }
 
-/// The mip level per triangle: half the log2 of its texel area over its pixel area.
-fn triangle_lods(mesh: &Mesh, camera: &Camera, options: &RenderOptions, texture: (usize, usize)) -> Vec<f32> {
+/// The mip level per triangle: half the log2 of its texel area over its pixel area, where
+/// `texels[t]` is the size of the texture triangle `t` reads.
+fn triangle_lods(scene: &Scene, camera: &Camera, options: &RenderOptions) -> Vec<f32> {
+    let mesh = scene.mesh.as_ref();
     let clip = camera.clip_from_world(options.width as f32 / options.height as f32);
     let (w, h) = (options.width as f32, options.height as f32);
-    let texels = (texture.0 * texture.1) as f32;
     mesh.triangles
         .par_iter()
-        .map(|t| {
+        .enumerate()
+        .map(|(i, t)| {
             let mut screen = [Vec2::ZERO; 3];
             for k in 0..3 {
                 let c = clip * mesh.positions[t[k] as usize].extend(1.0);
@@ -69,7 +74,8 @@ fn triangle_lods(mesh: &Mesh, camera: &Camera, options: &RenderOptions, texture:
             }
             let pixels = ((screen[1] - screen[0]).perp_dot(screen[2] - screen[0]) * 0.5).abs();
             let uv = t.map(|k| mesh.uvs[k as usize]);
-            let uv_area = ((uv[1] - uv[0]).perp_dot(uv[2] - uv[0]) * 0.5).abs() * texels;
+            let size = scene.texture_size(i as u32);
+            let uv_area = ((uv[1] - uv[0]).perp_dot(uv[2] - uv[0]) * 0.5).abs() * size.x * size.y;
             if pixels <= 0.0 || uv_area <= 0.0 { 0.0 } else { (0.5 * (uv_area / pixels).log2()).max(0.0) }
         })
         .collect()
@@ -111,22 +117,31 @@ pub fn render(
     probe: &Probe,
     options: &RenderOptions,
 ) -> Result<Film, Error> {
+    render_parts(&[Part { mesh, surface: *surface }], camera, probe, options)
+}
+
+/// Renders the parts of one object through `camera`, each with its own surface, as [`render`]
+/// renders one: a scan exported with a texture per page shows each page's faces with that
+/// page's map. The parts hide one another as the faces of one mesh do.
+pub fn render_parts(
+    parts: &[Part],
+    camera: &Camera,
+    probe: &Probe,
+    options: &RenderOptions,
+) -> Result<Film, Error> {
     let (w, h) = (options.width, options.height);
     options.check()?;
+    let scene = Scene::new(parts)?;
+    let mesh = scene.mesh.as_ref();
     mesh.validate()?;
     check_camera(mesh, camera)?;
-    let texture = match surface {
-        Surface::Relit { albedo, .. } => albedo.size(),
-        Surface::Baked { texture } => texture.size(),
-    };
-    let lods = triangle_lods(mesh, camera, options, texture);
+    let lods = triangle_lods(&scene, camera, options);
     let clip = camera.clip_from_world(w as f32 / h as f32);
     let mut accumulated =
         Accumulated { sum: vec![[0.0f32; 3]; w * h], hits: vec![0u32; w * h], shaded: vec![None; w * h] };
-    let size = Vec2::new(texture.0 as f32, texture.1 as f32);
     for offset in pixel_offsets(options.spp) {
         let raster = rasterize_camera(mesh, clip, w, h, offset)?;
-        shade_sample(mesh, &raster, surface, &lods, size, &mut accumulated);
+        shade_sample(&scene, &raster, &lods, &mut accumulated);
     }
     let spp = options.spp as f32;
     let Accumulated { sum, hits, .. } = accumulated;
@@ -140,6 +155,76 @@ pub fn render(
         .collect();
     let coverage = hits.iter().map(|n| *n as f32 / spp).collect();
     Ok(Film { image: HdrImage::new(w, h, pixels)?, coverage })
+}
+
+/// One part of what [`render_parts`] draws: its faces and what they show.
+#[derive(Clone, Copy)]
+pub struct Part<'a> {
+    /// The faces.
+    pub mesh: &'a Mesh,
+    /// What they show.
+    pub surface: Surface<'a>,
+}
+
+/// The parts as the one mesh the rasteriser draws, with the part each triangle came from.
+struct Scene<'a> {
+    mesh: Cow<'a, Mesh>,
+    /// The first triangle of each part after the first, in the merged mesh.
+    starts: Vec<u32>,
+    surfaces: Vec<Surface<'a>>,
+}
+
+impl<'a> Scene<'a> {
+    /// One part is drawn as it is; several are merged, their indices moved past the vertices
+    /// of the parts before them.
+    fn new(parts: &[Part<'a>]) -> Result<Scene<'a>, Error> {
+        let surfaces = parts.iter().map(|p| p.surface).collect();
+        let mesh = match parts {
+            [] => return Err(Error::new("scene", ErrorKind::InvalidOption, "there are no parts to render")),
+            [one] => Cow::Borrowed(one.mesh),
+            many => Cow::Owned(merged(many)?),
+        };
+        let mut starts = Vec::new();
+        let mut first = 0;
+        for part in parts.iter().take(parts.len() - 1) {
+            first += part.mesh.triangles.len() as u32;
+            starts.push(first);
+        }
+        Ok(Scene { mesh, starts, surfaces })
+    }
+
+    /// What triangle `t` of the merged mesh shows.
+    fn surface(&self, t: u32) -> &Surface<'a> {
+        &self.surfaces[self.starts.partition_point(|s| *s <= t)]
+    }
+
+    /// The size in texels of the texture triangle `t` reads.
+    fn texture_size(&self, t: u32) -> Vec2 {
+        let (w, h) = match self.surface(t) {
+            Surface::Relit { albedo, .. } => albedo.size(),
+            Surface::Baked { texture } => texture.size(),
+        };
+        Vec2::new(w as f32, h as f32)
+    }
+}
+
+/// The parts' faces as one mesh, or an error where they hold more vertices than 32-bit indices
+/// reach.
+fn merged(parts: &[Part]) -> Result<Mesh, Error> {
+    let mut mesh = Mesh::default();
+    for part in parts {
+        let base = u32::try_from(mesh.positions.len())
+            .ok()
+            .filter(|b| b.checked_add(part.mesh.positions.len() as u32).is_some())
+            .ok_or_else(|| {
+                Error::new("scene", ErrorKind::TooLarge, "the parts hold more than 2^32 vertices")
+            })?;
+        mesh.positions.extend_from_slice(&part.mesh.positions);
+        mesh.normals.extend_from_slice(&part.mesh.normals);
+        mesh.uvs.extend_from_slice(&part.mesh.uvs);
+        mesh.triangles.extend(part.mesh.triangles.iter().map(|t| t.map(|k| k + base)));
+    }
+    Ok(mesh)
 }
 
 /// The most sub-pixel samples: 32 × 32 strata.
@@ -181,14 +266,8 @@ struct Accumulated {
 }
 
 /// Shades one sample's camera raster into the accumulated pixels.
-fn shade_sample(
-    mesh: &Mesh,
-    raster: &relume_raster::CameraRaster,
-    surface: &Surface,
-    lods: &[f32],
-    size: Vec2,
-    acc: &mut Accumulated,
-) {
+fn shade_sample(scene: &Scene, raster: &relume_raster::CameraRaster, lods: &[f32], acc: &mut Accumulated) {
+    let mesh = scene.mesh.as_ref();
     let (w, h) = (raster.width, raster.height);
     let uvs: Vec<Option<Vec2>> = (0..w * h)
         .into_par_iter()
@@ -205,8 +284,8 @@ fn shade_sample(
     pixels.enumerate().for_each(|(i, ((sum, hit), cache))| {
         let Some(uv) = uvs[i] else { return };
         let id = raster.triangle[i];
-        let lod = pixel_lod(&uvs, i, w, h, size).unwrap_or(lods[id as usize]);
-        let value = match surface {
+        let lod = pixel_lod(&uvs, i, w, h, scene.texture_size(id)).unwrap_or(lods[id as usize]);
+        let value = match scene.surface(id) {
             Surface::Relit { albedo, irradiance } => {
                 let rho = albedo.sample(uv.to_array(), lod);
                 // Irradiance is smooth: once per pixel and triangle, as MSAA shades; the texture,

@@ -40,7 +40,9 @@ mod texture;
 pub use crate::camera::{Aim, Camera, front_of};
 pub use crate::film::Film;
 pub use crate::inside::contains;
-pub use crate::integrator::{Background, MAX_SPP, RenderOptions, Surface, check_camera, render};
+pub use crate::integrator::{
+    Background, MAX_SPP, Part, RenderOptions, Surface, check_camera, render, render_parts,
+};
 pub use crate::relight::{TexelLight, relight_texture};
 pub use crate::sampler::pixel_offsets;
 pub use crate::texture::MipMap;

@@ -4,7 +4,9 @@ use glam::{Vec2, Vec3};
 use relume_prefilter::{Method, Window, build};
 use relume_probe::{Direction, HdrImage, Mapping, Probe, Rotation};
 use relume_raster::{Mesh, RasterOptions, rasterize, uv_sphere};
-use relume_render::{Background, Camera, MipMap, RenderOptions, Surface, contains, relight_texture, render};
+use relume_render::{
+    Background, Camera, MipMap, Part, RenderOptions, Surface, contains, relight_texture, render, render_parts,
+};
 
 fn constant_probe(l: [f32; 3]) -> Probe {
     Probe::new(HdrImage::filled(64, 32, l), Mapping::LatLong, Rotation::IDENTITY).unwrap()
@@ -177,6 +179,62 @@ fn the_nearer_of_two_overlapping_quads_wins_whatever_their_order() {
         let centre = film.image.get(24, 24);
         assert!(centre[0] > 0.99 && centre[2] < 0.01, "{centre:?}");
     }
+}
+
+#[test]
+fn each_part_shows_its_own_surface_and_the_nearer_part_hides_the_other() {
+    let l = [1.5f32, 2.0, 3.0];
+    let probe = constant_probe(l);
+    let e = build(&probe, &Method::Sh { order: 2, window: Window::None }).unwrap();
+    let (rho, baked) = ([0.8f32, 0.1, 0.2], [0.25f32, 0.5, 0.75]);
+    let (albedo, texture) =
+        (MipMap::new(&HdrImage::filled(8, 8, rho)), MipMap::new(&HdrImage::filled(4, 4, baked)));
+    let shifted = |z: f32, dx: f32| {
+        let mut m = square(z, 0.05);
+        m.positions.iter_mut().for_each(|p| p.x += dx);
+        m
+    };
+    // The near square covers x in -1.6..0.4 at z = 0; the far one 0.2..2.2 at z = -1, behind it.
+    let (near, far) = (shifted(0.0, -0.6), shifted(-1.0, 1.2));
+    let near_part = Part { mesh: &near, surface: Surface::Relit { albedo: &albedo, irradiance: e.as_ref() } };
+    let far_part = Part { mesh: &far, surface: Surface::Baked { texture: &texture } };
+    let camera = Camera::look_at(Vec3::new(0.0, 0.0, 6.0), Vec3::ZERO, Vec3::Y, 40.0).unwrap();
+    let (w, h) = (64, 48);
+    let films = [[near_part, far_part], [far_part, near_part]]
+        .map(|parts| render_parts(&parts, &camera, &probe, &black(w, h, 4)).unwrap());
+    // Where the ray through a pixel centre meets each square, away from its edges by 0.1.
+    let meets = |x: usize, y: usize, z: f32, dx: f32| {
+        let d = camera.ray_direction(x as f32 + 0.5, y as f32 + 0.5, w, h).vec();
+        let p = camera.eye() + d * ((z - camera.eye().z) / d.z);
+        let (u, v) = ((p.x - dx).abs(), p.y.abs());
+        if u < 0.9 && v < 0.9 {
+            Some(true)
+        } else if u > 1.1 || v > 1.1 {
+            Some(false)
+        } else {
+            None
+        }
+    };
+    let (mut relit, mut shown) = (0, 0);
+    for y in 0..h {
+        for x in 0..w {
+            let expected = match (meets(x, y, 0.0, -0.6), meets(x, y, -1.0, 1.2)) {
+                (Some(true), _) => [0, 1, 2].map(|c| rho[c] * l[c]),
+                (Some(false), Some(true)) => baked,
+                _ => continue,
+            };
+            relit += (expected != baked) as usize;
+            shown += (expected == baked) as usize;
+            for film in &films {
+                let p = film.image.get(x, y);
+                assert!(
+                    (0..3).all(|c| (p[c] - expected[c]).abs() < 1e-3),
+                    "({x}, {y}): {p:?}, not {expected:?}"
+                );
+            }
+        }
+    }
+    assert!(relit > 200 && shown > 200, "{relit} relit and {shown} baked pixels compared");
 }
 
 #[test]
