@@ -389,6 +389,59 @@ fn the_gltf_duck_loads_with_its_transforms() {
 }
 
 #[test]
+fn a_part_s_smooth_normals_are_the_whole_mesh_s_across_its_border() {
+    // A unit cube without normals, each face its own material and UDIM tile: smoothing the whole
+    // gives every corner the diagonal (±1, ±1, ±1)/√3, by symmetry of the three faces there.
+    let dir = std::env::temp_dir().join(format!("relume-raster-part-normals-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut obj = String::new();
+    for (x, y, z) in (0..8).map(|k| (k & 1, (k >> 1) & 1, (k >> 2) & 1)) {
+        obj += &format!("v {x} {y} {z}\n");
+    }
+    // Face k's UVs fill the unit square of UDIM tile 1001 + k.
+    for k in 0..6 {
+        obj += &format!("vt {k} 0\nvt {} 0\nvt {} 1\nvt {k} 1\n", k + 1, k + 1);
+    }
+    // Each face counter-clockwise seen from outside, as corner indices (1-based).
+    let faces = [[1, 3, 4, 2], [5, 6, 8, 7], [1, 2, 6, 5], [3, 7, 8, 4], [1, 5, 7, 3], [2, 4, 8, 6]];
+    for (k, f) in faces.iter().enumerate() {
+        let t = |c: usize| 4 * k + c + 1;
+        obj += &format!(
+            "usemtl face{k}\nf {}/{} {}/{} {}/{} {}/{}\n",
+            f[0],
+            t(0),
+            f[1],
+            t(1),
+            f[2],
+            t(2),
+            f[3],
+            t(3)
+        );
+    }
+    let path = dir.join("cube.obj");
+    std::fs::write(&path, obj).unwrap();
+    let corner = |p: Vec3| (p * 2.0 - Vec3::ONE) / 3f32.sqrt();
+    let whole = load(&path, &LoadOptions::default()).unwrap();
+    for (p, n) in whole.positions.iter().zip(&whole.normals) {
+        assert!(n.distance(corner(*p)) < 1e-5, "whole: {p} has {n}");
+    }
+    let tile = |k: u32| 1001 + k;
+    let picks = (0..6).flat_map(|k| {
+        [
+            LoadOptions { material: Some(format!("face{k}")), ..Default::default() },
+            LoadOptions { udim: Some(tile(k)), ..Default::default() },
+        ]
+    });
+    for options in picks {
+        let part = load(&path, &options).unwrap();
+        assert_eq!(part.triangles.len(), 2, "{options:?}");
+        for (p, n) in part.positions.iter().zip(&part.normals) {
+            assert!(n.distance(corner(*p)) < 1e-5, "{options:?}: {p} has {n}");
+        }
+    }
+}
+
+#[test]
 fn triangles_too_large_or_small_for_f32_squares_keep_their_normals() {
     // A quad 10^12 wide and one 10^-15 wide: an edge's squared length leaves f32 at both, and
     // the smooth normals still face +Z, and the quads are not taken as degenerate.

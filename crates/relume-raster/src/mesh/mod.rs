@@ -99,9 +99,47 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
         udim::keep_tile(&mut mesh, tile, &what)?;
     }
     let max = if options.max_triangles == 0 { DEFAULT_MAX_TRIANGLES } else { options.max_triangles };
+    let smoothed = match options.normals {
+        NormalSource::Smooth => true,
+        NormalSource::Auto => !mesh.normals_from_file,
+        NormalSource::File | NormalSource::Flat => false,
+    };
     finish(&mut mesh, &what, options.normals, max)?;
+    if smoothed && (options.object.is_some() || options.material.is_some() || options.udim.is_some()) {
+        smooth_as_whole(&mut mesh, path, options);
+    }
     Ok(mesh)
 }
+
+/// Gives a part's vertices the smooth normals of the whole mesh at their positions, as the
+/// whole read gives them: a surface cut into parts (texture pages, objects) stays smooth across
+/// the cut instead of bending at each part's border. Where the whole cannot be read, the part
+/// keeps its own and says why.
+fn smooth_as_whole(part: &mut Mesh, path: &Path, options: &LoadOptions) {
+    let options = LoadOptions { object: None, material: None, udim: None, ..options.clone() };
+    let whole = match load(path, &options) {
+        Ok(whole) => whole,
+        Err(e) => {
+            let why = e.to_string();
+            part.warnings.push(format!(
+                "the part's smooth normals bend at its border: the whole mesh could not be read to smooth across it ({why})"
+            ));
+            return;
+        }
+    };
+    let at: HashMap<[u32; 3], Vec3> = whole
+        .positions
+        .iter()
+        .zip(&whole.normals)
+        .map(|(p, n)| (p.to_array().map(f32::to_bits), *n))
+        .collect();
+    for (p, n) in part.positions.iter().zip(&mut part.normals) {
+        if let Some(whole_n) = at.get(&p.to_array().map(f32::to_bits)) {
+            *n = *whole_n;
+        }
+    }
+}
+
 
 /// The error for a mesh format this build leaves out.
 #[allow(dead_code)]
