@@ -149,6 +149,8 @@ fn asset_gathers_each_texture_page_s_diffuse_map_into_one_glb() {
         let page = relume_raster::load(&obj, &options).unwrap();
         let positions: Vec<[f32; 3]> = prim.reader(|_| Some(&blob)).read_positions().unwrap().collect();
         assert_eq!(positions, page.positions.iter().map(|p| p.to_array()).collect::<Vec<_>>(), "{name}");
+        // Each material is named as its page is, so that `--material` picks it again.
+        assert_eq!(prim.material().name(), Some(name));
         let image = prim.material().pbr_metallic_roughness().base_color_texture().unwrap().texture().source();
         let gltf::image::Source::View { view, .. } = image.source() else { panic!("{name}: no view") };
         let png = &blob[view.offset()..view.offset() + view.length()];

@@ -196,6 +196,150 @@ fn a_gltf_is_relit_with_its_own_base_colour_when_no_texture_is_given() {
 }
 
 #[test]
+fn a_scan_with_a_texture_per_page_is_drawn_page_by_page() {
+    let dir = scratch("pages");
+    // Two unit quads side by side facing +Z, one material each, with the same UVs.
+    let obj = dir.join("pages.obj");
+    std::fs::write(
+        &obj,
+        "v -1 0 0\nv 0 0 0\nv 0 1 0\nv -1 1 0\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n\
+         vt 0.1 0.1\nvt 0.9 0.1\nvt 0.9 0.9\nvt 0.1 0.9\nvn 0 0 1\n\
+         usemtl skin\nf 1/1/1 2/2/1 3/3/1\nf 1/1/1 3/3/1 4/4/1\n\
+         usemtl glass\nf 5/1/1 6/2/1 7/3/1\nf 5/1/1 7/3/1 8/4/1\n",
+    )
+    .unwrap();
+    let (skin, glass) = ([0.8f32, 0.3, 0.2], [0.1f32, 0.2, 0.7]);
+    let page = |name: &str, colour: [f32; 3]| {
+        let path = dir.join(format!("{name}.pfm"));
+        write(&path, &HdrImage::filled(16, 16, colour));
+        format!("{name}={}", s(&path))
+    };
+    let (skin_page, glass_page) = (page("skin", skin), page("glass", glass));
+    let sky = dir.join("sky.pfm");
+    write(&sky, &HdrImage::filled(64, 32, [1.0; 3]));
+    // Under a constant sky of 1, E/π is 1 on any face: each quad shows its own page's albedo.
+    let view = |name: &str, mesh: &Path, extra: &[&str]| {
+        let (png, exr, report) = (
+            dir.join(format!("{name}.png")),
+            dir.join(format!("{name}.exr")),
+            dir.join(format!("{name}.json")),
+        );
+        let base = ["render", "--mesh", s(mesh), "--probe", s(&sky), "--eye", "0,0.5,4", "--size", "48"];
+        let tail = ["--background", "black", "-o", s(&png), "--exr", s(&exr), "--report", s(&report)];
+        let o = relume(&[&base[..], extra, &tail[..]].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+        (read(&exr), read_json(&report), stderr(&o))
+    };
+    // The quads' centres, at x = -0.5 and 0.5, fall near pixels 16 and 32 of 48 at 40 degrees.
+    let shows = |image: &HdrImage, x: usize, expected: [f32; 3], within: f32| {
+        let p = image.get(x, 24);
+        assert!((0..3).all(|c| (p[c] - expected[c]).abs() <= within), "pixel {x}: {p:?}, not {expected:?}");
+    };
+    let (paged, report, _) = view("paged", &obj, &["--page", &skin_page, "--page", &glass_page]);
+    shows(&paged, 16, skin, 1e-3);
+    shows(&paged, 32, glass, 1e-3);
+    let names: Vec<&str> =
+        report["pages"].as_array().unwrap().iter().map(|p| p["page"].as_str().unwrap()).collect();
+    assert_eq!(names, ["skin", "glass"]);
+    assert!(report["pages"].as_array().unwrap().iter().all(|p| p["triangles"] == 2), "{report}");
+    // The asset relume writes, drawn page by page from its own materials without a flag.
+    let glb = dir.join("pages.glb");
+    let o = relume(&["asset", "--mesh", s(&obj), "--page", &skin_page, "--page", &glass_page, "-o", s(&glb)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (asset, _, _) = view("asset", &glb, &[]);
+    // 8-bit sRGB steps are under 0.5% of these values.
+    shows(&asset, 16, skin, 0.01);
+    shows(&asset, 32, glass, 0.01);
+    // One page: the other's faces are not drawn, and the run says so.
+    let (one, _, said) = view("one", &obj, &["--page", &skin_page]);
+    shows(&one, 16, skin, 1e-3);
+    shows(&one, 32, [0.0; 3], 0.0);
+    assert!(said.contains("2 triangles of 4 lie in no page given and are not drawn"), "{said}");
+}
+
+#[test]
+fn pages_bounce_light_onto_each_other_as_one_texture_holding_both_does() {
+    let dir = scratch("pages-bounce");
+    // A floor and a wall meeting at a right angle, which throw light on each other: once in
+    // one texture (the floor on its left half, the wall on its right), once a page each, at
+    // the same texels per unit of surface. Without normals, so that both are smoothed.
+    let corners = "v -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1\nv -1 0 -1\nv 1 0 -1\nv 1 2 -1\nv -1 2 -1\n";
+    let one = format!(
+        "{corners}vt 0.05 0.1\nvt 0.45 0.1\nvt 0.45 0.9\nvt 0.05 0.9\nvt 0.55 0.1\nvt 0.95 0.1\nvt 0.95 0.9\nvt 0.55 0.9\n\
+         f 4/1 3/2 2/3\nf 4/1 2/3 1/4\nf 5/5 6/6 7/7\nf 5/5 7/7 8/8\n"
+    );
+    let two = format!(
+        "{corners}vt 0.1 0.1\nvt 0.9 0.1\nvt 0.9 0.9\nvt 0.1 0.9\n\
+         usemtl floor\nf 4/1 3/2 2/3\nf 4/1 2/3 1/4\nusemtl wall\nf 5/1 6/2 7/3\nf 5/1 7/3 8/4\n"
+    );
+    let (floor, wall) = ([0.7f32, 0.6, 0.5], [0.5f32, 0.6, 0.8]);
+    let files = [("one.obj", one), ("two.obj", two)].map(|(name, text)| {
+        std::fs::write(dir.join(name), text).unwrap();
+        dir.join(name)
+    });
+    write(&dir.join("one.pfm"), &HdrImage::from_fn(64, 32, |x, _| if x < 32 { floor } else { wall }));
+    write(&dir.join("floor.pfm"), &HdrImage::filled(32, 32, floor));
+    write(&dir.join("wall.pfm"), &HdrImage::filled(32, 32, wall));
+    // A bright sky over a dark ground.
+    let sky = dir.join("sky.pfm");
+    write(&sky, &HdrImage::from_fn(64, 32, |_, y| if y < 16 { [2.0; 3] } else { [0.2; 3] }));
+    let view = |name: &str, mesh: &Path, texture: &[&str]| {
+        let [png, exr, report] = ["png", "exr", "json"].map(|ext| dir.join(format!("{name}.{ext}")));
+        let base = ["render", "--mesh", s(mesh), "--probe", s(&sky), "--size", "48", "--background", "black"];
+        let tail = ["-o", s(&png), "--exr", s(&exr), "--report", s(&report)];
+        let o = relume(&[&base[..], texture, &tail[..]].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+        (read(&exr), read_json(&report))
+    };
+    let (whole, whole_report) = view("one", &files[0], &["--albedo", s(&dir.join("one.pfm"))]);
+    let pages =
+        [format!("floor={}", s(&dir.join("floor.pfm"))), format!("wall={}", s(&dir.join("wall.pfm")))];
+    let (paged, paged_report) = view("two", &files[1], &["--page", &pages[0], "--page", &pages[1]]);
+    // The light the mesh throws on itself is a real part of this view, in both.
+    let share = |r: &serde_json::Value| r["interreflection"]["indirect_share_mean"].as_f64().unwrap();
+    assert!(share(&whole_report) > 0.03, "{whole_report}");
+    assert!((share(&paged_report) - share(&whole_report)).abs() < 1e-3, "{paged_report}");
+    let differ = |a: &HdrImage, b: &HdrImage| {
+        let total: f32 = a.pixels().iter().map(|p| p.iter().sum::<f32>()).sum();
+        let diff: f32 = a
+            .pixels()
+            .iter()
+            .zip(b.pixels())
+            .map(|(p, q)| (0..3).map(|c| (p[c] - q[c]).abs()).sum::<f32>())
+            .sum();
+        diff / total
+    };
+    // The texels and the bounces are the same, and so is the view, but for float rounding in
+    // the moved UVs (9e-9 of the light when this was written).
+    assert!(differ(&whole, &paged) < 1e-5, "the pages' view differs by {}", differ(&whole, &paged));
+    // A page whose UVs leave [0, 1] makes no atlas: each page is traced apart, and the run
+    // says what is lost.
+    let outside = std::fs::read_to_string(&files[1]).unwrap().replacen("vt 0.9 0.1", "vt 1.2 0.1", 1);
+    std::fs::write(&files[1], outside).unwrap();
+    let o = relume(&[
+        "render",
+        "--mesh",
+        s(&files[1]),
+        "--probe",
+        s(&sky),
+        "--page",
+        &pages[0],
+        "--page",
+        &pages[1],
+        "--size",
+        "16",
+        "-o",
+        s(&dir.join("apart.png")),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let said = stderr(&o);
+    assert!(
+        said.contains("light bounces within each page but not between pages (the UVs of page floor leave [0, 1], so the pages make no atlas)"),
+        "{said}"
+    );
+}
+
+#[test]
 fn a_turntable_writes_its_frames_and_an_animated_gif() {
     let (dir, mesh, albedo, sky) = sphere_files("turntable", [0.5; 3], [1.0; 3]);
     let png = dir.join("spin.png");

@@ -824,7 +824,7 @@ pub enum NormalsArg {
 }
 
 /// How a mesh is read.
-#[derive(Args, Debug, Clone)]
+#[derive(Args, Debug, Clone, PartialEq)]
 #[command(next_help_heading = "Mesh")]
 pub struct MeshInput {
     /// Normal source.
@@ -918,6 +918,24 @@ impl MeshInput {
     /// These flags without those that pick a part: how the whole mesh is read.
     pub fn whole(&self) -> MeshInput {
         MeshInput { object: None, material: None, udim: None, ..self.clone() }
+    }
+
+    /// These flags, picking the faces of one texture page.
+    pub fn page(&self, faces: &PageFaces) -> MeshInput {
+        match faces {
+            PageFaces::Material(name) => MeshInput { material: Some(name.clone()), ..self.clone() },
+            PageFaces::Tile(tile) => MeshInput { udim: Some(*tile), ..self.clone() },
+        }
+    }
+
+    /// The name of the texture page these flags pick, for an asset's material: the material,
+    /// or the UDIM tile, or `albedo` for the whole mesh.
+    pub fn page_name(&self) -> String {
+        match (&self.material, self.udim) {
+            (Some(name), _) => name.clone(),
+            (None, Some(tile)) => tile.to_string(),
+            (None, None) => "albedo".to_string(),
+        }
     }
 }
 
@@ -1245,6 +1263,12 @@ pub struct RenderArgs {
     /// A texture shown as it is, its lighting baked in (the paper's fig. 3(a)).
     #[arg(long, help_heading = "Texture")]
     pub texture: Option<PathBuf>,
+    /// One texture page's diffuse map, PAGE=FILE, relit under --probe with the others: PAGE is
+    /// a material (an OBJ's `usemtl`, a glTF material's name) or a UDIM tile (1001 to 1999).
+    /// Repeat it for each page. A glTF whose materials each have a name and a texture, as
+    /// `relume asset` writes them, is drawn page by page without it.
+    #[arg(long, value_name = "PAGE=FILE", value_parser = values::page, help_heading = "Texture", conflicts_with_all = ["albedo", "texture", "material", "udim"])]
+    pub page: Vec<Page>,
     /// Write the raw texture and the relit diffuse map side by side (needs both).
     #[arg(long, requires_all = ["albedo", "texture"], help_heading = "Texture")]
     pub compare: bool,

@@ -334,18 +334,22 @@ impl Outputs {
     }
 
     /// Writes the relightable asset to the planned output `path` as binary glTF: each part's
-    /// mesh with its albedo as its base-colour texture, clamped to [0, 1] in an sRGB PNG.
-    pub fn write_asset(&self, path: &Path, parts: &[(&relume_raster::Mesh, &HdrImage)]) -> Result<()> {
+    /// mesh with a material of the part's name, whose base-colour texture is the part's
+    /// albedo, clamped to [0, 1] in an sRGB PNG.
+    pub fn write_asset(&self, path: &Path, parts: &[(&str, &relume_raster::Mesh, &HdrImage)]) -> Result<()> {
         let mut pngs = Vec::new();
-        for (_, albedo) in parts {
+        for (_, _, albedo) in parts {
             let mut png = std::io::Cursor::new(Vec::new());
             let shown = io::preview(albedo, 0.0, relume_probe::color::Tonemap::Clamp);
             io::ldr::encode_png(&shown, &mut png)
                 .map_err(|e| anyhow::anyhow!("{}: cannot encode the albedo: {e}", path.display()))?;
             pngs.push(png.into_inner());
         }
-        let encoded: Vec<relume_raster::AssetPart> =
-            parts.iter().zip(&pngs).map(|((mesh, _), png)| (*mesh, png.as_slice())).collect();
+        let encoded: Vec<relume_raster::AssetPart> = parts
+            .iter()
+            .zip(&pngs)
+            .map(|((name, mesh, _), png)| relume_raster::AssetPart { name, mesh, png })
+            .collect();
         let what = path.display().to_string();
         self.write_with(path, |out| Ok(relume_raster::encode_glb(&encoded, &what, out)?))
     }

@@ -245,7 +245,7 @@ pub struct InterreflectionReport {
     lost_hits: u64,
     /// Front hits on faces `--object` or `--material` left out: the texture does not hold the
     /// light they send, so they bring none.
-    outside_part_hits: u64,
+    pub outside_part_hits: u64,
     gather_ms: f64,
     /// E_ind/E over covered texels, by luminance.
     indirect_share_mean: f64,

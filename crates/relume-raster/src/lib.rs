@@ -27,19 +27,21 @@
 //! # Ok::<(), relume_raster::Error>(())
 //! ```
 
+mod atlas;
 mod camera;
 pub mod dilate;
 pub mod mesh;
 mod setup;
 mod uv;
 
+pub use crate::atlas::{Atlas, Place};
 pub use crate::camera::{CameraRaster, rasterize_camera};
 pub use crate::dilate::dilate;
 #[cfg(feature = "gltf")]
 pub use crate::mesh::{AssetPart, encode_glb};
 pub use crate::mesh::{
-    BaseColor, LoadOptions, Mesh, NormalSource, UdimLayout, base_color, load, smooth_normals, udim_layout,
-    uv_sphere,
+    BaseColor, LoadOptions, MaterialUse, Mesh, NormalSource, UdimLayout, base_color, gltf_materials, load,
+    smooth_normals, udim_layout, uv_sphere,
 };
 pub use crate::uv::{NO_TRIANGLE, Positions, RasterOptions, RasterStats, UvRange, UvRaster, rasterize};
 

@@ -2,9 +2,12 @@
 
 use glam::{Mat4, Vec2, Vec3};
 use proptest::prelude::*;
+use relume_probe::HdrImage;
+#[cfg(feature = "gltf")]
+use relume_raster::{AssetPart, encode_glb};
 use relume_raster::{
-    LoadOptions, Mesh, NO_TRIANGLE, NormalSource, Positions, RasterOptions, UvRange, load, rasterize,
-    rasterize_camera, smooth_normals, uv_sphere,
+    Atlas, ErrorKind, LoadOptions, MaterialUse, Mesh, NO_TRIANGLE, NormalSource, Positions, RasterOptions,
+    UvRange, gltf_materials, load, rasterize, rasterize_camera, smooth_normals, uv_sphere,
 };
 
 fn quad(z: f32, uv0: Vec2, uv1: Vec2) -> Mesh {
@@ -226,6 +229,65 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+    /// Each page of an atlas rasterises there as it does alone, texel for texel; the gaps
+    /// between pages stay empty; and cutting an assembled atlas gives each texture back.
+    #[test]
+    fn an_atlas_holds_each_page_s_raster_texel_for_texel(
+        sizes in proptest::collection::vec((3usize..40, 3usize..40), 1..6),
+        corners in proptest::collection::vec((0.0f32..0.5, 0.0f32..0.5, 0.3f32..0.5, 0.3f32..0.5), 6),
+        gap in 0usize..4,
+    ) {
+        let meshes: Vec<Mesh> = corners
+            .iter()
+            .take(sizes.len())
+            .enumerate()
+            .map(|(k, (u, v, du, dv))| quad(k as f32, Vec2::new(*u, *v), Vec2::new(u + du, v + dv)))
+            .collect();
+        let pages: Vec<(&Mesh, (usize, usize))> = meshes.iter().zip(sizes.iter().copied()).collect();
+        let atlas = Atlas::new(&pages, gap).unwrap();
+        let whole = rasterize(&atlas.mesh, &RasterOptions { gutter: 0, ..RasterOptions::new(atlas.width, atlas.height) }).unwrap();
+        let mut inside = vec![false; atlas.width * atlas.height];
+        let (mut compared, mut differ) = (0, 0);
+        for (((mesh, (w, h)), place), (_, _, du, dv)) in pages.iter().zip(&atlas.places).zip(&corners) {
+            let alone = rasterize(mesh, &RasterOptions { gutter: 0, ..RasterOptions::new(*w, *h) }).unwrap();
+            // Vertices snap to 1/256 texel, and the moved UVs may round to the next step: a
+            // point moves by up to that much of the world a texel spans (the quad is 1 wide).
+            let tolerance = 2.0 / 256.0 / (du * *w as f32).min(dv * *h as f32) + 1e-5;
+            for (x, y) in (0..*h).flat_map(|y| (0..*w).map(move |x| (x, y))) {
+                let j = (place.top + y) * atlas.width + place.left + x;
+                inside[j] = true;
+                let i = y * w + x;
+                compared += 1;
+                // Rounding in the moved UVs may flip a texel whose centre lies on an edge.
+                if alone.is_covered(i) != whole.is_covered(j) {
+                    differ += 1;
+                } else if alone.is_covered(i) {
+                    let (a, b) = (Vec3::from(alone.position[i]), Vec3::from(whole.position[j]));
+                    prop_assert!(a.distance(b) < tolerance, "texel ({}, {}): {:?} against {:?}", x, y, a, b);
+                }
+            }
+        }
+        prop_assert!(differ * 100 <= compared, "{} of {} texels differ", differ, compared);
+        prop_assert!((0..inside.len()).all(|j| inside[j] || !whole.is_covered(j)), "a gap is covered");
+        let textures: Vec<HdrImage> =
+            sizes.iter().enumerate().map(|(k, (w, h))| HdrImage::from_fn(*w, *h, |x, y| [k as f32, x as f32, y as f32])).collect();
+        let assembled = atlas.assemble(&textures.iter().collect::<Vec<_>>());
+        for (k, texture) in textures.iter().enumerate() {
+            prop_assert_eq!(&atlas.cut(&assembled, k), texture);
+        }
+    }
+}
+
+#[test]
+fn an_atlas_refuses_a_page_whose_uvs_leave_the_unit_square() {
+    let (inside, outside) = (quad(0.0, Vec2::ZERO, Vec2::ONE), quad(0.0, Vec2::ZERO, Vec2::new(1.5, 1.0)));
+    let e = Atlas::new(&[(&inside, (8, 8)), (&outside, (8, 8))], 2).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::NotSupported);
+    assert!(e.to_string().contains("page 1's UVs leave [0, 1]"), "{e}");
+}
+
 #[test]
 fn the_camera_keeps_the_nearer_of_two_quads() {
     let mut mesh = quad(0.0, Vec2::ZERO, Vec2::ONE);
@@ -386,6 +448,47 @@ fn the_gltf_duck_loads_with_its_transforms() {
     let r = rasterize(&mesh, &RasterOptions::new(256, 256)).unwrap();
     assert!(r.stats.texels_covered > 1000);
     assert!(mesh.normals.iter().all(|n| (n.length() - 1.0).abs() < 1e-3));
+}
+
+#[test]
+fn gltf_materials_lists_each_material_once_with_its_name_as_the_file_states_it() {
+    let Some(path) = relume_testkit::shared("meshes/duck/Duck.glb") else { return };
+    // The Khronos duck's one material, as its JSON names it.
+    let listed = gltf_materials(&path, &LoadOptions::default()).unwrap();
+    assert_eq!(listed, [MaterialUse { name: Some("blinn3-fx".into()), textured: true }]);
+    assert_eq!(gltf_materials(std::path::Path::new("duck.obj"), &LoadOptions::default()).unwrap(), []);
+}
+
+#[cfg(feature = "gltf")]
+#[test]
+fn an_encoded_asset_names_each_part_s_material_even_with_json_s_special_characters() {
+    let dir = std::env::temp_dir().join(format!("relume-raster-asset-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (a, b) = (quad(0.0, Vec2::ZERO, Vec2::ONE), quad(1.0, Vec2::ZERO, Vec2::ONE));
+    // Not a PNG, which neither the encoder nor the gltf crate decodes.
+    let png = [0u8; 8];
+    let names = ["skin", "a \"quoted\" \\ name\n"];
+    let parts = [
+        AssetPart { name: names[0], mesh: &a, png: &png },
+        AssetPart { name: names[1], mesh: &b, png: &png },
+    ];
+    let mut bytes = Vec::new();
+    encode_glb(&parts, "asset", &mut bytes).unwrap();
+    let path = dir.join("asset.glb");
+    std::fs::write(&path, &bytes).unwrap();
+    // The gltf crate validates the JSON and reads the names back.
+    let gltf = gltf::Gltf::from_slice(&bytes).unwrap_or_else(|e| panic!("{e}"));
+    let read: Vec<Option<&str>> = gltf.document.materials().map(|m| m.name()).collect();
+    assert_eq!(read, names.map(Some));
+    let listed: Vec<Option<String>> =
+        gltf_materials(&path, &LoadOptions::default()).unwrap().into_iter().map(|m| m.name).collect();
+    assert_eq!(listed, names.map(|n| Some(n.to_string())));
+    // Each name picks its own part's faces.
+    for (name, part) in names.iter().zip([&a, &b]) {
+        let picked =
+            load(&path, &LoadOptions { material: Some(name.to_string()), ..Default::default() }).unwrap();
+        assert_eq!(picked.positions, part.positions, "{name}");
+    }
 }
 
 #[test]

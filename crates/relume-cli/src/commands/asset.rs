@@ -4,48 +4,44 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Result, bail};
 use relume_probe::HdrImage;
-use relume_raster::{LoadOptions, Mesh, Positions};
+use relume_raster::{Mesh, Positions};
 
-use crate::args::{AssetArgs, PageFaces};
+use crate::args::{AssetArgs, MeshInput};
 use crate::inputs;
 use crate::memory;
 use crate::outputs::{Kind, Outputs};
 use crate::report::show_warnings;
 use crate::values::ClipLevel;
 
-/// The faces of each page, read as `args` picks them, with the page's diffuse map: one page
-/// for `--albedo`, one per `--page`.
-fn parts(args: &AssetArgs) -> Vec<(LoadOptions, &Path)> {
-    let base = inputs::load_options(&args.mesh_input);
+/// The flags that read each page's faces, with the page's diffuse map: one page for
+/// `--albedo`, one per `--page`.
+fn parts(args: &AssetArgs) -> Vec<(MeshInput, &Path)> {
     if let Some(albedo) = &args.albedo {
-        return vec![(base, albedo.as_path())];
+        return vec![(args.mesh_input.clone(), albedo.as_path())];
     }
-    let of = |faces: &PageFaces| match faces {
-        PageFaces::Material(name) => LoadOptions { material: Some(name.clone()), ..base.clone() },
-        PageFaces::Tile(tile) => LoadOptions { udim: Some(*tile), ..base.clone() },
-    };
-    args.page.iter().map(|p| (of(&p.faces), p.albedo.as_path())).collect()
+    args.page.iter().map(|p| (args.mesh_input.page(&p.faces), p.albedo.as_path())).collect()
 }
 
-/// One page's faces and diffuse map.
-type Part = (Mesh, HdrImage);
+/// One page's name, faces and diffuse map.
+type Part = (String, Mesh, HdrImage);
 
 /// Each part's mesh and albedo, with what they say a user should know. Each part is
 /// rasterised at its albedo's size, as relighting it would be: a mesh with no surface there
 /// is refused as `relight` refuses it.
 fn read(args: &AssetArgs) -> Result<(Vec<Part>, Vec<String>)> {
     let (mut read, mut warnings) = (Vec::new(), Vec::new());
-    for (options, albedo) in parts(args) {
+    for (input, albedo) in parts(args) {
+        let options = inputs::load_options(&input);
         let mesh = relume_raster::load(&args.mesh, &options)?;
         let image = inputs::texture(albedo, (&args.images, &options), 1.0, ClipLevel(None))?.image;
         let size = (image.width(), image.height());
         let raster = inputs::raster(&mesh, &args.mesh, &args.mesh_input, size, (0, Positions::Skip))?;
         warnings.extend(inputs::raster_warnings(&raster, &args.mesh_input));
         warnings.extend(inputs::albedo_warnings(&image, albedo));
-        read.push((mesh, image));
+        read.push((input.page_name(), mesh, image));
     }
     // The loader's warnings are the file's: the same for every page.
-    if let Some((mesh, _)) = read.first() {
+    if let Some((_, mesh, _)) = read.first() {
         warnings.extend(inputs::mesh_warnings(mesh, &args.mesh));
     }
     Ok((read, warnings))
@@ -76,9 +72,9 @@ pub fn run(args: &AssetArgs) -> Result<()> {
     estimate.check(args.resources.limit())?;
     let (read, warnings) = read(args)?;
     show_warnings(&warnings);
-    let parts: Vec<(&Mesh, &HdrImage)> = read.iter().map(|(m, a)| (m, a)).collect();
+    let parts: Vec<(&str, &Mesh, &HdrImage)> = read.iter().map(|(n, m, a)| (n.as_str(), m, a)).collect();
     outputs.write_asset(&args.output, &parts)?;
-    let triangles: usize = read.iter().map(|(m, _)| m.triangles.len()).sum();
+    let triangles: usize = read.iter().map(|(_, m, _)| m.triangles.len()).sum();
     say!(
         "relume: {} of {triangles} triangles -> {}",
         crate::report::counted(read.len(), "page"),

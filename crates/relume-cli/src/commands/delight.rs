@@ -184,7 +184,7 @@ fn write(args: &DelightArgs, (solution, mesh): (&Solution, &Mesh), outputs: &Out
         outputs.write_image(path, &image, &options)?;
     }
     if let Some(path) = &args.glb {
-        outputs.write_asset(path, &[(mesh, &solution.albedo)])?;
+        outputs.write_asset(path, &[(&args.mesh_input.page_name(), mesh, &solution.albedo)])?;
     }
     Ok(())
 }

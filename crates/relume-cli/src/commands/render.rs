@@ -7,10 +7,10 @@ use glam::Vec3;
 use relume_probe::io::{self, WriteOptions};
 use relume_probe::{Direction, HdrImage, Probe, color};
 use relume_raster::{Mesh, Positions};
-use relume_render::{Camera, Film, MipMap, RenderOptions, Surface};
+use relume_render::{Camera, Film, MipMap, Part, RenderOptions, Surface};
 use serde::Serialize;
 
-use crate::args::{RenderArgs, VisibilityArg};
+use crate::args::{MeshInput, Page, PageFaces, RenderArgs, VisibilityArg};
 use crate::inputs::{self, BadPixelPolicy, LoadedProbe, ProbePixels};
 use crate::lighting::{self, MESH_VALIDATION, Selection};
 use crate::memory;
@@ -22,35 +22,93 @@ use crate::values::Background;
 use crate::values::ClipLevel;
 use crate::visibility::{self, InterreflectionReport, VisibilityReport};
 
+/// A diffuse map to relight, and the flags that read the faces it covers.
+struct AlbedoPage {
+    input: MeshInput,
+    path: PathBuf,
+}
+
+/// The diffuse maps to relight: one per `--page`; or `--albedo`, or a glTF's own base colour,
+/// which is one page per material where each of its materials has a texture and a name of its
+/// own, as `relume asset` and photogrammetry exports write them; none for `--texture` alone.
+fn albedo_pages(args: &RenderArgs) -> Result<Vec<AlbedoPage>> {
+    if !args.page.is_empty() {
+        let page = |p: &Page| AlbedoPage { input: args.mesh_input.page(&p.faces), path: p.albedo.clone() };
+        return Ok(args.page.iter().map(page).collect());
+    }
+    let Some(albedo) = args.albedo() else { return Ok(Vec::new()) };
+    let one = vec![AlbedoPage { input: args.mesh_input.clone(), path: albedo.to_path_buf() }];
+    if albedo != args.mesh || !args.mesh_input.part_flags().is_empty() {
+        return Ok(one);
+    }
+    let materials = relume_raster::gltf_materials(&args.mesh, &inputs::load_options(&args.mesh_input))?;
+    let mut names: Vec<&str> =
+        materials.iter().filter(|m| m.textured).filter_map(|m| m.name.as_deref()).collect();
+    names.sort_unstable();
+    names.dedup();
+    if materials.len() < 2 || names.len() < materials.len() {
+        return Ok(one);
+    }
+    let page = |m: &relume_raster::MaterialUse| AlbedoPage {
+        input: args.mesh_input.page(&PageFaces::Material(m.name.clone().unwrap_or_default())),
+        path: args.mesh.clone(),
+    };
+    Ok(materials.iter().map(page).collect())
+}
+
+/// One page as read: its diffuse map, and its faces where they are not the whole mesh.
+struct PageRead {
+    input: MeshInput,
+    path: PathBuf,
+    part: Option<Mesh>,
+    albedo: HdrImage,
+}
+
+impl PageRead {
+    /// The page's faces, out of the `whole` mesh read.
+    fn mesh<'a>(&'a self, whole: &'a Mesh) -> &'a Mesh {
+        self.part.as_ref().unwrap_or(whole)
+    }
+}
+
 /// Everything `render` reads.
 struct Inputs {
     mesh: Mesh,
-    albedo: Option<HdrImage>,
+    pages: Vec<PageRead>,
     texture: Option<HdrImage>,
     probe: LoadedProbe,
 }
 
-fn read_inputs(args: &RenderArgs) -> Result<Inputs> {
+fn read_inputs(args: &RenderArgs, pages: &[AlbedoPage]) -> Result<Inputs> {
     let mesh = inputs::mesh(&args.mesh, &args.mesh_input)?;
-    let picked = inputs::load_options(&args.mesh_input);
-    let read = |p: &Path| inputs::texture(p, (&args.images, &picked), 1.0, ClipLevel(None)).map(|t| t.image);
-    let albedo = args.albedo().map(read).transpose()?;
-    let texture = args.texture.as_deref().map(read).transpose()?;
-    if let (Some(a), Some(t), Some(path)) = (&albedo, &texture, args.albedo())
-        && (a.width(), a.height()) != (t.width(), t.height())
-    {
-        bail!(
-            "{}: the albedo is {}x{} but the texture it is compared with is {}x{}; they must share one UV layout",
-            path.display(),
-            a.width(),
-            a.height(),
-            t.width(),
-            t.height()
-        );
+    let read = |p: &Path, input: &MeshInput| {
+        inputs::texture(p, (&args.images, &inputs::load_options(input)), 1.0, ClipLevel(None))
+            .map(|t| t.image)
+    };
+    let mut read_pages = Vec::new();
+    for page in pages {
+        let part =
+            (page.input != args.mesh_input).then(|| inputs::mesh(&args.mesh, &page.input)).transpose()?;
+        let albedo = read(&page.path, &page.input)?;
+        read_pages.push(PageRead { input: page.input.clone(), path: page.path.clone(), part, albedo });
+    }
+    let texture = args.texture.as_deref().map(|p| read(p, &args.mesh_input)).transpose()?;
+    if let (Some(t), [page]) = (&texture, read_pages.as_slice()) {
+        let a = &page.albedo;
+        if (a.width(), a.height()) != (t.width(), t.height()) {
+            bail!(
+                "{}: the albedo is {}x{} but the texture it is compared with is {}x{}; they must share one UV layout",
+                page.path.display(),
+                a.width(),
+                a.height(),
+                t.width(),
+                t.height()
+            );
+        }
     }
     let l = &args.lighting;
     let probe = inputs::probe(&l.probe, &l.probe_input, &args.images, BadPixelPolicy::Refuse)?;
-    Ok(Inputs { mesh, albedo, texture, probe })
+    Ok(Inputs { mesh, pages: read_pages, texture, probe })
 }
 
 /// The mesh's bounding box.
@@ -95,7 +153,7 @@ fn render_warnings(
     args: &RenderArgs,
     inputs: &Inputs,
     selection: Option<&Selection>,
-    visibility: Option<&visibility::VisibilityReport>,
+    passes: &Passes,
 ) -> Vec<String> {
     let mut warnings = inputs::probe_warnings(&inputs.probe);
     if selection.is_some() {
@@ -107,11 +165,26 @@ fn render_warnings(
     warnings.extend(selection.iter().flat_map(|s| s.warnings.iter().cloned()));
     let images: Vec<&Path> = std::iter::once(args.output.as_path()).chain(args.exr.as_deref()).collect();
     warnings.extend(crate::outputs::unused_output_flags(&images, Some(&args.preview), args.pixel_type));
-    warnings.extend(inputs::mesh_warnings(&inputs.mesh, &args.mesh));
-    if let (Some(albedo), Some(path)) = (&inputs.albedo, args.albedo()) {
-        warnings.extend(inputs::albedo_warnings(albedo, path));
+    // A page's faces say what the file says, less the advice to pick one page.
+    let faces = inputs.pages.first().map_or(&inputs.mesh, |page| page.mesh(&inputs.mesh));
+    warnings.extend(inputs::mesh_warnings(faces, &args.mesh));
+    warnings.extend(unpaged(inputs));
+    for page in &inputs.pages {
+        warnings.extend(inputs::albedo_warnings(&page.albedo, &page.path));
     }
-    warnings.extend(visibility.into_iter().flat_map(|v| visibility::warnings(v, &args.mesh_input)));
+    // Pages are parts the user did not pick: what lies between them is said once, below.
+    let input = match inputs.pages.as_slice() {
+        [one] if args.page.is_empty() => &one.input,
+        _ => &args.mesh_input,
+    };
+    for warning in passes.visibility.iter().flatten().flat_map(|v| visibility::warnings(v, input)) {
+        if !warnings.contains(&warning) {
+            warnings.push(warning);
+        }
+    }
+    if !args.page.is_empty() || inputs.pages.len() > 1 {
+        warnings.extend(between_pages(passes));
+    }
     warnings
 }
 
@@ -138,9 +211,34 @@ fn render_options(args: &RenderArgs, (width, height): (usize, usize)) -> RenderO
     RenderOptions { width, height, spp: args.camera.spp, background }
 }
 
+/// Where pages were traced apart, the gather rays that met another page's faces: each page's
+/// bounces are solved in its own texture, which holds no other page's light.
+fn between_pages(passes: &Passes) -> Option<String> {
+    let hits: u64 = passes.interreflection.iter().flatten().map(|r| r.outside_part_hits).sum();
+    (hits > 0).then(|| {
+        let why = passes.apart.as_ref().map_or(String::new(), |why| format!(" ({why}, so the pages make no atlas)"));
+        format!(
+            "light bounces within each page but not between pages{why}: {hits} gather rays met faces of another page, or of none, and read no light there"
+        )
+    })
+}
+
+/// A warning where the pages leave triangles out: they are not drawn.
+fn unpaged(inputs: &Inputs) -> Option<String> {
+    if inputs.pages.iter().all(|p| p.part.is_none()) {
+        return None;
+    }
+    let paged: usize = inputs.pages.iter().map(|p| p.mesh(&inputs.mesh).triangles.len()).sum();
+    let all = inputs.mesh.triangles.len();
+    (paged < all).then(|| {
+        let left = crate::report::counted(all - paged, "triangle");
+        format!("{left} of {all} lie in no page given and are not drawn")
+    })
+}
+
 /// The relit lighting, when there is an albedo to relight: validated on the mesh's normals.
 fn select(args: &RenderArgs, inputs: &Inputs, (w, h): (usize, usize)) -> Result<Option<Selection>> {
-    if inputs.albedo.is_none() {
+    if inputs.pages.is_empty() {
         return Ok(None);
     }
     let normals: Vec<Direction> = inputs.mesh.normals.iter().filter_map(|n| Direction::new(*n)).collect();
@@ -153,25 +251,100 @@ fn select(args: &RenderArgs, inputs: &Inputs, (w, h): (usize, usize)) -> Result<
     Ok(Some(lighting::select(probe, &args.lighting.method, &validation, Normals::Mesh, expected)?))
 }
 
-/// With `--visibility` and an albedo: the mesh's shadows under the probe, and the relit texture
-/// that carries them when any texel is shaded (`None` keeps the per-pixel relighting, unchanged).
-fn shadowed(args: &RenderArgs, inputs: &Inputs, selection: Option<&Selection>) -> Result<Option<Shaded>> {
-    let (Some(albedo), Some(selection)) = (&inputs.albedo, selection) else { return Ok(None) };
+/// The shadows and the light the mesh throws on itself, for every page.
+struct Passes {
+    /// Per page, its relit texture carrying them, where any of its texels is shaded.
+    shadowed: Vec<Option<HdrImage>>,
+    /// What the passes report: one for the whole mesh where every page was traced at once
+    /// (`joint`), else one per page.
+    visibility: Vec<Option<VisibilityReport>>,
+    interreflection: Vec<Option<InterreflectionReport>>,
+    joint: bool,
+    /// Where several pages were traced apart, why.
+    apart: Option<String>,
+}
+
+/// The passes over the pages, with `--visibility`. Several pages are traced at once in an
+/// atlas of them all, so that light bounces from page to page; where they make no atlas, each
+/// is traced apart, shaded by the whole mesh, and says why.
+fn passes(args: &RenderArgs, inputs: &Inputs, selection: Option<&Selection>) -> Result<Passes> {
+    let n = inputs.pages.len();
+    let mut passes = Passes {
+        shadowed: vec![None; n],
+        visibility: Vec::new(),
+        interreflection: Vec::new(),
+        joint: false,
+        apart: None,
+    };
     // Without visibility the albedo's raster is not needed at all.
-    if args.visibility.visibility == VisibilityArg::Off {
-        return Ok(None);
+    let Some(selection) = selection.filter(|_| args.visibility.visibility != VisibilityArg::Off) else {
+        return Ok(passes);
+    };
+    if n > 1 {
+        let sized: Vec<(&Mesh, (usize, usize))> = inputs
+            .pages
+            .iter()
+            .map(|p| (p.mesh(&inputs.mesh), (p.albedo.width(), p.albedo.height())))
+            .collect();
+        match relume_raster::Atlas::new(&sized, 2 * RELIT_GUTTER) {
+            Ok(atlas) => {
+                let albedos: Vec<&HdrImage> = inputs.pages.iter().map(|p| &p.albedo).collect();
+                let albedo = atlas.assemble(&albedos);
+                let shaded =
+                    shadowed(args, &inputs.probe.probe, (&atlas.mesh, &albedo, &args.mesh_input), selection)?;
+                let (texture, visibility, bounced) = split(shaded);
+                if let Some(texture) = texture {
+                    passes.shadowed = (0..n).map(|k| Some(atlas.cut(&texture, k))).collect();
+                }
+                (passes.visibility, passes.interreflection, passes.joint) =
+                    (vec![visibility], vec![bounced], true);
+                return Ok(passes);
+            }
+            Err(e) => {
+                let outside = inputs.pages.iter().find(|p| {
+                    p.mesh(&inputs.mesh).uvs.iter().any(|uv| uv.max_element() > 1.0 || uv.min_element() < 0.0)
+                });
+                passes.apart = Some(match outside {
+                    Some(page) => format!("the UVs of page {} leave [0, 1]", page.input.page_name()),
+                    None => e.to_string(),
+                });
+            }
+        }
     }
+    for (k, page) in inputs.pages.iter().enumerate() {
+        let faces = (page.mesh(&inputs.mesh), &page.albedo, &page.input);
+        let (texture, visibility, bounced) = split(shadowed(args, &inputs.probe.probe, faces, selection)?);
+        passes.shadowed[k] = texture;
+        passes.visibility.push(visibility);
+        passes.interreflection.push(bounced);
+    }
+    Ok(passes)
+}
+
+/// A pass's relit texture and reports, each where there is one.
+fn split(
+    shaded: Option<Shaded>,
+) -> (Option<HdrImage>, Option<VisibilityReport>, Option<InterreflectionReport>) {
+    match shaded {
+        Some((texture, visibility, bounced)) => (texture, Some(visibility), bounced),
+        None => (None, None, None),
+    }
+}
+
+/// The shadows of the mesh under the probe on the faces `mesh`, read from `--mesh` with
+/// `input` and textured by `albedo`, and the relit texture that carries them when any texel is
+/// shaded (`None` keeps the per-pixel relighting, unchanged).
+fn shadowed(
+    args: &RenderArgs,
+    probe: &Probe,
+    (mesh, albedo, input): (&Mesh, &HdrImage, &MeshInput),
+    selection: &Selection,
+) -> Result<Option<Shaded>> {
     let size = (albedo.width(), albedo.height());
-    let raster = inputs::raster(&inputs.mesh, &args.mesh, &args.mesh_input, size, (0, Positions::Keep))?;
+    let raster = inputs::raster(mesh, &args.mesh, input, size, (0, Positions::Keep))?;
     let tolerance = args.lighting.method.tolerance;
-    let Some(shadows) = visibility::shadows(
-        args.visibility.visibility,
-        &inputs.mesh,
-        (&args.mesh, &args.mesh_input),
-        &raster,
-        &inputs.probe.probe,
-        tolerance,
-    )?
+    let vis = args.visibility.visibility;
+    let Some(shadows) = visibility::shadows(vis, mesh, (&args.mesh, input), &raster, probe, tolerance)?
     else {
         return Ok(None);
     };
@@ -180,13 +353,18 @@ fn shadowed(args: &RenderArgs, inputs: &Inputs, selection: Option<&Selection>) -
         return Ok(Some((None, shadows.report, None)));
     }
     let (relit, bounced) = visibility::relit(
-        (&inputs.mesh, &raster),
+        (mesh, &raster),
         (albedo, None),
         (selection.irradiance.as_ref(), Some(&shadows)),
         (args.bounces.bounces(), RELIT_GUTTER),
     )?;
     if let Some(r) = &bounced {
-        say!("relume: interreflection: {}", r.verdict);
+        let of = input
+            .part_flags()
+            .is_empty()
+            .then(String::new)
+            .unwrap_or_else(|| format!(" of {}", input.page_name()));
+        say!("relume: interreflection{of}: {}", r.verdict);
     }
     Ok(Some((Some(relit), shadows.report, bounced)))
 }
@@ -199,13 +377,19 @@ type Shaded = (Option<HdrImage>, VisibilityReport, Option<InterreflectionReport>
 /// silhouettes stay on surface.
 const RELIT_GUTTER: usize = 8;
 
-/// What one view shows: the relit diffuse map, the raw texture, or both side by side.
+/// One page of the view: its faces, its albedo, and with visibility, its relit texture with
+/// the mesh's own shadows, shown as it is.
+struct PageView<'a> {
+    mesh: &'a Mesh,
+    albedo: MipMap,
+    shadowed: Option<MipMap>,
+}
+
+/// What one view shows: the relit diffuse maps, the raw texture, or both side by side.
 struct Views<'a> {
     mesh: &'a Mesh,
     probe: &'a Probe,
-    albedo: Option<MipMap>,
-    /// With visibility, the relit texture with the mesh's own shadows, shown as it is.
-    shadowed: Option<MipMap>,
+    pages: Vec<PageView<'a>>,
     texture: Option<MipMap>,
     selection: Option<&'a Selection>,
     compare: bool,
@@ -216,14 +400,18 @@ impl<'a> Views<'a> {
     fn new(
         args: &RenderArgs,
         inputs: &'a Inputs,
-        (selection, shadowed): (Option<&'a Selection>, Option<HdrImage>),
+        (selection, shadowed): (Option<&'a Selection>, Vec<Option<HdrImage>>),
         (w, h): (usize, usize),
     ) -> Self {
+        let page = |(page, shadowed): (&'a PageRead, Option<HdrImage>)| PageView {
+            mesh: page.mesh(&inputs.mesh),
+            albedo: MipMap::new(&page.albedo),
+            shadowed: shadowed.as_ref().map(MipMap::new),
+        };
         Views {
             mesh: &inputs.mesh,
             probe: &inputs.probe.probe,
-            albedo: inputs.albedo.as_ref().map(MipMap::new),
-            shadowed: shadowed.as_ref().map(MipMap::new),
+            pages: inputs.pages.iter().zip(shadowed).map(page).collect(),
             texture: inputs.texture.as_ref().map(MipMap::new),
             selection,
             compare: args.compare,
@@ -231,23 +419,35 @@ impl<'a> Views<'a> {
         }
     }
 
-    fn film(&self, camera: &Camera, surface: &Surface) -> Result<Film> {
-        Ok(relume_render::render(self.mesh, camera, surface, self.probe, &self.options)?)
+    fn film(&self, camera: &Camera, parts: &[Part]) -> Result<Film> {
+        Ok(relume_render::render_parts(parts, camera, self.probe, &self.options)?)
+    }
+
+    /// The pages relit: each page's shadowed texture where it has one, else its albedo under
+    /// the selected irradiance.
+    fn relit<'b>(&'b self, camera: &Camera, selection: &'b Selection) -> Result<HdrImage> {
+        let irradiance = selection.irradiance.as_ref();
+        let part = |page: &'b PageView| Part {
+            mesh: page.mesh,
+            surface: match &page.shadowed {
+                Some(texture) => Surface::Baked { texture },
+                None => Surface::Relit { albedo: &page.albedo, irradiance },
+            },
+        };
+        let parts: Vec<Part> = self.pages.iter().map(part).collect();
+        Ok(self.film(camera, &parts)?.image)
     }
 
     /// The view from `camera`.
     fn render(&self, camera: &Camera) -> Result<HdrImage> {
-        let relit = match (&self.shadowed, &self.albedo, self.selection) {
-            (Some(texture), _, _) => Some(self.film(camera, &Surface::Baked { texture })?.image),
-            (None, Some(albedo), Some(s)) => {
-                Some(self.film(camera, &Surface::Relit { albedo, irradiance: s.irradiance.as_ref() })?.image)
-            }
+        let relit = match self.selection {
+            Some(s) if !self.pages.is_empty() => Some(self.relit(camera, s)?),
             _ => None,
         };
         let baked = match &self.texture {
-            Some(texture) if self.compare || relit.is_none() => {
-                Some(self.film(camera, &Surface::Baked { texture })?.image)
-            }
+            Some(texture) if self.compare || relit.is_none() => Some(
+                self.film(camera, &[Part { mesh: self.mesh, surface: Surface::Baked { texture } }])?.image,
+            ),
             _ => None,
         };
         Ok(match (baked, relit) {
@@ -335,7 +535,7 @@ fn turntable(
 }
 
 /// Plans the view, its EXR, the turntable and the report.
-fn plan(args: &RenderArgs) -> Result<Outputs> {
+fn plan(args: &RenderArgs, pages: &[AlbedoPage]) -> Result<Outputs> {
     let (frames, gif) = turntable_paths(args);
     let mut planned = vec![(args.output.as_path(), Kind::Image)];
     planned.extend(args.exr.as_deref().map(|p| (p, Kind::Image)));
@@ -345,7 +545,7 @@ fn plan(args: &RenderArgs) -> Result<Outputs> {
     }
     planned.extend(args.report.report.as_deref().map(|p| (p, Kind::Other)));
     let mut inputs = vec![args.mesh.clone()];
-    inputs.extend(args.albedo().into_iter().chain(args.texture.as_deref()).map(Path::to_path_buf));
+    inputs.extend(pages.iter().map(|p| p.path.clone()).chain(args.texture.clone()));
     let l = &args.lighting;
     inputs.extend(inputs::probe_files(&l.probe, &l.probe_input)?);
     Outputs::plan(&planned, &inputs)
@@ -353,32 +553,38 @@ fn plan(args: &RenderArgs) -> Result<Outputs> {
 
 /// What rendering needs at its peak: the mesh, the textures and their mip maps, the probe and
 /// its sources, the film of each panel, and the turntable's frames kept for the GIF.
-fn memory_estimate(args: &RenderArgs) -> Result<memory::Estimate> {
+fn memory_estimate(args: &RenderArgs, pages: &[AlbedoPage]) -> Result<memory::Estimate> {
     let l = &args.lighting;
     let probe_files = inputs::probe_files(&l.probe, &l.probe_input)?;
     memory::refuse_oversized(
-        args.albedo()
-            .into_iter()
+        pages
+            .iter()
+            .map(|p| p.path.as_path())
             .chain(args.texture.as_deref())
             .chain(probe_files.iter().map(PathBuf::as_path)),
         args.images.max_pixels,
     )?;
     let probe = memory::probe(&probe_files);
-    let picked = inputs::load_options(&args.mesh_input);
-    let albedo = args.albedo().map(|p| memory::TextureSize::of(p, &picked));
-    let texture = args.texture.as_deref().map(|p| memory::TextureSize::of(p, &picked));
-    for t in albedo.iter().chain(&texture) {
+    let albedos: Vec<memory::TextureSize> =
+        pages.iter().map(|p| memory::TextureSize::of(&p.path, &inputs::load_options(&p.input))).collect();
+    let texture =
+        args.texture.as_deref().map(|p| memory::TextureSize::of(p, &inputs::load_options(&args.mesh_input)));
+    for t in albedos.iter().chain(&texture) {
         t.refuse_oversized(args.images.max_pixels)?;
     }
-    let textures: memory::Cost = albedo.iter().chain(&texture).map(memory::TextureSize::cost).sum();
+    let textures: memory::Cost = albedos.iter().chain(&texture).map(memory::TextureSize::cost).sum();
     // A mip map adds a third of its texture.
-    let mips: u64 = albedo.iter().chain(&texture).map(|t| 16 * t.pixels()).sum();
+    let mips: u64 = albedos.iter().chain(&texture).map(|t| 16 * t.pixels()).sum();
     let (w, h) = args.camera.size.square_or_exact();
     let panels = if args.compare { 2 } else { 1 };
     // Each panel's film; a GIF frame keeps 4 bytes a pixel until the GIF is written.
     let per_pixel = panels * (memory::FILM_PER_PIXEL + 4 * args.turntable.unwrap_or(0) as u64);
-    let inputs = memory::mesh(&args.mesh) + probe + textures;
-    let shadows = albedo.as_ref().map_or(0, |a| shadows_per_texel(args) * a.pixels());
+    // Pages each read their own faces beside the whole mesh: at most the mesh again.
+    let meshes: memory::Cost = (0..pages.len().clamp(1, 2)).map(|_| memory::mesh(&args.mesh)).sum();
+    let inputs = meshes + probe + textures;
+    // Several pages are traced in an atlas: their albedos assembled, the relit one cut again.
+    let atlas = if pages.len() > 1 && shadows_per_texel(args) > 0 { 24 } else { 0 };
+    let shadows: u64 = albedos.iter().map(|a| (shadows_per_texel(args) + atlas) * a.pixels()).sum();
     // The textures' work does not shrink with the film.
     let kept = inputs + memory::Cost { reading: 0, held: mips + shadows };
     let limit = args.resources.limit();
@@ -450,9 +656,52 @@ struct RenderReport {
     /// The bounces of the mesh's own light, with --albedo unless `--bounces 0` or `--visibility off`.
     #[serde(skip_serializing_if = "Option::is_none")]
     interreflection: Option<InterreflectionReport>,
+    /// Each texture page's albedo, faces, shadows and bounces, where there are several.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pages: Vec<PageReport>,
     memory: memory::MemoryReport,
     timings_ms: Timings,
     warnings: Vec<String>,
+}
+
+/// One texture page of the `--report` of `relume render`.
+#[derive(Serialize)]
+struct PageReport {
+    page: String,
+    albedo: String,
+    triangles: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    visibility: Option<VisibilityReport>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    interreflection: Option<InterreflectionReport>,
+}
+
+/// The passes' reports: the whole view's, where one pass covered it (one page, or every page
+/// in one atlas), and each page's.
+fn page_reports(
+    inputs: &Inputs,
+    passes: Passes,
+) -> (Option<VisibilityReport>, Option<InterreflectionReport>, Vec<PageReport>) {
+    let whole = passes.joint || inputs.pages.len() < 2;
+    let (mut visibility, mut interreflection) =
+        (passes.visibility.into_iter(), passes.interreflection.into_iter());
+    let (own, bounced) =
+        if whole { (visibility.next().flatten(), interreflection.next().flatten()) } else { (None, None) };
+    if inputs.pages.len() < 2 {
+        return (own, bounced, Vec::new());
+    }
+    let pages = inputs
+        .pages
+        .iter()
+        .map(|page| PageReport {
+            page: page.input.page_name(),
+            albedo: page.path.display().to_string(),
+            triangles: page.mesh(&inputs.mesh).triangles.len(),
+            visibility: visibility.next().flatten(),
+            interreflection: interreflection.next().flatten(),
+        })
+        .collect();
+    (own, bounced, pages)
 }
 
 /// The line a finished render prints.
@@ -484,13 +733,13 @@ fn done(args: &RenderArgs, report: &RenderReport) {
 
 /// Refuses textures that leave the view unsaid: both without `--compare`, or none for a mesh
 /// that carries none.
-fn check_textures(args: &RenderArgs) -> Result<()> {
+fn check_textures(args: &RenderArgs, pages: &[AlbedoPage]) -> Result<()> {
     if args.albedo.is_some() && args.texture.is_some() && !args.compare {
         bail!(
             "--texture with --albedo shows only the relit albedo; add --compare to see both side by side, or drop one"
         );
     }
-    if args.albedo().is_none() && args.texture.is_none() {
+    if pages.is_empty() && args.texture.is_none() {
         bail!(
             "{}: give --albedo, the diffuse map to relight, or --texture, one to show as it is; only a glTF carries its own",
             args.mesh.display()
@@ -501,27 +750,23 @@ fn check_textures(args: &RenderArgs) -> Result<()> {
 
 /// `relume render`
 pub fn run(args: &RenderArgs) -> Result<()> {
-    check_textures(args)?;
+    let pages = albedo_pages(args)?;
+    check_textures(args, &pages)?;
     let (w, h) = args.camera.size.square_or_exact();
     render_options(args, (w, h)).check()?;
-    let outputs = plan(args)?;
-    let estimate = memory_estimate(args)?;
+    let outputs = plan(args, &pages)?;
+    let estimate = memory_estimate(args, &pages)?;
     estimate.check(args.resources.limit())?;
     let stages = Stages::new(5 + args.turntable.unwrap_or(0) as u64);
-    let inputs = stages.run("load", "loading", || read_inputs(args))?;
+    let inputs = stages.run("load", "loading", || read_inputs(args, &pages))?;
     let (min, max) = bounds(&inputs.mesh);
     let camera = camera(args, (min, max), &inputs.mesh, w as f32 / h as f32)?;
     // Before the prefilter and the shadows, which take seconds the render would throw away.
     relume_render::check_camera(&inputs.mesh, &camera)?;
     let selection = stages.run("prefilter", "prefiltering", || select(args, &inputs, (w, h)))?;
-    let shadows = stages.run("visibility", "tracing the mesh's own shadows", || {
-        shadowed(args, &inputs, selection.as_ref())
-    })?;
-    let (shadowed, visibility, interreflection) = match shadows {
-        Some((texture, visibility, bounced)) => (texture, Some(visibility), bounced),
-        None => (None, None, None),
-    };
-    let views = Views::new(args, &inputs, (selection.as_ref(), shadowed), (w, h));
+    let mut passes = stages
+        .run("visibility", "tracing the mesh's own shadows", || passes(args, &inputs, selection.as_ref()))?;
+    let views = Views::new(args, &inputs, (selection.as_ref(), std::mem::take(&mut passes.shadowed)), (w, h));
     let image = stages
         .run("render", "rendering", || views.render(&camera))
         .with_context(|| format!("{}: rendering", args.mesh.display()))?;
@@ -547,7 +792,8 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         }
         Ok(())
     })?;
-    let warnings = render_warnings(args, &inputs, selection.as_ref(), visibility.as_ref());
+    let warnings = render_warnings(args, &inputs, selection.as_ref(), &passes);
+    let (visibility, interreflection, pages) = page_reports(&inputs, passes);
     let written =
         frames.iter().chain(args.turntable.map(|_| &gif)).map(|p| p.display().to_string()).collect();
     let report = RenderReport {
@@ -563,6 +809,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         preview_exposure: look.options.exposure,
         visibility,
         interreflection,
+        pages,
         memory: memory::MemoryReport::now(estimate.bytes, args.resources.limit()),
         timings_ms: stages.finish(),
         warnings,

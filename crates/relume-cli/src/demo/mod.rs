@@ -349,7 +349,7 @@ fn write_images(
     write("albedo_truth.exr", &world.truth, &exr)?;
     write("albedo.exr", &solution.albedo, &exr)?;
     write("albedo.png", &solution.albedo, &plain)?;
-    outputs.write_asset(&out.join("asset.glb"), &[(&world.mesh, &solution.albedo)])?;
+    outputs.write_asset(&out.join("asset.glb"), &[("albedo", &world.mesh, &solution.albedo)])?;
     let (tw, th) = TEXTURE;
     let confidence = HdrImage::new(tw, th, solution.confidence.iter().map(|c| [*c; 3]).collect())?;
     write("confidence.png", &confidence, &plain)?;

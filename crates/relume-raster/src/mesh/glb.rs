@@ -1,6 +1,7 @@
 //! Binary glTF 2.0 (.glb) out: a mesh whose parts each have a base-colour texture, the
 //! relightable asset a delit capture becomes. The JSON is written here rather than through
-//! `gltf`'s types: its shape is fixed, small, and holds no names from the input.
+//! `gltf`'s types: its shape is fixed and small, and its one name from the input, each
+//! material's, goes through the JSON crate's escaping.
 
 use std::io::Write;
 
@@ -29,11 +30,19 @@ struct View {
     target: Option<u32>,
 }
 
-/// One part of an asset: its faces and the bytes of its base-colour PNG.
-pub type AssetPart<'a> = (&'a Mesh, &'a [u8]);
+/// One part of an asset: its material's name, its faces and the bytes of its base-colour PNG.
+#[derive(Clone, Copy, Debug)]
+pub struct AssetPart<'a> {
+    /// The material's name, as a texture page is known (a material of the input, a UDIM tile).
+    pub name: &'a str,
+    /// The faces.
+    pub mesh: &'a Mesh,
+    /// The base colour, a PNG file's bytes.
+    pub png: &'a [u8],
+}
 
-/// Encodes `parts` as a .glb: one node and one mesh, with a primitive per part whose material
-/// takes the part's PNG as its base colour, with metalness 0 and roughness 1: glTF's base
+/// Encodes `parts` as a .glb: one node and one mesh, with a primitive per part whose material,
+/// named as the part is, takes the part's PNG as its base colour, with metalness 0 and roughness 1: glTF's base
 /// colour is a dielectric's diffuse albedo, and the roughest surface is the nearest to
 /// Lambert's. UVs are written as stored, since relume's and glTF's both put (0, 0) at the
 /// top-left; the textures repeat, as relume wraps UVs outside [0, 1]. `what` names the output
@@ -49,7 +58,7 @@ pub fn encode_glb(parts: &[AssetPart], what: &str, out: &mut impl Write) -> Resu
         views.len() - 1
     };
     let mut primitives = Vec::new();
-    for (mesh, png) in parts {
+    for &AssetPart { name, mesh, png } in parts {
         let positions = add(&floats(mesh.positions.iter().flat_map(|p| p.to_array())), Some(ARRAY_BUFFER));
         let normals = (mesh.normals.len() == mesh.positions.len()).then(|| {
             // glTF asks for unit normals; a vertex only degenerate triangles use may have none.
@@ -60,7 +69,7 @@ pub fn encode_glb(parts: &[AssetPart], what: &str, out: &mut impl Write) -> Resu
         let indices: Vec<u8> = mesh.triangles.iter().flatten().flat_map(|i| i.to_le_bytes()).collect();
         let indices = add(&indices, Some(ELEMENT_ARRAY_BUFFER));
         let image = add(png, None);
-        primitives.push(Primitive { mesh, positions, normals, uvs, indices, image });
+        primitives.push(Primitive { name, mesh, positions, normals, uvs, indices, image });
     }
     bin.resize(bin.len().next_multiple_of(4), 0);
     let mut json = document(&primitives, &views, bin.len()).into_bytes();
@@ -83,13 +92,19 @@ pub fn encode_glb(parts: &[AssetPart], what: &str, out: &mut impl Write) -> Resu
     out.write_all(&bin).map_err(io)
 }
 
+/// `text` as a JSON string, quoted and escaped by the JSON crate `gltf` reads with.
+fn json_string(text: &str) -> String {
+    gltf::json::Value::from(text).to_string()
+}
+
 /// Little-endian bytes of `values`, as glTF's buffers store floats.
 fn floats(values: impl Iterator<Item = f32>) -> Vec<u8> {
     values.flat_map(f32::to_le_bytes).collect()
 }
 
-/// One part's primitive: its mesh and the buffer views of its attributes, indices and image.
+/// One part's primitive: its material's name, its mesh and the buffer views of its attributes, indices and image.
 struct Primitive<'a> {
+    name: &'a str,
     mesh: &'a Mesh,
     positions: usize,
     normals: Option<usize>,
@@ -130,7 +145,8 @@ fn document(primitives: &[Primitive], views: &[View], buffer_bytes: usize) -> St
             attributes.join(", ")
         ));
         materials.push(format!(
-            r#"{{"name": "albedo {k}", "pbrMetallicRoughness": {{"baseColorTexture": {{"index": {k}}}, "metallicFactor": 0, "roughnessFactor": 1}}}}"#
+            r#"{{"name": {}, "pbrMetallicRoughness": {{"baseColorTexture": {{"index": {k}}}, "metallicFactor": 0, "roughnessFactor": 1}}}}"#,
+            json_string(p.name)
         ));
         textures.push(format!(r#"{{"sampler": 0, "source": {k}}}"#));
         images.push(format!(r#"{{"bufferView": {}, "mimeType": "image/png"}}"#, p.image));

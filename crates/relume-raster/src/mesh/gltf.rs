@@ -6,7 +6,7 @@ use std::path::Path;
 use glam::{Mat3, Mat4, Vec2, Vec3};
 use gltf::mesh::Mode;
 
-use super::{BaseColor, LoadOptions, Mesh};
+use super::{BaseColor, LoadOptions, MaterialUse, Mesh};
 use crate::{Error, ErrorKind};
 
 pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
@@ -399,6 +399,26 @@ pub fn base_color(path: &Path, options: &LoadOptions) -> Result<BaseColor, Error
     let factor = base_color_factor(&picked, texture.as_ref(), &what)?;
     let image = texture.map(|t| texture_image(&gltf, &t, (path, options), &what)).transpose()?;
     Ok(BaseColor { image, factor })
+}
+
+/// The materials of the primitives `options` picks, each once, in the order they are first
+/// used (the default material, which a primitive without one takes, has no name).
+pub fn materials(path: &Path, options: &LoadOptions) -> Result<Vec<MaterialUse>, Error> {
+    let what = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
+    let gltf = parse(&bytes, &what)?;
+    let mut used: Vec<(Option<usize>, MaterialUse)> = Vec::new();
+    for (prim, _) in picked_primitives(&gltf.document, options, &what)? {
+        let material = prim.material();
+        if used.iter().all(|(index, _)| *index != material.index()) {
+            let textured = material.pbr_metallic_roughness().base_color_texture().is_some();
+            used.push((
+                material.index(),
+                MaterialUse { name: material.name().map(str::to_string), textured },
+            ));
+        }
+    }
+    Ok(used.into_iter().map(|(_, material)| material).collect())
 }
 
 /// The image file of the base-colour texture `texture`, as bytes and a MIME type.

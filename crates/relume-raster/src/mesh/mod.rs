@@ -140,7 +140,6 @@ fn smooth_as_whole(part: &mut Mesh, path: &Path, options: &LoadOptions) {
     }
 }
 
-
 /// The error for a mesh format this build leaves out.
 #[allow(dead_code)]
 fn without(path: &Path, feature: &str) -> Error {
@@ -186,8 +185,7 @@ pub struct BaseColor {
 /// when the primitives use more than one image or factor, or map the image by another UV set.
 #[cfg(feature = "gltf")]
 pub fn base_color(path: &Path, options: &LoadOptions) -> Result<Option<BaseColor>, Error> {
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-    if !matches!(ext.as_str(), "gltf" | "glb") {
+    if !is_gltf(path) {
         return Ok(None);
     }
     gltf::base_color(path, options).map(Some)
@@ -197,6 +195,39 @@ pub fn base_color(path: &Path, options: &LoadOptions) -> Result<Option<BaseColor
 #[cfg(not(feature = "gltf"))]
 pub fn base_color(_path: &Path, _options: &LoadOptions) -> Result<Option<BaseColor>, Error> {
     Ok(None)
+}
+
+/// A material a glTF's primitives use: its name, and whether its base colour has a texture.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MaterialUse {
+    /// The material's `name`, which glTF does not require.
+    pub name: Option<String>,
+    /// Whether it has a `baseColorTexture`.
+    pub textured: bool,
+}
+
+/// The materials of the primitives `options` picks from a .gltf or .glb file, each once, in
+/// the order first used: an export with a texture page per material lists its pages. Empty
+/// when the path is not glTF.
+#[cfg(feature = "gltf")]
+pub fn gltf_materials(path: &Path, options: &LoadOptions) -> Result<Vec<MaterialUse>, Error> {
+    if !is_gltf(path) {
+        return Ok(Vec::new());
+    }
+    gltf::materials(path, options)
+}
+
+/// Without the `gltf` feature no file has materials this crate can list.
+#[cfg(not(feature = "gltf"))]
+pub fn gltf_materials(_path: &Path, _options: &LoadOptions) -> Result<Vec<MaterialUse>, Error> {
+    Ok(Vec::new())
+}
+
+/// Whether `path` names a .gltf or .glb file.
+#[cfg(feature = "gltf")]
+fn is_gltf(path: &Path) -> bool {
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    matches!(ext.as_str(), "gltf" | "glb")
 }
 
 /// The farthest a vertex may lie from the origin on any axis: an edge's squared length and
