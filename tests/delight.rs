@@ -355,6 +355,165 @@ fn bad_inputs_are_clear_errors_and_leave_no_output() {
     assert_fails(&o, "bad_probe.pfm", "Inf");
 }
 
+#[test]
+fn several_pages_are_solved_at_once_and_written_a_file_each() {
+    let dir = scratch("delight-pages");
+    // A floor and a wall that light each other, once in one texture (the floor on its left
+    // half, the wall on its right), once a page each: the same texels per unit of surface.
+    let corners = "v -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1\nv -1 0 -1\nv 1 0 -1\nv 1 2 -1\nv -1 2 -1\n";
+    let one = format!(
+        "{corners}vt 0.05 0.1\nvt 0.45 0.1\nvt 0.45 0.9\nvt 0.05 0.9\nvt 0.55 0.1\nvt 0.95 0.1\nvt 0.95 0.9\nvt 0.55 0.9\n\
+         f 4/1 3/2 2/3\nf 4/1 2/3 1/4\nf 5/5 6/6 7/7\nf 5/5 7/7 8/8\n"
+    );
+    let two = format!(
+        "{corners}vt 0.1 0.1\nvt 0.9 0.1\nvt 0.9 0.9\nvt 0.1 0.9\n\
+         usemtl floor\nf 4/1 3/2 2/3\nf 4/1 2/3 1/4\nusemtl wall\nf 5/1 6/2 7/3\nf 5/1 7/3 8/4\n"
+    );
+    let (one_obj, two_obj) = (dir.join("one.obj"), dir.join("two.obj"));
+    std::fs::write(&one_obj, one).unwrap();
+    std::fs::write(&two_obj, two).unwrap();
+    let (floor, wall) = ([0.7f32, 0.6, 0.5], [0.5f32, 0.6, 0.8]);
+    let albedo = dir.join("albedo.pfm");
+    write_pfm(&albedo, &HdrImage::from_fn(64, 32, |x, _| if x < 32 { floor } else { wall }));
+    let sky_path = dir.join("sky.pfm");
+    write_pfm(&sky_path, &HdrImage::from_fn(64, 32, |_, y| if y < 16 { [2.0; 3] } else { [0.2; 3] }));
+    // The capture: relit with the mesh's shadows and all its bounces, then cut into pages.
+    let captured = dir.join("captured.pfm");
+    let o = relume(&[
+        "relight",
+        "--mesh",
+        s(&one_obj),
+        "--albedo",
+        s(&albedo),
+        "--probe",
+        s(&sky_path),
+        "-o",
+        s(&captured),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let capture = read(&captured);
+    let halves = ["floor", "wall"].map(|name| {
+        let path = dir.join(format!("{name}.pfm"));
+        let left = if name == "floor" { 0 } else { 32 };
+        write_pfm(&path, &HdrImage::from_fn(32, 32, |x, y| capture.get(left + x, y)));
+        format!("{name}={}", s(&path))
+    });
+    let (out, report, glb) = (dir.join("out.exr"), dir.join("report.json"), dir.join("out.glb"));
+    let o = relume(&[
+        "delight",
+        "--mesh",
+        s(&two_obj),
+        "--page",
+        &halves[0],
+        "--page",
+        &halves[1],
+        "--probe",
+        s(&sky_path),
+        "-o",
+        s(&out),
+        "--png",
+        s(&dir.join("out.png")),
+        "--confidence",
+        s(&dir.join("conf.exr")),
+        "--glb",
+        s(&glb),
+        "--report",
+        s(&report),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("-> "), "{}", stderr(&o));
+    for name in
+        ["out_floor.exr", "out_wall.exr", "out_floor.png", "out_wall.png", "conf_floor.exr", "conf_wall.exr"]
+    {
+        assert!(dir.join(name).exists(), "{name} is missing");
+    }
+    assert!(!out.exists(), "the pages' outputs are named per page");
+    // The one texture solved whole, the path the bakes of Mitsuba check.
+    let whole = dir.join("whole.exr");
+    let o = relume(&[
+        "delight",
+        "--mesh",
+        s(&one_obj),
+        "--radiance",
+        s(&captured),
+        "--probe",
+        s(&sky_path),
+        "-o",
+        s(&whole),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let whole = read(&whole);
+    // Each page's albedo, where its faces cover it, is the whole solve's, with the light of the
+    // other page taken away as there; and near the truth on average.
+    for (k, (name, truth)) in [("floor", floor), ("wall", wall)].into_iter().enumerate() {
+        let (albedo, conf) =
+            (read(&dir.join(format!("out_{name}.exr"))), read(&dir.join(format!("conf_{name}.exr"))));
+        let (mut n, mut worst, mut sum) = (0, 0.0f32, [0.0f32; 3]);
+        for (i, (a, c)) in albedo.pixels().iter().zip(conf.pixels()).enumerate() {
+            if c[0] > 0.99 {
+                let w = whole.get(32 * k + i % 32, i / 32);
+                worst = (0..3).map(|c| (a[c] - w[c]).abs()).fold(worst, f32::max);
+                (0..3).for_each(|c| sum[c] += a[c]);
+                n += 1;
+            }
+        }
+        assert!(n > 500, "{name}: {n} texels");
+        // Each page lies in the atlas as in the one texture, on the grids of the visibility
+        // pass and of the gather points: measured 0.
+        assert!(worst < 1e-4, "{name}: {worst} from the whole solve");
+        assert!((0..3).all(|c| (sum[c] / n as f32 - truth[c]).abs() < 2e-3), "{name}: mean {sum:?} over {n}");
+    }
+    let r = read_json(&report);
+    let pages: Vec<(&str, u64)> = r["pages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| (p["page"].as_str().unwrap(), p["width"].as_u64().unwrap()))
+        .collect();
+    assert_eq!(pages, [("floor", 32), ("wall", 32)]);
+    // The asset holds both pages, each with its own material.
+    let gltf = gltf::Gltf::from_slice(&std::fs::read(&glb).unwrap()).unwrap_or_else(|e| panic!("{e}"));
+    let materials: Vec<Option<&str>> = gltf.document.materials().map(|m| m.name()).collect();
+    assert_eq!(materials, [Some("floor"), Some("wall")]);
+    // A glTF whose materials each have a name and a texture is solved page by page, without
+    // a flag: here the asset just written, its diffuse maps taken as the capture.
+    let again = dir.join("again.exr");
+    let o = relume(&[
+        "delight",
+        "--mesh",
+        s(&glb),
+        "--radiance",
+        s(&glb),
+        "--probe",
+        s(&sky_path),
+        "-o",
+        s(&again),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(dir.join("again_floor.exr").exists() && dir.join("again_wall.exr").exists(), "{}", stderr(&o));
+    // An emission is one texture's: with several pages it is refused, and nothing is written.
+    let never = dir.join("never.exr");
+    let o = relume(&[
+        "delight",
+        "--mesh",
+        s(&glb),
+        "--radiance",
+        s(&glb),
+        "--emission",
+        s(&albedo),
+        "--probe",
+        s(&sky_path),
+        "-o",
+        s(&never),
+    ]);
+    assert_fails(
+        &o,
+        "out.glb",
+        "its 2 pages are solved at once, and --emission and --reference-mask are one texture's",
+    );
+    assert!(!dir.join("never_floor.exr").exists() && !never.exists());
+}
+
 /// Mean and 95th percentile of the relative albedo error of `relume delight --visibility V
 /// --interreflection I` on one of Mitsuba's bakes of Spot, over interior texels (mask 1) with
 /// true albedo above 0.05.
@@ -480,6 +639,88 @@ fn delighting_the_bake_with_all_bounces_recovers_the_albedo_only_with_the_captur
         return;
     };
     assert!(vis > 3.0 * mean, "{vis} vs {mean}");
+}
+
+/// Mitsuba's bake of Spot with all bounces, its mesh cut in two texture pages at x = 0 (the
+/// left and right halves, the same texture for both): the albedo error of solving both pages at
+/// once, and of solving each alone as `--material` does, over the interior texels of each
+/// page, with the error of the mesh solved whole.
+fn delight_bake_in_pages(name: &str) -> Option<[(f64, f64); 3]> {
+    let dir = relume_testkit::shared("refs/bake/spot")?;
+    let probe = relume_testkit::shared("probes/polyhaven_1k/kiara_1_dawn_1k.hdr")?;
+    let work = scratch(name);
+    let obj = std::fs::read_to_string(dir.join("mesh_used.obj")).unwrap();
+    let xs: Vec<f32> = obj
+        .lines()
+        .filter_map(|l| l.strip_prefix("v "))
+        .map(|v| v.split_whitespace().next().unwrap().parse().unwrap())
+        .collect();
+    let left = |face: &str| {
+        let corners: Vec<usize> =
+            face.split_whitespace().map(|c| c.split('/').next().unwrap().parse().unwrap()).collect();
+        corners.iter().map(|k| xs[k - 1]).sum::<f32>() < 0.0
+    };
+    let (faces, rest): (Vec<&str>, Vec<&str>) = obj.lines().partition(|l| l.starts_with("f "));
+    let (lefts, rights): (Vec<&str>, Vec<&str>) = faces.iter().partition(|f| left(&f[2..]));
+    let paged = work.join("paged.obj");
+    let text = format!(
+        "{}\nusemtl left\n{}\nusemtl right\n{}\n",
+        rest.join("\n"),
+        lefts.join("\n"),
+        rights.join("\n")
+    );
+    std::fs::write(&paged, text).unwrap();
+    let bake = dir.join("kiara_1_dawn_gi_L.exr");
+    let run = |tag: &str, mesh: &Path, texture: &[&str]| {
+        let (out, conf) = (work.join(format!("{tag}.exr")), work.join(format!("{tag}_c.exr")));
+        let base = ["delight", "--mesh", s(mesh), "--normals", "file", "--probe", s(&probe)];
+        let tail =
+            ["-o", s(&out), "--confidence", s(&conf), "--visibility", "on", "--interreflection", "captured"];
+        let o = relume(&[&base[..], texture, &tail[..]].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    let pages = [format!("left={}", s(&bake)), format!("right={}", s(&bake))];
+    run("whole", &dir.join("mesh_used.obj"), &["--radiance", s(&bake)]);
+    run("paged", &paged, &["--page", &pages[0], "--page", &pages[1]]);
+    run("apart_left", &paged, &["--material", "left", "--radiance", s(&bake)]);
+    run("apart_right", &paged, &["--material", "right", "--radiance", s(&bake)]);
+    let (truth, mask) = (read(&dir.join("texel_albedo.exr")), read(&dir.join("texel_mask.exr")));
+    let error = |outputs: &[(&str, &str)]| {
+        let mut errors = Vec::new();
+        for (albedo, conf) in outputs {
+            let mut interior = read(&work.join(conf));
+            for (c, m) in interior.pixels_mut().iter_mut().zip(mask.pixels()) {
+                if m[0] < 0.999 {
+                    *c = [0.0; 3];
+                }
+            }
+            errors.extend(relative_errors(&read(&work.join(albedo)), &interior, &truth));
+        }
+        errors.sort_by(f64::total_cmp);
+        (errors.iter().sum::<f64>() / errors.len() as f64, errors[errors.len() * 95 / 100])
+    };
+    let whole = error(&[("whole.exr", "whole_c.exr")]);
+    let together = error(&[("paged_left.exr", "paged_c_left.exr"), ("paged_right.exr", "paged_c_right.exr")]);
+    let apart = error(&[("apart_left.exr", "apart_left_c.exr"), ("apart_right.exr", "apart_right_c.exr")]);
+    Some([whole, together, apart])
+}
+
+#[test]
+fn pages_solved_at_once_take_the_light_they_throw_on_each_other_as_the_whole_mesh_does() {
+    let Some([whole, together, apart]) = delight_bake_in_pages("bake-pages") else { return };
+    eprintln!(
+        "Spot in two pages against Mitsuba's bake with all bounces: albedo error mean {:.4}, p95 {:.4} solved at once; {:.4}, {:.4} whole; {:.4}, {:.4} a page at a time",
+        together.0, together.1, whole.0, whole.1, apart.0, apart.1
+    );
+    // Issue 15's bars, which the whole mesh meets; and the whole mesh's error, to a tenth of
+    // a percent (measured: 1.01% and 3.60%, against 1.01% and 3.59%).
+    assert!(together.0 < 0.02 && together.1 < 0.05, "{together:?}");
+    assert!(
+        (together.0 - whole.0).abs() < 1e-3 && (together.1 - whole.1).abs() < 2e-3,
+        "{together:?} against {whole:?}"
+    );
+    // A page at a time reads no light from the other page (measured: 2.31% and 9.49%).
+    assert!(apart.0 > 1.5 * together.0 && apart.1 > 1.5 * together.1, "{apart:?}");
 }
 
 /// Spot with its own texture as the true albedo, forward-rendered under `probe` at 512².

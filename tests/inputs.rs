@@ -494,13 +494,27 @@ fn a_gltf_texture_is_read_only_where_one_image_and_the_rasterised_uvs_map_it() {
         let base = ["delight", "--mesh", s(&gltf), "--radiance", s(&gltf), "--probe", s(&sky), "-o", s(&out)];
         relume(&[&base[..], &["--visibility", "off", "--gutter", "0"], extra].concat())
     };
-    // Red texels through the wheel's UVs, or blue through the body's, were read in silence.
+    // Two named materials with a texture each are two pages, solved at once: the wheel's, mapped
+    // by another UV set, is refused.
+    assert_fails(&delight(&[]), "parts.gltf", "mapped by TEXCOORD_1, but UV set 0");
+    // Where a material has no name, no page can be picked by it: red texels through the
+    // wheel's UVs, or blue through the body's, were read in silence.
+    let unnamed = dir.join("unnamed.gltf");
+    std::fs::write(&unnamed, std::fs::read_to_string(&gltf).unwrap().replace(r#""name": "Rubber", "#, ""))
+        .unwrap();
+    let o = relume(&[
+        "delight",
+        "--mesh",
+        s(&unnamed),
+        "--radiance",
+        s(&unnamed),
+        "--probe",
+        s(&sky),
+        "-o",
+        s(&dir.join("never.exr")),
+    ]);
     let both = "its primitives use 2 base-colour images (red.png, blue.png), and relume reads one texture";
-    assert_fails(
-        &delight(&[]),
-        "parts.gltf",
-        &format!("{both} per mesh; --material NAME or --object NAME picks"),
-    );
+    assert_fails(&o, "unnamed.gltf", &format!("{both} per mesh; --material NAME or --object NAME picks"));
     assert_fails(&delight(&["--object", "Wheel"]), "parts.gltf", "mapped by TEXCOORD_1, but UV set 0");
     let o = delight(&["--material", "Paint"]);
     assert!(o.status.success(), "{}", stderr(&o));

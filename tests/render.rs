@@ -312,8 +312,8 @@ fn pages_bounce_light_onto_each_other_as_one_texture_holding_both_does() {
     // The texels and the bounces are the same, and so is the view, but for float rounding in
     // the moved UVs (9e-9 of the light when this was written).
     assert!(differ(&whole, &paged) < 1e-5, "the pages' view differs by {}", differ(&whole, &paged));
-    // A page whose UVs leave [0, 1] makes no atlas: each page is traced apart, and the run
-    // says what is lost.
+    // A page whose UV island is wider than its texture makes no atlas: each page is traced
+    // apart, and the run says what is lost.
     let outside = std::fs::read_to_string(&files[1]).unwrap().replacen("vt 0.9 0.1", "vt 1.2 0.1", 1);
     std::fs::write(&files[1], outside).unwrap();
     let o = relume(&[
@@ -334,7 +334,7 @@ fn pages_bounce_light_onto_each_other_as_one_texture_holding_both_does() {
     assert!(o.status.success(), "{}", stderr(&o));
     let said = stderr(&o);
     assert!(
-        said.contains("light bounces within each page but not between pages (the UVs of page floor leave [0, 1], so the pages make no atlas)"),
+        said.contains("light bounces within each page but not between pages (a UV island of page floor is wider than its texture, which one atlas cannot repeat, so the pages make no atlas)"),
         "{said}"
     );
 }

@@ -885,13 +885,13 @@ pub struct AssetArgs {
     pub resources: Resources,
 }
 
-/// A texture page of `relume asset`: the faces it holds, and its diffuse map.
+/// A texture page: the faces it holds, and its texture (a diffuse map, or a capture).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Page {
     /// The faces.
     pub faces: PageFaces,
-    /// The diffuse map.
-    pub albedo: PathBuf,
+    /// The texture.
+    pub file: PathBuf,
 }
 
 /// The faces of a texture page.
@@ -1074,9 +1074,16 @@ pub struct DelightArgs {
     pub mesh_input: MeshInput,
     /// The captured radiance texture: .exr, .hdr, .pfm or float .tif (linear), .png, .jpg or
     /// 8- and 16-bit .tif (sRGB), or a .glb/.gltf whose embedded base-colour texture is the
-    /// capture (a photogrammetry export).
-    #[arg(long, help_heading = "Texture")]
-    pub radiance: PathBuf,
+    /// capture (a photogrammetry export; one whose materials each have a name and a texture is
+    /// solved page by page, as --page solves them).
+    #[arg(long, help_heading = "Texture", required_unless_present = "page")]
+    pub radiance: Option<PathBuf>,
+    /// One texture page's captured radiance, PAGE=FILE: PAGE is a material (an OBJ's `usemtl`,
+    /// a glTF material's name) or a UDIM tile (1001 to 1999). Repeat it for each page: every
+    /// page is solved at once, so the light one throws on another is accounted, and each
+    /// output is written per page, its name followed by _PAGE (albedo_skin.exr).
+    #[arg(long, value_name = "PAGE=FILE", value_parser = values::page, help_heading = "Texture", conflicts_with_all = ["radiance", "material", "udim", "emission", "reference_mask"])]
+    pub page: Vec<Page>,
     /// Emitted radiance Le to subtract, the texture's size and units.
     #[arg(long, help_heading = "Texture")]
     pub emission: Option<PathBuf>,

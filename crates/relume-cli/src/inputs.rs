@@ -10,7 +10,9 @@ use relume_raster::{
     BaseColor, LoadOptions, Mesh, NormalSource, Positions, RasterOptions, UvRange, UvRaster,
 };
 
-use crate::args::{ChromaticitiesArg, ImageInput, MeshInput, NegativesArg, NormalsArg, ProbeInput};
+use crate::args::{
+    ChromaticitiesArg, ImageInput, MeshInput, NegativesArg, NormalsArg, Page, PageFaces, ProbeInput,
+};
 use crate::values::{ClipLevel, Crop};
 
 /// A probe read from the command line, with what the file said about itself.
@@ -401,6 +403,89 @@ pub fn mask(path: &Path, images: &ImageInput, size: (usize, usize)) -> Result<Ve
         );
     }
     Ok(image.pixels().iter().map(|p| luminance(*p) > 0.5).collect())
+}
+
+/// A texture page: the flags that read its faces, and its texture.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PageInput {
+    pub input: MeshInput,
+    pub path: PathBuf,
+}
+
+/// Why `input`'s UV rule keeps several pages out of one atlas, which wraps each page's UVs as
+/// the default rule does: clipping to each page's [0, 1] is not wrapping, and refusing UVs
+/// outside it is done first, here, naming the page.
+pub fn atlas_uv_rule(
+    path: &Path,
+    input: &MeshInput,
+    pages: &[(&MeshInput, &Mesh)],
+) -> Result<Option<String>> {
+    match input.uv_outside {
+        crate::args::UvOutsideArg::Wrap => Ok(None),
+        crate::args::UvOutsideArg::Clip => {
+            Ok(Some("--uv-outside clip keeps each page to its own [0, 1], and one atlas wraps them".into()))
+        }
+        crate::args::UvOutsideArg::Error => {
+            let outside = |m: &Mesh| m.uvs.iter().any(|uv| uv.min_element() < 0.0 || uv.max_element() > 1.0);
+            match pages.iter().find(|(_, mesh)| outside(mesh)) {
+                Some((page, _)) => {
+                    bail!(
+                        "{}: the UVs of page {} leave [0, 1] (--uv-outside error)",
+                        path.display(),
+                        page.page_name()
+                    )
+                }
+                None => Ok(None),
+            }
+        }
+    }
+}
+
+/// Why several pages make no atlas, naming the page: `e` is the atlas's refusal, which knows a
+/// page by its place among `pages`.
+pub fn atlas_refusal(e: &relume_raster::Error, pages: &[&MeshInput]) -> String {
+    let page = (0..pages.len()).find(|k| e.to_string().contains(&format!("page {k} ")));
+    match (e.kind(), page) {
+        (relume_probe::ErrorKind::NotSupported, Some(k)) => format!(
+            "a UV island of page {} is wider than its texture, which one atlas cannot repeat",
+            pages[k].page_name()
+        ),
+        _ => e.to_string(),
+    }
+}
+
+/// The texture pages of a run: one per `--page` (`given`); else `texture`, the one texture of
+/// the faces `input` reads from `mesh`, which for a glTF's own base colour (`texture` is the
+/// mesh) is one page per material where each of its materials has a name and a texture of its
+/// own, as `relume asset` and photogrammetry exports write them; none without a texture.
+pub fn pages(
+    mesh: &Path,
+    input: &MeshInput,
+    given: &[Page],
+    texture: Option<&Path>,
+) -> Result<Vec<PageInput>> {
+    if !given.is_empty() {
+        let page = |p: &Page| PageInput { input: input.page(&p.faces), path: p.file.clone() };
+        return Ok(given.iter().map(page).collect());
+    }
+    let Some(texture) = texture else { return Ok(Vec::new()) };
+    let one = vec![PageInput { input: input.clone(), path: texture.to_path_buf() }];
+    if texture != mesh || !input.part_flags().is_empty() {
+        return Ok(one);
+    }
+    let materials = relume_raster::gltf_materials(mesh, &load_options(input))?;
+    let mut names: Vec<&str> =
+        materials.iter().filter(|m| m.textured).filter_map(|m| m.name.as_deref()).collect();
+    names.sort_unstable();
+    names.dedup();
+    if materials.len() < 2 || names.len() < materials.len() {
+        return Ok(one);
+    }
+    let page = |m: &relume_raster::MaterialUse| PageInput {
+        input: input.page(&PageFaces::Material(m.name.clone().unwrap_or_default())),
+        path: mesh.to_path_buf(),
+    };
+    Ok(materials.iter().map(page).collect())
 }
 
 /// Loads the mesh the arguments name.

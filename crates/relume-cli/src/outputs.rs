@@ -67,6 +67,19 @@ fn canonical(p: &Path) -> Option<PathBuf> {
     Some(parent.join(p.file_name()?))
 }
 
+/// The output of one texture page: `path` with `_PAGE` after its stem (`albedo.exr` and page
+/// `skin` give `albedo_skin.exr`), characters a file name should not hold replaced by `_`.
+pub fn page_path(path: &Path, page: &str) -> PathBuf {
+    let safe: String =
+        page.chars().map(|c| if c.is_alphanumeric() || matches!(c, '-' | '.') { c } else { '_' }).collect();
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = match path.extension() {
+        Some(ext) => format!("{stem}_{safe}.{}", ext.to_string_lossy()),
+        None => format!("{stem}_{safe}"),
+    };
+    path.with_file_name(name)
+}
+
 /// Whether `path` is a Unix socket, which cannot be opened to write into.
 #[cfg(unix)]
 fn is_socket(path: &Path) -> bool {

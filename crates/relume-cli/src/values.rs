@@ -247,13 +247,13 @@ pub fn udim(text: &str) -> Result<u32, String> {
 pub fn page(text: &str) -> Result<crate::args::Page, String> {
     use crate::args::{Page, PageFaces};
     let Some((key, file)) = text.split_once('=').filter(|(k, f)| !k.is_empty() && !f.is_empty()) else {
-        return Err(format!("a page is PAGE=FILE, a material or UDIM tile and its diffuse map, got {text}"));
+        return Err(format!("a page is PAGE=FILE, a material or UDIM tile and its texture, got {text}"));
     };
     let faces = match udim(key) {
         Ok(tile) => PageFaces::Tile(tile),
         Err(_) => PageFaces::Material(key.to_string()),
     };
-    Ok(Page { faces, albedo: PathBuf::from(file) })
+    Ok(Page { faces, file: PathBuf::from(file) })
 }
 
 /// Patches sampled for a camera response's recovery.

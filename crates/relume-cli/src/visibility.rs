@@ -28,6 +28,9 @@ pub struct Shadows {
     pub visibility: Visibility,
     /// What the report says.
     pub report: VisibilityReport,
+    /// The texels between the gather points of the light the mesh throws on itself: an atlas
+    /// of pages spaces them as its widest page alone would.
+    pub gather_stride: usize,
 }
 
 /// Texel counts of each class, and their shares of the covered texels.
@@ -121,7 +124,7 @@ pub fn pass(
 ) -> Shadows {
     let visibility = texel_visibility(&occluders, mesh, raster, lights, mode);
     let report = VisibilityReport { rest_unread, ..report(&visibility, &occluders, mode) };
-    Shadows { occluders, visibility, report }
+    Shadows { occluders, visibility, report, gather_stride: relume_visibility::gather_stride(raster.width) }
 }
 
 fn report(v: &Visibility, occluders: &Occluders, mode: Mode) -> VisibilityReport {
@@ -326,7 +329,8 @@ pub fn captured_light(
     radiance: &[Rgb<f32>],
     clipped: Option<&[bool]>,
 ) -> CapturedLight {
-    let transport = Transport::new(&shadows.occluders, mesh, raster, &shadows.visibility);
+    let transport =
+        Transport::with_stride(&shadows.occluders, mesh, raster, &shadows.visibility, shadows.gather_stride);
     let light = transport.gather(radiance);
     let clipped_light = clipped.map(|c| {
         let masked: Vec<Rgb<f32>> =
@@ -362,7 +366,8 @@ pub fn bounced(
     (albedo, direct): (&[Rgb<f32>], &[Rgb<f32>]),
     bounces: Bounces,
 ) -> (Bounced, InterreflectionReport) {
-    let transport = Transport::new(&shadows.occluders, mesh, raster, &shadows.visibility);
+    let transport =
+        Transport::with_stride(&shadows.occluders, mesh, raster, &shadows.visibility, shadows.gather_stride);
     let lit = bounce(&transport, albedo, direct, bounces);
     // The share of each texel's radiance that came back from the mesh: ρ·E_ind/π over L.
     let ind: Vec<Rgb<f32>> =

@@ -231,12 +231,13 @@ proptest! {
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
-    /// Each page of an atlas rasterises there as it does alone, texel for texel; the gaps
-    /// between pages stay empty; and cutting an assembled atlas gives each texture back.
+    /// Each page of an atlas rasterises there as it does alone with its UVs wrapping, texel for
+    /// texel, once the margins are folded back; nothing outside a page's margin is covered; and
+    /// cutting an assembled atlas gives each texture back.
     #[test]
     fn an_atlas_holds_each_page_s_raster_texel_for_texel(
         sizes in proptest::collection::vec((3usize..40, 3usize..40), 1..6),
-        corners in proptest::collection::vec((0.0f32..0.5, 0.0f32..0.5, 0.3f32..0.5, 0.3f32..0.5), 6),
+        corners in proptest::collection::vec((-0.4f32..0.9, -0.4f32..0.9, 0.2f32..0.6, 0.2f32..0.6), 6),
         gap in 0usize..4,
     ) {
         let meshes: Vec<Mesh> = corners
@@ -248,44 +249,57 @@ proptest! {
         let pages: Vec<(&Mesh, (usize, usize))> = meshes.iter().zip(sizes.iter().copied()).collect();
         let atlas = Atlas::new(&pages, gap).unwrap();
         let whole = rasterize(&atlas.mesh, &RasterOptions { gutter: 0, ..RasterOptions::new(atlas.width, atlas.height) }).unwrap();
-        let mut inside = vec![false; atlas.width * atlas.height];
+        let covered: Vec<bool> = (0..atlas.width * atlas.height).map(|i| whole.is_covered(i)).collect();
+        let mut near = vec![false; covered.len()];
         let (mut compared, mut differ) = (0, 0);
         for (((mesh, (w, h)), place), (_, _, du, dv)) in pages.iter().zip(&atlas.places).zip(&corners) {
             let alone = rasterize(mesh, &RasterOptions { gutter: 0, ..RasterOptions::new(*w, *h) }).unwrap();
             // Vertices snap to 1/256 texel, and the moved UVs may round to the next step: a
             // point moves by up to that much of the world a texel spans (the quad is 1 wide).
             let tolerance = 2.0 / 256.0 / (du * *w as f32).min(dv * *h as f32) + 1e-5;
-            for (x, y) in (0..*h).flat_map(|y| (0..*w).map(move |x| (x, y))) {
-                let j = (place.top + y) * atlas.width + place.left + x;
-                inside[j] = true;
-                let i = y * w + x;
+            for y in place.top - place.margin..place.top + place.height + place.margin {
+                for x in place.left - place.margin..place.left + place.width + place.margin {
+                    near[y * atlas.width + x] = true;
+                }
+            }
+            let k = atlas.places.iter().position(|p| p == place).unwrap();
+            let folded = atlas.cut_values(&covered, &covered, k);
+            let positions = atlas.cut_values(&whole.position, &covered, k);
+            // A texel on the page's border that an island crosses holds the island's two sides
+            // alone, one in the atlas; and a partly covered texel's point is clamped onto the
+            // triangle with the most samples there, which rounding may change. Either point may
+            // move within the texel's footprint: two texels of the world.
+            let texel = 2.0 / (du * *w as f32).min(dv * *h as f32);
+            for i in 0..w * h {
                 compared += 1;
+                let loose = i % w == 0 || i % w == w - 1 || i / w == 0 || i / w == h - 1 || alone.coverage[i] < 1.0;
                 // Rounding in the moved UVs may flip a texel whose centre lies on an edge.
-                if alone.is_covered(i) != whole.is_covered(j) {
+                if alone.is_covered(i) != folded[i] {
                     differ += 1;
                 } else if alone.is_covered(i) {
-                    let (a, b) = (Vec3::from(alone.position[i]), Vec3::from(whole.position[j]));
-                    prop_assert!(a.distance(b) < tolerance, "texel ({}, {}): {:?} against {:?}", x, y, a, b);
+                    let (a, b) = (Vec3::from(alone.position[i]), Vec3::from(positions[i]));
+                    let within = if loose { texel } else { tolerance };
+                    prop_assert!(a.distance(b) < within, "texel {}: {:?} against {:?}", i, a, b);
                 }
             }
         }
         prop_assert!(differ * 100 <= compared, "{} of {} texels differ", differ, compared);
-        prop_assert!((0..inside.len()).all(|j| inside[j] || !whole.is_covered(j)), "a gap is covered");
+        prop_assert!((0..covered.len()).all(|j| near[j] || !covered[j]), "a gap is covered");
         let textures: Vec<HdrImage> =
             sizes.iter().enumerate().map(|(k, (w, h))| HdrImage::from_fn(*w, *h, |x, y| [k as f32, x as f32, y as f32])).collect();
         let assembled = atlas.assemble(&textures.iter().collect::<Vec<_>>());
         for (k, texture) in textures.iter().enumerate() {
-            prop_assert_eq!(&atlas.cut(&assembled, k), texture);
+            prop_assert_eq!(&atlas.cut(&assembled, &covered, k), texture);
         }
     }
 }
 
 #[test]
-fn an_atlas_refuses_a_page_whose_uvs_leave_the_unit_square() {
-    let (inside, outside) = (quad(0.0, Vec2::ZERO, Vec2::ONE), quad(0.0, Vec2::ZERO, Vec2::new(1.5, 1.0)));
-    let e = Atlas::new(&[(&inside, (8, 8)), (&outside, (8, 8))], 2).unwrap_err();
+fn an_atlas_refuses_a_uv_island_wider_than_its_page() {
+    let (inside, wide) = (quad(0.0, Vec2::ZERO, Vec2::ONE), quad(0.0, Vec2::ZERO, Vec2::new(1.5, 1.0)));
+    let e = Atlas::new(&[(&inside, (8, 8)), (&wide, (8, 8))], 2).unwrap_err();
     assert_eq!(e.kind(), ErrorKind::NotSupported);
-    assert!(e.to_string().contains("page 1's UVs leave [0, 1]"), "{e}");
+    assert!(e.to_string().contains("page 1 has a UV island wider than its texture"), "{e}");
 }
 
 #[test]

@@ -48,6 +48,7 @@ pub use crate::occluders::{Hit, Occluders, boundary_edges};
 pub use crate::texels::{Class, Correction, Mode, Stats, Visibility, texel_visibility};
 pub use crate::transport::{
     Bounced, Bounces, CONVERGED, GATHER_DIRECTIONS, MAX_BOUNCES, Transport, TransportStats, bounce,
+    gather_stride,
 };
 
 /// The error every relume library returns: what it is about, a kind to match on, the facts.

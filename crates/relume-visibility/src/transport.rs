@@ -117,16 +117,37 @@ struct Gathered {
     outside_part: u64,
 }
 
+/// The texels between gather points for a texture `width` texels wide: one per 1/128 of it.
+/// An atlas of several pages spaces them for its widest page, as that page alone would.
+pub fn gather_stride(width: usize) -> usize {
+    (width / GATHER_GRID).max(1)
+}
+
 impl Transport {
     /// The transport of `raster` (rasterised from `mesh`) onto itself, for the texels that
-    /// `visibility` traced; every other texel receives no light from the mesh.
+    /// `visibility` traced; every other texel receives no light from the mesh. Gather points
+    /// lie [`gather_stride`] of the raster's width apart.
     ///
     /// # Panics
     /// If `raster` was made without positions ([`relume_raster::Positions::Skip`]).
     pub fn new(occluders: &Occluders, mesh: &Mesh, raster: &UvRaster, visibility: &Visibility) -> Transport {
+        Transport::with_stride(occluders, mesh, raster, visibility, gather_stride(raster.width))
+    }
+
+    /// [`Transport::new`] with gather points `stride` texels apart (at least 1).
+    ///
+    /// # Panics
+    /// If `raster` was made without positions ([`relume_raster::Positions::Skip`]).
+    pub fn with_stride(
+        occluders: &Occluders,
+        mesh: &Mesh,
+        raster: &UvRaster,
+        visibility: &Visibility,
+        stride: usize,
+    ) -> Transport {
         let start = Instant::now();
         let (w, h) = (raster.width, raster.height);
-        let stride = (w / GATHER_GRID).max(1);
+        let stride = stride.max(1);
         let traced = |i: usize| visibility.class.get(i) == Some(&Class::Traced);
         let on_grid = |i: usize| (i % w).is_multiple_of(stride) && (i / w).is_multiple_of(stride);
         let reach = SAME_SURFACE_CELLS * stride as f32 * world_per_texel(mesh, raster);

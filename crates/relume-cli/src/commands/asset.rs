@@ -19,7 +19,7 @@ fn parts(args: &AssetArgs) -> Vec<(MeshInput, &Path)> {
     if let Some(albedo) = &args.albedo {
         return vec![(args.mesh_input.clone(), albedo.as_path())];
     }
-    args.page.iter().map(|p| (args.mesh_input.page(&p.faces), p.albedo.as_path())).collect()
+    args.page.iter().map(|p| (args.mesh_input.page(&p.faces), p.file.as_path())).collect()
 }
 
 /// One page's name, faces and diffuse map.

@@ -7,12 +7,12 @@ use relume_albedo::{
 };
 use relume_probe::io::WriteOptions;
 use relume_probe::{HdrImage, color::Tonemap};
-use relume_raster::{Mesh, Positions};
+use relume_raster::{Atlas, Mesh, Positions};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
-use crate::args::{DelightArgs, InterreflectionArg, VisibilityArg};
-use crate::inputs::{self, BadPixelPolicy, LoadedProbe, ProbePixels, Texture};
+use crate::args::{DelightArgs, InterreflectionArg, MeshInput, VisibilityArg};
+use crate::inputs::{self, BadPixelPolicy, LoadedProbe, PageInput, ProbePixels, Texture};
 use crate::lighting::{self, Selection};
 use crate::memory;
 use crate::outputs::{Kind, Outputs};
@@ -22,8 +22,14 @@ use crate::visibility::{self, CapturedLight, InterreflectionReport, Shadows, Vis
 
 /// Everything `delight` reads.
 struct Inputs {
+    /// The faces solved: the mesh's, or every page's in the atlas.
     mesh: Mesh,
+    /// The flags that read them, without any that pick a page where there are several.
+    input: MeshInput,
+    /// Their capture: the texture, or every page's in the atlas.
     texture: Texture,
+    /// Where there are several pages, their atlas.
+    paged: Option<Paged>,
     emission: Option<HdrImage>,
     mask: Option<Vec<bool>>,
     probe: LoadedProbe,
@@ -34,35 +40,91 @@ fn joined<T>(handle: std::thread::ScopedJoinHandle<'_, T>) -> T {
     handle.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))
 }
 
-/// Reads the mesh, texture and probe side by side, then the emission and mask. Errors are
-/// reported in the order the reads would have run one after another, so that a message does
-/// not depend on timing.
-fn read_inputs(args: &DelightArgs) -> Result<Inputs> {
-    let gain = args.units.gain();
-    let (mesh, texture, probe) = std::thread::scope(|scope| {
-        let mesh = scope.spawn(|| inputs::mesh(&args.mesh, &args.mesh_input));
-        let probe = scope
-            .spawn(|| inputs::probe(&args.probe, &args.probe_input, &args.images, BadPixelPolicy::Refuse));
-        let texture = inputs::texture(
-            &args.radiance,
-            (&args.images, &inputs::load_options(&args.mesh_input)),
-            gain,
-            args.units.clip_level(),
-        );
-        (joined(mesh), texture, joined(probe))
-    });
+/// One page's faces and capture, read with its flags.
+fn read_page(args: &DelightArgs, page: &PageInput) -> Result<(Mesh, Texture)> {
+    let mesh = inputs::mesh(&args.mesh, &page.input);
+    let picked = inputs::load_options(&page.input);
+    let texture =
+        inputs::texture(&page.path, (&args.images, &picked), args.units.gain(), args.units.clip_level());
     let (mesh, texture) = (mesh?, texture?);
     let size = (texture.image.width(), texture.image.height());
     if size.0 < 2 || size.1 < 2 {
-        bail!("{}: a {}x{} texture is too small to solve", args.radiance.display(), size.0, size.1);
+        bail!("{}: a {}x{} texture is too small to solve", page.path.display(), size.0, size.1);
     }
+    Ok((mesh, texture))
+}
+
+/// Several pages as one mesh and one capture, laid out in an atlas whose gaps keep each
+/// page's gutter off the others.
+fn atlas_of(args: &DelightArgs, pages: &[PageInput], read: Vec<(Mesh, Texture)>) -> Result<Solved> {
+    let sized: Vec<(&Mesh, (usize, usize))> =
+        read.iter().map(|(mesh, t)| (mesh, (t.image.width(), t.image.height()))).collect();
+    let named: Vec<(&MeshInput, &Mesh)> =
+        pages.iter().zip(&read).map(|(p, (mesh, _))| (&p.input, mesh)).collect();
+    if let Some(why) = inputs::atlas_uv_rule(&args.mesh, &args.mesh_input, &named)? {
+        bail!(
+            "{}: its pages are solved at once in one texture, and {why}; solve a page at a time with --material or --udim",
+            args.mesh.display()
+        );
+    }
+    let gap = 2 * args.gutter.gutter.max(1);
+    let atlas = Atlas::new(&sized, gap).map_err(|e| {
+        let named: Vec<&MeshInput> = pages.iter().map(|p| &p.input).collect();
+        anyhow::anyhow!(
+            "{}: its pages are solved at once in one texture, and {}; solve a page at a time with --material or --udim",
+            args.mesh.display(),
+            inputs::atlas_refusal(&e, &named)
+        )
+    })?;
+    let images: Vec<&HdrImage> = read.iter().map(|(_, t)| &t.image).collect();
+    let clipped = read.iter().any(|(_, t)| t.clipped.is_some()).then(|| {
+        let masks: Vec<Vec<bool>> = read
+            .iter()
+            .map(|(_, t)| t.clipped.clone().unwrap_or_else(|| vec![false; t.image.pixels().len()]))
+            .collect();
+        atlas.assemble_values(&masks.iter().map(Vec::as_slice).collect::<Vec<_>>(), false)
+    });
+    let texture = Texture { image: atlas.assemble(&images), clipped, hdr: read.iter().all(|(_, t)| t.hdr) };
+    let named = pages.iter().zip(read).map(|(page, (mesh, _))| (page.input.page_name(), mesh)).collect();
+    Ok((atlas.mesh.clone(), texture, Some((atlas, named))))
+}
+
+/// The faces solved, their capture, and where there are several pages, their atlas.
+type Solved = (Mesh, Texture, Option<Paged>);
+
+/// The atlas several pages are solved in, and each page's name and faces, as read.
+type Paged = (Atlas, Vec<(String, Mesh)>);
+
+/// Reads the pages and probe side by side, then the emission and mask. Errors are reported in
+/// the order the reads would have run one after another, so that a message does not depend
+/// on timing.
+fn read_inputs(args: &DelightArgs, pages: &[PageInput]) -> Result<Inputs> {
+    let gain = args.units.gain();
+    let (read, probe) = std::thread::scope(|scope| {
+        let probe = scope
+            .spawn(|| inputs::probe(&args.probe, &args.probe_input, &args.images, BadPixelPolicy::Refuse));
+        let read: Result<Vec<(Mesh, Texture)>> = pages.iter().map(|page| read_page(args, page)).collect();
+        (read, joined(probe))
+    });
+    let mut read = read?;
+    let (mesh, texture, paged) = if read.len() == 1 {
+        let (mesh, texture) = read.remove(0);
+        (mesh, texture, None)
+    } else {
+        atlas_of(args, pages, read)?
+    };
+    let input = match pages {
+        [one] => one.input.clone(),
+        _ => args.mesh_input.clone(),
+    };
+    let size = (texture.image.width(), texture.image.height());
     let emission = args
         .emission
         .as_ref()
         .map(|p| inputs::texture_of_size(p, &args.images, gain, size, "emission").map(|t| t.image))
         .transpose()?;
     let mask = args.reference_mask.as_ref().map(|p| inputs::mask(p, &args.images, size)).transpose()?;
-    Ok(Inputs { mesh, texture, emission, mask, probe: probe? })
+    Ok(Inputs { mesh, input, texture, paged, emission, mask, probe: probe? })
 }
 
 /// Solves for the albedo, then fills and grows it.
@@ -118,17 +180,30 @@ fn captured_light(
     ))
 }
 
-/// Plans the albedo, its PNG, the confidence map, the asset and the report.
-fn plan(args: &DelightArgs) -> Result<Outputs> {
+/// The images `delight` writes, each once per page where there are several: the albedo, its
+/// PNG and the confidence map.
+fn image_outputs(args: &DelightArgs, pages: &[PageInput]) -> Vec<PathBuf> {
+    let named = [Some(&args.output), args.png.as_ref(), args.confidence.as_ref()];
+    let per_page = |path: &PathBuf| -> Vec<PathBuf> {
+        match pages {
+            [_] => vec![path.clone()],
+            _ => pages.iter().map(|p| crate::outputs::page_path(path, &p.input.page_name())).collect(),
+        }
+    };
+    named.into_iter().flatten().flat_map(per_page).collect()
+}
+
+/// Plans the albedo, its PNG, the confidence map (each per page), the asset and the report.
+fn plan(args: &DelightArgs, pages: &[PageInput]) -> Result<Outputs> {
     if let Some(path) = args.glb.as_deref().filter(|p| !crate::outputs::is_glb(p)) {
         bail!("{}: --glb writes binary glTF; name a .glb file", path.display());
     }
-    let mut planned = vec![(args.output.as_path(), Kind::Image)];
-    planned.extend(args.png.as_deref().map(|p| (p, Kind::Image)));
-    planned.extend(args.confidence.as_deref().map(|p| (p, Kind::Image)));
+    let images = image_outputs(args, pages);
+    let mut planned: Vec<(&Path, Kind)> = images.iter().map(|p| (p.as_path(), Kind::Image)).collect();
     planned.extend(args.glb.as_deref().map(|p| (p, Kind::Other)));
     planned.extend(args.report.report.as_deref().map(|p| (p, Kind::Other)));
-    let mut inputs = vec![args.mesh.clone(), args.radiance.clone()];
+    let mut inputs = vec![args.mesh.clone()];
+    inputs.extend(pages.iter().map(|p| p.path.clone()));
     inputs.extend(args.emission.iter().chain(&args.reference_mask).cloned());
     inputs.extend(crate::inputs::probe_files(&args.probe, &args.probe_input)?);
     Outputs::plan(&planned, &inputs)
@@ -136,18 +211,30 @@ fn plan(args: &DelightArgs) -> Result<Outputs> {
 
 /// What delighting needs at its peak, from the headers of its inputs: the mesh, the decoded
 /// images and probe, the probe's sources, and per texel the raster and the solve.
-fn memory_estimate(args: &DelightArgs) -> Result<memory::Estimate> {
+fn memory_estimate(args: &DelightArgs, pages: &[PageInput]) -> Result<memory::Estimate> {
     let probe_files = crate::inputs::probe_files(&args.probe, &args.probe_input)?;
-    let image_files = [Some(&args.radiance), args.emission.as_ref(), args.reference_mask.as_ref()];
-    memory::refuse_oversized(image_files.into_iter().flatten().chain(&probe_files), args.images.max_pixels)?;
-    let probe = memory::probe(&probe_files);
-    let radiance = memory::TextureSize::of(&args.radiance, &crate::inputs::load_options(&args.mesh_input));
-    radiance.refuse_oversized(args.images.max_pixels)?;
     let others = [args.emission.as_ref(), args.reference_mask.as_ref()];
-    let images = radiance.cost() + others.into_iter().flatten().map(|p| memory::image(p)).sum();
-    let texels = radiance.pixels();
+    let image_files = pages.iter().map(|p| &p.path).chain(others.into_iter().flatten());
+    memory::refuse_oversized(image_files.chain(&probe_files), args.images.max_pixels)?;
+    let probe = memory::probe(&probe_files);
+    let radiances: Vec<memory::TextureSize> = pages
+        .iter()
+        .map(|p| memory::TextureSize::of(&p.path, &crate::inputs::load_options(&p.input)))
+        .collect();
+    for radiance in &radiances {
+        radiance.refuse_oversized(args.images.max_pixels)?;
+    }
+    let captures: memory::Cost = radiances.iter().map(memory::TextureSize::cost).sum();
+    let images = captures + others.into_iter().flatten().map(|p| memory::image(p)).sum();
+    let texels: u64 = radiances.iter().map(memory::TextureSize::pixels).sum();
+    // Several pages are read, then assembled into an atlas: the capture once more, and each
+    // page's faces beside the atlas's.
+    let (meshes, atlas) = match pages.len() {
+        1 => (memory::mesh(&args.mesh), 0),
+        _ => (memory::mesh(&args.mesh) + memory::mesh(&args.mesh), memory::IMAGE_PER_PIXEL * texels),
+    };
     // The mesh, texture and probe are read side by side.
-    let inputs = memory::mesh(&args.mesh) + probe + images;
+    let inputs = meshes + probe + images + memory::Cost { reading: 0, held: atlas };
     // Visibility and the captured light need the raster's positions.
     let shadows = match (args.visibility.visibility, args.interreflection.interreflection()) {
         (VisibilityArg::Off, _) => 0,
@@ -164,27 +251,65 @@ fn memory_estimate(args: &DelightArgs) -> Result<memory::Estimate> {
         memory::advice(args.resources.limit(), inputs, per_texel + memory::IMAGE_PER_PIXEL, |side| {
             format!("a texture of {side}x{side} or less would fit (resize --radiance)")
         });
-    Ok(memory::Estimate::new(inputs, per_texel * texels, format!("delighting {}", radiance.named()), advice))
+    let named = match radiances.as_slice() {
+        [one] => one.named(),
+        _ => format!("{} pages of {}", radiances.len(), args.mesh.display()),
+    };
+    Ok(memory::Estimate::new(inputs, per_texel * texels, format!("delighting {named}"), advice))
 }
 
-/// The albedo, its PNG, the confidence map and the asset.
-fn write(args: &DelightArgs, (solution, mesh): (&Solution, &Mesh), outputs: &Outputs) -> Result<()> {
+/// One page's outputs: its name (`None` for the one page of a run), faces, albedo and confidence.
+type PageOut<'a> = (Option<&'a str>, &'a Mesh, HdrImage, Vec<f32>);
+
+/// Each page's name, faces, albedo and confidence: the solution's own for one page, cut out
+/// of the atlas for several.
+fn page_outputs<'a>((mesh, paged): Faces<'a>, solution: &Solution) -> Vec<PageOut<'a>> {
+    let Some((atlas, pages)) = paged else {
+        return vec![(None, mesh, solution.albedo.clone(), solution.confidence.clone())];
+    };
+    // A texel of a page is the one its faces cover, in the page or in the margin it repeats in.
+    let covered: Vec<bool> = solution.status.iter().map(|s| *s != TexelStatus::Empty).collect();
+    let cut = |(k, (name, mesh)): (usize, &'a (String, Mesh))| {
+        let albedo = atlas.cut(&solution.albedo, &covered, k);
+        (Some(name.as_str()), mesh, albedo, atlas.cut_values(&solution.confidence, &covered, k))
+    };
+    pages.iter().enumerate().map(cut).collect()
+}
+
+/// The faces solved, and where there are several pages, their atlas.
+type Faces<'a> = (&'a Mesh, Option<&'a Paged>);
+
+/// The albedo, its PNG and the confidence map of each page, and the asset of them all, whose
+/// one page without a name of its own is named as `input` picks it.
+fn write(
+    args: &DelightArgs,
+    (faces, input): (Faces, &MeshInput),
+    solution: &Solution,
+    outputs: &Outputs,
+) -> Result<()> {
     let options = WriteOptions {
         tonemap: Tonemap::Clamp,
         pixel_type: args.pixel_type.unwrap_or(crate::args::PixelTypeArg::Half).into(),
         ..Default::default()
     };
-    outputs.write_image(&args.output, &solution.albedo, &options)?;
-    if let Some(path) = &args.png {
-        outputs.write_image(path, &solution.albedo, &options)?;
-    }
-    if let Some(path) = &args.confidence {
-        let (w, h) = (solution.albedo.width(), solution.albedo.height());
-        let image = HdrImage::new(w, h, solution.confidence.iter().map(|c| [*c; 3]).collect())?;
-        outputs.write_image(path, &image, &options)?;
+    let pages = page_outputs(faces, solution);
+    for (name, _, albedo, confidence) in &pages {
+        let named = |path: &PathBuf| name.map_or(path.clone(), |n| crate::outputs::page_path(path, n));
+        outputs.write_image(&named(&args.output), albedo, &options)?;
+        if let Some(path) = &args.png {
+            outputs.write_image(&named(path), albedo, &options)?;
+        }
+        if let Some(path) = &args.confidence {
+            let (w, h) = (albedo.width(), albedo.height());
+            let image = HdrImage::new(w, h, confidence.iter().map(|c| [*c; 3]).collect())?;
+            outputs.write_image(&named(path), &image, &options)?;
+        }
     }
     if let Some(path) = &args.glb {
-        outputs.write_asset(path, &[(&args.mesh_input.page_name(), mesh, &solution.albedo)])?;
+        let own = input.page_name();
+        let parts: Vec<(&str, &Mesh, &HdrImage)> =
+            pages.iter().map(|(name, mesh, albedo, _)| (name.unwrap_or(&own), *mesh, albedo)).collect();
+        outputs.write_asset(path, &parts)?;
     }
     Ok(())
 }
@@ -323,9 +448,36 @@ struct DelightReport {
     /// The light the mesh throws on itself, unless `--interreflection off` or `--visibility off`.
     #[serde(skip_serializing_if = "Option::is_none")]
     interreflection: Option<InterreflectionReport>,
+    /// Each texture page, where there are several: solved at once in one atlas of `width` by
+    /// `height` texels.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pages: Vec<PageReport>,
     memory: memory::MemoryReport,
     timings_ms: Timings,
     warnings: Vec<String>,
+}
+
+/// One texture page of the `--report` of `relume delight`.
+#[derive(Serialize)]
+struct PageReport {
+    page: String,
+    radiance: String,
+    albedo: String,
+    width: usize,
+    height: usize,
+}
+
+/// The pages' reports, where there are several.
+fn page_reports(args: &DelightArgs, pages: &[PageInput], paged: Option<&Paged>) -> Vec<PageReport> {
+    let Some((atlas, _)) = paged else { return Vec::new() };
+    let report = |(page, place): (&PageInput, &relume_raster::Place)| PageReport {
+        page: page.input.page_name(),
+        radiance: page.path.display().to_string(),
+        albedo: crate::outputs::page_path(&args.output, &page.input.page_name()).display().to_string(),
+        width: place.width,
+        height: place.height,
+    };
+    pages.iter().zip(&atlas.places).map(report).collect()
 }
 
 /// The mean share of valid texels' light from a mirror ball's rim.
@@ -341,7 +493,7 @@ fn rim_share(solution: &Solution) -> Option<RimShare> {
 }
 
 fn report(
-    args: &DelightArgs,
+    (args, pages, paged): (&DelightArgs, &[PageInput], Option<&Paged>),
     (pixels, selection): (&ProbePixels, &Selection),
     (visibility, interreflection): (Option<VisibilityReport>, Option<InterreflectionReport>),
     solution: &Solution,
@@ -351,7 +503,7 @@ fn report(
     let s = &solution.stats;
     DelightReport {
         mesh: args.mesh.display().to_string(),
-        radiance: args.radiance.display().to_string(),
+        radiance: pages.iter().map(|p| p.path.display().to_string()).collect::<Vec<_>>().join(", "),
         probe: args.probe.display().to_string(),
         probe_pixels: pixels.clone(),
         width: solution.albedo.width(),
@@ -365,6 +517,7 @@ fn report(
         mirror_ball_rim: rim_share(solution),
         visibility,
         interreflection,
+        pages: page_reports(args, pages, paged),
         memory,
         timings_ms: timings,
         warnings,
@@ -377,18 +530,45 @@ fn own_shadows(
     inputs: &Inputs,
     raster: &relume_raster::UvRaster,
 ) -> Result<Option<Shadows>> {
-    let file = (args.mesh.as_path(), &args.mesh_input);
+    let file = (args.mesh.as_path(), &inputs.input);
     let (pass, tolerance) = (args.visibility.visibility, args.method.tolerance);
-    visibility::shadows(pass, &inputs.mesh, file, raster, &inputs.probe.probe, tolerance)
+    let mut shadows = visibility::shadows(pass, &inputs.mesh, file, raster, &inputs.probe.probe, tolerance)?;
+    // An atlas of pages gathers as densely as its widest page alone would.
+    if let (Some(s), Some((atlas, _))) = (&mut shadows, &inputs.paged) {
+        let widest = atlas.places.iter().map(|p| p.width).max().unwrap_or(atlas.width);
+        s.gather_stride = relume_visibility::gather_stride(widest);
+    }
+    Ok(shadows)
+}
+
+/// The pages to solve: one per `--page`, or those of `--radiance`. Several are refused with
+/// the flags that hold one texture's data.
+fn pages(args: &DelightArgs) -> Result<Vec<PageInput>> {
+    let pages = inputs::pages(&args.mesh, &args.mesh_input, &args.page, args.radiance.as_deref())?;
+    if pages.len() > 1 && (args.emission.is_some() || args.reference_mask.is_some()) {
+        bail!(
+            "{}: its {} pages are solved at once, and --emission and --reference-mask are one texture's; solve a page at a time with --material",
+            args.mesh.display(),
+            pages.len()
+        );
+    }
+    Ok(pages)
+}
+
+/// The faces whose loader's warnings are shown: a page's where there are several, since they
+/// say what the file says, less the advice to pick one page.
+fn warned_faces<'a>(mesh: &'a Mesh, paged: Option<&'a Paged>) -> &'a Mesh {
+    paged.and_then(|(_, pages)| pages.first()).map_or(mesh, |(_, page)| page)
 }
 
 /// `relume delight`
 pub fn run(args: &DelightArgs) -> Result<()> {
-    let outputs = plan(args)?;
-    let estimate = memory_estimate(args)?;
+    let pages = pages(args)?;
+    let outputs = plan(args, &pages)?;
+    let estimate = memory_estimate(args, &pages)?;
     estimate.check(args.resources.limit())?;
     let stages = Stages::new(8);
-    let inputs = stages.run("load", "loading", || read_inputs(args))?;
+    let inputs = stages.run("load", "loading", || read_inputs(args, &pages))?;
     let texture_hdr = inputs.texture.hdr;
     let size = (inputs.texture.image.width(), inputs.texture.image.height());
     // Only the mesh's own shadows and light need the texels' positions.
@@ -397,7 +577,7 @@ pub fn run(args: &DelightArgs) -> Result<()> {
         VisibilityArg::On | VisibilityArg::Auto => Positions::Keep,
     };
     let mut raster = stages.run("raster", "rasterising", || {
-        inputs::raster(&inputs.mesh, &args.mesh, &args.mesh_input, size, (0, positions))
+        inputs::raster(&inputs.mesh, &args.mesh, &inputs.input, size, (0, positions))
     })?;
     let probe = &inputs.probe.probe;
     let selection = stages.run("prefilter", "prefiltering", || {
@@ -410,7 +590,7 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     });
     // Visibility and the captured light are done with the positions.
     drop(std::mem::take(&mut raster.position));
-    let raster_warnings = inputs::raster_warnings(&raster, &args.mesh_input);
+    let raster_warnings = inputs::raster_warnings(&raster, &inputs.input);
     // The solve takes the raster: its normals become the albedo and its coverage the
     // confidence, in place.
     let mut solution = stages.run("solve", "solving", || {
@@ -426,15 +606,16 @@ pub fn run(args: &DelightArgs) -> Result<()> {
         relume_albedo::fill(&mut solution, if args.no_fill { Fill::Black } else { Fill::PushPull });
         relume_albedo::dilate_gutter(&mut solution, args.gutter.gutter);
     });
-    stages.run("write", "writing", || write(args, (&solution, &inputs.mesh), &outputs))?;
+    let faces = (&inputs.mesh, inputs.paged.as_ref());
+    stages.run("write", "writing", || write(args, (faces, &inputs.input), &solution, &outputs))?;
     let timings = stages.finish();
     let mut warnings = inputs::probe_warnings(&inputs.probe);
-    warnings.extend(unused_flags(args, texture_hdr));
+    warnings.extend(unused_flags(args, &pages, texture_hdr));
     warnings.extend(selection.warnings.iter().cloned());
     warnings.extend(raster_warnings);
     warnings.extend(count_warnings(&solution, args.clamp, args.no_fill));
-    warnings.extend(inputs::mesh_warnings(&inputs.mesh, &args.mesh));
-    warnings.extend(shadows.iter().flat_map(|s| visibility::warnings(&s.report, &args.mesh_input)));
+    warnings.extend(inputs::mesh_warnings(warned_faces(&inputs.mesh, inputs.paged.as_ref()), &args.mesh));
+    warnings.extend(shadows.iter().flat_map(|s| visibility::warnings(&s.report, &inputs.input)));
     show_warnings(&warnings);
     if let Some(s) = &shadows {
         say!("relume: visibility: {}", s.report.verdict);
@@ -442,12 +623,12 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     if let Some(r) = &interreflection {
         say!("relume: interreflection: {}", r.verdict);
     }
-    print_summary(args, &selection, &solution);
+    print_summary(args, &pages, &selection, &solution);
     if let Some(path) = &args.report.report {
         let memory = memory::MemoryReport::now(estimate.bytes, args.resources.limit());
         let visibility = shadows.map(|s| s.report);
         let report = report(
-            args,
+            (args, &pages, inputs.paged.as_ref()),
             (&inputs.probe.pixels, &selection),
             (visibility, interreflection),
             &solution,
@@ -461,28 +642,27 @@ pub fn run(args: &DelightArgs) -> Result<()> {
 
 /// The typed flags that changed nothing: a method's settings it does not read, a clip level
 /// for an HDR capture (`texture_hdr`), which has no codes, and the output flags no output takes.
-fn unused_flags(args: &DelightArgs, texture_hdr: bool) -> Vec<String> {
+fn unused_flags(args: &DelightArgs, pages: &[PageInput], texture_hdr: bool) -> Vec<String> {
     let mut warnings: Vec<String> = lighting::unused_settings(&args.method, &[]).into_iter().collect();
     let captured = args.interreflection.interreflection == Some(InterreflectionArg::Captured);
     let interreflection = captured.then_some("--interreflection captured");
     warnings.extend(visibility::unused_without_pass(args.visibility.visibility, interreflection));
     if args.units.clip_level.is_some() && texture_hdr {
+        let files: Vec<String> = pages.iter().map(|p| p.path.display().to_string()).collect();
+        let is = if files.len() == 1 { "is" } else { "are" };
         warnings.push(format!(
-            "--clip-level is not used: {} is HDR, whose texels have no 8-bit code to clip at",
-            args.radiance.display()
+            "--clip-level is not used: {} {is} HDR, whose texels have no 8-bit code to clip at",
+            crate::report::and_list(&files)
         ));
     }
-    let images: Vec<&Path> = [Some(&args.output), args.png.as_ref(), args.confidence.as_ref()]
-        .into_iter()
-        .flatten()
-        .map(PathBuf::as_path)
-        .collect();
+    let images = image_outputs(args, pages);
+    let images: Vec<&Path> = images.iter().map(PathBuf::as_path).collect();
     warnings.extend(crate::outputs::unused_output_flags(&images, None, args.pixel_type));
     warnings
 }
 
 /// The one line that says what the run did.
-fn print_summary(args: &DelightArgs, selection: &Selection, solution: &Solution) {
+fn print_summary(args: &DelightArgs, pages: &[PageInput], selection: &Selection, solution: &Solution) {
     let c = solution.counts;
     let m = solution.stats.mean;
     let calibrated = if solution.scale != 1.0 {
@@ -500,6 +680,16 @@ fn print_summary(args: &DelightArgs, selection: &Selection, solution: &Solution)
         m[0],
         m[1],
         m[2],
-        args.output.display()
+        match pages {
+            [_] => args.output.display().to_string(),
+            _ => crate::report::and_list(
+                &pages
+                    .iter()
+                    .map(|p| crate::outputs::page_path(&args.output, &p.input.page_name())
+                        .display()
+                        .to_string())
+                    .collect::<Vec<_>>(),
+            ),
+        }
     );
 }

@@ -6,12 +6,12 @@ use anyhow::{Context, Result, bail};
 use glam::Vec3;
 use relume_probe::io::{self, WriteOptions};
 use relume_probe::{Direction, HdrImage, Probe, color};
-use relume_raster::{Mesh, Positions};
+use relume_raster::{Mesh, Positions, UvRaster};
 use relume_render::{Camera, Film, MipMap, Part, RenderOptions, Surface};
 use serde::Serialize;
 
-use crate::args::{MeshInput, Page, PageFaces, RenderArgs, VisibilityArg};
-use crate::inputs::{self, BadPixelPolicy, LoadedProbe, ProbePixels};
+use crate::args::{MeshInput, RenderArgs, VisibilityArg};
+use crate::inputs::{self, BadPixelPolicy, LoadedProbe, PageInput, ProbePixels};
 use crate::lighting::{self, MESH_VALIDATION, Selection};
 use crate::memory;
 use crate::outputs::{Kind, Outputs};
@@ -21,40 +21,6 @@ use crate::stages::{Stages, Timings};
 use crate::values::Background;
 use crate::values::ClipLevel;
 use crate::visibility::{self, InterreflectionReport, VisibilityReport};
-
-/// A diffuse map to relight, and the flags that read the faces it covers.
-struct AlbedoPage {
-    input: MeshInput,
-    path: PathBuf,
-}
-
-/// The diffuse maps to relight: one per `--page`; or `--albedo`, or a glTF's own base colour,
-/// which is one page per material where each of its materials has a texture and a name of its
-/// own, as `relume asset` and photogrammetry exports write them; none for `--texture` alone.
-fn albedo_pages(args: &RenderArgs) -> Result<Vec<AlbedoPage>> {
-    if !args.page.is_empty() {
-        let page = |p: &Page| AlbedoPage { input: args.mesh_input.page(&p.faces), path: p.albedo.clone() };
-        return Ok(args.page.iter().map(page).collect());
-    }
-    let Some(albedo) = args.albedo() else { return Ok(Vec::new()) };
-    let one = vec![AlbedoPage { input: args.mesh_input.clone(), path: albedo.to_path_buf() }];
-    if albedo != args.mesh || !args.mesh_input.part_flags().is_empty() {
-        return Ok(one);
-    }
-    let materials = relume_raster::gltf_materials(&args.mesh, &inputs::load_options(&args.mesh_input))?;
-    let mut names: Vec<&str> =
-        materials.iter().filter(|m| m.textured).filter_map(|m| m.name.as_deref()).collect();
-    names.sort_unstable();
-    names.dedup();
-    if materials.len() < 2 || names.len() < materials.len() {
-        return Ok(one);
-    }
-    let page = |m: &relume_raster::MaterialUse| AlbedoPage {
-        input: args.mesh_input.page(&PageFaces::Material(m.name.clone().unwrap_or_default())),
-        path: args.mesh.clone(),
-    };
-    Ok(materials.iter().map(page).collect())
-}
 
 /// One page as read: its diffuse map, and its faces where they are not the whole mesh.
 struct PageRead {
@@ -79,7 +45,7 @@ struct Inputs {
     probe: LoadedProbe,
 }
 
-fn read_inputs(args: &RenderArgs, pages: &[AlbedoPage]) -> Result<Inputs> {
+fn read_inputs(args: &RenderArgs, pages: &[PageInput]) -> Result<Inputs> {
     let mesh = inputs::mesh(&args.mesh, &args.mesh_input)?;
     let read = |p: &Path, input: &MeshInput| {
         inputs::texture(p, (&args.images, &inputs::load_options(input)), 1.0, ClipLevel(None))
@@ -286,33 +252,40 @@ fn passes(args: &RenderArgs, inputs: &Inputs, selection: Option<&Selection>) -> 
             .iter()
             .map(|p| (p.mesh(&inputs.mesh), (p.albedo.width(), p.albedo.height())))
             .collect();
-        match relume_raster::Atlas::new(&sized, 2 * RELIT_GUTTER) {
+        let named: Vec<(&MeshInput, &Mesh)> =
+            inputs.pages.iter().map(|p| (&p.input, p.mesh(&inputs.mesh))).collect();
+        let atlas = match inputs::atlas_uv_rule(&args.mesh, &args.mesh_input, &named)? {
+            Some(why) => Err(why),
+            None => relume_raster::Atlas::new(&sized, 2 * RELIT_GUTTER).map_err(|e| {
+                let pages: Vec<&MeshInput> = named.iter().map(|(input, _)| *input).collect();
+                inputs::atlas_refusal(&e, &pages)
+            }),
+        };
+        match atlas {
             Ok(atlas) => {
                 let albedos: Vec<&HdrImage> = inputs.pages.iter().map(|p| &p.albedo).collect();
                 let albedo = atlas.assemble(&albedos);
-                let shaded =
-                    shadowed(args, &inputs.probe.probe, (&atlas.mesh, &albedo, &args.mesh_input), selection)?;
-                let (texture, visibility, bounced) = split(shaded);
+                let raster = page_raster(args, (&atlas.mesh, &albedo, &args.mesh_input))?;
+                let widest = atlas.places.iter().map(|p| p.width).max().unwrap_or(atlas.width);
+                let faces = (&atlas.mesh, &raster, &albedo, &args.mesh_input, widest);
+                let (texture, visibility, bounced) =
+                    split(shadowed(args, &inputs.probe.probe, faces, selection)?);
                 if let Some(texture) = texture {
-                    passes.shadowed = (0..n).map(|k| Some(atlas.cut(&texture, k))).collect();
+                    let covered: Vec<bool> =
+                        (0..atlas.width * atlas.height).map(|i| raster.is_covered(i)).collect();
+                    passes.shadowed = (0..n).map(|k| Some(atlas.cut(&texture, &covered, k))).collect();
                 }
                 (passes.visibility, passes.interreflection, passes.joint) =
                     (vec![visibility], vec![bounced], true);
                 return Ok(passes);
             }
-            Err(e) => {
-                let outside = inputs.pages.iter().find(|p| {
-                    p.mesh(&inputs.mesh).uvs.iter().any(|uv| uv.max_element() > 1.0 || uv.min_element() < 0.0)
-                });
-                passes.apart = Some(match outside {
-                    Some(page) => format!("the UVs of page {} leave [0, 1]", page.input.page_name()),
-                    None => e.to_string(),
-                });
-            }
+            Err(why) => passes.apart = Some(why),
         }
     }
     for (k, page) in inputs.pages.iter().enumerate() {
-        let faces = (page.mesh(&inputs.mesh), &page.albedo, &page.input);
+        let (mesh, albedo) = (page.mesh(&inputs.mesh), &page.albedo);
+        let raster = page_raster(args, (mesh, albedo, &page.input))?;
+        let faces = (mesh, &raster, albedo, &page.input, raster.width);
         let (texture, visibility, bounced) = split(shadowed(args, &inputs.probe.probe, faces, selection)?);
         passes.shadowed[k] = texture;
         passes.visibility.push(visibility);
@@ -331,29 +304,35 @@ fn split(
     }
 }
 
+/// The raster, with positions, of the faces `mesh` (read with `input`) at `albedo`'s size.
+fn page_raster(args: &RenderArgs, (mesh, albedo, input): (&Mesh, &HdrImage, &MeshInput)) -> Result<UvRaster> {
+    let size = (albedo.width(), albedo.height());
+    inputs::raster(mesh, &args.mesh, input, size, (0, Positions::Keep))
+}
+
 /// The shadows of the mesh under the probe on the faces `mesh`, read from `--mesh` with
-/// `input` and textured by `albedo`, and the relit texture that carries them when any texel is
-/// shaded (`None` keeps the per-pixel relighting, unchanged).
+/// `input`, rasterised in `raster` and textured by `albedo`, and the relit texture that
+/// carries them when any texel is shaded (`None` keeps the per-pixel relighting, unchanged).
+/// Its bounces gather as densely as in a texture `page_width` wide.
 fn shadowed(
     args: &RenderArgs,
     probe: &Probe,
-    (mesh, albedo, input): (&Mesh, &HdrImage, &MeshInput),
+    (mesh, raster, albedo, input, page_width): (&Mesh, &UvRaster, &HdrImage, &MeshInput, usize),
     selection: &Selection,
 ) -> Result<Option<Shaded>> {
-    let size = (albedo.width(), albedo.height());
-    let raster = inputs::raster(mesh, &args.mesh, input, size, (0, Positions::Keep))?;
     let tolerance = args.lighting.method.tolerance;
     let vis = args.visibility.visibility;
-    let Some(shadows) = visibility::shadows(vis, mesh, (&args.mesh, input), &raster, probe, tolerance)?
+    let Some(mut shadows) = visibility::shadows(vis, mesh, (&args.mesh, input), raster, probe, tolerance)?
     else {
         return Ok(None);
     };
+    shadows.gather_stride = relume_visibility::gather_stride(page_width);
     let blocked = &shadows.visibility.blocked;
     if blocked.iter().all(|b| *b == [0.0; 3]) {
         return Ok(Some((None, shadows.report, None)));
     }
     let (relit, bounced) = visibility::relit(
-        (mesh, &raster),
+        (mesh, raster),
         (albedo, None),
         (selection.irradiance.as_ref(), Some(&shadows)),
         (args.bounces.bounces(), RELIT_GUTTER),
@@ -535,7 +514,7 @@ fn turntable(
 }
 
 /// Plans the view, its EXR, the turntable and the report.
-fn plan(args: &RenderArgs, pages: &[AlbedoPage]) -> Result<Outputs> {
+fn plan(args: &RenderArgs, pages: &[PageInput]) -> Result<Outputs> {
     let (frames, gif) = turntable_paths(args);
     let mut planned = vec![(args.output.as_path(), Kind::Image)];
     planned.extend(args.exr.as_deref().map(|p| (p, Kind::Image)));
@@ -553,7 +532,7 @@ fn plan(args: &RenderArgs, pages: &[AlbedoPage]) -> Result<Outputs> {
 
 /// What rendering needs at its peak: the mesh, the textures and their mip maps, the probe and
 /// its sources, the film of each panel, and the turntable's frames kept for the GIF.
-fn memory_estimate(args: &RenderArgs, pages: &[AlbedoPage]) -> Result<memory::Estimate> {
+fn memory_estimate(args: &RenderArgs, pages: &[PageInput]) -> Result<memory::Estimate> {
     let l = &args.lighting;
     let probe_files = inputs::probe_files(&l.probe, &l.probe_input)?;
     memory::refuse_oversized(
@@ -733,7 +712,7 @@ fn done(args: &RenderArgs, report: &RenderReport) {
 
 /// Refuses textures that leave the view unsaid: both without `--compare`, or none for a mesh
 /// that carries none.
-fn check_textures(args: &RenderArgs, pages: &[AlbedoPage]) -> Result<()> {
+fn check_textures(args: &RenderArgs, pages: &[PageInput]) -> Result<()> {
     if args.albedo.is_some() && args.texture.is_some() && !args.compare {
         bail!(
             "--texture with --albedo shows only the relit albedo; add --compare to see both side by side, or drop one"
@@ -750,7 +729,7 @@ fn check_textures(args: &RenderArgs, pages: &[AlbedoPage]) -> Result<()> {
 
 /// `relume render`
 pub fn run(args: &RenderArgs) -> Result<()> {
-    let pages = albedo_pages(args)?;
+    let pages = inputs::pages(&args.mesh, &args.mesh_input, &args.page, args.albedo())?;
     check_textures(args, &pages)?;
     let (w, h) = args.camera.size.square_or_exact();
     render_options(args, (w, h)).check()?;
