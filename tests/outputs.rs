@@ -682,6 +682,52 @@ fn the_delight_memory_estimate_is_within_a_quarter_of_the_measured_peak() {
 }
 
 #[test]
+fn the_estimate_of_pages_solved_at_once_is_within_a_quarter_of_the_measured_peak() {
+    let sc = scene("delight-pages-memory", [1.0; 3]);
+    // Two quads, a page each, solved in one atlas of both.
+    let obj = sc.dir.join("pages.obj");
+    std::fs::write(
+        &obj,
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\nv 3 0 0\nv 3 1 0\nv 2 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n\
+         usemtl a\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\nusemtl b\nf 5/1 6/2 7/3\nf 5/1 7/3 8/4\n",
+    )
+    .unwrap();
+    let pages: Vec<String> = ["a", "b"]
+        .iter()
+        .map(|name| {
+            let path = sc.dir.join(format!("{name}.exr"));
+            write(&path, &HdrImage::filled(1024, 1024, [0.3; 3]));
+            format!("{name}={}", s(&path))
+        })
+        .collect();
+    let report = sc.dir.join("report.json");
+    let o = relume(&[
+        "delight",
+        "--mesh",
+        s(&obj),
+        "--page",
+        &pages[0],
+        "--page",
+        &pages[1],
+        "--probe",
+        s(&sc.sky),
+        "-o",
+        s(&sc.dir.join("albedo_out.exr")),
+        "--report",
+        s(&report),
+        "--visibility",
+        "off",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let memory = &read_json(&report)["memory"];
+    let (estimate, peak) =
+        (memory["estimated_bytes"].as_f64().unwrap(), memory["peak_bytes"].as_f64().unwrap());
+    // The bound of one page's estimate. Measured 0.99 when written; 1.27 when the pages' own
+    // textures were counted as held through the solve, which holds only their atlas.
+    assert!((estimate / peak - 1.0).abs() < 0.25, "estimated {estimate}, measured {peak}");
+}
+
+#[test]
 fn arguments_are_blamed_on_the_argument_and_judged_by_their_meaning() {
     let sc = scene("arguments", [1.0; 3]);
     let (m, a, p) = (s(&sc.mesh), s(&sc.albedo), s(&sc.sky));

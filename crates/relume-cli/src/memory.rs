@@ -194,6 +194,20 @@ impl<'a> TextureSize<'a> {
     }
 }
 
+/// The texels of an atlas of the textures `pages`, `gap` texels apart, as
+/// [`relume_raster::atlas_size`] lays it out; one page is its own texture. The margins that
+/// repeat a page where its UV islands cross its border are counted as one texel: they are as
+/// wide as the islands reach, which only the mesh tells.
+pub fn atlas_texels(pages: &[TextureSize], gap: u64) -> u64 {
+    if let [one] = pages {
+        return one.pixels();
+    }
+    let sizes: Vec<(usize, usize)> =
+        pages.iter().filter_map(|p| p.size).map(|(w, h)| (w as usize, h as usize)).collect();
+    let (w, h) = relume_raster::atlas_size(&sizes, gap as usize);
+    (w as u64).saturating_mul(h as u64)
+}
+
 /// A probe's cost, over its files (six for cube faces).
 pub fn probe(files: &[PathBuf]) -> Cost {
     files.iter().map(|f| Cost { held: PROBE_PER_PIXEL.saturating_mul(pixels(f)), ..image(f) }).sum()

@@ -210,6 +210,16 @@ fn islands(mesh: &Mesh) -> Vec<usize> {
     mesh.triangles.iter().map(|t| root(&mut parent, t[0] as usize)).collect()
 }
 
+/// The width and height of an atlas of pages of `sizes`, `gap` texels apart, whose UV islands
+/// stay within their pages (a margin of one texel): what a caller may budget before the meshes
+/// are read. Islands that cross a page's border widen its margin by as far as they reach.
+pub fn atlas_size(sizes: &[(usize, usize)], gap: usize) -> (usize, usize) {
+    let places = layout(sizes.iter().map(|size| (*size, 1)), gap);
+    let width = places.iter().map(|p| p.left + p.width + p.margin).max().unwrap_or(0);
+    let height = places.iter().map(|p| p.top + p.height + p.margin).max().unwrap_or(0);
+    (width, height)
+}
+
 /// Each page's first texel lies on a multiple of this many texels, so that a grid whose period
 /// divides it (the visibility pass's coarse-to-fine levels, the gather points of a page up to
 /// 8192 wide) falls on the page as it falls on the page alone.

@@ -34,7 +34,7 @@ pub mod mesh;
 mod setup;
 mod uv;
 
-pub use crate::atlas::{ALIGN, Atlas, Place};
+pub use crate::atlas::{ALIGN, Atlas, Place, atlas_size};
 pub use crate::camera::{CameraRaster, rasterize_camera};
 pub use crate::dilate::dilate;
 #[cfg(feature = "gltf")]

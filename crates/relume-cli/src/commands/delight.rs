@@ -9,6 +9,7 @@ use relume_probe::io::WriteOptions;
 use relume_probe::{HdrImage, color::Tonemap};
 use relume_raster::{Atlas, Mesh, Positions};
 use serde::Serialize;
+use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 
 use crate::args::{DelightArgs, InterreflectionArg, MeshInput, VisibilityArg};
@@ -224,17 +225,26 @@ fn memory_estimate(args: &DelightArgs, pages: &[PageInput]) -> Result<memory::Es
     for radiance in &radiances {
         radiance.refuse_oversized(args.images.max_pixels)?;
     }
-    let captures: memory::Cost = radiances.iter().map(memory::TextureSize::cost).sum();
+    let mut captures: memory::Cost = radiances.iter().map(memory::TextureSize::cost).sum();
+    // Several pages are solved in an atlas, every texel of which the fill fills.
+    let texels = memory::atlas_texels(&radiances, 2 * args.gutter.gutter.max(1) as u64);
+    let mut meshes = memory::mesh(&args.mesh);
+    // Several pages are read, then assembled into the atlas, which is all the solve holds of
+    // them; each page's faces stay beside the atlas's.
+    if pages.len() > 1 {
+        let atlas = memory::IMAGE_PER_PIXEL * texels;
+        // Pages are read one after another, each beside those read before it.
+        let (mut before, mut reading) = (0u64, 0u64);
+        for cost in radiances.iter().map(memory::TextureSize::cost) {
+            reading = reading.max(before.saturating_add(cost.reading));
+            before = before.saturating_add(cost.held);
+        }
+        captures = memory::Cost { reading: reading.max(before.saturating_add(atlas)), held: atlas };
+        meshes = meshes + memory::mesh(&args.mesh);
+    }
     let images = captures + others.into_iter().flatten().map(|p| memory::image(p)).sum();
-    let texels: u64 = radiances.iter().map(memory::TextureSize::pixels).sum();
-    // Several pages are read, then assembled into an atlas: the capture once more, and each
-    // page's faces beside the atlas's.
-    let (meshes, atlas) = match pages.len() {
-        1 => (memory::mesh(&args.mesh), 0),
-        _ => (memory::mesh(&args.mesh) + memory::mesh(&args.mesh), memory::IMAGE_PER_PIXEL * texels),
-    };
     // The mesh, texture and probe are read side by side.
-    let inputs = meshes + probe + images + memory::Cost { reading: 0, held: atlas };
+    let inputs = meshes + probe + images;
     // Visibility and the captured light need the raster's positions.
     let shadows = match (args.visibility.visibility, args.interreflection.interreflection()) {
         (VisibilityArg::Off, _) => 0,
@@ -259,19 +269,19 @@ fn memory_estimate(args: &DelightArgs, pages: &[PageInput]) -> Result<memory::Es
 }
 
 /// One page's outputs: its name (`None` for the one page of a run), faces, albedo and confidence.
-type PageOut<'a> = (Option<&'a str>, &'a Mesh, HdrImage, Vec<f32>);
+type PageOut<'a> = (Option<&'a str>, &'a Mesh, Cow<'a, HdrImage>, Cow<'a, [f32]>);
 
 /// Each page's name, faces, albedo and confidence: the solution's own for one page, cut out
 /// of the atlas for several.
-fn page_outputs<'a>((mesh, paged): Faces<'a>, solution: &Solution) -> Vec<PageOut<'a>> {
+fn page_outputs<'a>((mesh, paged): Faces<'a>, solution: &'a Solution) -> Vec<PageOut<'a>> {
     let Some((atlas, pages)) = paged else {
-        return vec![(None, mesh, solution.albedo.clone(), solution.confidence.clone())];
+        return vec![(None, mesh, Cow::Borrowed(&solution.albedo), Cow::Borrowed(&solution.confidence))];
     };
     // A texel of a page is the one its faces cover, in the page or in the margin it repeats in.
     let covered: Vec<bool> = solution.status.iter().map(|s| *s != TexelStatus::Empty).collect();
     let cut = |(k, (name, mesh)): (usize, &'a (String, Mesh))| {
-        let albedo = atlas.cut(&solution.albedo, &covered, k);
-        (Some(name.as_str()), mesh, albedo, atlas.cut_values(&solution.confidence, &covered, k))
+        let albedo = Cow::Owned(atlas.cut(&solution.albedo, &covered, k));
+        (Some(name.as_str()), mesh, albedo, Cow::Owned(atlas.cut_values(&solution.confidence, &covered, k)))
     };
     pages.iter().enumerate().map(cut).collect()
 }
@@ -307,8 +317,10 @@ fn write(
     }
     if let Some(path) = &args.glb {
         let own = input.page_name();
-        let parts: Vec<(&str, &Mesh, &HdrImage)> =
-            pages.iter().map(|(name, mesh, albedo, _)| (name.unwrap_or(&own), *mesh, albedo)).collect();
+        let parts: Vec<(&str, &Mesh, &HdrImage)> = pages
+            .iter()
+            .map(|(name, mesh, albedo, _)| (name.unwrap_or(&own), *mesh, albedo.as_ref()))
+            .collect();
         outputs.write_asset(path, &parts)?;
     }
     Ok(())

@@ -562,8 +562,12 @@ fn memory_estimate(args: &RenderArgs, pages: &[PageInput]) -> Result<memory::Est
     let meshes: memory::Cost = (0..pages.len().clamp(1, 2)).map(|_| memory::mesh(&args.mesh)).sum();
     let inputs = meshes + probe + textures;
     // Several pages are traced in an atlas: their albedos assembled, the relit one cut again.
-    let atlas = if pages.len() > 1 && shadows_per_texel(args) > 0 { 24 } else { 0 };
-    let shadows: u64 = albedos.iter().map(|a| (shadows_per_texel(args) + atlas) * a.pixels()).sum();
+    let per_texel = shadows_per_texel(args) + if pages.len() > 1 { 24 } else { 0 };
+    let shadows = if shadows_per_texel(args) > 0 {
+        per_texel * memory::atlas_texels(&albedos, 2 * RELIT_GUTTER as u64)
+    } else {
+        0
+    };
     // The textures' work does not shrink with the film.
     let kept = inputs + memory::Cost { reading: 0, held: mips + shadows };
     let limit = args.resources.limit();
