@@ -412,46 +412,51 @@ pub struct PageInput {
     pub path: PathBuf,
 }
 
-/// Why `input`'s UV rule keeps several pages out of one atlas, which wraps each page's UVs as
-/// the default rule does: clipping to each page's [0, 1] is not wrapping, and refusing UVs
-/// outside it is done first, here, naming the page.
-pub fn atlas_uv_rule(
+/// One page as an atlas takes it: the flags that read its faces, the faces, and its texture's
+/// size.
+pub type AtlasPage<'a> = (&'a MeshInput, &'a Mesh, (usize, usize));
+
+/// The atlas of several `pages` of `path`, `gap` texels apart, or why there is none, naming the
+/// page: one whose UV island is wider than its texture, or `input`'s `--uv-outside clip`,
+/// which keeps each page to its own [0, 1] where an atlas wraps them. `--uv-outside error`,
+/// which refuses UVs outside [0, 1], is an error here, naming the page.
+pub fn atlas(
     path: &Path,
     input: &MeshInput,
-    pages: &[(&MeshInput, &Mesh)],
-) -> Result<Option<String>> {
+    pages: &[AtlasPage],
+    gap: usize,
+) -> Result<std::result::Result<relume_raster::Atlas, String>> {
+    let outside = |m: &Mesh| m.uvs.iter().any(|uv| uv.min_element() < 0.0 || uv.max_element() > 1.0);
     match input.uv_outside {
-        crate::args::UvOutsideArg::Wrap => Ok(None),
+        crate::args::UvOutsideArg::Wrap => {}
         crate::args::UvOutsideArg::Clip => {
-            Ok(Some("--uv-outside clip keeps each page to its own [0, 1], and one atlas wraps them".into()))
+            return Ok(Err(
+                "--uv-outside clip keeps each page to its own [0, 1], and one atlas wraps them".into()
+            ));
         }
         crate::args::UvOutsideArg::Error => {
-            let outside = |m: &Mesh| m.uvs.iter().any(|uv| uv.min_element() < 0.0 || uv.max_element() > 1.0);
-            match pages.iter().find(|(_, mesh)| outside(mesh)) {
-                Some((page, _)) => {
-                    bail!(
-                        "{}: the UVs of page {} leave [0, 1] (--uv-outside error)",
-                        path.display(),
-                        page.page_name()
-                    )
-                }
-                None => Ok(None),
+            if let Some((page, _, _)) = pages.iter().find(|(_, mesh, _)| outside(mesh)) {
+                bail!(
+                    "{}: the UVs of page {} leave [0, 1] (--uv-outside error)",
+                    path.display(),
+                    page.page_name()
+                );
             }
         }
     }
-}
-
-/// Why several pages make no atlas, naming the page: `e` is the atlas's refusal, which knows a
-/// page by its place among `pages`.
-pub fn atlas_refusal(e: &relume_raster::Error, pages: &[&MeshInput]) -> String {
-    let page = (0..pages.len()).find(|k| e.to_string().contains(&format!("page {k} ")));
-    match (e.kind(), page) {
-        (relume_probe::ErrorKind::NotSupported, Some(k)) => format!(
-            "a UV island of page {} is wider than its texture, which one atlas cannot repeat",
-            pages[k].page_name()
-        ),
-        _ => e.to_string(),
-    }
+    let sized: Vec<(&Mesh, (usize, usize))> = pages.iter().map(|(_, mesh, size)| (*mesh, *size)).collect();
+    Ok(relume_raster::Atlas::new(&sized, gap).map_err(|e| {
+        // The page that makes no atlas even alone.
+        let alone =
+            pages.iter().find(|(_, mesh, size)| relume_raster::Atlas::new(&[(*mesh, *size)], 0).is_err());
+        match (e.kind(), alone) {
+            (relume_probe::ErrorKind::NotSupported, Some((page, _, _))) => format!(
+                "a UV island of page {} is wider than its texture, which one atlas cannot repeat",
+                page.page_name()
+            ),
+            _ => e.to_string(),
+        }
+    }))
 }
 
 /// The texture pages of a run: one per `--page` (`given`); else `texture`, the one texture of

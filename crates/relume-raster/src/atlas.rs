@@ -88,10 +88,9 @@ impl Atlas {
     }
 
     /// The pages' textures in their places, each repeated into its margin, the gaps black.
-    pub fn assemble(&self, textures: &[&HdrImage]) -> HdrImage {
+    pub fn assemble(&self, textures: &[&HdrImage]) -> Result<HdrImage, Error> {
         let pixels: Vec<&[[f32; 3]]> = textures.iter().map(|t| t.pixels()).collect();
-        let values = self.assemble_values(&pixels, [0.0; 3]);
-        HdrImage::from_fn(self.width, self.height, |x, y| values[y * self.width + x])
+        HdrImage::new(self.width, self.height, self.assemble_values(&pixels, [0.0; 3]))
     }
 
     /// The pages' per-texel values (row by row, each page its place's size) in their places and
@@ -115,10 +114,9 @@ impl Atlas {
     }
 
     /// Page `page`'s texels of an image the atlas's size, as [`Atlas::cut_values`] folds them.
-    pub fn cut(&self, image: &HdrImage, covered: &[bool], page: usize) -> HdrImage {
-        let values = self.cut_values(image.pixels(), covered, page);
+    pub fn cut(&self, image: &HdrImage, covered: &[bool], page: usize) -> Result<HdrImage, Error> {
         let place = self.places[page];
-        HdrImage::from_fn(place.width, place.height, |x, y| values[y * place.width + x])
+        HdrImage::new(place.width, place.height, self.cut_values(image.pixels(), covered, page))
     }
 
     /// Page `page`'s values of a per-texel array the atlas's size, row by row: each texel's

@@ -287,9 +287,9 @@ proptest! {
         prop_assert!((0..covered.len()).all(|j| near[j] || !covered[j]), "a gap is covered");
         let textures: Vec<HdrImage> =
             sizes.iter().enumerate().map(|(k, (w, h))| HdrImage::from_fn(*w, *h, |x, y| [k as f32, x as f32, y as f32])).collect();
-        let assembled = atlas.assemble(&textures.iter().collect::<Vec<_>>());
+        let assembled = atlas.assemble(&textures.iter().collect::<Vec<_>>()).unwrap();
         for (k, texture) in textures.iter().enumerate() {
-            prop_assert_eq!(&atlas.cut(&assembled, &covered, k), texture);
+            prop_assert_eq!(&atlas.cut(&assembled, &covered, k).unwrap(), texture);
         }
     }
 }

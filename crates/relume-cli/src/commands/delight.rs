@@ -41,12 +41,15 @@ fn joined<T>(handle: std::thread::ScopedJoinHandle<'_, T>) -> T {
     handle.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))
 }
 
-/// One page's faces and capture, read with its flags.
+/// One page's faces and capture, read with its flags side by side.
 fn read_page(args: &DelightArgs, page: &PageInput) -> Result<(Mesh, Texture)> {
-    let mesh = inputs::mesh(&args.mesh, &page.input);
-    let picked = inputs::load_options(&page.input);
-    let texture =
-        inputs::texture(&page.path, (&args.images, &picked), args.units.gain(), args.units.clip_level());
+    let (mesh, texture) = std::thread::scope(|scope| {
+        let mesh = scope.spawn(|| inputs::mesh(&args.mesh, &page.input));
+        let picked = inputs::load_options(&page.input);
+        let (gain, clip) = (args.units.gain(), args.units.clip_level());
+        let texture = inputs::texture(&page.path, (&args.images, &picked), gain, clip);
+        (joined(mesh), texture)
+    });
     let (mesh, texture) = (mesh?, texture?);
     let size = (texture.image.width(), texture.image.height());
     if size.0 < 2 || size.1 < 2 {
@@ -58,23 +61,16 @@ fn read_page(args: &DelightArgs, page: &PageInput) -> Result<(Mesh, Texture)> {
 /// Several pages as one mesh and one capture, laid out in an atlas whose gaps keep each
 /// page's gutter off the others.
 fn atlas_of(args: &DelightArgs, pages: &[PageInput], read: Vec<(Mesh, Texture)>) -> Result<Solved> {
-    let sized: Vec<(&Mesh, (usize, usize))> =
-        read.iter().map(|(mesh, t)| (mesh, (t.image.width(), t.image.height()))).collect();
-    let named: Vec<(&MeshInput, &Mesh)> =
-        pages.iter().zip(&read).map(|(p, (mesh, _))| (&p.input, mesh)).collect();
-    if let Some(why) = inputs::atlas_uv_rule(&args.mesh, &args.mesh_input, &named)? {
-        bail!(
+    let sized: Vec<inputs::AtlasPage> = pages
+        .iter()
+        .zip(&read)
+        .map(|(page, (mesh, t))| (&page.input, mesh, (t.image.width(), t.image.height())))
+        .collect();
+    let gap = 2 * args.gutter.gutter.max(1);
+    let mut atlas = inputs::atlas(&args.mesh, &args.mesh_input, &sized, gap)?.map_err(|why| {
+        anyhow::anyhow!(
             "{}: its pages are solved at once in one texture, and {why}; solve a page at a time with --material or --udim",
             args.mesh.display()
-        );
-    }
-    let gap = 2 * args.gutter.gutter.max(1);
-    let atlas = Atlas::new(&sized, gap).map_err(|e| {
-        let named: Vec<&MeshInput> = pages.iter().map(|p| &p.input).collect();
-        anyhow::anyhow!(
-            "{}: its pages are solved at once in one texture, and {}; solve a page at a time with --material or --udim",
-            args.mesh.display(),
-            inputs::atlas_refusal(&e, &named)
         )
     })?;
     let images: Vec<&HdrImage> = read.iter().map(|(_, t)| &t.image).collect();
@@ -85,9 +81,11 @@ fn atlas_of(args: &DelightArgs, pages: &[PageInput], read: Vec<(Mesh, Texture)>)
             .collect();
         atlas.assemble_values(&masks.iter().map(Vec::as_slice).collect::<Vec<_>>(), false)
     });
-    let texture = Texture { image: atlas.assemble(&images), clipped, hdr: read.iter().all(|(_, t)| t.hdr) };
+    let texture = Texture { image: atlas.assemble(&images)?, clipped, hdr: read.iter().all(|(_, t)| t.hdr) };
     let named = pages.iter().zip(read).map(|(page, (mesh, _))| (page.input.page_name(), mesh)).collect();
-    Ok((atlas.mesh.clone(), texture, Some((atlas, named))))
+    // The atlas's faces are the ones solved; it keeps the pages' places.
+    let mesh = std::mem::take(&mut atlas.mesh);
+    Ok((mesh, texture, Some((atlas, named))))
 }
 
 /// The faces solved, their capture, and where there are several pages, their atlas.
@@ -273,15 +271,20 @@ type PageOut<'a> = (Option<&'a str>, &'a Mesh, Cow<'a, HdrImage>, Cow<'a, [f32]>
 
 /// Each page's name, faces, albedo and confidence: the solution's own for one page, cut out
 /// of the atlas for several.
-fn page_outputs<'a>((mesh, paged): Faces<'a>, solution: &'a Solution) -> Vec<PageOut<'a>> {
+fn page_outputs<'a>((mesh, paged): Faces<'a>, solution: &'a Solution) -> Result<Vec<PageOut<'a>>> {
     let Some((atlas, pages)) = paged else {
-        return vec![(None, mesh, Cow::Borrowed(&solution.albedo), Cow::Borrowed(&solution.confidence))];
+        return Ok(vec![(None, mesh, Cow::Borrowed(&solution.albedo), Cow::Borrowed(&solution.confidence))]);
     };
     // A texel of a page is the one its faces cover, in the page or in the margin it repeats in.
     let covered: Vec<bool> = solution.status.iter().map(|s| *s != TexelStatus::Empty).collect();
-    let cut = |(k, (name, mesh)): (usize, &'a (String, Mesh))| {
-        let albedo = Cow::Owned(atlas.cut(&solution.albedo, &covered, k));
-        (Some(name.as_str()), mesh, albedo, Cow::Owned(atlas.cut_values(&solution.confidence, &covered, k)))
+    let cut = |(k, (name, mesh)): (usize, &'a (String, Mesh))| -> Result<PageOut<'a>> {
+        let albedo = Cow::Owned(atlas.cut(&solution.albedo, &covered, k)?);
+        Ok((
+            Some(name.as_str()),
+            mesh,
+            albedo,
+            Cow::Owned(atlas.cut_values(&solution.confidence, &covered, k)),
+        ))
     };
     pages.iter().enumerate().map(cut).collect()
 }
@@ -302,7 +305,7 @@ fn write(
         pixel_type: args.pixel_type.unwrap_or(crate::args::PixelTypeArg::Half).into(),
         ..Default::default()
     };
-    let pages = page_outputs(faces, solution);
+    let pages = page_outputs(faces, solution)?;
     for (name, _, albedo, confidence) in &pages {
         let named = |path: &PathBuf| name.map_or(path.clone(), |n| crate::outputs::page_path(path, n));
         outputs.write_image(&named(&args.output), albedo, &options)?;

@@ -24,8 +24,7 @@ use crate::visibility::{self, InterreflectionReport, VisibilityReport};
 
 /// One page as read: its diffuse map, and its faces where they are not the whole mesh.
 struct PageRead {
-    input: MeshInput,
-    path: PathBuf,
+    page: PageInput,
     part: Option<Mesh>,
     albedo: HdrImage,
 }
@@ -56,7 +55,7 @@ fn read_inputs(args: &RenderArgs, pages: &[PageInput]) -> Result<Inputs> {
         let part =
             (page.input != args.mesh_input).then(|| inputs::mesh(&args.mesh, &page.input)).transpose()?;
         let albedo = read(&page.path, &page.input)?;
-        read_pages.push(PageRead { input: page.input.clone(), path: page.path.clone(), part, albedo });
+        read_pages.push(PageRead { page: page.clone(), part, albedo });
     }
     let texture = args.texture.as_deref().map(|p| read(p, &args.mesh_input)).transpose()?;
     if let (Some(t), [page]) = (&texture, read_pages.as_slice()) {
@@ -64,7 +63,7 @@ fn read_inputs(args: &RenderArgs, pages: &[PageInput]) -> Result<Inputs> {
         if (a.width(), a.height()) != (t.width(), t.height()) {
             bail!(
                 "{}: the albedo is {}x{} but the texture it is compared with is {}x{}; they must share one UV layout",
-                page.path.display(),
+                page.page.path.display(),
                 a.width(),
                 a.height(),
                 t.width(),
@@ -136,11 +135,11 @@ fn render_warnings(
     warnings.extend(inputs::mesh_warnings(faces, &args.mesh));
     warnings.extend(unpaged(inputs));
     for page in &inputs.pages {
-        warnings.extend(inputs::albedo_warnings(&page.albedo, &page.path));
+        warnings.extend(inputs::albedo_warnings(&page.albedo, &page.page.path));
     }
     // Pages are parts the user did not pick: what lies between them is said once, below.
     let input = match inputs.pages.as_slice() {
-        [one] if args.page.is_empty() => &one.input,
+        [one] if args.page.is_empty() => &one.page.input,
         _ => &args.mesh_input,
     };
     for warning in passes.visibility.iter().flatten().flat_map(|v| visibility::warnings(v, input)) {
@@ -247,24 +246,16 @@ fn passes(args: &RenderArgs, inputs: &Inputs, selection: Option<&Selection>) -> 
         return Ok(passes);
     };
     if n > 1 {
-        let sized: Vec<(&Mesh, (usize, usize))> = inputs
+        let sized: Vec<inputs::AtlasPage> = inputs
             .pages
             .iter()
-            .map(|p| (p.mesh(&inputs.mesh), (p.albedo.width(), p.albedo.height())))
+            .map(|p| (&p.page.input, p.mesh(&inputs.mesh), (p.albedo.width(), p.albedo.height())))
             .collect();
-        let named: Vec<(&MeshInput, &Mesh)> =
-            inputs.pages.iter().map(|p| (&p.input, p.mesh(&inputs.mesh))).collect();
-        let atlas = match inputs::atlas_uv_rule(&args.mesh, &args.mesh_input, &named)? {
-            Some(why) => Err(why),
-            None => relume_raster::Atlas::new(&sized, 2 * RELIT_GUTTER).map_err(|e| {
-                let pages: Vec<&MeshInput> = named.iter().map(|(input, _)| *input).collect();
-                inputs::atlas_refusal(&e, &pages)
-            }),
-        };
+        let atlas = inputs::atlas(&args.mesh, &args.mesh_input, &sized, 2 * RELIT_GUTTER)?;
         match atlas {
             Ok(atlas) => {
                 let albedos: Vec<&HdrImage> = inputs.pages.iter().map(|p| &p.albedo).collect();
-                let albedo = atlas.assemble(&albedos);
+                let albedo = atlas.assemble(&albedos)?;
                 let raster = page_raster(args, (&atlas.mesh, &albedo, &args.mesh_input))?;
                 let widest = atlas.places.iter().map(|p| p.width).max().unwrap_or(atlas.width);
                 let faces = (&atlas.mesh, &raster, &albedo, &args.mesh_input, widest);
@@ -273,7 +264,8 @@ fn passes(args: &RenderArgs, inputs: &Inputs, selection: Option<&Selection>) -> 
                 if let Some(texture) = texture {
                     let covered: Vec<bool> =
                         (0..atlas.width * atlas.height).map(|i| raster.is_covered(i)).collect();
-                    passes.shadowed = (0..n).map(|k| Some(atlas.cut(&texture, &covered, k))).collect();
+                    let cut = |k| atlas.cut(&texture, &covered, k).map(Some);
+                    passes.shadowed = (0..n).map(cut).collect::<Result<_, _>>()?;
                 }
                 (passes.visibility, passes.interreflection, passes.joint) =
                     (vec![visibility], vec![bounced], true);
@@ -284,8 +276,8 @@ fn passes(args: &RenderArgs, inputs: &Inputs, selection: Option<&Selection>) -> 
     }
     for (k, page) in inputs.pages.iter().enumerate() {
         let (mesh, albedo) = (page.mesh(&inputs.mesh), &page.albedo);
-        let raster = page_raster(args, (mesh, albedo, &page.input))?;
-        let faces = (mesh, &raster, albedo, &page.input, raster.width);
+        let raster = page_raster(args, (mesh, albedo, &page.page.input))?;
+        let faces = (mesh, &raster, albedo, &page.page.input, raster.width);
         let (texture, visibility, bounced) = split(shadowed(args, &inputs.probe.probe, faces, selection)?);
         passes.shadowed[k] = texture;
         passes.visibility.push(visibility);
@@ -677,8 +669,8 @@ fn page_reports(
         .pages
         .iter()
         .map(|page| PageReport {
-            page: page.input.page_name(),
-            albedo: page.path.display().to_string(),
+            page: page.page.input.page_name(),
+            albedo: page.page.path.display().to_string(),
             triangles: page.mesh(&inputs.mesh).triangles.len(),
             visibility: visibility.next().flatten(),
             interreflection: interreflection.next().flatten(),
