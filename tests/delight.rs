@@ -358,20 +358,8 @@ fn bad_inputs_are_clear_errors_and_leave_no_output() {
 #[test]
 fn several_pages_are_solved_at_once_and_written_a_file_each() {
     let dir = scratch("delight-pages");
-    // A floor and a wall that light each other, once in one texture (the floor on its left
-    // half, the wall on its right), once a page each: the same texels per unit of surface.
-    let corners = "v -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1\nv -1 0 -1\nv 1 0 -1\nv 1 2 -1\nv -1 2 -1\n";
-    let one = format!(
-        "{corners}vt 0.05 0.1\nvt 0.45 0.1\nvt 0.45 0.9\nvt 0.05 0.9\nvt 0.55 0.1\nvt 0.95 0.1\nvt 0.95 0.9\nvt 0.55 0.9\n\
-         f 4/1 3/2 2/3\nf 4/1 2/3 1/4\nf 5/5 6/6 7/7\nf 5/5 7/7 8/8\n"
-    );
-    let two = format!(
-        "{corners}vt 0.1 0.1\nvt 0.9 0.1\nvt 0.9 0.9\nvt 0.1 0.9\n\
-         usemtl floor\nf 4/1 3/2 2/3\nf 4/1 2/3 1/4\nusemtl wall\nf 5/1 6/2 7/3\nf 5/1 7/3 8/4\n"
-    );
-    let (one_obj, two_obj) = (dir.join("one.obj"), dir.join("two.obj"));
-    std::fs::write(&one_obj, one).unwrap();
-    std::fs::write(&two_obj, two).unwrap();
+    // The floor and the wall once in one texture, once a page each.
+    let (one_obj, two_obj) = run::floor_and_wall(&dir);
     let (floor, wall) = ([0.7f32, 0.6, 0.5], [0.5f32, 0.6, 0.8]);
     let albedo = dir.join("albedo.pfm");
     write_pfm(&albedo, &HdrImage::from_fn(64, 32, |x, _| if x < 32 { floor } else { wall }));

@@ -651,6 +651,12 @@ fn memory_advice_once_followed_fits() {
     );
 }
 
+/// A report's estimated memory and the peak measured, in bytes.
+fn estimate_and_peak(report: &Path) -> (f64, f64) {
+    let memory = &read_json(report)["memory"];
+    (memory["estimated_bytes"].as_f64().unwrap(), memory["peak_bytes"].as_f64().unwrap())
+}
+
 #[test]
 fn the_delight_memory_estimate_is_within_a_quarter_of_the_measured_peak() {
     let sc = scene("delight-memory", [1.0; 3]);
@@ -674,9 +680,7 @@ fn the_delight_memory_estimate_is_within_a_quarter_of_the_measured_peak() {
         "off",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let memory = &read_json(&report)["memory"];
-    let (estimate, peak) =
-        (memory["estimated_bytes"].as_f64().unwrap(), memory["peak_bytes"].as_f64().unwrap());
+    let (estimate, peak) = estimate_and_peak(&report);
     // The bound; the kernel's high-water mark (VmHWM) is the measurement.
     assert!((estimate / peak - 1.0).abs() < 0.25, "estimated {estimate}, measured {peak}");
 }
@@ -719,9 +723,7 @@ fn the_estimate_of_pages_solved_at_once_is_within_a_quarter_of_the_measured_peak
         "off",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let memory = &read_json(&report)["memory"];
-    let (estimate, peak) =
-        (memory["estimated_bytes"].as_f64().unwrap(), memory["peak_bytes"].as_f64().unwrap());
+    let (estimate, peak) = estimate_and_peak(&report);
     // The bound of one page's estimate. Measured 0.99 when written; 1.27 when the pages' own
     // textures were counted as held through the solve, which holds only their atlas.
     assert!((estimate / peak - 1.0).abs() < 0.25, "estimated {estimate}, measured {peak}");

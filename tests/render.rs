@@ -260,23 +260,9 @@ fn a_scan_with_a_texture_per_page_is_drawn_page_by_page() {
 #[test]
 fn pages_bounce_light_onto_each_other_as_one_texture_holding_both_does() {
     let dir = scratch("pages-bounce");
-    // A floor and a wall meeting at a right angle, which throw light on each other: once in
-    // one texture (the floor on its left half, the wall on its right), once a page each, at
-    // the same texels per unit of surface. Without normals, so that both are smoothed.
-    let corners = "v -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1\nv -1 0 -1\nv 1 0 -1\nv 1 2 -1\nv -1 2 -1\n";
-    let one = format!(
-        "{corners}vt 0.05 0.1\nvt 0.45 0.1\nvt 0.45 0.9\nvt 0.05 0.9\nvt 0.55 0.1\nvt 0.95 0.1\nvt 0.95 0.9\nvt 0.55 0.9\n\
-         f 4/1 3/2 2/3\nf 4/1 2/3 1/4\nf 5/5 6/6 7/7\nf 5/5 7/7 8/8\n"
-    );
-    let two = format!(
-        "{corners}vt 0.1 0.1\nvt 0.9 0.1\nvt 0.9 0.9\nvt 0.1 0.9\n\
-         usemtl floor\nf 4/1 3/2 2/3\nf 4/1 2/3 1/4\nusemtl wall\nf 5/1 6/2 7/3\nf 5/1 7/3 8/4\n"
-    );
+    // The floor and the wall once in one texture, once a page each.
+    let files: [PathBuf; 2] = run::floor_and_wall(&dir).into();
     let (floor, wall) = ([0.7f32, 0.6, 0.5], [0.5f32, 0.6, 0.8]);
-    let files = [("one.obj", one), ("two.obj", two)].map(|(name, text)| {
-        std::fs::write(dir.join(name), text).unwrap();
-        dir.join(name)
-    });
     write(&dir.join("one.pfm"), &HdrImage::from_fn(64, 32, |x, _| if x < 32 { floor } else { wall }));
     write(&dir.join("floor.pfm"), &HdrImage::filled(32, 32, floor));
     write(&dir.join("wall.pfm"), &HdrImage::filled(32, 32, wall));

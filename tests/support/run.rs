@@ -83,3 +83,23 @@ pub fn redacted(report: &serde_json::Value, dir: &Path) -> String {
     let text = serde_json::to_string_pretty(&walk(report, "", &dir.display().to_string())).unwrap();
     format!("{text}\n")
 }
+
+/// A floor and a wall meeting at a right angle, which throw light on each other, as two OBJs in
+/// `dir`: `one.obj` with both in one texture (the floor on its left half, the wall on its
+/// right) and `two.obj` with a material, and so a texture page, each (`floor`, `wall`), at the
+/// same texels per unit of surface. Without normals, so that both are smoothed.
+pub fn floor_and_wall(dir: &Path) -> (PathBuf, PathBuf) {
+    let corners = "v -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1\nv -1 0 -1\nv 1 0 -1\nv 1 2 -1\nv -1 2 -1\n";
+    let one = format!(
+        "{corners}vt 0.05 0.1\nvt 0.45 0.1\nvt 0.45 0.9\nvt 0.05 0.9\nvt 0.55 0.1\nvt 0.95 0.1\nvt 0.95 0.9\nvt 0.55 0.9\n\
+         f 4/1 3/2 2/3\nf 4/1 2/3 1/4\nf 5/5 6/6 7/7\nf 5/5 7/7 8/8\n"
+    );
+    let two = format!(
+        "{corners}vt 0.1 0.1\nvt 0.9 0.1\nvt 0.9 0.9\nvt 0.1 0.9\n\
+         usemtl floor\nf 4/1 3/2 2/3\nf 4/1 2/3 1/4\nusemtl wall\nf 5/1 6/2 7/3\nf 5/1 7/3 8/4\n"
+    );
+    let (one_obj, two_obj) = (dir.join("one.obj"), dir.join("two.obj"));
+    std::fs::write(&one_obj, one).unwrap();
+    std::fs::write(&two_obj, two).unwrap();
+    (one_obj, two_obj)
+}
