@@ -637,27 +637,8 @@ fn delight_bake_in_pages(name: &str) -> Option<[(f64, f64); 3]> {
     let dir = relume_testkit::shared("refs/bake/spot")?;
     let probe = relume_testkit::shared("probes/polyhaven_1k/kiara_1_dawn_1k.hdr")?;
     let work = scratch(name);
-    let obj = std::fs::read_to_string(dir.join("mesh_used.obj")).unwrap();
-    let xs: Vec<f32> = obj
-        .lines()
-        .filter_map(|l| l.strip_prefix("v "))
-        .map(|v| v.split_whitespace().next().unwrap().parse().unwrap())
-        .collect();
-    let left = |face: &str| {
-        let corners: Vec<usize> =
-            face.split_whitespace().map(|c| c.split('/').next().unwrap().parse().unwrap()).collect();
-        corners.iter().map(|k| xs[k - 1]).sum::<f32>() < 0.0
-    };
-    let (faces, rest): (Vec<&str>, Vec<&str>) = obj.lines().partition(|l| l.starts_with("f "));
-    let (lefts, rights): (Vec<&str>, Vec<&str>) = faces.iter().partition(|f| left(&f[2..]));
     let paged = work.join("paged.obj");
-    let text = format!(
-        "{}\nusemtl left\n{}\nusemtl right\n{}\n",
-        rest.join("\n"),
-        lefts.join("\n"),
-        rights.join("\n")
-    );
-    std::fs::write(&paged, text).unwrap();
+    run::cut_at_x(&dir.join("mesh_used.obj"), &paged);
     let bake = dir.join("kiara_1_dawn_gi_L.exr");
     let run = |tag: &str, mesh: &Path, texture: &[&str]| {
         let (out, conf) = (work.join(format!("{tag}.exr")), work.join(format!("{tag}_c.exr")));

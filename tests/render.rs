@@ -326,6 +326,47 @@ fn pages_bounce_light_onto_each_other_as_one_texture_holding_both_does() {
 }
 
 #[test]
+fn relight_writes_each_page_relit_at_once_as_one_texture_holding_both_is() {
+    let dir = scratch("relight-pages");
+    let (one, two) = run::floor_and_wall(&dir);
+    let (floor, wall) = ([0.7f32, 0.6, 0.5], [0.5f32, 0.6, 0.8]);
+    write(&dir.join("one.pfm"), &HdrImage::from_fn(64, 32, |x, _| if x < 32 { floor } else { wall }));
+    write(&dir.join("floor.pfm"), &HdrImage::filled(32, 32, floor));
+    write(&dir.join("wall.pfm"), &HdrImage::filled(32, 32, wall));
+    let sky = dir.join("sky.pfm");
+    write(&sky, &HdrImage::from_fn(64, 32, |_, y| if y < 16 { [2.0; 3] } else { [0.2; 3] }));
+    let relight = |mesh: &Path, texture: &[&str], out: &Path| {
+        let (png, report) = (out.with_extension("png"), dir.join("report.json"));
+        let base = ["relight", "--mesh", s(mesh), "--probe", s(&sky), "-o", s(out), "--png", s(&png)];
+        let o = relume(&[&base[..], texture, &["--report", s(&report)]].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+        stderr(&o)
+    };
+    relight(&one, &["--albedo", s(&dir.join("one.pfm"))], &dir.join("whole.exr"));
+    let pages =
+        [format!("floor={}", s(&dir.join("floor.pfm"))), format!("wall={}", s(&dir.join("wall.pfm")))];
+    let said = relight(&two, &["--page", &pages[0], "--page", &pages[1]], &dir.join("relit.exr"));
+    assert!(said.contains("relit 2 pages (32x32 and 32x32)"), "{said}");
+    let whole = read(&dir.join("whole.exr"));
+    // Each page as the one texture's half, its bounces from the other page included.
+    for (k, name) in ["floor", "wall"].into_iter().enumerate() {
+        assert!(dir.join(format!("relit_{name}.png")).exists(), "{name}'s preview");
+        let page = read(&dir.join(format!("relit_{name}.exr")));
+        let worst = (0..32 * 32)
+            .map(|i| {
+                let (p, w) = (page.pixels()[i], whole.get(32 * k + i % 32, i / 32));
+                (0..3).map(|c| (p[c] - w[c]).abs()).fold(0.0f32, f32::max)
+            })
+            .fold(0.0f32, f32::max);
+        // Measured 0: the page lies in the atlas as in the one texture.
+        assert!(worst < 1e-4, "{name}: {worst}");
+    }
+    let r = read_json(&dir.join("report.json"));
+    assert_eq!(r["pages"].as_array().unwrap().len(), 2, "{r}");
+    assert!(r["interreflection"]["indirect_share_mean"].as_f64().unwrap() > 0.03, "{r}");
+}
+
+#[test]
 fn a_turntable_writes_its_frames_and_an_animated_gif() {
     let (dir, mesh, albedo, sky) = sphere_files("turntable", [0.5; 3], [1.0; 3]);
     let png = dir.join("spin.png");

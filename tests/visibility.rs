@@ -100,6 +100,53 @@ fn relighting_the_true_albedo_with_bounces_reproduces_mitsubas_bake_with_all_bou
 }
 
 #[test]
+fn pages_relit_at_once_throw_their_light_on_each_other_as_the_whole_mesh_does() {
+    let Some((whole, _, dir, mask)) = relight_bake("relight-bake-whole", &["--visibility", "on"]) else {
+        return;
+    };
+    let probe = relume_testkit::shared("probes/polyhaven_1k/kiara_1_dawn_1k.hdr").unwrap();
+    let work = scratch("relight-bake-pages");
+    let paged = work.join("paged.obj");
+    run::cut_at_x(&dir.join("mesh_used.obj"), &paged);
+    let albedo = dir.join("texel_albedo.exr");
+    let relight = |tag: &str, texture: &[&str]| {
+        let out = work.join(format!("{tag}.exr"));
+        let base =
+            ["relight", "--mesh", s(&paged), "--normals", "file", "--probe", s(&probe), "--visibility", "on"];
+        let o = relume(&[&base[..], texture, &["--gutter", "0", "-o", s(&out)]].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    let pages = [format!("left={}", s(&albedo)), format!("right={}", s(&albedo))];
+    relight("at_once", &["--page", &pages[0], "--page", &pages[1]]);
+    relight("left", &["--material", "left", "--albedo", s(&albedo)]);
+    relight("right", &["--material", "right", "--albedo", s(&albedo)]);
+    // Both halves in one texture: each texel from the page whose faces lit it (gutter 0 leaves
+    // the rest black).
+    let joined = |a: &Path, b: &Path| {
+        let (a, b) = (read(a), read(b));
+        HdrImage::from_fn(a.width(), a.height(), |x, y| {
+            if a.get(x, y) != [0.0; 3] { a.get(x, y) } else { b.get(x, y) }
+        })
+    };
+    let together = joined(&work.join("at_once_left.exr"), &work.join("at_once_right.exr"));
+    let apart = joined(&work.join("left.exr"), &work.join("right.exr"));
+    let gi = read(&dir.join("kiara_1_dawn_gi_L.exr"));
+    let ((at_once, n), (whole_error, _), (alone, _)) = (
+        mean_relative(&together, &gi, &mask, 1e-3),
+        mean_relative(&whole, &gi, &mask, 1e-3),
+        mean_relative(&apart, &gi, &mask, 1e-3),
+    );
+    eprintln!(
+        "Spot in two pages relit with bounces against Mitsuba's bake with all bounces: {at_once:.4} mean over {n} values at once, {whole_error:.4} whole, {alone:.4} a page at a time"
+    );
+    // Issue 15's bar, and the whole mesh's error to a tenth of a percent (measured: 1.02% and
+    // 1.02%). A page at a time reads no light from the other page (measured: 2.16%).
+    assert!(at_once < 0.02 && n > 300_000, "{at_once} over {n}");
+    assert!((at_once - whole_error).abs() < 1e-3, "{at_once} against {whole_error}");
+    assert!(alone > 1.5 * at_once, "{alone}");
+}
+
+#[test]
 fn a_camera_view_with_visibility_matches_mitsubas_bake_seen_through_the_same_camera() {
     // The golden of tests/render.rs is a ray tracer without shadows; with them, the reference
     // is Mitsuba's shadowed bake shown as a texture through relume's camera, which carries no

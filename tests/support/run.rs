@@ -103,3 +103,29 @@ pub fn floor_and_wall(dir: &Path) -> (PathBuf, PathBuf) {
     std::fs::write(&two_obj, two).unwrap();
     (one_obj, two_obj)
 }
+
+/// The OBJ `obj` cut in two texture pages at x = 0, written to `out`: its faces whose corners
+/// lie at x < 0 on average under `usemtl left`, the rest under `usemtl right`, the texture
+/// coordinates as they were.
+pub fn cut_at_x(obj: &Path, out: &Path) {
+    let text = std::fs::read_to_string(obj).unwrap();
+    let xs: Vec<f32> = text
+        .lines()
+        .filter_map(|l| l.strip_prefix("v "))
+        .map(|v| v.split_whitespace().next().unwrap().parse().unwrap())
+        .collect();
+    let left = |face: &str| {
+        let corners: Vec<usize> =
+            face.split_whitespace().map(|c| c.split('/').next().unwrap().parse().unwrap()).collect();
+        corners.iter().map(|k| xs[k - 1]).sum::<f32>() < 0.0
+    };
+    let (faces, rest): (Vec<&str>, Vec<&str>) = text.lines().partition(|l| l.starts_with("f "));
+    let (lefts, rights): (Vec<&str>, Vec<&str>) = faces.iter().partition(|f| left(&f[2..]));
+    let paged = format!(
+        "{}\nusemtl left\n{}\nusemtl right\n{}\n",
+        rest.join("\n"),
+        lefts.join("\n"),
+        rights.join("\n")
+    );
+    std::fs::write(out, paged).unwrap();
+}

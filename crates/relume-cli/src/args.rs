@@ -1184,6 +1184,13 @@ pub struct RelightArgs {
     /// Emitted radiance Le to add, the albedo's size.
     #[arg(long, help_heading = "Texture")]
     pub emission: Option<PathBuf>,
+    /// One texture page's diffuse map, PAGE=FILE: PAGE is a material (an OBJ's `usemtl`, a
+    /// glTF material's name) or a UDIM tile (1001 to 1999). Repeat it for each page: every
+    /// page is relit at once, so the light one throws on another is there, and each output is
+    /// written per page, its name followed by _PAGE (relit_skin.exr). A glTF whose materials
+    /// each have a name and a texture is relit so without it.
+    #[arg(long, value_name = "PAGE=FILE", value_parser = values::page, help_heading = "Texture", conflicts_with_all = ["albedo", "emission", "material", "udim"])]
+    pub page: Vec<Page>,
     /// The new lighting.
     #[command(flatten)]
     pub lighting: Lighting,
