@@ -166,7 +166,7 @@ fn write(
     Ok(())
 }
 
-/// The pages' texels as one image, for the one exposure of all their previews.
+/// Several pages' texels as one image, for the one exposure of all their previews.
 fn all_texels(relit: &[Cow<HdrImage>]) -> Result<HdrImage> {
     let pixels: Vec<[f32; 3]> = relit.iter().flat_map(|r| r.pixels().iter().copied()).collect();
     Ok(HdrImage::new(pixels.len(), 1, pixels)?)
@@ -339,7 +339,10 @@ pub fn run(args: &RelightArgs) -> Result<()> {
         )
     })?;
     let relit = page_textures(&relit, &raster, loaded.atlas.as_ref())?;
-    let exposure = preview::stops(args.preview.exposure(), &all_texels(&relit)?);
+    let exposure = match relit.as_slice() {
+        [one] => preview::stops(args.preview.exposure(), one),
+        many => preview::stops(args.preview.exposure(), &all_texels(many)?),
+    };
     stages.run("write", "writing", || write(args, (&pages, &relit), exposure, &outputs))?;
     let mut warnings = inputs::probe_warnings(&loaded.probe);
     warnings.extend(unused_flags(args));
