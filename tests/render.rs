@@ -257,18 +257,26 @@ fn a_scan_with_a_texture_per_page_is_drawn_page_by_page() {
     assert!(said.contains("2 triangles of 4 lie in no page given and are not drawn"), "{said}");
 }
 
-#[test]
-fn pages_bounce_light_onto_each_other_as_one_texture_holding_both_does() {
-    let dir = scratch("pages-bounce");
-    // The floor and the wall once in one texture, once a page each.
-    let files: [PathBuf; 2] = run::floor_and_wall(&dir).into();
+/// The floor and the wall of `run::floor_and_wall` with their albedos, in one texture
+/// (`one.pfm`) and a page each (`floor.pfm`, `wall.pfm`), under a bright sky over a dark ground
+/// (`sky.pfm`): the two meshes and the sky.
+fn floor_and_wall_scene(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
+    let (one, two) = run::floor_and_wall(dir);
     let (floor, wall) = ([0.7f32, 0.6, 0.5], [0.5f32, 0.6, 0.8]);
     write(&dir.join("one.pfm"), &HdrImage::from_fn(64, 32, |x, _| if x < 32 { floor } else { wall }));
     write(&dir.join("floor.pfm"), &HdrImage::filled(32, 32, floor));
     write(&dir.join("wall.pfm"), &HdrImage::filled(32, 32, wall));
-    // A bright sky over a dark ground.
     let sky = dir.join("sky.pfm");
     write(&sky, &HdrImage::from_fn(64, 32, |_, y| if y < 16 { [2.0; 3] } else { [0.2; 3] }));
+    (one, two, sky)
+}
+
+#[test]
+fn pages_bounce_light_onto_each_other_as_one_texture_holding_both_does() {
+    let dir = scratch("pages-bounce");
+    // The floor and the wall once in one texture, once a page each.
+    let (one, two, sky) = floor_and_wall_scene(&dir);
+    let files = [one, two];
     let view = |name: &str, mesh: &Path, texture: &[&str]| {
         let [png, exr, report] = ["png", "exr", "json"].map(|ext| dir.join(format!("{name}.{ext}")));
         let base = ["render", "--mesh", s(mesh), "--probe", s(&sky), "--size", "48", "--background", "black"];
@@ -328,13 +336,7 @@ fn pages_bounce_light_onto_each_other_as_one_texture_holding_both_does() {
 #[test]
 fn relight_writes_each_page_relit_at_once_as_one_texture_holding_both_is() {
     let dir = scratch("relight-pages");
-    let (one, two) = run::floor_and_wall(&dir);
-    let (floor, wall) = ([0.7f32, 0.6, 0.5], [0.5f32, 0.6, 0.8]);
-    write(&dir.join("one.pfm"), &HdrImage::from_fn(64, 32, |x, _| if x < 32 { floor } else { wall }));
-    write(&dir.join("floor.pfm"), &HdrImage::filled(32, 32, floor));
-    write(&dir.join("wall.pfm"), &HdrImage::filled(32, 32, wall));
-    let sky = dir.join("sky.pfm");
-    write(&sky, &HdrImage::from_fn(64, 32, |_, y| if y < 16 { [2.0; 3] } else { [0.2; 3] }));
+    let (one, two, sky) = floor_and_wall_scene(&dir);
     let relight = |mesh: &Path, texture: &[&str], out: &Path| {
         let (png, report) = (out.with_extension("png"), dir.join("report.json"));
         let base = ["relight", "--mesh", s(mesh), "--probe", s(&sky), "-o", s(out), "--png", s(&png)];
