@@ -409,7 +409,8 @@ fn several_pages_are_solved_at_once_and_written_a_file_each() {
         s(&report),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stderr(&o).contains("-> "), "{}", stderr(&o));
+    let said = stderr(&o);
+    assert!(said.contains("-> "), "{said}");
     for name in
         ["out_floor.exr", "out_wall.exr", "out_floor.png", "out_wall.png", "conf_floor.exr", "conf_wall.exr"]
     {
@@ -459,6 +460,43 @@ fn several_pages_are_solved_at_once_and_written_a_file_each() {
         .map(|p| (p["page"].as_str().unwrap(), p["width"].as_u64().unwrap()))
         .collect();
     assert_eq!(pages, [("floor", 32), ("wall", 32)]);
+    // Each page's counts and albedo are its own: every texel of both is lit, and each page's
+    // mean is its truth (measured within 3e-6).
+    for (page, (name, truth)) in r["pages"].as_array().unwrap().iter().zip([("floor", floor), ("wall", wall)])
+    {
+        let texels = &page["texels"];
+        assert!(texels["covered"].as_u64().unwrap() > 500 && texels["valid"] == texels["covered"], "{page}");
+        let mean = page["albedo"]["mean"].as_array().unwrap();
+        assert!((0..3).all(|c| (mean[c].as_f64().unwrap() as f32 - truth[c]).abs() < 1e-3), "{name}: {page}");
+        let line =
+            format!("page {name}: {} of {} texels valid; albedo mean", texels["valid"], texels["covered"]);
+        assert!(said.contains(&line), "{line} in {said}");
+    }
+    // A floor at 80% of the brightest irradiance leaves the wall, lit from half the sky, with
+    // no texel solved: the totals say half, the page says which (measured: the floor 654 of
+    // 676 valid, the wall none).
+    let o = relume(&[
+        "delight",
+        "--mesh",
+        s(&two_obj),
+        "--page",
+        &halves[0],
+        "--page",
+        &halves[1],
+        "--probe",
+        s(&sky_path),
+        "--irradiance-floor",
+        "0.8",
+        "-o",
+        s(&dir.join("dim.exr")),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("warning: page wall: no covered texel could be solved")
+            && !stderr(&o).contains("page floor: only"),
+        "{}",
+        stderr(&o)
+    );
     // The asset holds both pages, each with its own material.
     let gltf = gltf::Gltf::from_slice(&std::fs::read(&glb).unwrap()).unwrap_or_else(|e| panic!("{e}"));
     let materials: Vec<Option<&str>> = gltf.document.materials().map(|m| m.name()).collect();

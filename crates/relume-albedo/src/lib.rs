@@ -33,7 +33,7 @@ mod solve;
 pub use crate::fill::{Fill, dilate_gutter, fill, push_pull};
 pub use crate::solve::{
     AboveOne, AlbedoStats, Calibration, Captured, Counts, DEFAULT_FLOOR, Indirect, KeepIrradiance,
-    RIM_RELIABILITY, Solution, SolveOptions, TexelStatus, classify, solve,
+    RIM_RELIABILITY, Solution, SolveOptions, TexelStatus, classify, solve, statistics,
 };
 
 /// The error every relume library returns: what it is about, a kind to match on, the facts.

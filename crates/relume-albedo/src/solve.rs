@@ -568,11 +568,15 @@ fn mean_low_and_high<const N: usize, I: Iterator<Item = [f32; N]>>(
     }))
 }
 
-/// Per-channel mean and percentiles of the valid texels, read in place, a few pieces at a time.
-fn statistics(albedo: &[Rgb<f32>], status: &[TexelStatus]) -> AlbedoStats {
-    let size = albedo.len().div_ceil(STATISTICS_PIECES).max(1);
+/// Per-channel mean and 1st and 99th percentiles of the texels of `albedo` whose `status` is
+/// valid, read in place, a few pieces at a time: [`Solution::stats`] of a whole solve, or of a
+/// part of one, such as a page cut out of an atlas. Texels past the shorter of the two are not
+/// read; with no valid texel, every statistic is 0.
+pub fn statistics(albedo: &[Rgb<f32>], status: &[TexelStatus]) -> AlbedoStats {
+    let len = albedo.len().min(status.len());
+    let size = len.div_ceil(STATISTICS_PIECES).max(1);
     let piece = |k: usize| {
-        let range = (k * size).min(albedo.len())..((k + 1) * size).min(albedo.len());
+        let range = (k * size).min(len)..((k + 1) * size).min(len);
         let (albedo, status) = (&albedo[range.clone()], &status[range]);
         albedo.iter().zip(status).filter(|(_, s)| **s == TexelStatus::Valid).map(|(a, _)| *a)
     };
@@ -855,5 +859,22 @@ mod tests {
         assert_eq!(of(&values), (1.0, 99.0));
         assert_eq!(of(&[7.0]), (7.0, 7.0));
         assert_eq!(of(&[3.0, 1.0]), (1.0, 3.0));
+    }
+
+    /// The statistics of a part are those of its valid texels alone, whatever the others hold;
+    /// a status shorter than the albedo reads no texel past it.
+    #[test]
+    fn the_statistics_read_the_valid_texels_only() {
+        use super::TexelStatus::{BelowFloor, Empty, Valid};
+        // 0..=100 valid, each beside an invalid texel of a value far from them.
+        let albedo: Vec<[f32; 3]> =
+            (0..=100).flat_map(|k| [[k as f32, 2.0 * k as f32, 1.0], [1e6; 3]]).collect();
+        let status: Vec<_> =
+            (0..=100).flat_map(|k| [Valid, if k % 2 == 0 { Empty } else { BelowFloor }]).collect();
+        let s = super::statistics(&albedo, &status);
+        assert_eq!((s.mean, s.p01, s.p99), ([50.0, 100.0, 1.0], [1.0, 2.0, 1.0], [99.0, 198.0, 1.0]));
+        let s = super::statistics(&albedo, &status[..4]);
+        assert_eq!((s.mean, s.p01, s.p99), ([0.5, 1.0, 1.0], [0.0, 0.0, 1.0], [1.0, 2.0, 1.0]));
+        assert_eq!(super::statistics(&albedo, &[]), super::AlbedoStats::default());
     }
 }

@@ -269,14 +269,19 @@ fn memory_estimate(args: &DelightArgs, pages: &[PageInput]) -> Result<memory::Es
 /// One page's outputs: its name (`None` for the one page of a run), faces, albedo and confidence.
 type PageOut<'a> = (Option<&'a str>, &'a Mesh, Cow<'a, HdrImage>, Cow<'a, [f32]>);
 
+/// The atlas texels some face covers: a texel of a page is the one its faces cover, in the
+/// page or in the margin it repeats in.
+fn covered(solution: &Solution) -> Vec<bool> {
+    solution.status.iter().map(|s| *s != TexelStatus::Empty).collect()
+}
+
 /// Each page's name, faces, albedo and confidence: the solution's own for one page, cut out
 /// of the atlas for several.
 fn page_outputs<'a>((mesh, paged): Faces<'a>, solution: &'a Solution) -> Result<Vec<PageOut<'a>>> {
     let Some((atlas, pages)) = paged else {
         return Ok(vec![(None, mesh, Cow::Borrowed(&solution.albedo), Cow::Borrowed(&solution.confidence))]);
     };
-    // A texel of a page is the one its faces cover, in the page or in the margin it repeats in.
-    let covered: Vec<bool> = solution.status.iter().map(|s| *s != TexelStatus::Empty).collect();
+    let covered = covered(solution);
     let cut = |(k, (name, mesh)): (usize, &'a (String, Mesh))| -> Result<PageOut<'a>> {
         let albedo = Cow::Owned(atlas.cut(&solution.albedo, &covered, k)?);
         Ok((
@@ -292,6 +297,46 @@ fn page_outputs<'a>((mesh, paged): Faces<'a>, solution: &'a Solution) -> Result<
 /// The faces solved, and where there are several pages, their atlas.
 type Faces<'a> = (&'a Mesh, Option<&'a Paged>);
 
+/// What one page of several holds: its texels' counts and its valid albedo's statistics.
+struct PageSummary {
+    texels: PageCounts,
+    albedo: relume_albedo::AlbedoStats,
+}
+
+/// One page's texels: those its faces cover, and why those not solved were not.
+#[derive(Clone, Copy, Default, Serialize)]
+struct PageCounts {
+    covered: usize,
+    valid: usize,
+    below_floor: usize,
+    clipped: usize,
+    no_normal: usize,
+}
+
+/// Each page's summary where there are several, from its texels cut out of the atlas and its
+/// cut albedo (`outputs`), whose valid texels the fill left as the solve made them.
+fn page_summaries(paged: Option<&Paged>, solution: &Solution, outputs: &[PageOut]) -> Vec<PageSummary> {
+    let Some((atlas, _)) = paged else { return Vec::new() };
+    let covered = covered(solution);
+    let summary = |(k, (_, _, albedo, _)): (usize, &PageOut)| {
+        let status = atlas.cut_values(&solution.status, &covered, k);
+        let mut texels = PageCounts::default();
+        for s in &status {
+            let count = match s {
+                TexelStatus::Empty => continue,
+                TexelStatus::Valid => &mut texels.valid,
+                TexelStatus::BelowFloor => &mut texels.below_floor,
+                TexelStatus::Clipped => &mut texels.clipped,
+                TexelStatus::NoNormal => &mut texels.no_normal,
+            };
+            *count += 1;
+            texels.covered += 1;
+        }
+        PageSummary { texels, albedo: relume_albedo::statistics(albedo.pixels(), &status) }
+    };
+    outputs.iter().enumerate().map(summary).collect()
+}
+
 /// The albedo, its PNG and the confidence map of each page, and the asset of them all, whose
 /// one page without a name of its own is named as `input` picks it.
 fn write(
@@ -299,7 +344,7 @@ fn write(
     (faces, input): (Faces, &MeshInput),
     solution: &Solution,
     outputs: &Outputs,
-) -> Result<()> {
+) -> Result<Vec<PageSummary>> {
     let options = WriteOptions {
         tonemap: Tonemap::Clamp,
         pixel_type: args.pixel_type.unwrap_or(crate::args::PixelTypeArg::Half).into(),
@@ -326,7 +371,7 @@ fn write(
             .collect();
         outputs.write_asset(path, &parts)?;
     }
-    Ok(())
+    Ok(page_summaries(faces.1, solution, &pages))
 }
 
 /// Albedo whose 99th percentile passes this is above 1 by more than a capture's noise can
@@ -477,22 +522,33 @@ struct DelightReport {
 struct PageReport {
     page: String,
     radiance: String,
-    albedo: String,
+    output: String,
     width: usize,
     height: usize,
+    texels: PageCounts,
+    albedo: AlbedoStats,
 }
 
 /// The pages' reports, where there are several.
-fn page_reports(args: &DelightArgs, pages: &[PageInput], paged: Option<&Paged>) -> Vec<PageReport> {
+fn page_reports(
+    args: &DelightArgs,
+    (pages, paged): (&[PageInput], Option<&Paged>),
+    summaries: &[PageSummary],
+) -> Vec<PageReport> {
     let Some((atlas, _)) = paged else { return Vec::new() };
-    let report = |(page, place): (&PageInput, &relume_raster::Place)| PageReport {
-        page: page.input.page_name(),
-        radiance: page.path.display().to_string(),
-        albedo: crate::outputs::page_path(&args.output, &page.input.page_name()).display().to_string(),
-        width: place.width,
-        height: place.height,
+    let report = |((page, place), summary): ((&PageInput, &relume_raster::Place), &PageSummary)| {
+        let s = &summary.albedo;
+        PageReport {
+            page: page.input.page_name(),
+            radiance: page.path.display().to_string(),
+            output: crate::outputs::page_path(&args.output, &page.input.page_name()).display().to_string(),
+            width: place.width,
+            height: place.height,
+            texels: summary.texels,
+            albedo: AlbedoStats { mean: s.mean, p01: s.p01, p99: s.p99 },
+        }
     };
-    pages.iter().zip(&atlas.places).map(report).collect()
+    pages.iter().zip(&atlas.places).zip(summaries).map(report).collect()
 }
 
 /// The mean share of valid texels' light from a mirror ball's rim.
@@ -509,6 +565,7 @@ fn rim_share(solution: &Solution) -> Option<RimShare> {
 
 fn report(
     (args, pages, paged): (&DelightArgs, &[PageInput], Option<&Paged>),
+    summaries: &[PageSummary],
     (pixels, selection): (&ProbePixels, &Selection),
     (visibility, interreflection): (Option<VisibilityReport>, Option<InterreflectionReport>),
     solution: &Solution,
@@ -532,7 +589,7 @@ fn report(
         mirror_ball_rim: rim_share(solution),
         visibility,
         interreflection,
-        pages: page_reports(args, pages, paged),
+        pages: page_reports(args, (pages, paged), summaries),
         memory,
         timings_ms: timings,
         warnings,
@@ -622,13 +679,15 @@ pub fn run(args: &DelightArgs) -> Result<()> {
         relume_albedo::dilate_gutter(&mut solution, args.gutter.gutter);
     });
     let faces = (&inputs.mesh, inputs.paged.as_ref());
-    stages.run("write", "writing", || write(args, (faces, &inputs.input), &solution, &outputs))?;
+    let summaries =
+        stages.run("write", "writing", || write(args, (faces, &inputs.input), &solution, &outputs))?;
     let timings = stages.finish();
     let mut warnings = inputs::probe_warnings(&inputs.probe);
     warnings.extend(unused_flags(args, &pages, texture_hdr));
     warnings.extend(selection.warnings.iter().cloned());
     warnings.extend(raster_warnings);
     warnings.extend(count_warnings(&solution, args.clamp, args.no_fill));
+    warnings.extend(page_warnings(&pages, &summaries, args.no_fill));
     warnings.extend(inputs::mesh_warnings(warned_faces(&inputs.mesh, inputs.paged.as_ref()), &args.mesh));
     warnings.extend(shadows.iter().flat_map(|s| visibility::warnings(&s.report, &inputs.input)));
     show_warnings(&warnings);
@@ -639,11 +698,13 @@ pub fn run(args: &DelightArgs) -> Result<()> {
         say!("relume: interreflection: {}", r.verdict);
     }
     print_summary(args, &pages, &selection, &solution);
+    print_pages(&pages, &summaries);
     if let Some(path) = &args.report.report {
         let memory = memory::MemoryReport::now(estimate.bytes, args.resources.limit());
         let visibility = shadows.map(|s| s.report);
         let report = report(
             (args, &pages, inputs.paged.as_ref()),
+            &summaries,
             (&inputs.probe.pixels, &selection),
             (visibility, interreflection),
             &solution,
@@ -653,6 +714,48 @@ pub fn run(args: &DelightArgs) -> Result<()> {
         outputs.write_json(path, &report)?;
     }
     outputs.commit()
+}
+
+/// A page that the totals hide: most of its texels, or all, not solved.
+fn page_warnings(pages: &[PageInput], summaries: &[PageSummary], no_fill: bool) -> Vec<String> {
+    let rest = if no_fill { "black" } else { "filled from their neighbours" };
+    let warning = |(page, summary): (&PageInput, &PageSummary)| {
+        let c = summary.texels;
+        let name = page.input.page_name();
+        if c.valid == 0 {
+            Some(format!(
+                "page {name}: no covered texel could be solved ({} under the irradiance floor, {} clipped, {} without a normal), so its albedo is {}",
+                c.below_floor,
+                c.clipped,
+                c.no_normal,
+                if no_fill { "black" } else { "filled from the other pages'" }
+            ))
+        } else if c.valid * 2 < c.covered {
+            let percent = 100.0 * c.valid as f64 / c.covered as f64;
+            Some(format!(
+                "page {name}: only {percent:.1}% of its covered texels could be solved; the rest are {rest}"
+            ))
+        } else {
+            None
+        }
+    };
+    pages.iter().zip(summaries).filter_map(warning).collect()
+}
+
+/// A line per page, where there are several, under the run's.
+fn print_pages(pages: &[PageInput], summaries: &[PageSummary]) {
+    for (page, summary) in pages.iter().zip(summaries) {
+        let (c, m) = (summary.texels, summary.albedo.mean);
+        say!(
+            "relume:   page {}: {} of {} texels valid; albedo mean {:.3} {:.3} {:.3}",
+            page.input.page_name(),
+            c.valid,
+            c.covered,
+            m[0],
+            m[1],
+            m[2]
+        );
+    }
 }
 
 /// The typed flags that changed nothing: a method's settings it does not read, a clip level
