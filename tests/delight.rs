@@ -355,12 +355,28 @@ fn bad_inputs_are_clear_errors_and_leave_no_output() {
     assert_fails(&o, "bad_probe.pfm", "Inf");
 }
 
-#[test]
-fn several_pages_are_solved_at_once_and_written_a_file_each() {
-    let dir = scratch("delight-pages");
+/// The floor's and the wall's true albedos in `paged_scene`.
+const FLOOR: [f32; 3] = [0.7, 0.6, 0.5];
+const WALL: [f32; 3] = [0.5, 0.6, 0.8];
+
+/// A floor and a wall that light each other, once in one texture and once a page each, their
+/// albedo, a sky bright above, and their capture, relit in one texture and cut in pages.
+struct PagedScene {
+    dir: PathBuf,
+    one_obj: PathBuf,
+    two_obj: PathBuf,
+    albedo: PathBuf,
+    sky_path: PathBuf,
+    captured: PathBuf,
+    /// `floor=FILE` and `wall=FILE`, as `--page` takes them.
+    halves: [String; 2],
+}
+
+fn paged_scene(name: &str) -> PagedScene {
+    let dir = scratch(name);
     // The floor and the wall once in one texture, once a page each.
     let (one_obj, two_obj) = run::floor_and_wall(&dir);
-    let (floor, wall) = ([0.7f32, 0.6, 0.5], [0.5f32, 0.6, 0.8]);
+    let (floor, wall) = (FLOOR, WALL);
     let albedo = dir.join("albedo.pfm");
     write_pfm(&albedo, &HdrImage::from_fn(64, 32, |x, _| if x < 32 { floor } else { wall }));
     let sky_path = dir.join("sky.pfm");
@@ -386,6 +402,44 @@ fn several_pages_are_solved_at_once_and_written_a_file_each() {
         write_pfm(&path, &HdrImage::from_fn(32, 32, |x, y| capture.get(left + x, y)));
         format!("{name}={}", s(&path))
     });
+    PagedScene { dir, one_obj, two_obj, albedo, sky_path, captured, halves }
+}
+
+#[test]
+fn a_page_mostly_unsolved_is_named_where_the_totals_hide_it() {
+    let PagedScene { dir, two_obj, sky_path, halves, .. } = paged_scene("delight-dim-page");
+    // A floor at 80% of the brightest irradiance leaves the wall, lit from half the sky, with
+    // no texel solved: the totals say half, the page says which (measured: the floor 654 of
+    // 676 valid, the wall none).
+    let o = relume(&[
+        "delight",
+        "--mesh",
+        s(&two_obj),
+        "--page",
+        &halves[0],
+        "--page",
+        &halves[1],
+        "--probe",
+        s(&sky_path),
+        "--irradiance-floor",
+        "0.8",
+        "-o",
+        s(&dir.join("dim.exr")),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("warning: page wall: no covered texel could be solved")
+            && !stderr(&o).contains("page floor: only"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn several_pages_are_solved_at_once_and_written_a_file_each() {
+    let PagedScene { dir, one_obj, two_obj, albedo, sky_path, captured, halves } =
+        paged_scene("delight-pages");
+    let (floor, wall) = (FLOOR, WALL);
     let (out, report, glb) = (dir.join("out.exr"), dir.join("report.json"), dir.join("out.glb"));
     let o = relume(&[
         "delight",
@@ -472,31 +526,6 @@ fn several_pages_are_solved_at_once_and_written_a_file_each() {
             format!("page {name}: {} of {} texels valid; albedo mean", texels["valid"], texels["covered"]);
         assert!(said.contains(&line), "{line} in {said}");
     }
-    // A floor at 80% of the brightest irradiance leaves the wall, lit from half the sky, with
-    // no texel solved: the totals say half, the page says which (measured: the floor 654 of
-    // 676 valid, the wall none).
-    let o = relume(&[
-        "delight",
-        "--mesh",
-        s(&two_obj),
-        "--page",
-        &halves[0],
-        "--page",
-        &halves[1],
-        "--probe",
-        s(&sky_path),
-        "--irradiance-floor",
-        "0.8",
-        "-o",
-        s(&dir.join("dim.exr")),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains("warning: page wall: no covered texel could be solved")
-            && !stderr(&o).contains("page floor: only"),
-        "{}",
-        stderr(&o)
-    );
     // The asset holds both pages, each with its own material.
     let gltf = gltf::Gltf::from_slice(&std::fs::read(&glb).unwrap()).unwrap_or_else(|e| panic!("{e}"));
     let materials: Vec<Option<&str>> = gltf.document.materials().map(|m| m.name()).collect();

@@ -697,8 +697,7 @@ pub fn run(args: &DelightArgs) -> Result<()> {
     if let Some(r) = &interreflection {
         say!("relume: interreflection: {}", r.verdict);
     }
-    print_summary(args, &pages, &selection, &solution);
-    print_pages(&pages, &summaries);
+    print_summary(args, (&pages, &summaries), &selection, &solution);
     if let Some(path) = &args.report.report {
         let memory = memory::MemoryReport::now(estimate.bytes, args.resources.limit());
         let visibility = shadows.map(|s| s.report);
@@ -779,8 +778,13 @@ fn unused_flags(args: &DelightArgs, pages: &[PageInput], texture_hdr: bool) -> V
     warnings
 }
 
-/// The one line that says what the run did.
-fn print_summary(args: &DelightArgs, pages: &[PageInput], selection: &Selection, solution: &Solution) {
+/// The one line that says what the run did, and where there are several pages, a line each.
+fn print_summary(
+    args: &DelightArgs,
+    (pages, summaries): (&[PageInput], &[PageSummary]),
+    selection: &Selection,
+    solution: &Solution,
+) {
     let c = solution.counts;
     let m = solution.stats.mean;
     let calibrated = if solution.scale != 1.0 {
@@ -810,4 +814,5 @@ fn print_summary(args: &DelightArgs, pages: &[PageInput], selection: &Selection,
             ),
         }
     );
+    print_pages(pages, summaries);
 }
