@@ -58,6 +58,11 @@ const MIN_OFFSET: f32 = 1e-7;
 /// A vertex less than 1e-5 of the diagonal above a triangle's plane lies in it.
 const FLAT: f32 = 1e-5;
 
+/// The nodes a triangle's elevation bound opens before it takes the reach of the best node left
+/// as its bound. On a bumpy surface a triangle's plane tilts through the whole mesh, and
+/// opening every node it might reach made the bounds quadratic in the triangles.
+const BOUND_NODES: usize = 128;
+
 impl Occluders {
     /// Builds the occluders of `mesh`: refuses non-finite positions, skips degenerate triangles.
     pub fn new(mesh: &Mesh) -> Result<Occluders, Error> {
@@ -188,7 +193,8 @@ impl Occluders {
     /// An upper bound on the sine of the elevation, above mesh triangle `face`'s plane, of any
     /// geometry seen from any point of it: 0 when nothing stands above the plane (the triangle
     /// is open), 1 when something touches it from above. For each triangle above the plane it
-    /// takes the height of its highest vertex over the gap between the two triangles' boxes.
+    /// takes the height of its highest vertex over the gap between the two triangles' boxes;
+    /// after 128 nodes of the tree, the highest any node left could reach.
     pub fn elevation_bound(&self, face: u32, corners: [Vec3; 3]) -> f32 {
         let g = self.normal(face);
         if g == Vec3::ZERO {
@@ -218,10 +224,16 @@ impl Occluders {
         };
         let mut bound = 0.0f32;
         let mut stack = vec![(0usize, reach(0))];
+        let mut opened = 0;
         while let Some((k, can)) = stack.pop() {
             if can <= bound {
                 continue;
             }
+            // Out of nodes to open: this node and those left reach no higher than the highest.
+            if opened == BOUND_NODES {
+                return stack.iter().fold(can, |top, (_, r)| top.max(*r));
+            }
+            opened += 1;
             let node = &nodes[k];
             if !node.is_leaf() {
                 let (a, b) = (node.first_index as usize, node.first_index as usize + 1);
@@ -281,7 +293,8 @@ fn box_gap((a_lo, a_hi): (Vec3, Vec3), (b_lo, b_hi): (Vec3, Vec3)) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::{Occluders, box_gap};
-    use glam::Vec3;
+    use glam::{Vec2, Vec3};
+    use relume_raster::Mesh;
 
     /// The elevation bound by its definition: every triangle standing above the plane, no tree.
     fn elevation_bound_of_every_triangle(o: &Occluders, face: u32, corners: [Vec3; 3]) -> f32 {
@@ -329,6 +342,51 @@ mod tests {
             }
             assert!((least..=most).contains(&between), "{between} bounds in (0, 1)");
         }
+    }
+
+    /// A bumpy grid, `n` × `n` quads over the unit square, its heights a ramp of period 5:
+    /// each triangle's plane tilts through the whole grid.
+    fn bumpy_grid(n: u32) -> Mesh {
+        let vertex = |k: u32| (k % (n + 1), k / (n + 1));
+        let positions = (0..(n + 1) * (n + 1))
+            .map(vertex)
+            .map(|(i, j)| Vec3::new(i as f32, ((7 * i + 3 * j) % 5) as f32 * 0.2, j as f32) / n as f32)
+            .collect::<Vec<_>>();
+        let triangles = (0..n * n)
+            .flat_map(|q| {
+                let (i, j) = (q % n, q / n);
+                let [a, b, c, d] =
+                    [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)].map(|(i, j)| j * (n + 1) + i);
+                [[a, c, b], [a, d, c]]
+            })
+            .collect();
+        let count = positions.len();
+        Mesh {
+            positions,
+            normals: vec![Vec3::Y; count],
+            uvs: vec![Vec2::ZERO; count],
+            triangles,
+            ..Mesh::default()
+        }
+    }
+
+    /// Where the search runs out of nodes to open, its bound is still never under any
+    /// triangle's, and never over 1. The grid is wide enough that some searches run out.
+    #[test]
+    fn elevation_bounds_cut_short_stay_above_every_triangle_s() {
+        let mesh = bumpy_grid(64);
+        let o = Occluders::new(&mesh).unwrap();
+        let mut loose = 0;
+        for (f, t) in mesh.triangles.iter().enumerate() {
+            let corners = t.map(|i| mesh.positions[i as usize]);
+            let (got, exact) = (
+                o.elevation_bound(f as u32, corners),
+                elevation_bound_of_every_triangle(&o, f as u32, corners),
+            );
+            assert!(got >= exact && got <= 1.0, "face {f}: {got} against {exact}");
+            loose += usize::from(got > exact);
+        }
+        assert!(loose > 0, "no search ran out of nodes");
     }
 
     #[test]
