@@ -463,7 +463,8 @@ fn footprint(raster: &UvRaster, uv: Vec2, near: &Near) -> Option<([Option<Tap>; 
     let usable = |i: usize, reach: f32| {
         raster.is_covered(i) && Vec3::from(raster.position[i]).distance(near.point) <= reach
     };
-    let kept: f32 = corners.iter().filter(|(i, _)| usable(*i, near.reach)).map(|(_, wt)| wt).sum();
+    // The four weights sum to 1, but their rounding may tip it over.
+    let kept = corners.iter().filter(|(i, _)| usable(*i, near.reach)).map(|(_, wt)| wt).sum::<f32>().min(1.0);
     if kept > 0.0 {
         let taps = corners
             .map(|(i, wt)| usable(i, near.reach).then_some(Tap { texel: i as u32, weight: wt / kept }));
@@ -551,4 +552,42 @@ fn largest_change(before: &[Rgb<f32>], after: &[Rgb<f32>]) -> f32 {
     let mean = lit.iter().map(|v| *v as f64).sum::<f64>() as f32 / positive as f32;
     let floor = (DARK * mean).max(f32::MIN_POSITIVE);
     (0..after.len()).map(|i| (lit[i] - luminance(before[i])).abs() / lit[i].max(floor)).fold(0.0, f32::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::{Vec2, Vec3};
+    use relume_raster::{Mesh, RasterOptions, rasterize};
+
+    use super::{Near, footprint};
+
+    /// Where every texel is covered, a lookup keeps the whole of its bilinear weight and no
+    /// more, whatever the rounding of the four weights' sum: more than 1 made the share read
+    /// from filled texels, 1 − kept, negative (−8e-12 on one texel of a 1.28M-triangle grid),
+    /// and the solve refuse the indirect light.
+    #[test]
+    fn a_lookup_on_covered_texels_keeps_all_its_weight_and_no_more() {
+        let corners = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+        let mesh = Mesh {
+            positions: corners.iter().map(|[x, y]| Vec3::new(*x, 0.0, *y)).collect(),
+            normals: vec![Vec3::Y; 4],
+            uvs: corners.iter().map(|[u, v]| Vec2::new(*u, *v)).collect(),
+            triangles: vec![[0, 2, 1], [0, 3, 2]],
+            ..Mesh::default()
+        };
+        let raster = rasterize(&mesh, &RasterOptions::new(256, 256)).unwrap();
+        let near = Near { point: Vec3::ZERO, reach: f32::INFINITY };
+        let mut seed = 7u32;
+        for _ in 0..100_000 {
+            let mut next = || {
+                seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                (seed >> 8) as f32 / (1 << 24) as f32
+            };
+            // Near a corner of the texture, where the four weights' rounding often tips the
+            // sum over 1 (on 0.4% of lookups).
+            let uv = Vec2::new(next(), next()) * 0.01;
+            let (_, kept) = footprint(&raster, uv, &near).unwrap();
+            assert!((0.999..=1.0).contains(&kept), "{uv}: kept {kept}");
+        }
+    }
 }
