@@ -5,6 +5,7 @@
 //! after projection onto their plane, so a concave face covers its own area and no more.
 
 use std::collections::HashMap;
+use std::io::BufRead;
 use std::path::Path;
 
 use glam::{Vec2, Vec3};
@@ -12,13 +13,18 @@ use glam::{Vec2, Vec3};
 use super::{LoadOptions, Mesh};
 use crate::{Error, ErrorKind};
 
-/// One corner of a face: indices into positions, texture coordinates and normals.
+/// One corner of a face: indices into positions, texture coordinates and normals, [`NONE`]
+/// where the corner has no texture coordinate or normal. Twelve bytes, not forty with
+/// `Option<usize>`: a scan's faces are most of what its OBJ holds while it is read.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 struct Corner {
-    v: usize,
-    vt: Option<usize>,
-    vn: Option<usize>,
+    v: u32,
+    vt: u32,
+    vn: u32,
 }
+
+/// A corner's missing index.
+const NONE: u32 = u32::MAX;
 
 /// The file's element lists, before single-indexing.
 #[derive(Default)]
@@ -26,8 +32,10 @@ struct Parsed {
     positions: Vec<Vec3>,
     uvs: Vec<Vec2>,
     normals: Vec<Vec3>,
-    /// Faces of the picked objects, each a polygon of corners.
-    faces: Vec<Vec<Corner>>,
+    /// The corners of the picked objects' faces, face after face.
+    corners: Vec<Corner>,
+    /// Where each face's corners end in `corners`.
+    face_ends: Vec<usize>,
     /// Every object and group name seen.
     names: Vec<String>,
     /// Faces of the picked objects that have no texture coordinates.
@@ -52,9 +60,10 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
             format!("UV set {}: an OBJ holds one set of texture coordinates (vt), set 0", options.uv_set);
         return Err(Error::not_supported(what, detail));
     }
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
-    let text = String::from_utf8_lossy(&bytes);
-    let parsed = parse(&text, (options.object.as_deref(), options.material.as_deref()), &what)?;
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, &e))?;
+    // Read a line at a time: a scan's text is as large as all that is parsed from it.
+    let lines = std::io::BufReader::with_capacity(1 << 16, file);
+    let parsed = parse(lines, (options.object.as_deref(), options.material.as_deref()), path)?;
     if let Some(name) = options.object.as_ref().filter(|n| !parsed.names.contains(n)) {
         let found = match &parsed.names {
             none if none.is_empty() => "the file names none".to_string(),
@@ -69,7 +78,7 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
         };
         return Err(Error::invalid(&what, format!("no faces of a material named {name:?} ({found})")));
     }
-    if parsed.faces.is_empty() && parsed.faces_without_uv > 0 {
+    if parsed.face_ends.is_empty() && parsed.faces_without_uv > 0 {
         let detail = format!(
             "none of its {} faces has texture coordinates (vt): relume needs UVs",
             parsed.faces_without_uv
@@ -147,30 +156,39 @@ fn add_diffuse_maps(file: &Path, used: &[String], maps: &mut Vec<(String, String
 /// Reads every line; faces of objects other than `object`, or of materials other than
 /// `material`, are left out.
 fn parse(
-    text: &str,
+    mut lines: impl BufRead,
     (object, material_picked): (Option<&str>, Option<&str>),
-    what: &str,
+    path: &Path,
 ) -> Result<Parsed, Error> {
+    let what = &path.display().to_string();
     let mut p = Parsed::default();
     let (mut current, mut material): (Option<String>, Option<String>) = (None, None);
     let picked = |current: Option<&str>, material: Option<&str>| {
         object.is_none_or(|o| current == Some(o)) && material_picked.is_none_or(|m| material == Some(m))
     };
-    for (number, line) in text.lines().enumerate() {
-        let line = line.split('#').next().unwrap_or("").trim();
+    let mut bytes = Vec::new();
+    for number in 0.. {
+        bytes.clear();
+        if lines.read_until(b'\n', &mut bytes).map_err(|e| Error::io(path, &e))? == 0 {
+            break;
+        }
+        let text = String::from_utf8_lossy(&bytes);
+        let line = text.split('#').next().unwrap_or("").trim();
         let mut words = line.split_whitespace();
         let Some(keyword) = words.next() else { continue };
         let bad = |detail: String| Error::invalid(what, format!("line {}: {detail}", number + 1));
-        // The first `need` numbers of a `v`, `vt` or `vn` line (a `vt` may give u alone).
+        // The first `need` to `most` (at most 3) numbers of a `v`, `vt` or `vn` line, the rest
+        // 0 (a `vt` may give u alone).
         let numbers =
-            |words: std::str::SplitWhitespace, need: usize, most: usize| -> Result<Vec<f32>, Error> {
-                let values: Vec<f32> = words
-                    .take(most)
-                    .map(|w| w.parse::<f32>())
-                    .collect::<Result<_, _>>()
-                    .map_err(|_| bad(format!("{keyword}: not a number")))?;
-                if values.len() < need {
-                    return Err(bad(format!("{keyword}: {} numbers, expected {need}", values.len())));
+            |words: std::str::SplitWhitespace, need: usize, most: usize| -> Result<[f32; 3], Error> {
+                let mut values = [0.0f32; 3];
+                let mut count = 0;
+                for (value, word) in values.iter_mut().zip(words.take(most)) {
+                    *value = word.parse().map_err(|_| bad(format!("{keyword}: not a number")))?;
+                    count += 1;
+                }
+                if count < need {
+                    return Err(bad(format!("{keyword}: {count} numbers, expected {need}")));
                 }
                 Ok(values)
             };
@@ -181,7 +199,7 @@ fn parse(
             }
             "vt" => {
                 let c = numbers(words, 1, 2)?;
-                p.uvs.push(Vec2::new(c[0], *c.get(1).unwrap_or(&0.0)));
+                p.uvs.push(Vec2::new(c[0], c[1]));
             }
             "vn" => {
                 let c = numbers(words, 3, 3)?;
@@ -203,17 +221,22 @@ fn parse(
             }
             "mtllib" => p.libraries.push(words.collect::<Vec<_>>().join(" ")),
             "f" if picked(current.as_deref(), material.as_deref()) => {
-                let corners =
-                    words.map(|w| corner(w, &p, number + 1, what)).collect::<Result<Vec<_>, _>>()?;
-                if corners.len() < 3 {
-                    return Err(bad(format!("a face needs three corners, this one has {}", corners.len())));
+                let start = p.corners.len();
+                for word in words {
+                    let c = corner(word, &p, number + 1, what)?;
+                    p.corners.push(c);
+                }
+                let count = p.corners.len() - start;
+                if count < 3 {
+                    return Err(bad(format!("a face needs three corners, this one has {count}")));
                 }
                 if let Some(m) = material.as_ref().filter(|m| !p.materials.contains(m)) {
                     p.materials.push(m.clone());
                 }
-                if corners.iter().all(|c| c.vt.is_some()) {
-                    p.faces.push(corners);
+                if p.corners[start..].iter().all(|c| c.vt != NONE) {
+                    p.face_ends.push(p.corners.len());
                 } else {
+                    p.corners.truncate(start);
                     p.faces_without_uv += 1;
                 }
             }
@@ -228,8 +251,8 @@ fn parse(
 /// elements read so far, and checks each index.
 fn corner(word: &str, p: &Parsed, line: usize, what: &str) -> Result<Corner, Error> {
     let mut parts = word.split('/');
-    let index = |text: Option<&str>, count: usize, kind: &str| -> Result<Option<usize>, Error> {
-        let Some(text) = text.filter(|t| !t.is_empty()) else { return Ok(None) };
+    let index = |text: Option<&str>, count: usize, kind: &str| -> Result<u32, Error> {
+        let Some(text) = text.filter(|t| !t.is_empty()) else { return Ok(NONE) };
         let i: i64 = text
             .parse()
             .map_err(|_| Error::invalid(what, format!("line {line}: bad {kind} index {text:?}")))?;
@@ -240,10 +263,14 @@ fn corner(word: &str, p: &Parsed, line: usize, what: &str) -> Result<Corner, Err
                 format!("line {line}: face {kind} index {i} is out of range ({count} read)"),
             ));
         }
-        Ok(Some(resolved as usize))
+        u32::try_from(resolved).ok().filter(|r| *r != NONE).ok_or_else(|| {
+            Error::new(what, ErrorKind::TooManyTriangles, format!("line {line}: more than 2^32 - 1 {kind}s"))
+        })
     };
-    let v = index(parts.next(), p.positions.len(), "vertex")?
-        .ok_or_else(|| Error::invalid(what, format!("line {line}: a face corner without a vertex")))?;
+    let v = index(parts.next(), p.positions.len(), "vertex")?;
+    if v == NONE {
+        return Err(Error::invalid(what, format!("line {line}: a face corner without a vertex")));
+    }
     let vt = index(parts.next(), p.uvs.len(), "texture coordinate")?;
     let vn = index(parts.next(), p.normals.len(), "normal")?;
     Ok(Corner { v, vt, vn })
@@ -254,25 +281,27 @@ fn corner(word: &str, p: &Parsed, line: usize, what: &str) -> Result<Corner, Err
 fn single_index(p: &Parsed, what: &str) -> Result<Mesh, Error> {
     let mut mesh = Mesh::default();
     let mut index: HashMap<Corner, u32> = HashMap::new();
-    let all_normals = p.faces.iter().flatten().all(|c| c.vn.is_some());
+    let all_normals = p.corners.iter().all(|c| c.vn != NONE);
     let mut triangulator = Triangulator::default();
-    for face in &p.faces {
-        let ids: Vec<u32> = face
-            .iter()
-            .map(|c| {
-                *index.entry(*c).or_insert_with(|| {
-                    mesh.positions.push(p.positions[c.v]);
-                    // OBJ puts v = 0 at the bottom of the image.
-                    let uv = c.vt.map_or(Vec2::ZERO, |t| p.uvs[t]);
-                    mesh.uvs.push(Vec2::new(uv.x, 1.0 - uv.y));
-                    if all_normals {
-                        mesh.normals.push(c.vn.map_or(Vec3::ZERO, |n| p.normals[n]));
-                    }
-                    (mesh.positions.len() - 1) as u32
-                })
+    let (mut ids, mut points) = (Vec::new(), Vec::new());
+    let starts = std::iter::once(0).chain(p.face_ends.iter().copied());
+    for (start, end) in starts.zip(&p.face_ends) {
+        let face = &p.corners[start..*end];
+        ids.clear();
+        ids.extend(face.iter().map(|c| {
+            *index.entry(*c).or_insert_with(|| {
+                mesh.positions.push(p.positions[c.v as usize]);
+                // OBJ puts v = 0 at the bottom of the image; every corner kept has a vt.
+                let uv = p.uvs[c.vt as usize];
+                mesh.uvs.push(Vec2::new(uv.x, 1.0 - uv.y));
+                if all_normals {
+                    mesh.normals.push(p.normals[c.vn as usize]);
+                }
+                (mesh.positions.len() - 1) as u32
             })
-            .collect();
-        let points: Vec<Vec3> = face.iter().map(|c| p.positions[c.v]).collect();
+        }));
+        points.clear();
+        points.extend(face.iter().map(|c| p.positions[c.v as usize]));
         for t in triangulator.triangles(&points) {
             mesh.triangles.push(t.map(|k| ids[k]));
         }
@@ -290,6 +319,8 @@ struct Triangulator {
     earcut: earcut::Earcut<f64>,
     flat: Vec<[f64; 2]>,
     out: Vec<usize>,
+    /// The last polygon's triangles.
+    triangles: Vec<[usize; 3]>,
 }
 
 impl Triangulator {
@@ -297,24 +328,25 @@ impl Triangulator {
     /// triangle as it is, a convex or concave n-gon by ear clipping on its plane. A polygon
     /// with no plane (all corners on a line) gives its fan, whose triangles are degenerate
     /// and counted as such by the rasteriser.
-    fn triangles(&mut self, polygon: &[Vec3]) -> Vec<[usize; 3]> {
+    fn triangles(&mut self, polygon: &[Vec3]) -> &[[usize; 3]] {
         let n = polygon.len();
+        self.triangles.clear();
         if n == 3 {
-            return vec![[0, 1, 2]];
+            self.triangles.push([0, 1, 2]);
+            return &self.triangles;
         }
         let corners: Vec<[f64; 3]> = polygon.iter().map(|p| p.as_dvec3().to_array()).collect();
         if !earcut::utils3d::project3d_to_2d(&corners, n, &mut self.flat) {
-            return (1..n - 1).map(|k| [0, k, k + 1]).collect();
+            self.triangles.extend((1..n - 1).map(|k| [0, k, k + 1]));
+            return &self.triangles;
         }
         self.earcut.earcut(self.flat.iter().copied(), &[] as &[usize], &mut self.out);
         // Newell's normal of the polygon: each triangle must face the same way.
         let normal = (0..n).fold(Vec3::ZERO, |acc, i| acc + polygon[i].cross(polygon[(i + 1) % n]));
-        self.out
-            .chunks_exact(3)
-            .map(|t| {
-                let face = (polygon[t[1]] - polygon[t[0]]).cross(polygon[t[2]] - polygon[t[0]]);
-                if face.dot(normal) < 0.0 { [t[0], t[2], t[1]] } else { [t[0], t[1], t[2]] }
-            })
-            .collect()
+        self.triangles.extend(self.out.chunks_exact(3).map(|t| {
+            let face = (polygon[t[1]] - polygon[t[0]]).cross(polygon[t[2]] - polygon[t[0]]);
+            if face.dot(normal) < 0.0 { [t[0], t[2], t[1]] } else { [t[0], t[1], t[2]] }
+        }));
+        &self.triangles
     }
 }
