@@ -61,7 +61,20 @@ const FLAT: f32 = 1e-5;
 /// The nodes a triangle's elevation bound opens before it takes the reach of the best node left
 /// as its bound. On a bumpy surface a triangle's plane tilts through the whole mesh, and
 /// opening every node it might reach made the bounds quadratic in the triangles.
-const BOUND_NODES: usize = 128;
+const BOUND_NODES: usize = 512;
+
+/// The nodes an elevation bound opens: once something above the plane is found, and while
+/// nothing is.
+#[derive(Clone, Copy)]
+struct Budget {
+    found: usize,
+    open: usize,
+}
+
+/// The nodes opened while nothing found stands above the plane. A smooth convex mesh needs
+/// about 2√n of its n triangles' nodes to prove a triangle open (605 at most on a UV sphere of
+/// 65,024 triangles).
+const OPEN_NODES: usize = 4096;
 
 impl Occluders {
     /// Builds the occluders of `mesh`: refuses non-finite positions, skips degenerate triangles.
@@ -194,8 +207,14 @@ impl Occluders {
     /// geometry seen from any point of it: 0 when nothing stands above the plane (the triangle
     /// is open), 1 when something touches it from above. For each triangle above the plane it
     /// takes the height of its highest vertex over the gap between the two triangles' boxes;
-    /// after 128 nodes of the tree, the highest any node left could reach.
+    /// after 512 nodes of the tree (4096 while nothing is found above the plane), the highest
+    /// any node left could reach.
     pub fn elevation_bound(&self, face: u32, corners: [Vec3; 3]) -> f32 {
+        self.elevation_bound_within(face, corners, Budget { found: BOUND_NODES, open: OPEN_NODES })
+    }
+
+    /// [`Occluders::elevation_bound`], opening at most `budget`'s nodes.
+    fn elevation_bound_within(&self, face: u32, corners: [Vec3; 3], budget: Budget) -> f32 {
         let g = self.normal(face);
         if g == Vec3::ZERO {
             return 0.0;
@@ -230,7 +249,9 @@ impl Occluders {
                 continue;
             }
             // Out of nodes to open: this node and those left reach no higher than the highest.
-            if opened == BOUND_NODES {
+            // While nothing is found above the plane, the search goes on longer: proving the
+            // triangle open spares its texels every ray.
+            if opened >= if bound > 0.0 { budget.found } else { budget.open } {
                 return stack.iter().fold(can, |top, (_, r)| top.max(*r));
             }
             opened += 1;
@@ -371,22 +392,35 @@ mod tests {
     }
 
     /// Where the search runs out of nodes to open, its bound is still never under any
-    /// triangle's, and never over 1. The grid is wide enough that some searches run out.
+    /// triangle's, and never over 1. The budgets are small enough that many searches run out.
     #[test]
     fn elevation_bounds_cut_short_stay_above_every_triangle_s() {
-        let mesh = bumpy_grid(64);
+        let mesh = bumpy_grid(40);
         let o = Occluders::new(&mesh).unwrap();
         let mut loose = 0;
         for (f, t) in mesh.triangles.iter().enumerate() {
             let corners = t.map(|i| mesh.positions[i as usize]);
             let (got, exact) = (
-                o.elevation_bound(f as u32, corners),
+                o.elevation_bound_within(f as u32, corners, super::Budget { found: 16, open: 64 }),
                 elevation_bound_of_every_triangle(&o, f as u32, corners),
             );
             assert!(got >= exact && got <= 1.0, "face {f}: {got} against {exact}");
             loose += usize::from(got > exact);
         }
         assert!(loose > 0, "no search ran out of nodes");
+    }
+
+    /// A convex sphere's triangles are proven open however small the budget for a bound once
+    /// something is found: nothing ever is, and proving it opens up to 136 nodes here.
+    #[test]
+    fn a_convex_mesh_is_proven_open_on_the_longer_budget() {
+        let mesh = relume_raster::uv_sphere(32, 64);
+        let o = Occluders::new(&mesh).unwrap();
+        for (f, t) in mesh.triangles.iter().enumerate() {
+            let corners = t.map(|i| mesh.positions[i as usize]);
+            let got = o.elevation_bound_within(f as u32, corners, super::Budget { found: 16, open: 4096 });
+            assert_eq!(got, 0.0, "face {f}");
+        }
     }
 
     #[test]
