@@ -651,6 +651,50 @@ fn memory_advice_once_followed_fits() {
     );
 }
 
+/// An OBJ of an `n` × `n` grid of quads over the unit square, two triangles each, its heights
+/// a ramp of period 5, written as exporters write one: six decimals, a `vt` per vertex.
+fn bumpy_grid_obj(n: usize, path: &Path) {
+    use std::fmt::Write;
+    let mut text = String::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            let h = ((i * 7 + j * 3) % 5) as f64 * 0.2 / n as f64;
+            writeln!(text, "v {:.6} {h:.6} {:.6}", i as f64 / n as f64, j as f64 / n as f64).unwrap();
+        }
+    }
+    for j in 0..=n {
+        for i in 0..=n {
+            writeln!(text, "vt {:.6} {:.6}", i as f64 / n as f64, j as f64 / n as f64).unwrap();
+        }
+    }
+    let k = |i: usize, j: usize| j * (n + 1) + i + 1;
+    for j in 0..n {
+        for i in 0..n {
+            let (a, b, c, d) = (k(i, j), k(i + 1, j), k(i + 1, j + 1), k(i, j + 1));
+            writeln!(text, "f {a}/{a} {c}/{c} {b}/{b}\nf {a}/{a} {d}/{d} {c}/{c}").unwrap();
+        }
+    }
+    std::fs::write(path, text).unwrap();
+}
+
+/// A mesh's cost is its triangles', counted before it is read: the 21 MB OBJ of 320,000
+/// triangles at 64² texels is all mesh (measured: 69 MB estimated, 71 MB peak). Costed as
+/// four times its file, it was 1.35 times the peak; and it was 0.4 of delight's peak with
+/// the occluders of its shadows left out.
+#[test]
+fn the_estimate_of_a_large_mesh_is_within_a_quarter_of_the_measured_peak() {
+    let dir = scratch("mesh-memory");
+    let obj = dir.join("grid.obj");
+    bumpy_grid_obj(400, &obj);
+    let out = dir.join("raster");
+    let o = relume(&["raster", s(&obj), "--size", "64", "-o", s(&out)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report = out.join("report.json");
+    assert_eq!(read_json(&report)["triangles"], 320_000);
+    let (estimate, peak) = estimate_and_peak(&report);
+    assert!((estimate / peak - 1.0).abs() < 0.25, "estimated {estimate}, measured {peak}");
+}
+
 /// A report's estimated memory and the peak measured, in bytes.
 fn estimate_and_peak(report: &Path) -> (f64, f64) {
     let memory = &read_json(report)["memory"];

@@ -243,12 +243,80 @@ pub fn pixels(path: &Path) -> u64 {
     relume_probe::io::read_dimensions(path).map_or(0, |(_, w, h)| w.saturating_mul(h))
 }
 
-/// A mesh's cost: its text and the parsed arrays while read (about four times the file for
-/// an OBJ, whose vertices take about 30 bytes of text each and 32 bytes parsed), the arrays
-/// afterwards.
+/// A mesh per triangle while it is read: an OBJ's corners (36 bytes), its parsed lists and the
+/// mesh built beside them (measured at 87 bytes a triangle on a 1.28M-triangle OBJ, at its
+/// load's peak).
+const MESH_READING_PER_TRIANGLE: u64 = 96;
+
+/// A mesh per triangle once read: its triangle (12 bytes) and about half a vertex of 32
+/// (measured at 45).
+const MESH_PER_TRIANGLE: u64 = 48;
+
+/// The visibility pass's occluders per triangle at their build's peak: the triangles (48
+/// bytes), normals, both BVHs and the builder's working arrays (measured at 270 bytes a
+/// triangle, 345 MB for 1.28M triangles). Held through the pass: less once built (110), but
+/// the texels' work starts beside the build.
+const OCCLUDERS_PER_TRIANGLE: u64 = 280;
+
+/// The rasteriser per triangle, beside the texels: each triangle's set-up (120 bytes) and its
+/// place in a band's list.
+const RASTER_PER_TRIANGLE: u64 = 128;
+
+/// A mesh file's size before it is read: its bytes and its triangles, of every part.
+#[derive(Clone, Copy, Debug)]
+pub struct MeshSize {
+    bytes: u64,
+    triangles: u64,
+    /// Whether it is a glTF, whose file is held while its buffers are read.
+    gltf: bool,
+}
+
+impl MeshSize {
+    /// The size of the mesh file `path`; no triangles when it cannot be counted (the read
+    /// will say why).
+    pub fn of(path: &Path) -> MeshSize {
+        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+        MeshSize {
+            bytes: std::fs::metadata(path).map_or(0, |m| m.len()),
+            triangles: relume_raster::triangle_count(path).unwrap_or(0),
+            gltf: matches!(ext.as_str(), "gltf" | "glb"),
+        }
+    }
+
+    /// Reading it: an OBJ a line at a time, a glTF's file and its buffers' copy whole; then the
+    /// mesh.
+    pub fn cost(&self) -> Cost {
+        let file = if self.gltf { self.bytes.saturating_mul(2) } else { 0 };
+        Cost {
+            reading: file.saturating_add(MESH_READING_PER_TRIANGLE.saturating_mul(self.triangles)),
+            held: MESH_PER_TRIANGLE.saturating_mul(self.triangles),
+        }
+    }
+
+    /// The occluders the visibility pass builds over every triangle of the file, a part's
+    /// faces and the rest alike. They outweigh the rasteriser's set-ups, which go before.
+    pub fn occluders(&self) -> Cost {
+        Cost { reading: 0, held: OCCLUDERS_PER_TRIANGLE.saturating_mul(self.triangles) }
+    }
+
+    /// The rasteriser's set-ups of its triangles, held while the texels are drawn.
+    pub fn rasterising(&self) -> Cost {
+        Cost { reading: 0, held: RASTER_PER_TRIANGLE.saturating_mul(self.triangles) }
+    }
+}
+
+/// What tracing the shadows of `pages` of `mesh` adds: the occluders, over every triangle of
+/// the file, and where one part was picked, the whole file read beside it to build them.
+pub fn traced_against(mesh: &MeshSize, pages: &[crate::inputs::PageInput]) -> Cost {
+    match pages {
+        [one] if !one.input.part_flags().is_empty() => mesh.occluders() + mesh.cost(),
+        _ => mesh.occluders(),
+    }
+}
+
+/// A mesh's cost to read and hold ([`MeshSize::cost`]).
 pub fn mesh(path: &Path) -> Cost {
-    let file = std::fs::metadata(path).map_or(0, |m| m.len());
-    Cost { reading: 4 * file, held: 2 * file }
+    MeshSize::of(path).cost()
 }
 
 /// The UV raster per texel: coverage, triangle, position, normal, and the overlap and gutter

@@ -41,7 +41,7 @@ pub use crate::dilate::dilate;
 pub use crate::mesh::{AssetPart, encode_glb};
 pub use crate::mesh::{
     BaseColor, LoadOptions, MaterialUse, Mesh, NormalSource, UdimLayout, base_color, gltf_materials, load,
-    smooth_normals, udim_layout, uv_sphere,
+    smooth_normals, triangle_count, udim_layout, uv_sphere,
 };
 pub use crate::uv::{NO_TRIANGLE, Positions, RasterOptions, RasterStats, UvRange, UvRaster, rasterize};
 

@@ -818,3 +818,22 @@ proptest! {
         }
     }
 }
+
+/// Triangles are counted without reading the mesh: Khronos's Duck has 4,212 (its published
+/// count), Spot 5,856, and an OBJ's polygon of n corners n − 2, its comments and other lines
+/// none.
+#[test]
+fn triangles_are_counted_as_the_files_hold_them() {
+    let dir = std::env::temp_dir().join(format!("relume-raster-count-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let obj = dir.join("polygons.obj");
+    let text = "# f 1 2 3\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0.5 1.5 0\nvt 0 0\n\
+                f 1/1 2/1 3/1\nf 1/1 2/1 3/1 4/1 # a quad\n  f 1/1 2/1 3/1 5/1 4/1\nl 1 2\nfo 1 2 3\n";
+    std::fs::write(&obj, text).unwrap();
+    assert_eq!(relume_raster::triangle_count(&obj).unwrap(), 1 + 2 + 3);
+    for (rel, count) in [("meshes/duck/Duck.glb", 4212), ("meshes/spot/spot_triangulated.obj", 5856)] {
+        let Some(path) = relume_testkit::shared(rel) else { return };
+        assert_eq!(relume_raster::triangle_count(&path).unwrap(), count, "{rel}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -226,7 +226,8 @@ fn memory_estimate(args: &DelightArgs, pages: &[PageInput]) -> Result<memory::Es
     let mut captures: memory::Cost = radiances.iter().map(memory::TextureSize::cost).sum();
     // Several pages are solved in an atlas, every texel of which the fill fills.
     let texels = memory::atlas_texels(&radiances, 2 * args.gutter.gutter.max(1) as u64);
-    let mut meshes = memory::mesh(&args.mesh);
+    let mesh = memory::MeshSize::of(&args.mesh);
+    let mut meshes = mesh.cost();
     // Several pages are read, then assembled into the atlas, which is all the solve holds of
     // them; each page's faces stay beside the atlas's.
     if pages.len() > 1 {
@@ -238,8 +239,13 @@ fn memory_estimate(args: &DelightArgs, pages: &[PageInput]) -> Result<memory::Es
             before = before.saturating_add(cost.held);
         }
         captures = memory::Cost { reading: reading.max(before.saturating_add(atlas)), held: atlas };
-        meshes = meshes + memory::mesh(&args.mesh);
+        meshes = meshes + mesh.cost();
     }
+    meshes = meshes
+        + match args.visibility.visibility {
+            VisibilityArg::Off => mesh.rasterising(),
+            VisibilityArg::On | VisibilityArg::Auto => memory::traced_against(&mesh, pages),
+        };
     let images = captures + others.into_iter().flatten().map(|p| memory::image(p)).sum();
     // The mesh, texture and probe are read side by side.
     let inputs = meshes + probe + images;

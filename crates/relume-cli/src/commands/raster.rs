@@ -77,7 +77,8 @@ fn write_images(r: &UvRaster, out: &std::path::Path, outputs: &Outputs) -> Resul
 fn estimate(mesh_path: &std::path::Path, (w, h): (usize, usize), limit: memory::Bytes) -> memory::Estimate {
     let texels = (w * h) as u64;
     let per_texel = memory::RASTER_PER_TEXEL + 2 * memory::IMAGE_PER_PIXEL;
-    let mesh = memory::mesh(mesh_path);
+    let size = memory::MeshSize::of(mesh_path);
+    let mesh = size.cost() + size.rasterising();
     let advice =
         memory::advice(limit, mesh, per_texel, |side| format!("a smaller --size would fit ({side} or less)"));
     memory::Estimate::new(

@@ -103,16 +103,22 @@ fn memory_estimate(args: &RelightArgs, pages: &[PageInput]) -> Result<memory::Es
     }
     let texels = memory::atlas_texels(&albedos, 2 * args.gutter.gutter.max(1) as u64);
     // Several pages are held beside their atlas, and each page's faces beside the atlas's.
-    let (albedo, meshes) = match albedos.as_slice() {
-        [one] => (one.cost(), memory::mesh(&args.mesh)),
+    let mesh = memory::MeshSize::of(&args.mesh);
+    let (albedo, mut meshes) = match albedos.as_slice() {
+        [one] => (one.cost(), mesh.cost()),
         many => {
             let atlas = memory::Cost { reading: 0, held: memory::IMAGE_PER_PIXEL * texels };
             (
                 many.iter().map(memory::TextureSize::cost).sum::<memory::Cost>() + atlas,
-                memory::mesh(&args.mesh) + memory::mesh(&args.mesh),
+                mesh.cost() + mesh.cost(),
             )
         }
     };
+    meshes = meshes
+        + match args.visibility.visibility {
+            crate::args::VisibilityArg::Off => mesh.rasterising(),
+            _ => memory::traced_against(&mesh, pages),
+        };
     let images = albedo + args.emission.as_deref().map(memory::image).unwrap_or_default();
     let inputs = meshes + probe + images;
     let shadows = match (args.visibility.visibility, args.bounces.bounces()) {

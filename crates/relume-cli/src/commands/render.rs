@@ -551,7 +551,10 @@ fn memory_estimate(args: &RenderArgs, pages: &[PageInput]) -> Result<memory::Est
     // Each panel's film; a GIF frame keeps 4 bytes a pixel until the GIF is written.
     let per_pixel = panels * (memory::FILM_PER_PIXEL + 4 * args.turntable.unwrap_or(0) as u64);
     // Pages each read their own faces beside the whole mesh: at most the mesh again.
-    let meshes: memory::Cost = (0..pages.len().clamp(1, 2)).map(|_| memory::mesh(&args.mesh)).sum();
+    let mesh = memory::MeshSize::of(&args.mesh);
+    let mut meshes: memory::Cost = (0..pages.len().clamp(1, 2)).map(|_| mesh.cost()).sum();
+    meshes = meshes
+        + if shadows_per_texel(args) > 0 { memory::traced_against(&mesh, pages) } else { mesh.rasterising() };
     let inputs = meshes + probe + textures;
     // Several pages are traced in an atlas: their albedos assembled, the relit one cut again.
     let per_texel = shadows_per_texel(args) + if pages.len() > 1 { 24 } else { 0 };

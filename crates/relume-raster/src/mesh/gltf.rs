@@ -401,6 +401,27 @@ pub fn base_color(path: &Path, options: &LoadOptions) -> Result<BaseColor, Error
     Ok(BaseColor { image, factor })
 }
 
+/// The triangles of every primitive of the default scene's nodes, from its accessors' counts,
+/// without reading a buffer: a list's indices (or vertices) over 3, a strip's or fan's less 2.
+pub fn triangle_count(path: &Path) -> Result<u64, Error> {
+    let what = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
+    let gltf = parse(&bytes, &what)?;
+    let mut triangles = 0u64;
+    for (node, _) in world_nodes(&gltf.document, &what)? {
+        for prim in node.mesh().iter().flat_map(|m| m.primitives()) {
+            let corners =
+                prim.indices().or_else(|| prim.get(&gltf::Semantic::Positions)).map_or(0, |a| a.count());
+            triangles += match prim.mode() {
+                Mode::Triangles => corners as u64 / 3,
+                Mode::TriangleStrip | Mode::TriangleFan => (corners as u64).saturating_sub(2),
+                _ => 0,
+            };
+        }
+    }
+    Ok(triangles)
+}
+
 /// The materials of the primitives `options` picks, each once, in the order they are first
 /// used (the default material, which a primitive without one takes, has no name).
 pub fn materials(path: &Path, options: &LoadOptions) -> Result<Vec<MaterialUse>, Error> {

@@ -169,6 +169,43 @@ fn load_gltf(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     gltf::load(path, options)
 }
 
+/// The triangles a mesh file holds, of every object, node and material, counted without
+/// reading the mesh: what its cost in memory scales with, before it is read. An OBJ's faces
+/// are counted a line at a time (a polygon of n corners is n − 2 triangles), a glTF's
+/// primitives from their accessors' counts in the default scene, each node's own.
+pub fn triangle_count(path: &Path) -> Result<u64, Error> {
+    let what = path.display().to_string();
+    if path.is_dir() {
+        return Err(Error::invalid(what, "is a directory, not a mesh file"));
+    }
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    match ext.as_str() {
+        "obj" => count_obj(path),
+        "gltf" | "glb" => count_gltf(path),
+        _ => Err(Error::not_supported(what, format!("mesh format {ext:?} (use .obj, .gltf or .glb)"))),
+    }
+}
+
+#[cfg(feature = "obj")]
+fn count_obj(path: &Path) -> Result<u64, Error> {
+    obj::triangle_count(path)
+}
+
+#[cfg(not(feature = "obj"))]
+fn count_obj(path: &Path) -> Result<u64, Error> {
+    Err(without(path, "obj"))
+}
+
+#[cfg(feature = "gltf")]
+fn count_gltf(path: &Path) -> Result<u64, Error> {
+    gltf::triangle_count(path)
+}
+
+#[cfg(not(feature = "gltf"))]
+fn count_gltf(path: &Path) -> Result<u64, Error> {
+    Err(without(path, "gltf"))
+}
+
 /// A glTF material's base colour, which glTF 2.0 (3.9.2) defines as the texture's linear
 /// values times the factor: the diffuse albedo of a dielectric.
 #[derive(Clone, Debug, PartialEq)]

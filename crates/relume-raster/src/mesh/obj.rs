@@ -105,6 +105,25 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Mesh, Error> {
     Ok(mesh)
 }
 
+/// The triangles of every face of the OBJ at `path`, of any object or material: a polygon of
+/// n corners is n − 2 triangles. Counted a line at a time, without parsing a number.
+pub(super) fn triangle_count(path: &Path) -> Result<u64, Error> {
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, &e))?;
+    let mut lines = std::io::BufReader::with_capacity(1 << 16, file);
+    let (mut bytes, mut triangles) = (Vec::new(), 0u64);
+    loop {
+        bytes.clear();
+        if lines.read_until(b'\n', &mut bytes).map_err(|e| Error::io(path, &e))? == 0 {
+            return Ok(triangles);
+        }
+        let line = bytes.split(|b| *b == b'#').next().unwrap_or(&[]);
+        let mut words = line.split(u8::is_ascii_whitespace).filter(|w| !w.is_empty());
+        if words.next() == Some(b"f".as_slice()) {
+            triangles += (words.count() as u64).saturating_sub(2);
+        }
+    }
+}
+
 /// The largest material library read: thousands of materials fit in far less.
 const MAX_LIBRARY_BYTES: u64 = 16 << 20;
 
