@@ -299,6 +299,12 @@ impl MeshSize {
         Cost { reading: 0, held: OCCLUDERS_PER_TRIANGLE.saturating_mul(self.triangles) }
     }
 
+    /// [`MeshSize::occluders`] of the faces `input` picks: where they are a part, the whole
+    /// file is read beside it to build them.
+    pub fn occluders_of(&self, input: &crate::args::MeshInput) -> Cost {
+        if input.part_flags().is_empty() { self.occluders() } else { self.occluders() + self.cost() }
+    }
+
     /// The rasteriser's set-ups of its triangles, held while the texels are drawn.
     pub fn rasterising(&self) -> Cost {
         Cost { reading: 0, held: RASTER_PER_TRIANGLE.saturating_mul(self.triangles) }
@@ -306,10 +312,11 @@ impl MeshSize {
 }
 
 /// What tracing the shadows of `pages` of `mesh` adds: the occluders, over every triangle of
-/// the file, and where one part was picked, the whole file read beside it to build them.
+/// the file, and where one page is a part picked out of it, the whole file read beside it to
+/// build them. Several pages are the whole file already.
 pub fn traced_against(mesh: &MeshSize, pages: &[crate::inputs::PageInput]) -> Cost {
     match pages {
-        [one] if !one.input.part_flags().is_empty() => mesh.occluders() + mesh.cost(),
+        [one] => mesh.occluders_of(&one.input),
         _ => mesh.occluders(),
     }
 }

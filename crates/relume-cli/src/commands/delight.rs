@@ -275,29 +275,25 @@ fn memory_estimate(args: &DelightArgs, pages: &[PageInput]) -> Result<memory::Es
 /// One page's outputs: its name (`None` for the one page of a run), faces, albedo and confidence.
 type PageOut<'a> = (Option<&'a str>, &'a Mesh, Cow<'a, HdrImage>, Cow<'a, [f32]>);
 
-/// The atlas texels some face covers: a texel of a page is the one its faces cover, in the
-/// page or in the margin it repeats in.
-fn covered(solution: &Solution) -> Vec<bool> {
-    solution.status.iter().map(|s| *s != TexelStatus::Empty).collect()
-}
-
-/// Each page's name, faces, albedo and confidence: the solution's own for one page, cut out
-/// of the atlas for several.
-fn page_outputs<'a>((mesh, paged): Faces<'a>, solution: &'a Solution) -> Result<Vec<PageOut<'a>>> {
+/// Each page's name, faces, albedo and confidence, and where there are several, summary: the
+/// solution's own for one page, cut out of the atlas for several. A texel of a page is the one
+/// its faces cover, in the page or in the margin it repeats in.
+fn page_outputs<'a>(
+    (mesh, paged): Faces<'a>,
+    solution: &'a Solution,
+) -> Result<(Vec<PageOut<'a>>, Vec<PageSummary>)> {
     let Some((atlas, pages)) = paged else {
-        return Ok(vec![(None, mesh, Cow::Borrowed(&solution.albedo), Cow::Borrowed(&solution.confidence))]);
+        let one: PageOut = (None, mesh, Cow::Borrowed(&solution.albedo), Cow::Borrowed(&solution.confidence));
+        return Ok((vec![one], Vec::new()));
     };
-    let covered = covered(solution);
-    let cut = |(k, (name, mesh)): (usize, &'a (String, Mesh))| -> Result<PageOut<'a>> {
-        let albedo = Cow::Owned(atlas.cut(&solution.albedo, &covered, k)?);
-        Ok((
-            Some(name.as_str()),
-            mesh,
-            albedo,
-            Cow::Owned(atlas.cut_values(&solution.confidence, &covered, k)),
-        ))
+    let covered: Vec<bool> = solution.status.iter().map(|s| *s != TexelStatus::Empty).collect();
+    let cut = |(k, (name, mesh)): (usize, &'a (String, Mesh))| -> Result<(PageOut<'a>, PageSummary)> {
+        let albedo = atlas.cut(&solution.albedo, &covered, k)?;
+        let confidence = atlas.cut_values(&solution.confidence, &covered, k);
+        let summary = page_summary(&atlas.cut_values(&solution.status, &covered, k), &albedo);
+        Ok(((Some(name.as_str()), mesh, Cow::Owned(albedo), Cow::Owned(confidence)), summary))
     };
-    pages.iter().enumerate().map(cut).collect()
+    pages.iter().enumerate().map(cut).collect::<Result<Vec<_>>>().map(|cut| cut.into_iter().unzip())
 }
 
 /// The faces solved, and where there are several pages, their atlas.
@@ -319,28 +315,22 @@ struct PageCounts {
     no_normal: usize,
 }
 
-/// Each page's summary where there are several, from its texels cut out of the atlas and its
-/// cut albedo (`outputs`), whose valid texels the fill left as the solve made them.
-fn page_summaries(paged: Option<&Paged>, solution: &Solution, outputs: &[PageOut]) -> Vec<PageSummary> {
-    let Some((atlas, _)) = paged else { return Vec::new() };
-    let covered = covered(solution);
-    let summary = |(k, (_, _, albedo, _)): (usize, &PageOut)| {
-        let status = atlas.cut_values(&solution.status, &covered, k);
-        let mut texels = PageCounts::default();
-        for s in &status {
-            let count = match s {
-                TexelStatus::Empty => continue,
-                TexelStatus::Valid => &mut texels.valid,
-                TexelStatus::BelowFloor => &mut texels.below_floor,
-                TexelStatus::Clipped => &mut texels.clipped,
-                TexelStatus::NoNormal => &mut texels.no_normal,
-            };
-            *count += 1;
-            texels.covered += 1;
-        }
-        PageSummary { texels, albedo: relume_albedo::statistics(albedo.pixels(), &status) }
-    };
-    outputs.iter().enumerate().map(summary).collect()
+/// A page's summary from its texels' `status` and its `albedo`, cut out of the atlas, whose
+/// valid texels the fill left as the solve made them.
+fn page_summary(status: &[TexelStatus], albedo: &HdrImage) -> PageSummary {
+    let mut texels = PageCounts::default();
+    for s in status {
+        let count = match s {
+            TexelStatus::Empty => continue,
+            TexelStatus::Valid => &mut texels.valid,
+            TexelStatus::BelowFloor => &mut texels.below_floor,
+            TexelStatus::Clipped => &mut texels.clipped,
+            TexelStatus::NoNormal => &mut texels.no_normal,
+        };
+        *count += 1;
+        texels.covered += 1;
+    }
+    PageSummary { texels, albedo: relume_albedo::statistics(albedo.pixels(), status) }
 }
 
 /// The albedo, its PNG and the confidence map of each page, and the asset of them all, whose
@@ -356,7 +346,7 @@ fn write(
         pixel_type: args.pixel_type.unwrap_or(crate::args::PixelTypeArg::Half).into(),
         ..Default::default()
     };
-    let pages = page_outputs(faces, solution)?;
+    let (pages, summaries) = page_outputs(faces, solution)?;
     for (name, _, albedo, confidence) in &pages {
         let named = |path: &PathBuf| name.map_or(path.clone(), |n| crate::outputs::page_path(path, n));
         outputs.write_image(&named(&args.output), albedo, &options)?;
@@ -377,7 +367,7 @@ fn write(
             .collect();
         outputs.write_asset(path, &parts)?;
     }
-    Ok(page_summaries(faces.1, solution, &pages))
+    Ok(summaries)
 }
 
 /// Albedo whose 99th percentile passes this is above 1 by more than a capture's noise can

@@ -72,11 +72,8 @@ fn memory_estimate(args: &VisibilityArgs) -> Result<memory::Estimate> {
         }
         None => memory::Cost::default(),
     };
-    // The pass reads the whole file beside a part, to build its occluders.
     let mesh = memory::MeshSize::of(&args.mesh);
-    let whole =
-        if args.input.part_flags().is_empty() { mesh.occluders() } else { mesh.occluders() + mesh.cost() };
-    let inputs = mesh.cost() + whole + probe;
+    let inputs = mesh.cost() + mesh.occluders_of(&args.input) + probe;
     let per_texel =
         memory::RASTER_PER_TEXEL + memory::GUTTER_PER_TEXEL + memory::VISIBILITY_PER_TEXEL + 16 + 12;
     let advice = memory::advice(args.resources.limit(), inputs, per_texel, |side| {
