@@ -172,6 +172,39 @@ fn add_diffuse_maps(file: &Path, used: &[String], maps: &mut Vec<(String, String
     }
 }
 
+impl Parsed {
+    /// The face whose corners are `words`, of `material`, on line `line`: kept where every
+    /// corner has a texture coordinate, else counted as without.
+    fn add_face(
+        &mut self,
+        words: std::str::SplitWhitespace,
+        material: Option<&String>,
+        line: usize,
+        what: &str,
+    ) -> Result<(), Error> {
+        let start = self.corners.len();
+        for word in words {
+            let c = corner(word, self, line, what)?;
+            self.corners.push(c);
+        }
+        let count = self.corners.len() - start;
+        if count < 3 {
+            let detail = format!("line {line}: a face needs three corners, this one has {count}");
+            return Err(Error::invalid(what, detail));
+        }
+        if let Some(m) = material.filter(|m| !self.materials.contains(m)) {
+            self.materials.push(m.clone());
+        }
+        if self.corners[start..].iter().all(|c| c.vt != NONE) {
+            self.face_ends.push(self.corners.len());
+        } else {
+            self.corners.truncate(start);
+            self.faces_without_uv += 1;
+        }
+        Ok(())
+    }
+}
+
 /// Reads every line; faces of objects other than `object`, or of materials other than
 /// `material`, are left out.
 fn parse(
@@ -240,24 +273,7 @@ fn parse(
             }
             "mtllib" => p.libraries.push(words.collect::<Vec<_>>().join(" ")),
             "f" if picked(current.as_deref(), material.as_deref()) => {
-                let start = p.corners.len();
-                for word in words {
-                    let c = corner(word, &p, number + 1, what)?;
-                    p.corners.push(c);
-                }
-                let count = p.corners.len() - start;
-                if count < 3 {
-                    return Err(bad(format!("a face needs three corners, this one has {count}")));
-                }
-                if let Some(m) = material.as_ref().filter(|m| !p.materials.contains(m)) {
-                    p.materials.push(m.clone());
-                }
-                if p.corners[start..].iter().all(|c| c.vt != NONE) {
-                    p.face_ends.push(p.corners.len());
-                } else {
-                    p.corners.truncate(start);
-                    p.faces_without_uv += 1;
-                }
+                p.add_face(words, material.as_ref(), number + 1, what)?;
             }
             "l" | "p" if picked(current.as_deref(), material.as_deref()) => p.points_and_lines += 1,
             _ => {}
