@@ -405,27 +405,22 @@ fn paged_scene(name: &str) -> PagedScene {
     PagedScene { dir, one_obj, two_obj, albedo, sky_path, captured, halves }
 }
 
+/// `relume delight` of `scene`'s two pages under its sky, with `extra` flags.
+fn delight_pages(scene: &PagedScene, extra: &[&str]) -> std::process::Output {
+    let mut args = vec!["delight", "--mesh", s(&scene.two_obj), "--page", &scene.halves[0], "--page"];
+    args.extend([scene.halves[1].as_str(), "--probe", s(&scene.sky_path)]);
+    args.extend_from_slice(extra);
+    relume(&args)
+}
+
 #[test]
 fn a_page_mostly_unsolved_is_named_where_the_totals_hide_it() {
-    let PagedScene { dir, two_obj, sky_path, halves, .. } = paged_scene("delight-dim-page");
+    let scene = paged_scene("delight-dim-page");
     // A floor at 80% of the brightest irradiance leaves the wall, lit from half the sky, with
     // no texel solved: the totals say half, the page says which (measured: the floor 654 of
     // 676 valid, the wall none).
-    let o = relume(&[
-        "delight",
-        "--mesh",
-        s(&two_obj),
-        "--page",
-        &halves[0],
-        "--page",
-        &halves[1],
-        "--probe",
-        s(&sky_path),
-        "--irradiance-floor",
-        "0.8",
-        "-o",
-        s(&dir.join("dim.exr")),
-    ]);
+    let dim = scene.dir.join("dim.exr");
+    let o = delight_pages(&scene, &["--irradiance-floor", "0.8", "-o", s(&dim)]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(
         stderr(&o).contains("warning: page wall: no covered texel could be solved")
@@ -437,31 +432,25 @@ fn a_page_mostly_unsolved_is_named_where_the_totals_hide_it() {
 
 #[test]
 fn several_pages_are_solved_at_once_and_written_a_file_each() {
-    let PagedScene { dir, one_obj, two_obj, albedo, sky_path, captured, halves } =
-        paged_scene("delight-pages");
+    let scene = paged_scene("delight-pages");
+    let PagedScene { dir, one_obj, albedo, sky_path, captured, .. } = &scene;
     let (floor, wall) = (FLOOR, WALL);
     let (out, report, glb) = (dir.join("out.exr"), dir.join("report.json"), dir.join("out.glb"));
-    let o = relume(&[
-        "delight",
-        "--mesh",
-        s(&two_obj),
-        "--page",
-        &halves[0],
-        "--page",
-        &halves[1],
-        "--probe",
-        s(&sky_path),
-        "-o",
-        s(&out),
-        "--png",
-        s(&dir.join("out.png")),
-        "--confidence",
-        s(&dir.join("conf.exr")),
-        "--glb",
-        s(&glb),
-        "--report",
-        s(&report),
-    ]);
+    let o = delight_pages(
+        &scene,
+        &[
+            "-o",
+            s(&out),
+            "--png",
+            s(&dir.join("out.png")),
+            "--confidence",
+            s(&dir.join("conf.exr")),
+            "--glb",
+            s(&glb),
+            "--report",
+            s(&report),
+        ],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let said = stderr(&o);
     assert!(said.contains("-> "), "{said}");
@@ -476,11 +465,11 @@ fn several_pages_are_solved_at_once_and_written_a_file_each() {
     let o = relume(&[
         "delight",
         "--mesh",
-        s(&one_obj),
+        s(one_obj),
         "--radiance",
-        s(&captured),
+        s(captured),
         "--probe",
-        s(&sky_path),
+        s(sky_path),
         "-o",
         s(&whole),
     ]);
@@ -540,7 +529,7 @@ fn several_pages_are_solved_at_once_and_written_a_file_each() {
         "--radiance",
         s(&glb),
         "--probe",
-        s(&sky_path),
+        s(sky_path),
         "-o",
         s(&again),
     ]);
@@ -555,9 +544,9 @@ fn several_pages_are_solved_at_once_and_written_a_file_each() {
         "--radiance",
         s(&glb),
         "--emission",
-        s(&albedo),
+        s(albedo),
         "--probe",
-        s(&sky_path),
+        s(sky_path),
         "-o",
         s(&never),
     ]);
